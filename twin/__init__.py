@@ -1,0 +1,13 @@
+"""twin: digital twin of a semi-active pneumatic-suspension test rig.
+
+The rig (J. Wang, Iowa State University, 2012): a hydraulic shaker moves a base
+table; a 229.6 kg carrier rides on a sleeve air spring between vertical guides;
+the air spring breathes through a pipe and a proportional solenoid valve into a
+5 gal accumulator. MuJoCo carries the mechanics, :mod:`twin.pneumatics` the
+thermodynamics, :mod:`twin.sim` steps them together.
+
+Conventions: SI units; Xr = Xs - Xd (air-spring extension positive); pressures
+absolute unless the name ends in ``_gauge``.
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,43 @@
+"""Names, units and meaning of every recorded channel.
+
+A run's time series is a dict of equal-length arrays keyed by these names
+(unit suffix in the name). Controllers add their own channels with the prefix
+``ctrl_`` (see :class:`twin.control.base.Controller.signals`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Channel:
+    name: str
+    unit: str
+    description: str
+
+
+CHANNELS: tuple[Channel, ...] = (
+    Channel("t_s", "s", "simulation time"),
+    Channel("xd_cmd_m", "m", "commanded base (shaker table) displacement"),
+    Channel("xd_m", "m", "achieved base displacement Xd"),
+    Channel("xs_m", "m", "carrier (sprung mass) displacement Xs"),
+    Channel("xr_m", "m", "air-spring stroke Xr = Xs - Xd, extension positive"),
+    Channel("xr_dot_m_s", "m/s", "stroke rate dXr/dt"),
+    Channel("ps_pa", "Pa", "air-spring absolute pressure Ps"),
+    Channel("pr_pa", "Pa", "accumulator absolute pressure Pr"),
+    Channel("ts_k", "K", "air-spring gas temperature"),
+    Channel("tr_k", "K", "accumulator gas temperature"),
+    Channel("ms_kg", "kg", "air mass in the spring (and its side of the pipe)"),
+    Channel("mr_kg", "kg", "air mass in the accumulator (and its side of the pipe)"),
+    Channel("mdot_kg_s", "kg/s", "mass flow spring -> accumulator"),
+    Channel("spring_force_n", "N", "air-spring force (Ps - Pa) Aeff, positive pushing the carrier up"),
+    Channel("shaker_force_n", "N", "shaker cylinder force on the table, positive up"),
+    Channel("valve_voltage_v", "V", "valve driver command voltage"),
+    Channel("valve_opening", "1", "valve opening, fraction of the orifice diameter"),
+    Channel("sensor_xs_v", "V", "carrier position transducer output"),
+    Channel("sensor_xd_v", "V", "base position transducer output"),
+    Channel("sensor_ps_v", "V", "spring pressure transducer output (gauge)"),
+)
+
+CHANNEL_NAMES: tuple[str, ...] = tuple(c.name for c in CHANNELS)

@@ -1,0 +1,65 @@
+"""Run metrics and expectation verdicts (``metrics.json``).
+
+RMS values are of the signal about zero (the nominal position), over the
+samples after the scenario's settle time. ``isolation_ratio`` is
+RMS(Xs) / RMS(Xd) with the achieved base motion Xd.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .scenario import Expectation
+from .sim import RunResult
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
+
+
+def compute(result: RunResult) -> dict[str, float | int]:
+    """Metrics of one run (SI units, names carry the unit)."""
+    ch = result.channels
+    t = ch["t_s"]
+    window = t >= result.settle_time_s
+    if not window.any():
+        window = np.ones_like(t, dtype=bool)
+    xd, xs, xr = ch["xd_m"][window], ch["xs_m"][window], ch["xr_m"][window]
+    rms_xd, rms_xs = _rms(xd), _rms(xs)
+    volts = ch["valve_voltage_v"][window]
+    metrics = {
+        "rms_xd_m": rms_xd,
+        "rms_xs_m": rms_xs,
+        "rms_xr_m": _rms(xr),
+        "isolation_ratio": rms_xs / rms_xd if rms_xd > 0 else math.nan,
+        "max_abs_xr_m": result.max_abs_xr_m,
+        "bumpstop_hits": result.bumpstop_hits,
+        "ps_min_pa": float(ch["ps_pa"].min()) if t.size else math.nan,
+        "ps_max_pa": float(ch["ps_pa"].max()) if t.size else math.nan,
+        "pr_min_pa": float(ch["pr_pa"].min()) if t.size else math.nan,
+        "pr_max_pa": float(ch["pr_pa"].max()) if t.size else math.nan,
+        "valve_voltage_mean_v": float(volts.mean()) if volts.size else math.nan,
+        "valve_voltage_rms_v": _rms(volts),
+        "shaker_tracking_rms_m": _rms(ch["xd_m"][window] - ch["xd_cmd_m"][window]),
+        "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s,
+        "realtime_factor": result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else math.nan,
+    }
+    return metrics
+
+
+def judge(metrics: dict, expectations: list[Expectation]) -> list[dict]:
+    """One verdict per expectation: name, value, bound, passed."""
+    out = []
+    for e in expectations:
+        value = metrics[e.metric]
+        ok = value is not None and not (isinstance(value, float) and math.isnan(value))
+        if ok and e.min is not None:
+            ok = value >= e.min
+        if ok and e.max is not None:
+            ok = value <= e.max
+        bound = {k: v for k, v in (("min", e.min), ("max", e.max)) if v is not None}
+        out.append({"name": e.metric, "value": value, "bound": bound, "passed": bool(ok)})
+    return out

@@ -1,0 +1,166 @@
+"""Rig and model parameters: one typed tree, SI units, each value with its source.
+
+Every field can be overridden from a scenario's ``[rig]`` table or with
+``--set rig.<group>.<name>=<value>`` (bare SI number or a quantity string such
+as ``"10 gal"``). The defaults below are the twin's single parameter set; their
+provenance is in each field's ``source`` and in the README's parameter table.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+
+from .units import GALLON, INCH, PSI, to_si
+
+STANDARD_GRAVITY = 9.80665  # m/s^2
+KGF = 9.80665  # N per kgf
+
+
+def quantity(unit: str, allow_infinite: bool = False):
+    """Annotated float type that accepts SI numbers or quantity strings in ``unit``."""
+    return Annotated[float, BeforeValidator(lambda value: to_si(value, unit, allow_infinite))]
+
+
+Length = quantity("m")
+Area = quantity("m**2")
+Volume = quantity("m**3")
+Mass = quantity("kg")
+Force = quantity("N")
+Pressure = quantity("Pa")
+Temperature = quantity("K")
+Time = quantity("s")
+TimeOrInfinite = quantity("s", allow_infinite=True)
+Frequency = quantity("Hz")
+Voltage = quantity("V")
+Damping = quantity("N*s/m")
+Viscosity = quantity("Pa*s")
+PerSecond = quantity("1/s")
+Dimensionless = quantity("1")
+SpecificGasConstant = quantity("J/(kg*K)")
+VoltsPerMetre = quantity("V/m")
+VoltsPerPascal = quantity("V/Pa")
+
+
+def param(default: Any, unit: str, source: str, **constraints) -> Any:
+    """A parameter field: default value, its SI unit and where it came from."""
+    return Field(default, description=f"[{unit}] {source}", json_schema_extra={"unit": unit, "source": source}, **constraints)
+
+
+class Group(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+
+class CarrierParams(Group):
+    mass: Mass = param(229.6, "kg", "thesis Table 3.1 (carrier + steel plates, ~506 lb)", gt=0)
+    guide_friction: Force = param(72.0, "N", "assumed: Coulomb term of a c0 + k/A fit to Table 5.2's C(A)", ge=0)
+
+
+class SpringParams(Group):
+    aeff0: Area = param(0.0058, "m^2", "thesis Table 3.1, Aeff at nominal height", gt=0)
+    aeff_slope: Length = param(-0.021, "m", "dAeff/dXr, one geometric slope reproducing Table 2.3 closed and open (SPEC 3.4 reading)")
+    volume0: Volume = param(1.33e-3, "m^3", "thesis Table 3.1, Vs at nominal height", gt=0)
+    dvdx: Area = param(0.0058, "m^2", "dVs/dXr = Aeff (piston relation, SPEC 3.4); Table 3.1 says 0.0042, Table 2.2 0.0050", gt=0)
+    stroke: Length = param(2 * INCH, "m", "Firestone 1102-0074 datasheet: +-2 in from nominal", gt=0)
+    nominal_height: Length = param(4 * INCH, "m", "Firestone 1102-0074 datasheet: 4 in design height", gt=0)
+    bag_damping: Damping = param(186.0, "N*s/m", "assumed: viscous term of a c0 + k/A fit to Table 5.2's C(A)", ge=0)
+    max_pressure_gauge: Pressure = param(125 * PSI, "Pa", "Firestone datasheet: 125 psi maximum", gt=0)
+
+
+class AccumulatorParams(Group):
+    volume: Volume = param(5 * GALLON, "m^3", "thesis §4.2.1: 5 gal (Table 3.1: 0.0189 m^3)", gt=0)
+
+
+class PipeParams(Group):
+    length: Length = param(47 * INCH, "m", "thesis §4.2.1: 47 in PVC pipe", gt=0)
+    diameter: Length = param(0.0095, "m", "thesis Table 3.1: Dp", gt=0)
+    friction_factor: Dimensionless = param(0.02, "1", "assumed: Darcy factor of smooth pipe at Re ~ 1e5", ge=0)
+    minor_loss: Dimensionless = param(1.5, "1", "assumed: entry + exit loss coefficients", ge=0)
+    valve_position: Dimensionless = param(0.5, "1", "assumed: fraction of the pipe volume on the air-spring side of the valve", ge=0, le=1)
+
+
+class ValveParams(Group):
+    orifice_diameter: Length = param(0.375 * INCH, "m", "IQ Valves 203319: orifice 0 to 0.375 in", gt=0)
+    discharge_coefficient: Dimensionless = param(0.6, "1", "assumed: sharp-edged orifice", gt=0, le=1)
+    crack_voltage: Voltage = param(4.0, "V", "thesis §2.1.4: starts to open at 4 V")
+    full_voltage: Voltage = param(9.0, "V", "thesis §2.1.4: fully open at 9 V")
+    bandwidth: Frequency = param(5.0, "Hz", "assumed: first-order lag of the solenoid and driver (thesis §7.3 bandwidth limit)", gt=0)
+    rate_limit: PerSecond = param(20.0, "1/s", "assumed: full stroke in 50 ms", gt=0)
+    max_pressure_gauge: Pressure = param(120 * PSI, "Pa", "IQ Valves 203319: 120 psi maximum", gt=0)
+
+
+class GasParams(Group):
+    gas_constant: SpecificGasConstant = param(287.058, "J/(kg*K)", "thesis Table 3.1", gt=0)
+    gamma: Dimensionless = param(1.4, "1", "air, heat-capacity ratio", gt=1)
+    temperature: Temperature = param(293.15, "K", "thesis Table 3.1; also the wall temperature", gt=0)
+    ambient_pressure: Pressure = param(101325.0, "Pa", "standard atmosphere (Table 3.1: 71.2 - 56.5 = 14.7 psi)", gt=0)
+    viscosity: Viscosity = param(1.8e-5, "Pa*s", "air at 20 degC", gt=0)
+
+
+class ThermalParams(Group):
+    time_constant: TimeOrInfinite = param(10.0, "s", "assumed: wall heat-exchange time constant; 0 = isothermal, inf = adiabatic", ge=0)
+
+
+class ShakerParams(Group):
+    table_mass: Mass = param(45.0, "kg", "assumed: platen + rod", gt=0)
+    bandwidth: Frequency = param(20.0, "Hz", "assumed: -3 dB of the servo-hydraulic position loop", gt=0)
+    force_limit: Force = param(20000.0, "N", "assumed: supply pressure x piston area", gt=0)
+    servo_damping: Damping = param(2.0e5, "N*s/m", "assumed: flow-gain stiffness of the servo valve (force per velocity error)", gt=0)
+    integral_ratio: Dimensionless = param(0.1, "1", "assumed: integral corner of the position loop / bandwidth", ge=0)
+    velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
+
+
+class SensorParams(Group):
+    position_sensitivity: VoltsPerMetre = param(0.2 / INCH, "V/m", "thesis §4.2.1: Celesco PT1DC, 0.2 V/in", gt=0)
+    pressure_sensitivity: VoltsPerPascal = param(0.016 / PSI, "V/Pa", "thesis §4.2.1: MSP-300, 0.016 V/psi (gauge)", gt=0)
+    noise_rms: Voltage = param(0.002, "V", "assumed: transducer + cable noise", ge=0)
+    adc_bits: int = Field(16, description="[1] dSPACE DS1105 A/D resolution (0 = no quantization)", ge=0, le=32)
+    adc_range: Voltage = param(10.0, "V", "dSPACE DS1105: +-10 V input range", gt=0)
+
+
+class ThesisModelParams(Group):
+    """Parameters used only by the ``thesis`` model (Eq. 3.25 family)."""
+
+    ab: Area = param(0.0042, "m^2", "thesis Table 3.1: dVs/dXr", gt=0)
+    lc: Length = param(-0.0093, "m", "thesis §2.1.4: dAeff/dXr, valve closed")
+    lo: Length = param(-0.025, "m", "thesis §2.1.4: dAeff/dXr, valve open")
+    viscosity: Viscosity = param(0.17e-5 * KGF, "Pa*s", "thesis Table 3.1: 0.17e-5 kgf s/m^2 read as 1.67e-5 Pa s", gt=0)
+    kcr_slope: PerSecond = param((0.55 + 0.53 + 0.49) / 3, "1/V", "thesis Table 7.1: mean slope of Kcr = g(V)")
+    kcr_offset: Dimensionless = param((-2.2 - 2.5 - 2.2) / 3, "1", "thesis Table 7.1: mean offset of Kcr = g(V)")
+
+
+class OperatingParams(Group):
+    spring_pressure: Pressure | None = param(None, "Pa", "None: solved for equilibrium at nominal height (height-control valve, §4.2.1)")
+    accumulator_pressure: Pressure | None = param(None, "Pa", "None: equal to the spring pressure (Table 3.1)")
+
+
+class RigParams(Group):
+    carrier: CarrierParams = CarrierParams()
+    spring: SpringParams = SpringParams()
+    accumulator: AccumulatorParams = AccumulatorParams()
+    pipe: PipeParams = PipeParams()
+    valve: ValveParams = ValveParams()
+    gas: GasParams = GasParams()
+    thermal: ThermalParams = ThermalParams()
+    shaker: ShakerParams = ShakerParams()
+    sensors: SensorParams = SensorParams()
+    thesis: ThesisModelParams = ThesisModelParams()
+    operating: OperatingParams = OperatingParams()
+
+    def equilibrium_pressure(self) -> float:
+        """Absolute spring pressure [Pa] that holds the carrier at nominal height."""
+        if self.operating.spring_pressure is not None:
+            return self.operating.spring_pressure
+        return self.gas.ambient_pressure + self.carrier.mass * STANDARD_GRAVITY / self.spring.aeff0
+
+    def accumulator_start_pressure(self) -> float:
+        """Absolute accumulator pressure [Pa] at the start of a run."""
+        if self.operating.accumulator_pressure is not None:
+            return self.operating.accumulator_pressure
+        return self.equilibrium_pressure()
+
+    def pipe_volume(self) -> float:
+        """Internal volume of the pipe [m^3]."""
+        return math.pi / 4 * self.pipe.diameter**2 * self.pipe.length

@@ -1,0 +1,126 @@
+"""Mass flow through the valve orifice and the pipe in series.
+
+The path spring -> pipe -> valve -> pipe -> accumulator is treated as one
+restriction:
+
+* turbulent losses (orifice, pipe friction at a fixed Darcy factor, entry/exit)
+  combine into one equivalent flow area, ``1/A^2 = 1/(Cd*Av)^2 + K/Ap^2``;
+* that area passes the isentropic (compressible) orifice flow, subsonic above
+  the critical pressure ratio b = (2/(gamma+1))^(gamma/(gamma-1)) ~ 0.528 and
+  choked (independent of downstream pressure) below it;
+* laminar pipe friction (Hagen-Poiseuille, dP = R_lam * mdot) is added in
+  series, which keeps the conductance finite as the pressure difference goes
+  to zero (the pure orifice law has infinite slope there).
+
+Combining the two: with the turbulent law written as ``dP = a * mdot^2`` (``a``
+taken from the compressible flow at the actual pressures), the series flow
+solves ``a mdot^2 + R_lam mdot = dP``.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def critical_pressure_ratio(gamma: float) -> float:
+    """Downstream/upstream pressure ratio below which an orifice chokes."""
+    return (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
+
+
+def orifice_mass_flow(p_up: float, t_up: float, p_down: float, area: float, gamma: float, gas_constant: float) -> float:
+    """Isentropic orifice mass flow [kg/s], upstream to downstream, >= 0.
+
+    Parameters
+    ----------
+    p_up, p_down : float
+        Absolute upstream and downstream pressures [Pa], ``p_up >= p_down``.
+    t_up : float
+        Upstream stagnation temperature [K].
+    area : float
+        Effective flow area (discharge coefficient included) [m^2].
+    """
+    if area <= 0.0 or p_up <= p_down:
+        return 0.0
+    ratio = p_down / p_up
+    g = gamma
+    if ratio <= critical_pressure_ratio(g):
+        return area * p_up * math.sqrt(g / (gas_constant * t_up)) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
+    psi = ratio ** (2.0 / g) - ratio ** ((g + 1.0) / g)
+    return area * p_up * math.sqrt(2.0 * g / ((g - 1.0) * gas_constant * t_up) * psi)
+
+
+class FlowPath:
+    """Valve + pipe between the air spring and the accumulator.
+
+    Parameters
+    ----------
+    valve_area_full : float
+        Cd * pi/4 * d_orifice^2 at full opening [m^2].
+    pipe_area : float
+        Pipe bore area [m^2].
+    pipe_loss : float
+        Turbulent loss coefficient of the pipe, f L/D + minor losses [1].
+    laminar_resistance_mu : float
+        32 mu L / (D^2 Ap) [Pa s / m^3 * ...]; the laminar resistance is this
+        divided by the gas density [Pa / (kg/s)].
+    """
+
+    def __init__(self, valve_area_full: float, pipe_area: float, pipe_loss: float, laminar_resistance_mu: float, gamma: float, gas_constant: float) -> None:
+        self.valve_area_full = valve_area_full
+        self.pipe_area = pipe_area
+        self.pipe_loss = pipe_loss
+        self.laminar_resistance_mu = laminar_resistance_mu
+        self.gamma = gamma
+        self.gas_constant = gas_constant
+        g = gamma
+        self.critical_ratio = critical_pressure_ratio(g)
+        self._choked = math.sqrt(g / gas_constant) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
+        self._subsonic = 2.0 * g / ((g - 1.0) * gas_constant)
+        self._e1 = 2.0 / g
+        self._e2 = (g + 1.0) / g
+
+    @classmethod
+    def from_params(cls, params) -> "FlowPath":
+        """Build from a :class:`twin.params.RigParams`."""
+        v, p, gas = params.valve, params.pipe, params.gas
+        pipe_area = math.pi / 4 * p.diameter**2
+        return cls(
+            valve_area_full=v.discharge_coefficient * math.pi / 4 * v.orifice_diameter**2,
+            pipe_area=pipe_area,
+            pipe_loss=p.friction_factor * p.length / p.diameter + p.minor_loss,
+            laminar_resistance_mu=32.0 * gas.viscosity * p.length / (p.diameter**2 * pipe_area),
+            gamma=gas.gamma,
+            gas_constant=gas.gas_constant,
+        )
+
+    def equivalent_area(self, opening: float) -> float:
+        """Turbulent series area [m^2] of valve (opening 0..1 of the diameter) and pipe.
+
+        The opening is the fraction of the orifice diameter, so the valve's
+        area grows with its square.
+        """
+        valve_area = self.valve_area_full * opening * opening
+        if valve_area <= 0.0:
+            return 0.0
+        return 1.0 / math.sqrt(1.0 / valve_area**2 + self.pipe_loss / self.pipe_area**2)
+
+    def mass_flow(self, p_up: float, t_up: float, p_down: float, area: float) -> float:
+        """Series mass flow [kg/s] >= 0 from the upstream to the downstream chamber.
+
+        ``area`` is :meth:`equivalent_area` for the current opening. Same law as
+        :func:`orifice_mass_flow` (inlined: this runs every physics step).
+        """
+        dp = p_up - p_down
+        if area <= 0.0 or dp <= 0.0:
+            return 0.0
+        b = self.laminar_resistance_mu * self.gas_constant * t_up / p_up
+        ratio = p_down / p_up
+        if ratio <= self.critical_ratio:
+            turbulent = area * p_up * self._choked / math.sqrt(t_up)
+        else:
+            psi = ratio**self._e1 - ratio**self._e2
+            if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
+                return dp / b
+            turbulent = area * p_up * math.sqrt(self._subsonic * psi / t_up)
+        a = dp / (turbulent * turbulent)
+        return 2.0 * dp / (b + math.sqrt(b * b + 4.0 * a * dp))

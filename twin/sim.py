@@ -1,0 +1,216 @@
+"""The stepping loop: MuJoCo mechanics + pneumatic model + valve, shaker, sensors, controller.
+
+Per physics step (dt = 1 / physics.rate), before ``mj_step``:
+
+1. the valve opening moves one step towards its commanded value;
+2. the pneumatic model advances the gas to the current stroke Xr and through
+   dt of valve flow and returns the spring force, applied along the ``stroke``
+   tendon as actuator control;
+3. the shaker's position loop sets the cylinder's velocity demand.
+
+Every ``control_ratio`` steps the transducers are sampled, the controller sets
+the valve voltage (zero-order hold) and a row of every channel is recorded.
+Interlocks end the run as the rig's safety chain would, with a named event:
+``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
+``stroke_overrun`` (beyond the bump stops by more than 5 mm),
+``non_finite_state`` and ``non_positive_pressure``; Ctrl-C ends it with
+``interrupted``. Whatever happens, the samples up to the stop are returned.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from .channels import CHANNEL_NAMES
+from .pneumatics import make_model
+from .rig import Rig
+from .scenario import LoadedScenario, command_signal
+from .sensors import Transducers
+from .shaker import ShakerLoop
+from .valve import Valve
+
+STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
+MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
+
+
+@dataclass
+class Event:
+    """Something that happened during a run, at simulation time ``time_s``."""
+
+    time_s: float
+    name: str
+    detail: str
+    terminal: bool = False
+
+    def as_dict(self) -> dict:
+        return {"time_s": round(self.time_s, 6), "name": self.name, "detail": self.detail, "terminal": self.terminal}
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced: recorded channels, events and counters."""
+
+    channels: dict[str, np.ndarray]
+    events: list[Event]
+    status: str  # "completed", "interlock" or "interrupted"
+    sim_time_s: float
+    wall_time_s: float
+    bumpstop_hits: int
+    max_abs_xr_m: float
+    settle_time_s: float
+    warnings: list[str] = field(default_factory=list)
+
+
+class Simulation:
+    """One run of a scenario. Build, then :meth:`run`."""
+
+    def __init__(self, loaded: LoadedScenario) -> None:
+        self.loaded = loaded
+        s = loaded.scenario
+        self.scenario = s
+        self.params = s.rig
+        self.dt = s.dt
+        self.n_steps = int(round(s.duration / self.dt))
+        self.rig = Rig(s.rig, self.dt)
+        self.model = make_model(s.physics.model, s.rig)
+        self.valve = Valve(s.rig.valve, self.dt)
+        self.shaker = ShakerLoop(s.rig.shaker, self.dt, self.rig.static_table_load)
+        self.controller = s.controller.build()
+        self.ratio = s.control_ratio
+        n_control = self.n_steps // self.ratio + 1
+        rng = np.random.default_rng(s.seed)
+        self.sensors = Transducers(s.rig.sensors, n_control, rng)
+        t = np.arange(self.n_steps + 1) * self.dt
+        self.x_cmd, self.v_cmd = command_signal(loaded, t)
+        self.channel_names = CHANNEL_NAMES + tuple(f"ctrl_{n}" for n in self.controller.signals)
+
+    def run(self, progress: bool | None = None) -> RunResult:
+        """Step the whole scenario. ``progress``: None = bar only on a terminal."""
+        rig, model, valve, shaker, ctrl_law, sensors = self.rig, self.model, self.valve, self.shaker, self.controller, self.sensors
+        p = self.params
+        m, d = rig.model, rig.data
+        # memoryviews: element access gives Python floats (numpy scalars are ~3x slower in arithmetic)
+        qpos, qvel, ctrl, act_force = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.actuator_force))
+        ic, it, jc, jt = rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table
+        a_spring, a_shaker = rig.act_spring, rig.act_shaker
+        dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
+        x_cmd, v_cmd = self.x_cmd.tolist(), self.v_cmd.tolist()
+        pa = p.gas.ambient_pressure
+        spring_limit = pa + p.spring.max_pressure_gauge
+        valve_limit = pa + p.valve.max_pressure_gauge
+        stroke = p.spring.stroke
+        overrun = stroke + STROKE_OVERRUN_MARGIN
+        sx, sp = sensors.sx, sensors.sp
+        advance, valve_step, demand, read = model.advance, valve.step, shaker.velocity_demand, sensors.read
+        update, outputs = ctrl_law.update, ctrl_law.outputs
+        step = mujoco.mj_step
+        isfinite = math.isfinite
+
+        rig.reset()
+        model.reset()
+        shaker.reset()
+        ctrl_law.reset()
+        valve.settle(0.0)
+        opening = valve.opening
+        moving = False
+        rows: list[tuple] = []
+        events: list[Event] = []
+        hits = 0
+        at_stop = False
+        max_abs_xr = 0.0
+        status = "completed"
+        k = 0
+        next_control = 0
+        show = sys.stderr.isatty() if progress is None else progress
+        bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
+        bar_every = max(1, int(round(0.1 / dt)))
+        wall0 = time.perf_counter()
+        try:
+            while True:
+                xs = qpos[ic]
+                xd = qpos[it]
+                xr = xs - xd
+                if k == next_control:
+                    next_control += ratio
+                    ps, pr = model.ps, model.pr
+                    if not (isfinite(xs) and isfinite(xd) and isfinite(ps) and isfinite(pr)):
+                        events.append(Event(k * dt, "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}", True))
+                        status = "interlock"
+                        break
+                    if ps > spring_limit:
+                        events.append(Event(k * dt, "spring_overpressure", f"Ps gauge {(ps - pa) / 6894.757:.1f} psi > {p.spring.max_pressure_gauge / 6894.757:.0f} psi rating", True))
+                        status = "interlock"
+                        break
+                    if max(ps, pr) > valve_limit:
+                        events.append(Event(k * dt, "valve_overpressure", f"{(max(ps, pr) - pa) / 6894.757:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / 6894.757:.0f} psi rating", True))
+                        status = "interlock"
+                        break
+                    if ps <= 0.0 or pr <= 0.0:
+                        events.append(Event(k * dt, "non_positive_pressure", f"Ps={ps} Pa, Pr={pr} Pa", True))
+                        status = "interlock"
+                        break
+                    v_xs, v_xd, v_ps = read(xs, xd, ps - pa)
+                    t = k * dt
+                    volts = update(t, v_xs / sx, v_xd / sx, v_ps / sp)
+                    valve.command(volts)
+                    moving = valve.opening != valve.target
+                    rows.append(
+                        (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
+                         ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps) + outputs()
+                    )
+                    if k % bar_every == 0 and show:
+                        bar.update(round(bar_every * dt, 3))
+                if k >= n_steps:
+                    break
+                if -stroke <= xr <= stroke:
+                    at_stop = False
+                    if xr > max_abs_xr or -xr > max_abs_xr:
+                        max_abs_xr = xr if xr > 0.0 else -xr
+                else:
+                    if not at_stop:
+                        at_stop = True
+                        hits += 1
+                        if hits <= MAX_LOGGED_HITS:
+                            events.append(Event(k * dt, "bumpstop_hit", f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
+                    axr = abs(xr)
+                    if axr > max_abs_xr:
+                        max_abs_xr = axr
+                    if axr > overrun:
+                        events.append(Event(k * dt, "stroke_overrun", f"|Xr| = {axr * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm", True))
+                        status = "interlock"
+                        break
+                if moving:
+                    opening = valve_step()
+                    moving = opening != valve.target
+                ctrl[a_spring] = advance(xr, opening, dt)
+                ctrl[a_shaker] = demand(x_cmd[k], v_cmd[k], xd)
+                step(m, d)
+                k += 1
+        except KeyboardInterrupt:
+            status = "interrupted"
+            events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
+        finally:
+            bar.close()
+        wall = time.perf_counter() - wall0
+        if hits > MAX_LOGGED_HITS:
+            events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))
+        data = np.array(rows, dtype=float).reshape(-1, len(self.channel_names))
+        channels = {name: data[:, i].copy() for i, name in enumerate(self.channel_names)}
+        return RunResult(
+            channels=channels,
+            events=events,
+            status=status,
+            sim_time_s=channels["t_s"][-1] if len(rows) else 0.0,
+            wall_time_s=wall,
+            bumpstop_hits=hits,
+            max_abs_xr_m=max_abs_xr,
+            settle_time_s=self.scenario.settle_time,
+            warnings=rig.warnings(),
+        )

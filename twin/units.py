@@ -1,0 +1,91 @@
+"""Quantities with units for scenario files and ``--set`` overrides.
+
+A value is either a bare number, taken as SI, or a string such as ``"0.3 in"``,
+``"71.2 psi"``, ``"5 gal"``, ``"11 rad/s"`` or ``"2 kHz"``, converted with
+:mod:`pint` to the SI unit the key expects. Angular frequencies accept ``Hz``
+(converted as cycles per second, i.e. multiplied by 2*pi), which plain pint
+would silently treat as 1 rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from functools import lru_cache
+
+import pint
+
+UREG = pint.UnitRegistry()
+UREG.define("psig = psi")  # gauge pressures are given as psi differences
+
+INCH = 0.0254  # m
+PSI = 6894.757293168361  # Pa
+GALLON = 3.785411784e-3  # m^3 (US)
+
+
+_NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>[^\d\s].*)?$")
+
+
+class UnitError(ValueError):
+    """A quantity could not be read in the expected unit."""
+
+
+@lru_cache(maxsize=None)
+def _dimensionality(unit: str):
+    return UREG.Quantity(1.0, unit).dimensionality
+
+
+def to_si(value: object, unit: str, allow_infinite: bool = False) -> float:
+    """Convert ``value`` to a float in the SI unit ``unit``.
+
+    Parameters
+    ----------
+    value : float, int or str
+        A bare number (already SI) or a string "<number> <unit>".
+    unit : str
+        The SI unit the key expects, in pint syntax (e.g. ``"m"``, ``"Pa"``,
+        ``"m**3"``, ``"rad/s"``, ``"Hz"``, ``"V"``, ``"1"`` for dimensionless).
+
+    allow_infinite : bool
+        Accept ``inf`` (e.g. an infinite heat-exchange time constant).
+
+    Raises
+    ------
+    UnitError
+        With a message saying what was expected.
+    """
+    if isinstance(value, bool):
+        raise UnitError(f"expected a number or a quantity in {unit}, got {value!r}")
+    if isinstance(value, (int, float)):
+        out = float(value)
+    elif isinstance(value, str):
+        out = _parse_string(value, unit)
+    else:
+        raise UnitError(f"expected a number or a quantity in {unit}, got {value!r}")
+    if math.isnan(out) or (math.isinf(out) and not allow_infinite):
+        raise UnitError(f"expected a finite value in {unit}, got {value!r}")
+    return out
+
+
+def _parse_string(text: str, unit: str) -> float:
+    match = _NUMBER_UNIT.match(text)
+    try:
+        if match:  # "<number> <unit>": also handles offset units such as degC
+            q = UREG.Quantity(float(match["number"]), (match["unit"] or "").strip())
+        else:
+            q = UREG.Quantity(text.strip())
+    except Exception as exc:  # pint raises several unrelated types
+        raise UnitError(f"cannot read {text!r} as a quantity in {unit} ({exc})") from None
+    if not isinstance(q, pint.Quantity):
+        return float(q)
+    if q.unitless:
+        return float(q.magnitude)
+    angular = unit.replace(" ", "") in ("rad/s", "radian/second")
+    if angular and "hertz" in str(q.units):
+        return float(q.to("Hz").magnitude) * 2.0 * math.pi
+    if q.dimensionality != _dimensionality(unit):
+        raise UnitError(f"expected a quantity in {unit}, got {text!r} ({q.dimensionality})")
+    try:
+        return float(q.to(unit).magnitude)
+    except pint.errors.OffsetUnitCalculusError:
+        raise UnitError(f"cannot convert {text!r} to {unit}") from None
