@@ -29,23 +29,25 @@ class Transducers:
         self.sp = params.pressure_sensitivity
         self.range = params.adc_range
         self.lsb = 2.0 * params.adc_range / 2**params.adc_bits if params.adc_bits else 0.0
-        noise = rng.normal(0.0, params.noise_rms, size=(n_samples + 1, 3)) if params.noise_rms > 0 else np.zeros((n_samples + 1, 3))
+        self.n_samples = n_samples
+        noise = rng.normal(0.0, params.noise_rms, size=(n_samples, 3)) if params.noise_rms > 0 else np.zeros((n_samples, 3))
         self._noise = noise.tolist()
         self._k = 0
 
-    def _convert(self, volts: float) -> float:
-        lim = self.range
-        volts = lim if volts > lim else (-lim if volts < -lim else volts)
-        if self.lsb:
-            volts = round(volts / self.lsb) * self.lsb
-        return volts
+    def reset(self) -> None:
+        """Start the noise sequence again (same seed, same samples)."""
+        self._k = 0
 
     def read(self, xs: float, xd: float, ps_gauge: float) -> tuple[float, float, float]:
-        """One A/D sample of the three transducers [V]."""
-        n = self._noise[self._k] if self._k < len(self._noise) else (0.0, 0.0, 0.0)
+        """One A/D sample of the three transducers [V] (at most ``n_samples`` per run)."""
+        n0, n1, n2 = self._noise[self._k]
         self._k += 1
-        c = self._convert
-        return c(self.sx * xs + n[0]), c(self.sx * xd + n[1]), c(self.sp * ps_gauge + n[2])
+        lim, lsb = self.range, self.lsb
+        out = []
+        for volts in (self.sx * xs + n0, self.sx * xd + n1, self.sp * ps_gauge + n2):
+            volts = lim if volts > lim else (-lim if volts < -lim else volts)
+            out.append(round(volts / lsb) * lsb if lsb else volts)
+        return tuple(out)
 
     def to_si(self, v_xs: float, v_xd: float, v_ps: float) -> tuple[float, float, float]:
         """Volts back to (Xs [m], Xd [m], Ps gauge [Pa])."""

@@ -29,7 +29,7 @@ class ShakerLoop:
         self.ki_dt = self.wb * params.integral_ratio * self.wb * dt
         self.ff = params.velocity_feedforward
         self.kv = params.servo_damping
-        self.integral = -static_load / self.kv
+        self.integral = static_load / self.kv
         self.start_integral = self.integral
 
     def reset(self) -> None:
@@ -40,3 +40,24 @@ class ShakerLoop:
         error = x_cmd - x
         self.integral += self.ki_dt * error
         return self.ff * v_cmd + self.wb * error + self.integral
+
+    def stepper(self, x_cmd: list[float], v_cmd: list[float]):
+        """A fast ``demand(k, x)`` for a precomputed command (one entry per physics step).
+
+        Same law as :meth:`velocity_demand`, with the command terms folded in
+        advance; the integrator lives in the closure and is written back by
+        the returned ``finish()``.
+        """
+        wb, ki_dt, ff = self.wb, self.ki_dt, self.ff
+        drive = [ff * v + wb * x for x, v in zip(x_cmd, v_cmd)]
+        integral = self.integral
+
+        def demand(k: int, x: float) -> float:
+            nonlocal integral
+            integral += ki_dt * (x_cmd[k] - x)
+            return drive[k] - wb * x + integral
+
+        def finish() -> None:
+            self.integral = integral
+
+        return demand, finish

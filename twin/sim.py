@@ -84,7 +84,7 @@ class Simulation:
         self.shaker = ShakerLoop(s.rig.shaker, self.dt, self.rig.static_table_load)
         self.controller = s.controller.build()
         self.ratio = s.control_ratio
-        n_control = self.n_steps // self.ratio + 1
+        n_control = self.n_steps // self.ratio + 2
         rng = np.random.default_rng(s.seed)
         self.sensors = Transducers(s.rig.sensors, n_control, rng)
         t = np.arange(self.n_steps + 1) * self.dt
@@ -108,15 +108,18 @@ class Simulation:
         stroke = p.spring.stroke
         overrun = stroke + STROKE_OVERRUN_MARGIN
         sx, sp = sensors.sx, sensors.sp
-        advance, valve_step, demand, read = model.advance, valve.step, shaker.velocity_demand, sensors.read
+        advance, valve_step, read = model.advance, valve.step, sensors.read
         update, outputs = ctrl_law.update, ctrl_law.outputs
+        has_signals = bool(ctrl_law.signals)
         step = mujoco.mj_step
         isfinite = math.isfinite
 
         rig.reset()
         model.reset()
         shaker.reset()
+        demand, finish_shaker = shaker.stepper(x_cmd, v_cmd)
         ctrl_law.reset()
+        sensors.reset()
         valve.settle(0.0)
         opening = valve.opening
         moving = False
@@ -140,7 +143,7 @@ class Simulation:
                 if k == next_control:
                     next_control += ratio
                     ps, pr = model.ps, model.pr
-                    if not (isfinite(xs) and isfinite(xd) and isfinite(ps) and isfinite(pr)):
+                    if not isfinite(xs + xd + ps + pr):  # any NaN or inf propagates into the sum
                         events.append(Event(k * dt, "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}", True))
                         status = "interlock"
                         break
@@ -148,7 +151,7 @@ class Simulation:
                         events.append(Event(k * dt, "spring_overpressure", f"Ps gauge {(ps - pa) / 6894.757:.1f} psi > {p.spring.max_pressure_gauge / 6894.757:.0f} psi rating", True))
                         status = "interlock"
                         break
-                    if max(ps, pr) > valve_limit:
+                    if ps > valve_limit or pr > valve_limit:
                         events.append(Event(k * dt, "valve_overpressure", f"{(max(ps, pr) - pa) / 6894.757:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / 6894.757:.0f} psi rating", True))
                         status = "interlock"
                         break
@@ -161,11 +164,10 @@ class Simulation:
                     volts = update(t, v_xs / sx, v_xd / sx, v_ps / sp)
                     valve.command(volts)
                     moving = valve.opening != valve.target
-                    rows.append(
-                        (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
-                         ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps) + outputs()
-                    )
-                    if k % bar_every == 0 and show:
+                    row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
+                           ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
+                    rows.append(row + outputs() if has_signals else row)
+                    if show and k % bar_every == 0:
                         bar.update(round(bar_every * dt, 3))
                 if k >= n_steps:
                     break
@@ -190,7 +192,7 @@ class Simulation:
                     opening = valve_step()
                     moving = opening != valve.target
                 ctrl[a_spring] = advance(xr, opening, dt)
-                ctrl[a_shaker] = demand(x_cmd[k], v_cmd[k], xd)
+                ctrl[a_shaker] = demand(k, xd)
                 step(m, d)
                 k += 1
         except KeyboardInterrupt:
@@ -198,6 +200,7 @@ class Simulation:
             events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
         finally:
             bar.close()
+            finish_shaker()
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))

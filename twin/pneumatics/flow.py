@@ -78,6 +78,7 @@ class FlowPath:
         self._subsonic = 2.0 * g / ((g - 1.0) * gas_constant)
         self._e1 = 2.0 / g
         self._e2 = (g + 1.0) / g
+        self._laminar_rt = laminar_resistance_mu * gas_constant
 
     @classmethod
     def from_params(cls, params) -> "FlowPath":
@@ -113,7 +114,7 @@ class FlowPath:
         dp = p_up - p_down
         if area <= 0.0 or dp <= 0.0:
             return 0.0
-        b = self.laminar_resistance_mu * self.gas_constant * t_up / p_up
+        b = self._laminar_rt * t_up / p_up
         ratio = p_down / p_up
         if ratio <= self.critical_ratio:
             turbulent = area * p_up * self._choked / math.sqrt(t_up)

@@ -1,32 +1,38 @@
 """The ``physical`` model: two gas chambers, wall heat exchange, valve + pipe flow.
 
 States: gas mass and temperature of the air spring (plus the pipe volume on its
-side of the valve) and of the accumulator (plus the rest of the pipe). One
-physics step of length dt is split into three exact or unconditionally stable
-parts, in this order:
+side of the valve) and of the accumulator (plus the rest of the pipe). A call
+:meth:`PhysicalModel.advance` takes the state from the previous stroke
+Xr_{k-1} to the new one Xr_k over one step dt, split symmetrically (Strang) so
+the result is second-order accurate in dt:
 
-1. **Volume change** of the spring from the previous stroke to the new one,
-   isentropic: ``T *= (V_old / V_new)^(gamma - 1)`` (exact for a reversible
-   adiabatic compression, so a closed valve with no heat exchange keeps
-   ``P V^gamma`` constant).
+1. **Volume change** of the spring to the mid-step stroke, isentropic:
+   ``T *= (V_old / V_new)^(gamma - 1)`` (exact for a reversible adiabatic
+   compression, so a closed valve with no heat exchange keeps ``P V^gamma``
+   constant).
 2. **Valve flow** over dt. The flow is stiff (with the valve open the pressures
    can equalize in a fraction of a millisecond), so the transferred mass is
-   semi-implicit: with the secant conductance ``G = mdot(dP)/dP`` at the start
-   of the step and ``kappa = d(dP)/d(dm)``, ``dm = G dP dt / (1 + G kappa dt)``.
-   This never overshoots equal pressures and tends to exact equalization when
-   the path is wide open. Mass leaves one chamber and enters the other, so the
-   total is conserved to rounding; the upstream gas expands isentropically and
-   the incoming enthalpy mixes into the downstream gas.
-3. **Heat exchange** with walls at the initial gas temperature, Newtonian with
+   exponential in the pressure difference: with the secant conductance
+   ``G = mdot(dP)/dP`` and ``kappa = d(dP)/d(dm)`` the difference relaxes as
+   ``dP' = -G kappa dP`` over the step, so ``dm = dP (1 - exp(-G kappa dt)) /
+   kappa`` (exact for a linear path, L-stable). It never overshoots equal
+   pressures and tends to equalization when the path is wide open. Mass leaves
+   one chamber and enters the other, so the total is conserved to rounding;
+   the upstream gas expands isentropically and the incoming enthalpy mixes
+   into the downstream gas.
+3. **Volume change** from the mid-step stroke to Xr_k, isentropic.
+4. **Heat exchange** with walls at the initial gas temperature, Newtonian with
    time constant tau: ``T = Tw + (T - Tw) exp(-dt / tau)`` (tau = 0 is
    isothermal, tau = inf adiabatic).
 
+The returned force is then the state at the time of stroke Xr_k.
 Per-step arithmetic is on plain Python floats: this runs every physics step.
 """
 
 from __future__ import annotations
 
 import math
+from math import expm1
 
 from ..params import RigParams
 from .base import PneumaticModel
@@ -54,7 +60,12 @@ class PhysicalModel(PneumaticModel):
             dvdx=params.spring.dvdx,
         )
         self.vr = params.accumulator.volume + (1.0 - spring_side) * pipe_volume
+        # flat copies for the per-step code (attribute chains cost time there)
+        self.volume0, self.dvdx = self.geometry.volume0, self.geometry.dvdx
+        self.aeff0, self.aeff_slope = self.geometry.aeff0, self.geometry.aeff_slope
+        self.gamma_minus_one = self.gamma - 1.0
         self.path = FlowPath.from_params(params)
+        self._mass_flow = self.path.mass_flow
         self.tau = params.thermal.time_constant
         self._decay_dt = -1.0
         self._decay = 1.0
@@ -64,6 +75,7 @@ class PhysicalModel(PneumaticModel):
         p = self.params
         t0 = self.wall_temperature
         self.vs = self.geometry.volume(xr)
+        self.xr = xr
         self.ps = p.equilibrium_pressure()
         self.pr = p.accumulator_start_pressure()
         self.ts = self.tr = t0
@@ -88,40 +100,48 @@ class PhysicalModel(PneumaticModel):
 
     def advance(self, xr: float, opening: float, dt: float) -> float:
         r = self.gas_constant
-        g = self.gamma
-        geo = self.geometry
+        g1 = self.gamma_minus_one
+        v0, dvdx = self.volume0, self.dvdx
         ms, ts, mr, tr = self.ms, self.ts, self.mr, self.tr
-        vs = geo.volume0 + geo.dvdx * xr
-        if vs != self.vs:
-            ts *= (self.vs / vs) ** (g - 1.0)
-            self.vs = vs
+        vs_start = self.vs
+        vs_end = v0 + dvdx * xr
         vr = self.vr
         dm = 0.0  # spring -> accumulator
         if opening > 0.0:
+            vs = v0 + dvdx * 0.5 * (self.xr + xr)  # mid-step volume
+            ts *= (vs_start / vs) ** g1
             if opening != self._opening:
                 self._area = self.path.equivalent_area(opening)
                 self._opening = opening
             ps = ms * r * ts / vs
             pr = mr * r * tr / vr
+            g = self.gamma
             if ps > pr:
                 dp = ps - pr
-                conductance = self.path.mass_flow(ps, ts, pr, self._area) / dp
+                conductance = self._mass_flow(ps, ts, pr, self._area) / dp
                 kappa = g * (ps / ms + r * ts / vr)
-                dm = conductance * dp * dt / (1.0 + conductance * kappa * dt)
+                dm = -dp * expm1(-conductance * kappa * dt) / kappa
                 ms_new = ms - dm
                 tr = (mr * tr + g * dm * ts) / (mr + dm)
-                ts *= (ms_new / ms) ** (g - 1.0)
+                # isentropic outflow and the second half of the volume change in one power
+                ts *= (ms_new * vs / (ms * vs_end)) ** g1
                 ms, mr = ms_new, mr + dm
-            elif pr > ps:
-                dp = pr - ps
-                conductance = self.path.mass_flow(pr, tr, ps, self._area) / dp
-                kappa = g * (pr / mr + r * tr / vs)
-                back = conductance * dp * dt / (1.0 + conductance * kappa * dt)
-                mr_new = mr - back
-                ts = (ms * ts + g * back * tr) / (ms + back)
-                tr *= (mr_new / mr) ** (g - 1.0)
-                mr, ms = mr_new, ms + back
-                dm = -back
+            else:
+                if pr > ps:
+                    dp = pr - ps
+                    conductance = self._mass_flow(pr, tr, ps, self._area) / dp
+                    kappa = g * (pr / mr + r * tr / vs)
+                    back = -dp * expm1(-conductance * kappa * dt) / kappa
+                    mr_new = mr - back
+                    ts = (ms * ts + g * back * tr) / (ms + back)
+                    tr *= (mr_new / mr) ** g1
+                    mr, ms = mr_new, ms + back
+                    dm = -back
+                ts *= (vs / vs_end) ** g1
+        elif vs_end != vs_start:
+            ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
+        self.vs = vs_end
+        self.xr = xr
         decay = self._decay if dt == self._decay_dt else self._heat_decay(dt)
         if decay != 1.0:
             tw = self.wall_temperature
@@ -129,10 +149,10 @@ class PhysicalModel(PneumaticModel):
             tr = tw + (tr - tw) * decay
         self.ms, self.ts, self.mr, self.tr = ms, ts, mr, tr
         self.mdot = dm / dt
-        ps = ms * r * ts / vs
+        ps = ms * r * ts / vs_end
         self.ps = ps
         self.pr = mr * r * tr / vr
-        return (ps - self.ambient) * (geo.aeff0 + geo.aeff_slope * xr)
+        return (ps - self.ambient) * (self.aeff0 + self.aeff_slope * xr)
 
     def stiffness(self, valve_open: bool, polytropic_index: float) -> float:
         """Analytic static stiffness -dF/dXr [N/m] at the operating point (thesis Eqs. 2.12-2.18).

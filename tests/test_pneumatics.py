@@ -1,0 +1,124 @@
+"""Thermodynamic models against analytic limits (no MuJoCo)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from twin.params import STANDARD_GRAVITY, RigParams
+from twin.pneumatics import make_model
+from twin.pneumatics.flow import FlowPath, critical_pressure_ratio, orifice_mass_flow
+
+DT = 5e-4
+
+
+def quasi_static_stiffness(model, opening: float, stroke: float = 0.5e-3, steps: int = 20000) -> float:
+    """-dF/dXr [N/m] from a slow linear stroke of ``stroke`` metres over ``steps`` physics steps."""
+    model.reset()
+    f0 = model.force(0.0)
+    f = f0
+    for k in range(1, steps + 1):
+        f = model.advance(stroke * k / steps, opening, DT)
+    return -(f - f0) / stroke
+
+
+@pytest.mark.parametrize("tau, index", [(math.inf, 1.4), (0.0, 1.0)], ids=["adiabatic", "isothermal"])
+@pytest.mark.parametrize("valve_open", [False, True], ids=["closed", "open"])
+def test_physical_quasi_static_stiffness_matches_eqs_2_13_to_2_18(tau, index, valve_open):
+    params = RigParams.model_validate({"thermal": {"time_constant": tau}})
+    model = make_model("physical", params)
+    analytic = model.stiffness(valve_open=valve_open, polytropic_index=index)
+    measured = quasi_static_stiffness(model, 1.0 if valve_open else 0.0)
+    assert measured == pytest.approx(analytic, rel=0.02)
+
+
+def test_default_geometry_gives_table_2_3_within_15_percent():
+    """SPEC 3.4 reading: one geometric Aeff slope, dVs/dXr = Aeff, adiabatic closed / slow open."""
+    model = make_model("physical", RigParams())
+    assert model.stiffness(valve_open=False, polytropic_index=1.4) == pytest.approx(2.5e4, rel=0.15)
+    assert model.stiffness(valve_open=True, polytropic_index=1.0) == pytest.approx(0.93e4, rel=0.15)
+
+
+def test_thesis_model_closed_stiffness_is_isothermal_eq_2_13_with_table_3_1():
+    params = RigParams()
+    model = make_model("thesis", params)
+    ps = params.equilibrium_pressure()
+    psg = ps - params.gas.ambient_pressure
+    th = params.thesis
+    analytic = ps / params.spring.volume0 * th.ab * params.spring.aeff0 - th.lc * psg
+    assert analytic == pytest.approx(12.6e3, rel=0.01)  # SPEC 3.4 hand estimate
+    assert quasi_static_stiffness(model, 0.0) == pytest.approx(analytic, rel=0.02)
+
+
+def test_thesis_model_equalizes_in_about_0_2_ms():
+    """SPEC 3.2: with the published numbers the laminar pipe equalizes Ps, Pr in ~0.2 ms."""
+    params = RigParams.model_validate({"operating": {"accumulator_pressure": "60 psi"}})
+    model = make_model("thesis", params)
+    dp0 = model.ps - model.pr
+    dt = 1e-6
+    t = 0.0
+    while model.ps - model.pr > dp0 / math.e:
+        model.advance(0.0, 1.0, dt)
+        t += dt
+    assert 0.05e-3 < t < 0.5e-3
+
+
+@pytest.mark.parametrize("name", ["physical", "thesis"])
+def test_equilibrium_force_carries_the_carrier(name):
+    params = RigParams()
+    model = make_model(name, params)
+    assert model.force(0.0) == pytest.approx(params.carrier.mass * STANDARD_GRAVITY, rel=1e-12)
+
+
+def test_closed_valve_conserves_spring_mass_exactly():
+    model = make_model("physical", RigParams())
+    m0 = model.ms
+    for k in range(20000):
+        model.advance(0.02 * math.sin(2 * math.pi * k * DT), 0.0, DT)
+    assert abs(model.ms - m0) / m0 < 1e-12
+
+
+def test_open_valve_equalizes_and_conserves_total_mass():
+    params = RigParams.model_validate({"operating": {"accumulator_pressure": "40 psi"}})
+    model = make_model("physical", params)
+    total = model.total_mass
+    for _ in range(20000):
+        model.advance(0.0, 1.0, DT)
+    assert abs(model.total_mass - total) / total < 1e-12
+    # equal up to the small difference the ongoing wall heat exchange keeps driving
+    assert model.ps == pytest.approx(model.pr, rel=1e-5)
+    assert model.ps > model.pr * 0.999  # never overshoots into reverse flow
+
+
+def test_orifice_is_choked_below_the_critical_pressure_ratio():
+    g, r, t, area, p_up = 1.4, 287.058, 293.15, 1e-5, 6e5
+    b = critical_pressure_ratio(g)
+    assert b == pytest.approx(0.5283, abs=1e-4)
+    choked = [orifice_mass_flow(p_up, t, ratio * p_up, area, g, r) for ratio in (0.1, 0.3, 0.5, b)]
+    assert max(choked) - min(choked) < 1e-12 * choked[0]
+    # textbook choked flow: A p sqrt(g/(R T)) (2/(g+1))^((g+1)/(2(g-1)))
+    expected = area * p_up * math.sqrt(g / (r * t)) * (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
+    assert choked[0] == pytest.approx(expected, rel=1e-12)
+    # subsonic: continuous at b, falling to zero at equal pressures
+    just_above = orifice_mass_flow(p_up, t, (b + 1e-9) * p_up, area, g, r)
+    assert just_above == pytest.approx(choked[0], rel=1e-6)
+    subsonic = [orifice_mass_flow(p_up, t, ratio * p_up, area, g, r) for ratio in (0.6, 0.8, 0.95, 0.999, 1.0)]
+    assert all(a > b_ for a, b_ in zip(subsonic, subsonic[1:]))
+    assert subsonic[-1] == 0.0
+
+
+def test_flow_path_is_laminar_near_zero_and_bounded_by_choking():
+    path = FlowPath.from_params(RigParams())
+    area = path.equivalent_area(1.0)
+    t = 293.15
+    p_up = 5e5
+    # laminar: conductance finite and equal to 1/R_lam as dP -> 0
+    r_lam = path.laminar_resistance_mu * path.gas_constant * t / p_up
+    tiny = 1e-4
+    assert path.mass_flow(p_up, t, p_up - tiny, area) == pytest.approx(tiny / r_lam, rel=1e-3)
+    # large ratio: limited by the choked orifice flow of the series area
+    choked = orifice_mass_flow(p_up, t, 0.2 * p_up, area, path.gamma, path.gas_constant)
+    assert path.mass_flow(p_up, t, 0.2 * p_up, area) == pytest.approx(choked, rel=1e-3)
+    assert path.mass_flow(p_up, t, p_up, area) == 0.0
+    assert path.equivalent_area(0.0) == 0.0
