@@ -80,7 +80,8 @@ def test_closed_valve_conserves_spring_mass_exactly():
 
 
 def test_open_valve_equalizes_and_conserves_total_mass():
-    params = RigParams.model_validate({"operating": {"accumulator_pressure": "40 psi"}})
+    full_bore = {"discharge_coefficient": 0.6}  # a wide path, so equalization is quick
+    params = RigParams.model_validate({"operating": {"accumulator_pressure": "40 psi"}, "valve": full_bore})
     model = make_model("physical", params)
     total = model.total_mass
     for _ in range(20000):
@@ -109,13 +110,14 @@ def test_orifice_is_choked_below_the_critical_pressure_ratio():
 
 
 def test_flow_path_is_laminar_near_zero_and_bounded_by_choking():
-    path = FlowPath.from_params(RigParams())
+    path = FlowPath.from_params(RigParams.model_validate({"valve": {"discharge_coefficient": 0.6}}))
     area = path.equivalent_area(1.0)
     t = 293.15
     p_up = 5e5
     # laminar: conductance finite and equal to 1/R_lam as dP -> 0
     r_lam = path.laminar_resistance_mu * path.gas_constant * t / p_up
-    tiny = 1e-4
+    a = 1.0 / (2.0 * p_up / (path.gas_constant * t) * area**2)  # turbulent dP = a mdot^2
+    tiny = 1e-3 * r_lam**2 / (4.0 * a)  # far below the laminar-turbulent transition
     assert path.mass_flow(p_up, t, p_up - tiny, area) == pytest.approx(tiny / r_lam, rel=1e-3)
     # large ratio: limited by the choked orifice flow of the series area
     choked = orifice_mass_flow(p_up, t, 0.2 * p_up, area, path.gamma, path.gas_constant)

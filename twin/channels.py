@@ -34,7 +34,7 @@ CHANNELS: tuple[Channel, ...] = (
     Channel("spring_force_n", "N", "air-spring force (Ps - Pa) Aeff, positive pushing the carrier up"),
     Channel("shaker_force_n", "N", "shaker cylinder force on the table, positive up"),
     Channel("valve_voltage_v", "V", "valve driver command voltage"),
-    Channel("valve_opening", "1", "valve opening, fraction of the orifice diameter"),
+    Channel("valve_opening", "1", "valve opening, fraction of the full flow area"),
     Channel("sensor_xs_v", "V", "carrier position transducer output"),
     Channel("sensor_xd_v", "V", "base position transducer output"),
     Channel("sensor_ps_v", "V", "spring pressure transducer output (gauge)"),

@@ -55,17 +55,18 @@ class Group(BaseModel):
 
 class CarrierParams(Group):
     mass: Mass = param(229.6, "kg", "thesis Table 3.1 (carrier + steel plates, ~506 lb)", gt=0)
-    guide_friction: Force = param(72.0, "N", "assumed: Coulomb term of a c0 + k/A fit to Table 5.2's C(A)", ge=0)
+    guide_friction: Force = param(10.0, "N", "assumed: linear ball bushings in pillow blocks (Coulomb, on the carrier's absolute motion)", ge=0)
 
 
 class SpringParams(Group):
     aeff0: Area = param(0.0058, "m^2", "thesis Table 3.1, Aeff at nominal height", gt=0)
-    aeff_slope: Length = param(-0.021, "m", "dAeff/dXr, one geometric slope reproducing Table 2.3 closed and open (SPEC 3.4 reading)")
+    aeff_slope: Length = param(-0.021, "m", "dAeff/dXr: one geometric slope that gives both Table 2.3 stiffnesses (closed 2.5e4, open 0.93e4 N/m); twin reading")
     volume0: Volume = param(1.33e-3, "m^3", "thesis Table 3.1, Vs at nominal height", gt=0)
-    dvdx: Area = param(0.0058, "m^2", "dVs/dXr = Aeff (piston relation, SPEC 3.4); Table 3.1 says 0.0042, Table 2.2 0.0050", gt=0)
+    dvdx: Area = param(0.0058, "m^2", "dVs/dXr = Aeff (piston relation; twin reading). Table 3.1 says 0.0042, Table 2.2 0.0050", gt=0)
     stroke: Length = param(2 * INCH, "m", "Firestone 1102-0074 datasheet: +-2 in from nominal", gt=0)
     nominal_height: Length = param(4 * INCH, "m", "Firestone 1102-0074 datasheet: 4 in design height", gt=0)
-    bag_damping: Damping = param(186.0, "N*s/m", "assumed: viscous term of a c0 + k/A fit to Table 5.2's C(A)", ge=0)
+    bag_damping: Damping = param(186.0, "N*s/m", "assumed: viscous term of a c0 + k/A fit to Table 5.2's C(A) (on Xr)", ge=0)
+    bag_friction: Force = param(62.0, "N", "assumed: Coulomb term of that fit (72 N) less the guide friction; bag hysteresis on Xr", ge=0)
     max_pressure_gauge: Pressure = param(125 * PSI, "Pa", "Firestone datasheet: 125 psi maximum", gt=0)
 
 
@@ -83,7 +84,7 @@ class PipeParams(Group):
 
 class ValveParams(Group):
     orifice_diameter: Length = param(0.375 * INCH, "m", "IQ Valves 203319: orifice 0 to 0.375 in", gt=0)
-    discharge_coefficient: Dimensionless = param(0.6, "1", "assumed: sharp-edged orifice", gt=0, le=1)
+    discharge_coefficient: Dimensionless = param(0.02, "1", "provisional, to be calibrated: keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)", gt=0, le=1)
     crack_voltage: Voltage = param(4.0, "V", "thesis §2.1.4: starts to open at 4 V")
     full_voltage: Voltage = param(9.0, "V", "thesis §2.1.4: fully open at 9 V")
     bandwidth: Frequency = param(5.0, "Hz", "assumed: first-order lag of the solenoid and driver (thesis §7.3 bandwidth limit)", gt=0)
@@ -164,3 +165,23 @@ class RigParams(Group):
     def pipe_volume(self) -> float:
         """Internal volume of the pipe [m^3]."""
         return math.pi / 4 * self.pipe.diameter**2 * self.pipe.length
+
+
+def parameter_table(params: RigParams | None = None) -> str:
+    """Markdown table of every parameter: scenario key, value, SI unit, source."""
+    params = params or RigParams()
+    lines = ["| key | value | unit | source |", "| --- | --- | --- | --- |"]
+    for group_name, group_field in RigParams.model_fields.items():
+        group = getattr(params, group_name)
+        for name, field in type(group).model_fields.items():
+            extra = field.json_schema_extra or {}
+            unit = extra.get("unit", "1")
+            source = extra.get("source") or (field.description or "").split("] ", 1)[-1]
+            value = getattr(group, name)
+            shown = "solved" if value is None else (f"{value:.6g}" if isinstance(value, float) else str(value))
+            lines.append(f"| `rig.{group_name}.{name}` | {shown} | {unit} | {source} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(parameter_table())

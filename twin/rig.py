@@ -60,6 +60,7 @@ class Rig:
         self._set_mass(self.table_body, p.shaker.table_mass)
         m.dof_frictionloss[self.dof_carrier] = p.carrier.guide_friction
         m.tendon_damping[self.tendon] = p.spring.bag_damping
+        m.tendon_frictionloss[self.tendon] = p.spring.bag_friction
         m.tendon_range[self.tendon] = (-p.spring.stroke, p.spring.stroke)
         kv = p.shaker.servo_damping
         m.actuator_gainprm[self.act_shaker, 0] = kv

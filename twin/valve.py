@@ -2,7 +2,7 @@
 
 Driver voltage V [V] sets the target opening u* = clip((V - V_crack) / (V_full
 - V_crack), 0, 1): closed below 4 V, fully open at 9 V (thesis §2.1.4). The
-opening u is the fraction of the 0.375 in orifice diameter. u follows u*
+opening u is the fraction of the full flow area of the 0.375 in orifice. u follows u*
 through a first-order lag of the configured bandwidth (exact discretization)
 and a rate limit, so a fast command is tracked with the delay and amplitude
 loss the thesis reports at high frequency (§7.3).

@@ -49,8 +49,8 @@ class PneumaticModel(ABC):
     def advance(self, xr: float, opening: float, dt: float) -> float:
         """Move the gas states to stroke ``xr`` [m] and through ``dt`` [s] of valve flow.
 
-        ``opening`` is the valve's opening fraction 0..1 (of the orifice
-        diameter). Returns the air-spring force (Ps - Pa) * Aeff(xr) [N],
+        ``opening`` is the valve's opening fraction 0..1 (of its full flow
+        area). Returns the air-spring force (Ps - Pa) * Aeff(xr) [N],
         positive pushing the carrier up.
         """
 

@@ -95,12 +95,13 @@ class FlowPath:
         )
 
     def equivalent_area(self, opening: float) -> float:
-        """Turbulent series area [m^2] of valve (opening 0..1 of the diameter) and pipe.
+        """Turbulent series area [m^2] of the valve at ``opening`` (0..1) and the pipe.
 
-        The opening is the fraction of the orifice diameter, so the valve's
-        area grows with its square.
+        The valve's effective area is linear in the opening (and so in the
+        driver voltage between 4 and 9 V), as the thesis's Kcr = g(V) of
+        Table 7.1, a conductance factor linear in voltage, suggests.
         """
-        valve_area = self.valve_area_full * opening * opening
+        valve_area = self.valve_area_full * opening
         if valve_area <= 0.0:
             return 0.0
         return 1.0 / math.sqrt(1.0 / valve_area**2 + self.pipe_loss / self.pipe_area**2)
