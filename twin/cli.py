@@ -1,7 +1,9 @@
 """Command-line interface: ``twin run``, ``twin check``.
 
 Exit codes: 0 every expectation holds, 1 an expectation failed or the run
-stopped on an interlock or Ctrl-C, 2 invalid input.
+stopped on an interlock or Ctrl-C, 2 invalid input. Invalid input is reported
+as one line on stderr, ``twin: error: <file>: <dotted.key>: <what was
+expected>``, without a traceback.
 """
 
 from __future__ import annotations
@@ -11,51 +13,149 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .scenario import ScenarioError, load
+from .scenario import LoadedScenario, ScenarioError, load
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+
+# Bytes a run holds per recorded control sample (a tuple of ~20 Python floats)
+# and per physics step (command arrays and their temporaries); used to refuse
+# runs that cannot fit in memory before spending time on them.
+_BYTES_PER_SAMPLE = 800
+_BYTES_PER_STEP = 80
+
+
+def _available_memory() -> int | None:
+    """Available physical memory [bytes] (Linux ``MemAvailable``), None if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _check_memory(loaded: LoadedScenario) -> None:
+    s = loaded.scenario
+    steps = s.duration * s.physics.rate
+    need = steps * _BYTES_PER_STEP + s.duration * s.controller.rate * _BYTES_PER_SAMPLE
+    available = _available_memory()
+    if available is not None and need > available:
+        raise loaded.error(
+            "duration",
+            f"expected a run that fits in memory: {s.duration:g} s at {s.physics.rate:g} Hz physics / "
+            f"{s.controller.rate:g} Hz recording needs about {need / 1e9:.1f} GB, {available / 1e9:.1f} GB available; "
+            "shorten duration or lower the rates",
+        )
+
+
+def _build(loaded: LoadedScenario):
+    from .sim import Simulation
+
+    _check_memory(loaded)
+    try:
+        return Simulation(loaded)
+    except ScenarioError:
+        raise
+    except MemoryError:
+        raise loaded.error("duration", "expected a run that fits in memory; shorten duration or lower the rates") from None
+    except ValueError as err:  # a component refused its parameters
+        raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
+
+
+def _interrupted_before_stepping(sim):
+    """The result of a run stopped by Ctrl-C before its first step (no samples)."""
+    import numpy as np
+
+    from .sim import Event, RunResult
+
+    names = getattr(sim, "channel_names", None)
+    if names is None:
+        from .channels import CHANNEL_NAMES as names
+    return RunResult(
+        channels={name: np.empty(0) for name in names},
+        events=[Event(0.0, "interrupted", "run stopped by the user (Ctrl-C) before it started stepping", True)],
+        status="interrupted",
+        sim_time_s=0.0,
+        wall_time_s=0.0,
+        bumpstop_hits=0,
+        max_abs_xr_m=0.0,
+        settle_time_s=sim.scenario.settle_time,
+    )
+
+
+_PROGRESS = {"auto": None, "on": True, "off": False}
 
 
 def _run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
     from .output import metrics_document, run_folder, summary_table, write_run
-    from .sim import Simulation
 
     loaded = load(args.scenario, args.set)
-    sim = Simulation(loaded)
+    sim = _build(loaded)
     folder = run_folder(loaded, args.out)
     s = loaded.scenario
-    print(f"twin {__version__}: {s.name} ({s.duration:g} s, {s.physics.model} model, {s.controller.type} controller, {s.physics.rate:g} Hz physics) -> {folder}")
-    result = sim.run(progress=None)
+    print(
+        f"twin {__version__}: {s.name} ({s.duration:g} s, {s.physics.model} model, {s.controller.type} controller, "
+        f"{s.physics.rate:g} Hz physics) -> {folder}",
+        flush=True,
+    )
+    try:
+        result = sim.run(progress=_PROGRESS[args.progress])
+    except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
+        result = _interrupted_before_stepping(sim)
     metrics = metrics_mod.compute(result)
     verdicts = metrics_mod.judge(metrics, s.expect)
     document = metrics_document(loaded, result, metrics, verdicts)
     write_run(folder, loaded, result, document)
-    print(summary_table(document))
+    print(summary_table(document), flush=True)
+    if result.status != "completed":
+        terminal = [e for e in result.events if e.terminal]
+        what = f"{terminal[-1].name} at {terminal[-1].time_s:.3f} s" if terminal else result.status
+        print(f"twin: run stopped: {what}; outputs written to {folder}", file=sys.stderr)
     return EXIT_OK if document["passed"] else EXIT_FAILED
 
 
 def _check(args: argparse.Namespace) -> int:
+    status = EXIT_OK
     for path in args.scenarios:
-        loaded = load(path, args.set)
-        print(f"{path}: ok ({loaded.scenario.name}: {loaded.scenario.excitation.type}, {loaded.scenario.controller.type}, {loaded.scenario.duration:g} s)")
-    return EXIT_OK
+        try:
+            loaded = load(path, args.set)
+        except ScenarioError as err:
+            print(f"twin: error: {err}", file=sys.stderr)
+            status = EXIT_INVALID
+            continue
+        s = loaded.scenario
+        print(f"{path}: ok ({s.name}: {s.excitation.type}, {s.controller.type}, {s.duration:g} s)")
+    return status
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors exit with the invalid-input code in one line."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(EXIT_INVALID, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="twin", description="Digital twin of a semi-active pneumatic-suspension test rig.")
+    parser = _Parser(prog="twin", description="Digital twin of a semi-active pneumatic-suspension test rig.")
     parser.add_argument("--version", action="version", version=f"twin {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="run a scenario headless and write its run folder")
     run.add_argument("scenario", type=Path, help="scenario TOML file")
     run.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<name>-<timestamp>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. --set rig.accumulator.volume='10 gal' (repeatable)")
+    run.add_argument(
+        "--progress", choices=tuple(_PROGRESS), default="auto",
+        help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
+    )
     run.set_defaults(func=_run)
 
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")
-    check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override applied to every file")
     check.set_defaults(func=_check)
     return parser
 
@@ -68,6 +168,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"twin: error: {err}", file=sys.stderr)
         return EXIT_INVALID
     except KeyboardInterrupt:
+        # Ctrl-C while stepping is handled by the simulation (an ``interrupted``
+        # event and a complete run folder); this is Ctrl-C during set-up or writing.
         print("twin: interrupted", file=sys.stderr)
         return EXIT_FAILED
 

@@ -34,8 +34,8 @@ def compute(result: RunResult) -> dict[str, float | int]:
         "rms_xs_m": rms_xs,
         "rms_xr_m": _rms(xr),
         "isolation_ratio": rms_xs / rms_xd if rms_xd > 0 else math.nan,
-        "max_abs_xr_m": result.max_abs_xr_m,
-        "bumpstop_hits": result.bumpstop_hits,
+        "max_abs_xr_m": float(result.max_abs_xr_m),
+        "bumpstop_hits": int(result.bumpstop_hits),
         "ps_min_pa": float(ch["ps_pa"].min()) if t.size else math.nan,
         "ps_max_pa": float(ch["ps_pa"].max()) if t.size else math.nan,
         "pr_min_pa": float(ch["pr_pa"].min()) if t.size else math.nan,
@@ -43,9 +43,9 @@ def compute(result: RunResult) -> dict[str, float | int]:
         "valve_voltage_mean_v": float(volts.mean()) if volts.size else math.nan,
         "valve_voltage_rms_v": _rms(volts),
         "shaker_tracking_rms_m": _rms(ch["xd_m"][window] - ch["xd_cmd_m"][window]),
-        "sim_time_s": result.sim_time_s,
-        "wall_time_s": result.wall_time_s,
-        "realtime_factor": result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else math.nan,
+        "sim_time_s": float(result.sim_time_s),
+        "wall_time_s": float(result.wall_time_s),
+        "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else math.nan,
     }
     return metrics
 

@@ -87,30 +87,38 @@ def load_timeseries(folder: str | Path) -> dict[str, np.ndarray]:
         return {k: npz[k] for k in npz.files if k != "__units__"}
 
 
+def _fmt(value, scale: float = 1.0, digits: str = ".3f") -> str:
+    """A metric for the summary table; ``-`` when it is undefined (NaN saved as null)."""
+    if value is None:
+        return "-"
+    return format(value * scale, digits)
+
+
 def summary_table(document: dict) -> str:
     """Human-readable summary of a run's metrics and verdicts."""
+    d = document
     rows = [
-        ("status", document["status"], ""),
-        ("RMS Xd (base)", f"{document['rms_xd_m'] * 1000:.3f}" if document["rms_xd_m"] is not None else "-", "mm"),
-        ("RMS Xs (carrier)", f"{document['rms_xs_m'] * 1000:.3f}" if document["rms_xs_m"] is not None else "-", "mm"),
-        ("RMS Xr (stroke)", f"{document['rms_xr_m'] * 1000:.3f}" if document["rms_xr_m"] is not None else "-", "mm"),
-        ("isolation RMS Xs/Xd", f"{document['isolation_ratio']:.3f}" if document["isolation_ratio"] is not None else "-", ""),
-        ("max |Xr|", f"{document['max_abs_xr_m'] * 1000:.2f}", "mm"),
-        ("bump-stop hits", str(document["bumpstop_hits"]), ""),
-        ("Ps min / max", f"{document['ps_min_pa'] / 1e3:.1f} / {document['ps_max_pa'] / 1e3:.1f}" if document["ps_min_pa"] is not None else "-", "kPa abs"),
-        ("Pr min / max", f"{document['pr_min_pa'] / 1e3:.1f} / {document['pr_max_pa'] / 1e3:.1f}" if document["pr_min_pa"] is not None else "-", "kPa abs"),
-        ("valve voltage mean", f"{document['valve_voltage_mean_v']:.2f}" if document["valve_voltage_mean_v"] is not None else "-", "V"),
-        ("sim / wall time", f"{document['sim_time_s']:.2f} / {document['wall_time_s']:.2f}", "s"),
-        ("real-time factor", f"{document['realtime_factor']:.1f}" if document["realtime_factor"] is not None else "-", "x"),
+        ("status", d["status"], ""),
+        ("RMS Xd (base)", _fmt(d["rms_xd_m"], 1000), "mm"),
+        ("RMS Xs (carrier)", _fmt(d["rms_xs_m"], 1000), "mm"),
+        ("RMS Xr (stroke)", _fmt(d["rms_xr_m"], 1000), "mm"),
+        ("isolation RMS Xs/Xd", _fmt(d["isolation_ratio"]), ""),
+        ("max |Xr|", _fmt(d["max_abs_xr_m"], 1000, ".2f"), "mm"),
+        ("bump-stop hits", str(d["bumpstop_hits"]), ""),
+        ("Ps min / max", f"{_fmt(d['ps_min_pa'], 1e-3, '.1f')} / {_fmt(d['ps_max_pa'], 1e-3, '.1f')}", "kPa abs"),
+        ("Pr min / max", f"{_fmt(d['pr_min_pa'], 1e-3, '.1f')} / {_fmt(d['pr_max_pa'], 1e-3, '.1f')}", "kPa abs"),
+        ("valve voltage mean", _fmt(d["valve_voltage_mean_v"], 1, ".2f"), "V"),
+        ("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"),
+        ("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"),
     ]
     width = max(len(r[0]) for r in rows)
     lines = [f"  {name:<{width}}  {value} {unit}".rstrip() for name, value, unit in rows]
-    for e in document["events"]:
+    for e in d["events"]:
         if e["terminal"]:
             lines.append(f"  event at {e['time_s']:.3f} s: {e['name']} - {e['detail']}")
-    for v in document["expectations"]:
+    for v in d["expectations"]:
         bound = " and ".join(f"{'>=' if k == 'min' else '<='} {b:g}" for k, b in v["bound"].items())
         value = "n/a" if v["value"] is None else f"{v['value']:.6g}"
         lines.append(f"  [{'PASS' if v['passed'] else 'FAIL'}] {v['name']} = {value} (expected {bound})")
-    lines.append(f"  => {'PASSED' if document['passed'] else 'FAILED'}")
+    lines.append(f"  => {'PASSED' if d['passed'] else 'FAILED'}")
     return "\n".join(lines)

@@ -1,0 +1,148 @@
+"""Shipped scenario files, determinism, and units in ``--set`` overrides."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin import metrics as metrics_mod
+from twin.scenario import METRIC_NAMES, ScenarioError, load
+from twin.sim import Simulation
+from twin.units import GALLON, INCH, PSI
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = sorted((ROOT / "scenarios").rglob("*.toml"))
+SHORT = ["duration=1.5", "settle_time=0"]
+WALL_CLOCK = {"wall_time_s", "realtime_factor"}
+
+
+def _id(path: Path) -> str:
+    return str(path.relative_to(ROOT / "scenarios"))
+
+
+def _run(path: Path, overrides: list[str]):
+    result = Simulation(load(path, overrides)).run(progress=False)
+    return result, metrics_mod.compute(result)
+
+
+def test_the_thesis_experiments_are_shipped():
+    names = {p.name for p in (ROOT / "scenarios" / "thesis").glob("*.toml")}
+    for w in ("5", "8.5", "11", "14.1", "25", "30"):
+        assert {f"sine_1in_{w}rads_closed.toml", f"sine_1in_{w}rads_fixed7v.toml"} <= names
+    for a in ("0.2", "0.3", "0.4", "0.5", "0.6", "0.7"):
+        assert f"step_{a}in_closed.toml" in names
+    assert "swept_sine_0.3in_6.5v.toml" in names
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=_id)
+def test_scenario_validates_and_runs_shortened(path):
+    full = load(path)
+    assert full.scenario.duration > 0
+    text = path.read_text()
+    assert text.lstrip().startswith("#"), "each scenario opens with a comment saying what it reproduces"
+
+    result, metrics = _run(path, SHORT)
+    assert result.status == "completed", [e.as_dict() for e in result.events if e.terminal]
+    assert result.sim_time_s == pytest.approx(1.5)
+    assert set(METRIC_NAMES) <= set(metrics)
+    for name, value in metrics.items():
+        if name == "isolation_ratio" and metrics["rms_xd_m"] == 0:
+            continue  # the table held still: the ratio is undefined
+        assert math.isfinite(value), f"{name} = {value}"
+    # every expectation can be judged (its metric exists and has a value)
+    verdicts = metrics_mod.judge(metrics, full.scenario.expect)
+    assert all(v["value"] is not None for v in verdicts)
+
+
+@pytest.mark.parametrize("path", [p for p in SCENARIOS if "thesis" in p.parts], ids=_id)
+def test_thesis_scenarios_are_consistent(path):
+    s = load(path).scenario
+    assert s.physics.model == "physical"
+    assert s.controller.type in ("closed", "fixed")
+    if s.excitation.type == "sine":
+        assert s.excitation.amplitude == pytest.approx(1 * INCH)
+        assert s.settle_time >= s.excitation.ramp_time > 0
+        if s.controller.type == "fixed":
+            assert s.controller.voltage == 7.0
+    if s.excitation.type == "step":
+        assert 0 < s.excitation.rise_time <= 0.05
+        assert s.excitation.time == pytest.approx(0.5)
+
+
+def test_same_seed_gives_identical_metrics():
+    path = ROOT / "scenarios" / "thesis" / "sine_1in_11rads_fixed7v.toml"
+    overrides = SHORT + ["rig.sensors.noise_rms='5 mV'"]
+    (r1, m1), (r2, m2) = _run(path, overrides), _run(path, overrides)
+    assert {k: v for k, v in m1.items() if k not in WALL_CLOCK} == {k: v for k, v in m2.items() if k not in WALL_CLOCK}
+    for name in r1.channels:
+        np.testing.assert_array_equal(r1.channels[name], r2.channels[name], err_msg=name)
+
+
+def test_different_seed_changes_the_sensor_noise():
+    path = ROOT / "scenarios" / "thesis" / "sine_1in_11rads_fixed7v.toml"
+    overrides = SHORT + ["rig.sensors.noise_rms='5 mV'"]
+    r1, _ = _run(path, overrides + ["seed=1"])
+    r2, _ = _run(path, overrides + ["seed=2"])
+    for name in ("sensor_xs_v", "sensor_xd_v", "sensor_ps_v"):
+        diff = r1.channels[name] - r2.channels[name]
+        assert np.std(diff) > 1e-3, name  # two independent 5 mV noises differ by ~7 mV RMS
+
+
+def test_no_noise_means_seed_does_not_matter():
+    path = ROOT / "scenarios" / "thesis" / "sine_1in_11rads_fixed7v.toml"
+    overrides = SHORT + ["rig.sensors.noise_rms=0"]
+    r1, _ = _run(path, overrides + ["seed=1"])
+    r2, _ = _run(path, overrides + ["seed=2"])
+    np.testing.assert_array_equal(r1.channels["sensor_xs_v"], r2.channels["sensor_xs_v"])
+
+
+# --------------------------------------------------------------------------- units in overrides
+DEFAULT = ROOT / "scenarios" / "default.toml"
+
+
+@pytest.mark.parametrize(
+    "item, get, expected",
+    [
+        ("rig.accumulator.volume='10 gal'", lambda s: s.rig.accumulator.volume, 10 * GALLON),
+        ("rig.accumulator.volume=10 gal", lambda s: s.rig.accumulator.volume, 10 * GALLON),  # unquoted, as a shell passes it
+        ("rig.accumulator.volume=0.02", lambda s: s.rig.accumulator.volume, 0.02),  # bare number = SI
+        ("rig.accumulator.volume='20 L'", lambda s: s.rig.accumulator.volume, 0.02),
+        ("rig.operating.spring_pressure='71.2 psi'", lambda s: s.rig.operating.spring_pressure, 71.2 * PSI),
+        ("rig.carrier.mass='506 lb'", lambda s: s.rig.carrier.mass, 506 * 0.45359237),
+        ("rig.pipe.diameter='9.5 mm'", lambda s: s.rig.pipe.diameter, 0.0095),
+        ("rig.valve.bandwidth='2 Hz'", lambda s: s.rig.valve.bandwidth, 2.0),  # a Hz key stays in Hz
+        ("physics.rate='4 kHz'", lambda s: s.physics.rate, 4000.0),
+        ("duration='2 min'", lambda s: s.duration, 120.0),
+        ("controller.voltage='7000 mV'", lambda s: s.controller.voltage, 7.0),
+    ],
+)
+def test_override_units(item, get, expected):
+    assert get(load(DEFAULT, [item]).scenario) == pytest.approx(expected, rel=1e-12)
+
+
+def test_sine_units():
+    sine = ["excitation={type='sine', amplitude='0.3 in', frequency='11 rad/s'}"]
+    s = load(DEFAULT, sine).scenario
+    assert s.excitation.amplitude == pytest.approx(0.3 * INCH)
+    assert s.excitation.frequency == pytest.approx(11.0)
+    s = load(DEFAULT, sine + ["excitation.frequency='2 Hz'"]).scenario
+    assert s.excitation.frequency == pytest.approx(2 * math.pi * 2)  # cycles per second on an angular key
+    s = load(DEFAULT, sine + ["excitation.amplitude='1 in'", "excitation.frequency=8.5"]).scenario
+    assert (s.excitation.amplitude, s.excitation.frequency) == (pytest.approx(INCH), 8.5)
+
+
+def test_later_override_wins_and_file_is_untouched():
+    loaded = load(DEFAULT, ["rig.carrier.mass=200", "rig.carrier.mass='300 kg'"])
+    assert loaded.scenario.rig.carrier.mass == 300.0
+    assert load(DEFAULT).scenario.rig.carrier.mass == pytest.approx(229.6)
+
+
+def test_override_problem_names_the_set_item():
+    with pytest.raises(ScenarioError) as err:
+        load(DEFAULT, ["rig.accumulator.volume='5 kg'"])
+    message = str(err.value)
+    assert "rig.accumulator.volume" in message and "--set rig.accumulator.volume='5 kg'" in message
+    assert "\n" not in message
