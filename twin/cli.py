@@ -17,10 +17,10 @@ from .scenario import LoadedScenario, ScenarioError, load
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
-# Bytes a run holds per recorded control sample (a tuple of ~20 Python floats)
+# Bytes a run holds per recorded control sample (~25 float64 channels)
 # and per physics step (command arrays and their temporaries); used to refuse
 # runs that cannot fit in memory before spending time on them.
-_BYTES_PER_SAMPLE = 800
+_BYTES_PER_SAMPLE = 200
 _BYTES_PER_STEP = 80
 
 

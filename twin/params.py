@@ -109,7 +109,7 @@ class ShakerParams(Group):
     bandwidth: Frequency = param(20.0, "Hz", "assumed: -3 dB of the servo-hydraulic position loop", gt=0)
     force_limit: Force = param(20000.0, "N", "assumed: supply pressure x piston area", gt=0)
     servo_damping: Damping = param(2.0e5, "N*s/m", "assumed: flow-gain stiffness of the servo valve (force per velocity error)", gt=0)
-    integral_ratio: Dimensionless = param(0.1, "1", "assumed: integral corner of the position loop / bandwidth", ge=0)
+    integral_ratio: Dimensionless = param(0.01, "1", "assumed: integral corner / bandwidth (removes the static error; larger values amplify 1-10 rad/s motion)", ge=0)
     velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import sys
+from array import array
 import time
 from dataclasses import dataclass, field
 
@@ -101,7 +102,6 @@ class Simulation:
         ic, it, jc, jt = rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table
         a_spring, a_shaker = rig.act_spring, rig.act_shaker
         dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
-        x_cmd, v_cmd = self.x_cmd.tolist(), self.v_cmd.tolist()
         pa = p.gas.ambient_pressure
         spring_limit = pa + p.spring.max_pressure_gauge
         valve_limit = pa + p.valve.max_pressure_gauge
@@ -114,28 +114,33 @@ class Simulation:
         step = mujoco.mj_step
         isfinite = math.isfinite
 
-        rig.reset()
-        model.reset()
-        shaker.reset()
-        demand, finish_shaker = shaker.stepper(x_cmd, v_cmd)
-        ctrl_law.reset()
-        sensors.reset()
-        valve.settle(0.0)
-        opening = valve.opening
-        moving = False
-        rows: list[tuple] = []
         events: list[Event] = []
+        samples = array("d")  # every channel of every control sample, flat (8 bytes a value)
+        record = samples.extend
         hits = 0
         at_stop = False
         max_abs_xr = 0.0
         status = "completed"
         k = 0
         next_control = 0
+        opening = 0.0
+        moving = False
         show = sys.stderr.isatty() if progress is None else progress
-        bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
+        bar = None
+        finish_shaker = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
         try:
+            x_cmd, v_cmd = self.x_cmd.tolist(), self.v_cmd.tolist()  # per-step lookups on Python floats
+            rig.reset()
+            model.reset()
+            shaker.reset()
+            demand, finish_shaker = shaker.stepper(x_cmd, v_cmd)
+            ctrl_law.reset()
+            sensors.reset()
+            valve.settle(0.0)
+            opening = valve.opening
+            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
             while True:
                 xs = qpos[ic]
                 xd = qpos[it]
@@ -166,7 +171,7 @@ class Simulation:
                     moving = valve.opening != valve.target
                     row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
                            ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
-                    rows.append(row + outputs() if has_signals else row)
+                    record(row + outputs() if has_signals else row)
                     if show and k % bar_every == 0:
                         bar.update(round(bar_every * dt, 3))
                 if k >= n_steps:
@@ -199,18 +204,20 @@ class Simulation:
             status = "interrupted"
             events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
         finally:
-            bar.close()
-            finish_shaker()
+            if bar is not None:
+                bar.close()
+            if finish_shaker is not None:
+                finish_shaker()
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))
-        data = np.array(rows, dtype=float).reshape(-1, len(self.channel_names))
+        data = np.frombuffer(samples, dtype=float).reshape(-1, len(self.channel_names))
         channels = {name: data[:, i].copy() for i, name in enumerate(self.channel_names)}
         return RunResult(
             channels=channels,
             events=events,
             status=status,
-            sim_time_s=channels["t_s"][-1] if len(rows) else 0.0,
+            sim_time_s=float(channels["t_s"][-1]) if len(data) else 0.0,
             wall_time_s=wall,
             bumpstop_hits=hits,
             max_abs_xr_m=max_abs_xr,
