@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import sys
-from array import array
+import struct
 import time
 from dataclasses import dataclass, field
 
@@ -115,7 +115,8 @@ class Simulation:
         isfinite = math.isfinite
 
         events: list[Event] = []
-        samples = array("d")  # every channel of every control sample, flat (8 bytes a value)
+        samples = bytearray()  # every channel of every control sample, packed float64
+        pack = struct.Struct(f"{len(self.channel_names)}d").pack
         record = samples.extend
         hits = 0
         at_stop = False
@@ -171,7 +172,7 @@ class Simulation:
                     moving = valve.opening != valve.target
                     row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
                            ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
-                    record(row + outputs() if has_signals else row)
+                    record(pack(*row, *outputs()) if has_signals else pack(*row))
                     if show and k % bar_every == 0:
                         bar.update(round(bar_every * dt, 3))
                 if k >= n_steps:
