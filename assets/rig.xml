@@ -73,7 +73,7 @@
 
     <!-- Carrier with steel dead-weight plates: m_s = 229.6 kg (thesis Table 3.1). -->
     <body name="carrier" pos="0 0 0.6216" childclass="rig">
-      <joint name="carrier" class="slide_z" range="-0.25 0.25" frictionloss="10"/>
+      <joint name="carrier" class="slide_z" range="-0.25 0.25" frictionloss="6"/>
       <inertial pos="0 0 0.10" mass="229.6" diaginertia="5.98 8.08 11.67"/>
       <geom name="bead_plate" type="cylinder" pos="0 0 -0.012" size="0.07 0.008" rgba="0.3 0.3 0.3 1"/>
       <geom name="spring_bag" class="bellows" pos="0 0 -0.045" size="0.086 0.030"/>
@@ -88,7 +88,7 @@
 
   <tendon>
     <!-- Xr = Xs - Xd; limits are the +-2 in stroke (bump stops). -->
-    <fixed name="stroke" range="-0.0508 0.0508" damping="186" frictionloss="62" solreflimit="0.001 1" solimplimit="0.95 0.99 0.001">
+    <fixed name="stroke" range="-0.0508 0.0508" damping="186" frictionloss="30" solreflimit="0.001 1" solimplimit="0.95 0.99 0.001">
       <joint joint="carrier" coef="1"/>
       <joint joint="shaker" coef="-1"/>
     </fixed>

@@ -55,7 +55,7 @@ class Group(BaseModel):
 
 class CarrierParams(Group):
     mass: Mass = param(229.6, "kg", "thesis Table 3.1 (carrier + steel plates, ~506 lb)", gt=0)
-    guide_friction: Force = param(10.0, "N", "assumed: linear ball bushings in pillow blocks (Coulomb, on the carrier's absolute motion)", ge=0)
+    guide_friction: Force = param(6.0, "N", "assumed: linear ball bushings in pillow blocks (Coulomb, on the carrier's absolute motion)", ge=0)
 
 
 class SpringParams(Group):
@@ -65,8 +65,8 @@ class SpringParams(Group):
     dvdx: Area = param(0.0058, "m^2", "dVs/dXr = Aeff (piston relation; twin reading). Table 3.1 says 0.0042, Table 2.2 0.0050", gt=0)
     stroke: Length = param(2 * INCH, "m", "Firestone 1102-0074 datasheet: +-2 in from nominal", gt=0)
     nominal_height: Length = param(4 * INCH, "m", "Firestone 1102-0074 datasheet: 4 in design height", gt=0)
-    bag_damping: Damping = param(186.0, "N*s/m", "assumed: viscous term of a c0 + k/A fit to Table 5.2's C(A) (on Xr)", ge=0)
-    bag_friction: Force = param(62.0, "N", "assumed: Coulomb term of that fit (72 N) less the guide friction; bag hysteresis on Xr", ge=0)
+    bag_damping: Damping = param(186.0, "N*s/m", "Table 5.2 fit C(A) = c0 + k/A: c0 * m_s (viscous bag loss, on Xr)", ge=0)
+    bag_friction: Force = param(30.0, "N", "Table 5.2 fit: total Coulomb force 36 N (settling-time reading) less the guide friction; bag hysteresis on Xr", ge=0)
     max_pressure_gauge: Pressure = param(125 * PSI, "Pa", "Firestone datasheet: 125 psi maximum", gt=0)
 
 
