@@ -88,6 +88,22 @@ def _interrupted_before_stepping(sim):
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
 
+def _spawn_viewer(args: argparse.Namespace, folder: Path) -> bool:
+    """Whether ``--spawn`` can stream to a viewer here; says why not in one line."""
+    if not args.spawn:
+        return False
+    if args.no_record:
+        print("twin: --spawn ignored: --no-record writes no recording", file=sys.stderr)
+        return False
+    from .record import RRD_NAME, spawn_unavailable_reason
+
+    reason = spawn_unavailable_reason()
+    if reason:
+        print(f"twin: not spawning a viewer: {reason}; the recording is saved to {folder / RRD_NAME}", file=sys.stderr)
+        return False
+    return True
+
+
 def _run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
     from .output import metrics_document, run_folder, summary_table, write_run
@@ -101,6 +117,7 @@ def _run(args: argparse.Namespace) -> int:
         f"{s.physics.rate:g} Hz physics) -> {folder}",
         flush=True,
     )
+    spawn = _spawn_viewer(args, folder)
     try:
         result = sim.run(progress=_PROGRESS[args.progress])
     except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
@@ -109,12 +126,22 @@ def _run(args: argparse.Namespace) -> int:
     verdicts = metrics_mod.judge(metrics, s.expect)
     document = metrics_document(loaded, result, metrics, verdicts)
     write_run(folder, loaded, result, document)
+    if not args.no_record:
+        from .record import write_recordings
+
+        write_recordings(folder, loaded, result, s.record, spawn=spawn)
     print(summary_table(document), flush=True)
     if result.status != "completed":
         terminal = [e for e in result.events if e.terminal]
         what = f"{terminal[-1].name} at {terminal[-1].time_s:.3f} s" if terminal else result.status
         print(f"twin: run stopped: {what}; outputs written to {folder}", file=sys.stderr)
     return EXIT_OK if document["passed"] else EXIT_FAILED
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .record import view
+
+    return view(args.run)
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -151,7 +178,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--progress", choices=tuple(_PROGRESS), default="auto",
         help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
     )
+    run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
+    run.add_argument("--spawn", action="store_true", help="also stream the Rerun recording to a viewer (needs a display; without one, says so and only saves)")
     run.set_defaults(func=_run)
+
+    view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
+    view.add_argument("run", type=Path, help="run folder (or a .rrd file)")
+    view.set_defaults(func=_view)
 
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")

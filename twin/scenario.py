@@ -28,6 +28,7 @@ from pydantic.fields import FieldInfo
 
 from . import excitation as exc
 from .control import ControllerConfig, ClosedConfig
+from .record.config import RecordConfig
 from .params import Frequency, Length, RigParams, Time, quantity
 from .units import UnitError
 
@@ -229,6 +230,7 @@ class Scenario(_Strict):
     controller: ControllerConfig = ClosedConfig()
     rig: RigParams = RigParams()
     expect: list[Expectation] = []
+    record: RecordConfig = RecordConfig()
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -252,6 +254,9 @@ class Scenario(_Strict):
             value = getattr(self.rig.operating, name)
             if value is not None and not value > 0:
                 raise KeyedError(f"rig.operating.{name}", f"expected an absolute pressure > 0 Pa (e.g. '71.2 psi'), got {value:g} Pa")
+        problem = self.record.rate_problem(self.controller.rate)
+        if problem:
+            raise KeyedError("record.rate", problem, related=("controller.rate",))
         return self
 
     @property
