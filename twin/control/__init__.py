@@ -3,17 +3,39 @@
 Each controller type has a config model (the ``[controller]`` table of a
 scenario, discriminated by ``type``) and a class implementing
 :class:`~twin.control.base.Controller`. Add a controller by adding both here.
+
+=============  =============================================================  ==========================
+``type``       law                                                            module
+=============  =============================================================  ==========================
+``closed``     valve shut                                                     :mod:`.passive`
+``fixed``      valve held at a voltage                                        :mod:`.passive`
+``hybrid``     Fig. 7.1: H-infinity reference, sliding-mode force, V = f(C)   :mod:`.hybrid`
+``hinf``       H-infinity force alone, V = f(C)                               :mod:`.hinf`
+``skyhook``    skyhook, on/off or continuous                                  :mod:`.semiactive`
+``groundhook`` groundhook, on/off or continuous                               :mod:`.semiactive`
+=============  =============================================================  ==========================
+
+Every quantity takes a bare SI number or a string with units
+(``velocity_bandwidth = "20 Hz"``, ``phi = "0.05 m/s"``, ``row_hysteresis = "0.02 in"``).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..params import Frequency, Voltage
+from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, quantity
+from ..units import INCH
 from .base import Controller
+from .errors import ControllerDiverged
 from .passive import ClosedValve, FixedVoltage
+
+Speed = quantity("m/s")
+Stiffness = quantity("N/m")
+
+CONTROLLER_NAMES = ("synthesized", "thesis", "thesis_corrected")
 
 
 class _ControllerConfig(BaseModel):
@@ -40,6 +62,119 @@ class FixedConfig(_ControllerConfig):
         return FixedVoltage(self.rate, self.voltage)
 
 
-ControllerConfig = Annotated[Union[ClosedConfig, FixedConfig], Field(discriminator="type")]
+class _ValveChainConfig(_ControllerConfig):
+    """Shared by every controller that turns a force demand into a valve voltage."""
 
-__all__ = ["Controller", "ControllerConfig", "ClosedConfig", "FixedConfig", "ClosedValve", "FixedVoltage"]
+    velocity_bandwidth: Frequency = Field(20.0, gt=0, description="[Hz] -3 dB corner of the position/velocity state-variable filters")
+    mapping: Literal[1, 2] = Field(2, description="[1] Appendix D V = f(C) set: 1 (about 5-7 V) or 2 (5.75-8 V, the thesis's choice)")
+    amplitude_time_constant: Time = Field(2.0, gt=0, description="[s] window of the online excitation-amplitude estimate (row selection)")
+    row_hysteresis: Length = Field(0.02 * INCH, ge=0, description="[m] the amplitude estimate must pass a row midpoint by this much to change rows")
+    velocity_deadband: Speed = Field(0.02, ge=0, description="[m/s] below this relative speed C = F/v is held at its last value")
+    fit: Literal["printed", "endpoints"] = Field("printed", description="V = f(C): the printed Appendix D polynomials, or the line through each row's C/V range corners")
+
+    def _damper(self):
+        from .mapping import DampingToVoltage
+
+        return DampingToVoltage(self.rate, self.mapping, self.amplitude_time_constant, self.row_hysteresis, self.velocity_deadband, self.fit)
+
+    @model_validator(mode="after")
+    def _bandwidth_below_nyquist(self):
+        if not self.velocity_bandwidth < self.rate / 2:
+            raise ValueError(f"velocity_bandwidth: {self.velocity_bandwidth:g} Hz must be below half the controller rate ({self.rate / 2:g} Hz)")
+        return self
+
+
+def _controller_spec(value: str, allow_passive: bool) -> str:
+    names = CONTROLLER_NAMES + (("passive",) if allow_passive else ())
+    if value in names:
+        return value
+    if not Path(value).is_file():
+        raise ValueError(f"expected one of {', '.join(names)} or the path of a controller file written by `twin design hinf`, got {value!r}")
+    return value
+
+
+class HybridConfig(_ValveChainConfig):
+    """Thesis Fig. 7.1: H-infinity reference -> sliding mode (6.25) -> C = F/v -> V = f(C)."""
+
+    type: Literal["hybrid"]
+    reference: str = Field("synthesized", description="H-infinity K(s) of the reference: synthesized, thesis (Eq. 5.29 as printed), thesis_corrected, passive (no H-infinity), or a controller JSON file")
+    m: PerSecond = Field(200.0, gt=0, description="[1/s] sliding-surface slope (Eq. 6.15)")
+    rho: Force = Field(-2000.0, lt=0, description="[N] switching gain (Eq. 6.25), negative")
+    phi: Speed = Field(0.05, gt=0, description="[m/s] boundary-layer thickness (Eq. 6.26)")
+    k_r: Stiffness = Field(22180.0, gt=0, description="[N/m] reference-model stiffness K_r (§6.4.1)")
+    mass: Mass = Field(230.0, gt=0, description="[kg] reference-model and law mass M (Gn, Eq. 5.12)")
+    c_dr: Damping = Field(5.22 * 230.0, ge=0, description="[N*s/m] reference-model damping C_dr (Gn's 5.22 x 230; not given in the thesis)")
+    gamma_tol: float = Field(1e-3, gt=0, lt=0.5, description="[1] relative gamma tolerance of the synthesis (reference = synthesized)")
+
+    @field_validator("reference")
+    @classmethod
+    def _reference(cls, value: str) -> str:
+        return _controller_spec(value, allow_passive=True)
+
+    def build(self) -> Controller:
+        from .hinf import controller_matrices
+        from .hybrid import HybridController
+        from .smc import SlidingModeLaw
+
+        k = None if self.reference == "passive" else controller_matrices(self.reference, self.gamma_tol)
+        law = SlidingModeLaw(m=self.m, rho=self.rho, phi=self.phi, k_r=self.k_r, mass=self.mass)
+        return HybridController(self.rate, law, k, self.c_dr, self._damper(), self.velocity_bandwidth)
+
+
+class HinfConfig(_ValveChainConfig):
+    """H-infinity force ``F_d = K(s)(0 - Xs)`` alone, realized by C = F/v -> V = f(C)."""
+
+    type: Literal["hinf"]
+    controller: str = Field("synthesized", description="K(s): synthesized, thesis (Eq. 5.29 as printed), thesis_corrected, or a controller JSON file")
+    gamma_tol: float = Field(1e-3, gt=0, lt=0.5, description="[1] relative gamma tolerance of the synthesis (controller = synthesized)")
+
+    @field_validator("controller")
+    @classmethod
+    def _controller(cls, value: str) -> str:
+        return _controller_spec(value, allow_passive=False)
+
+    def build(self) -> Controller:
+        from .hinf import HinfController, controller_matrices
+
+        return HinfController(self.rate, controller_matrices(self.controller, self.gamma_tol), self._damper(), self.velocity_bandwidth)
+
+
+class _HookConfig(_ValveChainConfig):
+    mode: Literal["on_off", "continuous"] = Field("on_off", description="on_off: v_on / v_off; continuous: C = F/v through the mapping")
+    v_on: Voltage | None = Field(None, ge=0, le=10, description="[V] on/off 'on' voltage; default: the peak-damping voltage of the amplitude row (5.75-7 V)")
+    v_off: Voltage = Field(0.0, ge=0, le=10, description="[V] on/off 'off' voltage (0 V: valve shut, least damping)")
+
+
+class SkyhookConfig(_HookConfig):
+    """Skyhook: ``F = c_sky Xs'`` where a valve can make it."""
+
+    type: Literal["skyhook"]
+    c_sky: Damping = Field(1500.0, gt=0, description="[N*s/m] skyhook damping coefficient")
+
+    def build(self) -> Controller:
+        from .semiactive import Skyhook
+
+        return Skyhook(self.rate, self.mode, self.c_sky, self._damper(), self.velocity_bandwidth, self.v_on, self.v_off)
+
+
+class GroundhookConfig(_HookConfig):
+    """Groundhook: ``F = -c_gnd Xd'`` where a valve can make it."""
+
+    type: Literal["groundhook"]
+    c_gnd: Damping = Field(1500.0, gt=0, description="[N*s/m] groundhook damping coefficient")
+
+    def build(self) -> Controller:
+        from .semiactive import Groundhook
+
+        return Groundhook(self.rate, self.mode, self.c_gnd, self._damper(), self.velocity_bandwidth, self.v_on, self.v_off)
+
+
+ControllerConfig = Annotated[
+    Union[ClosedConfig, FixedConfig, HybridConfig, HinfConfig, SkyhookConfig, GroundhookConfig],
+    Field(discriminator="type"),
+]
+
+__all__ = [
+    "Controller", "ControllerConfig", "ControllerDiverged", "ClosedConfig", "FixedConfig", "HybridConfig", "HinfConfig",
+    "SkyhookConfig", "GroundhookConfig", "ClosedValve", "FixedVoltage",
+]

@@ -1,0 +1,158 @@
+"""Discrete-time state-space blocks evaluated sample by sample on Python floats.
+
+Controllers run at 1 kHz inside the simulator's stepping loop, so their
+filters must be cheap per call. :class:`DiscreteLTI` takes a discrete
+state-space system ``x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]`` and
+generates a small Python function with the matrix entries as literal
+constants (zero entries skipped): one call costs a few microseconds and uses
+no NumPy scalars.
+
+Continuous designs are discretized with the bilinear (Tustin) transform at the
+controller's sample period (:func:`tustin`), the method the thesis's dSPACE
+implementation would use for a transfer-function block.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def tustin(a, b, c, d, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bilinear (Tustin) discretization of a continuous state-space system.
+
+    ``s = (2/dt) (z - 1)/(z + 1)``, without pre-warping. Equivalent to
+    ``control.c2d(sys, dt, method="tustin")`` (checked in the tests), written
+    out so the blocks need no python-control at run time.
+
+    Parameters
+    ----------
+    a, b, c, d : array_like
+        Continuous system matrices.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    ad, bd, cd, dd : ndarray
+        Discrete system matrices (same input/output units).
+    """
+    a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (a, b, c, d))
+    n = a.shape[0]
+    if n == 0:
+        return a, b.reshape(0, d.shape[1]), c.reshape(d.shape[0], 0), d.copy()
+    eye = np.eye(n)
+    m_inv = np.linalg.inv(eye - a * dt / 2.0)
+    ad = m_inv @ (eye + a * dt / 2.0)
+    bd = m_inv @ b * dt
+    cd = c @ m_inv
+    dd = d + c @ m_inv @ b * dt / 2.0
+    return ad, bd, cd, dd
+
+
+def real_modal(a, b, c, d, max_condition: float = 1e8):
+    """Similar system with A real block-diagonal (1x1 and 2x2 blocks), when well conditioned.
+
+    Stepping a dense n-state system costs n^2 products for ``A x``; in modal
+    coordinates it costs about 2n. The input/output map is unchanged. Returns
+    the matrices unchanged when A has repeated or near-defective eigenvalues
+    (eigenvector condition number above ``max_condition``).
+    """
+    from scipy.linalg import cdf2rdf
+
+    a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (a, b, c, d))
+    if a.shape[0] < 2:
+        return a, b, c, d
+    w, v = np.linalg.eig(a)
+    v = v / np.linalg.norm(v, axis=0)
+    if not np.isfinite(np.linalg.cond(v)) or np.linalg.cond(v) > max_condition:
+        return a, b, c, d
+    order = np.lexsort((np.imag(w), np.real(w)))
+    w, v = w[order], v[:, order]
+    try:
+        _, t = cdf2rdf(w, v)
+    except ValueError:  # conjugate pairs not adjacent (numerical ties): keep the original
+        return a, b, c, d
+    t = np.real(t)
+    if np.linalg.cond(t) > max_condition:
+        return a, b, c, d
+    t_inv = np.linalg.inv(t)
+    am = t_inv @ a @ t
+    am[np.abs(am) < 1e-13 * np.max(np.abs(am))] = 0.0  # exact zeros off the blocks
+    return am, t_inv @ b, c @ t, d
+
+
+def _linear_form(coeffs, names) -> str:
+    terms = [f"{float(v)!r}*{n}" for v, n in zip(coeffs, names) if v != 0.0]
+    return " + ".join(terms) if terms else "0.0"
+
+
+class DiscreteLTI:
+    """A discrete state-space block stepped one sample at a time.
+
+    Parameters
+    ----------
+    a, b, c, d : array_like
+        Discrete system matrices (``n x n``, ``n x p``, ``q x n``, ``q x p``).
+    dt : float
+        Sample period [s] (kept for reference).
+
+    Notes
+    -----
+    :meth:`step` takes the ``p`` inputs as positional floats and returns the
+    ``q`` outputs as a tuple of floats (a single float when ``q == 1``),
+    computing ``y = C x + D u`` from the state *before* the update. The state
+    lives in :attr:`x` (a list).
+    """
+
+    def __init__(self, a, b, c, d, dt: float) -> None:
+        self.a, self.b, self.c, self.d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (a, b, c, d))
+        self.dt = float(dt)
+        n, p, q = self.a.shape[0], self.d.shape[1], self.d.shape[0]
+        if self.b.shape != (n, p) or self.c.shape != (q, n) or self.a.shape != (n, n):
+            raise ValueError(f"inconsistent state-space shapes A{self.a.shape} B{self.b.shape} C{self.c.shape} D{self.d.shape}")
+        if not all(np.all(np.isfinite(m)) for m in (self.a, self.b, self.c, self.d)):
+            raise ValueError("state-space matrices must be finite")
+        self.n_states, self.n_inputs, self.n_outputs = n, p, q
+        self.x: list[float] = [0.0] * n
+        self.step = self._compile()
+
+    @classmethod
+    def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False) -> "DiscreteLTI":
+        """Tustin-discretize a continuous system at period ``dt`` [s] (``modal``: in modal coordinates, see :func:`real_modal`)."""
+        m = tustin(a, b, c, d, dt)
+        return cls(*(real_modal(*m) if modal else m), dt)
+
+    def _compile(self):
+        n, p, q = self.n_states, self.n_inputs, self.n_outputs
+        xs = [f"x{i}" for i in range(n)]
+        us = [f"u{j}" for j in range(p)]
+        lines = [f"def step({', '.join(us)}):"]
+        if n:
+            lines.append(f"    {', '.join(xs)}{',' if n == 1 else ''} = X")
+        for i in range(q):
+            lines.append(f"    y{i} = {_linear_form(list(self.c[i]) + list(self.d[i]), xs + us)}")
+        for i in range(n):
+            lines.append(f"    X[{i}] = {_linear_form(list(self.a[i]) + list(self.b[i]), xs + us)}")
+        ys = [f"y{i}" for i in range(q)]
+        lines.append(f"    return {ys[0]}" if q == 1 else f"    return ({', '.join(ys)},)")
+        namespace: dict = {"X": self.x}
+        exec("\n".join(lines), namespace)  # noqa: S102 - generated from finite float matrices only
+        return namespace["step"]
+
+    def reset(self, inputs: tuple[float, ...] | None = None) -> None:
+        """Zero the state, or set it to the steady state for constant ``inputs``.
+
+        Raises ``ValueError`` for a steady state that does not exist (a pole at
+        z = 1, e.g. an integrator).
+        """
+        if inputs is None or self.n_states == 0:
+            xss = [0.0] * self.n_states
+        else:
+            u = np.asarray(inputs, dtype=float).reshape(self.n_inputs)
+            xss = np.linalg.solve(np.eye(self.n_states) - self.a, self.b @ u).tolist()
+        self.x[:] = xss  # in place: the compiled step holds this list
+
+    def output(self, inputs: tuple[float, ...]) -> tuple[float, ...]:
+        """Outputs for ``inputs`` at the current state, without advancing it."""
+        u = np.asarray(inputs, dtype=float).reshape(self.n_inputs)
+        return tuple((self.c @ np.asarray(self.x) + self.d @ u).tolist())
