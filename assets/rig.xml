@@ -12,9 +12,10 @@
   ctrl = F = (Ps - Pa) * Aeff(Xr) in N, positive pushing carrier up and table
   down. The package `twin` sets it every physics step from its thermodynamic
   model; the keyframe "home" holds it at the static value m_s * g.
-  The actuator "shaker" is the servo-hydraulic cylinder: a velocity servo
-  (force = kv * (ctrl - table velocity), clipped to the cylinder's force
-  limit) whose ctrl is the velocity demand of the shaker's position loop.
+  The actuator "shaker" is the servo-hydraulic cylinder with its position
+  loop: force = kp * (ctrl - Xd) - kv * dXd/dt, clipped to the cylinder's
+  force limit (kp = kv * 2 pi * 20 Hz); ctrl is the commanded position plus the
+  offset that holds the static load (twin.shaker).
 -->
 <mujoco model="pneumatic_suspension_rig">
   <compiler angle="radian" autolimits="true"/>
@@ -96,7 +97,7 @@
 
   <actuator>
     <motor name="air_spring" tendon="stroke" gear="1"/>
-    <velocity name="shaker" joint="shaker" kv="200000" forcerange="-20000 20000" ctrlrange="-2 2"/>
+    <general name="shaker" joint="shaker" gaintype="fixed" biastype="affine" gainprm="25132741" biasprm="0 -25132741 -200000" forcerange="-20000 20000" ctrlrange="-1 1"/>
   </actuator>
 
   <sensor>
@@ -110,6 +111,6 @@
 
   <keyframe>
     <!-- Static equilibrium at nominal height: spring force = m_s * g. -->
-    <key name="home" qpos="0 0" qvel="0 0" ctrl="2251.607 0"/>
+    <key name="home" qpos="0 0" qvel="0 0" ctrl="2251.607 0.000107147"/>
   </keyframe>
 </mujoco>

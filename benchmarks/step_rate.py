@@ -3,8 +3,10 @@
 Baseline: ``mj_step`` on ``assets/rig.xml`` with the air-spring actuator held
 at the constant static force and the shaker at zero velocity demand.
 Twin: the default scenario's loop (physical model, valve, shaker loop,
-sensors, fixed-voltage controller at 1 kHz, channel recording at the control
-rate; no Rerun/MCAP recording). Prints both rates and their ratio (target >= 0.5).
+sensors, channel recording at the control rate; no Rerun/MCAP recording), once
+with the valve at a fixed voltage (target ratio >= 0.5) and once with the
+hybrid controller at 1 kHz (target >= 0.4). Prints the rates and the ratios,
+all measured in the same run, interleaved so machine load affects each alike.
 
     python benchmarks/step_rate.py [--seconds 20] [--model physical] [--voltage 6.5]
 """
@@ -42,19 +44,27 @@ def main() -> None:
     ap.add_argument("--voltage", type=float, default=6.5)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    loaded = load(ROOT / "scenarios" / "default.toml", [f"duration={args.seconds}", f"physics.model='{args.model}'", f"controller.voltage={args.voltage}"])
-    sim = Simulation(loaded)
-    steps = sim.n_steps
-    bare, twin = [], []
-    for _ in range(args.repeats):  # interleave so machine load affects both alike
-        bare.append(bare_rate(sim.rig, steps))
-        result = sim.run(progress=False)
-        twin.append(steps / result.wall_time_s)
-    b, t = max(bare), max(twin)
-    print(f"physics rate {loaded.scenario.physics.rate:g} Hz, {steps} steps, best of {args.repeats}")
-    print(f"bare mj_step loop : {b:12,.0f} steps/s  ({1e6 / b:.2f} us/step)")
-    print(f"twin ({args.model:>8})   : {t:12,.0f} steps/s  ({1e6 / t:.2f} us/step)")
-    print(f"ratio twin/bare   : {t / b:.3f}  (target >= 0.5)")
+    common = [f"duration={args.seconds}", "settle_time=0", f"physics.model='{args.model}'"]
+    cases = {
+        f"fixed {args.voltage:g} V": (load(ROOT / "scenarios" / "default.toml", common + [f"controller={{type='fixed', voltage={args.voltage}}}"]), 0.5),
+        "hybrid 1 kHz": (load(ROOT / "scenarios" / "default.toml", common + ["controller={type='hybrid'}"]), 0.4),
+    }
+    sims = {name: Simulation(loaded) for name, (loaded, _) in cases.items()}
+    first = next(iter(sims.values()))
+    steps = first.n_steps
+    bare: list[float] = []
+    twin: dict[str, list[float]] = {name: [] for name in sims}
+    for _ in range(args.repeats):
+        bare.append(bare_rate(first.rig, steps))
+        for name, sim in sims.items():
+            twin[name].append(steps / sim.run(progress=False).wall_time_s)
+    b = max(bare)
+    print(f"physics rate {first.scenario.physics.rate:g} Hz, {steps} steps, best of {args.repeats}")
+    print(f"bare mj_step loop        : {b:12,.0f} steps/s  ({1e6 / b:.2f} us/step)")
+    for name, rates in twin.items():
+        t = max(rates)
+        target = cases[name][1]
+        print(f"twin {args.model}, {name:<12}: {t:12,.0f} steps/s  ({1e6 / t:.2f} us/step)  ratio {t / b:.3f}  (target >= {target})")
 
 
 if __name__ == "__main__":

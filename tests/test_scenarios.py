@@ -61,7 +61,7 @@ def test_scenario_validates_and_runs_shortened(path):
 def test_thesis_scenarios_are_consistent(path):
     s = load(path).scenario
     assert s.physics.model == "physical"
-    assert s.controller.type in ("closed", "fixed")
+    assert s.controller.type in ("closed", "fixed", "hybrid")
     if s.excitation.type == "sine":
         assert s.excitation.amplitude == pytest.approx(1 * INCH)
         assert s.settle_time >= s.excitation.ramp_time > 0
@@ -116,7 +116,7 @@ DEFAULT = ROOT / "scenarios" / "default.toml"
         ("rig.valve.bandwidth='2 Hz'", lambda s: s.rig.valve.bandwidth, 2.0),  # a Hz key stays in Hz
         ("physics.rate='4 kHz'", lambda s: s.physics.rate, 4000.0),
         ("duration='2 min'", lambda s: s.duration, 120.0),
-        ("controller.voltage='7000 mV'", lambda s: s.controller.voltage, 7.0),
+        ("controller={type='fixed', voltage='7000 mV'}", lambda s: s.controller.voltage, 7.0),
     ],
 )
 def test_override_units(item, get, expected):

@@ -1,9 +1,12 @@
-"""Command-line interface: ``twin run``, ``twin check``.
+"""Command-line interface: ``twin run``, ``twin check``, ``twin sweep``.
 
 Exit codes: 0 every expectation holds, 1 an expectation failed or the run
 stopped on an interlock or Ctrl-C, 2 invalid input. Invalid input is reported
 as one line on stderr, ``twin: error: <file>: <dotted.key>: <what was
-expected>``, without a traceback.
+expected>``, without a traceback. ``twin sweep`` exits 0 when every variant
+gave an answer (ok, or stopped by an interlock or divergence: outcomes of the
+design), 1 when a variant errored, was invalid or crashed, or the sweep was
+interrupted, 2 on invalid input.
 """
 
 from __future__ import annotations
@@ -138,6 +141,35 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK if document["passed"] else EXIT_FAILED
 
 
+def _compare(args: argparse.Namespace) -> int:
+    import time
+
+    from . import compare
+
+    loaded = load(args.scenario, args.set)
+    controllers = [c for c in args.controllers.split(",") if c.strip()]
+    out = args.out or Path("runs") / f"compare-{loaded.scenario.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    what = "the §7.3.1 1-inch sines" if args.frequencies else loaded.scenario.name
+    print(f"twin {__version__}: comparing {', '.join(controllers)} on {what} -> {out}", flush=True)
+    results = compare.run(loaded, controllers, args.frequencies, args.workers)
+    files = compare.write(results, out)
+    if args.frequencies:
+        plot = out / "rms_vs_frequency.png"
+        compare.plot_frequencies(results, plot)
+        files.append(plot)
+        print(compare.frequency_table(results))
+    else:
+        print(compare.table(results))
+    print("wrote " + ", ".join(str(f) for f in files))
+    return EXIT_OK
+
+
+def _design_hinf(args: argparse.Namespace) -> int:
+    from .design import design_hinf
+
+    return design_hinf(args.out, rate=args.rate, gamma_tol=args.gamma_tol)
+
+
 def _view(args: argparse.Namespace) -> int:
     from .record import view
 
@@ -156,6 +188,31 @@ def _check(args: argparse.Namespace) -> int:
         s = loaded.scenario
         print(f"{path}: ok ({s.name}: {s.excitation.type}, {s.controller.type}, {s.duration:g} s)")
     return status
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from . import sweep
+
+    spec = sweep.load(args.sweep)
+    spec.set = spec.set + list(args.set)
+    if args.workers is not None and args.workers < 1:
+        raise sweep.SweepError(f"--workers {args.workers}: expected a whole number >= 1")
+    run = sweep.run(
+        spec, args.out, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
+        record=True if args.record else None, progress=_PROGRESS[args.progress], log=lambda line: print(line, flush=True),
+    )
+    for warning in run.warnings:
+        print(f"twin: warning: {warning}", file=sys.stderr)
+    counts = ", ".join(f"{n} {status}" for status, n in sorted(run.counts.items()))
+    print(f"  {len(run.rows)} variants: {counts}; ran {run.executed}, reused {run.reused}, {run.wall_s:.1f} s -> {run.out}", flush=True)
+    not_ok = [row for row in run.rows if row["status"] != "ok"]
+    for row in not_ok[:20]:
+        print(f"  variant {row['variant']} ({row['label']}): {row['status']}: {row['error']}", flush=True)
+    if len(not_ok) > 20:
+        print(f"  ... and {len(not_ok) - 20} more not ok (see {run.out / 'results.csv'})", flush=True)
+    if run.interrupted:
+        print("twin: sweep interrupted; finished variants are kept, run it again to resume", file=sys.stderr)
+    return EXIT_FAILED if run.interrupted or run.failed else EXIT_OK
 
 
 class _Parser(argparse.ArgumentParser):
@@ -182,6 +239,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--spawn", action="store_true", help="also stream the Rerun recording to a viewer (needs a display; without one, says so and only saves)")
     run.set_defaults(func=_run)
 
+    compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
+    compare.add_argument("scenario", type=Path, help="scenario TOML file (its rig, rates and excitation)")
+    compare.add_argument("--controllers", default="closed,fixed:7V,hybrid,skyhook",
+                         help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous (default: %(default)s)")
+    compare.add_argument("--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)")
+    compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
+    compare.add_argument("--workers", type=int, default=None, help="parallel processes (default: the core count)")
+    compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
+    compare.set_defaults(func=_compare)
+
+    design = sub.add_parser("design", help="controller design tools")
+    design_sub = design.add_subparsers(dest="design_command", required=True)
+    hinf = design_sub.add_parser("hinf", help="H-infinity design of thesis §5.1: gamma, order, closed-loop poles; controller JSON and Bode plots")
+    hinf.add_argument("--out", type=Path, default=Path("runs/design-hinf"), help="output folder (default: runs/design-hinf)")
+    hinf.add_argument("--rate", type=float, default=1000.0, help="controller rate for the Tustin discretization [Hz] (default 1000)")
+    hinf.add_argument("--gamma-tol", type=float, default=1e-3, help="relative tolerance of the gamma bisection (default 1e-3)")
+    hinf.set_defaults(func=_design_hinf)
+
     view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
     view.add_argument("run", type=Path, help="run folder (or a .rrd file)")
     view.set_defaults(func=_view)
@@ -190,6 +265,21 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("scenarios", type=Path, nargs="+")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override applied to every file")
     check.set_defaults(func=_check)
+
+    swp = sub.add_parser("sweep", help="run a what-if sweep (SWEEP.toml): many variants in parallel, one results table")
+    swp.add_argument("sweep", type=Path, help="sweep TOML file (a base scenario and the keys to vary)")
+    swp.add_argument("--out", type=Path, default=None, help="output folder (default: sweeps/<name>; running again there resumes)")
+    swp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key in every variant (after the sweep file's 'set'; repeatable)")
+    swp.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: the core count)")
+    swp.add_argument("--scheduler", default=None, metavar="URL", help="run on a Dask cluster, e.g. tcp://HOST:8786 (needs the 'dask' extra)")
+    swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")
+    swp.add_argument("--record", action="store_true", help="write each variant's run folder (and recordings) under OUT/variants/")
+    swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
+    swp.set_defaults(func=_sweep)
+
+    from .analysis.commands import add_subcommands  # characterize, calibrate, validate
+
+    add_subcommands(sub)
     return parser
 
 

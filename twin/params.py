@@ -4,14 +4,27 @@ Every field can be overridden from a scenario's ``[rig]`` table or with
 ``--set rig.<group>.<name>=<value>`` (bare SI number or a quantity string such
 as ``"10 gal"``). The defaults below are the twin's single parameter set; their
 provenance is in each field's ``source`` and in the README's parameter table.
+
+Calibrated values: ``twin/data/calibrated.toml`` (written by ``twin calibrate``)
+holds the values fitted to the thesis's measurements (SPEC §3.4), each with the
+target it was fitted to, the date and the cost. When it is enabled (its
+``enabled = true``, or the environment variable ``TWIN_CALIBRATION=on``;
+``TWIN_CALIBRATION=off`` disables it) every :class:`RigParams` starts from those
+values: they are merged *under* the given data, so a scenario's ``[rig]`` table
+and ``--set`` still win, and :func:`parameter_table` shows the calibrated value
+with its provenance.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import tomllib
+from functools import lru_cache
+from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from .units import GALLON, INCH, PSI, to_si
 
@@ -108,8 +121,7 @@ class ShakerParams(Group):
     table_mass: Mass = param(45.0, "kg", "assumed: platen + rod", gt=0)
     bandwidth: Frequency = param(20.0, "Hz", "assumed: -3 dB of the servo-hydraulic position loop", gt=0)
     force_limit: Force = param(20000.0, "N", "assumed: supply pressure x piston area", gt=0)
-    servo_damping: Damping = param(2.0e5, "N*s/m", "assumed: flow-gain stiffness of the servo valve (force per velocity error)", gt=0)
-    integral_ratio: Dimensionless = param(0.01, "1", "assumed: integral corner / bandwidth (removes the static error; larger values amplify 1-10 rad/s motion)", ge=0)
+    servo_damping: Damping = param(2.0e5, "N*s/m", "assumed: servo valve + cylinder force per velocity error (position gain = this x 2 pi bandwidth)", gt=0)
     velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
 
 
@@ -137,6 +149,53 @@ class OperatingParams(Group):
     accumulator_pressure: Pressure | None = param(None, "Pa", "None: equal to the spring pressure (Table 3.1)")
 
 
+CALIBRATED_FILE = Path(__file__).resolve().parent / "data" / "calibrated.toml"
+
+
+@lru_cache(maxsize=4)
+def _read_calibrated(path: str, mtime: float) -> dict[str, Any]:
+    with open(path, "rb") as fh:
+        return tomllib.load(fh)
+
+
+def calibrated_file(path: Path | None = None) -> dict[str, Any]:
+    """The parsed calibration file (default :data:`CALIBRATED_FILE`; {} if there is none)."""
+    path = Path(path) if path is not None else CALIBRATED_FILE
+    try:
+        return _read_calibrated(str(path), path.stat().st_mtime)
+    except FileNotFoundError:
+        return {}
+
+
+def calibration_enabled() -> bool:
+    """``TWIN_CALIBRATION`` (on/off) if set, else the file's ``enabled`` flag."""
+    env = os.environ.get("TWIN_CALIBRATION", "").strip().lower()
+    if env in ("on", "1", "true", "yes"):
+        return True
+    if env in ("off", "0", "false", "no"):
+        return False
+    if env:
+        raise ValueError(f"TWIN_CALIBRATION: expected on or off, got {env!r}")
+    return bool(calibrated_file().get("enabled", False))
+
+
+def calibrated_entries() -> dict[str, dict[str, dict[str, Any]]]:
+    """``{group: {name: {value, unit, target, date, cost, ...}}}`` of the calibration file when enabled, else {}."""
+    if not calibration_enabled():
+        return {}
+    return calibrated_file().get("rig", {})
+
+
+def calibration_state() -> str:
+    """One line saying which parameter set is in effect."""
+    data = calibrated_file()
+    if not data:
+        return "defaults (no calibration file)"
+    meta = data.get("meta", {})
+    what = f"twin/data/{CALIBRATED_FILE.name} ({meta.get('date', 'undated')}, cost {meta.get('cost', '?')})"
+    return f"calibrated: {what}" if calibration_enabled() else f"defaults (calibration {what} present but not enabled)"
+
+
 class RigParams(Group):
     carrier: CarrierParams = CarrierParams()
     spring: SpringParams = SpringParams()
@@ -149,6 +208,21 @@ class RigParams(Group):
     sensors: SensorParams = SensorParams()
     thesis: ThesisModelParams = ThesisModelParams()
     operating: OperatingParams = OperatingParams()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _start_from_calibrated(cls, data: Any) -> Any:
+        """Merge the calibrated values (when enabled) under the given data: the given data wins."""
+        entries = calibrated_entries()
+        if not entries or not isinstance(data, dict):
+            return data
+        merged: dict[str, Any] = {group: {name: e["value"] for name, e in values.items()} for group, values in entries.items()}
+        for key, value in data.items():
+            if isinstance(value, dict) and isinstance(merged.get(key), dict):
+                merged[key] = {**merged[key], **value}
+            else:
+                merged[key] = value
+        return merged
 
     def equilibrium_pressure(self) -> float:
         """Absolute spring pressure [Pa] that holds the carrier at nominal height."""
@@ -170,6 +244,7 @@ class RigParams(Group):
 def parameter_table(params: RigParams | None = None) -> str:
     """Markdown table of every parameter: scenario key, value, SI unit, source."""
     params = params or RigParams()
+    calibrated = calibrated_entries()
     lines = ["| key | value | unit | source |", "| --- | --- | --- | --- |"]
     for group_name, group_field in RigParams.model_fields.items():
         group = getattr(params, group_name)
@@ -178,6 +253,9 @@ def parameter_table(params: RigParams | None = None) -> str:
             unit = extra.get("unit", "1")
             source = extra.get("source") or (field.description or "").split("] ", 1)[-1]
             value = getattr(group, name)
+            entry = calibrated.get(group_name, {}).get(name)
+            if entry is not None and isinstance(value, float) and math.isclose(value, float(entry["value"]), rel_tol=1e-12):
+                source = f"calibrated ({entry.get('date', '')}, cost {entry.get('cost', '?')}) against {entry.get('target', '?')}; default was {entry.get('default', '?')} ({source})"
             shown = "solved" if value is None else (f"{value:.6g}" if isinstance(value, float) else str(value))
             lines.append(f"| `rig.{group_name}.{name}` | {shown} | {unit} | {source} |")
     return "\n".join(lines)

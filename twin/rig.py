@@ -11,6 +11,7 @@ from pathlib import Path
 import mujoco
 
 from .params import STANDARD_GRAVITY, RigParams
+from .shaker import ShakerServo
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 RIG_XML = ASSETS / "rig.xml"
@@ -62,11 +63,12 @@ class Rig:
         m.tendon_damping[self.tendon] = p.spring.bag_damping
         m.tendon_frictionloss[self.tendon] = p.spring.bag_friction
         m.tendon_range[self.tendon] = (-p.spring.stroke, p.spring.stroke)
-        kv = p.shaker.servo_damping
-        m.actuator_gainprm[self.act_shaker, 0] = kv
-        m.actuator_biasprm[self.act_shaker, 2] = -kv
-        m.actuator_forcerange[self.act_shaker] = (-p.shaker.force_limit, p.shaker.force_limit)
-        m.actuator_ctrlrange[self.act_shaker] = (-10.0, 10.0)
+        servo = ShakerServo(p.shaker, self.static_table_load)
+        m.actuator_gainprm[self.act_shaker, 0] = servo.kp
+        m.actuator_biasprm[self.act_shaker, :3] = (0.0, -servo.kp, -servo.kv)
+        m.actuator_forcerange[self.act_shaker] = (-servo.force_limit, servo.force_limit)
+        m.actuator_ctrlrange[self.act_shaker] = (-1.0, 1.0)
+        m.key_ctrl[self.home_key, self.act_shaker] = servo.offset
         m.key_ctrl[self.home_key, self.act_spring] = self.static_spring_force
 
     @property

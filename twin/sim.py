@@ -6,15 +6,16 @@ Per physics step (dt = 1 / physics.rate), before ``mj_step``:
 2. the pneumatic model advances the gas to the current stroke Xr and through
    dt of valve flow and returns the spring force, applied along the ``stroke``
    tendon as actuator control;
-3. the shaker's position loop sets the cylinder's velocity demand.
+3. the shaker's servo input is set from the commanded motion (its position
+   loop runs inside ``mj_step``, see :mod:`twin.shaker`).
 
 Every ``control_ratio`` steps the transducers are sampled, the controller sets
 the valve voltage (zero-order hold) and a row of every channel is recorded.
 Interlocks end the run as the rig's safety chain would, with a named event:
 ``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
 ``stroke_overrun`` (beyond the bump stops by more than 5 mm),
-``non_finite_state`` and ``non_positive_pressure``; Ctrl-C ends it with
-``interrupted``. Whatever happens, the samples up to the stop are returned.
+``non_finite_state`` and ``non_positive_pressure``; a controller that loses
+convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``. Whatever happens, the samples up to the stop are returned.
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ import numpy as np
 from tqdm import tqdm
 
 from .channels import CHANNEL_NAMES
+from .control.errors import ControllerDiverged
 from .pneumatics import make_model
 from .rig import Rig
 from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
-from .shaker import ShakerLoop
+from .shaker import ShakerServo
 from .valve import Valve
 
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
@@ -60,7 +62,7 @@ class RunResult:
 
     channels: dict[str, np.ndarray]
     events: list[Event]
-    status: str  # "completed", "interlock" or "interrupted"
+    status: str  # "completed", "interlock", "diverged" or "interrupted"
     sim_time_s: float
     wall_time_s: float
     bumpstop_hits: int
@@ -72,7 +74,11 @@ class RunResult:
 class Simulation:
     """One run of a scenario. Build, then :meth:`run`."""
 
-    def __init__(self, loaded: LoadedScenario) -> None:
+    def __init__(self, loaded: LoadedScenario, carrier_load: np.ndarray | None = None) -> None:
+        """``carrier_load``: optional extra downward force on the carrier [N], one value per
+        physics step (``n_steps + 1`` values, e.g. weights laid on it in a static test);
+        applied through ``qfrc_applied`` on the carrier joint at each control sample (held in
+        between: loads are quasi-static). None (default) costs nothing."""
         self.loaded = loaded
         s = loaded.scenario
         self.scenario = s
@@ -82,7 +88,7 @@ class Simulation:
         self.rig = Rig(s.rig, self.dt)
         self.model = make_model(s.physics.model, s.rig)
         self.valve = Valve(s.rig.valve, self.dt)
-        self.shaker = ShakerLoop(s.rig.shaker, self.dt, self.rig.static_table_load)
+        self.shaker = ShakerServo(s.rig.shaker, self.rig.static_table_load)
         self.controller = s.controller.build()
         self.ratio = s.control_ratio
         n_control = self.n_steps // self.ratio + 2
@@ -91,6 +97,12 @@ class Simulation:
         t = np.arange(self.n_steps + 1) * self.dt
         self.x_cmd, self.v_cmd = command_signal(loaded, t)
         self.channel_names = CHANNEL_NAMES + tuple(f"ctrl_{n}" for n in self.controller.signals)
+        self.carrier_load = None
+        if carrier_load is not None:
+            load = np.asarray(carrier_load, dtype=float)
+            if load.shape != (self.n_steps + 1,) or not np.all(np.isfinite(load)):
+                raise ValueError(f"carrier_load must be {self.n_steps + 1} finite values [N] (one per physics step), got shape {load.shape}")
+            self.carrier_load = load
 
     def run(self, progress: bool | None = None) -> RunResult:
         """Step the whole scenario. ``progress``: None = bar only on a terminal."""
@@ -128,15 +140,15 @@ class Simulation:
         moving = False
         show = sys.stderr.isatty() if progress is None else progress
         bar = None
-        finish_shaker = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
         try:
-            x_cmd, v_cmd = self.x_cmd.tolist(), self.v_cmd.tolist()  # per-step lookups on Python floats
+            x_cmd = self.x_cmd.tolist()  # per-step lookups on Python floats
             rig.reset()
             model.reset()
-            shaker.reset()
-            demand, finish_shaker = shaker.stepper(x_cmd, v_cmd)
+            drive = shaker.servo_input(self.x_cmd, self.v_cmd).tolist()
+            loads = self.carrier_load.tolist() if self.carrier_load is not None else None
+            qfrc = memoryview(d.qfrc_applied)
             ctrl_law.reset()
             sensors.reset()
             valve.settle(0.0)
@@ -167,9 +179,16 @@ class Simulation:
                         break
                     v_xs, v_xd, v_ps = read(xs, xd, ps - pa)
                     t = k * dt
-                    volts = update(t, v_xs / sx, v_xd / sx, v_ps / sp)
+                    try:
+                        volts = update(t, v_xs / sx, v_xd / sx, v_ps / sp)
+                    except ControllerDiverged as err:
+                        events.append(Event(t, "diverged", str(err), True))
+                        status = "diverged"
+                        break
                     valve.command(volts)
                     moving = valve.opening != valve.target
+                    if loads is not None:
+                        qfrc[jc] = -loads[k]
                     row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
                            ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
                     record(pack(*row, *outputs()) if has_signals else pack(*row))
@@ -198,7 +217,7 @@ class Simulation:
                     opening = valve_step()
                     moving = opening != valve.target
                 ctrl[a_spring] = advance(xr, opening, dt)
-                ctrl[a_shaker] = demand(k, xd)
+                ctrl[a_shaker] = drive[k]
                 step(m, d)
                 k += 1
         except KeyboardInterrupt:
@@ -207,8 +226,6 @@ class Simulation:
         finally:
             if bar is not None:
                 bar.close()
-            if finish_shaker is not None:
-                finish_shaker()
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))

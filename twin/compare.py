@@ -1,0 +1,189 @@
+"""Run one scenario under several controllers and compare their metrics.
+
+``twin compare SCENARIO --controllers closed,fixed:7V,hybrid,skyhook`` runs the
+scenario once per controller (in parallel processes) and prints one table of
+metrics side by side. ``--frequencies`` instead runs the thesis §7.3.1 set —
+1-inch sines at 5, 8.5, 11, 14.1, 25 and 30 rad/s on the scenario's rig — and
+draws RMS(Xs) against frequency per controller with RMS(Xd) for reference, as
+the thesis's Fig. 7.23.
+
+Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
+``VALUE`` is the voltage for ``fixed`` (``fixed:7V``), the mode for
+``skyhook``/``groundhook`` (``skyhook:continuous``) and the mapping for
+``hybrid``/``hinf`` (``hybrid:1``); ``key=value`` pairs set any key of the
+controller's ``[controller]`` table (``hybrid:mapping=1+m=100``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from .scenario import LoadedScenario, ScenarioError, validate
+
+FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
+SINE_AMPLITUDE = "1 in"
+SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping"}
+TABLE_METRICS = (
+    ("rms_xd_m", "RMS Xd [mm]", 1e3), ("rms_xs_m", "RMS Xs [mm]", 1e3), ("rms_xr_m", "RMS Xr [mm]", 1e3),
+    ("isolation_ratio", "RMS Xs/Xd", 1.0), ("max_abs_xr_m", "max |Xr| [mm]", 1e3), ("bumpstop_hits", "bump-stop hits", 1.0),
+    ("ps_min_pa", "Ps min [kPa]", 1e-3), ("ps_max_pa", "Ps max [kPa]", 1e-3), ("valve_voltage_mean_v", "mean V [V]", 1.0),
+    ("valve_voltage_rms_v", "RMS V [V]", 1.0), ("realtime_factor", "real-time x", 1.0),
+)
+
+
+def parse_controller(spec: str) -> dict:
+    """``"fixed:7V"`` -> ``{"type": "fixed", "voltage": "7V"}`` (see the module docstring)."""
+    spec = spec.strip()
+    kind, _, rest = spec.partition(":")
+    if not kind:
+        raise ScenarioError(f"--controllers {spec!r}: expected TYPE, TYPE:VALUE or TYPE:key=value+key=value")
+    table: dict = {"type": kind}
+    if not rest:
+        return table
+    for part in rest.split("+"):
+        key, eq, value = part.partition("=")
+        if not eq:
+            if kind not in SHORTHAND:
+                raise ScenarioError(f"--controllers {spec!r}: {kind} takes key=value settings, not a bare value")
+            key, value = SHORTHAND[kind], part
+        value = value.strip()
+        try:
+            table[key.strip()] = int(value) if key.strip() == "mapping" else float(value)
+        except ValueError:
+            table[key.strip()] = value
+    return table
+
+
+@dataclass
+class Variant:
+    label: str  # controller spec as given
+    frequency: float | None  # rad/s for --frequencies, else None
+    raw: dict
+
+
+def _run_variant(variant: Variant, source: str, base_dir: str) -> dict:
+    """Worker: validate, run and measure one variant (returns plain data)."""
+    from . import metrics
+    from .sim import Simulation
+
+    loaded = LoadedScenario(scenario=validate(variant.raw, source), path=Path(base_dir) / "compare.toml", raw=variant.raw, text="")
+    result = Simulation(loaded).run(progress=False)
+    values = metrics.compute(result)
+    values["status"] = result.status
+    values["events"] = [e.name for e in result.events if e.terminal]
+    return values
+
+
+def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) -> list[Variant]:
+    """One variant per controller (and per §7.3.1 frequency with ``frequencies``)."""
+    out = []
+    base = dict(loaded.raw)
+    for spec in controllers:
+        table = parse_controller(spec)
+        raw = {**base, "controller": table}
+        if not frequencies:
+            out.append(Variant(spec, None, raw))
+            continue
+        ramp = 2.0
+        for w in FREQUENCIES_RAD_S:
+            sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
+            out.append(Variant(spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
+    for v in out:  # validate everything before spending time on any of it
+        validate(v.raw, f"{loaded.source} (controller {v.label})")
+    return out
+
+
+def run(loaded: LoadedScenario, controllers: list[str], frequencies: bool = False, workers: int | None = None) -> list[tuple[Variant, dict]]:
+    """Run every variant, in parallel processes; results in variant order."""
+    todo = variants(loaded, controllers, frequencies)
+    workers = workers or os.cpu_count() or 1
+    base_dir = str(loaded.base_dir)
+    if workers == 1 or len(todo) == 1:
+        return [(v, _run_variant(v, loaded.source, base_dir)) for v in todo]
+    with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+        futures = [pool.submit(_run_variant, v, loaded.source, base_dir) for v in todo]
+        return [(v, f.result()) for v, f in zip(todo, futures)]
+
+
+def _fmt(value, scale: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value * scale:.3g}"
+
+
+def table(results: list[tuple[Variant, dict]]) -> str:
+    """Metrics side by side, one column per controller."""
+    labels = [v.label for v, _ in results]
+    width = max(len(name) for _, name, _ in TABLE_METRICS)
+    colw = max(10, *(len(label) for label in labels))
+    lines = [" " * (width + 2) + "".join(f"{label:>{colw + 2}}" for label in labels)]
+    lines.append(f"  {'status':<{width}}" + "".join(f"{r['status']:>{colw + 2}}" for _, r in results))
+    for key, name, scale in TABLE_METRICS:
+        lines.append(f"  {name:<{width}}" + "".join(f"{_fmt(r[key], scale):>{colw + 2}}" for _, r in results))
+    return "\n".join(lines)
+
+
+def frequency_table(results: list[tuple[Variant, dict]]) -> str:
+    """RMS Xs [mm] per controller (rows) and frequency (columns), RMS Xd for reference; '*' marks bump-stop hits."""
+    labels = list(dict.fromkeys(v.label for v, _ in results))
+    colw = 9
+    head = f"  {'rad/s':<14}" + "".join(f"{w:>{colw}g}" for w in FREQUENCIES_RAD_S)
+    lines = [head]
+    xd = {v.frequency: r["rms_xd_m"] for v, r in results if v.label == labels[0]}
+    lines.append(f"  {'RMS Xd':<14}" + "".join(f"{xd[w] * 1e3:>{colw}.2f}" for w in FREQUENCIES_RAD_S))
+    for label in labels:
+        row = {v.frequency: r for v, r in results if v.label == label}
+        cells = "".join(f"{row[w]['rms_xs_m'] * 1e3:>{colw - 1}.2f}{'*' if row[w]['bumpstop_hits'] else ' '}" for w in FREQUENCIES_RAD_S)
+        lines.append(f"  {('RMS Xs ' + label)[:14]:<14}" + cells)
+    lines.append("  (mm; * = the run hit the bump stops)")
+    return "\n".join(lines)
+
+
+def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
+    """RMS(Xs) vs excitation frequency per controller, RMS(Xd) dashed (thesis Fig. 7.23)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    labels = list(dict.fromkeys(v.label for v, _ in results))
+    for label in labels:
+        pts = sorted((v.frequency, r) for v, r in results if v.label == label)
+        ws = [w for w, _ in pts]
+        ax.plot(ws, [r["rms_xs_m"] * 1e3 for _, r in pts], marker="o", label=f"RMS Xs, {label}")
+        hit = [(w, r["rms_xs_m"] * 1e3) for w, r in pts if r["bumpstop_hits"]]
+        if hit:
+            ax.scatter(*zip(*hit), marker="x", color="k", zorder=5)
+    pts = sorted((v.frequency, r) for v, r in results if v.label == labels[0])
+    ax.plot([w for w, _ in pts], [r["rms_xd_m"] * 1e3 for _, r in pts], "k--", label="RMS Xd (base)")
+    ax.set_xlabel("excitation frequency [rad/s] (1 in sine)")
+    ax.set_ylabel("RMS displacement [mm]")
+    ax.set_title("Vibration isolation vs frequency (cf. thesis Fig. 7.23); x = bump-stop hits")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write(results: list[tuple[Variant, dict]], folder: Path) -> list[Path]:
+    """compare.csv and compare.json (one row per variant) into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = [{"controller": v.label, "frequency_rad_s": v.frequency, **{k: val for k, val in r.items() if k != "events"},
+             "events": ";".join(r["events"])} for v, r in results]
+    csv_path, json_path = folder / "compare.csv", folder / "compare.json"
+    with open(csv_path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    json_path.write_text(json.dumps(rows, indent=2, default=str))
+    return [csv_path, json_path]

@@ -1,0 +1,23 @@
+"""Design what-if sweeps: many variants of a scenario, in parallel, on one machine or a Dask cluster.
+
+A sweep file (``SWEEP.toml``, :mod:`.spec`) names a base scenario and the
+scenario keys to vary; :mod:`.variants` turns it into variants (each the base
+plus ``--set`` overrides); :mod:`.runner` resolves them, reuses finished ones
+(:mod:`.cache`), runs the rest on a backend (:mod:`.backends`: local worker
+processes by default, Dask with a scheduler address), each through
+:func:`.worker.run_variant`, and writes the results table (:mod:`.table`) and
+plots (:mod:`.plots`).
+
+    >>> from twin import sweep
+    >>> run = sweep.run(sweep.load("scenarios/sweeps/accumulator_voltage.toml"))
+    >>> run.counts
+"""
+
+from __future__ import annotations
+
+from .runner import SweepRun, pareto_front, run
+from .spec import SweepError, SweepSpec, load, parse
+from .table import read
+from .variants import Variant, generate
+
+__all__ = ["SweepError", "SweepSpec", "SweepRun", "Variant", "load", "parse", "generate", "run", "read", "pareto_front"]

@@ -1,0 +1,71 @@
+"""Resume: finished variants keyed by a hash of the resolved scenario and the package version.
+
+The key is the SHA-256 of the variant's fully resolved scenario (every default
+filled in, SI units; :func:`twin.scenario.dump_resolved`) without the fields
+that cannot change the simulation (``name``, ``description``, ``expect`` and
+``record``), the content of a ride file if the excitation plays one, and
+``twin.__version__``. Each finished variant is one small JSON file,
+``<out>/cache/<key>.json``, written atomically as soon as the variant finishes,
+so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from .. import __version__
+from ..scenario import LoadedScenario, RideFileExcitation, dump_resolved
+
+# Outcomes a re-run would reproduce (deterministic given the key); a worker
+# crash or an interrupted run is not cached.
+CACHED_STATUSES = ("ok", "interlock", "diverged", "error")
+_NOT_SIMULATED = ("name", "description", "expect", "record")
+
+
+def variant_key(loaded: LoadedScenario) -> str:
+    """Hex SHA-256 of what determines a variant's result."""
+    resolved = {k: v for k, v in dump_resolved(loaded).items() if k not in _NOT_SIMULATED}
+    inputs = {}
+    ex = loaded.scenario.excitation
+    if isinstance(ex, RideFileExcitation):
+        path = Path(ex.path) if Path(ex.path).is_absolute() else loaded.base_dir / ex.path
+        try:
+            inputs["ride_file_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError:
+            inputs["ride_file_sha256"] = None
+    blob = json.dumps({"twin": __version__, "scenario": resolved, "inputs": inputs}, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+class Cache:
+    """Finished variants in ``folder`` (created on first write)."""
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+
+    def _path(self, key: str) -> Path:
+        return self.folder / f"{key}.json"
+
+    def get(self, key: str) -> dict | None:
+        """The stored outcome of ``key``, or None (unknown, unreadable or from another version)."""
+        try:
+            row = json.loads(self._path(key).read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(row, dict) or row.get("key") != key or row.get("status") not in CACHED_STATUSES:
+            return None
+        return row
+
+    def put(self, key: str, row: dict) -> bool:
+        """Store ``row`` if its status is worth reusing; True if stored."""
+        if row.get("status") not in CACHED_STATUSES:
+            return False
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self._path(key)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.part")
+        tmp.write_text(json.dumps({**row, "key": key}))
+        os.replace(tmp, path)
+        return True

@@ -1,0 +1,261 @@
+"""Sweep plots (PNG, matplotlib's Agg canvas; no global backend is changed).
+
+* ``metrics_vs_<key>.png`` for every swept key: each metric against that key
+  (one line per value of the other key when the sweep is a two-key grid);
+  completed variants as dots, stopped ones (interlock, diverged) as red
+  crosses at the value they reached before the stop;
+* ``heatmap.png`` for a grid over exactly two keys: isolation ratio, peak
+  stroke, RMS carrier motion and bump-stop hits over the grid, with stopped
+  cells greyed and named;
+* ``pareto.png``: isolation ratio against peak stroke used for the completed
+  variants, the Pareto front (no other variant is better in both) marked.
+
+Parameters are shown in the unit the sweep file wrote them in; metrics in mm,
+kPa, V and s.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from ..scenario import METRIC_NAMES
+
+STOPPED = ("interlock", "diverged")
+HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
+
+
+def metric_axis(name: str) -> tuple[str, float]:
+    """Axis label and factor from SI for a metric."""
+    if name.endswith("_m"):
+        return f"{name[:-2]} [mm]", 1e3
+    if name.endswith("_pa"):
+        return f"{name[:-3]} [kPa]", 1e-3
+    if name.endswith("_v"):
+        return f"{name[:-2]} [V]", 1.0
+    if name.endswith("_s"):
+        return f"{name[:-2]} [s]", 1.0
+    return name, 1.0
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _safe(key: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", key)
+
+
+def _figure(w: float, h: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w, h), dpi=100)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".part.png")
+    fig.savefig(tmp)
+    tmp.replace(path)
+    return path
+
+
+class _Axis:
+    """How one swept key maps to a plot axis: numeric (in the written unit) or categorical."""
+
+    def __init__(self, key: str, rows: list[dict], units: dict[str, tuple[str, float]]) -> None:
+        self.key = key
+        values = [r.get(key) for r in rows]
+        self.numeric = all(_num(v) for v in values if v is not None) and any(v is not None for v in values)
+        unit, self.factor = units.get(key, ("", 1.0))
+        self.label = f"{key} [{unit}]" if unit else key
+        self.categories = list(dict.fromkeys(str(v) for v in values if v is not None))
+
+    def x(self, value: Any) -> float | None:
+        if value is None:
+            return None
+        if self.numeric:
+            return float(value) * self.factor
+        return float(self.categories.index(str(value)))
+
+    def text(self, value: Any) -> str:
+        return f"{float(value) * self.factor:.4g}" if self.numeric else str(value)
+
+    def dress(self, ax, which: str = "x") -> None:
+        if not self.numeric:
+            ticks = range(len(self.categories))
+            if which == "x":
+                ax.set_xticks(list(ticks), self.categories, rotation=20, ha="right", fontsize=7)
+            else:
+                ax.set_yticks(list(ticks), self.categories, fontsize=7)
+
+
+def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units) -> Path:
+    """Every metric against ``key``."""
+    axis = _Axis(key, rows, units)
+    others = [d for d in dims if d != key]
+    group_key = None
+    if len(others) == 1:
+        distinct = list(dict.fromkeys(str(r.get(others[0])) for r in rows))
+        if len(distinct) <= 10:
+            group_key = others[0]
+    group_axis = _Axis(group_key, rows, units) if group_key else None
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(group_axis.text(r.get(group_key)) if group_axis else "", []).append(r)
+    cols = 4
+    nrows = math.ceil(len(METRIC_NAMES) / cols)
+    fig = _figure(4.2 * cols, 3.0 * nrows + 0.6)
+    for k, metric in enumerate(METRIC_NAMES):
+        ax = fig.add_subplot(nrows, cols, k + 1)
+        ylabel, scale = metric_axis(metric)
+        stop_label = "stopped (interlock, diverged): value at the stop"
+        for g, (name, members) in enumerate(groups.items()):
+            ok = sorted(((axis.x(r.get(key)), r.get(metric) * scale) for r in members
+                         if r.get("status") == "ok" and axis.x(r.get(key)) is not None and _num(r.get(metric))), key=lambda p: p[0])
+            label = f"{group_key} = {name}" if group_axis else None
+            connect = group_axis is not None or len(others) == 0
+            if ok:
+                ax.plot([p[0] for p in ok], [p[1] for p in ok], "o-" if connect else "o", ms=3.5, lw=1.0, color=f"C{g % 10}", label=label)
+            stopped = [(axis.x(r.get(key)), r.get(metric) * scale) for r in members
+                       if r.get("status") in STOPPED and axis.x(r.get(key)) is not None and _num(r.get(metric))]
+            if stopped:
+                ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red", label=stop_label)
+                stop_label = None
+        ax.set_title(ylabel, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.grid(alpha=0.3)
+        axis.dress(ax)
+        if k >= len(METRIC_NAMES) - cols:
+            ax.set_xlabel(axis.label, fontsize=8)
+    handles, labels = [], []
+    for ax in fig.axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if handles:
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.972), ncol=min(len(labels), 6), fontsize=8, frameon=False)
+    fig.suptitle(f"metrics against {axis.label}", y=0.995, fontsize=11)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=0.9, wspace=0.22, hspace=0.38)  # tight_layout costs ~1 s here
+    return _save(fig, folder / f"metrics_vs_{_safe(key)}.png")
+
+
+def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str = "") -> Path:
+    """Key metrics over a two-key grid (rows: the first key, columns: the second)."""
+    import numpy as np
+
+    ya, xa = _Axis(dims[0], rows, units), _Axis(dims[1], rows, units)
+    yv = sorted({r.get(dims[0]) for r in rows if r.get(dims[0]) is not None}, key=lambda v: ya.x(v))
+    xv = sorted({r.get(dims[1]) for r in rows if r.get(dims[1]) is not None}, key=lambda v: xa.x(v))
+    fig = _figure(6.4 * 2, 4.6 * 2)
+    for k, metric in enumerate(HEATMAP_METRICS):
+        ax = fig.add_subplot(2, 2, k + 1)
+        label, scale = metric_axis(metric)
+        grid = np.full((len(yv), len(xv)), np.nan)
+        status = [["" for _ in xv] for _ in yv]
+        for r in rows:
+            if r.get(dims[0]) not in yv or r.get(dims[1]) not in xv:
+                continue
+            i, j = yv.index(r.get(dims[0])), xv.index(r.get(dims[1]))
+            status[i][j] = r.get("status", "")
+            if r.get("status") == "ok" and _num(r.get(metric)):
+                grid[i, j] = r[metric] * scale
+        ax.set_facecolor("0.85")
+        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        fig.colorbar(im, ax=ax, shrink=0.9)
+        finite = grid[np.isfinite(grid)]
+        mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+        for i in range(len(yv)):
+            for j in range(len(xv)):
+                if status[i][j] == "ok" and np.isfinite(grid[i, j]):
+                    text, color = f"{grid[i, j]:.3g}", ("white" if grid[i, j] < mid else "black")
+                else:
+                    text, color = status[i][j] or "-", "black"
+                ax.text(j, i, text, ha="center", va="center", fontsize=7 if len(xv) <= 8 else 5, color=color)
+        ax.set_xticks(range(len(xv)), [xa.text(v) for v in xv], fontsize=7, rotation=0 if xa.numeric else 20)
+        ax.set_yticks(range(len(yv)), [ya.text(v) for v in yv], fontsize=7)
+        ax.set_xlabel(xa.label, fontsize=8)
+        ax.set_ylabel(ya.label, fontsize=8)
+        ax.set_title(label, fontsize=10)
+    stopped = sum(1 for r in rows if r.get("status") != "ok")
+    note = f" (grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell)" if stopped else ""
+    fig.suptitle((title or "sweep heat map") + note, fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return _save(fig, folder / "heatmap.png")
+
+
+def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
+    """Isolation ratio against peak stroke used, the Pareto front marked."""
+    fig = _figure(8.0, 6.0)
+    ax = fig.add_subplot(1, 1, 1)
+    ok = [r for r in rows if r.get("status") == "ok" and _num(r.get("isolation_ratio")) and _num(r.get("max_abs_xr_m"))]
+    colour_key = next((d for d in dims if _Axis(d, rows, units).numeric), None)
+    if ok:
+        xs = [r["max_abs_xr_m"] * 1e3 for r in ok]
+        ys = [r["isolation_ratio"] for r in ok]
+        if colour_key:
+            cax = _Axis(colour_key, rows, units)
+            sc = ax.scatter(xs, ys, c=[cax.x(r.get(colour_key)) for r in ok], cmap="viridis", s=28, zorder=2)
+            fig.colorbar(sc, ax=ax).set_label(cax.label, fontsize=8)
+        else:
+            ax.scatter(xs, ys, s=28, color="C0", zorder=2)
+        front = sorted((r for r in ok if r.get("pareto")), key=lambda r: r["max_abs_xr_m"])
+        if front:
+            ax.plot([r["max_abs_xr_m"] * 1e3 for r in front], [r["isolation_ratio"] for r in front], "-", color="red", lw=1.2, zorder=1)
+            ax.scatter([r["max_abs_xr_m"] * 1e3 for r in front], [r["isolation_ratio"] for r in front], s=80,
+                       facecolors="none", edgecolors="red", lw=1.5, zorder=3, label=f"Pareto front ({len(front)} variants)")
+            axes = [_Axis(d, rows, units) for d in dims]
+            span_x = (max(xs) - min(xs)) or 1.0
+            span_y = (max(ys) - min(ys)) or 1.0
+            placed: list[tuple[float, float]] = []
+            ends = {id(front[0]), id(front[-1])}
+            for r in front:  # label the ends of the front and any point not crowded by a labelled one
+                x, y = r["max_abs_xr_m"] * 1e3, r["isolation_ratio"]
+                crowded = any(abs(x - px) / span_x < 0.08 and abs(y - py) / span_y < 0.05 for px, py in placed)
+                if (crowded and id(r) not in ends) or len(placed) >= 12:
+                    continue
+                placed.append((x, y))
+                short = ", ".join(a.text(r.get(a.key)) for a in axes)
+                ax.annotate(short, (x, y), fontsize=7, xytext=(6, 6 + 9 * (len(placed) % 2)), textcoords="offset points",
+                            color="darkred", arrowprops={"arrowstyle": "-", "color": "darkred", "lw": 0.5})
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
+    if stroke_m and xlim[0] <= stroke_m * 1e3 <= xlim[1] * 1.25:
+        ax.axvline(stroke_m * 1e3, color="0.4", ls="--", lw=1, label=f"bump stops ({stroke_m * 1e3:.1f} mm)")
+        xlim = (xlim[0], max(xlim[1], stroke_m * 1e3 * 1.03))
+    if ylim[0] * 0.8 <= 1.0 <= ylim[1] * 1.25:
+        ax.axhline(1.0, color="0.6", ls=":", lw=1, label="isolation ratio 1 (no isolation)")
+        ylim = (min(ylim[0], 0.97), max(ylim[1], 1.03))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    stopped = len(rows) - len(ok)
+    ax.set_xlabel("peak stroke used max |Xr| [mm]")
+    ax.set_ylabel("isolation ratio RMS(Xs)/RMS(Xd)")
+    legend = "front labels: " + ", ".join(dims) if dims else ""
+    ax.set_title((title or "isolation versus stroke use") + f"\n{len(ok)} completed variants shown" + (f", {stopped} stopped or failed not shown" if stopped else "")
+                 + (f"\n{legend}" if legend else ""), fontsize=9)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    return _save(fig, folder / "pareto.png")
+
+
+def plot_all(folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None) -> list[Path]:
+    """Every plot the sweep calls for; returns the paths written."""
+    paths = []
+    if not rows:
+        return paths
+    for key in dims:
+        paths.append(metrics_vs(folder, key, dims, rows, units))
+    varying = [d for d in dims if len({str(r.get(d)) for r in rows}) > 1]
+    if spec.mode == "grid" and len(varying) == 2:
+        paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}"))
+    paths.append(pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use"))
+    return paths

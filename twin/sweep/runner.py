@@ -1,0 +1,301 @@
+"""Run a sweep: resolve its variants, reuse finished ones, run the rest, write table and plots.
+
+The output folder (default ``sweeps/<name>``) holds ``results.parquet`` and
+``results.csv`` (one row per variant), ``sweep.json`` (what ran, where, how
+long, counts by status), ``plots/`` and ``cache/`` (finished variants, for
+resume). With recording on, ``variants/<id>/`` holds each variant's run folder
+(the files of ``twin run``). Because the default folder does not depend on the
+time, running the same sweep again resumes it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from .. import __version__
+from ..scenario import LoadedScenario, ScenarioError, dump_resolved
+from ..scenario import load as load_scenario
+from . import table
+from .backends import DaskBackend, LocalPool, TaskFn
+from .cache import Cache, variant_key
+from .spec import SweepError, SweepSpec, _split_quantity
+from .variants import Variant, dimensions, generate
+from .worker import make_task, run_variant
+
+FAILED_STATUSES = ("error", "invalid", "crashed", "pending")  # the twin gave no answer for these
+
+
+@dataclass
+class SweepRun:
+    """What a sweep produced."""
+
+    spec: SweepSpec
+    out: Path
+    dims: list[str]
+    rows: list[dict]
+    backend: str
+    executed: int = 0  # variants run this time (unique scenarios)
+    reused: int = 0  # variants taken from the cache
+    wall_s: float = 0.0
+    interrupted: bool = False
+    files: list[Path] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def counts(self) -> Counter:
+        return Counter(r["status"] for r in self.rows)
+
+    @property
+    def failed(self) -> int:
+        """Variants without an answer (error, invalid, crashed, pending)."""
+        return sum(self.counts[s] for s in FAILED_STATUSES)
+
+
+def _lookup(resolved: dict, key: str) -> Any:
+    node: Any = resolved
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _param_cell(value: Any) -> Any:
+    if isinstance(value, dict):
+        return json.dumps(value, sort_keys=True)
+    if isinstance(value, list):
+        return json.dumps(value)
+    return value
+
+
+def _command(spec: SweepSpec, overrides: list[str]) -> str:
+    argv = ["twin", "run", os.path.normpath(spec.base)]
+    for item in overrides:
+        argv += ["--set", item]
+    return shlex.join(argv)
+
+
+def display_units(spec: SweepSpec, variants: list[Variant], rows: list[dict]) -> dict[str, tuple[str, float]]:
+    """Per swept key: (unit the user wrote, factor from the SI column to that unit), where it can be told."""
+    out: dict[str, tuple[str, float]] = {}
+    for p in spec.parameters:
+        unit = p.unit
+        if not unit:
+            continue
+        for v, r in zip(variants, rows):
+            written, si = v.values.get(p.key), r.get(p.key)
+            if not isinstance(written, str) or not isinstance(si, (int, float)) or isinstance(si, bool) or si == 0:
+                continue
+            magnitude, u = _split_quantity(written)
+            if magnitude and u == unit:
+                out[p.key] = (unit, magnitude / si)
+                break
+    return out
+
+
+def run(
+    spec: SweepSpec,
+    out: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    fresh: bool = False,
+    record: bool | None = None,
+    progress: bool | None = None,
+    plots: bool = True,
+    log: Callable[[str], None] | None = None,
+    task_fn: TaskFn = run_variant,
+) -> SweepRun:
+    """Run ``spec``; return the rows (also written to ``out``).
+
+    Parameters
+    ----------
+    out : output folder; default ``sweeps/<spec.name>``
+    workers : local worker processes; default the core count (ignored with ``scheduler``)
+    scheduler : Dask scheduler address (``tcp://HOST:8786``); default: local processes
+    fresh : ignore (and overwrite) cached results
+    record : write each variant's run folder (and recordings); default the sweep file's ``record``
+    progress : progress bar on stderr; None = only on a terminal
+    log : called with one-line messages (default: silent)
+    task_fn : runs one task (tests inject failures here)
+    """
+    say = log or (lambda _msg: None)
+    t0 = time.perf_counter()
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    out = Path(out) if out is not None else Path("sweeps") / spec.name
+    record = spec.record if record is None else record
+    variants = generate(spec)
+    dims = dimensions(spec)
+
+    # resolve every variant in this process: invalid ones never reach a worker
+    loaded: list[LoadedScenario | None] = []
+    keys: list[str | None] = []
+    rows: list[dict] = []
+    errors: list[str] = []
+    for v in variants:
+        row: dict[str, Any] = {"variant": v.index, "label": v.label, "command": _command(spec, v.overrides), "cached": False,
+                               "attempts": 0, "error": "", "run_folder": ""}
+        try:
+            ls = load_scenario(spec.base, v.overrides)
+            key = variant_key(ls)
+            resolved = dump_resolved(ls)
+        except ScenarioError as err:
+            ls, key, resolved = None, None, None
+            row.update(status="invalid", error=str(err))
+            errors.append(str(err))
+        for d in dims:
+            row[d] = v.controller if d == "controller" and spec.controllers else (
+                _param_cell(_lookup(resolved, d)) if resolved is not None else None)
+        if key is not None:
+            row.update(key=key, id=key[:12])
+        loaded.append(ls)
+        keys.append(key)
+        rows.append(row)
+    if variants and len(errors) == len(variants):
+        raise SweepError(f"{spec.source}: every variant is invalid; the first: {errors[0]}")
+
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Cache(out / "cache")
+    record_root = out / "variants"
+
+    def folder_of(key: str) -> Path:
+        return record_root / key[:12]
+
+    # reuse finished variants; one task per distinct scenario still to run
+    todo: dict[str, list[int]] = {}
+    reused = 0
+    for i, key in enumerate(keys):
+        if key is None:
+            continue
+        hit = None if fresh else cache.get(key)
+        if hit is not None and record and not (folder_of(key) / "metrics.json").exists():
+            hit = None  # recording asked for, and this variant has none yet
+        if hit is not None:
+            _fill(rows[i], hit, loaded[i], cached=True)
+            if record:
+                rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
+            reused += 1
+        else:
+            todo.setdefault(key, []).append(i)
+    task_keys = list(todo)
+    tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None) for k in task_keys]
+
+    backend = DaskBackend(scheduler, task_fn=task_fn) if scheduler else LocalPool(workers, task_fn=task_fn)
+    result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
+    n_invalid = len(errors)
+    say(f"twin {__version__}: sweep {spec.name}: {len(variants)} variant{'s' if len(variants) != 1 else ''}"
+        + (f", {reused} reused from {out / 'cache'}" if reused else "")
+        + (f", {n_invalid} invalid" if n_invalid else "")
+        + (f", {len(tasks)} to run on {backend.describe() if backend.name == 'local' else 'Dask at ' + scheduler}" if tasks else ", nothing to run")
+        + f" -> {out}")
+
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=len(tasks), unit="variant", desc=spec.name, disable=not show or not tasks, file=sys.stderr, smoothing=0.05, dynamic_ncols=True)
+    tally: Counter = Counter()
+
+    def on_outcome(t: int, outcome: dict) -> None:
+        key = task_keys[t]
+        for i in todo[key]:
+            _fill(rows[i], outcome, loaded[i], cached=False)
+            if record and (folder_of(key) / "metrics.json").exists():
+                rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
+        cache.put(key, outcome)
+        version = outcome.get("twin_version")
+        if version and version != __version__ and not any("twin version" in w for w in result.warnings):
+            result.warnings.append(f"variants ran on twin version {version} while this is {__version__}; install the same version on every worker")
+        result.executed += 1
+        tally[outcome["status"]] += 1
+        bar.set_postfix_str(", ".join(f"{s} {n}" for s, n in sorted(tally.items())), refresh=False)
+        bar.update(1)
+
+    try:
+        backend.run(tasks, on_outcome)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        bar.close()
+    result.warnings += getattr(backend, "warnings", [])
+    for row in rows:
+        if "status" not in row:
+            row.update(status="pending", error="the sweep was interrupted before this variant finished; run it again to resume")
+    _mark_pareto(rows)
+    result.wall_s = time.perf_counter() - t0
+    units = display_units(spec, variants, rows)
+    meta = {
+        "name": spec.name, "description": spec.description, "sweep_file": spec.source, "base": str(spec.base),
+        "mode": spec.mode, "samples": spec.samples, "seed": spec.seed, "set": spec.set, "dimensions": dims,
+        "display_units": {k: {"unit": u, "per_si": f} for k, (u, f) in units.items()},
+        "variants": len(rows), "counts": dict(result.counts), "executed": result.executed, "reused": reused,
+        "backend": backend.name, "scheduler": scheduler, "workers": getattr(backend, "workers", None),
+        "record": record, "fresh": fresh, "interrupted": result.interrupted, "started_utc": started,
+        "wall_s": round(result.wall_s, 3), "twin_version": __version__,
+        "note": "parameter columns hold resolved values in SI units; metrics carry their unit in the name",
+    }
+    result.files += table.write(out, dims, rows, meta)
+    meta_path = out / "sweep.json"
+    meta_path.write_text(json.dumps(meta, indent=2, default=str))
+    result.files.append(meta_path)
+    if plots:
+        from . import plots as plots_mod
+
+        strokes = {ls.scenario.rig.spring.stroke for ls in loaded if ls is not None}
+        try:
+            result.files += plots_mod.plot_all(out / "plots", spec, dims, rows, units, stroke_m=strokes.pop() if len(strokes) == 1 else None)
+        except Exception as err:  # noqa: BLE001 - a plot problem must not lose the table
+            result.warnings.append(f"plots not written: {type(err).__name__}: {err}")
+    return result
+
+
+def _fill(row: dict, outcome: dict, loaded: LoadedScenario | None, cached: bool) -> None:
+    """Copy a worker outcome into a table row; judge the scenario's expectations."""
+    from .. import metrics as metrics_mod
+
+    metrics = outcome.get("metrics") or {}
+    row.update({m: metrics.get(m) for m in metrics})
+    row["status"] = outcome["status"]
+    row["error"] = outcome.get("error", "")
+    row["stop_time_s"] = outcome.get("stop_time_s")
+    row["elapsed_s"] = outcome.get("elapsed_s")
+    row["worker"] = outcome.get("worker", "")
+    row["twin_version"] = outcome.get("twin_version", "")
+    row["attempts"] = 0 if cached else outcome.get("attempts", 1)
+    row["cached"] = cached
+    if outcome["status"] == "ok" and loaded is not None:
+        verdicts = metrics_mod.judge({k: (math.nan if v is None else v) for k, v in metrics.items()}, loaded.scenario.expect)
+        row["passed"] = all(v["passed"] for v in verdicts)
+    else:
+        row["passed"] = None
+
+
+def pareto_front(points: list[tuple[float, float]]) -> list[bool]:
+    """Which points no other point beats in both coordinates (both minimized)."""
+    flags = []
+    for i, (x, y) in enumerate(points):
+        dominated = any((x2 <= x and y2 <= y) and (x2 < x or y2 < y) for j, (x2, y2) in enumerate(points) if j != i)
+        flags.append(not dominated)
+    return flags
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _mark_pareto(rows: list[dict]) -> None:
+    """``pareto``: on the front of isolation ratio versus peak stroke among completed variants."""
+    candidates = [r for r in rows if r.get("status") == "ok" and _finite(r.get("isolation_ratio")) and _finite(r.get("max_abs_xr_m"))]
+    flags = pareto_front([(r["max_abs_xr_m"], r["isolation_ratio"]) for r in candidates])
+    for r in rows:
+        r["pareto"] = None if r.get("status") != "ok" else False
+    for r, f in zip(candidates, flags):
+        r["pareto"] = f

@@ -1,0 +1,111 @@
+"""The results table: one row per variant, written as Parquet (``results.parquet``) and CSV (``results.csv``).
+
+Columns, in order:
+
+* ``variant`` (1-based), ``id`` (first 12 hex digits of the cache key);
+* one column per swept key (e.g. ``rig.accumulator.volume``) holding the
+  variant's *resolved* value in SI units (``controller`` holds a label when
+  the sweep lists controllers), and ``label``, the swept values as written;
+* ``status`` (``ok``, ``interlock``, ``diverged``, ``error``, ``invalid``,
+  ``crashed``, ``pending``), ``error`` (one line, empty if none), ``passed``
+  (every expectation of the scenario held; empty unless ``ok``), ``pareto``
+  (on the isolation-versus-stroke Pareto front);
+* every metric of ``metrics.json`` (:data:`twin.scenario.METRIC_NAMES`; the
+  name carries the unit), over the samples up to a stop for interlocked runs;
+* ``stop_time_s`` (time of the stopping event), ``elapsed_s`` (the variant's
+  wall time in its worker: build, run, metrics), ``cached`` (reused from an
+  earlier run), ``attempts``, ``worker`` (host:pid), ``twin_version``, ``key``
+  (the full cache key), ``command`` (a ``twin run`` line that reproduces it)
+  and ``run_folder`` (the variant's run folder, relative to the sweep folder,
+  when recording was on).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from ..scenario import METRIC_NAMES
+
+INT_METRICS = ("bumpstop_hits",)
+HEAD = ("variant", "id")
+MIDDLE = ("label", "status", "error", "passed", "pareto")
+TAIL = ("stop_time_s", "elapsed_s", "cached", "attempts", "worker", "twin_version", "key", "command", "run_folder")
+
+
+def columns(dims: list[str]) -> list[str]:
+    return [*HEAD, *dims, *MIDDLE, *METRIC_NAMES, *TAIL]
+
+
+def _param_type(pa, values: list[Any]):
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.bool_()
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.int64()
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pa.float64()
+    return pa.string()
+
+
+def schema(dims: list[str], rows: list[dict]):
+    import pyarrow as pa
+
+    fields = [pa.field("variant", pa.int64()), pa.field("id", pa.string())]
+    for d in dims:
+        fields.append(pa.field(d, _param_type(pa, [r.get(d) for r in rows])))
+    fields += [pa.field("label", pa.string()), pa.field("status", pa.string()), pa.field("error", pa.string()),
+               pa.field("passed", pa.bool_()), pa.field("pareto", pa.bool_())]
+    fields += [pa.field(m, pa.int64() if m in INT_METRICS else pa.float64()) for m in METRIC_NAMES]
+    fields += [pa.field("stop_time_s", pa.float64()), pa.field("elapsed_s", pa.float64()), pa.field("cached", pa.bool_()),
+               pa.field("attempts", pa.int64()), pa.field("worker", pa.string()), pa.field("twin_version", pa.string()),
+               pa.field("key", pa.string()), pa.field("command", pa.string()), pa.field("run_folder", pa.string())]
+    return pa.schema(fields)
+
+
+def _cell(field, value):
+    import pyarrow as pa
+
+    if value is None:
+        return None
+    if pa.types.is_string(field.type) and not isinstance(value, str):
+        return json.dumps(value) if isinstance(value, (dict, list)) else str(value)
+    if pa.types.is_floating(field.type):
+        return float(value)
+    if pa.types.is_integer(field.type):
+        try:
+            return int(value)
+        except (TypeError, ValueError, OverflowError):
+            return None
+    return value
+
+
+def write(folder: Path, dims: list[str], rows: list[dict], metadata: dict[str, Any]) -> list[Path]:
+    """Write ``results.parquet`` and ``results.csv`` into ``folder``; return their paths."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+    import pyarrow.parquet as pq
+
+    sch = schema(dims, rows)
+    data = {f.name: [_cell(f, r.get(f.name)) for r in rows] for f in sch}
+    table = pa.table(data, schema=sch).replace_schema_metadata({"twin.sweep": json.dumps(metadata, default=str)})
+    paths = []
+    for name, write_fn in (("results.parquet", lambda p: pq.write_table(table, p)), ("results.csv", lambda p: pcsv.write_csv(table, p))):
+        path = folder / name
+        tmp = path.with_name(path.name + ".part")
+        write_fn(str(tmp))
+        os.replace(tmp, path)
+        paths.append(path)
+    return paths
+
+
+def read(path: str | Path) -> list[dict]:
+    """Rows of a ``results.parquet`` (or a sweep folder) as dicts."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.parquet"
+    return pq.read_table(path).to_pylist()

@@ -1,0 +1,143 @@
+"""Variant generation: a sweep's points as lists of ``--set`` overrides.
+
+Each variant is the base scenario plus ``--set`` items (the sweep's ``set``,
+then its controller, then one item per swept parameter), so any row of a
+sweep can be re-run alone with ``twin run BASE --set ...``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .spec import Parameter, SweepSpec
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+@dataclass
+class Variant:
+    """One point of a sweep."""
+
+    index: int  # 1-based, in generation order
+    overrides: list[str]  # --set items applied to the base scenario, in order
+    values: dict[str, Any] = field(default_factory=dict)  # swept key -> value as written
+    controller: str | None = None  # label of the controller entry, if the sweep lists controllers
+
+    @property
+    def label(self) -> str:
+        parts = [f"{k}={_show(v)}" for k, v in self.values.items()]
+        if self.controller is not None:
+            parts.insert(0, f"controller={self.controller}")
+        return ", ".join(parts)
+
+
+def toml_value(value: Any) -> str:
+    """``value`` as a TOML inline value (what ``--set key=...`` reads back to the same value)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON string escapes are TOML basic-string escapes
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = (f"{k if _BARE_KEY.match(k) else json.dumps(k)} = {toml_value(v)}" for k, v in value.items())
+        return "{" + ", ".join(items) + "}"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, dict):
+        return controller_label(value)
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def controller_label(entry: Any) -> str:
+    """Short text for a controller entry: ``fixed voltage=6 V``, ``closed``, or its --set items."""
+    if isinstance(entry, dict):
+        rest = " ".join(f"{k}={_show(v)}" for k, v in entry.items() if k != "type")
+        return f"{entry.get('type', '?')} {rest}".strip()
+    items = [entry] if isinstance(entry, str) else list(entry)
+    return " ".join(item.removeprefix("controller.") for item in items)
+
+
+def _controller_overrides(entry: Any) -> list[str]:
+    if isinstance(entry, dict):
+        return [f"controller={toml_value(entry)}"]
+    return [entry] if isinstance(entry, str) else list(entry)
+
+
+def _points(spec: SweepSpec) -> list[dict[str, Any]]:
+    """The parameter assignments of every point (before the controller dimension)."""
+    params = spec.parameters
+    if not params:
+        return [{}]
+    if spec.mode == "grid":
+        lists = [p.grid_values() for p in params]
+        return [dict(zip((p.key for p in params), combo)) for combo in itertools.product(*lists)]
+    if spec.mode == "zip":
+        lists = [p.grid_values() for p in params]
+        return [dict(zip((p.key for p in params), combo)) for combo in zip(*lists)]
+    u = _unit_samples(spec.mode, spec.samples, len(params), spec.seed)
+    return [{p.key: _at(p, u[i, j]) for j, p in enumerate(params)} for i in range(spec.samples)]
+
+
+def _unit_samples(mode: str, n: int, d: int, seed: int) -> np.ndarray:
+    """``n`` points in the unit cube [0, 1)^d: uniform random or a Latin hypercube."""
+    rng = np.random.default_rng(seed)
+    if mode == "random":
+        return rng.random((n, d))
+    from scipy.stats import qmc
+
+    try:
+        engine = qmc.LatinHypercube(d=d, rng=rng)
+    except TypeError:  # SciPy < 1.15 takes the generator as ``seed``
+        engine = qmc.LatinHypercube(d=d, seed=rng)
+    return engine.random(n)
+
+
+def _at(p: Parameter, u: float) -> Any:
+    if p.values is not None:
+        n = len(p.values)
+        return p.values[min(int(u * n), n - 1)]
+    return p.range.at(float(u))
+
+
+def generate(spec: SweepSpec) -> list[Variant]:
+    """Every variant of the sweep, in a deterministic order (controllers vary slowest)."""
+    points = _points(spec)
+    controllers = spec.controllers if spec.controllers else [None]
+    variants = []
+    for entry in controllers:
+        for point in points:
+            overrides = list(spec.set)
+            if entry is not None:
+                overrides += _controller_overrides(entry)
+            overrides += [f"{key}={toml_value(value)}" for key, value in point.items()]
+            label = controller_label(entry) if entry is not None else None
+            variants.append(Variant(len(variants) + 1, overrides, dict(point), label))
+    return variants
+
+
+def dimensions(spec: SweepSpec) -> list[str]:
+    """Names of the swept dimensions (``controller`` first if the sweep lists controllers)."""
+    dims = [p.key for p in spec.parameters]
+    if spec.controllers and len(spec.controllers) > 1:
+        dims.insert(0, "controller")
+    return dims

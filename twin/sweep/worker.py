@@ -1,0 +1,138 @@
+"""One variant, run where a worker runs it (a local worker process or a Dask worker).
+
+:func:`run_variant` never raises: whatever goes wrong becomes the row's
+``status`` and ``error``. Its input (a *task*: the validated scenario,
+pickled) and its output (an *outcome*: plain data) travel through a pipe or
+Dask unchanged; the worker needs no file but the package itself (a ride file
+excepted).
+
+Outcome statuses: ``ok`` (the run completed), ``interlock`` (the rig's safety
+chain stopped it: over-pressure, stroke overrun), ``diverged`` (non-finite or
+non-positive states, or a control law that lost convergence), ``error`` (an
+exception; the message and where it was raised), ``interrupted`` (Ctrl-C
+reached the worker).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+
+DIVERGED_EVENTS = ("non_finite_state", "non_positive_pressure", "diverged", "controller_diverged")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _short(filename: str) -> str:
+    parts = Path(filename).parts
+    return "/".join(parts[len(parts) - 1 - parts[::-1].index("twin"):]) if "twin" in parts else "/".join(parts[-2:])
+
+
+def _where(err: BaseException) -> str:
+    """Where ``err`` was raised (``file:line``), and the innermost package frame on the way if that is elsewhere."""
+    frames = traceback.extract_tb(err.__traceback__)
+    if not frames:
+        return "unknown place"
+    last = frames[-1]
+    where = f"{_short(last.filename)}:{last.lineno}"
+    ours = [f for f in frames if f"{os.sep}twin{os.sep}" in f.filename]
+    if ours and ours[-1] is not last:
+        where += f" via {_short(ours[-1].filename)}:{ours[-1].lineno}"
+    return where
+
+
+def make_task(loaded, key: str, record_dir: str | None) -> dict[str, Any]:
+    """The task for one resolved variant (``loaded``: a LoadedScenario).
+
+    The validated scenario itself travels (pickled), not its text: the worker
+    runs exactly what the sweep hashed, whatever its environment would resolve
+    differently (e.g. ``TWIN_CALIBRATION`` on a Dask worker).
+    """
+    return {"key": key, "loaded": loaded, "record_dir": record_dir}
+
+
+def _record(folder: Path, loaded, result, metrics: dict) -> None:
+    """The variant's run folder: the files of ``twin run`` (and recordings, if :mod:`twin.record` is there)."""
+    from .. import metrics as metrics_mod
+    from ..output import metrics_document, write_run
+
+    folder.mkdir(parents=True, exist_ok=True)
+    header = "# twin sweep variant: the base scenario below with --set " + " --set ".join(loaded.overrides) + "\n"
+    loaded = loaded.model_copy(update={"text": header + loaded.text})
+    document = metrics_document(loaded, result, metrics, metrics_mod.judge(metrics, loaded.scenario.expect))
+    write_run(folder, loaded, result, document)
+    try:
+        from ..record import write_recordings
+    except ImportError:
+        return
+    write_recordings(folder, loaded, result, getattr(loaded.scenario, "record", None))
+
+
+def run_variant(task: dict[str, Any]) -> dict[str, Any]:
+    """Build, run and measure one variant; return its outcome (never raises)."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {
+        "key": task.get("key"),
+        "status": "error",
+        "error": "",
+        "metrics": {},
+        "stop_time_s": None,
+        "elapsed_s": math.nan,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+        "twin_version": __version__,
+    }
+    try:
+        from .. import metrics as metrics_mod
+        from ..scenario import ScenarioError
+        from ..sim import Simulation
+
+        loaded = task["loaded"]
+        try:
+            sim = Simulation(loaded)
+        except ScenarioError:
+            raise
+        except ValueError as err:  # a component refused its parameters (as ``twin run`` reports it)
+            raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
+        result = sim.run(progress=False)
+        metrics = metrics_mod.compute(result)
+        out["metrics"] = metrics
+        terminal = [e for e in result.events if e.terminal]
+        if result.status == "completed":
+            out["status"] = "ok"
+        elif result.status == "interrupted":
+            out["status"] = "interrupted"
+        else:  # an interlock, or a divergence of the states or of the control law
+            event = terminal[-1] if terminal else None
+            diverged = result.status == "diverged" or (event is not None and event.name in DIVERGED_EVENTS)
+            out["status"] = "diverged" if diverged else "interlock"
+        if terminal:
+            e = terminal[-1]
+            out["error"] = _one_line(f"{e.name} at {e.time_s:.3f} s: {e.detail}")
+            out["stop_time_s"] = e.time_s
+        if task.get("record_dir"):
+            try:
+                _record(Path(task["record_dir"]), loaded, result, metrics)
+            except Exception as err:  # the variant ran; say that its files did not get written
+                out["error"] = _one_line(f"{out['error']}; " if out["error"] else "") + _one_line(f"recording failed: {type(err).__name__}: {err}")
+    except KeyboardInterrupt:
+        out["status"], out["error"] = "interrupted", "interrupted (Ctrl-C) while setting up"
+    except Exception as err:  # noqa: BLE001 - the point is to report anything
+        from ..scenario import ScenarioError
+
+        if isinstance(err, ScenarioError):
+            out["error"] = _one_line(str(err))
+        else:
+            out["error"] = _one_line(f"{type(err).__name__}: {err} (at {_where(err)})")
+        # a control law that lost convergence and was not turned into an event by the simulator
+        out["status"] = "diverged" if type(err).__name__ == "ControllerDiverged" else "error"
+    out["elapsed_s"] = time.perf_counter() - t0
+    return out
