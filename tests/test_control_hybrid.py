@@ -58,7 +58,8 @@ def test_bad_controller_settings_name_their_key(table, key):
 
 
 def test_hybrid_runs_in_the_twin_and_records_its_signals():
-    result, m = _run({"type": "hybrid"})
+    # 8 s: four time constants of the amplitude estimate, so it has converged by the end
+    result, m = _run({"type": "hybrid"}, duration=8.0)
     assert result.status == "completed"
     names = [f"ctrl_{s}" for s in HybridController.signals]
     assert {"ctrl_xsr_m", "ctrl_f_adj_n", "ctrl_c_n_s_m", "ctrl_v_cmd_v"} <= set(names)
