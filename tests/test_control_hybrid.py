@@ -62,11 +62,10 @@ def test_hybrid_runs_in_the_twin_and_records_its_signals():
     result, m = _run({"type": "hybrid"}, duration=8.0)
     assert result.status == "completed"
     names = [f"ctrl_{s}" for s in HybridController.signals]
-    assert {"ctrl_xsr_m", "ctrl_f_adj_n", "ctrl_c_n_s_m", "ctrl_v_cmd_v"} <= set(names)
+    assert {"ctrl_xsr_m", "ctrl_f_adj_n", "ctrl_c_n_s_m"} <= set(names)
     ch = result.channels
     for name in names:
         assert np.all(np.isfinite(ch[name])), name
-    assert np.array_equal(ch["ctrl_v_cmd_v"], ch["valve_voltage_v"])
     late = ch["t_s"] > 2.0
     assert 5.75 <= ch["valve_voltage_v"][late].min() and ch["valve_voltage_v"][late].max() <= 8.0  # mapping 2
     c = ch["ctrl_c_n_s_m"][late]

@@ -328,7 +328,7 @@ def test_size_budget_extrapolated(tmp_path):
     for name in (RRD_NAME, MCAP_NAME):
         per_second = (sizes[6][name] - sizes[2][name]) / 4
         at_60 = sizes[6][name] + 54 * per_second
-        assert at_60 < 19e6, (name, at_60)
+        assert at_60 < 20e6, (name, at_60)  # issue 3: a 60 s default run stays under 20 MB per file
 
 
 # --------------------------------------------------------------------------- viewer

@@ -543,7 +543,7 @@ class HinfController(Controller):
     """
 
     name = "hinf"
-    signals = ("fd_n", "vr_m_s", "c_demand_n_s_m", "c_n_s_m", "amp_m", "row_amp_m", "v_cmd_v")
+    signals = ("fd_n", "vr_m_s", "c_demand_n_s_m", "c_n_s_m", "amp_m", "row_amp_m")  # the commanded V is the valve_voltage_v channel
 
     def __init__(self, rate: float, matrices: tuple, damper: DampingToVoltage, velocity_bandwidth: float) -> None:
         super().__init__(rate)
@@ -573,4 +573,4 @@ class HinfController(Controller):
 
     def outputs(self) -> tuple[float, ...]:
         d = self.damper
-        return (self.force, self.vr, d.c_demand, d.c, d.amplitude, d.row.amplitude, d.volts)
+        return (self.force, self.vr, d.c_demand, d.c, d.amplitude, d.row.amplitude)

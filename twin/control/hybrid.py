@@ -104,7 +104,7 @@ class HybridController(Controller):
     """
 
     name = "hybrid"
-    signals = ("xsr_m", "fd_n", "f_adj_n", "s_m_s", "vr_m_s", "c_demand_n_s_m", "c_n_s_m", "amp_m", "row_amp_m", "v_cmd_v")
+    signals = ("xsr_m", "fd_n", "f_adj_n", "s_m_s", "vr_m_s", "c_demand_n_s_m", "c_n_s_m", "amp_m", "row_amp_m")  # the commanded V is the valve_voltage_v channel
 
     def __init__(self, rate: float, law: SlidingModeLaw, k_matrices: tuple | None, c_dr: float,
                  damper: DampingToVoltage, velocity_bandwidth: float) -> None:
@@ -143,4 +143,4 @@ class HybridController(Controller):
 
     def outputs(self) -> tuple[float, ...]:
         d = self.damper
-        return (self.xsr, self.fd, self.force, self.s, self.vr, d.c_demand, d.c, d.amplitude, d.row.amplitude, d.volts)
+        return (self.xsr, self.fd, self.force, self.s, self.vr, d.c_demand, d.c, d.amplitude, d.row.amplitude)

@@ -33,7 +33,7 @@ from .mapping import PEAK_DAMPING_VOLTAGE_IN, DampingToVoltage
 
 
 class _SemiActive(Controller):
-    signals = ("vs_m_s", "vr_m_s", "f_demand_n", "on", "c_n_s_m", "amp_m", "v_cmd_v")
+    signals = ("vs_m_s", "vr_m_s", "f_demand_n", "on", "c_n_s_m", "amp_m")  # the commanded V is the valve_voltage_v channel
 
     def __init__(self, rate: float, mode: str, gain: float, damper: DampingToVoltage, velocity_bandwidth: float,
                  v_on: float | None, v_off: float) -> None:
@@ -81,7 +81,7 @@ class _SemiActive(Controller):
 
     def outputs(self) -> tuple[float, ...]:
         d = self.damper
-        return (self.vs, self.vr, self.f, 1.0 if self.on else 0.0, d.c if self.mode == "continuous" else 0.0, d.amplitude, self.volts)
+        return (self.vs, self.vr, self.f, 1.0 if self.on else 0.0, d.c if self.mode == "continuous" else 0.0, d.amplitude)
 
 
 class Skyhook(_SemiActive):
