@@ -120,7 +120,7 @@ class Simulation:
         stroke = p.spring.stroke
         overrun = stroke + STROKE_OVERRUN_MARGIN
         sx, sp = sensors.sx, sensors.sp
-        advance, valve_step, read = model.advance, valve.step, sensors.read
+        valve_step, read = valve.step, sensors.read
         update, outputs = ctrl_law.update, ctrl_law.outputs
         has_signals = bool(ctrl_law.signals)
         step = mujoco.mj_step
@@ -146,6 +146,7 @@ class Simulation:
             x_cmd = self.x_cmd.tolist()  # per-step lookups on Python floats
             rig.reset()
             model.reset()
+            gas_step, gas_read = model.stepper(dt)
             drive = shaker.servo_input(self.x_cmd, self.v_cmd).tolist()
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
@@ -160,7 +161,7 @@ class Simulation:
                 xr = xs - xd
                 if k == next_control:
                     next_control += ratio
-                    ps, pr = model.ps, model.pr
+                    ps, pr, ts, tr, ms, mr, mdot = gas_read()
                     if not isfinite(xs + xd + ps + pr):  # any NaN or inf propagates into the sum
                         events.append(Event(k * dt, "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}", True))
                         status = "interlock"
@@ -189,7 +190,7 @@ class Simulation:
                     moving = valve.opening != valve.target
                     if loads is not None:
                         qfrc[jc] = -loads[k]
-                    row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, model.ts, model.tr, model.ms, model.mr, model.mdot,
+                    row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, ts, tr, ms, mr, mdot,
                            ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
                     record(pack(*row, *outputs()) if has_signals else pack(*row))
                     if show and k % bar_every == 0:
@@ -216,7 +217,7 @@ class Simulation:
                 if moving:
                     opening = valve_step()
                     moving = opening != valve.target
-                ctrl[a_spring] = advance(xr, opening, dt)
+                ctrl[a_spring] = gas_step(xr, opening)
                 ctrl[a_shaker] = drive[k]
                 step(m, d)
                 k += 1

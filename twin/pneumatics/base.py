@@ -54,6 +54,24 @@ class PneumaticModel(ABC):
         positive pushing the carrier up.
         """
 
+    def stepper(self, dt: float):
+        """``(step, read)`` for a run at a fixed physics step ``dt`` [s].
+
+        ``step(xr, opening)`` does what :meth:`advance` does and returns the
+        force [N]; ``read()`` returns ``(ps, pr, ts, tr, ms, mr, mdot)`` and
+        leaves the attributes up to date. Models may keep their state in the
+        closure between ``read()`` calls for speed; this default just wraps
+        :meth:`advance`.
+        """
+
+        def step(xr: float, opening: float) -> float:
+            return self.advance(xr, opening, dt)
+
+        def read() -> tuple[float, float, float, float, float, float, float]:
+            return self.ps, self.pr, self.ts, self.tr, self.ms, self.mr, self.mdot
+
+        return step, read
+
     @abstractmethod
     def force(self, xr: float) -> float:
         """Air-spring force [N] at stroke ``xr`` with the current gas state."""

@@ -99,60 +99,79 @@ class PhysicalModel(PneumaticModel):
         return self._decay
 
     def advance(self, xr: float, opening: float, dt: float) -> float:
+        step, read = self.stepper(dt)
+        force = step(xr, opening)
+        read()
+        return force
+
+    def stepper(self, dt: float):
+        """Per-step function of this model at a fixed step ``dt`` [s] (see :meth:`PneumaticModel.stepper`).
+
+        The gas state lives in the closure's local variables while a run steps
+        (attribute access would cost about a third of the step); ``read()``
+        returns it and writes it back to the attributes.
+        """
         r = self.gas_constant
+        g = self.gamma
         g1 = self.gamma_minus_one
-        v0, dvdx = self.volume0, self.dvdx
+        v0, dvdx, vr = self.volume0, self.dvdx, self.vr
+        aeff0, slope, pa = self.aeff0, self.aeff_slope, self.ambient
+        mass_flow, equivalent_area = self._mass_flow, self.path.equivalent_area
+        decay = self._heat_decay(dt)
+        tw = self.wall_temperature
         ms, ts, mr, tr = self.ms, self.ts, self.mr, self.tr
-        vs_start = self.vs
-        vs_end = v0 + dvdx * xr
-        vr = self.vr
-        dm = 0.0  # spring -> accumulator
-        if opening > 0.0:
-            vs = v0 + dvdx * 0.5 * (self.xr + xr)  # mid-step volume
-            ts *= (vs_start / vs) ** g1
-            if opening != self._opening:
-                self._area = self.path.equivalent_area(opening)
-                self._opening = opening
-            ps = ms * r * ts / vs
-            pr = mr * r * tr / vr
-            g = self.gamma
-            if ps > pr:
-                dp = ps - pr
-                conductance = self._mass_flow(ps, ts, pr, self._area) / dp
-                kappa = g * (ps / ms + r * ts / vr)
-                dm = -dp * expm1(-conductance * kappa * dt) / kappa
-                ms_new = ms - dm
-                tr = (mr * tr + g * dm * ts) / (mr + dm)
-                # isentropic outflow and the second half of the volume change in one power
-                ts *= (ms_new * vs / (ms * vs_end)) ** g1
-                ms, mr = ms_new, mr + dm
-            else:
-                if pr > ps:
-                    dp = pr - ps
-                    conductance = self._mass_flow(pr, tr, ps, self._area) / dp
-                    kappa = g * (pr / mr + r * tr / vs)
-                    back = -dp * expm1(-conductance * kappa * dt) / kappa
-                    mr_new = mr - back
-                    ts = (ms * ts + g * back * tr) / (ms + back)
-                    tr *= (mr_new / mr) ** g1
-                    mr, ms = mr_new, ms + back
-                    dm = -back
-                ts *= (vs / vs_end) ** g1
-        elif vs_end != vs_start:
-            ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
-        self.vs = vs_end
-        self.xr = xr
-        decay = self._decay if dt == self._decay_dt else self._heat_decay(dt)
-        if decay != 1.0:
-            tw = self.wall_temperature
-            ts = tw + (ts - tw) * decay
-            tr = tw + (tr - tw) * decay
-        self.ms, self.ts, self.mr, self.tr = ms, ts, mr, tr
-        self.mdot = dm / dt
-        ps = ms * r * ts / vs_end
-        self.ps = ps
-        self.pr = mr * r * tr / vr
-        return (ps - self.ambient) * (self.aeff0 + self.aeff_slope * xr)
+        vs_start, xr_start = self.vs, self.xr
+        last_opening, area, dm = self._opening, self._area, 0.0
+
+        def step(xr: float, opening: float) -> float:
+            nonlocal ms, ts, mr, tr, vs_start, xr_start, last_opening, area, dm
+            vs_end = v0 + dvdx * xr
+            dm = 0.0  # spring -> accumulator
+            if opening > 0.0:
+                vs = v0 + dvdx * 0.5 * (xr_start + xr)  # mid-step volume
+                ts *= (vs_start / vs) ** g1
+                if opening != last_opening:
+                    area = equivalent_area(opening)
+                    last_opening = opening
+                ps = ms * r * ts / vs
+                pr = mr * r * tr / vr
+                if ps > pr:
+                    dp = ps - pr
+                    kappa = g * (ps / ms + r * ts / vr)
+                    dm = -dp * expm1(-mass_flow(ps, ts, pr, area) / dp * kappa * dt) / kappa
+                    ms_new = ms - dm
+                    tr = (mr * tr + g * dm * ts) / (mr + dm)
+                    # isentropic outflow and the second half of the volume change in one power
+                    ts *= (ms_new * vs / (ms * vs_end)) ** g1
+                    ms, mr = ms_new, mr + dm
+                else:
+                    if pr > ps:
+                        dp = pr - ps
+                        kappa = g * (pr / mr + r * tr / vs)
+                        back = -dp * expm1(-mass_flow(pr, tr, ps, area) / dp * kappa * dt) / kappa
+                        mr_new = mr - back
+                        ts = (ms * ts + g * back * tr) / (ms + back)
+                        tr *= (mr_new / mr) ** g1
+                        mr, ms = mr_new, ms + back
+                        dm = -back
+                    ts *= (vs / vs_end) ** g1
+            elif vs_end != vs_start:
+                ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
+            vs_start, xr_start = vs_end, xr
+            if decay != 1.0:
+                ts = tw + (ts - tw) * decay
+                tr = tw + (tr - tw) * decay
+            return (ms * r * ts / vs_end - pa) * (aeff0 + slope * xr)
+
+        def read() -> tuple[float, float, float, float, float, float, float]:
+            self.ms, self.ts, self.mr, self.tr = ms, ts, mr, tr
+            self.vs, self.xr, self._opening, self._area = vs_start, xr_start, last_opening, area
+            self.mdot = dm / dt
+            self.ps = ms * r * ts / vs_start
+            self.pr = mr * r * tr / vr
+            return self.ps, self.pr, ts, tr, ms, mr, self.mdot
+
+        return step, read
 
     def stiffness(self, valve_open: bool, polytropic_index: float) -> float:
         """Analytic static stiffness -dF/dXr [N/m] at the operating point (thesis Eqs. 2.12-2.18).
