@@ -176,7 +176,7 @@ def test_unknown_command_is_exit_2(capsys):
 
 
 def test_shipped_scenarios_check(capsys):
-    files = sorted((ROOT / "scenarios").rglob("*.toml"))
+    files = sorted(p for p in (ROOT / "scenarios").rglob("*.toml") if "sweeps" not in p.relative_to(ROOT / "scenarios").parts)
     code, out, err = _cli(["check", *files], capsys)
     assert code == 0, err
     assert out.count(": ok (") == len(files)

@@ -14,7 +14,7 @@ from twin.sim import Simulation
 from twin.units import GALLON, INCH, PSI
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = sorted((ROOT / "scenarios").rglob("*.toml"))
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").rglob("*.toml") if "sweeps" not in p.relative_to(ROOT / "scenarios").parts)
 SHORT = ["duration=1.5", "settle_time=0"]
 WALL_CLOCK = {"wall_time_s", "realtime_factor"}
 

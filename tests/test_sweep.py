@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -249,15 +250,20 @@ def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
 
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address="127.0.0.1:0") as cluster:
         on_dask = sweep.run(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, plots=False)
     assert on_dask.executed == 6 and on_dask.backend == "dask"
     _assert_same_rows(rows, table.read(tmp_path / "dask"))
 
 
-def test_fresh_runs_everything_again(tmp_path):
+def test_reuse_warns_about_other_source_and_fresh_runs_everything_again(tmp_path):
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [1, 2]\n'))
     sweep.run(spec, tmp_path / "out", workers=1, plots=False)
+    assert not sweep.run(spec, tmp_path / "out", workers=1, plots=False).warnings
+    for entry in (tmp_path / "out" / "cache").glob("*.json"):  # as if made by an older working copy
+        entry.write_text(json.dumps({**json.loads(entry.read_text()), "source": "0123456789abcdef"}))
+    reused = sweep.run(spec, tmp_path / "out", workers=1, plots=False)
+    assert reused.executed == 0 and any("other source code" in w and "--fresh" in w for w in reused.warnings)
     assert sweep.run(spec, tmp_path / "out", workers=1, plots=False, fresh=True).executed == 2
 
 
@@ -282,6 +288,19 @@ def test_a_dead_worker_costs_only_its_variant(tmp_path, monkeypatch):
     # a crash is not cached (the next run tries it again); the others are
     cache = sweep.runner.Cache(tmp_path / "out" / "cache")
     assert cache.get(by_seed[3]["key"]) is None and cache.get(by_seed[2]["key"]) is not None
+
+
+def _unimportable_task(task: dict) -> dict:
+    return run_variant(task)
+
+
+_unimportable_task.__module__ = "twin_no_such_module"
+
+
+def test_workers_that_cannot_start_stop_the_sweep_with_one_error(tmp_path):
+    spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [1, 2]\n'))
+    with pytest.raises(sweep.SweepError, match="workers cannot start"):
+        sweep.run(spec, tmp_path / "out", workers=1, plots=False, task_fn=_unimportable_task)
 
 
 def test_an_invalid_variant_is_a_row_and_never_runs(tmp_path):

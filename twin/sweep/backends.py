@@ -37,7 +37,7 @@ from .worker import run_variant
 
 OnOutcome = Callable[[int, dict], None]
 TaskFn = Callable[[dict], dict]
-MAX_START_FAILURES = 3  # workers that die before they are ready, with none ready yet: give up
+MAX_START_FAILURES = 3  # workers that die before they are ready (none ready yet): give up
 
 
 def default_workers() -> int:
@@ -185,7 +185,7 @@ class LocalPool:
                 pool.remove(w)
                 if not w.ready:
                     start_failures += 1
-                    if not any_ready and start_failures >= MAX_START_FAILURES:
+                    if start_failures >= MAX_START_FAILURES * (1 if not any_ready else 10 * self.workers):
                         raise SweepError(f"local sweep workers cannot start ({why}; python -m twin.sweep.serve, see its error above)")
                 i = w.busy
                 if i is not None:

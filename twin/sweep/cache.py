@@ -7,6 +7,12 @@ that cannot change the simulation (``name``, ``description``, ``expect`` and
 ``twin.__version__``. Each finished variant is one small JSON file,
 ``<out>/cache/<key>.json``, written atomically as soon as the variant finishes,
 so an interrupted sweep resumes where it stopped.
+
+The key does not cover the source code itself: an edited working copy with an
+unchanged version would reuse results of the old code. Each entry therefore
+also records :func:`source_fingerprint` (a hash of the package's Python files
+and the rig model), and the sweep warns when it reuses entries made by other
+source (``--fresh`` recomputes them).
 """
 
 from __future__ import annotations
@@ -23,6 +29,22 @@ from ..scenario import LoadedScenario, RideFileExcitation, dump_resolved
 # crash or an interrupted run is not cached.
 CACHED_STATUSES = ("ok", "interlock", "diverged", "error")
 _NOT_SIMULATED = ("name", "description", "expect", "record")
+
+
+_ROOT = Path(__file__).resolve().parent.parent  # the twin package
+
+
+def source_fingerprint() -> str:
+    """Short SHA-256 of the package's ``.py`` files and ``assets/*.xml`` (what the results depend on)."""
+    digest = hashlib.sha256()
+    files = sorted(_ROOT.rglob("*.py")) + sorted((_ROOT.parent / "assets").glob("*.xml"))
+    for path in files:
+        try:
+            data = path.read_bytes()
+        except OSError:
+            continue
+        digest.update(str(path.relative_to(_ROOT.parent)).encode() + b"\0" + data)
+    return digest.hexdigest()[:16]
 
 
 def variant_key(loaded: LoadedScenario) -> str:

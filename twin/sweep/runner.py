@@ -26,7 +26,7 @@ from ..scenario import LoadedScenario, ScenarioError, dump_resolved
 from ..scenario import load as load_scenario
 from . import table
 from .backends import DaskBackend, LocalPool, TaskFn
-from .cache import Cache, variant_key
+from .cache import Cache, source_fingerprint, variant_key
 from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
 from .worker import make_task, run_variant
@@ -171,8 +171,10 @@ def run(
         return record_root / key[:12]
 
     # reuse finished variants; one task per distinct scenario still to run
+    source = source_fingerprint()
     todo: dict[str, list[int]] = {}
     reused = 0
+    stale = 0
     for i, key in enumerate(keys):
         if key is None:
             continue
@@ -180,6 +182,7 @@ def run(
         if hit is not None and record and not (folder_of(key) / "metrics.json").exists():
             hit = None  # recording asked for, and this variant has none yet
         if hit is not None:
+            stale += hit.get("source") != source
             _fill(rows[i], hit, loaded[i], cached=True)
             if record:
                 rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
@@ -191,6 +194,9 @@ def run(
 
     backend = DaskBackend(scheduler, task_fn=task_fn) if scheduler else LocalPool(workers, task_fn=task_fn)
     result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
+    if stale:
+        result.warnings.append(f"{stale} reused variant{'s were' if stale != 1 else ' was'} computed by other source code of twin "
+                               f"{__version__} (an edited working copy); run with --fresh to recompute")
     n_invalid = len(errors)
     say(f"twin {__version__}: sweep {spec.name}: {len(variants)} variant{'s' if len(variants) != 1 else ''}"
         + (f", {reused} reused from {out / 'cache'}" if reused else "")
@@ -210,7 +216,7 @@ def run(
             _fill(rows[i], outcome, loaded[i], cached=False)
             if record and (folder_of(key) / "metrics.json").exists():
                 rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
-        cache.put(key, outcome)
+        cache.put(key, {**outcome, "source": source})
         version = outcome.get("twin_version")
         if version and version != __version__ and not any("twin version" in w for w in result.warnings):
             result.warnings.append(f"variants ran on twin version {version} while this is {__version__}; install the same version on every worker")

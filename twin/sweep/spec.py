@@ -11,6 +11,7 @@ parameters to vary, each over any scenario key (the dotted keys and units of
     # samples = 40                    # random / lhs: number of points
     # seed = 1                        # random / lhs: sampler seed
     # controllers = [{type = "closed"}, {type = "fixed", voltage = "6.5 V"}]
+    # record = false                  # each variant's run folder (also: twin sweep --record)
 
     [[parameter]]
     key = "rig.accumulator.volume"
