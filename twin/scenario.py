@@ -543,23 +543,28 @@ def validate(raw: dict[str, Any], source: str, overrides: list[str] | None = Non
         raise ScenarioError(_format_error(source, raw, first, overrides)) from None
 
 
+def read_toml(path: Path, kind: str, error: type[ScenarioError] = ScenarioError) -> tuple[str, dict[str, Any]]:
+    """The text and parsed table of a TOML ``kind`` file ("scenario", "sweep"); one-line ``error`` if unreadable."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise error(f"{path}: expected an existing {kind} file (TOML), not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
+        raise error(f"{path}: expected a readable {kind} file (TOML), {reason}") from None
+    try:
+        return text, tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        where = re.search(r"\(at (line \d+, column \d+)\)", str(err))
+        what = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(err))
+        raise error(_line(str(path), where.group(1) if where else "(file)", f"expected valid TOML ({what})", None)) from None
+
+
 def load(path: str | Path, overrides: list[str] | None = None) -> LoadedScenario:
     """Read, override and validate a scenario file."""
     path = Path(path)
     overrides = list(overrides or [])
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: expected an existing scenario file (TOML), not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
-        raise ScenarioError(f"{path}: expected a readable scenario file (TOML), {reason}") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        where = re.search(r"\(at (line \d+, column \d+)\)", str(err))
-        what = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(err))
-        raise ScenarioError(_line(str(path), where.group(1) if where else "(file)", f"expected valid TOML ({what})", None)) from None
+    text, raw = read_toml(path, "scenario")
     raw = apply_overrides(raw, overrides)
     raw.setdefault("name", path.stem)
     scenario = validate(raw, str(path), overrides)

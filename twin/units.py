@@ -23,7 +23,8 @@ PSI = 6894.757293168361  # Pa
 GALLON = 3.785411784e-3  # m^3 (US)
 
 
-_NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>[^\d\s].*)?$")
+# "<number> <unit>" (the unit may be empty)
+NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>[^\d\s].*)?$")
 
 
 class UnitError(ValueError):
@@ -68,7 +69,7 @@ def to_si(value: object, unit: str, allow_infinite: bool = False) -> float:
 
 
 def _parse_string(text: str, unit: str) -> float:
-    match = _NUMBER_UNIT.match(text)
+    match = NUMBER_UNIT.match(text)
     try:
         if match:  # "<number> <unit>": also handles offset units such as degC
             q = UREG.Quantity(float(match["number"]), (match["unit"] or "").strip())

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .discrete import DiscreteLTI
 
 BUTTERWORTH_DAMPING = 1.0 / math.sqrt(2.0)

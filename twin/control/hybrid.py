@@ -72,7 +72,7 @@ def linear_part(k_matrices: tuple | None, law: SlidingModeLaw, c_dr: float, band
     b[2:4, 1:2] = b_f
     # rows of the state vector giving each signal
     e = np.eye(n)
-    xs_f, vs_f, xd_f, vd_f = e[0], e[1], e[2], e[3]
+    xs_f, vs_f, vd_f = e[0], e[1], e[3]  # row 2 (filtered base position) feeds the reference
     ref = np.zeros((3, n))
     ref[:, 4:] = c_r
     ref[:, 2] += d_r[:, 0]

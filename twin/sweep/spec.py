@@ -42,21 +42,18 @@ from __future__ import annotations
 
 import difflib
 import math
-import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..scenario import ScenarioError, parse_override
-from ..units import UREG
+from ..scenario import ScenarioError, parse_override, read_toml
+from ..units import NUMBER_UNIT, UREG
 
 MODES = ("grid", "zip", "random", "lhs")
 TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record")
 PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
-_NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>[^\d\s].*)?$")
 
 
 class SweepError(ScenarioError):
@@ -149,7 +146,7 @@ class SweepSpec:
 
 
 def _split_quantity(value: str) -> tuple[float | None, str | None]:
-    match = _NUMBER_UNIT.match(value)
+    match = NUMBER_UNIT.match(value)
     if not match:
         return None, None
     return float(match["number"]), (match["unit"] or "").strip() or None
@@ -353,19 +350,7 @@ def count(spec: SweepSpec) -> int:
 def load(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise SweepError(f"{path}: expected an existing sweep file (TOML), not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
-        raise SweepError(f"{path}: expected a readable sweep file (TOML), {reason}") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        where = re.search(r"\(at (line \d+, column \d+)\)", str(err))
-        what = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(err))
-        raise _fail(str(path), where.group(1) if where else "(file)", f"expected valid TOML ({what})") from None
+    text, raw = read_toml(path, "sweep", SweepError)
     raw.setdefault("name", path.stem)
     spec = parse(raw, str(path), path.parent)
     spec.text = text
