@@ -10,7 +10,13 @@ restriction:
   choked (independent of downstream pressure) below it;
 * laminar pipe friction (Hagen-Poiseuille, dP = R_lam * mdot) is added in
   series, which keeps the conductance finite as the pressure difference goes
-  to zero (the pure orifice law has infinite slope there).
+  to zero (the pure orifice law has infinite slope there);
+* optionally (``rig.valve.laminar_resistance`` > 0) a laminar resistance of the
+  valve's own passage, R_v / opening at the opening's share of the full area:
+  at small lifts the gap flow of a proportional poppet valve is viscous
+  (Reynolds number of the gap ~1e3), so it conducts in proportion to dP
+  rather than sqrt(dP) and loses less of its conductance at large pressure
+  swings than a sharp orifice does.
 
 Combining the two: with the turbulent law written as ``dP = a * mdot^2`` (``a``
 taken from the compressible flow at the actual pressures), the series flow
@@ -63,9 +69,13 @@ class FlowPath:
     laminar_resistance_mu : float
         32 mu L / (D^2 Ap) [Pa s / m^3 * ...]; the laminar resistance is this
         divided by the gas density [Pa / (kg/s)].
+    valve_laminar_resistance : float
+        Volumetric laminar resistance of the valve passage at full opening
+        [Pa s / m^3], scaled by valve_area_full / area (1 / opening); 0 = none.
     """
 
-    def __init__(self, valve_area_full: float, pipe_area: float, pipe_loss: float, laminar_resistance_mu: float, gamma: float, gas_constant: float) -> None:
+    def __init__(self, valve_area_full: float, pipe_area: float, pipe_loss: float, laminar_resistance_mu: float, gamma: float, gas_constant: float,
+                 valve_laminar_resistance: float = 0.0) -> None:
         self.valve_area_full = valve_area_full
         self.pipe_area = pipe_area
         self.pipe_loss = pipe_loss
@@ -79,6 +89,7 @@ class FlowPath:
         self._e1 = 2.0 / g
         self._e2 = (g + 1.0) / g
         self._laminar_rt = laminar_resistance_mu * gas_constant
+        self._valve_laminar_rt = valve_laminar_resistance * valve_area_full * gas_constant  # / area gives R_v / opening
 
     @classmethod
     def from_params(cls, params) -> "FlowPath":
@@ -92,6 +103,7 @@ class FlowPath:
             laminar_resistance_mu=32.0 * gas.viscosity * p.length / (p.diameter**2 * pipe_area),
             gamma=gas.gamma,
             gas_constant=gas.gas_constant,
+            valve_laminar_resistance=v.laminar_resistance,
         )
 
     def equivalent_area(self, opening: float) -> float:
@@ -116,6 +128,8 @@ class FlowPath:
         if area <= 0.0 or dp <= 0.0:
             return 0.0
         b = self._laminar_rt * t_up / p_up
+        if self._valve_laminar_rt:
+            b += self._valve_laminar_rt * t_up / (p_up * area)
         ratio = p_down / p_up
         if ratio <= self.critical_ratio:
             turbulent = area * p_up * self._choked / math.sqrt(t_up)

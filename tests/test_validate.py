@@ -1,0 +1,54 @@
+"""``twin validate --quick``: the SPEC §3.4 report on a small subset, with the calibrated parameter set."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from twin.cli import main
+from twin.params import calibrated_file
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    if not calibrated_file():
+        pytest.skip("no twin/data/calibrated.toml (run `twin calibrate`)")
+    out = tmp_path_factory.mktemp("validation")
+    code = main(["validate", "--quick", "--out", str(out), "--progress", "off", "--calibration", "on"])
+    return code, out, (out / "report.md").read_text()
+
+
+def test_quick_validation_writes_every_row_and_its_figures(quick_report):
+    code, out, text = quick_report
+    rows = re.findall(r"^\| (\d+) \| [^\d|]", text, flags=re.M)  # the summary table (other tables start with numbers)
+    assert [int(r) for r in rows] == list(range(1, 12))  # the eleven §3.4 rows
+    for png in ("static_stiffness.png", "dynamic_stiffness.png", "steps_physical.png", "sysid_maps_physical.png", "sysid_bode_physical.png"):
+        assert (out / png).stat().st_size > 10_000
+    assert "Parameters: calibrated" in text
+    assert ("FAIL" in text) == ("## Why rows fail\n\nNo row fails." not in text)
+
+
+ROWS = ("static_closed", "static_open", "static_analytic", "step_wn", "step_c", "sysid_wn_range", "sysid_wn_voltage",
+        "sysid_wn_amplitude", "sysid_zeta_range", "sysid_coverage", "closed_loop")
+
+
+# Rows the calibrated physical model does not meet yet, with the understood reason (validation/report.md):
+# strict, so the suite notices the day they pass.
+NOT_YET = {
+    "sysid_wn_amplitude": "the calibrated valve path is mostly laminar, so wn hardly rises with amplitude (Fig. 4.11 says it does)",
+    "closed_loop": "at 1 in no valve setting keeps 11-14.1 rad/s inside the stroke: the path passes too little air at large swings",
+}
+
+
+@pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.xfail(reason=NOT_YET[k], strict=True)) if k in NOT_YET else k for k in ROWS])
+def test_quick_validation_physical_row_passes(quick_report, key):
+    code, out, text = quick_report
+    why = [line for line in text.splitlines() if line.startswith("* **") and f" {key}, `physical`" in line]
+    assert not why, why[0]
+
+
+def test_quick_validation_exit_code_says_whether_a_physical_row_fails(quick_report):
+    code, out, text = quick_report
+    failing = [line for line in text.splitlines() if line.startswith("* **") and "`physical`" in line]
+    assert code == (1 if failing else 0)

@@ -1,0 +1,96 @@
+"""§7.3.1 vibration-isolation comparison: 1 in sines, valve closed vs the hybrid controller (Fig. 7.23).
+
+The thesis drove 1 in sines at 5, 8.5, 11, 14(.1), 25 and 30 rad/s with the
+valve closed, open-loop at 7 V and under the hybrid controller, and compared
+RMS Xs with RMS Xd: closed and 7 V resonances "exceed the limit of the air
+spring stroke"; the closed loop stays inside the stroke and isolates (RMS Xs <
+RMS Xd) between 14 and 25 rad/s. Runs here mirror ``scenarios/thesis/sine_1in_*``:
+20 s, 2 s fade-in, metrics after 5 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..units import INCH
+from .common import Failed, base_raw, parallel_map, simulate
+from .sysid import rig_dict, rig_overrides
+
+FREQUENCIES = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # rad/s
+QUICK_FREQUENCIES = (11.0, 14.1, 25.0)
+CONTROLLERS = {"closed": {"type": "closed"}, "fixed7v": {"type": "fixed", "voltage": 7.0}, "hybrid": {"type": "hybrid"}}
+DURATION, SETTLE, RAMP = 20.0, 5.0, 2.0
+ISOLATION_BAND = (14.0, 25.0)  # rad/s
+
+
+def hybrid_available() -> str | None:
+    """None if the ``hybrid`` controller type validates, else the reason it does not."""
+    from .common import loaded_scenario
+
+    try:
+        loaded_scenario(base_raw(duration=1.0, controller={"type": "hybrid"}))
+    except Exception as err:  # noqa: BLE001 - any failure means "not available"
+        return f"{type(err).__name__}: {err}"
+    return None
+
+
+@dataclass(frozen=True)
+class SineCase:
+    model: str
+    controller: str
+    frequency: float
+    rig: tuple = ()
+
+
+def run_sine(case: SineCase) -> dict[str, Any]:
+    raw = base_raw(case.model, DURATION, CONTROLLERS[case.controller], rig_dict(case.rig))
+    raw["settle_time"] = SETTLE
+    raw["excitation"] = {"type": "sine", "amplitude": 1.0 * INCH, "frequency": case.frequency, "ramp_time": RAMP}
+    run = simulate(raw, keep=("t_s", "xd_m", "xs_m", "valve_voltage_v"))
+    ch = run.channels
+    window = ch["t_s"] >= SETTLE
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x[window])))) if window.any() else math.nan  # noqa: E731
+    return {
+        "model": case.model, "controller": case.controller, "frequency": case.frequency, "status": run.status,
+        "bumpstop_hits": run.bumpstop_hits, "max_abs_xr_in": run.max_abs_xr_m / INCH,
+        "rms_xd_in": rms(ch["xd_m"]) / INCH, "rms_xs_in": rms(ch["xs_m"]) / INCH,
+        "isolation_ratio": rms(ch["xs_m"]) / rms(ch["xd_m"]) if window.any() else math.nan,
+        "valve_mean_v": float(np.mean(ch["valve_voltage_v"][window])) if window.any() else math.nan,
+        "error": "; ".join(run.events),
+    }
+
+
+def run_closed_loop(models: Sequence[str] = ("physical",), controllers: Sequence[str] = ("closed", "hybrid"),
+                    frequencies: Sequence[float] = FREQUENCIES, rig: dict | None = None, workers: int | None = None,
+                    progress: bool | None = None) -> list[dict[str, Any]]:
+    cases = [SineCase(m, c, w, rig_overrides(rig)) for m in models for c in controllers for w in frequencies]
+    rows = []
+    for case, res in zip(cases, parallel_map(run_sine, cases, workers, "1 in sines", progress)):
+        if isinstance(res, Failed):
+            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "status": "error",
+                   "bumpstop_hits": 0, "max_abs_xr_in": math.nan, "rms_xd_in": math.nan, "rms_xs_in": math.nan,
+                   "isolation_ratio": math.nan, "valve_mean_v": math.nan, "error": res.error}
+        rows.append(res)
+    return rows
+
+
+def verdict(rows: list[dict[str, Any]], model: str) -> tuple[bool, str]:
+    """The §3.4 closed-loop criteria for one model: (passed, one-line summary)."""
+    closed = {r["frequency"]: r for r in rows if r["model"] == model and r["controller"] == "closed"}
+    hybrid = {r["frequency"]: r for r in rows if r["model"] == model and r["controller"] == "hybrid"}
+    near = [w for w in closed if 8.0 <= w <= 14.5]
+    closed_hits = [w for w in near if closed[w]["bumpstop_hits"] > 0]
+    hybrid_hits = [w for w, r in hybrid.items() if r["bumpstop_hits"] > 0 or r["status"] != "completed"]
+    band = [w for w in hybrid if ISOLATION_BAND[0] <= w <= ISOLATION_BAND[1]]
+    not_isolating = [w for w in band if not hybrid[w]["isolation_ratio"] < 1.0]
+    ok = bool(closed_hits) and not hybrid_hits and bool(band) and not not_isolating
+    parts = [
+        f"closed hits stops at {', '.join(f'{w:g}' for w in closed_hits) or 'none'} rad/s",
+        f"hybrid hits stops at {', '.join(f'{w:g}' for w in hybrid_hits) or 'none'}",
+        "hybrid Xs/Xd " + ", ".join(f"{hybrid[w]['isolation_ratio']:.2f} @ {w:g}" for w in sorted(band)),
+    ]
+    return ok, "; ".join(parts)

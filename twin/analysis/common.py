@@ -1,0 +1,188 @@
+"""Shared plumbing of the characterizations: in-memory scenarios, runs, parallel grids, tables."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+import os
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import multiprocessing
+import numpy as np
+
+from ..scenario import LoadedScenario, apply_overrides, validate
+from ..units import INCH
+
+KEEP = ("t_s", "xd_cmd_m", "xd_m", "xs_m", "xr_m", "ps_pa", "pr_pa", "spring_force_n", "valve_voltage_v", "valve_opening")
+MODELS = ("physical", "thesis")
+
+
+def loaded_scenario(raw: dict[str, Any], overrides: Sequence[str] = ()) -> LoadedScenario:
+    """Validate a scenario given as a dict (plus ``--set``-style overrides), without a file."""
+    raw = apply_overrides(raw, list(overrides))
+    raw.setdefault("name", "characterization")
+    raw.setdefault("rig", {})  # always validate the rig table (calibrated defaults merge in there)
+    return LoadedScenario(scenario=validate(raw, "<characterization>"), path=None, raw=raw, text="", overrides=list(overrides))
+
+
+@dataclass
+class Run:
+    """The parts of a :class:`twin.sim.RunResult` the analyses use (small enough to pass between processes)."""
+
+    channels: dict[str, np.ndarray]
+    status: str
+    bumpstop_hits: int
+    max_abs_xr_m: float
+    events: list[str] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+
+def simulate(raw: dict[str, Any], overrides: Sequence[str] = (), carrier_load: np.ndarray | None = None,
+             keep: Iterable[str] = KEEP, command: tuple[np.ndarray, np.ndarray] | None = None) -> Run:
+    """Run one in-memory scenario and keep the channels ``keep``.
+
+    ``command``: an explicit commanded base motion (displacement, velocity per
+    physics step), played as a ride file (the scenario's ``excitation`` is
+    replaced); ``carrier_load``: extra downward carrier force per physics step [N].
+    """
+    from ..sim import Simulation
+
+    raw = copy.deepcopy(raw)
+    with tempfile.TemporaryDirectory(prefix="twin-") as tmp:
+        if command is not None:
+            path = Path(tmp) / "drive.csv"
+            write_drive_file(path, command[0], 1.0 / _physics_rate(raw, overrides))
+            raw["excitation"] = {"type": "ride_file", "path": str(path)}
+        loaded = loaded_scenario(raw, overrides)
+        sim = Simulation(loaded, carrier_load=carrier_load)
+    result = sim.run(progress=False)
+    return Run(
+        channels={k: result.channels[k] for k in keep if k in result.channels},
+        status=result.status,
+        bumpstop_hits=result.bumpstop_hits,
+        max_abs_xr_m=result.max_abs_xr_m,
+        events=[f"{e.name} at {e.time_s:.2f} s" for e in result.events if e.terminal],
+        wall_time_s=result.wall_time_s,
+    )
+
+
+def _physics_rate(raw: dict[str, Any], overrides: Sequence[str]) -> float:
+    return loaded_scenario({**copy.deepcopy(raw), "excitation": {"type": "none"}}, overrides).scenario.physics.rate
+
+
+def write_drive_file(path: Path, x: np.ndarray, dt: float) -> None:
+    """A ride file (CSV time_s, displacement_m) sampled every ``dt`` [s]."""
+    t = np.arange(len(x)) * dt
+    with open(path, "w", newline="") as fh:
+        fh.write("time_s,displacement_m\n")
+        fh.write("\n".join(f"{a:.6f},{b:.9e}" for a, b in zip(t, x)))
+        fh.write("\n")
+
+
+def base_raw(model: str = "physical", duration: float = 10.0, controller: dict | None = None,
+             rig: dict | None = None, rate: float = 2000.0) -> dict[str, Any]:
+    """A scenario table for a characterization run (truth channels; noise does not matter here)."""
+    return {
+        "duration": duration,
+        "seed": 1,
+        "physics": {"rate": rate, "model": model},
+        "excitation": {"type": "none"},
+        "controller": controller or {"type": "closed"},
+        "rig": copy.deepcopy(rig) if rig else {},
+    }
+
+
+def valve_controller(voltage: float | None) -> dict[str, Any]:
+    """``closed`` for None/0 V, else ``fixed`` at ``voltage``."""
+    return {"type": "closed"} if not voltage else {"type": "fixed", "voltage": float(voltage)}
+
+
+# --------------------------------------------------------------------------- parallel grids
+@dataclass
+class Failed:
+    """A grid point whose run raised; the others still finish."""
+
+    item: Any
+    error: str
+
+
+def _call(fn, item):
+    try:
+        return fn(item)
+    except Exception as err:  # noqa: BLE001 - reported per grid point
+        return Failed(item, f"{type(err).__name__}: {err}")
+
+
+def default_workers() -> int:
+    env = os.environ.get("TWIN_WORKERS")
+    if env:
+        return max(1, int(env))
+    return max(1, os.cpu_count() or 1)
+
+
+def parallel_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,
+                 desc: str = "", progress: bool | None = None) -> list[Any]:
+    """``[fn(item) for item in items]`` on local processes, in order, with a progress bar.
+
+    A raising item gives a :class:`Failed` entry. ``progress`` None: a bar on a terminal only.
+    ``fn`` must be a module-level function (it is pickled).
+    """
+    from tqdm import tqdm
+
+    items = list(items)
+    workers = min(workers or default_workers(), len(items)) if items else 1
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=len(items), desc=desc, unit="run", disable=not show, leave=False, file=sys.stderr)
+    out: list[Any] = [None] * len(items)
+    try:
+        if workers <= 1:
+            for i, item in enumerate(items):
+                out[i] = _call(fn, item)
+                bar.update(1)
+        else:
+            ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                futures = {pool.submit(_call, fn, item): i for i, item in enumerate(items)}
+                for future in as_completed(futures):
+                    out[futures[future]] = future.result()
+                    bar.update(1)
+    finally:
+        bar.close()
+    return out
+
+
+# --------------------------------------------------------------------------- tables
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
+    """Write dict rows (union of keys, in first-seen order) as CSV."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    keys: list[str] = []
+    for row in rows:
+        for k in row:
+            if k not in keys:
+                keys.append(k)
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _fmt(v) for k, v in row.items()})
+    return path
+
+
+def _fmt(value: Any) -> Any:
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.6g}"
+    return value
+
+
+def inches(x_m: float) -> float:
+    return x_m / INCH
