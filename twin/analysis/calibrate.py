@@ -211,7 +211,7 @@ def valve_residuals(rig: dict, workers: int | None = None, design: SweepDesign =
         key = f"{r.voltage:g}V_{r.amplitude_in:g}in"
         if r.status == "error":  # a run that raised is not a measurement: stop rather than score it
             raise RuntimeError(f"valve calibration run {key} failed: {r.error}")
-        recorded = thesis_measured(r.voltage, r.amplitude_in)
+        recorded = thesis_measured(r.voltage, r.amplitude_in) is True  # penalties only where the thesis is known to have data
         if not r.valid:
             out[key + "_stops"] = STOP_PENALTY if recorded else 0.0
             continue
@@ -349,7 +349,10 @@ def _run(out, quick, workers, progress, enable, stages, log, start) -> Calibrati
         if stage not in stages:
             kept = {f"{g}.{n}": e["value"] for g, ents in previous.get("rig", {}).items() for n, e in ents.items() if e.get("stage") == stage}
             if kept:
-                result.stages.append(StageResult(stage, kept, float(previous.get("meta", {}).get(f"stage_{stage}_cost", math.nan)), {}, 0))
+                meta = previous.get("meta", {})
+                residuals = {k.split(".", 1)[1]: v for k, v in meta.get("residuals", {}).items() if k.startswith(stage + ".")}
+                result.stages.append(StageResult(stage, kept, float(meta.get(f"stage_{stage}_cost", math.nan)), residuals,
+                                                 int(meta.get(f"stage_{stage}_evaluations", 0))))
             continue
         log(f"stage {stage}: {TARGETS[stage]}")
         if stage == "geometry":

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
@@ -21,15 +22,29 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="parameter set: default (as twin/data/calibrated.toml's 'enabled' says), on (calibrated values), off (the built-in defaults)")
 
 
-def _apply_calibration(args: argparse.Namespace) -> None:
+@contextmanager
+def _calibration(args: argparse.Namespace):
+    """Set TWIN_CALIBRATION for the command (read by every RigParams construction and by worker processes), then restore it."""
+    saved = os.environ.get("TWIN_CALIBRATION")
     if args.calibration != "default":
-        os.environ["TWIN_CALIBRATION"] = args.calibration  # read by every RigParams construction (and by worker processes)
+        os.environ["TWIN_CALIBRATION"] = args.calibration
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("TWIN_CALIBRATION", None)
+        else:
+            os.environ["TWIN_CALIBRATION"] = saved
 
 
 def _characterize(args: argparse.Namespace) -> int:
+    with _calibration(args):
+        return _characterize_in(args)
+
+
+def _characterize_in(args: argparse.Namespace) -> int:
     from . import steps, stiffness, sysid
 
-    _apply_calibration(args)
     out = args.out or Path("characterization") / args.kind
     progress = _PROGRESS[args.progress]
     models = ("physical", "thesis") if args.model == "both" else (args.model,)
@@ -67,8 +82,8 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _validate(args: argparse.Namespace) -> int:
     from . import validate
 
-    _apply_calibration(args)
-    path, rows, code = validate.run(args.out, args.quick, args.workers, _PROGRESS[args.progress])
+    with _calibration(args):
+        path, rows, code = validate.run(args.out, args.quick, args.workers, _PROGRESS[args.progress])
     for i, r in enumerate(rows, 1):
         print(f"{i:2d}. {r.key:<20} physical: {r.cell('physical')}")
     print(f"report: {path}; physical model {'passes every row' if code == 0 else 'FAILS a row'}")

@@ -20,6 +20,14 @@ def _plt():
     return plt
 
 
+def _plain_log_ticks(ax) -> None:
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    ax.xaxis.set_major_locator(FixedLocator([3, 5, 7, 10, 15, 20, 30, 40]))
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -128,6 +136,7 @@ def sysid_bode(results, path: Path, amplitudes: Sequence[float] | None = None) -
         axes[0][j].legend(fontsize=6, ncol=2)
         for ax in (axes[0][j], axes[1][j]):
             ax.grid(alpha=0.3, which="both")
+            _plain_log_ticks(ax)
     return _save(fig, path)
 
 

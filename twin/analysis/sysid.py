@@ -283,7 +283,7 @@ def grid(quick: bool = False, voltages: Sequence[float] | None = None, amplitude
          model: str = "physical", design: SweepDesign | None = None, rig: dict | None = None) -> list[SweepCase]:
     """The §4.2.2 grid (or its quick subset) as cases."""
     if design is None:
-        design = SweepDesign(sweep_time=40.0) if quick else SweepDesign()
+        design = SweepDesign()  # quick runs fewer points, not shorter sweeps (stop hits near the threshold depend on the sweep rate)
     volts = voltages or (QUICK_VOLTAGES if quick else GRID_VOLTAGES)
     amps = amplitudes_in or (QUICK_AMPLITUDES_IN if quick else GRID_AMPLITUDES_IN)
     return [SweepCase(v, a, model, design, rig_overrides(rig)) for a in amps for v in volts]

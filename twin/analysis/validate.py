@@ -45,16 +45,30 @@ class Row:
 
 
 # ------------------------------------------------------------------ thesis coverage of the sysid grid
-def thesis_measured(voltage: float, amplitude_in: float) -> bool:
-    """Whether the thesis recorded this §4.2.2 grid point (§4.2.3: 63 of 78 points; large amplitudes at low voltage
-    were aborted). Read from the text: 0.2-0.4 in complete (Figs. 4.5-4.6 span 5-8 V; 0.3 in is quoted at <= 6 V);
-    0.6 in from 6 V (Fig. 4.7a); 0.7 in not at 6 V (Figs. 4.8-4.10). Assumed: 0.5 in from 5.75 V, 0.7 in from 6.25 V
-    (12 of the 15 missing points; the other 3 are not identifiable from the text)."""
+THESIS_RECORDED_POINTS = 63  # of the 78-point grid (§4.2.3)
+
+
+def thesis_measured(voltage: float, amplitude_in: float) -> bool | None:
+    """Whether the thesis recorded this §4.2.2 grid point: True, False, or None where its text does not say.
+
+    §4.2.3 recorded 63 of the 78 points; tests at large amplitude and low voltage were aborted. Stated there:
+    0.2 and 0.4 in span 5-8 V (Figs. 4.5-4.6: "each figure includes the results for V_in from 5 volts to 8
+    volts"); 0.3 in is quoted at <= 6 V; at 6-8 V in 0.5 V steps 0.2-0.7 in were collected except 0.7 in at
+    6 V (Figs. 4.8-4.10); 0.6 in starts at 6 V (Fig. 4.7a). Read from that: 0.7 in not below 6 V either.
+    Not stated: 0.5 in below 6 V, and 0.5 / 0.7 in at 6.25, 6.75, 7.25, 7.75 V (6 of the 15 missing points
+    are among these 12).
+    """
     a = round(amplitude_in, 2)
+    v = round(voltage, 2)
     if a <= 0.4:
         return True
-    onset = {0.5: 5.75, 0.6: 6.0, 0.7: 6.25}.get(a, 5.0)
-    return voltage >= onset - 1e-9
+    if a == 0.6:
+        return v >= 6.0
+    if a == 0.7 and v <= 6.0:
+        return False
+    if v in (6.0, 6.5, 7.0, 7.5, 8.0):
+        return True
+    return None
 
 
 # ------------------------------------------------------------------ the run
@@ -184,7 +198,8 @@ def build_rows(m: Measurements) -> list[Row]:
     r_v = Row("sysid_wn_voltage", "Swept-sine ID: wn falls with valve voltage", "Fig. 4.11: falls with V", "dwn/dV < 0")
     r_a = Row("sysid_wn_amplitude", "Swept-sine ID: wn rises with amplitude", "Fig. 4.11: rises with Xd", "dwn/dA > 0")
     r_z = Row("sysid_zeta_range", "Swept-sine ID: zeta of the identifiable points", "Fig. 4.12: 0.09-0.32", "0.05-0.4")
-    r_cov = Row("sysid_coverage", "Swept-sine ID: no bump-stop hit where the thesis recorded data", "63 of 78 points recorded (§4.2.3)", "0 hits at recorded points")
+    r_cov = Row("sysid_coverage", "Swept-sine ID: no bump-stop hit where the thesis recorded data", "63 of 78 points recorded (§4.2.3)",
+                "0 hits at points known recorded; >= 63 identified (full grid)")
     for model, res in m.sysid.items():
         tr = sysid.trends(res)
         valid = [r for r in res if r.valid]
@@ -202,13 +217,20 @@ def build_rows(m: Measurements) -> list[Row]:
         r_z.passed[model] = tr.n_valid > 0 and not zout
         if not r_z.passed[model]:
             r_z.reasons[model] = ("outside at " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in: {r.zeta:.3f}" for r in zout[:8])) if zout else "no identifiable point"
-        recorded = [r for r in res if thesis_measured(r.voltage, r.amplitude_in)]
+        recorded = [r for r in res if thesis_measured(r.voltage, r.amplitude_in) is True]
         hits = [r for r in recorded if not r.valid]
-        extra = [r for r in res if not r.valid and not thesis_measured(r.voltage, r.amplitude_in)]
-        r_cov.values[model] = f"{len(recorded) - len(hits)} of {len(recorded)} recorded points identified; {len(extra)} of {len(res) - len(recorded)} unrecorded points also hit"
-        r_cov.passed[model] = not hits
-        if hits:
-            r_cov.reasons[model] = "stops hit at " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in" + (f" ({r.status})" if r.status != "completed" else "") for r in hits[:12]) + ("; ..." if len(hits) > 12 else "")
+        n_valid = sum(r.valid for r in res)
+        full = len(res) == len(sysid.GRID_VOLTAGES) * len(sysid.GRID_AMPLITUDES_IN)
+        r_cov.values[model] = (f"{len(recorded) - len(hits)} of the {len(recorded)} points the thesis is known to have recorded; "
+                               f"{n_valid} of {len(res)} identified in all" + (f" (thesis {THESIS_RECORDED_POINTS})" if full else ""))
+        r_cov.passed[model] = not hits and (not full or n_valid >= THESIS_RECORDED_POINTS)
+        if not r_cov.passed[model]:
+            why = []
+            if hits:
+                why.append("stops hit at known-recorded " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in" + (f" ({r.status})" if r.status != "completed" else "") for r in hits[:12]) + ("; ..." if len(hits) > 12 else ""))
+            if full and n_valid < THESIS_RECORDED_POINTS:
+                why.append(f"{n_valid} points identified, fewer than the thesis's {THESIS_RECORDED_POINTS}")
+            r_cov.reasons[model] = "; ".join(why)
         for rr in (r_v, r_a):
             if not rr.passed[model]:
                 rr.reasons[model] = (f"plane fit wn = a + b V + c A over {tr.n_valid} identifiable points" if math.isfinite(tr.dwn_dv)
@@ -356,13 +378,13 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
         out += [f"Kd falls with voltage on {drop * 100:.0f} % of the (amplitude, frequency) curves (thesis conclusion 1); "
                 f"{sum(not r.valid for r in m.dynamic)} of {len(m.dynamic)} runs hit the stops.", ""]
     out += ["## Swept-sine identification (thesis §4.2.2-4.2.3: Figs. 4.5-4.12, Eq. 4.5)", "",
-            f"Drive: fade-in 2 s at 0.5 Hz, log sweep 0.5-6.5 Hz over {sysid.SweepDesign(sweep_time=40.0 if m.quick else 60.0).sweep_time:g} s, fade-out 1 s, 3 s quiet; "
+            f"Drive: fade-in 2 s at 0.5 Hz, log sweep 0.5-6.5 Hz over {sysid.SweepDesign().sweep_time:g} s, fade-out 1 s, 3 s quiet; "
             "H = DFT(Xs)/DFT(Xd) of the achieved base motion; Eq. 4.5 fitted by least squares on log-magnitude and phase over 0.6-6 Hz. "
             "Points marked x hit the bump stops (the thesis aborted those tests); they are not fitted into the ranges.", ""]
     for model in m.sysid:
         out += [f"### `{model}` model", ""] + img(f"maps_{model}", f"wn and zeta maps, {model}") + img(f"bode_{model}", f"Bode plots, {model}")
         out += _table(["V", "A [in]", "wn [rad/s]", "zeta", "stop hits", "thesis recorded", "fit rms"],
-                      [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, "yes" if thesis_measured(r.voltage, r.amplitude_in) else "no", r.rms_log_error) for r in m.sysid[model]])
+                      [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, {True: "yes", False: "no", None: "not stated"}[thesis_measured(r.voltage, r.amplitude_in)], r.rms_log_error) for r in m.sysid[model]])
         out.append("")
     out += ["## Linearization against the swept-sine fits", "",
             "`linearize()` (twin/analysis/linearize.py) at the operating point: the *tangent* model uses the valve path's slope at dP -> 0, where only the "
