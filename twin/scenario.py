@@ -73,8 +73,9 @@ class _Excitation(_Strict):
         x, v = self._generate(t, seed, base_dir)
         return exc.apply_taper(t, x, v, self.ramp_time)
 
-    def _generate(self, t, seed, base_dir):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def _generate(self, t, seed, base_dir):
+        """(x [m], v [m/s]) at times t [s]; every excitation type defines it (pydantic models cannot be ABCs)."""
+        raise TypeError(f"{type(self).__name__} does not define _generate")
 
 
 class NoExcitation(_Excitation):

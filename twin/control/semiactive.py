@@ -27,6 +27,8 @@ Velocities come from the same kind of state-variable filters as the hybrid (``ve
 
 from __future__ import annotations
 
+from abc import abstractmethod
+
 from .base import Controller
 from .estimators import StateVariableFilter
 from .mapping import PEAK_DAMPING_VOLTAGE_IN, DampingToVoltage
@@ -55,9 +57,9 @@ class _SemiActive(Controller):
         self.on = False
         self.volts = self.v_off
 
+    @abstractmethod
     def _demand(self, vs: float, vd: float) -> tuple[float, float]:
         """(desired force F [N], the velocity whose sign with vr decides realizability)."""
-        raise NotImplementedError
 
     def update(self, t: float, xs: float, xd: float, ps_gauge: float) -> float:
         _, vs = self.filter_s.update(xs)
