@@ -82,11 +82,24 @@ def test_linearized_closed_valve_matches_the_adiabatic_stiffness():
     assert type(lm.ss).__name__ == "StateSpace"
 
 
-def test_tangent_linearization_acts_open_and_the_equivalent_one_stiffens_with_pressure_swing():
-    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0}})
+def test_tangent_linearization_of_a_bare_orifice_acts_open_and_the_equivalent_one_stiffens_with_pressure_swing():
+    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0},
+                                       "valve": {"laminar_resistance": 0.0}})
     k_open = make_model("physical", params).stiffness(valve_open=True, polytropic_index=1.4)
     tangent = linearize(params, 7.0)
     assert tangent.dominant_wn == pytest.approx(math.sqrt(k_open / params.carrier.mass), rel=0.02)
+    small, large = linearize(params, 7.0, pressure_amplitude=2e3), linearize(params, 7.0, pressure_amplitude=5e4)
+    assert small.conductance > large.conductance  # an orifice passes relatively less for larger swings
+    assert large.wn > small.wn
+
+
+def test_a_laminar_valve_passage_keeps_the_tangent_linearization_between_open_and_closed():
+    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0},
+                                       "valve": {"laminar_resistance": 5e7}})
+    model = make_model("physical", params)
+    wn_open, wn_closed = (math.sqrt(model.stiffness(valve_open=v, polytropic_index=1.4) / params.carrier.mass) for v in (True, False))
+    tangent = linearize(params, 7.0)
+    assert wn_open * 1.1 < tangent.wn < wn_closed
     small, large = linearize(params, 7.0, pressure_amplitude=2e3), linearize(params, 7.0, pressure_amplitude=5e4)
     assert small.conductance > large.conductance  # an orifice passes relatively less for larger swings
     assert large.wn > small.wn

@@ -1,11 +1,13 @@
-"""Issue 4's closed-loop checks on the nonlinear twin (physical model, default parameters).
+"""Issue 4's closed-loop checks on the nonlinear twin (physical model, calibrated parameters).
 
-The valve/orifice calibration of the twin (issue 5) is not done: with the
-current defaults the 1-inch resonance hits the bump stops at every fixed valve
-voltage, 0-10 V, so no valve controller can keep it inside the stroke yet. The
-checks that need that authority are marked strict xfail: the day calibration
-gives the valve its measured effect they pass, the suite reports it (XPASS is a
-failure), and the marks come off.
+With the calibrated set (twin/data/calibrated.toml) the 1-inch sine still
+reaches the bump stops near resonance at every fixed valve voltage 0-9 V, and
+the hybrid controller with it: the twin's spring, accumulator and valve path
+dissipate less near resonance than the thesis's swept-sine fits report
+(validation/report.md, "Damping coefficient against Appendix D", and its
+closed-loop row). The two checks that need that damping are strict xfails: the
+day a model change gives it, the suite reports XPASS as a failure and the
+marks come off.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from tests.conftest import make_scenario
 from twin import metrics
 from twin.sim import Simulation
 
-CALIBRATION = "valve/orifice calibration (issue 5) pending: at 1 in the twin's valve cannot keep the resonance inside the stroke at any voltage"
+CALIBRATION = ("at 1 in the twin's valve path cannot damp the resonance enough at any voltage (its swept-sine C = 2 zeta wn M "
+               "stays below Appendix D's at 0.5-0.7 in; validation/report.md)")
 
 
 def _sine(w: float, controller: dict):

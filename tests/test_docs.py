@@ -13,7 +13,7 @@ def test_readme_parameter_table_matches_the_defaults():
     text = README.read_text()
     start = text.index("<!-- parameter-table:start -->") + len("<!-- parameter-table:start -->")
     end = text.index("<!-- parameter-table:end -->")
-    assert text[start:end].strip() == parameter_table().strip(), "regenerate with: python -m twin.params > table"
+    assert text[start:end].strip() == parameter_table().strip(), "regenerate with: python -m twin.params --readme"
 
 
 def test_readme_opens_with_the_two_commands():

@@ -46,7 +46,7 @@ def test_thesis_model_closed_stiffness_is_isothermal_eq_2_13_with_table_3_1():
     ps = params.equilibrium_pressure()
     psg = ps - params.gas.ambient_pressure
     th = params.thesis
-    analytic = ps / params.spring.volume0 * th.ab * params.spring.aeff0 - th.lc * psg
+    analytic = ps / th.volume0 * th.ab * params.spring.aeff0 - th.lc * psg
     assert analytic == pytest.approx(12.6e3, rel=0.01)  # SPEC 3.4 hand estimate
     assert quasi_static_stiffness(model, 0.0) == pytest.approx(analytic, rel=0.02)
 
@@ -80,7 +80,7 @@ def test_closed_valve_conserves_spring_mass_exactly():
 
 
 def test_open_valve_equalizes_and_conserves_total_mass():
-    full_bore = {"discharge_coefficient": 0.6}  # a wide path, so equalization is quick
+    full_bore = {"discharge_coefficient": 0.6, "laminar_resistance": 0.0}  # a wide path, so equalization is quick
     params = RigParams.model_validate({"operating": {"accumulator_pressure": "40 psi"}, "valve": full_bore})
     model = make_model("physical", params)
     total = model.total_mass
@@ -110,7 +110,7 @@ def test_orifice_is_choked_below_the_critical_pressure_ratio():
 
 
 def test_flow_path_is_laminar_near_zero_and_bounded_by_choking():
-    path = FlowPath.from_params(RigParams.model_validate({"valve": {"discharge_coefficient": 0.6}}))
+    path = FlowPath.from_params(RigParams.model_validate({"valve": {"discharge_coefficient": 0.6, "laminar_resistance": 0.0}}))
     area = path.equivalent_area(1.0)
     t = 293.15
     p_up = 5e5

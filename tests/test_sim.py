@@ -46,7 +46,7 @@ def test_closed_valve_keeps_spring_air_mass_constant():
 
 def test_still_table_open_valve_equalizes_unequal_pressures_conserving_mass():
     raw = {"duration": 4.0, "excitation": {"type": "none"}, "controller": {"type": "fixed", "voltage": "9 V"}}
-    result, _ = run(raw, ["rig.operating.accumulator_pressure='50 psi'", "rig.valve.discharge_coefficient=0.6"])
+    result, _ = run(raw, ["rig.operating.accumulator_pressure='50 psi'", "rig.valve.discharge_coefficient=0.6", "rig.valve.laminar_resistance=0"])
     ch = result.channels
     total = ch["ms_kg"] + ch["mr_kg"]
     assert ch["pr_pa"][0] < 0.9 * ch["ps_pa"][0]  # really unequal at the start

@@ -36,7 +36,7 @@ ROWS = ("static_closed", "static_open", "static_analytic", "step_wn", "step_c", 
 # Rows the calibrated physical model does not meet yet, with the understood reason (validation/report.md):
 # strict, so the suite notices the day they pass.
 NOT_YET = {
-    "closed_loop": "at 1 in no valve setting keeps 11-14.1 rad/s inside the stroke: the path passes too little air at large swings",
+    "closed_loop": "at 1 in no valve setting damps 11-14.1 rad/s enough to stay inside the stroke (relaxation-isolator bound; Appendix D damping not reached)",
 }
 
 

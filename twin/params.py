@@ -138,6 +138,7 @@ class SensorParams(Group):
 class ThesisModelParams(Group):
     """Parameters used only by the ``thesis`` model (Eq. 3.25 family)."""
 
+    volume0: Volume = param(1.33e-3, "m^3", "thesis Table 3.1: Vs at nominal height (the thesis model's own, as published; spring.volume0 is the physical model's)", gt=0)
     ab: Area = param(0.0042, "m^2", "thesis Table 3.1: dVs/dXr", gt=0)
     lc: Length = param(-0.0093, "m", "thesis §2.1.4: dAeff/dXr, valve closed")
     lo: Length = param(-0.025, "m", "thesis §2.1.4: dAeff/dXr, valve open")
@@ -263,5 +264,21 @@ def parameter_table(params: RigParams | None = None) -> str:
     return "\n".join(lines)
 
 
+README_MARKERS = ("<!-- parameter-table:start -->", "<!-- parameter-table:end -->")
+
+
+def write_readme_table(path: Path) -> None:
+    """Replace the table between :data:`README_MARKERS` in ``path`` with :func:`parameter_table`."""
+    text = path.read_text()
+    start = text.index(README_MARKERS[0]) + len(README_MARKERS[0])
+    end = text.index(README_MARKERS[1])
+    path.write_text(text[:start] + "\n" + parameter_table() + "\n" + text[end:])
+
+
 if __name__ == "__main__":
-    print(parameter_table())
+    import sys
+
+    if sys.argv[1:] == ["--readme"]:  # python -m twin.params --readme: update README.md in place
+        write_readme_table(Path(__file__).resolve().parent.parent / "README.md")
+    else:
+        print(parameter_table())

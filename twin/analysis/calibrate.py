@@ -23,8 +23,10 @@ stages, ordered so that no stage changes the targets of an earlier one:
    zeta inside 0.09-0.32 (hinge residuals: zero inside; leaving the SPEC bands
    8.5-12.5 rad/s / 0.05-0.4 costs as much as a stop hit), wn falling with V by
    at least 0.1 rad/s per V and rising with amplitude by at least 0.6 rad/s per
-   in (Fig. 4.11's trends, a third of the thesis's span each), on a 4 V x 4 amplitude
-   subset of the grid with the full grid's 60 s sweeps. Grid, then Nelder-Mead.
+   in (Fig. 4.11's trends, a third of the thesis's span each), on a 5 V x 5 amplitude
+   subset of the grid (5, 6, 6.5, 7, 8 V x 0.2, 0.4, 0.5, 0.6, 0.7 in: the largest
+   amplitude recorded at 6.5 V is the point nearest the stops) with the full grid's
+   60 s sweeps. Grid, then Nelder-Mead.
    With the orifice alone (R_v = 0) no (Cd, crack voltage) pair keeps wn >= 8.5
    rad/s at 0.2 in / 8 V and the 0.5-0.6 in points off the stops: a sqrt(dP)
    orifice conducts relatively less the larger the swing, so an area small
@@ -61,8 +63,8 @@ WN_BAND = (9.8, 11.6)  # rad/s, Fig. 4.11 / Eqs. 5.12-5.14
 ZETA_BAND = (0.09, 0.32)  # Fig. 4.12
 SPEC_WN_BAND = (8.5, 12.5)  # rad/s, SPEC §3.4 tolerance
 SPEC_ZETA_BAND = (0.05, 0.4)
-VALVE_VOLTAGES = (5.0, 6.0, 7.0, 8.0)
-VALVE_AMPLITUDES = (0.2, 0.4, 0.5, 0.6)
+VALVE_VOLTAGES = (5.0, 6.0, 6.5, 7.0, 8.0)
+VALVE_AMPLITUDES = (0.2, 0.4, 0.5, 0.6, 0.7)
 VALVE_SWEEP = SweepDesign()  # the full grid's drive (stop hits near the threshold depend on the sweep rate)
 STOP_PENALTY = 3.0  # residual of a bump-stop hit, or of leaving the SPEC band, at a point the thesis recorded
 # Trends of Fig. 4.11 (plane fit wn = a + b V + c A over the identifiable points): each must carry at least a third of

@@ -14,8 +14,10 @@ output:
 (states Xs, Xs', ms, Ts, Tr; temperatures dropped when tau = 0, the gas
 states when the valve is shut). The flow law is not differentiable in a useful
 way at Ps = Pr: the orifice's slope there is infinite and only the laminar
-pipe friction in series keeps it finite, so the *tangent* conductance (what a
-textbook Jacobian gives) makes any opening act wide open. Two conductances are
+parts in series (the pipe's friction and, when ``valve.laminar_resistance`` > 0,
+the valve passage's) keep it finite, so the *tangent* conductance (what a
+textbook Jacobian gives) overstates what the path passes at any real swing;
+with the pipe alone it makes any opening act wide open. Two conductances are
 offered:
 
 * ``pressure_amplitude=None``: the tangent, dmdot/d(dP) at dP -> 0;

@@ -87,7 +87,7 @@ def analytic_stiffness(params: RigParams, model: str, valve_open: bool, index: f
     ps = params.equilibrium_pressure()
     psg = ps - params.gas.ambient_pressure
     th = params.thesis
-    volume = params.spring.volume0 + (params.accumulator.volume if valve_open else 0.0)
+    volume = th.volume0 + (params.accumulator.volume if valve_open else 0.0)
     slope = th.lo if valve_open else th.lc
     return ps / volume * th.ab * params.spring.aeff0 - slope * psg  # isothermal (n = 1): the model holds T
 

@@ -20,6 +20,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import __version__
+from ..control.mapping import APPENDIX_D
+from ..params import RigParams
 from . import closed_loop, plots, steps, stiffness, sysid
 from .common import write_csv
 from .linearize import linearize
@@ -250,8 +252,48 @@ def build_rows(m: Measurements) -> list[Row]:
         row.values[model] = summary
         row.passed[model] = ok
         if not ok:
-            row.reasons[model] = summary
+            row.reasons[model] = summary + relaxation_bound(m.static, model)
     rows.append(row)
+    return rows
+
+
+def relaxation_bound(static: Sequence, model: str) -> str:
+    """The least peak transmissibility any fixed valve opening can give, from the model's static stiffnesses (text).
+
+    An air spring with an accumulator behind a fixed restriction is a relaxation isolator: the
+    open-valve stiffness K_o in parallel with K_c - K_o in series with the restriction. Its
+    peak |Xs/Xd| is at least 1 + 2/N, N = (K_c - K_o)/K_o, whatever the restriction (the
+    optimum; bag damping and friction lower it a little).
+    """
+    k = {r.valve: r.k_spring for r in static if r.model == model}
+    if not (math.isfinite(k.get("closed", math.nan)) and math.isfinite(k.get("open", math.nan))) or k["closed"] <= k["open"]:
+        return ""
+    n = (k["closed"] - k["open"]) / k["open"]
+    kc, ko = stiffness.TABLE_2_3["closed"]["measured"], stiffness.TABLE_2_3["open"]["measured"]
+    return (f"; relaxation-isolator bound: with this model's static stiffness {k['closed']:.4g} N/m closed / {k['open']:.4g} N/m open "
+            f"(N = {n:.2f}) no fixed valve opening brings the peak |Xs/Xd| below 1 + 2/N = {1 + 2 / n:.2f} (Table 2.3's "
+            f"{kc:.3g} / {ko:.3g} N/m: {1 + 2 * ko / (kc - ko):.2f})")
+
+
+def damping_comparison(results: Sequence, mass: float) -> list[dict[str, Any]]:
+    """Eq. 7.2 ``C = 2 zeta wn M`` of the swept-sine fits beside the thesis's, read off Appendix D.
+
+    Appendix D's fits of V = f(C) were made from Figs. 4.11-4.12 through Eq. 7.2, so each
+    row's ranges give three measured points per amplitude: where mapping 1 starts (its
+    C_min at V_min), the peak (mapping 1's end = mapping 2's start) and where mapping 2
+    ends (its C_min at 8 V). ``mass`` is M [kg].
+    """
+    by_point = {(round(r.voltage, 2), round(r.amplitude_in, 2)): r for r in results}
+    rows = []
+    for rising, falling in zip(APPENDIX_D[1], APPENDIX_D[2]):
+        corners = ((rising.v_min, rising.c_min, "mapping 1 start"), (rising.v_max, rising.c_max, "peak"),
+                   (falling.v_max, falling.c_min, "mapping 2 end"))
+        for v, c_thesis, where in corners:
+            r = by_point.get((round(v, 2), round(rising.amplitude_in, 2)))
+            twin_c = 2.0 * r.zeta * r.wn * mass if r is not None and r.valid else math.nan
+            rows.append({"amplitude_in": rising.amplitude_in, "voltage": v, "point": where, "thesis_c": c_thesis, "twin_c": twin_c,
+                         "twin_wn": r.wn if r is not None and r.valid else math.nan, "twin_zeta": r.zeta if r is not None and r.valid else math.nan,
+                         "state": "not run" if r is None else ("identified" if r.valid else "stops hit")})
     return rows
 
 
@@ -325,11 +367,13 @@ NOTES: dict[tuple[str, str], str] = {
     ("sysid_wn_amplitude", "thesis"): "A laminar (linear) conductance has no amplitude dependence; what remains is friction.",
     ("sysid_zeta_range", "thesis"): "The valve acts fully open (laminar conductance), leaving only the bag damping and friction.",
     ("closed_loop", "thesis"): "With the valve effectively open at every voltage the controller cannot add damping near the closed-valve resonance.",
-    ("closed_loop", "physical"): ("Understood cause: at 1 in the carrier reaches the stops at 11 and 14.1 rad/s with every fixed voltage up to 9 V too "
-                                  "(the closed-valve stroke ratio r^2/|1 - r^2| at 14.1 rad/s is already ~2.4, i.e. more than the 2 in stroke for a 1 in input), "
-                                  "so keeping it inside the stroke needs the accumulator to follow, i.e. a path that passes far more air at these "
-                                  "pressure swings (Xr ~ +-2 in moves ~25 % of the spring volume) than the one the swept sines at 0.2-0.7 in calibrate; "
-                                  "the valve's flow at large swings is outside what the §3.4 targets constrain."),
+    ("closed_loop", "physical"): ("Understood cause: too little damping near resonance at 1 in. Staying inside the +-2 in stroke at 11 rad/s needs "
+                                  "|Xr/Xd| < 2, i.e. zeta >~ 0.25; the thesis's own fits give that (Appendix D: C = 1.2-1.5 kN s/m at 0.6-0.7 in, zeta ~ 0.3), "
+                                  "the twin's reach less (table 'Damping coefficient against Appendix D'), and the relaxation-isolator bound above says why "
+                                  "no valve opening can add much with these stiffnesses: the missing damping would have to come from losses that Table 5.2's "
+                                  "closed-valve C, which calibrates the bag, does not show. Isolating at 14.1 rad/s needs an effective wn below "
+                                  "14.1/sqrt(2) = 10 rad/s at 1 in; the twin's fits give 9.5-9.8 rad/s at 8 V and ~10 rad/s at 7 V, so the margin is a few "
+                                  "per cent, and the air spring's hardening at +-2 in (+-24 % of its volume) uses it up."),
     ("step_c", "physical"): ("Dry friction in MuJoCo (frictionloss) is a soft constraint: a carrier that should stick creeps towards equilibrium "
                              "over seconds, and the settling-time reading (Eq. 5.23) measures that creep rather than the oscillation's decay."),
     ("sysid_coverage", "physical"): ("A sharp orifice conducts relatively less the larger the pressure swing (sqrt law), so at 0.5-0.7 in the "
@@ -386,9 +430,11 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
         out += _table(["V", "A [in]", "wn [rad/s]", "zeta", "stop hits", "thesis recorded", "fit rms"],
                       [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, {True: "yes", False: "no", None: "not stated"}[thesis_measured(r.voltage, r.amplitude_in)], r.rms_log_error) for r in m.sysid[model]])
         out.append("")
+    if "physical" in m.sysid:
+        out += _damping_section(m.sysid["physical"])
     out += ["## Linearization against the swept-sine fits", "",
-            "`linearize()` (twin/analysis/linearize.py) at the operating point: the *tangent* model uses the valve path's slope at dP -> 0, where only the "
-            "laminar pipe friction limits it, so every opening acts wide open (wn -> open-valve value); the *equivalent* model uses the describing-function "
+            "`linearize()` (twin/analysis/linearize.py) at the operating point: the *tangent* model uses the valve path's slope at dP -> 0, where only its "
+            "laminar parts (pipe friction, valve passage) limit it, so it overstates what the path passes at a real swing; the *equivalent* model uses the describing-function "
             "conductance at the pressure swing the swept-sine run had at its resonance. Both fitted with Eq. 4.5 over the same band.", ""]
     out += _table(["V", "A [in]", "sysid wn", "sysid zeta", "tangent wn", "tangent zeta", "equivalent wn", "equivalent zeta", "dP amplitude [kPa]", "sysid valid"],
                   [(r["voltage"], r["amplitude_in"], r["sysid_wn"], r["sysid_zeta"], r["tangent_wn"], r["tangent_zeta"], r["equivalent_wn"], r["equivalent_zeta"], r["dp_amplitude_kpa"], r["valid"]) for r in m.linear])
@@ -407,6 +453,35 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
                   [(r["model"], r["controller"], r["frequency"], r["rms_xd_in"], r["rms_xs_in"], r["isolation_ratio"], r["bumpstop_hits"], r["valve_mean_v"], r["status"]) for r in m.closed_loop])
     out += [""] + img("closed_loop", "closed loop RMS")
     return out
+
+
+def _damping_section(results: Sequence) -> list[str]:
+    mass = RigParams().carrier.mass
+    rows = damping_comparison(results, mass)
+    out = ["### Damping coefficient against Appendix D (Eq. 7.2, Figs. 7.2-7.9), `physical` model", "",
+           f"C = 2 zeta wn M (M = {mass:g} kg) of the fits above, at the three points per amplitude that Appendix D's ranges give "
+           "(mapping 1's start, the peak where mapping 1 ends and mapping 2 starts, mapping 2's end at 8 V).", ""]
+    out += _table(["A [in]", "V", "point", "thesis C [N s/m]", "twin C [N s/m]", "twin / thesis", "twin wn", "twin zeta", "twin run"],
+                  [(r["amplitude_in"], r["voltage"], r["point"], r["thesis_c"], r["twin_c"], r["twin_c"] / r["thesis_c"], r["twin_wn"], r["twin_zeta"], r["state"]) for r in rows])
+    peaks = {}
+    for r in results:
+        if r.valid:
+            peaks[r.amplitude_in] = max(peaks.get(r.amplitude_in, 0.0), 2.0 * r.zeta * r.wn * mass)
+    thesis_peak = {row.amplitude_in: row.c_max for row in APPENDIX_D[1]}
+    if peaks:
+        out += ["", "Largest C over the identified voltages, twin / thesis peak: "
+                + ", ".join(f"{a:g} in {peaks[a]:.0f} / {thesis_peak[a]:.0f}" for a in sorted(peaks) if a in thesis_peak) + " N s/m. "
+                + _ratio_summary(rows)]
+    return out + [""]
+
+
+def _ratio_summary(rows: list[dict[str, Any]]) -> str:
+    def span(sel):
+        q = [r["twin_c"] / r["thesis_c"] for r in rows if sel(r) and math.isfinite(r["twin_c"])]
+        return f"{min(q):.2f}-{max(q):.2f}" if q else "-"
+
+    return (f"Twin / thesis at the peaks: {span(lambda r: r['point'] == 'peak')}; at the ends of the ranges: "
+            f"{span(lambda r: r['point'] != 'peak')}.")
 
 
 def _slope(pts):

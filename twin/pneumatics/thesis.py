@@ -44,7 +44,7 @@ class ThesisModel(PneumaticModel):
         self.gamma = gas.gamma
         self.rt = gas.gas_constant * gas.temperature
         self.aeff0 = params.spring.aeff0
-        self.vs0 = params.spring.volume0
+        self.vs0 = th.volume0
         self.ab = th.ab
         self.lc = th.lc
         self.lo = th.lo
