@@ -73,11 +73,13 @@ def test_amplitude_of_a_sine_and_of_a_sum_of_sines():
     assert 0.6 * equal_power < tail.min() < tail.max() < 1.4 * equal_power
 
 
-def test_compiled_block_matches_the_matrices():
+@pytest.mark.parametrize("backend", ["python", "matvec"])
+def test_compiled_block_matches_the_matrices(backend):
     rng = np.random.default_rng(3)
     a = rng.normal(size=(4, 4)) * 0.2
     b, c, d = rng.normal(size=(4, 2)), rng.normal(size=(3, 4)), rng.normal(size=(3, 2))
-    block = DiscreteLTI(a, b, c, d, 1e-3)
+    block = DiscreteLTI(a, b, c, d, 1e-3, backend=backend)
+    assert block.backend == backend
     x = np.zeros(4)
     for _ in range(50):
         u = rng.normal(size=2)
@@ -87,6 +89,15 @@ def test_compiled_block_matches_the_matrices():
     assert block.x == pytest.approx(list(x))
     block.reset((1.0, 2.0))
     assert np.allclose(np.asarray(block.x), a @ np.asarray(block.x) + b @ [1.0, 2.0])
+
+
+def test_block_backend_is_chosen_by_size_and_checked():
+    rng = np.random.default_rng(4)
+    small = DiscreteLTI(np.eye(2) * 0.5, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), 1e-3)
+    big = DiscreteLTI(rng.normal(size=(13, 13)) * 0.1, rng.normal(size=(13, 2)), rng.normal(size=(5, 13)), np.zeros((5, 2)), 1e-3)
+    assert (small.backend, big.backend) == ("python", "matvec")
+    with pytest.raises(ValueError, match="backend"):
+        DiscreteLTI(np.eye(1), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)), 1e-3, backend="fortran")
 
 
 def test_tustin_of_an_integrator_is_the_trapezoid_rule():

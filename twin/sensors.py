@@ -39,15 +39,19 @@ class Transducers:
         self._k = 0
 
     def read(self, xs: float, xd: float, ps_gauge: float) -> tuple[float, float, float]:
-        """One A/D sample of the three transducers [V] (at most ``n_samples`` per run)."""
+        """One A/D sample of the three transducers [V] (at most ``n_samples`` per run).
+
+        Written out per channel: the simulator calls it every control sample.
+        """
         n0, n1, n2 = self._noise[self._k]
         self._k += 1
-        lim, lsb = self.range, self.lsb
-        out = []
-        for volts in (self.sx * xs + n0, self.sx * xd + n1, self.sp * ps_gauge + n2):
-            volts = lim if volts > lim else (-lim if volts < -lim else volts)
-            out.append(round(volts / lsb) * lsb if lsb else volts)
-        return tuple(out)
+        lim, lsb, sx = self.range, self.lsb, self.sx
+        a, b, c = sx * xs + n0, sx * xd + n1, self.sp * ps_gauge + n2
+        if not (-lim <= a <= lim and -lim <= b <= lim and -lim <= c <= lim):
+            a, b, c = (lim if v > lim else (-lim if v < -lim else v) for v in (a, b, c))
+        if lsb:
+            return round(a / lsb) * lsb, round(b / lsb) * lsb, round(c / lsb) * lsb
+        return a, b, c
 
     def to_si(self, v_xs: float, v_xd: float, v_ps: float) -> tuple[float, float, float]:
         """Volts back to (Xs [m], Xd [m], Ps gauge [Pa])."""

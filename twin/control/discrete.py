@@ -3,9 +3,16 @@
 Controllers run at 1 kHz inside the simulator's stepping loop, so their
 filters must be cheap per call. :class:`DiscreteLTI` takes a discrete
 state-space system ``x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]`` and
-generates a small Python function with the matrix entries as literal
-constants (zero entries skipped): one call costs a few microseconds and uses
-no NumPy scalars.
+steps it one sample per call with one of two backends, chosen by size:
+
+* ``"python"``: a generated Python function with the matrix entries as literal
+  constants (zero entries skipped); about 15 ns per non-zero entry, the
+  cheaper choice for small blocks (a 2-state filter costs ~0.25 us);
+* ``"matvec"``: one call of MuJoCo's C routine ``mju_mulMatVec`` on the stacked
+  matrix ``[[C, D], [A, B]]`` times ``[x; u]`` (MuJoCo is already the
+  twin's physics engine, so no new dependency): ~0.9 us whatever the size,
+  against ~1.8 us in Python for the hybrid controller's 13-state block with
+  5 outputs (114 non-zero entries). Same results to rounding.
 
 Continuous designs are discretized with the bilinear (Tustin) transform at the
 controller's sample period (:func:`tustin`), the method the thesis's dSPACE
@@ -14,7 +21,11 @@ implementation would use for a transfer-function block.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
+
+MATVEC_MIN_TERMS = 50
+"""Non-zero matrix entries above which ``backend="auto"`` picks ``"matvec"`` (break-even measured near 50)."""
 
 
 def tustin(a, b, c, d, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -96,15 +107,19 @@ class DiscreteLTI:
     dt : float
         Sample period [s] (kept for reference).
 
+    backend : str
+        ``"auto"`` (by the number of non-zero entries, :data:`MATVEC_MIN_TERMS`),
+        ``"python"`` or ``"matvec"`` (see the module docstring).
+
     Notes
     -----
     :meth:`step` takes the ``p`` inputs as positional floats and returns the
     ``q`` outputs as a tuple of floats (a single float when ``q == 1``),
     computing ``y = C x + D u`` from the state *before* the update. The state
-    lives in :attr:`x` (a list).
+    lives in :attr:`x` (a list, or a NumPy view with the ``matvec`` backend).
     """
 
-    def __init__(self, a, b, c, d, dt: float) -> None:
+    def __init__(self, a, b, c, d, dt: float, backend: str = "auto") -> None:
         self.a, self.b, self.c, self.d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (a, b, c, d))
         self.dt = float(dt)
         n, p, q = self.a.shape[0], self.d.shape[1], self.d.shape[0]
@@ -113,14 +128,40 @@ class DiscreteLTI:
         if not all(np.all(np.isfinite(m)) for m in (self.a, self.b, self.c, self.d)):
             raise ValueError("state-space matrices must be finite")
         self.n_states, self.n_inputs, self.n_outputs = n, p, q
-        self.x: list[float] = [0.0] * n
-        self.step = self._compile()
+        if backend not in ("auto", "python", "matvec"):
+            raise ValueError(f"backend must be 'auto', 'python' or 'matvec', got {backend!r}")
+        if backend == "auto":
+            terms = sum(int(np.count_nonzero(m)) for m in (self.a, self.b, self.c, self.d))
+            backend = "matvec" if n and terms > MATVEC_MIN_TERMS else "python"
+        self.backend = backend
+        if backend == "matvec":
+            self.step = self._matvec()
+        else:
+            self.x: list[float] = [0.0] * n
+            self.step = self._compile()
 
     @classmethod
-    def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False) -> "DiscreteLTI":
+    def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False, backend: str = "auto") -> "DiscreteLTI":
         """Tustin-discretize a continuous system at period ``dt`` [s] (``modal``: in modal coordinates, see :func:`real_modal`)."""
         m = tustin(a, b, c, d, dt)
-        return cls(*(real_modal(*m) if modal else m), dt)
+        return cls(*(real_modal(*m) if modal else m), dt, backend=backend)
+
+    def _matvec(self):
+        n, p, q = self.n_states, self.n_inputs, self.n_outputs
+        stacked = np.ascontiguousarray(np.block([[self.c, self.d], [self.a, self.b]]))
+        z = np.zeros(n + p)  # [x; u]
+        res = np.zeros(q + n)  # [y; x_next]
+        self.x = z[:n]
+        us = [f"u{j}" for j in range(p)]
+        lines = [f"def step({', '.join(us)}):"]
+        lines += [f"    Z[{n + j}] = u{j}" for j in range(p)]
+        lines.append("    mul(RES, M, ZA)")
+        lines.append(f"    Z[0:{n}] = R[{q}:{q + n}]")
+        ys = [f"R[{i}]" for i in range(q)]
+        lines.append(f"    return {ys[0]}" if q == 1 else f"    return ({', '.join(ys)},)")
+        namespace: dict = {"Z": memoryview(z), "R": memoryview(res), "ZA": z, "RES": res, "M": stacked, "mul": mujoco.mju_mulMatVec}
+        exec("\n".join(lines), namespace)  # noqa: S102 - fixed template, sizes only
+        return namespace["step"]
 
     def _compile(self):
         n, p, q = self.n_states, self.n_inputs, self.n_outputs

@@ -86,10 +86,11 @@ class FlowPath:
         self.critical_ratio = critical_pressure_ratio(g)
         self._choked = math.sqrt(g / gas_constant) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
         self._subsonic = 2.0 * g / ((g - 1.0) * gas_constant)
-        self._e1 = 2.0 / g
-        self._e2 = (g + 1.0) / g
+        self._inv_gamma = 1.0 / g
         self._laminar_rt = laminar_resistance_mu * gas_constant
         self._valve_laminar_rt = valve_laminar_resistance * valve_area_full * gas_constant  # / area gives R_v / opening
+        self.equivalent_area = self.area_function()
+        self.mass_flow = self.flow_function()
 
     @classmethod
     def from_params(cls, params) -> "FlowPath":
@@ -106,37 +107,53 @@ class FlowPath:
             valve_laminar_resistance=v.laminar_resistance,
         )
 
-    def equivalent_area(self, opening: float) -> float:
-        """Turbulent series area [m^2] of the valve at ``opening`` (0..1) and the pipe.
+    def area_function(self):
+        """The turbulent series area as a function ``equivalent_area(opening)`` [m^2] of the valve opening (0..1).
 
-        The valve's effective area is linear in the opening (and so in the
-        driver voltage between 4 and 9 V), as the thesis's Kcr = g(V) of
-        Table 7.1, a conductance factor linear in voltage, suggests.
+        ``1/A^2 = 1/(Cd Av u)^2 + K/Ap^2``, written ``A = a / sqrt(1 + a^2 K/Ap^2)``
+        with ``a = Cd Av u``. The valve's effective area is linear in the
+        opening (and so in the driver voltage between 4 and 9 V), as the
+        thesis's Kcr = g(V) of Table 7.1, a conductance factor linear in
+        voltage, suggests. A closure: with a moving valve it runs every
+        physics step.
         """
-        valve_area = self.valve_area_full * opening
-        if valve_area <= 0.0:
-            return 0.0
-        return 1.0 / math.sqrt(1.0 / valve_area**2 + self.pipe_loss / self.pipe_area**2)
+        full, pipe = self.valve_area_full, self.pipe_loss / self.pipe_area**2
+        sqrt = math.sqrt
 
-    def mass_flow(self, p_up: float, t_up: float, p_down: float, area: float) -> float:
-        """Series mass flow [kg/s] >= 0 from the upstream to the downstream chamber.
+        def equivalent_area(opening: float) -> float:
+            a = full * opening
+            return a / sqrt(1.0 + pipe * a * a) if a > 0.0 else 0.0
 
-        ``area`` is :meth:`equivalent_area` for the current opening. Same law as
-        :func:`orifice_mass_flow` (inlined: this runs every physics step).
+        return equivalent_area
+
+    def flow_function(self):
+        """The series mass flow as a function ``mass_flow(p_up, t_up, p_down, area)`` [kg/s] >= 0.
+
+        From the upstream to the downstream chamber; ``area`` is
+        :meth:`equivalent_area` for the current opening. Same law as
+        :func:`orifice_mass_flow`, written as a closure over the path's
+        constants: it runs every physics step, where attribute look-ups and a
+        method call would cost a noticeable share of the step.
         """
-        dp = p_up - p_down
-        if area <= 0.0 or dp <= 0.0:
-            return 0.0
-        b = self._laminar_rt * t_up / p_up
-        if self._valve_laminar_rt:
-            b += self._valve_laminar_rt * t_up / (p_up * area)
-        ratio = p_down / p_up
-        if ratio <= self.critical_ratio:
-            turbulent = area * p_up * self._choked / math.sqrt(t_up)
-        else:
-            psi = ratio**self._e1 - ratio**self._e2
-            if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
-                return dp / b
-            turbulent = area * p_up * math.sqrt(self._subsonic * psi / t_up)
-        a = dp / (turbulent * turbulent)
-        return 2.0 * dp / (b + math.sqrt(b * b + 4.0 * a * dp))
+        laminar_rt, valve_laminar_rt = self._laminar_rt, self._valve_laminar_rt
+        critical_ratio, choked, subsonic, inv_gamma = self.critical_ratio, self._choked, self._subsonic, self._inv_gamma
+        sqrt = math.sqrt
+
+        def mass_flow(p_up: float, t_up: float, p_down: float, area: float) -> float:
+            dp = p_up - p_down
+            if area <= 0.0 or dp <= 0.0:
+                return 0.0
+            b = (laminar_rt + valve_laminar_rt / area) * t_up / p_up
+            ratio = p_down / p_up
+            if ratio <= critical_ratio:
+                turbulent = area * p_up * choked / sqrt(t_up)
+            else:
+                root = ratio**inv_gamma
+                psi = root * (root - ratio)  # ratio^(2/gamma) - ratio^((gamma+1)/gamma)
+                if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
+                    return dp / b
+                turbulent = area * p_up * sqrt(subsonic * psi / t_up)
+            a = dp / (turbulent * turbulent)
+            return 2.0 * dp / (b + sqrt(b * b + 4.0 * a * dp))
+
+        return mass_flow
