@@ -98,8 +98,8 @@ class PipeParams(Group):
 
 class ValveParams(Group):
     orifice_diameter: Length = param(0.375 * INCH, "m", "IQ Valves 203319: orifice 0 to 0.375 in", gt=0)
-    discharge_coefficient: Dimensionless = param(0.02, "1", "provisional, to be calibrated: keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)", gt=0, le=1)
-    laminar_resistance: LaminarResistance = param(0.0, "Pa*s/m^3", "valve passage's laminar resistance at full opening, in series with the orifice, scaled 1/opening (viscous small-lift gap flow); 0 = none; to be calibrated against the swept-sine ID", ge=0)
+    discharge_coefficient: Dimensionless = param(0.02, "1", "built-in value (calibration off): keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)", gt=0, le=1)
+    laminar_resistance: LaminarResistance = param(0.0, "Pa*s/m^3", "valve passage's laminar resistance at full opening, in series with the orifice, scaled 1/opening (viscous small-lift gap flow); 0 = none (the calibration fits it to the swept-sine ID)", ge=0)
     crack_voltage: Voltage = param(4.0, "V", "thesis §2.1.4: starts to open at 4 V")
     full_voltage: Voltage = param(9.0, "V", "thesis §2.1.4: fully open at 9 V")
     bandwidth: Frequency = param(5.0, "Hz", "assumed: first-order lag of the solenoid and driver (thesis §7.3 bandwidth limit)", gt=0)
