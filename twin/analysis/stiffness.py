@@ -168,7 +168,7 @@ def run_static(case: StaticCase) -> StaticResult:
     load_c = np.interp(tc, t, load)
     # analyse the last whole cycle(s): skip the first
     window = tc >= 0.5 + case.period
-    xr, f, xs = ch["xr_m"][window], ch["spring_force_n"][window], ch["xs_m"][window]
+    xr, f = ch["xr_m"][window], ch["spring_force_n"][window]
     psg = ch["ps_pa"][window] - params.gas.ambient_pressure
     lw = load_c[window]
     ones = np.ones_like(xr)

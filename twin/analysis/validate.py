@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +20,6 @@ import numpy as np
 
 from .. import __version__
 from ..control.mapping import APPENDIX_D
-from ..params import RigParams
 from . import closed_loop, plots, steps, stiffness, sysid
 from .common import write_csv
 from .linearize import linearize
@@ -85,6 +83,7 @@ class Measurements:
     hybrid_missing: str | None
     quick: bool
     wall_time_s: float = 0.0
+    carrier_mass: float = math.nan  # kg, of the measured rig (overrides included)
 
 
 def measure(quick: bool = False, workers: int | None = None, progress: bool | None = None, rig: dict | None = None,
@@ -99,7 +98,10 @@ def measure(quick: bool = False, workers: int | None = None, progress: bool | No
     freqs = closed_loop.QUICK_FREQUENCIES if quick else closed_loop.FREQUENCIES
     cl = closed_loop.run_closed_loop(models, controllers, freqs, rig, workers, progress)
     linear = linear_comparison(sysid_res.get("physical", []), rig)
-    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0)
+    from .common import base_raw, loaded_scenario
+
+    mass = loaded_scenario(base_raw(rig=rig)).scenario.rig.carrier.mass
+    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass)
 
 
 def linear_comparison(results: Sequence, rig: dict | None = None) -> list[dict[str, Any]]:
@@ -258,21 +260,27 @@ def build_rows(m: Measurements) -> list[Row]:
 
 
 def relaxation_bound(static: Sequence, model: str) -> str:
-    """The least peak transmissibility any fixed valve opening can give, from the model's static stiffnesses (text).
+    """The least peak transmissibility any fixed valve opening can give the ``physical`` model (text; "" otherwise).
 
     An air spring with an accumulator behind a fixed restriction is a relaxation isolator: the
     open-valve stiffness K_o in parallel with K_c - K_o in series with the restriction. Its
     peak |Xs/Xd| is at least 1 + 2/N, N = (K_c - K_o)/K_o, whatever the restriction (the
-    optimum; bag damping and friction lower it a little).
+    optimum; bag damping and friction lower it a little). K_c and K_o are the model's own
+    adiabatic Eqs. 2.15-2.16 (the resonance is adiabatic). Not for the ``thesis`` model: its
+    Aeff slope switches from l_c to l_o whenever the valve passes air, so it is no single
+    relaxation element.
     """
-    k = {r.valve: r.k_spring for r in static if r.model == model}
-    if not (math.isfinite(k.get("closed", math.nan)) and math.isfinite(k.get("open", math.nan))) or k["closed"] <= k["open"]:
+    if model != "physical":
         return ""
-    n = (k["closed"] - k["open"]) / k["open"]
-    kc, ko = stiffness.TABLE_2_3["closed"]["measured"], stiffness.TABLE_2_3["open"]["measured"]
-    return (f"; relaxation-isolator bound: with this model's static stiffness {k['closed']:.4g} N/m closed / {k['open']:.4g} N/m open "
+    k = {r.valve: r.k_adiabatic for r in static if r.model == model}
+    kc, ko = k.get("closed", math.nan), k.get("open", math.nan)
+    if not (math.isfinite(kc) and math.isfinite(ko) and 0.0 < ko < kc):
+        return ""
+    n = (kc - ko) / ko
+    tc, to = stiffness.TABLE_2_3["closed"]["measured"], stiffness.TABLE_2_3["open"]["measured"]
+    return (f"; relaxation-isolator bound: with this model's adiabatic stiffness {kc:.4g} N/m closed / {ko:.4g} N/m open "
             f"(N = {n:.2f}) no fixed valve opening brings the peak |Xs/Xd| below 1 + 2/N = {1 + 2 / n:.2f} (Table 2.3's "
-            f"{kc:.3g} / {ko:.3g} N/m: {1 + 2 * ko / (kc - ko):.2f})")
+            f"{tc:.3g} / {to:.3g} N/m: {1 + 2 * to / (tc - to):.2f})")
 
 
 def damping_comparison(results: Sequence, mass: float) -> list[dict[str, Any]]:
@@ -293,7 +301,7 @@ def damping_comparison(results: Sequence, mass: float) -> list[dict[str, Any]]:
             twin_c = 2.0 * r.zeta * r.wn * mass if r is not None and r.valid else math.nan
             rows.append({"amplitude_in": rising.amplitude_in, "voltage": v, "point": where, "thesis_c": c_thesis, "twin_c": twin_c,
                          "twin_wn": r.wn if r is not None and r.valid else math.nan, "twin_zeta": r.zeta if r is not None and r.valid else math.nan,
-                         "state": "not run" if r is None else ("identified" if r.valid else "stops hit")})
+                         "state": "not run" if r is None else ("identified" if r.valid else ("stops hit" if r.bumpstop_hits else (r.status or "no fit")))})
     return rows
 
 
@@ -431,7 +439,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
                       [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, {True: "yes", False: "no", None: "not stated"}[thesis_measured(r.voltage, r.amplitude_in)], r.rms_log_error) for r in m.sysid[model]])
         out.append("")
     if "physical" in m.sysid:
-        out += _damping_section(m.sysid["physical"])
+        out += _damping_section(m.sysid["physical"], m.carrier_mass)
     out += ["## Linearization against the swept-sine fits", "",
             "`linearize()` (twin/analysis/linearize.py) at the operating point: the *tangent* model uses the valve path's slope at dP -> 0, where only its "
             "laminar parts (pipe friction, valve passage) limit it, so it overstates what the path passes at a real swing; the *equivalent* model uses the describing-function "
@@ -455,8 +463,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
     return out
 
 
-def _damping_section(results: Sequence) -> list[str]:
-    mass = RigParams().carrier.mass
+def _damping_section(results: Sequence, mass: float) -> list[str]:
     rows = damping_comparison(results, mass)
     out = ["### Damping coefficient against Appendix D (Eq. 7.2, Figs. 7.2-7.9), `physical` model", "",
            f"C = 2 zeta wn M (M = {mass:g} kg) of the fits above, at the three points per amplitude that Appendix D's ranges give "

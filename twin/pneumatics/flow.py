@@ -122,7 +122,7 @@ class FlowPath:
 
         def equivalent_area(opening: float) -> float:
             a = full * opening
-            return a / sqrt(1.0 + pipe * a * a) if a > 0.0 else 0.0
+            return 0.0 if a <= 0.0 else a / sqrt(1.0 + pipe * a * a)  # a NaN opening stays NaN
 
         return equivalent_area
 
