@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from twin.params import parameter_table
+from twin.params import README_MARKERS, parameter_table
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 def test_readme_parameter_table_matches_the_defaults():
     text = README.read_text()
-    start = text.index("<!-- parameter-table:start -->") + len("<!-- parameter-table:start -->")
-    end = text.index("<!-- parameter-table:end -->")
+    start = text.index(README_MARKERS[0]) + len(README_MARKERS[0])
+    end = text.index(README_MARKERS[1])
     assert text[start:end].strip() == parameter_table().strip(), "regenerate with: python -m twin.params --readme"
 
 
