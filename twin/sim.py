@@ -2,15 +2,18 @@
 
 Per physics step (dt = 1 / physics.rate), before ``mj_step``:
 
-1. the valve opening moves one step towards its commanded value;
-2. the pneumatic model advances the gas to the current stroke Xr and through
+1. the bump-stop check on the stroke Xr = Xs - Xd;
+2. the valve opening moves one step towards its commanded value;
+3. the pneumatic model advances the gas to the current stroke Xr and through
    dt of valve flow and returns the spring force, applied along the ``stroke``
    tendon as actuator control;
-3. the shaker's servo input is set from the commanded motion (its position
+4. the shaker's servo input is set from the commanded motion (its position
    loop runs inside ``mj_step``, see :mod:`twin.shaker`).
 
-Every ``control_ratio`` steps the transducers are sampled, the controller sets
-the valve voltage (zero-order hold) and a row of every channel is recorded.
+These run compiled, many steps per call (:mod:`twin.stepping`). Every
+``control_ratio`` steps, in Python, the transducers are sampled, the
+controller sets the valve voltage (zero-order hold) and a row of every
+channel is recorded.
 Interlocks end the run as the rig's safety chain would, with a named event:
 ``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
 ``stroke_overrun`` (beyond the bump stops by more than 5 mm),
@@ -26,7 +29,6 @@ import struct
 import time
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 from tqdm import tqdm
 
@@ -37,7 +39,8 @@ from .rig import Rig
 from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
 from .shaker import ShakerServo
-from .valve import Valve
+from .stepping import EVENT_XR, HITS, MAX_ABS_XR, N_TRACK, NEW_HIT, OVERRUN, advance_physics, warm_up
+from .valve import OPENING, Valve
 
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
 MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
@@ -97,6 +100,7 @@ class Simulation:
         t = np.arange(self.n_steps + 1) * self.dt
         self.x_cmd, self.v_cmd = command_signal(loaded, t)
         self.channel_names = CHANNEL_NAMES + tuple(f"ctrl_{n}" for n in self.controller.signals)
+        warm_up()  # load (or compile) the stepping kernel now, not inside run()'s wall time
         self.carrier_load = None
         if carrier_load is not None:
             load = np.asarray(carrier_load, dtype=float)
@@ -120,47 +124,46 @@ class Simulation:
         stroke = p.spring.stroke
         overrun = stroke + STROKE_OVERRUN_MARGIN
         sx, sp = sensors.sx, sensors.sp
-        valve_step, read = valve.step, sensors.read
+        read = sensors.read
         update, outputs = ctrl_law.update, ctrl_law.outputs
         has_signals = bool(ctrl_law.signals)
-        step = mujoco.mj_step
         isfinite = math.isfinite
+        valve_state = valve.state
+        opening_now = memoryview(valve_state)
+        track = np.zeros(N_TRACK)
+        # the compiled loop's arguments that never change during the run
+        kind, gas_state, gas_constants = model.kind, model.state, model.constants(dt)
+        qpos_array, ctrl_array = d.qpos, d.ctrl
+        addresses = (m._address, d._address)
 
         events: list[Event] = []
         samples = bytearray()  # every channel of every control sample, packed float64
         pack = struct.Struct(f"{len(self.channel_names)}d").pack
         record = samples.extend
-        hits = 0
-        at_stop = False
-        max_abs_xr = 0.0
         status = "completed"
         k = 0
         next_control = 0
-        opening = 0.0
-        moving = False
         show = sys.stderr.isatty() if progress is None else progress
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
         try:
-            x_cmd = self.x_cmd.tolist()  # per-step lookups on Python floats
+            x_cmd = self.x_cmd.tolist()  # per-sample lookups on Python floats
             rig.reset()
             model.reset()
-            gas_step, gas_read = model.stepper(dt)
-            drive = shaker.servo_input(self.x_cmd, self.v_cmd).tolist()
+            gas_read = model.reader(dt)
+            drive = shaker.servo_input(self.x_cmd, self.v_cmd)
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
             ctrl_law.reset()
             sensors.reset()
             valve.settle(0.0)
-            opening = valve.opening
             bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
             while True:
-                xs = qpos[ic]
-                xd = qpos[it]
-                xr = xs - xd
                 if k == next_control:
                     next_control += ratio
+                    xs = qpos[ic]
+                    xd = qpos[it]
                     ps, pr, ts, tr, ms, mr, mdot = gas_read()
                     if not isfinite(xs + xd + ps + pr):  # any NaN or inf propagates into the sum
                         events.append(Event(k * dt, "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}", True))
@@ -187,46 +190,32 @@ class Simulation:
                         status = "diverged"
                         break
                     valve.command(volts)
-                    moving = valve.opening != valve.target
                     if loads is not None:
                         qfrc[jc] = -loads[k]
-                    row = (t, x_cmd[k], xd, xs, xr, qvel[jc] - qvel[jt], ps, pr, ts, tr, ms, mr, mdot,
-                           ctrl[a_spring], act_force[a_shaker], volts, valve.opening, v_xs, v_xd, v_ps)
+                    row = (t, x_cmd[k], xd, xs, xs - xd, qvel[jc] - qvel[jt], ps, pr, ts, tr, ms, mr, mdot,
+                           ctrl[a_spring], act_force[a_shaker], volts, opening_now[OPENING], v_xs, v_xd, v_ps)
                     record(pack(*row, *outputs()) if has_signals else pack(*row))
                     if show and k % bar_every == 0:
                         bar.update(round(bar_every * dt, 3))
                 if k >= n_steps:
                     break
-                if -stroke <= xr <= stroke:
-                    at_stop = False
-                    if xr > max_abs_xr or -xr > max_abs_xr:
-                        max_abs_xr = xr if xr > 0.0 else -xr
-                else:
-                    if not at_stop:
-                        at_stop = True
-                        hits += 1
-                        if hits <= MAX_LOGGED_HITS:
-                            events.append(Event(k * dt, "bumpstop_hit", f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
-                    axr = abs(xr)
-                    if axr > max_abs_xr:
-                        max_abs_xr = axr
-                    if axr > overrun:
-                        events.append(Event(k * dt, "stroke_overrun", f"|Xr| = {axr * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm", True))
-                        status = "interlock"
-                        break
-                if moving:
-                    opening = valve_step()
-                    moving = opening != valve.target
-                ctrl[a_spring] = gas_step(xr, opening)
-                ctrl[a_shaker] = drive[k]
-                step(m, d)
-                k += 1
+                k, why = advance_physics(k, min(next_control, n_steps), kind, gas_state, gas_constants, valve_state, qpos_array, ctrl_array,
+                                         drive, track, ic, it, a_spring, a_shaker, stroke, overrun, *addresses)
+                if why == NEW_HIT:
+                    if track[HITS] <= MAX_LOGGED_HITS:
+                        xr = track[EVENT_XR]
+                        events.append(Event(k * dt, "bumpstop_hit", f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
+                elif why == OVERRUN:
+                    events.append(Event(k * dt, "stroke_overrun", f"|Xr| = {abs(track[EVENT_XR]) * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm", True))
+                    status = "interlock"
+                    break
         except KeyboardInterrupt:
             status = "interrupted"
             events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
         finally:
             if bar is not None:
                 bar.close()
+        hits, max_abs_xr = int(track[HITS]), float(track[MAX_ABS_XR])
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))

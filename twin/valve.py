@@ -12,22 +12,40 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from .params import ValveParams
+
+# Layout of Valve.state: opening and target opening (0..1), lag factor per physics step, rate limit per step.
+OPENING, TARGET, ALPHA, MAX_STEP = range(4)
 
 
 class Valve:
-    """Valve opening state driven by a command voltage."""
+    """Valve opening state driven by a command voltage.
+
+    The state lives in :attr:`state` (layout above), which the simulator's
+    compiled loop advances with :func:`valve_step` every physics step.
+    """
 
     def __init__(self, params: ValveParams, dt: float) -> None:
         if params.full_voltage <= params.crack_voltage:
             raise ValueError("valve.full_voltage must exceed valve.crack_voltage")
         self.crack_voltage = params.crack_voltage
         self.span = params.full_voltage - params.crack_voltage
-        self.alpha = 1.0 - math.exp(-2.0 * math.pi * params.bandwidth * dt)
-        self.max_step = params.rate_limit * dt
-        self.opening = 0.0
-        self.target = 0.0
-        self.voltage = 0.0
+        self.state = np.zeros(4)
+        self.state[ALPHA] = 1.0 - math.exp(-2.0 * math.pi * params.bandwidth * dt)
+        self.state[MAX_STEP] = params.rate_limit * dt
+
+    @property
+    def opening(self) -> float:
+        """Current opening 0..1."""
+        return float(self.state[OPENING])
+
+    @property
+    def target(self) -> float:
+        """Opening 0..1 the valve is moving to."""
+        return float(self.state[TARGET])
 
     def target_opening(self, voltage: float) -> float:
         """Steady-state opening 0..1 for a driver voltage [V]."""
@@ -36,27 +54,32 @@ class Valve:
 
     def command(self, voltage: float) -> None:
         """Set the driver voltage [V]; the opening moves towards it in :meth:`step`."""
-        self.voltage = voltage
-        self.target = self.target_opening(voltage)
+        self.state[TARGET] = self.target_opening(voltage)
 
     def settle(self, voltage: float) -> None:
         """Command ``voltage`` and put the opening at its steady state at once."""
         self.command(voltage)
-        self.opening = self.target
+        self.state[OPENING] = self.state[TARGET]
 
     def step(self) -> float:
         """Advance the opening by one physics step; return it."""
-        u = self.opening
-        delta = self.target - u
-        if delta != 0.0:
-            delta *= self.alpha
-            limit = self.max_step
-            if delta > limit:
-                delta = limit
-            elif delta < -limit:
-                delta = -limit
-            u += delta
-            if abs(self.target - u) < 1e-12:
-                u = self.target
-            self.opening = u
-        return u
+        return valve_step(self.state)
+
+
+@njit(cache=True)
+def valve_step(v: np.ndarray) -> float:
+    """Advance the opening in ``v`` (:attr:`Valve.state`) by one physics step: lag, then rate limit; return it."""
+    u = v[OPENING]
+    delta = v[TARGET] - u
+    if delta != 0.0:
+        delta *= v[ALPHA]
+        limit = v[MAX_STEP]
+        if delta > limit:
+            delta = limit
+        elif delta < -limit:
+            delta = -limit
+        u += delta
+        if abs(v[TARGET] - u) < 1e-12:
+            u = v[TARGET]
+        v[OPENING] = u
+    return u

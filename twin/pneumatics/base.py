@@ -4,16 +4,29 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+import numpy as np
+
 from ..params import RigParams
+
+KIND_PHYSICAL, KIND_THESIS = 0, 1
+"""Model ids of the compiled stepping loop (:func:`twin.stepping.advance_physics`)."""
+
+
+def state_slot(index: int, doc: str) -> property:
+    """A read-only attribute that is element ``index`` of the model's ``state`` array, as a float."""
+    return property(lambda self: float(self.state[index]), doc=doc)
 
 
 class PneumaticModel(ABC):
     """Air spring + accumulator gas states and the spring force they give.
 
-    The simulator calls :meth:`advance` once per physics step, before
-    ``mj_step``, with the stroke reached at the start of that step and the
-    valve opening; the model moves its gas states over ``dt`` and returns the
-    air-spring force for the coming step.
+    Once per physics step, before ``mj_step``, the gas state moves to the
+    stroke reached at the start of that step and through ``dt`` of valve flow
+    at the current opening, and the air-spring force for the coming step
+    comes out. Each model does this in one compiled function on flat arrays
+    (``state`` in place, ``constants(dt)`` read-only), which the simulator's
+    compiled loop calls (:mod:`twin.stepping`, by ``kind``) and
+    :meth:`advance` calls from Python: one implementation of each model.
 
     Attributes (read after :meth:`advance`)
     ----------------------------------------
@@ -29,6 +42,8 @@ class PneumaticModel(ABC):
     """
 
     name: str = ""
+    kind: int  # KIND_PHYSICAL or KIND_THESIS: which compiled step advances ``state``
+    state: np.ndarray  # the gas state, advanced in place by the compiled step
     ps: float
     pr: float
     ts: float
@@ -54,23 +69,17 @@ class PneumaticModel(ABC):
         positive pushing the carrier up.
         """
 
-    def stepper(self, dt: float):
-        """``(step, read)`` for a run at a fixed physics step ``dt`` [s].
+    @abstractmethod
+    def constants(self, dt: float) -> np.ndarray:
+        """The flat constants array of this model's compiled step at physics step ``dt`` [s]."""
 
-        ``step(xr, opening)`` does what :meth:`advance` does and returns the
-        force [N]; ``read()`` returns ``(ps, pr, ts, tr, ms, mr, mdot)`` and
-        leaves the attributes up to date. Models may keep their state in the
-        closure between ``read()`` calls for speed; this default just wraps
-        :meth:`advance`.
+    @abstractmethod
+    def reader(self, dt: float):
+        """``read()`` -> ``(ps, pr, ts, tr, ms, mr, mdot)`` from :attr:`state`, for a run at step ``dt`` [s].
+
+        The simulator's compiled loop advances :attr:`state` in place; this
+        reads it at every control sample, with plain float arithmetic.
         """
-
-        def step(xr: float, opening: float) -> float:
-            return self.advance(xr, opening, dt)
-
-        def read() -> tuple[float, float, float, float, float, float, float]:
-            return self.ps, self.pr, self.ts, self.tr, self.ms, self.mr, self.mdot
-
-        return step, read
 
     @abstractmethod
     def force(self, xr: float) -> float:

@@ -27,6 +27,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 
 def critical_pressure_ratio(gamma: float) -> float:
     """Downstream/upstream pressure ratio below which an orifice chokes."""
@@ -53,6 +56,11 @@ def orifice_mass_flow(p_up: float, t_up: float, p_down: float, area: float, gamm
         return area * p_up * math.sqrt(g / (gas_constant * t_up)) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
     psi = ratio ** (2.0 / g) - ratio ** ((g + 1.0) / g)
     return area * p_up * math.sqrt(2.0 * g / ((g - 1.0) * gas_constant * t_up) * psi)
+
+
+# Layout of FlowPath.constants, the flat array the compiled kernels read.
+FULL_AREA, PIPE_LOSS_PER_AREA2, LAMINAR_RT, VALVE_LAMINAR_RT, CRITICAL_RATIO, CHOKED, SUBSONIC, INV_GAMMA = range(8)
+N_FLOW_CONSTANTS = 8
 
 
 class FlowPath:
@@ -84,13 +92,15 @@ class FlowPath:
         self.gas_constant = gas_constant
         g = gamma
         self.critical_ratio = critical_pressure_ratio(g)
-        self._choked = math.sqrt(g / gas_constant) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
-        self._subsonic = 2.0 * g / ((g - 1.0) * gas_constant)
-        self._inv_gamma = 1.0 / g
-        self._laminar_rt = laminar_resistance_mu * gas_constant
-        self._valve_laminar_rt = valve_laminar_resistance * valve_area_full * gas_constant  # / area gives R_v / opening
-        self.equivalent_area = self.area_function()
-        self.mass_flow = self.flow_function()
+        c = self.constants = np.empty(N_FLOW_CONSTANTS)  # read by the compiled kernels
+        c[FULL_AREA] = valve_area_full
+        c[PIPE_LOSS_PER_AREA2] = pipe_loss / pipe_area**2
+        c[LAMINAR_RT] = laminar_resistance_mu * gas_constant
+        c[VALVE_LAMINAR_RT] = valve_laminar_resistance * valve_area_full * gas_constant  # / area gives R_v / opening
+        c[CRITICAL_RATIO] = self.critical_ratio
+        c[CHOKED] = math.sqrt(g / gas_constant) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
+        c[SUBSONIC] = 2.0 * g / ((g - 1.0) * gas_constant)
+        c[INV_GAMMA] = 1.0 / g
 
     @classmethod
     def from_params(cls, params) -> "FlowPath":
@@ -107,53 +117,52 @@ class FlowPath:
             valve_laminar_resistance=v.laminar_resistance,
         )
 
-    def area_function(self):
-        """The turbulent series area as a function ``equivalent_area(opening)`` [m^2] of the valve opening (0..1).
+    def equivalent_area(self, opening: float) -> float:
+        """The turbulent series area [m^2] at valve opening ``opening`` (0..1); see :func:`series_area`."""
+        return series_area(opening, self.constants)
 
-        ``1/A^2 = 1/(Cd Av u)^2 + K/Ap^2``, written ``A = a / sqrt(1 + a^2 K/Ap^2)``
-        with ``a = Cd Av u``. The valve's effective area is linear in the
-        opening (and so in the driver voltage between 4 and 9 V), as the
-        thesis's Kcr = g(V) of Table 7.1, a conductance factor linear in
-        voltage, suggests. A closure: with a moving valve it runs every
-        physics step.
-        """
-        full, pipe = self.valve_area_full, self.pipe_loss / self.pipe_area**2
-        sqrt = math.sqrt
+    def mass_flow(self, p_up: float, t_up: float, p_down: float, area: float) -> float:
+        """The series mass flow [kg/s] >= 0 from the upstream to the downstream chamber; see :func:`series_mass_flow`."""
+        return series_mass_flow(p_up, t_up, p_down, area, self.constants)
 
-        def equivalent_area(opening: float) -> float:
-            a = full * opening
-            return 0.0 if a <= 0.0 else a / sqrt(1.0 + pipe * a * a)  # a NaN opening stays NaN
 
-        return equivalent_area
+@njit(cache=True)
+def series_area(opening: float, f: np.ndarray) -> float:
+    """The turbulent series area [m^2] of the valve (opening 0..1) and the pipe.
 
-    def flow_function(self):
-        """The series mass flow as a function ``mass_flow(p_up, t_up, p_down, area)`` [kg/s] >= 0.
+    ``1/A^2 = 1/(Cd Av u)^2 + K/Ap^2``, written ``A = a / sqrt(1 + a^2 K/Ap^2)``
+    with ``a = Cd Av u``. The valve's effective area is linear in the
+    opening (and so in the driver voltage between 4 and 9 V), as the
+    thesis's Kcr = g(V) of Table 7.1, a conductance factor linear in
+    voltage, suggests. ``f`` is :attr:`FlowPath.constants`. A NaN opening
+    gives NaN.
+    """
+    a = f[FULL_AREA] * opening
+    return 0.0 if a <= 0.0 else a / math.sqrt(1.0 + f[PIPE_LOSS_PER_AREA2] * a * a)
 
-        From the upstream to the downstream chamber; ``area`` is
-        :meth:`equivalent_area` for the current opening. Same law as
-        :func:`orifice_mass_flow`, written as a closure over the path's
-        constants: it runs every physics step, where attribute look-ups and a
-        method call would cost a noticeable share of the step.
-        """
-        laminar_rt, valve_laminar_rt = self._laminar_rt, self._valve_laminar_rt
-        critical_ratio, choked, subsonic, inv_gamma = self.critical_ratio, self._choked, self._subsonic, self._inv_gamma
-        sqrt = math.sqrt
 
-        def mass_flow(p_up: float, t_up: float, p_down: float, area: float) -> float:
-            dp = p_up - p_down
-            if area <= 0.0 or dp <= 0.0:
-                return 0.0
-            b = (laminar_rt + valve_laminar_rt / area) * t_up / p_up
-            ratio = p_down / p_up
-            if ratio <= critical_ratio:
-                turbulent = area * p_up * choked / sqrt(t_up)
-            else:
-                root = ratio**inv_gamma
-                psi = root * (root - ratio)  # ratio^(2/gamma) - ratio^((gamma+1)/gamma)
-                if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
-                    return dp / b
-                turbulent = area * p_up * sqrt(subsonic * psi / t_up)
-            a = dp / (turbulent * turbulent)
-            return 2.0 * dp / (b + sqrt(b * b + 4.0 * a * dp))
+@njit(cache=True)
+def series_mass_flow(p_up: float, t_up: float, p_down: float, area: float, f: np.ndarray) -> float:
+    """Mass flow [kg/s] >= 0 through the path from the upstream to the downstream chamber.
 
-        return mass_flow
+    ``p_up``, ``p_down``: absolute pressures [Pa]; ``t_up``: upstream
+    temperature [K]; ``area``: :func:`series_area` of the current opening
+    [m^2]; ``f``: :attr:`FlowPath.constants`. Same compressible law as
+    :func:`orifice_mass_flow`, in series with the laminar resistances
+    (module docstring). Compiled: it runs every physics step.
+    """
+    dp = p_up - p_down
+    if area <= 0.0 or dp <= 0.0:
+        return 0.0
+    b = (f[LAMINAR_RT] + f[VALVE_LAMINAR_RT] / area) * t_up / p_up
+    ratio = p_down / p_up
+    if ratio <= f[CRITICAL_RATIO]:
+        turbulent = area * p_up * f[CHOKED] / math.sqrt(t_up)
+    else:
+        root = ratio ** f[INV_GAMMA]
+        psi = root * (root - ratio)  # ratio^(2/gamma) - ratio^((gamma+1)/gamma)
+        if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
+            return dp / b
+        turbulent = area * p_up * math.sqrt(f[SUBSONIC] * psi / t_up)
+    a = dp / (turbulent * turbulent)
+    return 2.0 * dp / (b + math.sqrt(b * b + 4.0 * a * dp))

@@ -26,24 +26,36 @@ the result is second-order accurate in dt:
    isothermal, tau = inf adiabatic).
 
 The returned force is then the state at the time of stroke Xr_k.
-Per-step arithmetic is on plain Python floats: this runs every physics step.
+The step is compiled (:func:`physical_gas_step`, Numba) on a flat state array:
+it runs every physics step, inside the simulator's compiled stepping loop.
 """
 
 from __future__ import annotations
 
 import math
-from math import expm1
+
+import numpy as np
+from numba import njit
 
 from ..params import RigParams
-from .base import PneumaticModel
-from .flow import FlowPath
+from .base import KIND_PHYSICAL, PneumaticModel, state_slot
+from .flow import N_FLOW_CONSTANTS, FlowPath, series_area, series_mass_flow
 from .geometry import SpringGeometry
+
+# Layout of PhysicalModel.state: spring gas mass [kg] and temperature [K], accumulator gas mass and
+# temperature, spring volume [m^3] at the stroke [m] of the last step, valve opening of the last step
+# and its series flow area [m^2], mass moved spring -> accumulator over the last step [kg].
+MS, TS, MR, TR, VS, XR, OPENING, AREA, DM = range(9)
+N_STATE = 9
+# Layout of PhysicalModel.constants(dt); the flow path's constants follow from FLOW on.
+R, GAMMA, GAMMA_M1, V0, DVDX, VR, AEFF0, SLOPE, PA, DECAY, TW, DT, FLOW = range(13)
 
 
 class PhysicalModel(PneumaticModel):
     """Mass/energy balance air spring + accumulator with compressible valve flow."""
 
     name = "physical"
+    kind = KIND_PHYSICAL
 
     def __init__(self, params: RigParams) -> None:
         super().__init__(params)
@@ -60,118 +72,74 @@ class PhysicalModel(PneumaticModel):
             dvdx=params.spring.dvdx,
         )
         self.vr = params.accumulator.volume + (1.0 - spring_side) * pipe_volume
-        # flat copies for the per-step code (attribute chains cost time there)
-        self.volume0, self.dvdx = self.geometry.volume0, self.geometry.dvdx
-        self.aeff0, self.aeff_slope = self.geometry.aeff0, self.geometry.aeff_slope
-        self.gamma_minus_one = self.gamma - 1.0
         self.path = FlowPath.from_params(params)
-        self._mass_flow = self.path.mass_flow
         self.tau = params.thermal.time_constant
-        self._decay_dt = -1.0
-        self._decay = 1.0
+        self.state = np.zeros(N_STATE)
+        self._constants = np.empty(FLOW + N_FLOW_CONSTANTS)
+        self._constants_dt = -1.0
         self.reset()
 
     def reset(self, xr: float = 0.0) -> None:
         p = self.params
         t0 = self.wall_temperature
-        self.vs = self.geometry.volume(xr)
-        self.xr = xr
-        self.ps = p.equilibrium_pressure()
-        self.pr = p.accumulator_start_pressure()
-        self.ts = self.tr = t0
-        self.ms = self.ps * self.vs / (self.gas_constant * t0)
-        self.mr = self.pr * self.vr / (self.gas_constant * t0)
-        self.mdot = 0.0
-        self._opening = 0.0
-        self._area = 0.0
+        s = self.state
+        s[VS] = vs = self.geometry.volume(xr)
+        s[XR] = xr
+        s[TS] = s[TR] = t0
+        s[MS] = p.equilibrium_pressure() * vs / (self.gas_constant * t0)
+        s[MR] = p.accumulator_start_pressure() * self.vr / (self.gas_constant * t0)
+        s[OPENING] = s[AREA] = s[DM] = 0.0
+
+    def constants(self, dt: float) -> np.ndarray:
+        if dt != self._constants_dt:
+            c, geo, tau = self._constants, self.geometry, self.tau
+            c[R], c[GAMMA], c[GAMMA_M1] = self.gas_constant, self.gamma, self.gamma - 1.0
+            c[V0], c[DVDX], c[VR] = geo.volume0, geo.dvdx, self.vr
+            c[AEFF0], c[SLOPE], c[PA] = geo.aeff0, geo.aeff_slope, self.ambient
+            c[DECAY] = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
+            c[TW], c[DT] = self.wall_temperature, dt
+            c[FLOW:] = self.path.constants
+            self._constants_dt = dt
+        return self._constants
+
+    def advance(self, xr: float, opening: float, dt: float) -> float:
+        return physical_gas_step(self.state, self.constants(dt), xr, opening)
+
+    ms = state_slot(MS, "spring gas mass [kg]")
+    mr = state_slot(MR, "accumulator gas mass [kg]")
+    ts = state_slot(TS, "spring gas temperature [K]")
+    tr = state_slot(TR, "accumulator gas temperature [K]")
+
+    @property
+    def ps(self) -> float:
+        s = self.state
+        return float(s[MS] * self.gas_constant * s[TS] / s[VS])
+
+    @property
+    def pr(self) -> float:
+        s = self.state
+        return float(s[MR] * self.gas_constant * s[TR] / self.vr)
+
+    @property
+    def mdot(self) -> float:
+        dt = self._constants_dt
+        return float(self.state[DM]) / dt if dt > 0.0 else 0.0
+
+    def reader(self, dt: float):
+        s = memoryview(self.state)  # element access gives Python floats
+        r, vr = self.gas_constant, self.vr
+
+        def read() -> tuple[float, float, float, float, float, float, float]:
+            ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
+            return ms * r * ts / s[VS], mr * r * tr / vr, ts, tr, ms, mr, s[DM] / dt
+
+        return read
 
     def area(self, xr: float) -> float:
         return self.geometry.aeff0 + self.geometry.aeff_slope * xr
 
     def force(self, xr: float) -> float:
         return (self.ps - self.ambient) * (self.geometry.aeff0 + self.geometry.aeff_slope * xr)
-
-    def _heat_decay(self, dt: float) -> float:
-        if dt != self._decay_dt:
-            tau = self.tau
-            self._decay = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
-            self._decay_dt = dt
-        return self._decay
-
-    def advance(self, xr: float, opening: float, dt: float) -> float:
-        step, read = self.stepper(dt)
-        force = step(xr, opening)
-        read()
-        return force
-
-    def stepper(self, dt: float):
-        """Per-step function of this model at a fixed step ``dt`` [s] (see :meth:`PneumaticModel.stepper`).
-
-        The gas state lives in the closure's local variables while a run steps
-        (attribute access would cost about a third of the step); ``read()``
-        returns it and writes it back to the attributes.
-        """
-        r = self.gas_constant
-        g = self.gamma
-        g1 = self.gamma_minus_one
-        v0, dvdx, vr = self.volume0, self.dvdx, self.vr
-        aeff0, slope, pa = self.aeff0, self.aeff_slope, self.ambient
-        mass_flow, equivalent_area = self._mass_flow, self.path.equivalent_area
-        decay = self._heat_decay(dt)
-        tw = self.wall_temperature
-        ms, ts, mr, tr = self.ms, self.ts, self.mr, self.tr
-        vs_start, xr_start = self.vs, self.xr
-        last_opening, area, dm = self._opening, self._area, 0.0
-
-        def step(xr: float, opening: float) -> float:
-            nonlocal ms, ts, mr, tr, vs_start, xr_start, last_opening, area, dm
-            vs_end = v0 + dvdx * xr
-            dm = 0.0  # spring -> accumulator
-            if opening > 0.0:
-                vs = v0 + dvdx * 0.5 * (xr_start + xr)  # mid-step volume
-                ts *= (vs_start / vs) ** g1
-                if opening != last_opening:
-                    area = equivalent_area(opening)
-                    last_opening = opening
-                ps = ms * r * ts / vs
-                pr = mr * r * tr / vr
-                if ps > pr:
-                    dp = ps - pr
-                    kappa = g * (ps / ms + r * ts / vr)
-                    dm = -dp * expm1(-mass_flow(ps, ts, pr, area) / dp * kappa * dt) / kappa
-                    ms_new = ms - dm
-                    tr = (mr * tr + g * dm * ts) / (mr + dm)
-                    # isentropic outflow and the second half of the volume change in one power
-                    ts *= (ms_new * vs / (ms * vs_end)) ** g1
-                    ms, mr = ms_new, mr + dm
-                else:
-                    if pr > ps:
-                        dp = pr - ps
-                        kappa = g * (pr / mr + r * tr / vs)
-                        back = -dp * expm1(-mass_flow(pr, tr, ps, area) / dp * kappa * dt) / kappa
-                        mr_new = mr - back
-                        ts = (ms * ts + g * back * tr) / (ms + back)
-                        tr *= (mr_new / mr) ** g1
-                        mr, ms = mr_new, ms + back
-                        dm = -back
-                    ts *= (vs / vs_end) ** g1
-            elif vs_end != vs_start:
-                ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
-            vs_start, xr_start = vs_end, xr
-            if decay != 1.0:
-                ts = tw + (ts - tw) * decay
-                tr = tw + (tr - tw) * decay
-            return (ms * r * ts / vs_end - pa) * (aeff0 + slope * xr)
-
-        def read() -> tuple[float, float, float, float, float, float, float]:
-            self.ms, self.ts, self.mr, self.tr = ms, ts, mr, tr
-            self.vs, self.xr, self._opening, self._area = vs_start, xr_start, last_opening, area
-            self.mdot = dm / dt
-            self.ps = ms * r * ts / vs_start
-            self.pr = mr * r * tr / vr
-            return self.ps, self.pr, ts, tr, ms, mr, self.mdot
-
-        return step, read
 
     def stiffness(self, valve_open: bool, polytropic_index: float) -> float:
         """Analytic static stiffness -dF/dXr [N/m] at the operating point (thesis Eqs. 2.12-2.18).
@@ -183,3 +151,59 @@ class PhysicalModel(PneumaticModel):
         ps = self.params.equilibrium_pressure()
         volume = geo.volume0 + (self.vr if valve_open else 0.0)
         return polytropic_index * ps * geo.dvdx * geo.aeff0 / volume - geo.aeff_slope * (ps - self.ambient)
+
+
+@njit(cache=True)
+def physical_gas_step(s: np.ndarray, c: np.ndarray, xr: float, opening: float) -> float:
+    """One physics step of the physical model (module docstring, steps 1-4); returns the spring force [N].
+
+    ``s``: :attr:`PhysicalModel.state`, updated in place; ``c``:
+    :meth:`PhysicalModel.constants`; ``xr``: stroke reached [m], positive
+    extension; ``opening``: valve opening 0..1 over the step. The force
+    ``(Ps - Pa) Aeff(Xr)`` is positive pushing the carrier up.
+    """
+    r, g, g1, dt = c[R], c[GAMMA], c[GAMMA_M1], c[DT]
+    v0, dvdx, vr = c[V0], c[DVDX], c[VR]
+    ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
+    vs_start = s[VS]
+    vs_end = v0 + dvdx * xr
+    dm = 0.0  # spring -> accumulator
+    if opening > 0.0:
+        flow = c[FLOW:]
+        vs = v0 + dvdx * 0.5 * (s[XR] + xr)  # mid-step volume
+        ts *= (vs_start / vs) ** g1
+        if opening != s[OPENING]:
+            s[AREA] = series_area(opening, flow)
+            s[OPENING] = opening
+        area = s[AREA]
+        ps = ms * r * ts / vs
+        pr = mr * r * tr / vr
+        if ps > pr:
+            dp = ps - pr
+            kappa = g * (ps / ms + r * ts / vr)
+            dm = -dp * math.expm1(-series_mass_flow(ps, ts, pr, area, flow) / dp * kappa * dt) / kappa
+            ms_new = ms - dm
+            tr = (mr * tr + g * dm * ts) / (mr + dm)
+            # isentropic outflow and the second half of the volume change in one power
+            ts *= (ms_new * vs / (ms * vs_end)) ** g1
+            ms, mr = ms_new, mr + dm
+        else:
+            if pr > ps:
+                dp = pr - ps
+                kappa = g * (pr / mr + r * tr / vs)
+                back = -dp * math.expm1(-series_mass_flow(pr, tr, ps, area, flow) / dp * kappa * dt) / kappa
+                mr_new = mr - back
+                ts = (ms * ts + g * back * tr) / (ms + back)
+                tr *= (mr_new / mr) ** g1
+                mr, ms = mr_new, ms + back
+                dm = -back
+            ts *= (vs / vs_end) ** g1
+    elif vs_end != vs_start:
+        ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
+    decay = c[DECAY]
+    if decay != 1.0:
+        tw = c[TW]
+        ts = tw + (ts - tw) * decay
+        tr = tw + (tr - tw) * decay
+    s[MS], s[TS], s[MR], s[TR], s[VS], s[XR], s[DM] = ms, ts, mr, tr, vs_end, xr, dm
+    return (ms * r * ts / vs_end - c[PA]) * (c[AEFF0] + c[SLOPE] * xr)

@@ -22,84 +22,139 @@ With these numbers the laminar conductance equalizes the two pressures in
 about 0.2 ms, i.e. the valve acts fully open at every excitation frequency once
 Kcr > 0. The flow term is linear in Pr - Ps for a given Pr + Ps, so each step
 relaxes the difference exactly (exponential) while keeping Vs Ps + Vr Pr (the
-isothermal air mass) constant.
+isothermal air mass) constant. The step is compiled (:func:`thesis_gas_step`).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from ..params import RigParams
-from .base import PneumaticModel
+from .base import KIND_THESIS, PneumaticModel, state_slot
+
+# Layout of ThesisModel.state: absolute spring and accumulator pressures [Pa], spring volume [m^3],
+# the Aeff slope in use [m], accumulator pressure change over the last step [Pa].
+PS, PR, VS, SLOPE, DPR = range(5)
+N_STATE = 5
+# Layout of ThesisModel.constants(dt).
+GAMMA, RT, AEFF0, VS0, AB, LC, LO, VR, LAMINAR, KCR_SLOPE, KCR_OFFSET, CRACK, SPAN, PA, DT = range(15)
+N_CONSTANTS = 15
 
 
 class ThesisModel(PneumaticModel):
     """Isothermal spring + accumulator with the thesis's laminar pipe and Kcr(V)."""
 
     name = "thesis"
+    kind = KIND_THESIS
 
     def __init__(self, params: RigParams) -> None:
         super().__init__(params)
         th, gas, pipe, valve = params.thesis, params.gas, params.pipe, params.valve
-        self.gamma = gas.gamma
         self.rt = gas.gas_constant * gas.temperature
-        self.aeff0 = params.spring.aeff0
-        self.vs0 = th.volume0
-        self.ab = th.ab
-        self.lc = th.lc
-        self.lo = th.lo
         self.vr = params.accumulator.volume
-        self.laminar = math.pi * pipe.diameter**4 / (128.0 * th.viscosity * pipe.length)  # m^3/(Pa s)
-        self.kcr_slope = th.kcr_slope
-        self.kcr_offset = th.kcr_offset
-        self.crack_voltage = valve.crack_voltage
-        self.voltage_span = valve.full_voltage - valve.crack_voltage
+        c = self._constants = np.empty(N_CONSTANTS)
+        c[GAMMA], c[RT], c[AEFF0] = gas.gamma, self.rt, params.spring.aeff0
+        c[VS0], c[AB], c[LC], c[LO], c[VR] = th.volume0, th.ab, th.lc, th.lo, self.vr
+        c[LAMINAR] = math.pi * pipe.diameter**4 / (128.0 * th.viscosity * pipe.length)  # m^3/(Pa s)
+        c[KCR_SLOPE], c[KCR_OFFSET] = th.kcr_slope, th.kcr_offset
+        c[CRACK], c[SPAN] = valve.crack_voltage, valve.full_voltage - valve.crack_voltage
+        c[PA], c[DT] = self.ambient, -1.0
+        self.state = np.zeros(N_STATE)
         self.reset()
 
     def kcr(self, opening: float) -> float:
         """Tuning factor Kcr for a valve opening 0..1 (via its equivalent voltage)."""
-        if opening <= 0.0:
-            return 0.0
-        voltage = self.crack_voltage + opening * self.voltage_span
-        return max(0.0, self.kcr_slope * voltage + self.kcr_offset)
+        return thesis_kcr(opening, self._constants)
 
     def reset(self, xr: float = 0.0) -> None:
-        p = self.params
-        self.vs = self.vs0 + self.ab * xr
-        self.ps = p.equilibrium_pressure()
-        self.pr = p.accumulator_start_pressure()
-        self.ts = self.tr = p.gas.temperature
-        self.ms = self.ps * self.vs / self.rt
-        self.mr = self.pr * self.vr / self.rt
-        self.mdot = 0.0
-        self.slope = self.lc
+        p, s, c = self.params, self.state, self._constants
+        s[VS] = c[VS0] + c[AB] * xr
+        s[PS] = p.equilibrium_pressure()
+        s[PR] = p.accumulator_start_pressure()
+        s[SLOPE] = c[LC]
+        s[DPR] = 0.0
 
-    def area(self, xr: float) -> float:
-        return self.aeff0 + self.slope * xr
-
-    def force(self, xr: float) -> float:
-        return (self.ps - self.ambient) * (self.aeff0 + self.slope * xr)
+    def constants(self, dt: float) -> np.ndarray:
+        self._constants[DT] = dt
+        return self._constants
 
     def advance(self, xr: float, opening: float, dt: float) -> float:
-        vs = self.vs0 + self.ab * xr
-        ps = self.ps * self.vs / vs  # isothermal volume change (3.22 second term)
-        self.vs = vs
-        pr = self.pr
-        vr = self.vr
-        kcr = self.kcr(opening)
-        pr_old = pr
-        if kcr > 0.0:
-            cr = kcr * self.laminar
-            rate = self.gamma * cr * (pr + ps) / (2.0 * vr) * (1.0 + vr / vs)
-            diff = (pr - ps) * math.exp(-rate * dt)
-            held = vr * pr + vs * ps
-            pr = (held + vs * diff) / (vr + vs)
-            ps = pr - diff
-            self.slope = self.lo
-        else:
-            self.slope = self.lc
-        self.ps, self.pr = ps, pr
-        self.ms = ps * vs / self.rt
-        self.mr = pr * vr / self.rt
-        self.mdot = (pr - pr_old) * vr / (self.rt * dt)
-        return (ps - self.ambient) * (self.aeff0 + self.slope * xr)
+        return thesis_gas_step(self.state, self.constants(dt), xr, opening)
+
+    ps = state_slot(PS, "absolute spring pressure [Pa]")
+    pr = state_slot(PR, "absolute accumulator pressure [Pa]")
+
+    @property
+    def ts(self) -> float:
+        return self.params.gas.temperature
+
+    tr = ts
+
+    @property
+    def ms(self) -> float:
+        return float(self.state[PS] * self.state[VS]) / self.rt
+
+    @property
+    def mr(self) -> float:
+        return float(self.state[PR]) * self.vr / self.rt
+
+    @property
+    def mdot(self) -> float:
+        dt = self._constants[DT]
+        return float(self.state[DPR]) * self.vr / (self.rt * dt) if dt > 0.0 else 0.0
+
+    def reader(self, dt: float):
+        s = memoryview(self.state)  # element access gives Python floats
+        t, rt, vr = self.params.gas.temperature, self.rt, self.vr
+
+        def read() -> tuple[float, float, float, float, float, float, float]:
+            ps, pr = s[PS], s[PR]
+            return ps, pr, t, t, ps * s[VS] / rt, pr * vr / rt, s[DPR] * vr / (rt * dt)
+
+        return read
+
+    def area(self, xr: float) -> float:
+        return self._constants[AEFF0] + float(self.state[SLOPE]) * xr
+
+    def force(self, xr: float) -> float:
+        return (self.ps - self.ambient) * self.area(xr)
+
+
+@njit(cache=True)
+def thesis_kcr(opening: float, c: np.ndarray) -> float:
+    """Tuning factor Kcr for a valve opening 0..1 (via its equivalent voltage), >= 0."""
+    if opening <= 0.0:
+        return 0.0
+    kcr = c[KCR_SLOPE] * (c[CRACK] + opening * c[SPAN]) + c[KCR_OFFSET]
+    return kcr if kcr > 0.0 else 0.0
+
+
+@njit(cache=True)
+def thesis_gas_step(s: np.ndarray, c: np.ndarray, xr: float, opening: float) -> float:
+    """One physics step of Eq. 3.25 (module docstring); returns the spring force [N], positive up.
+
+    ``s``: :attr:`ThesisModel.state`, updated in place; ``c``:
+    :meth:`ThesisModel.constants`; ``xr``: stroke reached [m]; ``opening``:
+    valve opening 0..1.
+    """
+    vs = c[VS0] + c[AB] * xr
+    ps = s[PS] * s[VS] / vs  # isothermal volume change (3.22 second term)
+    pr = s[PR]
+    vr = c[VR]
+    kcr = thesis_kcr(opening, c)
+    pr_old = pr
+    if kcr > 0.0:
+        cr = kcr * c[LAMINAR]
+        rate = c[GAMMA] * cr * (pr + ps) / (2.0 * vr) * (1.0 + vr / vs)
+        diff = (pr - ps) * math.exp(-rate * c[DT])
+        held = vr * pr + vs * ps
+        pr = (held + vs * diff) / (vr + vs)
+        ps = pr - diff
+        s[SLOPE] = c[LO]
+    else:
+        s[SLOPE] = c[LC]
+    s[PS], s[PR], s[VS], s[DPR] = ps, pr, vs, pr - pr_old
+    return (ps - c[PA]) * (c[AEFF0] + s[SLOPE] * xr)
