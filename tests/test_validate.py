@@ -51,3 +51,17 @@ def test_quick_validation_exit_code_says_whether_a_physical_row_fails(quick_repo
     code, out, text = quick_report
     failing = [line for line in text.splitlines() if line.startswith("* **") and "`physical`" in line]
     assert code == (1 if failing else 0)
+
+
+def test_stroke_demand_without_stops_grows_as_the_valve_closes(quick_report):
+    """Row 11's diagnostic: at the closed-valve resonance a 1 in sine needs more than the +-2 in stroke shut
+    (the thesis's closed valve hit the stops), and opening the valve path lowers the demand at 11 rad/s."""
+    code, out, text = quick_report
+    import csv
+
+    rows = list(csv.DictReader((out / "stroke_demand.csv").open()))
+    at_11 = {float(r["voltage"]): float(r["max_abs_xr_in"]) for r in rows if float(r["frequency"]) == 11.0}
+    assert at_11[0.0] > 2.0
+    volts = sorted(at_11)
+    assert all(at_11[a] > at_11[b] for a, b in zip(volts, volts[1:]))
+    assert "Stroke a 1 in sine needs" in text

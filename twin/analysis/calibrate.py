@@ -52,6 +52,7 @@ import numpy as np
 from scipy.optimize import least_squares, minimize
 
 from ..params import CALIBRATED_FILE, RigParams
+from .common import merge_rig
 from . import steps as steps_mod
 from .linearize import linearize
 from .stiffness import STATIC_PERIOD, TABLE_2_3, analytic_stiffness, polytropic_index
@@ -118,13 +119,6 @@ def nest(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _merge(base: dict, extra: dict) -> dict:
-    out = {g: dict(v) for g, v in base.items()}
-    for g, v in extra.items():
-        out.setdefault(g, {}).update(v)
-    return out
-
-
 def params_for(rig: dict) -> RigParams:
     """The built-in defaults (never the calibration file) with ``rig`` overrides."""
     import os
@@ -165,11 +159,11 @@ def fit_geometry(base: dict, log: Callable[[str], None]) -> StageResult:
 
     def res(x):
         count[0] += 1
-        return list(geometry_residuals(_merge(base, nest(dict(zip(keys, x * scale))))).values())
+        return list(geometry_residuals(merge_rig(base, nest(dict(zip(keys, x * scale))))).values())
 
     sol = least_squares(res, np.clip(x0, lb, ub), bounds=(lb, ub), diff_step=1e-4)
     values = dict(zip(keys, (float(v) for v in sol.x * scale)))
-    r = geometry_residuals(_merge(base, nest(values)))
+    r = geometry_residuals(merge_rig(base, nest(values)))
     out = StageResult("geometry", values, float(sum(v * v for v in r.values())), r, count[0])
     log(f"geometry: {_show(values)}; residuals {_show(r)}; cost {out.cost:.4g}")
     return out
@@ -194,7 +188,7 @@ def fit_friction(base: dict, log: Callable[[str], None], workers: int | None, qu
     frictions = (5.0, 15.0, 25.0, 35.0) if quick else (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
     dampings = (100.0, 300.0, 600.0) if quick else (100.0, 186.0, 300.0, 450.0, 600.0, 800.0)
     return _grid_then_simplex("friction", keys, [(f, c) for f in frictions for c in dampings],
-                              lambda vals: friction_residuals(_merge(base, nest(vals)), workers), log, simplex_iter=0 if quick else 40)
+                              lambda vals: friction_residuals(merge_rig(base, nest(vals)), workers), log, simplex_iter=0 if quick else 40)
 
 
 # ------------------------------------------------------------------ stage 3: valve
@@ -234,7 +228,7 @@ def fit_valve(base: dict, log: Callable[[str], None], workers: int | None, quick
     resistances = (0.0, 3e7) if quick else (0.0, 1e7, 2e7, 2.6e7, 3.2e7, 4e7, 5e7)
     kw = dict(voltages=(5.0, 8.0), amplitudes=(0.2, 0.6)) if quick else {}
     return _grid_then_simplex("valve", keys, [(cd, rv) for rv in resistances for cd in cds],
-                              lambda vals: valve_residuals(_merge(base, nest(vals)), workers, **kw), log, simplex_iter=0 if quick else 25)
+                              lambda vals: valve_residuals(merge_rig(base, nest(vals)), workers, **kw), log, simplex_iter=0 if quick else 25)
 
 
 # ------------------------------------------------------------------ search
@@ -364,6 +358,6 @@ def _run(out, quick, workers, progress, enable, stages, log, start) -> Calibrati
         else:
             s = fit_valve(base, log, workers, quick)
         result.stages.append(s)
-        base = _merge(base, nest(s.values))
+        base = merge_rig(base, nest(s.values))
     write_file(path, result, enable)
     return result

@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..units import INCH
-from .common import Failed, base_raw, parallel_map, simulate
+from .common import Failed, base_raw, merge_rig, parallel_map, simulate, valve_controller
 from .sysid import rig_dict, rig_overrides
 
 FREQUENCIES = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # rad/s
@@ -25,6 +25,10 @@ QUICK_FREQUENCIES = (11.0, 14.1, 25.0)
 CONTROLLERS = {"closed": {"type": "closed"}, "fixed7v": {"type": "fixed", "voltage": 7.0}, "hybrid": {"type": "hybrid"}}
 DURATION, SETTLE, RAMP = 20.0, 5.0, 2.0
 ISOLATION_BAND = (14.0, 25.0)  # rad/s
+DEMAND_FREQUENCIES = (11.0, 14.1)  # rad/s: where the hybrid should stay inside the stroke and isolate
+DEMAND_VOLTAGES = (0.0, 6.0, 7.0, 8.0, 9.0)  # V; 0 = valve shut
+UNLIMITED = {"spring": {"stroke": 6.0 * INCH, "max_pressure_gauge": 1e7}, "valve": {"max_pressure_gauge": 1e7}}
+"""Rig overrides that take the bump stops (+-6 in) and the pressure interlocks out of the way."""
 
 
 def hybrid_available() -> str | None:
@@ -44,10 +48,12 @@ class SineCase:
     controller: str
     frequency: float
     rig: tuple = ()
+    voltage: float | None = None  # a fixed voltage instead of ``controller`` (0 = valve shut)
 
 
 def run_sine(case: SineCase) -> dict[str, Any]:
-    raw = base_raw(case.model, DURATION, CONTROLLERS[case.controller], rig_dict(case.rig))
+    controller = CONTROLLERS[case.controller] if case.voltage is None else valve_controller(case.voltage)
+    raw = base_raw(case.model, DURATION, controller, rig_dict(case.rig))
     raw["settle_time"] = SETTLE
     raw["excitation"] = {"type": "sine", "amplitude": 1.0 * INCH, "frequency": case.frequency, "ramp_time": RAMP}
     run = simulate(raw, keep=("t_s", "xd_m", "xs_m", "valve_voltage_v"))
@@ -78,6 +84,26 @@ def run_closed_loop(models: Sequence[str] = ("physical",), controllers: Sequence
     return rows
 
 
+def run_stroke_demand(rig: dict | None = None, workers: int | None = None, progress: bool | None = None) -> list[dict[str, Any]]:
+    """The stroke a 1 in sine needs at fixed valve voltages, with the stops and interlocks out of the way (physical model).
+
+    A diagnostic for the closed-loop row: the same runs as :func:`run_closed_loop`
+    with :data:`UNLIMITED` merged into the rig, at :data:`DEMAND_FREQUENCIES` and
+    :data:`DEMAND_VOLTAGES`. ``max_abs_xr_in`` above 2 in is what the bump stops
+    would have to absorb.
+    """
+    merged = merge_rig(rig or {}, UNLIMITED)
+    cases = [SineCase("physical", f"{v:g} V", w, rig_overrides(merged), v) for v in DEMAND_VOLTAGES for w in DEMAND_FREQUENCIES]
+    rows = []
+    for case, res in zip(cases, parallel_map(run_sine, cases, workers, "stroke demand", progress)):
+        if isinstance(res, Failed):
+            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "status": "error",
+                   "max_abs_xr_in": math.nan, "isolation_ratio": math.nan, "error": res.error}
+        res["voltage"] = case.voltage
+        rows.append(res)
+    return rows
+
+
 def verdict(rows: list[dict[str, Any]], model: str) -> tuple[bool, str]:
     """The §3.4 closed-loop criteria for one model: (passed, one-line summary)."""
     closed = {r["frequency"]: r for r in rows if r["model"] == model and r["controller"] == "closed"}
@@ -89,8 +115,8 @@ def verdict(rows: list[dict[str, Any]], model: str) -> tuple[bool, str]:
     not_isolating = [w for w in band if not hybrid[w]["isolation_ratio"] < 1.0]
     ok = bool(closed_hits) and not hybrid_hits and bool(band) and not not_isolating
     parts = [
-        f"closed hits stops at {', '.join(f'{w:g}' for w in closed_hits) or 'none'} rad/s",
-        f"hybrid hits stops at {', '.join(f'{w:g}' for w in hybrid_hits) or 'none'}",
+        f"closed hits stops at {', '.join(f'{w:g}' for w in closed_hits)} rad/s" if closed_hits else "closed stays inside the stroke",
+        f"hybrid hits stops at {', '.join(f'{w:g}' for w in hybrid_hits)} rad/s" if hybrid_hits else "hybrid stays inside the stroke",
         "hybrid Xs/Xd " + ", ".join(f"{hybrid[w]['isolation_ratio']:.2f} @ {w:g}" for w in sorted(band)),
     ]
     return ok, "; ".join(parts)

@@ -102,6 +102,14 @@ def base_raw(model: str = "physical", duration: float = 10.0, controller: dict |
     }
 
 
+def merge_rig(base: dict, extra: dict) -> dict:
+    """Rig overrides ``base`` with the group tables of ``extra`` written over it, as new dicts (``{group: {name: value}}``)."""
+    out = {g: dict(v) for g, v in base.items()}
+    for g, v in extra.items():
+        out.setdefault(g, {}).update(v)
+    return out
+
+
 def valve_controller(voltage: float | None) -> dict[str, Any]:
     """``closed`` for None/0 V, else ``fixed`` at ``voltage``."""
     return {"type": "closed"} if not voltage else {"type": "fixed", "voltage": float(voltage)}

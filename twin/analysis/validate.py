@@ -84,6 +84,7 @@ class Measurements:
     quick: bool
     wall_time_s: float = 0.0
     carrier_mass: float = math.nan  # kg, of the measured rig (overrides included)
+    stroke_demand: list = field(default_factory=list)  # closed_loop.run_stroke_demand rows (physical model)
 
 
 def measure(quick: bool = False, workers: int | None = None, progress: bool | None = None, rig: dict | None = None,
@@ -98,10 +99,11 @@ def measure(quick: bool = False, workers: int | None = None, progress: bool | No
     freqs = closed_loop.QUICK_FREQUENCIES if quick else closed_loop.FREQUENCIES
     cl = closed_loop.run_closed_loop(models, controllers, freqs, rig, workers, progress)
     linear = linear_comparison(sysid_res.get("physical", []), rig)
+    demand = closed_loop.run_stroke_demand(rig, workers, progress) if "physical" in models else []
     from .common import base_raw, loaded_scenario
 
     mass = loaded_scenario(base_raw(rig=rig)).scenario.rig.carrier.mass
-    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass)
+    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass, demand)
 
 
 def linear_comparison(results: Sequence, rig: dict | None = None) -> list[dict[str, Any]]:
@@ -254,7 +256,7 @@ def build_rows(m: Measurements) -> list[Row]:
         row.values[model] = summary
         row.passed[model] = ok
         if not ok:
-            row.reasons[model] = summary + relaxation_bound(m.static, model)
+            row.reasons[model] = summary + relaxation_bound(m.static, model) + (stroke_demand_summary(m.stroke_demand) if model == "physical" else "")
     rows.append(row)
     return rows
 
@@ -281,6 +283,19 @@ def relaxation_bound(static: Sequence, model: str) -> str:
     return (f"; relaxation-isolator bound: with this model's adiabatic stiffness {kc:.4g} N/m closed / {ko:.4g} N/m open "
             f"(N = {n:.2f}) no fixed valve opening brings the peak |Xs/Xd| below 1 + 2/N = {1 + 2 / n:.2f} (Table 2.3's "
             f"{tc:.3g} / {to:.3g} N/m: {1 + 2 * to / (tc - to):.2f})")
+
+
+def stroke_demand_summary(rows: Sequence[dict[str, Any]]) -> str:
+    """One clause: the least stroke any fixed voltage needs at each demand frequency, stops removed ("" without rows)."""
+    parts = []
+    for w in sorted({r["frequency"] for r in rows}):
+        valid = [r for r in rows if r["frequency"] == w and math.isfinite(r["max_abs_xr_in"])]
+        if valid:
+            best = min(valid, key=lambda r: r["max_abs_xr_in"])
+            parts.append(f"{best['max_abs_xr_in']:.2f} in at {w:g} rad/s ({best['voltage']:g} V, Xs/Xd {best['isolation_ratio']:.2f})")
+    if not parts:
+        return ""
+    return f"; with the stops and pressure interlocks out of the way the best fixed voltage needs +-{', +-'.join(parts)} against the +-2 in stroke (table 'Stroke a 1 in sine needs')"
 
 
 def damping_comparison(results: Sequence, mass: float) -> list[dict[str, Any]]:
@@ -333,6 +348,8 @@ def write_report(out: Path, m: Measurements, rows: list[Row]) -> Path:
     write_csv(out / "sysid.csv", [r.row() for res in m.sysid.values() for r in res])
     write_csv(out / "dynamic_stiffness.csv", [r.row() for r in m.dynamic])
     write_csv(out / "closed_loop.csv", m.closed_loop)
+    if m.stroke_demand:
+        write_csv(out / "stroke_demand.csv", m.stroke_demand)
     write_csv(out / "linearization.csv", m.linear)
 
     physical_ok = all(r.passed.get("physical") is not False for r in rows)
@@ -460,6 +477,16 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
     out += _table(["model", "controller", "w [rad/s]", "RMS Xd [in]", "RMS Xs [in]", "Xs/Xd", "stop hits", "mean V", "status"],
                   [(r["model"], r["controller"], r["frequency"], r["rms_xd_in"], r["rms_xs_in"], r["isolation_ratio"], r["bumpstop_hits"], r["valve_mean_v"], r["status"]) for r in m.closed_loop])
     out += [""] + img("closed_loop", "closed loop RMS")
+    if m.stroke_demand:
+        by = {(r["voltage"], r["frequency"]): r for r in m.stroke_demand}
+        freqs = sorted({r["frequency"] for r in m.stroke_demand})
+        volts = sorted({r["voltage"] for r in m.stroke_demand})
+        header = ["valve"] + [h for w in freqs for h in (f"max abs(Xr) @ {w:g} rad/s [in]", f"Xs/Xd @ {w:g}")]
+        out += ["### Stroke a 1 in sine needs (`physical` model, fixed voltages, stops and pressure interlocks removed)", "",
+                "The same 1 in sines with the bump stops moved to +-6 in and the 125/120 psi interlocks lifted: how far the spring would travel "
+                "at each fixed valve voltage. Above 2 in the real stops take it; 6 in or more means it reached even the moved stops. A diagnostic of row 11, not a rig test.", ""]
+        out += _table(header, [(("shut" if v == 0 else f"{v:g} V"), *[x for w in freqs for x in (by[(v, w)]["max_abs_xr_in"], by[(v, w)]["isolation_ratio"])])
+                               for v in volts]) + [""]
     return out
 
 
