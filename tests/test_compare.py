@@ -51,3 +51,10 @@ def test_frequency_set_is_the_thesis_7_3_1_sines(tmp_path):
     compare.plot_frequencies(fake, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 10_000
     assert "RMS Xs hybrid" in compare.frequency_table(fake)
+
+
+def test_frequency_table_keeps_long_controller_labels_apart():
+    todo = compare.variants(make_scenario(BASE), ["hybrid:1", "hybrid:2", "skyhook:continuous"], True)
+    fake = [(v, {"rms_xs_m": 0.01, "rms_xd_m": 0.018, "bumpstop_hits": 0, "status": "completed", "events": []}) for v in todo]
+    rows = [line.split()[2] for line in compare.frequency_table(fake).splitlines() if line.strip().startswith("RMS Xs")]
+    assert rows == ["hybrid:1", "hybrid:2", "skyhook:continuous"]

@@ -135,14 +135,15 @@ def frequency_table(results: list[tuple[Variant, dict]]) -> str:
     """RMS Xs [mm] per controller (rows) and frequency (columns), RMS Xd for reference; '*' marks bump-stop hits."""
     labels = list(dict.fromkeys(v.label for v, _ in results))
     colw = 9
-    head = f"  {'rad/s':<14}" + "".join(f"{w:>{colw}g}" for w in FREQUENCIES_RAD_S)
+    width = max(14, *(len("RMS Xs " + label) for label in labels))  # whole labels: hybrid:1 and hybrid:2 must stay apart
+    head = f"  {'rad/s':<{width}}" + "".join(f"{w:>{colw}g}" for w in FREQUENCIES_RAD_S)
     lines = [head]
     xd = {v.frequency: r["rms_xd_m"] for v, r in results if v.label == labels[0]}
-    lines.append(f"  {'RMS Xd':<14}" + "".join(f"{xd[w] * 1e3:>{colw}.2f}" for w in FREQUENCIES_RAD_S))
+    lines.append(f"  {'RMS Xd':<{width}}" + "".join(f"{xd[w] * 1e3:>{colw}.2f}" for w in FREQUENCIES_RAD_S))
     for label in labels:
         row = {v.frequency: r for v, r in results if v.label == label}
         cells = "".join(f"{row[w]['rms_xs_m'] * 1e3:>{colw - 1}.2f}{'*' if row[w]['bumpstop_hits'] else ' '}" for w in FREQUENCIES_RAD_S)
-        lines.append(f"  {('RMS Xs ' + label)[:14]:<14}" + cells)
+        lines.append(f"  {'RMS Xs ' + label:<{width}}" + cells)
     lines.append("  (mm; * = the run hit the bump stops)")
     return "\n".join(lines)
 
