@@ -74,3 +74,36 @@ def test_compiled_loop_stops_before_a_new_hit_and_an_overrun_then_resumes():
     k, why = advance_physics(1, 5, *args, 0.02, 0.035, *addresses)
     assert (k, why) == (1, OVERRUN) and track[HITS] == 1  # outside the stroke ever since the hit: no new one
     assert track[EVENT_XR] == pytest.approx(-0.04) and math.isclose(track[MAX_ABS_XR], 0.04)
+
+
+def test_a_mujoco_error_raises_before_the_compiled_loop_instead_of_ending_the_process():
+    sim = Simulation(make_scenario(SINE))
+    sim.rig.model.opt.integrator = 99  # mj_step calls mju_error("invalid integrator")
+    with pytest.raises(mujoco.FatalError, match="integrator"):
+        sim.run(progress=False)
+
+
+def test_read_only_install_gets_a_writable_cache_folder(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from twin import compiled
+
+    package = str(Path(compiled.__file__).parent)
+    real_access = compiled.os.access
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(compiled.Path, "home", classmethod(lambda cls: tmp_path))
+    monkeypatch.setattr(compiled.os, "access", lambda path, mode: False if str(path) == package else real_access(path, mode))
+    assert compiled._cache_dir_for_read_only_install() == str(tmp_path / ".cache" / "twin-numba")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
+    assert compiled._cache_dir_for_read_only_install() is None  # the user's choice stands
+
+
+def test_kernel_caches_are_keyed_to_every_source_they_take_code_from(tmp_path):
+    from twin.compiled import source_stamp
+
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("x = 1\n")
+    b.write_text("y = 2\n")
+    before = source_stamp(a, b)
+    b.write_text("y = 3\n")  # an edit in a dependency, not in the kernel's own file
+    assert source_stamp(a, b) != before and source_stamp(a, b) >= 0

@@ -24,8 +24,10 @@ convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``. What
 from __future__ import annotations
 
 import math
-import sys
+import signal
 import struct
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -39,7 +41,7 @@ from .rig import Rig
 from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
 from .shaker import ShakerServo
-from .stepping import EVENT_XR, HITS, MAX_ABS_XR, N_TRACK, NEW_HIT, OVERRUN, advance_physics, warm_up
+from .stepping import EVENT_XR, HITS, MAX_ABS_XR, N_TRACK, NEW_HIT, OVERRUN, advance_physics, probe_step, warm_up
 from .valve import OPENING, Valve
 
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
@@ -136,6 +138,7 @@ class Simulation:
         qpos_array, ctrl_array = d.qpos, d.ctrl
         addresses = (m._address, d._address)
 
+        probe_step(m)  # a MuJoCo error raises here, not inside the compiled loop
         events: list[Event] = []
         samples = bytearray()  # every channel of every control sample, packed float64
         pack = struct.Struct(f"{len(self.channel_names)}d").pack
@@ -147,6 +150,10 @@ class Simulation:
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
+        interrupt = [False]  # Ctrl-C: stop at the next control sample, between compiled calls
+        previous_handler = None
+        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous_handler = signal.signal(signal.SIGINT, lambda signum, frame: interrupt.__setitem__(0, True))
         try:
             x_cmd = self.x_cmd.tolist()  # per-sample lookups on Python floats
             rig.reset()
@@ -161,6 +168,8 @@ class Simulation:
             bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
             while True:
                 if k == next_control:
+                    if interrupt[0]:
+                        raise KeyboardInterrupt
                     next_control += ratio
                     xs = qpos[ic]
                     xd = qpos[it]
@@ -213,6 +222,8 @@ class Simulation:
             status = "interrupted"
             events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
         finally:
+            if previous_handler is not None:
+                signal.signal(signal.SIGINT, previous_handler)
             if bar is not None:
                 bar.close()
         hits, max_abs_xr = int(track[HITS]), float(track[MAX_ABS_XR])

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .compiled import kernel
 from .params import ValveParams
 
 # Layout of Valve.state: opening and target opening (0..1), lag factor per physics step, rate limit per step.
@@ -53,7 +53,7 @@ class Valve:
         return 0.0 if u <= 0.0 else (1.0 if u >= 1.0 else u)
 
     def command(self, voltage: float) -> None:
-        """Set the driver voltage [V]; the opening moves towards it in :meth:`step`."""
+        """Set the driver voltage [V]; the opening moves towards it one physics step at a time (:func:`valve_step`)."""
         self.state[TARGET] = self.target_opening(voltage)
 
     def settle(self, voltage: float) -> None:
@@ -66,7 +66,7 @@ class Valve:
         return valve_step(self.state)
 
 
-@njit(cache=True)
+@kernel
 def valve_step(v: np.ndarray) -> float:
     """Advance the opening in ``v`` (:attr:`Valve.state`) by one physics step: lag, then rate limit; return it."""
     u = v[OPENING]

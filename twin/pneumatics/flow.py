@@ -28,7 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..compiled import kernel
 
 
 def critical_pressure_ratio(gamma: float) -> float:
@@ -126,7 +127,7 @@ class FlowPath:
         return series_mass_flow(p_up, t_up, p_down, area, self.constants)
 
 
-@njit(cache=True)
+@kernel
 def series_area(opening: float, f: np.ndarray) -> float:
     """The turbulent series area [m^2] of the valve (opening 0..1) and the pipe.
 
@@ -141,7 +142,7 @@ def series_area(opening: float, f: np.ndarray) -> float:
     return 0.0 if a <= 0.0 else a / math.sqrt(1.0 + f[PIPE_LOSS_PER_AREA2] * a * a)
 
 
-@njit(cache=True)
+@kernel
 def series_mass_flow(p_up: float, t_up: float, p_down: float, area: float, f: np.ndarray) -> float:
     """Mass flow [kg/s] >= 0 through the path from the upstream to the downstream chamber.
 

@@ -35,9 +35,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..compiled import kernel, source_stamp
 from ..params import RigParams
+from . import flow as flow_module
 from .base import KIND_PHYSICAL, PneumaticModel, state_slot
 from .flow import N_FLOW_CONSTANTS, FlowPath, series_area, series_mass_flow
 from .geometry import SpringGeometry
@@ -153,57 +154,67 @@ class PhysicalModel(PneumaticModel):
         return polytropic_index * ps * geo.dvdx * geo.aeff0 / volume - geo.aeff_slope * (ps - self.ambient)
 
 
-@njit(cache=True)
-def physical_gas_step(s: np.ndarray, c: np.ndarray, xr: float, opening: float) -> float:
-    """One physics step of the physical model (module docstring, steps 1-4); returns the spring force [N].
+def _build_gas_step(stamp: int):
+    """The compiled step, its cache keyed to ``stamp`` (:func:`twin.compiled.source_stamp` of this module and :mod:`.flow`)."""
 
-    ``s``: :attr:`PhysicalModel.state`, updated in place; ``c``:
-    :meth:`PhysicalModel.constants`; ``xr``: stroke reached [m], positive
-    extension; ``opening``: valve opening 0..1 over the step. The force
-    ``(Ps - Pa) Aeff(Xr)`` is positive pushing the carrier up.
-    """
-    r, g, g1, dt = c[R], c[GAMMA], c[GAMMA_M1], c[DT]
-    v0, dvdx, vr = c[V0], c[DVDX], c[VR]
-    ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
-    vs_start = s[VS]
-    vs_end = v0 + dvdx * xr
-    dm = 0.0  # spring -> accumulator
-    if opening > 0.0:
-        flow = c[FLOW:]
-        vs = v0 + dvdx * 0.5 * (s[XR] + xr)  # mid-step volume
-        ts *= (vs_start / vs) ** g1
-        if opening != s[OPENING]:
-            s[AREA] = series_area(opening, flow)
-            s[OPENING] = opening
-        area = s[AREA]
-        ps = ms * r * ts / vs
-        pr = mr * r * tr / vr
-        if ps > pr:
-            dp = ps - pr
-            kappa = g * (ps / ms + r * ts / vr)
-            dm = -dp * math.expm1(-series_mass_flow(ps, ts, pr, area, flow) / dp * kappa * dt) / kappa
-            ms_new = ms - dm
-            tr = (mr * tr + g * dm * ts) / (mr + dm)
-            # isentropic outflow and the second half of the volume change in one power
-            ts *= (ms_new * vs / (ms * vs_end)) ** g1
-            ms, mr = ms_new, mr + dm
-        else:
-            if pr > ps:
-                dp = pr - ps
-                kappa = g * (pr / mr + r * tr / vs)
-                back = -dp * math.expm1(-series_mass_flow(pr, tr, ps, area, flow) / dp * kappa * dt) / kappa
-                mr_new = mr - back
-                ts = (ms * ts + g * back * tr) / (ms + back)
-                tr *= (mr_new / mr) ** g1
-                mr, ms = mr_new, ms + back
-                dm = -back
-            ts *= (vs / vs_end) ** g1
-    elif vs_end != vs_start:
-        ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
-    decay = c[DECAY]
-    if decay != 1.0:
-        tw = c[TW]
-        ts = tw + (ts - tw) * decay
-        tr = tw + (tr - tw) * decay
-    s[MS], s[TS], s[MR], s[TR], s[VS], s[XR], s[DM] = ms, ts, mr, tr, vs_end, xr, dm
-    return (ms * r * ts / vs_end - c[PA]) * (c[AEFF0] + c[SLOPE] * xr)
+    @kernel
+    def physical_gas_step(s: np.ndarray, c: np.ndarray, xr: float, opening: float) -> float:
+        """One physics step of the physical model (module docstring, steps 1-4); returns the spring force [N].
+
+        ``s``: :attr:`PhysicalModel.state`, updated in place; ``c``:
+        :meth:`PhysicalModel.constants`; ``xr``: stroke reached [m], positive
+        extension; ``opening``: valve opening 0..1 over the step. The force
+        ``(Ps - Pa) Aeff(Xr)`` is positive pushing the carrier up.
+        """
+        if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
+            return math.nan
+        r, g, g1, dt = c[R], c[GAMMA], c[GAMMA_M1], c[DT]
+        v0, dvdx, vr = c[V0], c[DVDX], c[VR]
+        ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
+        vs_start = s[VS]
+        vs_end = v0 + dvdx * xr
+        dm = 0.0  # spring -> accumulator
+        if opening > 0.0:
+            flow = c[FLOW:]
+            vs = v0 + dvdx * 0.5 * (s[XR] + xr)  # mid-step volume
+            ts *= (vs_start / vs) ** g1
+            if opening != s[OPENING]:
+                s[AREA] = series_area(opening, flow)
+                s[OPENING] = opening
+            area = s[AREA]
+            ps = ms * r * ts / vs
+            pr = mr * r * tr / vr
+            if ps > pr:
+                dp = ps - pr
+                kappa = g * (ps / ms + r * ts / vr)
+                dm = -dp * math.expm1(-series_mass_flow(ps, ts, pr, area, flow) / dp * kappa * dt) / kappa
+                ms_new = ms - dm
+                tr = (mr * tr + g * dm * ts) / (mr + dm)
+                # isentropic outflow and the second half of the volume change in one power
+                ts *= (ms_new * vs / (ms * vs_end)) ** g1
+                ms, mr = ms_new, mr + dm
+            else:
+                if pr > ps:
+                    dp = pr - ps
+                    kappa = g * (pr / mr + r * tr / vs)
+                    back = -dp * math.expm1(-series_mass_flow(pr, tr, ps, area, flow) / dp * kappa * dt) / kappa
+                    mr_new = mr - back
+                    ts = (ms * ts + g * back * tr) / (ms + back)
+                    tr *= (mr_new / mr) ** g1
+                    mr, ms = mr_new, ms + back
+                    dm = -back
+                ts *= (vs / vs_end) ** g1
+        elif vs_end != vs_start:
+            ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
+        decay = c[DECAY]
+        if decay != 1.0:
+            tw = c[TW]
+            ts = tw + (ts - tw) * decay
+            tr = tw + (tr - tw) * decay
+        s[MS], s[TS], s[MR], s[TR], s[VS], s[XR], s[DM] = ms, ts, mr, tr, vs_end, xr, dm
+        return (ms * r * ts / vs_end - c[PA]) * (c[AEFF0] + c[SLOPE] * xr)
+
+    return physical_gas_step
+
+
+physical_gas_step = _build_gas_step(source_stamp(__file__, flow_module.__file__))

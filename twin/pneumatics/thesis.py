@@ -30,8 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..compiled import kernel
 from ..params import RigParams
 from .base import KIND_THESIS, PneumaticModel, state_slot
 
@@ -64,10 +64,6 @@ class ThesisModel(PneumaticModel):
         c[PA], c[DT] = self.ambient, -1.0
         self.state = np.zeros(N_STATE)
         self.reset()
-
-    def kcr(self, opening: float) -> float:
-        """Tuning factor Kcr for a valve opening 0..1 (via its equivalent voltage)."""
-        return thesis_kcr(opening, self._constants)
 
     def reset(self, xr: float = 0.0) -> None:
         p, s, c = self.params, self.state, self._constants
@@ -104,7 +100,7 @@ class ThesisModel(PneumaticModel):
     @property
     def mdot(self) -> float:
         dt = self._constants[DT]
-        return float(self.state[DPR]) * self.vr / (self.rt * dt) if dt > 0.0 else 0.0
+        return float(self.state[DPR] * self.vr / (self.rt * dt)) if dt > 0.0 else 0.0
 
     def reader(self, dt: float):
         s = memoryview(self.state)  # element access gives Python floats
@@ -117,13 +113,13 @@ class ThesisModel(PneumaticModel):
         return read
 
     def area(self, xr: float) -> float:
-        return self._constants[AEFF0] + float(self.state[SLOPE]) * xr
+        return float(self._constants[AEFF0] + self.state[SLOPE] * xr)
 
     def force(self, xr: float) -> float:
         return (self.ps - self.ambient) * self.area(xr)
 
 
-@njit(cache=True)
+@kernel
 def thesis_kcr(opening: float, c: np.ndarray) -> float:
     """Tuning factor Kcr for a valve opening 0..1 (via its equivalent voltage), >= 0."""
     if opening <= 0.0:
@@ -132,7 +128,7 @@ def thesis_kcr(opening: float, c: np.ndarray) -> float:
     return kcr if kcr > 0.0 else 0.0
 
 
-@njit(cache=True)
+@kernel
 def thesis_gas_step(s: np.ndarray, c: np.ndarray, xr: float, opening: float) -> float:
     """One physics step of Eq. 3.25 (module docstring); returns the spring force [N], positive up.
 

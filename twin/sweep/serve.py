@@ -34,6 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     sys.stdout = sys.stderr
     fn = _resolve(argv[0] if argv else "twin.sweep.worker:run_variant")
     import twin.sim  # noqa: F401  - pay the import before the first variant
+    from twin.stepping import warm_up
+
+    warm_up()  # and the compiled loop's load
 
     send(out, READY)
     while True:
