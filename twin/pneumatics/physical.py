@@ -154,6 +154,21 @@ class PhysicalModel(PneumaticModel):
         return polytropic_index * ps * geo.dvdx * geo.aeff0 / volume - geo.aeff_slope * (ps - self.ambient)
 
 
+@kernel
+def transferred_mass(p_up: float, t_up: float, m_up: float, p_down: float, v_down: float, area: float, flow: np.ndarray,
+                     gamma: float, gas_constant: float, dt: float) -> float:
+    """Mass [kg] the path moves from the upstream chamber over ``dt`` [s] (module docstring, step 2).
+
+    With the secant conductance ``G = mdot(dP) / dP`` of :func:`~.flow.series_mass_flow` and
+    ``kappa = d(dP)/d(dm) = gamma (P_up / m_up + R T_up / V_down)`` (isentropic outflow, inflow
+    of upstream enthalpy), ``dm = dP (1 - exp(-G kappa dt)) / kappa``. Pressures absolute [Pa],
+    ``p_up > p_down``; temperature [K], mass [kg], downstream volume [m^3], area [m^2].
+    """
+    dp = p_up - p_down
+    kappa = gamma * (p_up / m_up + gas_constant * t_up / v_down)
+    return -dp * math.expm1(-series_mass_flow(p_up, t_up, p_down, area, flow) / dp * kappa * dt) / kappa
+
+
 def _build_gas_step(stamp: int):
     """The compiled step, its cache keyed to ``stamp`` (:func:`twin.compiled.source_stamp` of this module and :mod:`.flow`)."""
 
@@ -185,9 +200,7 @@ def _build_gas_step(stamp: int):
             ps = ms * r * ts / vs
             pr = mr * r * tr / vr
             if ps > pr:
-                dp = ps - pr
-                kappa = g * (ps / ms + r * ts / vr)
-                dm = -dp * math.expm1(-series_mass_flow(ps, ts, pr, area, flow) / dp * kappa * dt) / kappa
+                dm = transferred_mass(ps, ts, ms, pr, vr, area, flow, g, r, dt)
                 ms_new = ms - dm
                 tr = (mr * tr + g * dm * ts) / (mr + dm)
                 # isentropic outflow and the second half of the volume change in one power
@@ -195,9 +208,7 @@ def _build_gas_step(stamp: int):
                 ms, mr = ms_new, mr + dm
             else:
                 if pr > ps:
-                    dp = pr - ps
-                    kappa = g * (pr / mr + r * tr / vs)
-                    back = -dp * math.expm1(-series_mass_flow(pr, tr, ps, area, flow) / dp * kappa * dt) / kappa
+                    back = transferred_mass(pr, tr, mr, ps, vs, area, flow, g, r, dt)
                     mr_new = mr - back
                     ts = (ms * ts + g * back * tr) / (ms + back)
                     tr *= (mr_new / mr) ** g1
