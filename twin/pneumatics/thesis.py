@@ -83,11 +83,7 @@ class ThesisModel(PneumaticModel):
     ps = state_slot(PS, "absolute spring pressure [Pa]")
     pr = state_slot(PR, "absolute accumulator pressure [Pa]")
 
-    @property
-    def ts(self) -> float:
-        return self.params.gas.temperature
-
-    tr = ts
+    ts = tr = property(lambda self: self.params.gas.temperature, doc="spring and accumulator gas temperature [K]: the gas temperature (isothermal)")
 
     @property
     def ms(self) -> float:
