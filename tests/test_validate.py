@@ -65,3 +65,19 @@ def test_stroke_demand_without_stops_grows_as_the_valve_closes(quick_report):
     volts = sorted(at_11)
     assert all(at_11[a] > at_11[b] for a, b in zip(volts, volts[1:]))
     assert "Stroke a 1 in sine needs" in text
+
+
+def test_inside_the_calibrated_amplitudes_the_hybrid_keeps_11_rads_inside_the_stroke(quick_report):
+    """Row 11's other diagnostic: at 0.5 and 0.7 in (inside the 0.2-0.7 in swept sines the valve path is fitted to)
+    the closed valve still hits the stops at its 11 rad/s resonance and the hybrid controller does not."""
+    code, out, text = quick_report
+    import csv
+
+    rows = list(csv.DictReader((out / "closed_loop_smaller.csv").open()))
+    at_11 = {(float(r["amplitude_in"]), r["controller"]): r for r in rows if float(r["frequency"]) == 11.0}
+    assert {a for a, _ in at_11} == {0.5, 0.7}
+    for a in (0.5, 0.7):
+        assert at_11[(a, "closed")]["status"] == at_11[(a, "hybrid")]["status"] == "completed"
+        assert int(at_11[(a, "closed")]["bumpstop_hits"]) > 0
+        assert int(at_11[(a, "hybrid")]["bumpstop_hits"]) == 0
+    assert "The same comparison at 0.5 and 0.7 in" in text

@@ -4,55 +4,47 @@
   with X [m] from nominal, S_x = 0.2 V/in;
 * pressure transducer (MSP-300) on the air spring: volts = S_p * (Ps - Pa),
   S_p = 0.016 V/psi (gauge);
-* each channel gets Gaussian noise (seeded) and is quantized by the A/D
-  converter (``adc_bits`` over +-``adc_range``; 0 bits = no quantization) and
-  clipped to its range.
+* each channel gets Gaussian noise (seeded) and is clipped to the A/D
+  converter's range (+-``adc_range``) and quantized (``adc_bits`` over that
+  range; 0 bits = no quantization).
 
-:meth:`Transducers.read` returns volts; :meth:`to_si` converts back to the
-engineering units a controller uses (m, m, Pa gauge).
+:func:`adc_sample` takes one sample; the simulator's compiled loop calls it
+at every control sample (:mod:`twin.stepping`). A controller gets volts and
+divides by the sensitivities for engineering units (m, m, Pa gauge).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .compiled import kernel
 from .params import SensorParams
 
 
 class Transducers:
-    """Carrier position, base position and spring gauge pressure, in volts."""
+    """Carrier position, base position and spring gauge pressure: sensitivities, A/D and the run's noise."""
 
     channels = ("xs", "xd", "ps_gauge")
 
     def __init__(self, params: SensorParams, n_samples: int, rng: np.random.Generator) -> None:
-        self.sx = params.position_sensitivity
-        self.sp = params.pressure_sensitivity
-        self.range = params.adc_range
-        self.lsb = 2.0 * params.adc_range / 2**params.adc_bits if params.adc_bits else 0.0
-        self.n_samples = n_samples
-        noise = rng.normal(0.0, params.noise_rms, size=(n_samples, 3)) if params.noise_rms > 0 else np.zeros((n_samples, 3))
-        self._noise = noise.tolist()
-        self._k = 0
+        self.sx = params.position_sensitivity  # V/m
+        self.sp = params.pressure_sensitivity  # V/Pa
+        self.range = params.adc_range  # V, +-
+        self.lsb = 2.0 * params.adc_range / 2**params.adc_bits if params.adc_bits else 0.0  # V, 0 = no quantization
+        self.noise = rng.normal(0.0, params.noise_rms, size=(n_samples, 3)) if params.noise_rms > 0 else np.zeros((n_samples, 3))
+        """Noise [V] of sample j (row) on each channel (column, :attr:`channels` order); at most ``n_samples`` samples a run."""
 
-    def reset(self) -> None:
-        """Start the noise sequence again (same seed, same samples)."""
-        self._k = 0
 
-    def read(self, xs: float, xd: float, ps_gauge: float) -> tuple[float, float, float]:
-        """One A/D sample of the three transducers [V] (at most ``n_samples`` per run).
-
-        Written out per channel: the simulator calls it every control sample.
-        """
-        n0, n1, n2 = self._noise[self._k]
-        self._k += 1
-        lim, lsb, sx = self.range, self.lsb, self.sx
-        a, b, c = sx * xs + n0, sx * xd + n1, self.sp * ps_gauge + n2
-        if not (-lim <= a <= lim and -lim <= b <= lim and -lim <= c <= lim):
-            a, b, c = (lim if v > lim else (-lim if v < -lim else v) for v in (a, b, c))
-        if lsb:
-            return round(a / lsb) * lsb, round(b / lsb) * lsb, round(c / lsb) * lsb
-        return a, b, c
-
-    def to_si(self, v_xs: float, v_xd: float, v_ps: float) -> tuple[float, float, float]:
-        """Volts back to (Xs [m], Xd [m], Ps gauge [Pa])."""
-        return v_xs / self.sx, v_xd / self.sx, v_ps / self.sp
+@kernel
+def adc_sample(noise: np.ndarray, j: int, xs: float, xd: float, ps_gauge: float,
+               sx: float, sp: float, lsb: float, lim: float) -> tuple[float, float, float]:
+    """Sample ``j`` of the three transducers [V]: ``xs``, ``xd`` [m], ``ps_gauge`` [Pa] through
+    sensitivities ``sx`` [V/m], ``sp`` [V/Pa], plus ``noise[j]``, clipped to +-``lim`` and rounded to
+    the nearest multiple of ``lsb`` [V] (halves to even; ``lsb`` = 0: not quantized)."""
+    a, b, c = sx * xs + noise[j, 0], sx * xd + noise[j, 1], sp * ps_gauge + noise[j, 2]
+    a = lim if a > lim else (-lim if a < -lim else a)
+    b = lim if b > lim else (-lim if b < -lim else b)
+    c = lim if c > lim else (-lim if c < -lim else c)
+    if lsb != 0.0:
+        return np.rint(a / lsb) * lsb, np.rint(b / lsb) * lsb, np.rint(c / lsb) * lsb
+    return a, b, c

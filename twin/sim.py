@@ -10,10 +10,11 @@ Per physics step (dt = 1 / physics.rate), before ``mj_step``:
 4. the shaker's servo input is set from the commanded motion (its position
    loop runs inside ``mj_step``, see :mod:`twin.shaker`).
 
-These run compiled, many steps per call (:mod:`twin.stepping`). Every
-``control_ratio`` steps, in Python, the transducers are sampled, the
-controller sets the valve voltage (zero-order hold) and a row of every
-channel is recorded.
+These run compiled, many steps per call (:mod:`twin.stepping`), and so does
+the physical side of the control sample every ``control_ratio`` steps: the
+transducers are sampled, the interlocks checked and a row of every physical
+channel filled. Then, in Python, the controller sets the valve voltage
+(zero-order hold) from the transducer volts and its own channels are recorded.
 Interlocks end the run as the rig's safety chain would, with a named event:
 ``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
 ``stroke_overrun`` (beyond the bump stops by more than 5 mm),
@@ -23,7 +24,6 @@ convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``. What
 
 from __future__ import annotations
 
-import math
 import signal
 import struct
 import sys
@@ -41,8 +41,11 @@ from .rig import Rig
 from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
 from .shaker import ShakerServo
-from .stepping import EVENT_XR, HITS, MAX_ABS_XR, N_TRACK, NEW_HIT, OVERRUN, advance_physics, probe_step, warm_up
-from .valve import OPENING, Valve
+from .stepping import (COL_PR, COL_PS, COL_SENSOR_PS, COL_SENSOR_XD, COL_SENSOR_XS, COL_VOLTS, COL_XD, COL_XS, EVENT_XR, HITS, MAX_ABS_XR,
+                       NEW_HIT, NON_FINITE, NON_POSITIVE_PRESSURE, N_TRACK, OVERRUN, REACHED, SAMPLED, SPRING_OVERPRESSURE,
+                       VALVE_OVERPRESSURE, advance_physics, probe_step, run_constants, warm_up)
+from .units import PSI
+from .valve import Valve
 
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
 MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
@@ -110,41 +113,45 @@ class Simulation:
                 raise ValueError(f"carrier_load must be {self.n_steps + 1} finite values [N] (one per physics step), got shape {load.shape}")
             self.carrier_load = load
 
+    def _interlock(self, why: int, row: np.ndarray) -> tuple[str, str]:
+        """Event name and detail of the interlock ``why`` (:mod:`twin.stepping` codes), from the sample ``row`` that tripped it."""
+        p, pa = self.params, self.params.gas.ambient_pressure
+        xs, xd, ps, pr = (float(row[c]) for c in (COL_XS, COL_XD, COL_PS, COL_PR))
+        if why == NON_FINITE:
+            return "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}"
+        if why == SPRING_OVERPRESSURE:
+            return "spring_overpressure", f"Ps gauge {(ps - pa) / PSI:.1f} psi > {p.spring.max_pressure_gauge / PSI:.0f} psi rating"
+        if why == VALVE_OVERPRESSURE:
+            return "valve_overpressure", f"{(max(ps, pr) - pa) / PSI:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / PSI:.0f} psi rating"
+        if why == NON_POSITIVE_PRESSURE:
+            return "non_positive_pressure", f"Ps={ps} Pa, Pr={pr} Pa"
+        raise ValueError(f"unknown interlock code {why}")
+
     def run(self, progress: bool | None = None) -> RunResult:
         """Step the whole scenario. ``progress``: None = bar only on a terminal."""
         rig, model, valve, shaker, ctrl_law, sensors = self.rig, self.model, self.valve, self.shaker, self.controller, self.sensors
         p = self.params
         m, d = rig.model, rig.data
-        # memoryviews: element access gives Python floats (numpy scalars are ~3x slower in arithmetic)
-        qpos, qvel, ctrl, act_force = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.actuator_force))
-        ic, it, jc, jt = rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table
-        a_spring, a_shaker = rig.act_spring, rig.act_shaker
         dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
         pa = p.gas.ambient_pressure
-        spring_limit = pa + p.spring.max_pressure_gauge
-        valve_limit = pa + p.valve.max_pressure_gauge
-        stroke = p.spring.stroke
-        overrun = stroke + STROKE_OVERRUN_MARGIN
         sx, sp = sensors.sx, sensors.sp
-        read = sensors.read
         update, outputs = ctrl_law.update, ctrl_law.outputs
-        has_signals = bool(ctrl_law.signals)
-        isfinite = math.isfinite
-        valve_state = valve.state
-        opening_now = memoryview(valve_state)
         track = np.zeros(N_TRACK)
-        # the compiled loop's arguments that never change during the run
-        kind, gas_state, gas_constants = model.kind, model.state, model.constants(dt)
-        qpos_array, ctrl_array = d.qpos, d.ctrl
-        addresses = (m._address, d._address)
+        rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
+        row_values = memoryview(rows.reshape(-1))  # element access gives Python floats
+        width = rows.shape[1]
+        run = run_constants(dt, pa, pa + p.spring.max_pressure_gauge, pa + p.valve.max_pressure_gauge, sensors,
+                            p.spring.stroke, p.spring.stroke + STROKE_OVERRUN_MARGIN,
+                            rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table, rig.act_spring, rig.act_shaker)
 
         probe_step(m)  # a MuJoCo error raises here, not inside the compiled loop
         events: list[Event] = []
-        samples = bytearray()  # every channel of every control sample, packed float64
-        pack = struct.Struct(f"{len(self.channel_names)}d").pack
-        record = samples.extend
+        signals = bytearray()  # the controller's channels of every control sample, packed float64
+        pack = struct.Struct(f"{len(ctrl_law.signals)}d").pack
+        record = signals.extend if ctrl_law.signals else None
         status = "completed"
         k = 0
+        j = 0  # control samples recorded
         next_control = 0
         show = sys.stderr.isatty() if progress is None else progress
         bar = None
@@ -155,67 +162,55 @@ class Simulation:
         if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
             previous_handler = signal.signal(signal.SIGINT, lambda signum, frame: interrupt.__setitem__(0, True))
         try:
-            x_cmd = self.x_cmd.tolist()  # per-sample lookups on Python floats
             rig.reset()
             model.reset()
-            gas_read = model.reader(dt)
-            drive = shaker.servo_input(self.x_cmd, self.v_cmd)
+            inputs = np.stack([shaker.servo_input(self.x_cmd, self.v_cmd), self.x_cmd])  # per step: shaker drive, commanded Xd [m]
+            # the compiled loop's arguments that never change during the run
+            fixed = (model.kind, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.actuator_force,
+                     model.state, model.constants(dt), valve.state, inputs, track, sensors.noise, rows, run)
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
+            jc = rig.dof_carrier
             ctrl_law.reset()
-            sensors.reset()
             valve.settle(0.0)
             bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
             while True:
-                if k == next_control:
+                k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
+                if why == SAMPLED:
                     if interrupt[0]:
                         raise KeyboardInterrupt
                     next_control += ratio
-                    xs = qpos[ic]
-                    xd = qpos[it]
-                    ps, pr, ts, tr, ms, mr, mdot = gas_read()
-                    if not isfinite(xs + xd + ps + pr):  # any NaN or inf propagates into the sum
-                        events.append(Event(k * dt, "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}", True))
-                        status = "interlock"
-                        break
-                    if ps > spring_limit:
-                        events.append(Event(k * dt, "spring_overpressure", f"Ps gauge {(ps - pa) / 6894.757:.1f} psi > {p.spring.max_pressure_gauge / 6894.757:.0f} psi rating", True))
-                        status = "interlock"
-                        break
-                    if ps > valve_limit or pr > valve_limit:
-                        events.append(Event(k * dt, "valve_overpressure", f"{(max(ps, pr) - pa) / 6894.757:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / 6894.757:.0f} psi rating", True))
-                        status = "interlock"
-                        break
-                    if ps <= 0.0 or pr <= 0.0:
-                        events.append(Event(k * dt, "non_positive_pressure", f"Ps={ps} Pa, Pr={pr} Pa", True))
-                        status = "interlock"
-                        break
-                    v_xs, v_xd, v_ps = read(xs, xd, ps - pa)
                     t = k * dt
+                    b = j * width
                     try:
-                        volts = update(t, v_xs / sx, v_xd / sx, v_ps / sp)
+                        volts = update(t, row_values[b + COL_SENSOR_XS] / sx, row_values[b + COL_SENSOR_XD] / sx, row_values[b + COL_SENSOR_PS] / sp)
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
                         status = "diverged"
                         break
                     valve.command(volts)
+                    row_values[b + COL_VOLTS] = volts
                     if loads is not None:
                         qfrc[jc] = -loads[k]
-                    row = (t, x_cmd[k], xd, xs, xs - xd, qvel[jc] - qvel[jt], ps, pr, ts, tr, ms, mr, mdot,
-                           ctrl[a_spring], act_force[a_shaker], volts, opening_now[OPENING], v_xs, v_xd, v_ps)
-                    record(pack(*row, *outputs()) if has_signals else pack(*row))
+                    if record is not None:
+                        record(pack(*outputs()))
+                    j += 1
                     if show and k % bar_every == 0:
                         bar.update(round(bar_every * dt, 3))
-                if k >= n_steps:
-                    break
-                k, why = advance_physics(k, min(next_control, n_steps), kind, gas_state, gas_constants, valve_state, qpos_array, ctrl_array,
-                                         drive, track, ic, it, a_spring, a_shaker, stroke, overrun, *addresses)
-                if why == NEW_HIT:
+                    if k >= n_steps:
+                        break
+                elif why == NEW_HIT:
                     if track[HITS] <= MAX_LOGGED_HITS:
                         xr = track[EVENT_XR]
                         events.append(Event(k * dt, "bumpstop_hit", f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
                 elif why == OVERRUN:
                     events.append(Event(k * dt, "stroke_overrun", f"|Xr| = {abs(track[EVENT_XR]) * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm", True))
+                    status = "interlock"
+                    break
+                elif why == REACHED:  # the end, between control samples
+                    break
+                else:
+                    events.append(Event(k * dt, *self._interlock(why, rows[j]), True))
                     status = "interlock"
                     break
         except KeyboardInterrupt:
@@ -230,13 +225,15 @@ class Simulation:
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))
-        data = np.frombuffer(samples, dtype=float).reshape(-1, len(self.channel_names))
-        channels = {name: data[:, i].copy() for i, name in enumerate(self.channel_names)}
+        channels = {name: rows[:j, i].copy() for i, name in enumerate(CHANNEL_NAMES)}
+        if ctrl_law.signals:
+            data = np.frombuffer(signals, dtype=float).reshape(j, len(ctrl_law.signals))
+            channels.update((f"ctrl_{name}", data[:, i].copy()) for i, name in enumerate(ctrl_law.signals))
         return RunResult(
             channels=channels,
             events=events,
             status=status,
-            sim_time_s=float(channels["t_s"][-1]) if len(data) else 0.0,
+            sim_time_s=float(channels["t_s"][-1]) if j else 0.0,
             wall_time_s=wall,
             bumpstop_hits=hits,
             max_abs_xr_m=max_abs_xr,

@@ -27,6 +27,8 @@ DURATION, SETTLE, RAMP = 20.0, 5.0, 2.0
 ISOLATION_BAND = (14.0, 25.0)  # rad/s
 DEMAND_FREQUENCIES = (11.0, 14.1)  # rad/s: where the hybrid should stay inside the stroke and isolate
 DEMAND_VOLTAGES = (0.0, 6.0, 7.0, 8.0, 9.0)  # V; 0 = valve shut
+SMALLER_AMPLITUDES = (0.5, 0.7)  # in: inside the swept-sine data the valve path is calibrated on (0.2-0.7 in)
+SMALLER_FREQUENCIES = (11.0, 14.1, 25.0)  # rad/s: the closed-valve resonance and the isolation band's ends
 UNLIMITED = {"spring": {"stroke": 6.0 * INCH, "max_pressure_gauge": 1e7}, "valve": {"max_pressure_gauge": 1e7}}
 """Rig overrides that take the bump stops (+-6 in) and the pressure interlocks out of the way."""
 
@@ -49,20 +51,21 @@ class SineCase:
     frequency: float
     rig: tuple = ()
     voltage: float | None = None  # a fixed voltage instead of ``controller`` (0 = valve shut)
+    amplitude_in: float = 1.0  # sine amplitude [in]; the thesis's runs are 1 in
 
 
 def run_sine(case: SineCase) -> dict[str, Any]:
     controller = CONTROLLERS[case.controller] if case.voltage is None else valve_controller(case.voltage)
     raw = base_raw(case.model, DURATION, controller, rig_dict(case.rig))
     raw["settle_time"] = SETTLE
-    raw["excitation"] = {"type": "sine", "amplitude": 1.0 * INCH, "frequency": case.frequency, "ramp_time": RAMP}
+    raw["excitation"] = {"type": "sine", "amplitude": case.amplitude_in * INCH, "frequency": case.frequency, "ramp_time": RAMP}
     run = simulate(raw, keep=("t_s", "xd_m", "xs_m", "valve_voltage_v"))
     ch = run.channels
     window = ch["t_s"] >= SETTLE
     rms = lambda x: float(np.sqrt(np.mean(np.square(x[window])))) if window.any() else math.nan  # noqa: E731
     return {
-        "model": case.model, "controller": case.controller, "frequency": case.frequency, "status": run.status,
-        "bumpstop_hits": run.bumpstop_hits, "max_abs_xr_in": run.max_abs_xr_m / INCH,
+        "model": case.model, "controller": case.controller, "frequency": case.frequency, "amplitude_in": case.amplitude_in,
+        "status": run.status, "bumpstop_hits": run.bumpstop_hits, "max_abs_xr_in": run.max_abs_xr_m / INCH,
         "rms_xd_in": rms(ch["xd_m"]) / INCH, "rms_xs_in": rms(ch["xs_m"]) / INCH,
         "isolation_ratio": rms(ch["xs_m"]) / rms(ch["xd_m"]) if window.any() else math.nan,
         "valve_mean_v": float(np.mean(ch["valve_voltage_v"][window])) if window.any() else math.nan,
@@ -70,18 +73,36 @@ def run_sine(case: SineCase) -> dict[str, Any]:
     }
 
 
+def _run_cases(cases: Sequence[SineCase], workers: int | None, progress: bool | None, desc: str) -> list[dict[str, Any]]:
+    """Run ``cases`` in parallel; a raising case becomes a row with status ``error``."""
+    rows = []
+    for case, res in zip(cases, parallel_map(run_sine, cases, workers, desc, progress)):
+        if isinstance(res, Failed):
+            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "amplitude_in": case.amplitude_in,
+                   "status": "error", "bumpstop_hits": 0, "max_abs_xr_in": math.nan, "rms_xd_in": math.nan, "rms_xs_in": math.nan,
+                   "isolation_ratio": math.nan, "valve_mean_v": math.nan, "error": res.error}
+        rows.append(res)
+    return rows
+
+
 def run_closed_loop(models: Sequence[str] = ("physical",), controllers: Sequence[str] = ("closed", "hybrid"),
                     frequencies: Sequence[float] = FREQUENCIES, rig: dict | None = None, workers: int | None = None,
                     progress: bool | None = None) -> list[dict[str, Any]]:
     cases = [SineCase(m, c, w, rig_overrides(rig)) for m in models for c in controllers for w in frequencies]
-    rows = []
-    for case, res in zip(cases, parallel_map(run_sine, cases, workers, "1 in sines", progress)):
-        if isinstance(res, Failed):
-            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "status": "error",
-                   "bumpstop_hits": 0, "max_abs_xr_in": math.nan, "rms_xd_in": math.nan, "rms_xs_in": math.nan,
-                   "isolation_ratio": math.nan, "valve_mean_v": math.nan, "error": res.error}
-        rows.append(res)
-    return rows
+    return _run_cases(cases, workers, progress, "1 in sines")
+
+
+def run_smaller_amplitudes(rig: dict | None = None, workers: int | None = None, progress: bool | None = None,
+                           controllers: Sequence[str] = ("closed", "hybrid")) -> list[dict[str, Any]]:
+    """The §7.3.1 comparison at :data:`SMALLER_AMPLITUDES` (physical model), where the valve path's calibration data lie.
+
+    A diagnostic for the closed-loop row: which of its criteria the twin meets
+    once the amplitude is inside the 0.2-0.7 in of the swept sines it was fitted
+    to. Judge each amplitude with :func:`verdict` on its rows.
+    """
+    cases = [SineCase("physical", c, w, rig_overrides(rig), amplitude_in=a)
+             for a in SMALLER_AMPLITUDES for c in controllers for w in SMALLER_FREQUENCIES]
+    return _run_cases(cases, workers, progress, "smaller sines")
 
 
 def run_stroke_demand(rig: dict | None = None, workers: int | None = None, progress: bool | None = None) -> list[dict[str, Any]]:
@@ -94,13 +115,9 @@ def run_stroke_demand(rig: dict | None = None, workers: int | None = None, progr
     """
     merged = merge_rig(rig or {}, UNLIMITED)
     cases = [SineCase("physical", f"{v:g} V", w, rig_overrides(merged), v) for v in DEMAND_VOLTAGES for w in DEMAND_FREQUENCIES]
-    rows = []
-    for case, res in zip(cases, parallel_map(run_sine, cases, workers, "stroke demand", progress)):
-        if isinstance(res, Failed):
-            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "status": "error",
-                   "max_abs_xr_in": math.nan, "isolation_ratio": math.nan, "error": res.error}
-        res["voltage"] = case.voltage
-        rows.append(res)
+    rows = _run_cases(cases, workers, progress, "stroke demand")
+    for case, row in zip(cases, rows):
+        row["voltage"] = case.voltage
     return rows
 
 

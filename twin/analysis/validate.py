@@ -85,6 +85,7 @@ class Measurements:
     wall_time_s: float = 0.0
     carrier_mass: float = math.nan  # kg, of the measured rig (overrides included)
     stroke_demand: list = field(default_factory=list)  # closed_loop.run_stroke_demand rows (physical model)
+    smaller: list = field(default_factory=list)  # closed_loop.run_smaller_amplitudes rows (physical model)
 
 
 def measure(quick: bool = False, workers: int | None = None, progress: bool | None = None, rig: dict | None = None,
@@ -100,10 +101,11 @@ def measure(quick: bool = False, workers: int | None = None, progress: bool | No
     cl = closed_loop.run_closed_loop(models, controllers, freqs, rig, workers, progress)
     linear = linear_comparison(sysid_res.get("physical", []), rig)
     demand = closed_loop.run_stroke_demand(rig, workers, progress) if "physical" in models else []
+    smaller = closed_loop.run_smaller_amplitudes(rig, workers, progress) if "physical" in models and not missing else []
     from .common import base_raw, loaded_scenario
 
     mass = loaded_scenario(base_raw(rig=rig)).scenario.rig.carrier.mass
-    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass, demand)
+    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass, demand, smaller)
 
 
 def linear_comparison(results: Sequence, rig: dict | None = None) -> list[dict[str, Any]]:
@@ -256,7 +258,8 @@ def build_rows(m: Measurements) -> list[Row]:
         row.values[model] = summary
         row.passed[model] = ok
         if not ok:
-            row.reasons[model] = summary + relaxation_bound(m.static, model) + (stroke_demand_summary(m.stroke_demand) if model == "physical" else "")
+            row.reasons[model] = summary + relaxation_bound(m.static, model) + (
+                stroke_demand_summary(m.stroke_demand) + smaller_amplitudes_summary(m.smaller) if model == "physical" else "")
     rows.append(row)
     return rows
 
@@ -283,6 +286,17 @@ def relaxation_bound(static: Sequence, model: str) -> str:
     return (f"; relaxation-isolator bound: with this model's adiabatic stiffness {kc:.4g} N/m closed / {ko:.4g} N/m open "
             f"(N = {n:.2f}) no fixed valve opening brings the peak |Xs/Xd| below 1 + 2/N = {1 + 2 / n:.2f} (Table 2.3's "
             f"{tc:.3g} / {to:.3g} N/m: {1 + 2 * to / (tc - to):.2f})")
+
+
+def smaller_amplitudes_summary(rows: Sequence[dict[str, Any]]) -> str:
+    """One clause: the row's criteria judged at each smaller amplitude ("" without rows)."""
+    parts = []
+    for a in sorted({r["amplitude_in"] for r in rows}):
+        ok, summary = closed_loop.verdict([r for r in rows if r["amplitude_in"] == a], "physical")
+        parts.append(f"at {a:g} in {summary} ({'all criteria met' if ok else 'not all criteria met'})")
+    if not parts:
+        return ""
+    return f"; the same runs at the calibration data's amplitudes: {'; '.join(parts)} (table 'The same comparison at 0.5 and 0.7 in')"
 
 
 def stroke_demand_summary(rows: Sequence[dict[str, Any]]) -> str:
@@ -350,6 +364,8 @@ def write_report(out: Path, m: Measurements, rows: list[Row]) -> Path:
     write_csv(out / "closed_loop.csv", m.closed_loop)
     if m.stroke_demand:
         write_csv(out / "stroke_demand.csv", m.stroke_demand)
+    if m.smaller:
+        write_csv(out / "closed_loop_smaller.csv", m.smaller)
     write_csv(out / "linearization.csv", m.linear)
 
     physical_ok = all(r.passed.get("physical") is not False for r in rows)
@@ -487,6 +503,19 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
                 "at each fixed valve voltage. Above 2 in the real stops take it; 6 in or more means it reached even the moved stops. A diagnostic of row 11, not a rig test.", ""]
         out += _table(header, [(("shut" if v == 0 else f"{v:g} V"), *[x for w in freqs for x in (by[(v, w)]["max_abs_xr_in"], by[(v, w)]["isolation_ratio"])])
                                for v in volts]) + [""]
+    if m.smaller:
+        amps = " and ".join(f"{a:g}" for a in sorted({r["amplitude_in"] for r in m.smaller}))
+        out += [f"### The same comparison at {amps} in (`physical` model)", "",
+                "Row 11's runs with the amplitude inside the 0.2-0.7 in swept sines the valve path was calibrated on (real stops and interlocks). "
+                "A diagnostic of row 11, not a thesis target: the thesis ran 1 in.", ""]
+        out += _table(["A [in]", "controller", "w [rad/s]", "RMS Xd [in]", "RMS Xs [in]", "Xs/Xd", "max abs(Xr) [in]", "stop hits", "mean V", "status"],
+                      [(r["amplitude_in"], r["controller"], r["frequency"], r["rms_xd_in"], r["rms_xs_in"], r["isolation_ratio"], r["max_abs_xr_in"],
+                        r["bumpstop_hits"], r["valve_mean_v"], r["status"]) for r in m.smaller]) + [""]
+        for a in sorted({r["amplitude_in"] for r in m.smaller}):
+            ok, summary = closed_loop.verdict([r for r in m.smaller if r["amplitude_in"] == a], "physical")
+            met = "all of row 11's criteria met" if ok else "not all of row 11's criteria met"
+            out += [f"* {a:g} in: {summary} ({met})"]
+        out += [""]
     return out
 
 

@@ -74,14 +74,6 @@ class PneumaticModel(ABC):
         """The flat constants array of this model's compiled step at physics step ``dt`` [s]."""
 
     @abstractmethod
-    def reader(self, dt: float):
-        """``read()`` -> ``(ps, pr, ts, tr, ms, mr, mdot)`` from :attr:`state`, for a run at step ``dt`` [s].
-
-        The simulator's compiled loop advances :attr:`state` in place; this
-        reads it at every control sample, with plain float arithmetic.
-        """
-
-    @abstractmethod
     def force(self, xr: float) -> float:
         """Air-spring force [N] at stroke ``xr`` with the current gas state."""
 

@@ -126,16 +126,6 @@ class PhysicalModel(PneumaticModel):
         dt = self._constants_dt
         return float(self.state[DM]) / dt if dt > 0.0 else 0.0
 
-    def reader(self, dt: float):
-        s = memoryview(self.state)  # element access gives Python floats
-        r, vr = self.gas_constant, self.vr
-
-        def read() -> tuple[float, float, float, float, float, float, float]:
-            ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
-            return ms * r * ts / s[VS], mr * r * tr / vr, ts, tr, ms, mr, s[DM] / dt
-
-        return read
-
     def area(self, xr: float) -> float:
         return self.geometry.aeff0 + self.geometry.aeff_slope * xr
 
@@ -152,6 +142,14 @@ class PhysicalModel(PneumaticModel):
         ps = self.params.equilibrium_pressure()
         volume = geo.volume0 + (self.vr if valve_open else 0.0)
         return polytropic_index * ps * geo.dvdx * geo.aeff0 / volume - geo.aeff_slope * (ps - self.ambient)
+
+
+@kernel
+def physical_readings(s: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
+    """``(Ps [Pa], Pr [Pa], Ts [K], Tr [K], ms [kg], mr [kg], mdot [kg/s])`` of :attr:`PhysicalModel.state` ``s``
+    (``c``: :meth:`PhysicalModel.constants`); mdot is the last step's mean flow, spring -> accumulator positive."""
+    ms, ts, mr, tr, r = s[MS], s[TS], s[MR], s[TR], c[R]
+    return ms * r * ts / s[VS], mr * r * tr / c[VR], ts, tr, ms, mr, s[DM] / c[DT]
 
 
 @kernel

@@ -40,8 +40,8 @@ from .base import KIND_THESIS, PneumaticModel, state_slot
 PS, PR, VS, SLOPE, DPR = range(5)
 N_STATE = 5
 # Layout of ThesisModel.constants(dt).
-GAMMA, RT, AEFF0, VS0, AB, LC, LO, VR, LAMINAR, KCR_SLOPE, KCR_OFFSET, CRACK, SPAN, PA, DT = range(15)
-N_CONSTANTS = 15
+GAMMA, RT, AEFF0, VS0, AB, LC, LO, VR, LAMINAR, KCR_SLOPE, KCR_OFFSET, CRACK, SPAN, PA, DT, TEMPERATURE = range(16)
+N_CONSTANTS = 16
 
 
 class ThesisModel(PneumaticModel):
@@ -61,7 +61,7 @@ class ThesisModel(PneumaticModel):
         c[LAMINAR] = math.pi * pipe.diameter**4 / (128.0 * th.viscosity * pipe.length)  # m^3/(Pa s)
         c[KCR_SLOPE], c[KCR_OFFSET] = th.kcr_slope, th.kcr_offset
         c[CRACK], c[SPAN] = valve.crack_voltage, valve.full_voltage - valve.crack_voltage
-        c[PA], c[DT] = self.ambient, -1.0
+        c[PA], c[DT], c[TEMPERATURE] = self.ambient, -1.0, gas.temperature
         self.state = np.zeros(N_STATE)
         self.reset()
 
@@ -98,21 +98,20 @@ class ThesisModel(PneumaticModel):
         dt = self._constants[DT]
         return float(self.state[DPR] * self.vr / (self.rt * dt)) if dt > 0.0 else 0.0
 
-    def reader(self, dt: float):
-        s = memoryview(self.state)  # element access gives Python floats
-        t, rt, vr = self.params.gas.temperature, self.rt, self.vr
-
-        def read() -> tuple[float, float, float, float, float, float, float]:
-            ps, pr = s[PS], s[PR]
-            return ps, pr, t, t, ps * s[VS] / rt, pr * vr / rt, s[DPR] * vr / (rt * dt)
-
-        return read
-
     def area(self, xr: float) -> float:
         return float(self._constants[AEFF0] + self.state[SLOPE] * xr)
 
     def force(self, xr: float) -> float:
         return (self.ps - self.ambient) * self.area(xr)
+
+
+@kernel
+def thesis_readings(s: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
+    """``(Ps [Pa], Pr [Pa], Ts [K], Tr [K], ms [kg], mr [kg], mdot [kg/s])`` of :attr:`ThesisModel.state` ``s``
+    (``c``: :meth:`ThesisModel.constants`); isothermal, so both temperatures are the gas temperature; mdot is
+    the last step's mean flow into the accumulator, from its pressure change."""
+    ps, pr, t, rt, vr = s[PS], s[PR], c[TEMPERATURE], c[RT], c[VR]
+    return ps, pr, t, t, ps * s[VS] / rt, pr * vr / rt, s[DPR] * vr / (rt * c[DT])
 
 
 @kernel
