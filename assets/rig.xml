@@ -74,7 +74,9 @@
 
     <!-- Carrier with steel dead-weight plates: m_s = 229.6 kg (thesis Table 3.1). -->
     <body name="carrier" pos="0 0 0.6216" childclass="rig">
-      <joint name="carrier" class="slide_z" range="-0.25 0.25" frictionloss="6"/>
+      <!-- Guide-bearing dry friction. solreffriction at twice the 0.5 ms step: MuJoCo's default (0.02 s)
+           lets a carrier that should stick creep towards equilibrium at ~0.4 mm/s. -->
+      <joint name="carrier" class="slide_z" range="-0.25 0.25" frictionloss="6" solreffriction="0.001 1"/>
       <inertial pos="0 0 0.10" mass="229.6" diaginertia="5.98 8.08 11.67"/>
       <geom name="bead_plate" type="cylinder" pos="0 0 -0.012" size="0.07 0.008" rgba="0.3 0.3 0.3 1"/>
       <geom name="spring_bag" class="bellows" pos="0 0 -0.045" size="0.086 0.030"/>
@@ -88,8 +90,8 @@
   </worldbody>
 
   <tendon>
-    <!-- Xr = Xs - Xd; limits are the +-2 in stroke (bump stops). -->
-    <fixed name="stroke" range="-0.0508 0.0508" damping="186" frictionloss="30" solreflimit="0.001 1" solimplimit="0.95 0.99 0.001">
+    <!-- Xr = Xs - Xd; limits are the +-2 in stroke (bump stops); bag damping and hysteresis (stiff, as the guides'). -->
+    <fixed name="stroke" range="-0.0508 0.0508" damping="186" frictionloss="12" solreffriction="0.001 1" solreflimit="0.001 1" solimplimit="0.95 0.99 0.001">
       <joint joint="carrier" coef="1"/>
       <joint joint="shaker" coef="-1"/>
     </fixed>

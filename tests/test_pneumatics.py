@@ -92,6 +92,44 @@ def test_open_valve_equalizes_and_conserves_total_mass():
     assert model.ps > model.pr * 0.999  # never overshoots into reverse flow
 
 
+@pytest.mark.parametrize("start, dt", [("40 psi", 5e-4), ("40 psi", 2e-3), ("110 psi", 5e-4)], ids=["forward", "forward-coarse", "reverse"])
+def test_open_valve_flow_conserves_internal_energy_with_the_walls_away(start, dt):
+    """Table still, adiabatic, rigid chambers: the flow moves energy, never makes or loses it (any step size, either direction),
+    and the pressures settle where mixing the two gases at constant total energy puts them."""
+    params = RigParams.model_validate({"operating": {"accumulator_pressure": start}, "thermal": {"time_constant": "inf"},
+                                       "valve": {"discharge_coefficient": 0.6, "laminar_resistance": 0.0}})
+    model = make_model("physical", params)
+    energy = model.ms * model.ts + model.mr * model.tr  # internal energy / cv [kg K]
+    vs, vr = model.state[4], model.vr
+    p_mix = (model.ps * vs + model.pr * vr) / (vs + vr)  # U = (P V) / (gamma - 1) conserved
+    for _ in range(4000):
+        model.advance(0.0, 1.0, dt)
+    assert model.ms * model.ts + model.mr * model.tr == pytest.approx(energy, rel=1e-12)
+    assert model.ps == pytest.approx(p_mix, rel=1e-6) and model.pr == pytest.approx(p_mix, rel=1e-6)
+
+
+@pytest.mark.parametrize("opening", [0.3, 1.0], ids=["partly-open", "open"])
+def test_spring_force_is_the_gas_virtual_work_over_the_whole_stroke(opening):
+    """Adiabatic, dVs/dXr = Aeff0: over a cycle of +-45 mm through the valve the work the spring force does on the
+    stroke, (Ps - Pa) Aeff dXr, equals the work the gas does, (Ps - Pa) dVs (Vs follows Aeff along the stroke; a
+    volume linear in Xr misses it by 0.1-0.4 %)."""
+    params = RigParams.model_validate({"thermal": {"time_constant": "inf"}})
+    model = make_model("physical", params)
+    pa, geo = model.ambient, model.geometry
+    n = 20000
+    xr_prev, mech, gas = 0.0, 0.0, 0.0
+    force_prev = model.force(0.0)
+    ps_prev = model.ps
+    for k in range(1, n + 1):
+        xr = 0.045 * math.sin(2 * math.pi * k / n)
+        force = model.advance(xr, opening, DT)
+        mech += 0.5 * (force + force_prev) * (xr - xr_prev)
+        gas += 0.5 * ((model.ps - pa) + (ps_prev - pa)) * (geo.volume(xr) - geo.volume(xr_prev))
+        xr_prev, force_prev, ps_prev = xr, force, model.ps
+    assert mech < -1.0  # the flow dissipates: the loop has area
+    assert mech == pytest.approx(gas, rel=1e-6)
+
+
 def test_orifice_is_choked_below_the_critical_pressure_ratio():
     g, r, t, area, p_up = 1.4, 287.058, 293.15, 1e-5, 6e5
     b = critical_pressure_ratio(g)
@@ -111,16 +149,16 @@ def test_orifice_is_choked_below_the_critical_pressure_ratio():
 
 def test_flow_path_is_laminar_near_zero_and_bounded_by_choking():
     path = FlowPath.from_params(RigParams.model_validate({"valve": {"discharge_coefficient": 0.6, "laminar_resistance": 0.0}}))
-    area = path.equivalent_area(1.0)
+    area = path.equivalent_area(1.0)  # fully open
     t = 293.15
     p_up = 5e5
     # laminar: conductance finite and equal to 1/R_lam as dP -> 0
     r_lam = path.laminar_resistance_mu * path.gas_constant * t / p_up
     a = 1.0 / (2.0 * p_up / (path.gas_constant * t) * area**2)  # turbulent dP = a mdot^2
     tiny = 1e-3 * r_lam**2 / (4.0 * a)  # far below the laminar-turbulent transition
-    assert path.mass_flow(p_up, t, p_up - tiny, area) == pytest.approx(tiny / r_lam, rel=1e-3)
+    assert path.mass_flow(p_up, t, p_up - tiny, 1.0) == pytest.approx(tiny / r_lam, rel=1e-3)
     # large ratio: limited by the choked orifice flow of the series area
     choked = orifice_mass_flow(p_up, t, 0.2 * p_up, area, path.gamma, path.gas_constant)
-    assert path.mass_flow(p_up, t, 0.2 * p_up, area) == pytest.approx(choked, rel=1e-3)
-    assert path.mass_flow(p_up, t, p_up, area) == 0.0
+    assert path.mass_flow(p_up, t, 0.2 * p_up, 1.0) == pytest.approx(choked, rel=1e-3)
+    assert path.mass_flow(p_up, t, p_up, 1.0) == 0.0
     assert path.equivalent_area(0.0) == 0.0

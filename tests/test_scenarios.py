@@ -117,6 +117,8 @@ DEFAULT = ROOT / "scenarios" / "default.toml"
         ("physics.rate='4 kHz'", lambda s: s.physics.rate, 4000.0),
         ("duration='2 min'", lambda s: s.duration, 120.0),
         ("controller={type='fixed', voltage='7000 mV'}", lambda s: s.controller.voltage, 7.0),
+        ("rig.valve.rate_limit='20 1/s'", lambda s: s.rig.valve.rate_limit, 20.0),  # a reciprocal unit
+        ("rig.thesis.kcr_slope='0.5 1/V'", lambda s: s.rig.thesis.kcr_slope, 0.5),
     ],
 )
 def test_override_units(item, get, expected):

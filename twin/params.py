@@ -51,6 +51,7 @@ Voltage = quantity("V")
 Damping = quantity("N*s/m")
 Viscosity = quantity("Pa*s")
 PerSecond = quantity("1/s")
+PerVolt = quantity("1/V")
 Dimensionless = quantity("1")
 SpecificGasConstant = quantity("J/(kg*K)")
 VoltsPerMetre = quantity("V/m")
@@ -80,7 +81,7 @@ class SpringParams(Group):
     stroke: Length = param(2 * INCH, "m", "Firestone 1102-0074 datasheet: +-2 in from nominal", gt=0)
     nominal_height: Length = param(4 * INCH, "m", "Firestone 1102-0074 datasheet: 4 in design height", gt=0)
     bag_damping: Damping = param(186.0, "N*s/m", "Table 5.2 fit C(A) = c0 + k/A: c0 * m_s (viscous bag loss, on Xr)", ge=0)
-    bag_friction: Force = param(30.0, "N", "Table 5.2 fit: total Coulomb force 36 N (settling-time reading) less the guide friction; bag hysteresis on Xr", ge=0)
+    bag_friction: Force = param(12.0, "N", "Table 5.2 fit C(A) = c0 + k/A: total Coulomb force 18 N (k = 16 Ff wn / (pi K), settling-time reading) less the guide friction; bag hysteresis on Xr", ge=0)
     max_pressure_gauge: Pressure = param(125 * PSI, "Pa", "Firestone datasheet: 125 psi maximum", gt=0)
 
 
@@ -99,7 +100,7 @@ class PipeParams(Group):
 class ValveParams(Group):
     orifice_diameter: Length = param(0.375 * INCH, "m", "IQ Valves 203319: orifice 0 to 0.375 in", gt=0)
     discharge_coefficient: Dimensionless = param(0.02, "1", "built-in value (calibration off): keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)", gt=0, le=1)
-    laminar_resistance: LaminarResistance = param(0.0, "Pa*s/m^3", "valve passage's laminar resistance at full opening, in series with the orifice, scaled 1/opening (viscous small-lift gap flow); 0 = none (the calibration fits it to the swept-sine ID)", ge=0)
+    laminar_resistance: LaminarResistance = param(0.0, "Pa*s/m^3", "valve passage's loss linear in the volume flow at full opening, in series with the orifice, scaled 1/opening (empirical: the gap's Reynolds number is ~1e4, not laminar); 0 = none (the calibration fits it to the swept-sine ID)", ge=0)
     crack_voltage: Voltage = param(4.0, "V", "thesis §2.1.4: starts to open at 4 V")
     full_voltage: Voltage = param(9.0, "V", "thesis §2.1.4: fully open at 9 V")
     bandwidth: Frequency = param(5.0, "Hz", "assumed: first-order lag of the solenoid and driver (thesis §7.3 bandwidth limit)", gt=0)
@@ -143,7 +144,7 @@ class ThesisModelParams(Group):
     lc: Length = param(-0.0093, "m", "thesis §2.1.4: dAeff/dXr, valve closed")
     lo: Length = param(-0.025, "m", "thesis §2.1.4: dAeff/dXr, valve open")
     viscosity: Viscosity = param(0.17e-5 * KGF, "Pa*s", "thesis Table 3.1: 0.17e-5 kgf s/m^2 read as 1.67e-5 Pa s", gt=0)
-    kcr_slope: PerSecond = param((0.55 + 0.53 + 0.49) / 3, "1/V", "thesis Table 7.1: mean slope of Kcr = g(V)")
+    kcr_slope: PerVolt = param((0.55 + 0.53 + 0.49) / 3, "1/V", "thesis Table 7.1: mean slope of Kcr = g(V)")
     kcr_offset: Dimensionless = param((-2.2 - 2.5 - 2.2) / 3, "1", "thesis Table 7.1: mean offset of Kcr = g(V)")
 
 

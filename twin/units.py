@@ -23,8 +23,8 @@ PSI = 6894.757293168361  # Pa
 GALLON = 3.785411784e-3  # m^3 (US)
 
 
-# "<number> <unit>" (the unit may be empty)
-NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>[^\d\s].*)?$")
+# "<number> <unit>" (the unit may be empty, or a reciprocal such as "1/s")
+NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>1\s*/.*|[^\d\s].*)?$")
 
 
 class UnitError(ValueError):

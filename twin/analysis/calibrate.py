@@ -17,7 +17,8 @@ stages, ordered so that no stage changes the targets of an earlier one:
    the best grid point. (Valve shut: independent of stage 3.)
 3. **valve** (``valve.discharge_coefficient`` of the orifice, effective area
    A(V) = Cd pi/4 d^2 (V - 4 V)/(9 V - 4 V), and ``valve.laminar_resistance``
-   R_v of the valve passage, R_v / opening in series: twin/pneumatics/flow.py) against
+   R_v, the valve passage's empirical loss linear in the flow, R_v / opening in
+   series: twin/pneumatics/flow.py) against
    the swept-sine identification (§4.2.3, Figs. 4.11-4.12): at every point the
    thesis recorded, no bump-stop hit, wn inside the thesis's 9.8-11.6 rad/s and
    zeta inside 0.09-0.32 (hinge residuals: zero inside; leaving the SPEC bands
@@ -31,7 +32,7 @@ stages, ordered so that no stage changes the targets of an earlier one:
    rad/s at 0.2 in / 8 V and the 0.5-0.6 in points off the stops: a sqrt(dP)
    orifice conducts relatively less the larger the swing, so an area small
    enough for the small amplitudes acts nearly shut at the large ones. The
-   laminar part conducts in proportion to dP and removes that conflict.
+   linear part conducts in proportion to dP and removes that conflict.
 
 Residuals are normalized by each target's tolerance (SPEC §3.4), so a cost of
 1 per residual means "at the tolerance". The result is written to
@@ -80,7 +81,7 @@ PARAMS = {  # key: (unit, what it is, bounds)
     "spring.bag_damping": ("N*s/m", "bag viscous loss (on Xr)", (0.0, 1500.0)),
     "valve.discharge_coefficient": ("1", "valve-path discharge coefficient at full opening", (0.005, 1.0)),
     "valve.crack_voltage": ("V", "voltage where the valve path starts to pass air", (4.0, 5.0)),
-    "valve.laminar_resistance": ("Pa*s/m^3", "laminar resistance of the valve passage at full opening (scaled 1/opening)", (0.0, 2e8)),
+    "valve.laminar_resistance": ("Pa*s/m^3", "linear-loss resistance of the valve passage at full opening (scaled 1/opening; empirical)", (0.0, 2e8)),
 }
 TARGETS = {
     "geometry": "Table 2.3 static stiffness closed 2.5e4 / open 0.93e4 N/m (±15 %) and Table 5.2 damped frequency pi/T_p = 11.40 rad/s (±10 %)",

@@ -9,13 +9,13 @@ output:
     ms'     = -mdot,        mdot = G (Ps - Pr)     (spring -> accumulator)
     Ts'     = -(gamma-1) Ts (Vs'/Vs + mdot/ms) + (Tw - Ts)/tau
     Tr'     =  (gamma-1) Tr mdot/mr               + (Tw - Tr)/tau
-    Ps = ms R Ts / Vs(Xr),  Pr = (M - ms) R Tr / Vr,  Vs = Vs° + dVs/dXr Xr
+    Ps = ms R Ts / Vs(Xr),  Pr = (M - ms) R Tr / Vr,  Vs = Vs° + dVs/dXr Xr + (dAeff/dXr) Xr^2 / 2
 
 (states Xs, Xs', ms, Ts, Tr; temperatures dropped when tau = 0, the gas
 states when the valve is shut). The flow law is not differentiable in a useful
-way at Ps = Pr: the orifice's slope there is infinite and only the laminar
-parts in series (the pipe's friction and, when ``valve.laminar_resistance`` > 0,
-the valve passage's) keep it finite, so the *tangent* conductance (what a
+way at Ps = Pr: the orifice's slope there is infinite and only the linear
+parts in series (the pipe's laminar friction and, when ``valve.laminar_resistance`` > 0,
+the valve passage's linear loss) keep it finite, so the *tangent* conductance (what a
 textbook Jacobian gives) overstates what the path passes at any real swing;
 with the pipe alone it makes any opening act wide open. Two conductances are
 offered:
@@ -72,15 +72,14 @@ def path_conductance(params: RigParams, opening: float, pressure_amplitude: floa
     if opening <= 0.0:
         return 0.0
     path = FlowPath.from_params(params)
-    area = path.equivalent_area(opening)
     p = params.equilibrium_pressure()
     t = params.gas.temperature
     if pressure_amplitude is None or pressure_amplitude <= 0.0:
         dp = 1e-6 * p
-        return path.mass_flow(p + 0.5 * dp, t, p - 0.5 * dp, area) / dp
+        return path.mass_flow(p + 0.5 * dp, t, p - 0.5 * dp, opening) / dp
     theta = np.linspace(0.0, math.pi, 401)[1:-1]
     d = pressure_amplitude
-    flow = np.array([path.mass_flow(p + 0.5 * d * s, t, p - 0.5 * d * s, area) for s in np.sin(theta)])
+    flow = np.array([path.mass_flow(p + 0.5 * d * s, t, p - 0.5 * d * s, opening) for s in np.sin(theta)])
     b1 = 2.0 / math.pi * np.trapezoid(flow * np.sin(theta), theta)
     return float(b1 / d)
 
@@ -126,7 +125,8 @@ def linearize(params: RigParams, voltage: float, pressure_amplitude: float | Non
     def rhs(z, xd, vd):
         xs, vs, ms, ts, tr = unpack(z)
         xr, vrel = xs - xd, vs - vd
-        vs_vol = v0 + dvdx * xr
+        vs_vol = v0 + xr * (dvdx + 0.5 * slope * xr)  # SpringGeometry.volume
+        dvs_dxr = dvdx + slope * xr
         ps = ms * r * ts / vs_vol
         mr = total - ms
         pr = mr * r * tr / vr
@@ -134,7 +134,7 @@ def linearize(params: RigParams, voltage: float, pressure_amplitude: float | Non
         force = (ps - pa) * (a0 + slope * xr)
         acc = (force - m * STANDARD_GRAVITY - c_bag * vrel - c_guide * vs) / m
         out = {"xs": vs, "vs": acc, "ms": -mdot,
-               "ts": -(gamma - 1.0) * ts * (dvdx * vrel / vs_vol + mdot / ms) + (heat * (tw - ts) if thermal_states else 0.0),
+               "ts": -(gamma - 1.0) * ts * (dvs_dxr * vrel / vs_vol + mdot / ms) + (heat * (tw - ts) if thermal_states else 0.0),
                "tr": (gamma - 1.0) * tr * mdot / mr + (heat * (tw - tr) if thermal_states else 0.0)}
         return np.array([out[n] for n in names])
 

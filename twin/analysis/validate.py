@@ -413,13 +413,13 @@ NOTES: dict[tuple[str, str], str] = {
                                   "the twin's reach less (table 'Damping coefficient against Appendix D'), and the relaxation-isolator bound above says why "
                                   "no valve opening can add much with these stiffnesses: the missing damping would have to come from losses that Table 5.2's "
                                   "closed-valve C, which calibrates the bag, does not show. Isolating at 14.1 rad/s needs an effective wn below "
-                                  "14.1/sqrt(2) = 10 rad/s at 1 in; the twin's fits give 9.5-9.8 rad/s at 8 V and ~10 rad/s at 7 V, so the margin is a few "
+                                  "14.1/sqrt(2) = 10 rad/s at 1 in; the twin's swept-sine fits at 7-8 V lie at or a few per cent below that, so the margin is a few "
                                   "per cent, and the air spring's hardening at +-2 in (+-24 % of its volume) uses it up."),
-    ("step_c", "physical"): ("Dry friction in MuJoCo (frictionloss) is a soft constraint: a carrier that should stick creeps towards equilibrium "
-                             "over seconds, and the settling-time reading (Eq. 5.23) measures that creep rather than the oscillation's decay."),
+    ("step_c", "physical"): ("The settling-time reading (Eq. 5.23) of a decay with dry friction jumps by half periods as the carrier stops "
+                             "one swing earlier or later."),
     ("sysid_coverage", "physical"): ("A sharp orifice conducts relatively less the larger the pressure swing (sqrt law), so at 0.5-0.7 in the "
                                      "spring stiffens towards the closed-valve value and the resonance is too lightly damped to stay inside the stroke."),
-    ("sysid_wn_amplitude", "physical"): ("The valve path's laminar part conducts in proportion to the pressure difference, so it has no amplitude "
+    ("sysid_wn_amplitude", "physical"): ("The valve path's linear part conducts in proportion to the pressure difference, so it has no amplitude "
                                          "dependence; the rise of wn with amplitude comes only from the orifice part."),
 }
 
@@ -475,7 +475,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
         out += _damping_section(m.sysid["physical"], m.carrier_mass)
     out += ["## Linearization against the swept-sine fits", "",
             "`linearize()` (twin/analysis/linearize.py) at the operating point: the *tangent* model uses the valve path's slope at dP -> 0, where only its "
-            "laminar parts (pipe friction, valve passage) limit it, so it overstates what the path passes at a real swing; the *equivalent* model uses the describing-function "
+            "linear parts (the pipe's laminar friction, the valve passage's linear loss) limit it, so it overstates what the path passes at a real swing; the *equivalent* model uses the describing-function "
             "conductance at the pressure swing the swept-sine run had at its resonance. Both fitted with Eq. 4.5 over the same band.", ""]
     out += _table(["V", "A [in]", "sysid wn", "sysid zeta", "tangent wn", "tangent zeta", "equivalent wn", "equivalent zeta", "dP amplitude [kPa]", "sysid valid"],
                   [(r["voltage"], r["amplitude_in"], r["sysid_wn"], r["sysid_zeta"], r["tangent_wn"], r["tangent_zeta"], r["equivalent_wn"], r["equivalent_zeta"], r["dp_amplitude_kpa"], r["valid"]) for r in m.linear])

@@ -11,12 +11,14 @@ restriction:
 * laminar pipe friction (Hagen-Poiseuille, dP = R_lam * mdot) is added in
   series, which keeps the conductance finite as the pressure difference goes
   to zero (the pure orifice law has infinite slope there);
-* optionally (``rig.valve.laminar_resistance`` > 0) a laminar resistance of the
-  valve's own passage, R_v / opening at the opening's share of the full area:
-  at small lifts the gap flow of a proportional poppet valve is viscous
-  (Reynolds number of the gap ~1e3), so it conducts in proportion to dP
-  rather than sqrt(dP) and loses less of its conductance at large pressure
-  swings than a sharp orifice does.
+* optionally (``rig.valve.laminar_resistance`` > 0) a loss of the valve's own
+  passage linear in the volume flow, dP = (R_v / opening) Q. It is an
+  empirical term, not a laminar-flow model: at the rig's flows (a few g/s)
+  the Reynolds number of the valve gap is ~1e4, so the gap itself is not
+  viscous. It stands for whatever makes the measured path lose less of its
+  conductance at large pressure swings than a sharp orifice (sqrt(dP)) does:
+  without it no orifice size fits the swept-sine identification at 0.2 and
+  0.7 in at once (:mod:`twin.analysis.calibrate`), and the calibration sets it.
 
 Combining the two: with the turbulent law written as ``dP = a * mdot^2`` (``a``
 taken from the compressible flow at the actual pressures), the series flow
@@ -79,8 +81,8 @@ class FlowPath:
         32 mu L / (D^2 Ap) [Pa s / m^3 * ...]; the laminar resistance is this
         divided by the gas density [Pa / (kg/s)].
     valve_laminar_resistance : float
-        Volumetric laminar resistance of the valve passage at full opening
-        [Pa s / m^3], scaled by valve_area_full / area (1 / opening); 0 = none.
+        Volumetric linear-loss resistance R_v of the valve passage at full
+        opening [Pa s / m^3], scaled 1 / opening; 0 = none.
     """
 
     def __init__(self, valve_area_full: float, pipe_area: float, pipe_loss: float, laminar_resistance_mu: float, gamma: float, gas_constant: float,
@@ -97,7 +99,7 @@ class FlowPath:
         c[FULL_AREA] = valve_area_full
         c[PIPE_LOSS_PER_AREA2] = pipe_loss / pipe_area**2
         c[LAMINAR_RT] = laminar_resistance_mu * gas_constant
-        c[VALVE_LAMINAR_RT] = valve_laminar_resistance * valve_area_full * gas_constant  # / area gives R_v / opening
+        c[VALVE_LAMINAR_RT] = valve_laminar_resistance * gas_constant  # / opening gives R_v / opening
         c[CRITICAL_RATIO] = self.critical_ratio
         c[CHOKED] = math.sqrt(g / gas_constant) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
         c[SUBSONIC] = 2.0 * g / ((g - 1.0) * gas_constant)
@@ -122,9 +124,9 @@ class FlowPath:
         """The turbulent series area [m^2] at valve opening ``opening`` (0..1); see :func:`series_area`."""
         return series_area(opening, self.constants)
 
-    def mass_flow(self, p_up: float, t_up: float, p_down: float, area: float) -> float:
-        """The series mass flow [kg/s] >= 0 from the upstream to the downstream chamber; see :func:`series_mass_flow`."""
-        return series_mass_flow(p_up, t_up, p_down, area, self.constants)
+    def mass_flow(self, p_up: float, t_up: float, p_down: float, opening: float) -> float:
+        """The series mass flow [kg/s] >= 0 from the upstream to the downstream chamber at valve ``opening``; see :func:`series_mass_flow`."""
+        return series_mass_flow(p_up, t_up, p_down, opening, series_area(opening, self.constants), self.constants)
 
 
 @kernel
@@ -143,19 +145,20 @@ def series_area(opening: float, f: np.ndarray) -> float:
 
 
 @kernel
-def series_mass_flow(p_up: float, t_up: float, p_down: float, area: float, f: np.ndarray) -> float:
+def series_mass_flow(p_up: float, t_up: float, p_down: float, opening: float, area: float, f: np.ndarray) -> float:
     """Mass flow [kg/s] >= 0 through the path from the upstream to the downstream chamber.
 
     ``p_up``, ``p_down``: absolute pressures [Pa]; ``t_up``: upstream
-    temperature [K]; ``area``: :func:`series_area` of the current opening
-    [m^2]; ``f``: :attr:`FlowPath.constants`. Same compressible law as
-    :func:`orifice_mass_flow`, in series with the laminar resistances
-    (module docstring). Compiled: it runs every physics step.
+    temperature [K]; ``opening``: valve opening 0..1 and ``area`` its
+    :func:`series_area` [m^2]; ``f``: :attr:`FlowPath.constants`. Same
+    compressible law as :func:`orifice_mass_flow`, in series with the
+    pipe's laminar resistance and the valve's linear loss (module
+    docstring). Compiled: it runs every physics step.
     """
     dp = p_up - p_down
     if area <= 0.0 or dp <= 0.0:
         return 0.0
-    b = (f[LAMINAR_RT] + f[VALVE_LAMINAR_RT] / area) * t_up / p_up
+    b = (f[LAMINAR_RT] + f[VALVE_LAMINAR_RT] / opening) * t_up / p_up
     ratio = p_down / p_up
     if ratio <= f[CRITICAL_RATIO]:
         turbulent = area * p_up * f[CHOKED] / math.sqrt(t_up)

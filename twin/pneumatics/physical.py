@@ -3,8 +3,11 @@
 States: gas mass and temperature of the air spring (plus the pipe volume on its
 side of the valve) and of the accumulator (plus the rest of the pipe). A call
 :meth:`PhysicalModel.advance` takes the state from the previous stroke
-Xr_{k-1} to the new one Xr_k over one step dt, split symmetrically (Strang) so
-the result is second-order accurate in dt:
+Xr_{k-1} to the new one Xr_k over one step dt, in four sub-steps (the flow's
+conductance is taken at the mid-step state and the heat exchange is applied
+once, at the end, so the scheme is first-order in dt; at the 2 kHz default the
+error is a few Pa on a 60 kPa swing, and mass and energy are conserved to
+rounding whatever the step):
 
 1. **Volume change** of the spring to the mid-step stroke, isentropic:
    ``T *= (V_old / V_new)^(gamma - 1)`` (exact for a reversible adiabatic
@@ -18,8 +21,9 @@ the result is second-order accurate in dt:
    kappa`` (exact for a linear path, L-stable). It never overshoots equal
    pressures and tends to equalization when the path is wide open. Mass leaves
    one chamber and enters the other, so the total is conserved to rounding;
-   the upstream gas expands isentropically and the incoming enthalpy mixes
-   into the downstream gas.
+   the upstream gas expands isentropically and the energy it loses is the
+   enthalpy the downstream gas receives, so the internal energy of the two
+   (rigid over this sub-step) is conserved to rounding too.
 3. **Volume change** from the mid-step stroke to Xr_k, isentropic.
 4. **Heat exchange** with walls at the initial gas temperature, Newtonian with
    time constant tau: ``T = Tw + (T - Tw) exp(-dt / tau)`` (tau = 0 is
@@ -153,18 +157,18 @@ def physical_readings(s: np.ndarray, c: np.ndarray) -> tuple[float, float, float
 
 
 @kernel
-def transferred_mass(p_up: float, t_up: float, m_up: float, p_down: float, v_down: float, area: float, flow: np.ndarray,
+def transferred_mass(p_up: float, t_up: float, m_up: float, p_down: float, v_down: float, opening: float, area: float, flow: np.ndarray,
                      gamma: float, gas_constant: float, dt: float) -> float:
     """Mass [kg] the path moves from the upstream chamber over ``dt`` [s] (module docstring, step 2).
 
     With the secant conductance ``G = mdot(dP) / dP`` of :func:`~.flow.series_mass_flow` and
     ``kappa = d(dP)/d(dm) = gamma (P_up / m_up + R T_up / V_down)`` (isentropic outflow, inflow
     of upstream enthalpy), ``dm = dP (1 - exp(-G kappa dt)) / kappa``. Pressures absolute [Pa],
-    ``p_up > p_down``; temperature [K], mass [kg], downstream volume [m^3], area [m^2].
+    ``p_up > p_down``; temperature [K], mass [kg], downstream volume [m^3], valve opening 0..1 and its series area [m^2].
     """
     dp = p_up - p_down
     kappa = gamma * (p_up / m_up + gas_constant * t_up / v_down)
-    return -dp * math.expm1(-series_mass_flow(p_up, t_up, p_down, area, flow) / dp * kappa * dt) / kappa
+    return -dp * math.expm1(-series_mass_flow(p_up, t_up, p_down, opening, area, flow) / dp * kappa * dt) / kappa
 
 
 def _build_gas_step(stamp: int):
@@ -184,12 +188,14 @@ def _build_gas_step(stamp: int):
         r, g, g1, dt = c[R], c[GAMMA], c[GAMMA_M1], c[DT]
         v0, dvdx, vr = c[V0], c[DVDX], c[VR]
         ms, ts, mr, tr = s[MS], s[TS], s[MR], s[TR]
+        half_slope = 0.5 * c[SLOPE]
         vs_start = s[VS]
-        vs_end = v0 + dvdx * xr
+        vs_end = v0 + xr * (dvdx + half_slope * xr)  # SpringGeometry.volume
         dm = 0.0  # spring -> accumulator
         if opening > 0.0:
             flow = c[FLOW:]
-            vs = v0 + dvdx * 0.5 * (s[XR] + xr)  # mid-step volume
+            x_mid = 0.5 * (s[XR] + xr)
+            vs = v0 + x_mid * (dvdx + half_slope * x_mid)  # mid-step volume
             ts *= (vs_start / vs) ** g1
             if opening != s[OPENING]:
                 s[AREA] = series_area(opening, flow)
@@ -197,22 +203,22 @@ def _build_gas_step(stamp: int):
             area = s[AREA]
             ps = ms * r * ts / vs
             pr = mr * r * tr / vr
+            # The upstream gas expands isentropically as it empties; the energy it loses, cv (m T - m' T'),
+            # is the enthalpy it delivers, so the downstream gas gains exactly that (total energy conserved).
             if ps > pr:
-                dm = transferred_mass(ps, ts, ms, pr, vr, area, flow, g, r, dt)
+                dm = transferred_mass(ps, ts, ms, pr, vr, opening, area, flow, g, r, dt)
                 ms_new = ms - dm
-                tr = (mr * tr + g * dm * ts) / (mr + dm)
-                # isentropic outflow and the second half of the volume change in one power
-                ts *= (ms_new * vs / (ms * vs_end)) ** g1
-                ms, mr = ms_new, mr + dm
-            else:
-                if pr > ps:
-                    back = transferred_mass(pr, tr, mr, ps, vs, area, flow, g, r, dt)
-                    mr_new = mr - back
-                    ts = (ms * ts + g * back * tr) / (ms + back)
-                    tr *= (mr_new / mr) ** g1
-                    mr, ms = mr_new, ms + back
-                    dm = -back
-                ts *= (vs / vs_end) ** g1
+                ts_new = ts * (ms_new / ms) ** g1
+                tr = (mr * tr + ms * ts - ms_new * ts_new) / (mr + dm)
+                ts, ms, mr = ts_new, ms_new, mr + dm
+            elif pr > ps:
+                back = transferred_mass(pr, tr, mr, ps, vs, opening, area, flow, g, r, dt)
+                mr_new = mr - back
+                tr_new = tr * (mr_new / mr) ** g1
+                ts = (ms * ts + mr * tr - mr_new * tr_new) / (ms + back)
+                tr, mr, ms = tr_new, mr_new, ms + back
+                dm = -back
+            ts *= (vs / vs_end) ** g1  # the second half of the volume change
         elif vs_end != vs_start:
             ts *= (vs_start / vs_end) ** g1  # closed: the whole volume change at once (exact)
         decay = c[DECAY]
