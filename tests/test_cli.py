@@ -253,7 +253,7 @@ def test_spring_overpressure_interlock(tmp_path, capsys):
 
 
 def _subprocess(args, cwd):
-    return subprocess.run([sys.executable, "-m", "twin.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
+    return subprocess.run([sys.executable, "-m", "twin", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
 def test_end_to_end_bad_input_in_a_fresh_process(tmp_path):
@@ -263,6 +263,55 @@ def test_end_to_end_bad_input_in_a_fresh_process(tmp_path):
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert f"{path}: rig.accumulator.volme: unknown key" in proc.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_unusable_environment_variables_are_one_line_errors_before_anything_runs(tmp_path):
+    import os
+
+    env = {**os.environ, "TWIN_CALIBRATION": "bogus", "TWIN_WORKERS": "abc"}
+    proc = subprocess.run([sys.executable, "-m", "twin", "check", str(_write(tmp_path, GOOD))], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines() == ["twin: error: TWIN_CALIBRATION: expected on or off, got 'bogus'",
+                                        "twin: error: TWIN_WORKERS: expected a positive whole number of worker processes, got 'abc'"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["design", "hinf", "--rate", "0"], "--rate"),
+    (["design", "hinf", "--gamma-tol", "5"], "--gamma-tol"),
+    (["compare", str(ROOT / "scenarios" / "default.toml"), "--controllers", ",,"], "--controllers"),
+    (["compare", str(ROOT / "scenarios" / "default.toml"), "--workers", "0"], "--workers"),
+    (["calibrate", "--quick"], "--out"),
+])
+def test_bad_command_line_values_are_one_line_errors(argv, words, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse's own checks
+        code = exit_.code
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_an_out_folder_that_cannot_be_made_is_a_one_line_error(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", blocker, "--no-record"], capsys)
+    assert code == 2 and str(blocker) in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_reused_run_folder_keeps_nothing_of_the_older_run(tmp_path, capsys):
+    out_dir = tmp_path / "run"
+    assert _cli(["run", _write(tmp_path, GOOD), "--out", out_dir], capsys)[0] == 0
+    assert (out_dir / "log.mcap").exists() and (out_dir / "recording.rrd").exists()
+    assert _cli(["run", _write(tmp_path, GOOD), "--out", out_dir, "--no-record"], capsys)[0] == 0
+    assert not (out_dir / "log.mcap").exists() and not (out_dir / "recording.rrd").exists()
+
+
+def test_a_scenario_name_cannot_steer_the_default_run_folder(tmp_path):
+    path = _write(tmp_path, 'name = "../../escape/x y"\n' + GOOD)
+    proc = _subprocess(["run", path, "--no-record"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    (folder,) = (tmp_path / "runs").iterdir()
+    assert folder.name.startswith("_.._escape_x_y-") and not (tmp_path.parent / "escape").exists()
 
 
 def test_end_to_end_run_in_a_fresh_process(tmp_path):

@@ -153,3 +153,25 @@ def test_hybrid_force_is_law_6_25_on_the_filtered_signals():
         assert hyb.s == pytest.approx(tracker.s, rel=1e-7, abs=1e-9)
         assert hyb.xsr == pytest.approx(tracker.xsr, rel=1e-7, abs=1e-10)
         assert hyb.vr == pytest.approx(vs - vd, rel=1e-7, abs=1e-9)
+
+
+def test_an_unstable_reference_block_ends_the_run_as_diverged_long_before_it_overflows(tmp_path):
+    """A controller file whose K(s) has poles at +60 1/s: the reference Xsr grows without bound; the run stops with a
+    ``diverged`` event naming Xsr within a fraction of a second, not after 10^200 m."""
+    from twin.control.hinf import SS, save_controller, thesis_controller
+
+    k = thesis_controller(corrected=True)
+    unstable = SS(np.asarray(k.A) + 60.0 * np.eye(np.asarray(k.A).shape[0]), k.B, k.C, k.D)
+    path = save_controller(tmp_path / "unstable.json", unstable)
+    result, _ = _run({"type": "hybrid", "reference": str(path)}, duration=4.0)
+    assert result.status == "diverged"
+    event = result.events[-1]
+    assert event.name == "diverged" and "Xsr" in event.detail and event.time_s < 1.0
+    assert np.all(np.abs(result.channels["ctrl_xsr_m"]) <= 1.0)
+
+
+def test_an_unreadable_controller_file_is_the_reference_keys_error(tmp_path):
+    bad = tmp_path / "broken.json"
+    bad.write_text('{"format": "something else"}')
+    with pytest.raises(ScenarioError, match=r"controller\.reference: .*broken\.json"):
+        make_scenario({"duration": 1.0, "excitation": {"type": "none"}, "controller": {"type": "hybrid", "reference": str(bad)}})

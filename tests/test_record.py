@@ -437,17 +437,21 @@ def test_controller_and_unknown_channels_are_recorded(default_run, tmp_path):
     assert {"/rig/controller", "/rig/other"} <= topics
 
 
-def test_spawn_failure_still_saves(default_run, tmp_path, monkeypatch, capsys):
-    import rerun
+def test_spawn_opens_the_finished_file_and_a_failing_viewer_cannot_touch_it(tmp_path, monkeypatch):
+    """--spawn with a display set but no viewer that can reach it: the files are complete before the viewer starts."""
+    import twin.record
+    from twin import cli
 
-    from twin.record.rerun_log import write_rrd
+    opened = []
+    monkeypatch.setenv("DISPLAY", ":99")  # no X server behind it
 
-    _, loaded, result, _ = default_run
+    def viewer(recording):
+        assert_files_valid(recording.parent)  # complete and closed before any viewer starts
+        opened.append(recording)
 
-    def broken_spawn(**kwargs):
-        raise RuntimeError("viewer exploded")
-
-    monkeypatch.setattr(rerun, "spawn", broken_spawn)
-    write_rrd(tmp_path / RRD_NAME, loaded, result, RecordConfig(), result.channels, spawn=True)
-    assert "could not spawn" in capsys.readouterr().err
-    assert "1 file verified without error" in rrd_verify(tmp_path / RRD_NAME)
+    monkeypatch.setattr(twin.record, "open_in_viewer", viewer)
+    args = ["run", str(DEFAULT), "--set", "duration='1 s'", "--set", "settle_time='0 s'", "--out", str(tmp_path / "a"), "--spawn"]
+    cli.main(args)
+    assert_files_valid(tmp_path / "a")
+    assert opened == [tmp_path / "a" / RRD_NAME]
+    assert not list((tmp_path / "a").glob("*.part"))

@@ -119,6 +119,10 @@ DEFAULT = ROOT / "scenarios" / "default.toml"
         ("controller={type='fixed', voltage='7000 mV'}", lambda s: s.controller.voltage, 7.0),
         ("rig.valve.rate_limit='20 1/s'", lambda s: s.rig.valve.rate_limit, 20.0),  # a reciprocal unit
         ("rig.thesis.kcr_slope='0.5 1/V'", lambda s: s.rig.thesis.kcr_slope, 0.5),
+        ("rig.valve.bandwidth='31.4159 rad/s'", lambda s: s.rig.valve.bandwidth, 31.4159 / (2 * math.pi)),  # an angle per second on a Hz key
+        ("rig.shaker.bandwidth='600 rpm'", lambda s: s.rig.shaker.bandwidth, 10.0),
+        ("rig.operating.spring_pressure='71.2 psia'", lambda s: s.rig.operating.spring_pressure, 71.2 * PSI),
+        ("rig.spring.max_pressure_gauge='100 psig'", lambda s: s.rig.spring.max_pressure_gauge, 100 * PSI),  # a gauge key takes psig
     ],
 )
 def test_override_units(item, get, expected):
@@ -140,6 +144,17 @@ def test_later_override_wins_and_file_is_untouched():
     loaded = load(DEFAULT, ["rig.carrier.mass=200", "rig.carrier.mass='300 kg'"])
     assert loaded.scenario.rig.carrier.mass == 300.0
     assert load(DEFAULT).scenario.rig.carrier.mass == pytest.approx(229.6)
+
+
+@pytest.mark.parametrize("item, words", [
+    ("rig.operating.spring_pressure='56.5 psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
+    ("rig.operating.accumulator_pressure='10 psi'", ("operating.accumulator_pressure", "above the ambient")),
+    ("rig.spring.volume0=1e-9", ("spring", "volume", "positive")),
+])
+def test_physically_impossible_rig_values_are_refused(item, words):
+    with pytest.raises(ScenarioError) as err:
+        load(DEFAULT, [item])
+    assert all(w in str(err.value) for w in words), str(err.value)
 
 
 def test_override_problem_names_the_set_item():

@@ -124,3 +124,17 @@ def test_valve_lag_and_rate_limit():
     for _ in range(int(round(1 / (2 * math.pi) / dt))):  # one time constant
         slow.step()
     assert slow.opening == pytest.approx(1 - math.exp(-1), rel=1e-3)
+
+
+def test_a_run_that_stops_before_its_settle_time_has_no_settled_metrics_and_fails_their_expectations():
+    from twin.scenario import Expectation
+
+    raw = {"duration": 4.0, "settle_time": 3.0, "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": "0.5 s"},
+           "controller": {"type": "closed"}}
+    result, _ = run(raw, ["rig.spring.max_pressure_gauge='70 psi'"])  # the interlock trips within the first second
+    assert result.status == "interlock" and result.sim_time_s < 3.0
+    m = metrics.compute(result)
+    assert all(math.isnan(m[k]) for k in ("rms_xs_m", "isolation_ratio", "valve_voltage_mean_v", "shaker_tracking_rms_m"))
+    assert math.isfinite(m["ps_max_pa"])  # whole-record extremes are still there
+    verdict = metrics.judge(m, [Expectation(metric="isolation_ratio", min=1.0)])
+    assert verdict[0]["passed"] is False

@@ -20,6 +20,40 @@ from .scenario import LoadedScenario, ScenarioError, load
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
+
+class UsageError(ValueError):
+    """Invalid command-line input found after parsing (reported in one line, exit code 2)."""
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def relative_tolerance(text: str) -> float:
+    """argparse type: a relative tolerance, 0 < x < 0.5."""
+    value = positive_float(text)
+    if value >= 0.5:
+        raise argparse.ArgumentTypeError(f"expected a relative tolerance between 0 and 0.5, got {text!r}")
+    return value
+
+
+def worker_count(text: str) -> int:
+    """argparse type: a whole number of worker processes >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
+    return value
+
 # Bytes a run holds per recorded control sample (~25 float64 channels)
 # and per physics step (command arrays and their temporaries); used to refuse
 # runs that cannot fit in memory before spending time on them.
@@ -92,7 +126,7 @@ _PROGRESS = {"auto": None, "on": True, "off": False}
 
 
 def _spawn_viewer(args: argparse.Namespace, folder: Path) -> bool:
-    """Whether ``--spawn`` can stream to a viewer here; says why not in one line."""
+    """Whether ``--spawn`` can open a viewer here; says why not in one line."""
     if not args.spawn:
         return False
     if args.no_record:
@@ -148,6 +182,8 @@ def _compare(args: argparse.Namespace) -> int:
 
     loaded = load(args.scenario, args.set)
     controllers = [c for c in args.controllers.split(",") if c.strip()]
+    if not controllers:
+        raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
     out = args.out or Path("runs") / f"compare-{loaded.scenario.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
     what = "the §7.3.1 1-inch sines" if args.frequencies else loaded.scenario.name
     print(f"twin {__version__}: comparing {', '.join(controllers)} on {what} -> {out}", flush=True)
@@ -195,8 +231,6 @@ def _sweep(args: argparse.Namespace) -> int:
 
     spec = sweep.load(args.sweep)
     spec.set = spec.set + list(args.set)
-    if args.workers is not None and args.workers < 1:
-        raise sweep.SweepError(f"--workers {args.workers}: expected a whole number >= 1")
     run = sweep.run(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
         record=True if args.record else None, progress=_PROGRESS[args.progress], log=lambda line: print(line, flush=True),
@@ -236,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
     )
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
-    run.add_argument("--spawn", action="store_true", help="also stream the Rerun recording to a viewer (needs a display; without one, says so and only saves)")
+    run.add_argument("--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)")
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
@@ -245,7 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
                          help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous (default: %(default)s)")
     compare.add_argument("--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)")
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
-    compare.add_argument("--workers", type=int, default=None, help="parallel processes (default: the core count)")
+    compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     compare.set_defaults(func=_compare)
 
@@ -253,8 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
     design_sub = design.add_subparsers(dest="design_command", required=True)
     hinf = design_sub.add_parser("hinf", help="H-infinity design of thesis §5.1: gamma, order, closed-loop poles; controller JSON and Bode plots")
     hinf.add_argument("--out", type=Path, default=Path("runs/design-hinf"), help="output folder (default: runs/design-hinf)")
-    hinf.add_argument("--rate", type=float, default=1000.0, help="controller rate for the Tustin discretization [Hz] (default 1000)")
-    hinf.add_argument("--gamma-tol", type=float, default=1e-3, help="relative tolerance of the gamma bisection (default 1e-3)")
+    hinf.add_argument("--rate", type=positive_float, default=1000.0, help="controller rate for the Tustin discretization [Hz] (default 1000)")
+    hinf.add_argument("--gamma-tol", type=relative_tolerance, default=1e-3, help="relative tolerance of the gamma bisection, 0-0.5 (default 1e-3)")
     hinf.set_defaults(func=_design_hinf)
 
     view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
@@ -270,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("sweep", type=Path, help="sweep TOML file (a base scenario and the keys to vary)")
     swp.add_argument("--out", type=Path, default=None, help="output folder (default: sweeps/<name>; running again there resumes)")
     swp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key in every variant (after the sweep file's 'set'; repeatable)")
-    swp.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: the core count)")
+    swp.add_argument("--workers", type=worker_count, default=None, metavar="N", help="local worker processes (default: the core count)")
     swp.add_argument("--scheduler", default=None, metavar="URL", help="run on a Dask cluster, e.g. tcp://HOST:8786 (needs the 'dask' extra)")
     swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")
     swp.add_argument("--record", action="store_true", help="write each variant's run folder (and recordings) under OUT/variants/")
@@ -287,8 +321,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as err:
+    except (ScenarioError, UsageError) as err:
         print(f"twin: error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    except (FileExistsError, NotADirectoryError, IsADirectoryError, PermissionError, FileNotFoundError) as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"twin: error: {where}{err.strerror or err}", file=sys.stderr)
         return EXIT_INVALID
     except KeyboardInterrupt:
         # Ctrl-C while stepping is handled by the simulation (an ``interrupted``

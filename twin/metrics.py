@@ -2,7 +2,10 @@
 
 RMS values are of the signal about zero (the nominal position), over the
 samples after the scenario's settle time. ``isolation_ratio`` is
-RMS(Xs) / RMS(Xd) with the achieved base motion Xd.
+RMS(Xs) / RMS(Xd) with the achieved base motion Xd. A run that stopped before
+its settle time has no such samples: those metrics are NaN (null in
+``metrics.json``) and any expectation on them fails, rather than being
+computed from the start-up transient.
 """
 
 from __future__ import annotations
@@ -23,9 +26,7 @@ def compute(result: RunResult) -> dict[str, float | int]:
     """Metrics of one run (SI units, names carry the unit)."""
     ch = result.channels
     t = ch["t_s"]
-    window = t >= result.settle_time_s
-    if not window.any():
-        window = np.ones_like(t, dtype=bool)
+    window = t >= result.settle_time_s  # empty when the run stopped before the settle time: those metrics are NaN
     xd, xs, xr = ch["xd_m"][window], ch["xs_m"][window], ch["xr_m"][window]
     rms_xd, rms_xs = _rms(xd), _rms(xs)
     volts = ch["valve_voltage_v"][window]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import time
 from pathlib import Path
 
@@ -16,19 +17,39 @@ import numpy as np
 
 from . import __version__
 from .channels import CHANNELS
+from .record import MCAP_NAME, RRD_NAME
 from .scenario import LoadedScenario, dump_resolved
 from .sim import RunResult
 
 UNITS = {c.name: c.unit for c in CHANNELS}
 
 
+RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", RRD_NAME, MCAP_NAME)
+"""What a run writes into its folder."""
+
+
+def safe_name(name: str) -> str:
+    """``name`` as one folder name: letters, digits, ``.``, ``_`` and ``-`` kept, anything else ``_``; never empty or hidden."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip(".")
+    return cleaned or "run"
+
+
 def run_folder(loaded: LoadedScenario, out: str | Path | None) -> Path:
-    """``out`` if given, else ``runs/<scenario name>-<UTC timestamp>``; created."""
+    """``out`` if given, else ``runs/<scenario name>-<UTC timestamp>``; created, with what an earlier run left there removed.
+
+    The files of :data:`RUN_FILES` (and their ``.part`` leftovers) are deleted first, so a
+    folder used again never mixes this run's files with an older run's (e.g. a recording the
+    new run does not write).
+    """
     if out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
-        out = Path("runs") / f"{loaded.scenario.name}-{stamp}"
+        out = Path("runs") / f"{safe_name(loaded.scenario.name)}-{stamp}"
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for name in RUN_FILES:
+        for stale in (out / name, out / (name + ".part")):
+            if stale.is_file():
+                stale.unlink()
     return out
 
 

@@ -18,7 +18,6 @@ with its provenance.
 from __future__ import annotations
 
 import math
-import os
 import tomllib
 from functools import lru_cache
 from pathlib import Path
@@ -26,15 +25,16 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
+from . import environment
 from .units import GALLON, INCH, PSI, to_si
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
 KGF = 9.80665  # N per kgf
 
 
-def quantity(unit: str, allow_infinite: bool = False):
-    """Annotated float type that accepts SI numbers or quantity strings in ``unit``."""
-    return Annotated[float, BeforeValidator(lambda value: to_si(value, unit, allow_infinite))]
+def quantity(unit: str, allow_infinite: bool = False, absolute: bool = False):
+    """Annotated float type that accepts SI numbers or quantity strings in ``unit`` (``absolute``: no gauge pressure units)."""
+    return Annotated[float, BeforeValidator(lambda value: to_si(value, unit, allow_infinite, absolute))]
 
 
 Length = quantity("m")
@@ -43,6 +43,7 @@ Volume = quantity("m**3")
 Mass = quantity("kg")
 Force = quantity("N")
 Pressure = quantity("Pa")
+AbsolutePressure = quantity("Pa", absolute=True)
 Temperature = quantity("K")
 Time = quantity("s")
 TimeOrInfinite = quantity("s", allow_infinite=True)
@@ -112,7 +113,7 @@ class GasParams(Group):
     gas_constant: SpecificGasConstant = param(287.058, "J/(kg*K)", "thesis Table 3.1", gt=0)
     gamma: Dimensionless = param(1.4, "1", "air, heat-capacity ratio", gt=1)
     temperature: Temperature = param(293.15, "K", "thesis Table 3.1; also the wall temperature", gt=0)
-    ambient_pressure: Pressure = param(101325.0, "Pa", "standard atmosphere (Table 3.1: 71.2 - 56.5 = 14.7 psi)", gt=0)
+    ambient_pressure: AbsolutePressure = param(101325.0, "Pa", "standard atmosphere (Table 3.1: 71.2 - 56.5 = 14.7 psi)", gt=0)
     viscosity: Viscosity = param(1.8e-5, "Pa*s", "air at 20 degC", gt=0)
 
 
@@ -149,8 +150,8 @@ class ThesisModelParams(Group):
 
 
 class OperatingParams(Group):
-    spring_pressure: Pressure | None = param(None, "Pa", "None: solved for equilibrium at nominal height (height-control valve, §4.2.1)")
-    accumulator_pressure: Pressure | None = param(None, "Pa", "None: equal to the spring pressure (Table 3.1)")
+    spring_pressure: AbsolutePressure | None = param(None, "Pa", "None: solved for equilibrium at nominal height (height-control valve, §4.2.1)")
+    accumulator_pressure: AbsolutePressure | None = param(None, "Pa", "None: equal to the spring pressure (Table 3.1)")
 
 
 CALIBRATED_FILE = Path(__file__).resolve().parent / "data" / "calibrated.toml"
@@ -173,13 +174,9 @@ def calibrated_file(path: Path | None = None) -> dict[str, Any]:
 
 def calibration_enabled() -> bool:
     """``TWIN_CALIBRATION`` (on/off) if set, else the file's ``enabled`` flag."""
-    env = os.environ.get("TWIN_CALIBRATION", "").strip().lower()
-    if env in ("on", "1", "true", "yes"):
-        return True
-    if env in ("off", "0", "false", "no"):
-        return False
-    if env:
-        raise ValueError(f"TWIN_CALIBRATION: expected on or off, got {env!r}")
+    override = environment.calibration_override()
+    if override is not None:
+        return override
     return bool(calibrated_file().get("enabled", False))
 
 
@@ -227,6 +224,24 @@ class RigParams(Group):
             else:
                 merged[key] = value
         return merged
+
+    @model_validator(mode="after")
+    def _physically_possible(self) -> "RigParams":
+        """Pressures above ambient (they are absolute), and a spring with positive area and volume over its whole stroke."""
+        pa = self.gas.ambient_pressure
+        for name in ("spring_pressure", "accumulator_pressure"):
+            value = getattr(self.operating, name)
+            if value is not None and value <= pa:
+                raise ValueError(f"operating.{name}: expected an absolute pressure above the ambient {pa:.6g} Pa "
+                                 f"({pa / PSI:.1f} psi), got {value:.6g} Pa ({value / PSI:.1f} psi); for a gauge reading add the ambient")
+        sp, stroke = self.spring, self.spring.stroke
+        for xr in (-stroke, stroke):
+            area = sp.aeff0 + sp.aeff_slope * xr
+            volume = sp.volume0 + xr * (sp.dvdx + 0.5 * sp.aeff_slope * xr)
+            if area <= 0.0 or volume <= 0.0:
+                raise ValueError(f"spring: at Xr = {xr * 1000:+.1f} mm (the stroke's end) the effective area would be {area:.4g} m^2 and the "
+                                 f"volume {volume:.4g} m^3; both must stay positive (check aeff0, aeff_slope, volume0, dvdx, stroke)")
+        return self
 
     def equilibrium_pressure(self) -> float:
         """Absolute spring pressure [Pa] that holds the carrier at nominal height."""

@@ -495,7 +495,7 @@ def _describe(error: dict[str, Any], model: type[BaseModel] | None, field: Field
     if kind == "string_type":
         return f"expected a string, got {_show(value)}"
     message = error["msg"].removeprefix("Value error, ").replace("**", "^")
-    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith("expected a finite"):
+    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith(("expected a finite", "expected an absolute")):
         example = _UNIT_EXAMPLES.get(unit)
         what = _UNIT_NAMES.get(unit, "a quantity")
         reason = re.search(r"\('([^']*)' is not defined in the unit registry\)", message)

@@ -2,9 +2,12 @@
 
 A value is either a bare number, taken as SI, or a string such as ``"0.3 in"``,
 ``"71.2 psi"``, ``"5 gal"``, ``"11 rad/s"`` or ``"2 kHz"``, converted with
-:mod:`pint` to the SI unit the key expects. Angular frequencies accept ``Hz``
-(converted as cycles per second, i.e. multiplied by 2*pi), which plain pint
-would silently treat as 1 rad/s.
+:mod:`pint` to the SI unit the key expects. Plain pint treats the radian as
+dimensionless, so it would read ``1 Hz`` as 1 rad/s and ``6.28 rad/s`` as
+6.28 Hz; here angular frequencies accept ``Hz`` as cycles per second (times
+2*pi) and frequencies in Hz accept ``rad/s``, ``rpm`` or ``deg/s`` as angles per
+second (divided by 2*pi). Absolute pressures (``absolute=True``) refuse gauge
+units (``psig``, ``barg``), which are for the keys that hold gauge values.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from functools import lru_cache
 import pint
 
 UREG = pint.UnitRegistry()
-UREG.define("psig = psi")  # gauge pressures are given as psi differences
+UREG.define("psig = psi")  # gauge pressures are given as psi differences (refused where a key is absolute)
+UREG.define("psia = psi")  # absolute
 
 INCH = 0.0254  # m
 PSI = 6894.757293168361  # Pa
@@ -36,7 +40,11 @@ def _dimensionality(unit: str):
     return UREG.Quantity(1.0, unit).dimensionality
 
 
-def to_si(value: object, unit: str, allow_infinite: bool = False) -> float:
+ANGLE_UNITS = ("radian", "degree", "turn", "revolution", "arcminute", "arcsecond", "gradian")
+GAUGE_UNITS = re.compile(r"\b(psig|barg|kPag|gauge)\b")
+
+
+def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool = False) -> float:
     """Convert ``value`` to a float in the SI unit ``unit``.
 
     Parameters
@@ -49,6 +57,8 @@ def to_si(value: object, unit: str, allow_infinite: bool = False) -> float:
 
     allow_infinite : bool
         Accept ``inf`` (e.g. an infinite heat-exchange time constant).
+    absolute : bool
+        The key holds an absolute pressure: gauge units are an error.
 
     Raises
     ------
@@ -60,6 +70,8 @@ def to_si(value: object, unit: str, allow_infinite: bool = False) -> float:
     if isinstance(value, (int, float)):
         out = float(value)
     elif isinstance(value, str):
+        if absolute and GAUGE_UNITS.search(value):
+            raise UnitError(f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)")
         out = _parse_string(value, unit)
     else:
         raise UnitError(f"expected a number or a quantity in {unit}, got {value!r}")
@@ -84,6 +96,8 @@ def _parse_string(text: str, unit: str) -> float:
     angular = unit.replace(" ", "") in ("rad/s", "radian/second")
     if angular and "hertz" in str(q.units):
         return float(q.to("Hz").magnitude) * 2.0 * math.pi
+    if not angular and any(a in str(q.units) for a in ANGLE_UNITS) and q.dimensionality == _dimensionality(unit):
+        return float(q.to("rad/s").magnitude) / (2.0 * math.pi) * float(UREG.Quantity(1.0, "Hz").to(unit).magnitude)
     if q.dimensionality != _dimensionality(unit):
         raise UnitError(f"expected a quantity in {unit}, got {text!r} ({q.dimensionality})")
     try:

@@ -37,8 +37,8 @@ stages, ordered so that no stage changes the targets of an earlier one:
 Residuals are normalized by each target's tolerance (SPEC §3.4), so a cost of
 1 per residual means "at the tolerance". The result is written to
 ``twin/data/calibrated.toml`` with, for every value, the target it was fitted
-to, the date, the stage cost and the default it replaces; ``enabled = false``
-unless ``--enable``.
+to, the date, the stage cost and the default it replaces; its ``enabled`` flag as
+``--enable``/``--disable`` say, else as the file had it (false for a new file).
 """
 
 from __future__ import annotations

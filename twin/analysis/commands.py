@@ -11,12 +11,14 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..cli import worker_count
+
 _PROGRESS = {"auto": None, "on": True, "off": False}
 KINDS = ("static", "dynamic", "sysid", "step")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: the core count, or TWIN_WORKERS)")
+    p.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes (default: the core count, or TWIN_WORKERS)")
     p.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bars on stderr: auto (on a terminal), on, off")
     p.add_argument("--calibration", choices=("default", "on", "off"), default="default",
                    help="parameter set: default (as twin/data/calibrated.toml's 'enabled' says), on (calibrated values), off (the built-in defaults)")
@@ -73,9 +75,16 @@ def _characterize_in(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     from . import calibrate
 
-    result = calibrate.run(out=args.out, quick=args.quick, workers=args.workers, progress=_PROGRESS[args.progress],
-                           enable=args.enable, stages=args.stage, log=lambda line: print(line, flush=True))
-    print(f"wrote {result.path} (enabled = {str(args.enable).lower()}); total cost {result.cost:.4g}")
+    from ..cli import UsageError
+    from ..params import CALIBRATED_FILE, calibrated_file
+
+    path = args.out or CALIBRATED_FILE
+    if args.quick and args.out is None:
+        raise UsageError(f"--quick writes a trial fit: give --out FILE (the package's {CALIBRATED_FILE.name} keeps the full fit)")
+    enable = args.enable if args.enable is not None else bool(calibrated_file(path).get("enabled", False))
+    result = calibrate.run(out=path, quick=args.quick, workers=args.workers, progress=_PROGRESS[args.progress],
+                           enable=enable, stages=args.stage, log=lambda line: print(line, flush=True))
+    print(f"wrote {result.path} (enabled = {str(enable).lower()}); total cost {result.cost:.4g}")
     return 0
 
 
@@ -97,16 +106,19 @@ def add_subcommands(sub, parser_class=argparse.ArgumentParser) -> None:
                     "sysid: swept sines 5-8 V x 0.2-0.7 in (Figs. 4.5-4.12); step: closed-valve steps (Table 5.2)")
     ch.add_argument("--out", type=Path, default=None, help="output folder (default: characterization/KIND)")
     ch.add_argument("--quick", action="store_true", help="a small subset of the grid, shorter sweeps")
-    ch.add_argument("--model", choices=("physical", "thesis", "both"), default="physical", help="pneumatic model (static: both by default)")
+    ch.add_argument("--model", choices=("physical", "thesis", "both"), default="physical", help="pneumatic model (default: physical)")
     _common(ch)
     ch.set_defaults(func=_characterize)
 
     ca = sub.add_parser("calibrate", help="fit the physical model's uncertain parameters to the thesis's measurements (SPEC §3.4)")
     ca.add_argument("--out", type=Path, default=None, help="calibration file to write (default: twin/data/calibrated.toml)")
-    ca.add_argument("--quick", action="store_true", help="coarser searches (for trying it out)")
-    ca.add_argument("--enable", action="store_true", help="write enabled = true: every run then starts from the calibrated values")
+    ca.add_argument("--quick", action="store_true", help="coarser searches, for trying it out (needs --out)")
+    on_off = ca.add_mutually_exclusive_group()
+    on_off.add_argument("--enable", dest="enable", action="store_true", default=None,
+                        help="write enabled = true: every run then starts from the calibrated values (default: keep the file's flag)")
+    on_off.add_argument("--disable", dest="enable", action="store_false", help="write enabled = false: runs start from the built-in defaults")
     ca.add_argument("--stage", action="append", default=None, choices=("geometry", "friction", "valve"), help="run only these stages (repeatable; default all)")
-    ca.add_argument("--workers", type=int, default=None, metavar="N", help="parallel processes (default: the core count)")
+    ca.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes (default: the core count)")
     ca.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bars on stderr")
     ca.set_defaults(func=_calibrate)
 

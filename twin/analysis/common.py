@@ -16,6 +16,7 @@ from typing import Any, Callable, Iterable, Sequence
 import multiprocessing
 import numpy as np
 
+from .. import environment
 from ..scenario import LoadedScenario, apply_overrides, validate
 from ..units import INCH
 
@@ -132,10 +133,7 @@ def _call(fn, item):
 
 
 def default_workers() -> int:
-    env = os.environ.get("TWIN_WORKERS")
-    if env:
-        return max(1, int(env))
-    return max(1, os.cpu_count() or 1)
+    return environment.workers() or max(1, os.cpu_count() or 1)
 
 
 def parallel_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,

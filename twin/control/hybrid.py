@@ -29,7 +29,10 @@ force from the same filtered signals (checked in the tests).
 
 A valve cannot make an arbitrary force, so ``s`` often leaves the boundary
 layer here without any instability; the hybrid reports divergence
-(:class:`~twin.control.errors.ControllerDiverged`) only for non-finite signals.
+(:class:`~twin.control.errors.ControllerDiverged`) when its force is not
+finite or its reference Xsr leaves +-:data:`REFERENCE_LIMIT` (an unstable
+reference block, e.g. a bad controller file, grows without bound long before
+it overflows).
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from .discrete import DiscreteLTI
 from .errors import ControllerDiverged
 from .estimators import BUTTERWORTH_DAMPING
 from .mapping import DampingToVoltage
+
+REFERENCE_LIMIT = 1.0  # m: |Xsr| beyond this is divergence (the carrier's guides allow +-0.25 m)
 from .smc import SlidingModeLaw, reference_system
 
 
@@ -138,6 +143,8 @@ class HybridController(Controller):
         f += self._neg_rho * (x if -1.0 <= x <= 1.0 else (1.0 if x > 0.0 else -1.0))
         if f - f != 0.0:  # NaN or infinite
             raise ControllerDiverged(t, "F_adj", f, math.inf, f"hybrid force not finite (Xs = {xs}, Xd = {xd})")
+        if not -REFERENCE_LIMIT <= xsr <= REFERENCE_LIMIT:
+            raise ControllerDiverged(t, "Xsr", xsr, REFERENCE_LIMIT, "H-infinity reference beyond any motion the carrier can make")
         self.vr, self.s, self.force, self.xsr, self.fd = vr, s, f, xsr, fd
         return self.damper.command(f, vr, xd)
 

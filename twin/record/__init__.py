@@ -20,7 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .config import GROUPS, RecordConfig
-from .viewer import can_spawn, open_command, spawn_unavailable_reason, view
+from .viewer import can_spawn, open_command, open_in_viewer, spawn_unavailable_reason, view
 
 RRD_NAME = "recording.rrd"
 MCAP_NAME = "log.mcap"
@@ -35,9 +35,10 @@ def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | 
     loaded : the :class:`~twin.scenario.LoadedScenario` that was run
     result : its :class:`~twin.sim.RunResult`, complete or cut short
     config : the ``[record]`` section; default ``RecordConfig()``
-    spawn : also stream the Rerun recording to a newly spawned viewer. The
-        caller checks :func:`can_spawn` first (``rr.spawn`` without a display
-        blocks ~11 s and drops the data); this function trusts it.
+    spawn : then open the saved recording in a Rerun viewer, a detached
+        process (:func:`~.viewer.open_in_viewer`; the caller checks
+        :func:`can_spawn` first). A viewer that fails to start cannot touch
+        the files, which are complete before it starts.
 
     Returns the paths written. Each file is written under ``<name>.part`` and
     renamed into place, so a crash mid-write leaves no truncated recording.
@@ -50,11 +51,13 @@ def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | 
     if config.rerun:
         from .rerun_log import write_rrd
 
-        written.append(write_rrd(folder / RRD_NAME, loaded, result, config, channels, spawn=spawn))
+        written.append(write_rrd(folder / RRD_NAME, loaded, result, config, channels))
     if config.mcap:
         from .mcap_log import write_mcap
 
         written.append(write_mcap(folder / MCAP_NAME, loaded, result, config, channels))
+    if spawn and config.rerun:
+        open_in_viewer(folder / RRD_NAME)
     return written
 
 

@@ -21,7 +21,6 @@ plots) is stored in the file as its default layout.
 from __future__ import annotations
 
 import os
-import sys
 import uuid
 from pathlib import Path
 
@@ -154,8 +153,8 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
 
 
-def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray], *, spawn: bool = False) -> Path:
-    """Write ``path`` (an .rrd) from a finished run; with ``spawn`` also stream it to a new viewer.
+def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
+    """Write ``path`` (an .rrd) from a finished run.
 
     ``channels`` are the run's channels at the logging rate. The file is written
     under a temporary name and renamed into place once complete.
@@ -169,16 +168,7 @@ def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[s
     layout = blueprint(plots, rig=rig, events=events)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
     tmp = path.with_name(path.name + ".part")
-    if spawn:
-        try:
-            rr.spawn(connect=False, recording=rec)
-        except Exception as err:  # the viewer is a convenience: never lose the recording for it
-            print(f"twin: could not spawn a Rerun viewer ({err}); saving the recording only", file=sys.stderr)
-            spawn = False
-    if spawn:
-        rec.set_sinks(rr.FileSink(str(tmp)), rr.GrpcSink(), default_blueprint=layout)
-    else:
-        rec.save(str(tmp), default_blueprint=layout)
+    rec.save(str(tmp), default_blueprint=layout)
     try:
         rec.send_recording_name(f"{s.name} ({path.parent.name})")
         rec.send_property("twin", rr.AnyValues(

@@ -1,9 +1,10 @@
 """Opening recordings: can a Rerun viewer be spawned here, and ``twin view RUN``.
 
 A viewer needs a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) and the
-``rerun`` executable (installed with rerun-sdk). Without a display,
-``rr.spawn()`` blocks ~11 s and the streamed data is lost, so twin checks
-first and says why it does not spawn.
+``rerun`` executable (installed with rerun-sdk); twin checks both first and
+says why it does not open one. A viewer is always given a finished file
+(``rerun recording.rrd``, detached), never a live stream: a viewer that cannot
+reach its display fails on its own without touching the run's outputs.
 """
 
 from __future__ import annotations
@@ -68,6 +69,12 @@ def view(run_folder: str | Path, *, out=None) -> int:
         print(f"cannot open a viewer here: {reason}. To open the recording where a display is available, run:", file=out)
         print(f"  {open_command(recording)}", file=out)
         return 0
-    subprocess.Popen([rerun_executable(), str(recording)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    open_in_viewer(recording)
     print(f"opened {recording} in the Rerun viewer", file=out)
     return 0
+
+
+def open_in_viewer(recording: Path) -> None:
+    """Start ``rerun RECORDING`` detached (no waiting, no output here); the caller checks :func:`can_spawn` first."""
+    subprocess.Popen([rerun_executable(), str(recording)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL, start_new_session=True)
