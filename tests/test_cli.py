@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -326,24 +327,20 @@ def test_end_to_end_run_in_a_fresh_process(tmp_path):
     assert len(ts["t_s"]) == 1001
 
 
-def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
-    """SIGINT while stepping: exit 1, an ``interrupted`` event, files valid up to the stop.
-
-    ``--progress on`` makes the run draw its progress bar on stderr once it has
-    stepped for ~2 s: seeing it proves the stepping loop is running.
-    """
-    out_dir = tmp_path / "run"
-    cmd = [sys.executable, "-m", "twin.cli", "run", str(DEFAULT), "--out", str(out_dir), "--progress", "on",
+def _interrupt_run(out_dir: Path, presses: int, gap_s: float = 0.3):
+    """Run the default scenario for 1200 s in a fresh process, press Ctrl-C ``presses`` times ``gap_s`` apart once it
+    is stepping; return (process, stdout, stderr)."""
+    cmd = [sys.executable, "-m", "twin", "run", str(DEFAULT), "--out", str(out_dir), "--progress", "on",
            "--set", "duration='1200 s'", "--set", "settle_time=0"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path, env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out_dir.parent, env=env)
     seen = bytearray()
     stepping = threading.Event()
 
     def watch_stderr():
         while chunk := proc.stderr.read1(256):
             seen.extend(chunk)
-            if b"sim s" in seen:  # the tqdm bar: "... 123.4/1200 [00:02<..., 78.0sim s/s]"
+            if b"sim s" in seen:  # the tqdm bar: "... 123.4/1200.0 sim s [00:02<...]"
                 stepping.set()
 
     watcher = threading.Thread(target=watch_stderr, daemon=True)
@@ -351,7 +348,10 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
     try:
         assert stepping.wait(timeout=60), "no progress bar within 60 s: " + seen.decode(errors="replace")
         assert proc.poll() is None, "the run ended before it could be interrupted"
-        proc.send_signal(signal.SIGINT)
+        for k in range(presses):
+            if k:
+                time.sleep(gap_s)
+            proc.send_signal(signal.SIGINT)
         out = proc.stdout.read().decode()
         proc.wait(timeout=60)
     finally:
@@ -359,7 +359,17 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
             proc.kill()
             proc.wait()
     watcher.join(timeout=10)
-    err = seen.decode(errors="replace")
+    return proc, out, seen.decode(errors="replace")
+
+
+def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
+    """SIGINT while stepping: exit 1, an ``interrupted`` event, files valid up to the stop.
+
+    ``--progress on`` makes the run draw its progress bar on stderr once it has
+    stepped for ~2 s: seeing it proves the stepping loop is running.
+    """
+    out_dir = tmp_path / "run"
+    proc, out, err = _interrupt_run(out_dir, presses=1)
     assert proc.returncode == 1, err
     assert "Traceback" not in err
     assert "interrupted" in err
@@ -374,6 +384,20 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
     assert len(ts["t_s"]) == len(ts["xs_m"]) > 1000
     assert np.all(np.diff(ts["t_s"]) > 0) and np.all(np.isfinite(ts["xs_m"]))
     assert "interrupted" in out  # the summary names the event
+
+
+def test_a_second_ctrl_c_while_writing_waits_for_complete_files(tmp_path):
+    """Ctrl-C twice: the first stops the stepping, the second (while the files are written) is held until they are complete."""
+    from tests.test_record import assert_files_valid
+
+    out_dir = tmp_path / "run"
+    proc, out, err = _interrupt_run(out_dir, presses=2, gap_s=0.3)
+    assert proc.returncode == 1 and "Traceback" not in err
+    assert "finishing the output files first" in err
+    assert_files_valid(out_dir)
+    doc, _ = _read_run(out_dir)
+    assert doc["status"] == "interrupted"
+    assert not list(out_dir.glob("*.part"))
 
 
 def test_ctrl_c_during_set_up_still_writes_the_run_folder(tmp_path, capsys, monkeypatch):

@@ -429,7 +429,7 @@ def test_controller_and_unknown_channels_are_recorded(default_run, tmp_path):
     rrd = read_rrd_channels(tmp_path / RRD_NAME)
     for name, values in extra.items():
         np.testing.assert_array_equal(back[name], values)
-        np.testing.assert_array_equal(rrd[name], values)
+        np.testing.assert_allclose(rrd[name], values, rtol=1e-15)  # a channel shown in mm reads back through the scale
     from mcap.reader import make_reader
 
     with open(tmp_path / MCAP_NAME, "rb") as fh:

@@ -163,3 +163,11 @@ def test_override_problem_names_the_set_item():
     message = str(err.value)
     assert "rig.accumulator.volume" in message and "--set rig.accumulator.volume='5 kg'" in message
     assert "\n" not in message
+
+
+def test_expectation_bounds_take_units_of_their_metric():
+    expect = ["expect=[{metric='max_abs_xr_m', max='5 mm'}, {metric='ps_max_pa', min='60 psi'}, {metric='isolation_ratio', max=1.5}]"]
+    bounds = [(e.metric, e.min, e.max) for e in load(DEFAULT, expect).scenario.expect]
+    assert bounds == [("max_abs_xr_m", None, pytest.approx(0.005)), ("ps_max_pa", pytest.approx(60 * PSI), None), ("isolation_ratio", None, 1.5)]
+    with pytest.raises(ScenarioError, match=r"max: expected a bound in m"):
+        load(DEFAULT, ["expect=[{metric='max_abs_xr_m', max='5 psi'}]"])

@@ -138,3 +138,9 @@ def test_a_run_that_stops_before_its_settle_time_has_no_settled_metrics_and_fail
     assert math.isfinite(m["ps_max_pa"])  # whole-record extremes are still there
     verdict = metrics.judge(m, [Expectation(metric="isolation_ratio", min=1.0)])
     assert verdict[0]["passed"] is False
+
+
+def test_without_base_motion_the_isolation_ratio_is_undefined_not_a_number_to_pass_on():
+    result, _ = run({"duration": 2.0, "excitation": {"type": "none"}})
+    m = metrics.compute(result)
+    assert m["rms_xd_m"] < 1e-9 and math.isnan(m["isolation_ratio"])

@@ -41,3 +41,18 @@ CHANNELS: tuple[Channel, ...] = (
 )
 
 CHANNEL_NAMES: tuple[str, ...] = tuple(c.name for c in CHANNELS)
+
+
+_UNITS = {c.name: c.unit for c in CHANNELS}
+# SI unit by name suffix, longest first: controllers name their signals this way (``f_adj_n``, ``c_n_s_m``).
+_SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
+    ("_n_s_m", "N*s/m"), ("_kg_s", "kg/s"), ("_m_s", "m/s"), ("_kg", "kg"), ("_pa", "Pa"),
+    ("_m", "m"), ("_n", "N"), ("_v", "V"), ("_k", "K"), ("_s", "s"),
+)
+
+
+def unit_of(name: str) -> str:
+    """SI unit of channel ``name``: from :data:`CHANNELS`, else from its suffix (``ctrl_f_adj_n`` -> ``N``); '' if it has none."""
+    if name in _UNITS:
+        return _UNITS[name]
+    return next((unit for suffix, unit in _SUFFIX_UNITS if name.endswith(suffix)), "")

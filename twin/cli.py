@@ -12,7 +12,10 @@ interrupted, 2 on invalid input.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__
@@ -141,6 +144,28 @@ def _spawn_viewer(args: argparse.Namespace, folder: Path) -> bool:
     return True
 
 
+@contextmanager
+def _outputs_before_interrupts():
+    """Ctrl-C while the run folder is written is held until the files are complete (then it interrupts)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed = []
+
+    def hold(signum, frame):
+        if not pressed:
+            print("twin: finishing the output files first (a few seconds)...", file=sys.stderr, flush=True)
+        pressed.append(signum)
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt
+
+
 def _run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
     from .output import metrics_document, run_folder, summary_table, write_run
@@ -162,11 +187,12 @@ def _run(args: argparse.Namespace) -> int:
     metrics = metrics_mod.compute(result)
     verdicts = metrics_mod.judge(metrics, s.expect)
     document = metrics_document(loaded, result, metrics, verdicts)
-    write_run(folder, loaded, result, document)
-    if not args.no_record:
-        from .record import write_recordings
+    with _outputs_before_interrupts():
+        write_run(folder, loaded, result, document)
+        if not args.no_record:
+            from .record import write_recordings
 
-        write_recordings(folder, loaded, result, s.record, spawn=spawn)
+            write_recordings(folder, loaded, result, s.record, spawn=spawn)
     print(summary_table(document), flush=True)
     if result.status != "completed":
         terminal = [e for e in result.events if e.terminal]

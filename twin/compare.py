@@ -179,12 +179,11 @@ def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
 def write(results: list[tuple[Variant, dict]], folder: Path) -> list[Path]:
     """compare.csv and compare.json (one row per variant) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
-    rows = [{"controller": v.label, "frequency_rad_s": v.frequency, **{k: val for k, val in r.items() if k != "events"},
-             "events": ";".join(r["events"])} for v, r in results]
+    rows = [{"controller": v.label, "frequency_rad_s": v.frequency, **r} for v, r in results]  # events: the terminal events' names
     csv_path, json_path = folder / "compare.csv", folder / "compare.json"
     with open(csv_path, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows({**row, "events": ";".join(row["events"])} for row in rows)
     json_path.write_text(json.dumps(rows, indent=2, default=str))
     return [csv_path, json_path]

@@ -2,7 +2,8 @@
 
 RMS values are of the signal about zero (the nominal position), over the
 samples after the scenario's settle time. ``isolation_ratio`` is
-RMS(Xs) / RMS(Xd) with the achieved base motion Xd. A run that stopped before
+RMS(Xs) / RMS(Xd) with the achieved base motion Xd (NaN without base motion,
+RMS Xd below 1 um). A run that stopped before
 its settle time has no such samples: those metrics are NaN (null in
 ``metrics.json``) and any expectation on them fails, rather than being
 computed from the start-up transient.
@@ -16,6 +17,9 @@ import numpy as np
 
 from .scenario import Expectation
 from .sim import RunResult
+
+
+MIN_BASE_RMS = 1e-6  # m: below this RMS base motion the isolation ratio is undefined (NaN), not 0 or huge
 
 
 def _rms(x: np.ndarray) -> float:
@@ -34,7 +38,7 @@ def compute(result: RunResult) -> dict[str, float | int]:
         "rms_xd_m": rms_xd,
         "rms_xs_m": rms_xs,
         "rms_xr_m": _rms(xr),
-        "isolation_ratio": rms_xs / rms_xd if rms_xd > 0 else math.nan,
+        "isolation_ratio": rms_xs / rms_xd if rms_xd >= MIN_BASE_RMS else math.nan,
         "max_abs_xr_m": float(result.max_abs_xr_m),
         "bumpstop_hits": int(result.bumpstop_hits),
         "ps_min_pa": float(ch["ps_pa"].min()) if t.size else math.nan,

@@ -16,13 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .channels import CHANNELS
+from .channels import unit_of
 from .record import MCAP_NAME, RRD_NAME
 from .scenario import LoadedScenario, dump_resolved
 from .sim import RunResult
-
-UNITS = {c.name: c.unit for c in CHANNELS}
-
 
 RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", RRD_NAME, MCAP_NAME)
 """What a run writes into its folder."""
@@ -94,7 +91,7 @@ def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document:
     _atomic_write(folder / "scenario.resolved.json", lambda p: p.write_text(json.dumps(dump_resolved(loaded), indent=2, default=str)))
 
     def save_npz(p: Path) -> None:
-        units = json.dumps({name: UNITS.get(name, "") for name in result.channels})
+        units = json.dumps({name: unit_of(name) for name in result.channels})
         with open(p, "wb") as fh:
             np.savez_compressed(fh, **result.channels, __units__=np.array(units))
 

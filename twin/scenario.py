@@ -30,7 +30,7 @@ from . import excitation as exc
 from .control import ControllerConfig, ClosedConfig
 from .record.config import RecordConfig
 from .params import Frequency, Length, RigParams, Time, quantity
-from .units import UnitError
+from .units import UnitError, to_si
 
 AngularFrequency = quantity("rad/s")
 Angle = quantity("rad")
@@ -200,12 +200,31 @@ class PhysicsConfig(_Strict):
     model: Literal["physical", "thesis"] = "physical"
 
 
+METRIC_UNITS = {"_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
+"""SI unit of a metric by its name's suffix (no suffix: a count or a ratio)."""
+
+
 class Expectation(_Strict):
-    """A bound on one metric: ``min <= metric <= max``."""
+    """A bound on one metric: ``min <= metric <= max``; bounds in the metric's SI unit or as quantities (``"5 mm"``)."""
 
     metric: str
     min: float | None = None
     max: float | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bounds_with_units(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or not isinstance(data.get("metric"), str):
+            return data
+        unit = next((u for suffix, u in METRIC_UNITS.items() if data["metric"].endswith(suffix)), "1")
+        out = dict(data)
+        for key in ("min", "max"):
+            if isinstance(out.get(key), str):
+                try:
+                    out[key] = to_si(out[key], unit)
+                except UnitError as err:
+                    raise KeyedError(key, f"expected a bound in {unit} for {data['metric']}: {err}") from None
+        return out
 
     @model_validator(mode="after")
     def _check(self):

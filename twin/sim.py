@@ -173,7 +173,8 @@ class Simulation:
             jc = rig.dof_carrier
             ctrl_law.reset()
             valve.settle(0.0)
-            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr)
+            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr,
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
             while True:
                 k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
                 if why == SAMPLED:

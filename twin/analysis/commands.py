@@ -124,7 +124,7 @@ def add_subcommands(sub, parser_class=argparse.ArgumentParser) -> None:
 
     va = sub.add_parser("validate", help="run the characterizations and the §7.3.1 comparison; write validation/report.md (exit 1 if a physical row fails)")
     va.add_argument("--out", type=Path, default=Path("validation"), help="report folder (default: validation)")
-    va.add_argument("--quick", action="store_true", help="small subsets (a few minutes)")
+    va.add_argument("--quick", action="store_true", help="small subsets (under a minute on 2 cores)")
     _common(va)
     va.set_defaults(func=_validate)
 

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..channels import CHANNELS
-
-UNITS = {c.name: c.unit for c in CHANNELS}
+from ..channels import unit_of
 
 
 @dataclass(frozen=True)
@@ -80,11 +78,6 @@ def group_of(channel: str) -> str:
     return "other"
 
 
-def unit_of(channel: str) -> str:
-    """SI unit of a channel ('' when unknown, e.g. controller signals)."""
-    return UNITS.get(channel, "")
-
-
 MCAP_TOPICS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("motion", ("displacements", "forces")),
     ("pneumatics", ("pressures", "gas", "valve")),
@@ -128,17 +121,30 @@ def plots_for(channels: list[str], groups: list[str]) -> list[Plot]:
             merged[plot.entity] = Plot(old.entity, old.title, old.group, old.series + series)
         else:
             merged[plot.entity] = Plot(plot.entity, plot.title, plot.group, series)
-    extra = {"controller": [], "other": []}
+    # Controller and other channels join the plot of their unit where one is shown (the reference Xsr beside Xs, the
+    # estimated relative velocity beside dXr/dt, F_adj beside the spring force), else get one plot per unit: no axis
+    # mixes units, and few extra entities (each costs its own time column).
+    shown = {unit_of(ser.channel): (entity, ser.scale) for entity, plot in merged.items() for ser in plot.series}
     for name in channels:
         if name in SKIP or name in KNOWN:
             continue
         group = group_of(name)
-        if group in groups:
-            label = name.removeprefix("ctrl_")
-            unit = unit_of(name)
-            extra[group].append(Series(name, f"{label} [{unit}]" if unit else label))
-    if extra["controller"]:
-        merged[CONTROLLER_ENTITY] = Plot(CONTROLLER_ENTITY, "Controller (SI units)", "controller", tuple(extra["controller"]))
-    if extra["other"]:
-        merged[OTHER_ENTITY] = Plot(OTHER_ENTITY, "Other channels (SI units)", "other", tuple(extra["other"]))
+        if group not in groups:
+            continue
+        unit = unit_of(name)
+        label = name.removeprefix("ctrl_") + (" (controller)" if group == "controller" else "")
+        if unit in shown:
+            entity, scale = shown[unit]
+        else:
+            root, what = (CONTROLLER_ENTITY, "Controller") if group == "controller" else (OTHER_ENTITY, "Other channels")
+            entity, scale = f"{root}/{_slug(unit)}", 1.0
+            merged[entity] = Plot(entity, f"{what} [{unit or '1'}]", group, ())
+            shown[unit] = (entity, scale)
+        old = merged[entity]
+        merged[entity] = Plot(old.entity, old.title, old.group, old.series + (Series(name, label, scale),))
     return list(merged.values())
+
+
+def _slug(unit: str) -> str:
+    """An entity-path part for ``unit``: ``N*s/m`` -> ``N_s_per_m``, '' -> ``1``."""
+    return (unit or "1").replace("*", "_").replace("/", "_per_")

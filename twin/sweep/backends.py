@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -39,6 +40,9 @@ OnOutcome = Callable[[int, dict], None]
 TaskFn = Callable[[dict], dict]
 MAX_START_FAILURES = 3  # workers that die before they are ready (none ready yet): give up
 
+
+SCHEDULER_ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):\d{1,5}/?$")
+"""A Dask scheduler address: [scheme://]host:port."""
 
 def default_workers() -> int:
     """Cores this process may use (its CPU affinity where the OS tells it)."""
@@ -228,6 +232,8 @@ class DaskBackend:
             from distributed import Client
         except ImportError:
             raise SweepError(f"--scheduler {self.address}: Dask is not installed; install it with pip install 'twin[dask]' (dask[distributed])") from None
+        if not SCHEDULER_ADDRESS.match(self.address):  # before Client: a malformed address leaves its thread hanging at exit
+            raise SweepError(f"--scheduler {self.address}: expected a Dask scheduler address like tcp://HOST:8786 (scheme optional, port required)")
         try:
             client = Client(self.address, timeout=self.timeout, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as err:
