@@ -203,8 +203,8 @@ def build_rows(m: Measurements) -> list[Row]:
     # 6-10 swept-sine identification
     grid_note = "quick subset 5, 6.5, 8 V x 0.3, 0.6 in" if m.quick else "5-8 V (0.25 V) x 0.2-0.7 in (0.1 in)"
     r_range = Row("sysid_wn_range", f"Swept-sine ID ({grid_note}): wn of the identifiable points", "Figs. 4.11, Eqs. 5.12-5.14: 9.8-11.6 rad/s", "8.5-12.5 rad/s")
-    r_v = Row("sysid_wn_voltage", "Swept-sine ID: wn falls with valve voltage", "Fig. 4.11: falls with V", "dwn/dV < 0")
-    r_a = Row("sysid_wn_amplitude", "Swept-sine ID: wn rises with amplitude", "Fig. 4.11: rises with Xd", "dwn/dA > 0")
+    r_v = Row("sysid_wn_voltage", "Swept-sine ID: wn falls with valve voltage", "Fig. 4.11: falls with V", "dwn/dV < 0, falling at most amplitudes")
+    r_a = Row("sysid_wn_amplitude", "Swept-sine ID: wn rises with amplitude", "Fig. 4.11: rises with Xd", "dwn/dA > 0, rising at most voltages")
     r_z = Row("sysid_zeta_range", "Swept-sine ID: zeta of the identifiable points", "Fig. 4.12: 0.09-0.32", "0.05-0.4")
     r_cov = Row("sysid_coverage", "Swept-sine ID: no bump-stop hit where the thesis recorded data", "63 of 78 points recorded (§4.2.3)",
                 "0 hits at points known recorded; >= 63 identified (full grid)")
@@ -217,9 +217,9 @@ def build_rows(m: Measurements) -> list[Row]:
         if not r_range.passed[model]:
             r_range.reasons[model] = ("outside at " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in: {r.wn:.2f}" for r in out[:8])) if out else "no identifiable point"
         r_v.values[model] = f"{tr.dwn_dv:+.2f} rad/s per V (falls on {tr.frac_falls_with_voltage * 100:.0f} % of the amplitudes)" if math.isfinite(tr.dwn_dv) else "n/a"
-        r_v.passed[model] = bool(tr.falls_with_voltage)
+        r_v.passed[model] = bool(tr.falls_with_voltage) and tr.frac_falls_with_voltage > 0.5  # Fig. 4.11: at every amplitude
         r_a.values[model] = f"{tr.dwn_da:+.2f} rad/s per in (rises at {tr.frac_rises_with_amplitude * 100:.0f} % of the voltages)" if math.isfinite(tr.dwn_da) else "n/a"
-        r_a.passed[model] = bool(tr.rises_with_amplitude)
+        r_a.passed[model] = bool(tr.rises_with_amplitude) and tr.frac_rises_with_amplitude > 0.5  # Fig. 4.11: at every voltage
         zout = [r for r in valid if not 0.05 <= r.zeta <= 0.4]
         r_z.values[model] = f"{tr.zeta_min:.3f}-{tr.zeta_max:.3f}"
         r_z.passed[model] = tr.n_valid > 0 and not zout
@@ -419,8 +419,12 @@ NOTES: dict[tuple[str, str], str] = {
                              "one swing earlier or later."),
     ("sysid_coverage", "physical"): ("A sharp orifice conducts relatively less the larger the pressure swing (sqrt law), so at 0.5-0.7 in the "
                                      "spring stiffens towards the closed-valve value and the resonance is too lightly damped to stay inside the stroke."),
-    ("sysid_wn_amplitude", "physical"): ("The valve path's linear part conducts in proportion to the pressure difference, so it has no amplitude "
-                                         "dependence; the rise of wn with amplitude comes only from the orifice part."),
+    ("sysid_wn_amplitude", "physical"): ("The calibrated valve path is nearly linear: its linear loss (valve.laminar_resistance) conducts in proportion "
+                                         "to the pressure difference and carries most of the drop, so it has no amplitude dependence, and the rise of wn "
+                                         "with amplitude can only come from the orifice part. An orifice share large enough for Fig. 4.11's rise (about "
+                                         "+1.8 rad/s over 0.2-0.7 in) acts nearly shut at 0.6-0.7 in, where the twin's resonance, too lightly damped, then "
+                                         "reaches the stops at points the thesis recorded (row 10): the same shortfall of large-amplitude damping as row 11, "
+                                         "traded by the calibration against those stop hits."),
 }
 
 
