@@ -37,7 +37,8 @@ ROWS = ("static_closed", "static_open", "static_analytic", "step_wn", "step_c", 
 # strict, so the suite notices the day they pass.
 NOT_YET = {
     "closed_loop": "at 1 in no valve setting damps 11-14.1 rad/s enough to stay inside the stroke (relaxation-isolator bound; Appendix D damping not reached)",
-    "sysid_wn_amplitude": "the calibrated valve path is nearly linear: an orifice share large enough for Fig. 4.11's rise of wn puts the 0.6-0.7 in points on the stops",
+    "sysid_wn_amplitude": ("the quick subset's two voltages cannot show a rise at most voltages (one of two rises); the full grid's 13 do "
+                           "(62 %, validation/report.md), weakly: the calibrated valve path is nearly linear"),
 }
 
 

@@ -24,7 +24,8 @@ stages, ordered so that no stage changes the targets of an earlier one:
    zeta inside 0.09-0.32 (hinge residuals: zero inside; leaving the SPEC bands
    8.5-12.5 rad/s / 0.05-0.4 costs as much as a stop hit), wn falling with V by
    at least 0.1 rad/s per V and rising with amplitude by at least 0.6 rad/s per
-   in (Fig. 4.11's trends, a third of the thesis's span each), on a 5 V x 5 amplitude
+   in (Fig. 4.11's trends, a third of the thesis's span each; a trend that does
+   not hold at most voltages / amplitudes costs as much as a stop hit), on a 5 V x 5 amplitude
    subset of the grid (5, 6, 6.5, 7, 8 V x 0.2, 0.4, 0.5, 0.6, 0.7 in: the largest
    amplitude recorded at 6.5 V is the point nearest the stops) with the full grid's
    60 s sweeps. Grid, then Nelder-Mead.
@@ -202,6 +203,9 @@ def valve_residuals(rig: dict, workers: int | None = None, design: SweepDesign =
     if math.isfinite(tr.dwn_dv):
         out["trend_voltage"] = max(0.0, tr.dwn_dv - TREND_VOLTAGE) / abs(TREND_VOLTAGE) + (STOP_PENALTY if tr.dwn_dv >= 0 else 0.0)
         out["trend_amplitude"] = max(0.0, TREND_AMPLITUDE - tr.dwn_da) / TREND_AMPLITUDE + (STOP_PENALTY if tr.dwn_da <= 0 else 0.0)
+        # Fig. 4.11 shows each trend at every voltage / amplitude; the report judges it at most of them
+        out["trend_voltage_majority"] = 0.0 if tr.frac_falls_with_voltage > 0.5 else STOP_PENALTY
+        out["trend_amplitude_majority"] = 0.0 if tr.frac_rises_with_amplitude > 0.5 else STOP_PENALTY
     else:
         out["trend_voltage"] = out["trend_amplitude"] = STOP_PENALTY
     for r in results:
