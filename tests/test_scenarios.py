@@ -171,3 +171,8 @@ def test_expectation_bounds_take_units_of_their_metric():
     assert bounds == [("max_abs_xr_m", None, pytest.approx(0.005)), ("ps_max_pa", pytest.approx(60 * PSI), None), ("isolation_ratio", None, 1.5)]
     with pytest.raises(ScenarioError, match=r"max: expected a bound in m"):
         load(DEFAULT, ["expect=[{metric='max_abs_xr_m', max='5 psi'}]"])
+
+
+def test_a_physics_rate_too_slow_for_the_rig_is_refused():
+    with pytest.raises(ScenarioError, match=r"physics.rate: expected at least 500 Hz"):
+        load(DEFAULT, ["physics.rate='200 Hz'", "controller.rate='100 Hz'"])

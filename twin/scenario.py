@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
 from . import excitation as exc
@@ -195,9 +195,20 @@ ExcitationConfig = Annotated[
 
 
 # --------------------------------------------------------------------------- scenario
+MIN_PHYSICS_RATE = 500.0  # Hz: at 200 Hz a 1 in / 11 rad/s run breaks down; 500 Hz is 5 %, 1 kHz 2 %, 2 kHz 0.1 % from 4 kHz
+
+
 class PhysicsConfig(_Strict):
-    rate: Frequency = Field(2000.0, gt=0, description="[Hz] physics step rate")
+    rate: Frequency = Field(2000.0, gt=0, description="[Hz] physics step rate (at least 500 Hz)")
     model: Literal["physical", "thesis"] = "physical"
+
+    @field_validator("rate")
+    @classmethod
+    def _resolves_the_rig(cls, value: float) -> float:
+        if value < MIN_PHYSICS_RATE:
+            raise ValueError(f"expected at least {MIN_PHYSICS_RATE:g} Hz: slower steps do not resolve the bump stops and the shaker's "
+                             f"servo loop (a 1 in sine breaks down at 200 Hz), got {value:g} Hz")
+        return value
 
 
 METRIC_UNITS = {"_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
