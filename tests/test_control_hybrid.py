@@ -167,7 +167,7 @@ def test_an_unstable_reference_block_ends_the_run_as_diverged_long_before_it_ove
     assert result.status == "diverged"
     event = result.events[-1]
     assert event.name == "diverged" and "Xsr" in event.detail and event.time_s < 1.0
-    assert np.all(np.abs(result.channels["ctrl_xsr_m"]) <= 1.0)
+    assert np.all(np.abs(result.channels["ctrl_xsr_m"]) <= 10.0)
 
 
 def test_an_unreadable_controller_file_is_the_reference_keys_error(tmp_path):

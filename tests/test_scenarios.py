@@ -123,6 +123,10 @@ DEFAULT = ROOT / "scenarios" / "default.toml"
         ("rig.shaker.bandwidth='600 rpm'", lambda s: s.rig.shaker.bandwidth, 10.0),
         ("rig.operating.spring_pressure='71.2 psia'", lambda s: s.rig.operating.spring_pressure, 71.2 * PSI),
         ("rig.spring.max_pressure_gauge='100 psig'", lambda s: s.rig.spring.max_pressure_gauge, 100 * PSI),  # a gauge key takes psig
+        ("excitation={type='sine', amplitude='0.3 in', frequency='11 rad/s', phase='90 deg'}", lambda s: s.excitation.phase, math.pi / 2),
+        ("rig.gas.temperature='20 degC'", lambda s: s.rig.gas.temperature, 293.15),
+        ("controller={type='hybrid', m='200 rad/s'}", lambda s: s.controller.m, 200.0),  # a 1/s key is not counted in cycles
+        ("excitation={type='iso8608', road_class='C', speed='10 m/s', n_min='0.628 rad/m'}", lambda s: s.excitation.n_min, 0.628 / (2 * math.pi)),
     ],
 )
 def test_override_units(item, get, expected):
@@ -148,6 +152,8 @@ def test_later_override_wins_and_file_is_untouched():
 
 @pytest.mark.parametrize("item, words", [
     ("rig.operating.spring_pressure='56.5 psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
+    ("rig.operating.spring_pressure='56.5psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
+    ("expect=[{metric='ps_max_pa', max='100 psig'}]", ("expect", "absolute pressure")),
     ("rig.operating.accumulator_pressure='10 psi'", ("operating.accumulator_pressure", "above the ambient")),
     ("rig.spring.volume0=1e-9", ("spring", "volume", "positive")),
 ])

@@ -128,12 +128,15 @@ def _interrupted_before_stepping(sim):
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
 
-def _spawn_viewer(args: argparse.Namespace, folder: Path) -> bool:
-    """Whether ``--spawn`` can open a viewer here; says why not in one line."""
+def _spawn_viewer(args: argparse.Namespace, folder: Path, rerun: bool) -> bool:
+    """Whether ``--spawn`` can open a viewer here (``rerun``: the scenario writes a Rerun recording); says why not in one line."""
     if not args.spawn:
         return False
     if args.no_record:
         print("twin: --spawn ignored: --no-record writes no recording", file=sys.stderr)
+        return False
+    if not rerun:
+        print("twin: --spawn ignored: the scenario's [record] rerun = false writes no Rerun recording", file=sys.stderr)
         return False
     from .record import RRD_NAME, spawn_unavailable_reason
 
@@ -168,7 +171,7 @@ def _outputs_before_interrupts():
 
 def _run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
-    from .output import metrics_document, run_folder, summary_table, write_run
+    from .output import clear_run_files, metrics_document, run_folder, summary_table, write_run
 
     loaded = load(args.scenario, args.set)
     sim = _build(loaded)
@@ -179,7 +182,7 @@ def _run(args: argparse.Namespace) -> int:
         f"{s.physics.rate:g} Hz physics) -> {folder}",
         flush=True,
     )
-    spawn = _spawn_viewer(args, folder)
+    spawn = _spawn_viewer(args, folder, s.record.rerun)
     try:
         result = sim.run(progress=_PROGRESS[args.progress])
     except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
@@ -188,6 +191,7 @@ def _run(args: argparse.Namespace) -> int:
     verdicts = metrics_mod.judge(metrics, s.expect)
     document = metrics_document(loaded, result, metrics, verdicts)
     with _outputs_before_interrupts():
+        clear_run_files(folder)
         write_run(folder, loaded, result, document)
         if not args.no_record:
             from .record import write_recordings

@@ -24,6 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from .output import json_safe
 from .scenario import LoadedScenario, ScenarioError, validate
 
 FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
@@ -185,5 +186,5 @@ def write(results: list[tuple[Variant, dict]], folder: Path) -> list[Path]:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows({**row, "events": ";".join(row["events"])} for row in rows)
-    json_path.write_text(json.dumps(rows, indent=2, default=str))
+    json_path.write_text(json.dumps(json_safe(rows), indent=2, default=str))  # NaN (a run stopped early) as null
     return [csv_path, json_path]

@@ -32,22 +32,26 @@ def safe_name(name: str) -> str:
 
 
 def run_folder(loaded: LoadedScenario, out: str | Path | None) -> Path:
-    """``out`` if given, else ``runs/<scenario name>-<UTC timestamp>``; created, with what an earlier run left there removed.
-
-    The files of :data:`RUN_FILES` (and their ``.part`` leftovers) are deleted first, so a
-    folder used again never mixes this run's files with an older run's (e.g. a recording the
-    new run does not write).
-    """
+    """``out`` if given, else ``runs/<scenario name>-<UTC timestamp>``; created."""
     if out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
         out = Path("runs") / f"{safe_name(loaded.scenario.name)}-{stamp}"
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def clear_run_files(folder: Path) -> None:
+    """Delete what an earlier run wrote into ``folder`` (:data:`RUN_FILES` and ``.part`` leftovers), and nothing else.
+
+    Called when the new run's files are about to be written, so a folder used again never
+    mixes two runs (e.g. an older recording the new run does not write) and a run that fails
+    before writing leaves the older files alone.
+    """
     for name in RUN_FILES:
-        for stale in (out / name, out / (name + ".part")):
+        for stale in (folder / name, folder / (name + ".part")):
             if stale.is_file():
                 stale.unlink()
-    return out
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -56,13 +60,14 @@ def _atomic_write(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def _json_safe(value):
+def json_safe(value):
+    """``value`` with every non-finite float as None (strict JSON has no NaN), through dicts and lists."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [_json_safe(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
 
 
@@ -82,7 +87,7 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
         "passed": passed,
         "mujoco_warnings": result.warnings,
     }
-    return _json_safe(doc)
+    return json_safe(doc)
 
 
 def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict) -> None:

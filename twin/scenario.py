@@ -232,7 +232,7 @@ class Expectation(_Strict):
         for key in ("min", "max"):
             if isinstance(out.get(key), str):
                 try:
-                    out[key] = to_si(out[key], unit)
+                    out[key] = to_si(out[key], unit, absolute=unit == "Pa")  # pressure metrics are absolute
                 except UnitError as err:
                     raise KeyedError(key, f"expected a bound in {unit} for {data['metric']}: {err}") from None
         return out

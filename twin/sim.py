@@ -226,9 +226,11 @@ class Simulation:
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))
+        if ctrl_law.signals:  # an interrupt between a sample's signals and its count: the complete samples only
+            j = min(j, len(signals) // (8 * len(ctrl_law.signals)))
         channels = {name: rows[:j, i].copy() for i, name in enumerate(CHANNEL_NAMES)}
         if ctrl_law.signals:
-            data = np.frombuffer(signals, dtype=float).reshape(j, len(ctrl_law.signals))
+            data = np.frombuffer(signals, dtype=float, count=j * len(ctrl_law.signals)).reshape(j, len(ctrl_law.signals))
             channels.update((f"ctrl_{name}", data[:, i].copy()) for i, name in enumerate(ctrl_law.signals))
         return RunResult(
             channels=channels,

@@ -5,8 +5,9 @@ A value is either a bare number, taken as SI, or a string such as ``"0.3 in"``,
 :mod:`pint` to the SI unit the key expects. Plain pint treats the radian as
 dimensionless, so it would read ``1 Hz`` as 1 rad/s and ``6.28 rad/s`` as
 6.28 Hz; here angular frequencies accept ``Hz`` as cycles per second (times
-2*pi) and frequencies in Hz accept ``rad/s``, ``rpm`` or ``deg/s`` as angles per
-second (divided by 2*pi). Absolute pressures (``absolute=True``) refuse gauge
+2*pi) and keys counted in cycles (Hz, road cycles/m) accept angles per second or
+per metre (``rad/s``, ``rpm``, ``deg/s``, ``rad/m``: divided by 2*pi); other keys
+are not touched (``200 rad/s`` on a 1/s key is 200). Absolute pressures (``absolute=True``) refuse gauge
 units (``psig``, ``barg``), which are for the keys that hold gauge values.
 """
 
@@ -40,8 +41,10 @@ def _dimensionality(unit: str):
     return UREG.Quantity(1.0, unit).dimensionality
 
 
-ANGLE_UNITS = ("radian", "degree", "turn", "revolution", "arcminute", "arcsecond", "gradian")
-GAUGE_UNITS = re.compile(r"\b(psig|barg|kPag|gauge)\b")
+ANGLE_UNITS = {"radian", "degree", "turn", "revolution", "revolutions_per_minute", "arcminute", "arcsecond", "gradian"}
+GAUGE_UNITS = re.compile(r"(psig|barg|kPag|gauge)\b")
+CYCLE_KEYS = {"Hz": "rad/s", "hertz": "rad/s", "1/m": "rad/m"}
+"""Keys counted in cycles (per second, per metre of road) and the angle rate an input in angles converts through."""
 
 
 def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool = False) -> float:
@@ -96,11 +99,14 @@ def _parse_string(text: str, unit: str) -> float:
     angular = unit.replace(" ", "") in ("rad/s", "radian/second")
     if angular and "hertz" in str(q.units):
         return float(q.to("Hz").magnitude) * 2.0 * math.pi
-    if not angular and any(a in str(q.units) for a in ANGLE_UNITS) and q.dimensionality == _dimensionality(unit):
-        return float(q.to("rad/s").magnitude) / (2.0 * math.pi) * float(UREG.Quantity(1.0, "Hz").to(unit).magnitude)
+    if unit in CYCLE_KEYS and ANGLE_UNITS & {name for name, _ in q.unit_items()} and q.dimensionality == _dimensionality(unit):
+        try:  # an angle per second (per metre) on a key in cycles per second (per metre)
+            return float(q.to(CYCLE_KEYS[unit]).magnitude) / (2.0 * math.pi)
+        except pint.errors.PintError:
+            raise UnitError(f"cannot convert {text!r} to {unit}") from None
     if q.dimensionality != _dimensionality(unit):
         raise UnitError(f"expected a quantity in {unit}, got {text!r} ({q.dimensionality})")
     try:
         return float(q.to(unit).magnitude)
-    except pint.errors.OffsetUnitCalculusError:
+    except pint.errors.PintError:
         raise UnitError(f"cannot convert {text!r} to {unit}") from None

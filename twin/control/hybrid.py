@@ -31,8 +31,8 @@ A valve cannot make an arbitrary force, so ``s`` often leaves the boundary
 layer here without any instability; the hybrid reports divergence
 (:class:`~twin.control.errors.ControllerDiverged`) when its force is not
 finite or its reference Xsr leaves +-:data:`REFERENCE_LIMIT` (an unstable
-reference block, e.g. a bad controller file, grows without bound long before
-it overflows).
+reference block, e.g. a bad controller file, or an undamped one driven at its
+resonance grows without bound long before it overflows).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from .errors import ControllerDiverged
 from .estimators import BUTTERWORTH_DAMPING
 from .mapping import DampingToVoltage
 
-REFERENCE_LIMIT = 1.0  # m: |Xsr| beyond this is divergence (the carrier's guides allow +-0.25 m)
+REFERENCE_LIMIT = 10.0  # m: |Xsr| beyond this is divergence (40 times the carrier's +-0.25 m guide range)
 from .smc import SlidingModeLaw, reference_system
 
 
@@ -144,7 +144,8 @@ class HybridController(Controller):
         if f - f != 0.0:  # NaN or infinite
             raise ControllerDiverged(t, "F_adj", f, math.inf, f"hybrid force not finite (Xs = {xs}, Xd = {xd})")
         if not -REFERENCE_LIMIT <= xsr <= REFERENCE_LIMIT:
-            raise ControllerDiverged(t, "Xsr", xsr, REFERENCE_LIMIT, "H-infinity reference beyond any motion the carrier can make")
+            raise ControllerDiverged(t, "Xsr", xsr, REFERENCE_LIMIT, "reference Xsr beyond any motion the carrier can make: "
+                                     "the reference block is unstable, or undamped and driven at its resonance")
         self.vr, self.s, self.force, self.xsr, self.fd = vr, s, f, xsr, fd
         return self.damper.command(f, vr, xd)
 

@@ -168,5 +168,7 @@ def series_mass_flow(p_up: float, t_up: float, p_down: float, opening: float, ar
         if psi <= 0.0:  # pressure ratio rounds to 1: purely laminar
             return dp / b
         turbulent = area * p_up * math.sqrt(f[SUBSONIC] * psi / t_up)
+    if turbulent <= 0.0:  # an area so small that the orifice flow underflows: nothing passes
+        return 0.0
     a = dp / (turbulent * turbulent)
     return 2.0 * dp / (b + math.sqrt(b * b + 4.0 * a * dp))

@@ -69,12 +69,21 @@ def view(run_folder: str | Path, *, out=None) -> int:
         print(f"cannot open a viewer here: {reason}. To open the recording where a display is available, run:", file=out)
         print(f"  {open_command(recording)}", file=out)
         return 0
-    open_in_viewer(recording)
-    print(f"opened {recording} in the Rerun viewer", file=out)
+    if open_in_viewer(recording):
+        print(f"opened {recording} in the Rerun viewer", file=out)
     return 0
 
 
-def open_in_viewer(recording: Path) -> None:
-    """Start ``rerun RECORDING`` detached (no waiting, no output here); the caller checks :func:`can_spawn` first."""
-    subprocess.Popen([rerun_executable(), str(recording)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                     stderr=subprocess.DEVNULL, start_new_session=True)
+def open_in_viewer(recording: Path) -> bool:
+    """Start ``rerun RECORDING`` detached (no waiting); the caller checks :func:`can_spawn` first.
+
+    Returns whether it started; a viewer that cannot be started is reported in one line, never raised:
+    the recording is already saved.
+    """
+    try:
+        subprocess.Popen([rerun_executable(), str(recording)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+    except OSError as err:
+        print(f"twin: could not start the Rerun viewer ({err}); open the recording later with: {open_command(recording)}", file=sys.stderr)
+        return False
+    return True

@@ -41,8 +41,8 @@ TaskFn = Callable[[dict], dict]
 MAX_START_FAILURES = 3  # workers that die before they are ready (none ready yet): give up
 
 
-SCHEDULER_ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):\d{1,5}/?$")
-"""A Dask scheduler address: [scheme://]host:port."""
+SCHEDULER_ADDRESS = re.compile(r"^(inproc://.+|((tcp|tls|ws|wss|ucx)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9._-]+):\d{1,5}/?)$", re.IGNORECASE)
+"""A Dask scheduler address: [scheme://]host:port (or inproc://...)."""
 
 def default_workers() -> int:
     """Cores this process may use (its CPU affinity where the OS tells it)."""
