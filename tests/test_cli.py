@@ -414,3 +414,9 @@ def test_ctrl_c_during_set_up_still_writes_the_run_folder(tmp_path, capsys, monk
     doc, ts = _read_run(out_dir)
     assert doc["status"] == "interrupted" and [e["name"] for e in doc["events"]] == ["interrupted"]
     assert len(ts["t_s"]) == 0
+
+
+def test_checking_a_sweep_file_as_a_scenario_says_what_it_is(capsys):
+    path = ROOT / "scenarios" / "sweeps" / "carrier_mass.toml"
+    code, _, err = _cli(["check", path], capsys)
+    assert code == 2 and "a sweep file" in err and f"twin sweep {path}" in err

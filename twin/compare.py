@@ -33,7 +33,7 @@ SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybri
 TABLE_METRICS = (
     ("rms_xd_m", "RMS Xd [mm]", 1e3), ("rms_xs_m", "RMS Xs [mm]", 1e3), ("rms_xr_m", "RMS Xr [mm]", 1e3),
     ("isolation_ratio", "RMS Xs/Xd", 1.0), ("max_abs_xr_m", "max |Xr| [mm]", 1e3), ("bumpstop_hits", "bump-stop hits", 1.0),
-    ("ps_min_pa", "Ps min [kPa]", 1e-3), ("ps_max_pa", "Ps max [kPa]", 1e-3), ("valve_voltage_mean_v", "mean V [V]", 1.0),
+    ("ps_min_pa", "Ps min [kPa abs]", 1e-3), ("ps_max_pa", "Ps max [kPa abs]", 1e-3), ("valve_voltage_mean_v", "mean V [V]", 1.0),
     ("valve_voltage_rms_v", "RMS V [V]", 1.0), ("realtime_factor", "real-time x", 1.0),
 )
 

@@ -596,6 +596,8 @@ def load(path: str | Path, overrides: list[str] | None = None) -> LoadedScenario
     path = Path(path)
     overrides = list(overrides or [])
     text, raw = read_toml(path, "scenario")
+    if "base" in raw and "parameter" in raw and "excitation" not in raw:
+        raise ScenarioError(f"{path}: a sweep file (it has 'base' and [[parameter]]), not a scenario: run it with twin sweep {path}")
     raw = apply_overrides(raw, overrides)
     raw.setdefault("name", path.stem)
     scenario = validate(raw, str(path), overrides)
