@@ -171,6 +171,19 @@ def transferred_mass(p_up: float, t_up: float, m_up: float, p_down: float, v_dow
     return -dp * math.expm1(-series_mass_flow(p_up, t_up, p_down, opening, area, flow) / dp * kappa * dt) / kappa
 
 
+@kernel
+def moved_gas(m_up: float, t_up: float, m_down: float, t_down: float, dm: float, gamma_m1: float) -> tuple[float, float, float, float]:
+    """Masses [kg] and temperatures [K] ``(m_up, t_up, m_down, t_down)`` after ``dm`` [kg] flowed from the upstream chamber.
+
+    The upstream gas expands isentropically as it empties; the energy it loses, cv (m T - m' T'),
+    is the enthalpy it delivers, so the downstream gas gains exactly that (total energy conserved).
+    """
+    m_up_new = m_up - dm
+    t_up_new = t_up * (m_up_new / m_up) ** gamma_m1
+    t_down_new = (m_down * t_down + m_up * t_up - m_up_new * t_up_new) / (m_down + dm)
+    return m_up_new, t_up_new, m_down + dm, t_down_new
+
+
 def _build_gas_step(stamp: int):
     """The compiled step, its cache keyed to ``stamp`` (:func:`twin.compiled.source_stamp` of this module and :mod:`.flow`)."""
 
@@ -203,20 +216,12 @@ def _build_gas_step(stamp: int):
             area = s[AREA]
             ps = ms * r * ts / vs
             pr = mr * r * tr / vr
-            # The upstream gas expands isentropically as it empties; the energy it loses, cv (m T - m' T'),
-            # is the enthalpy it delivers, so the downstream gas gains exactly that (total energy conserved).
             if ps > pr:
                 dm = transferred_mass(ps, ts, ms, pr, vr, opening, area, flow, g, r, dt)
-                ms_new = ms - dm
-                ts_new = ts * (ms_new / ms) ** g1
-                tr = (mr * tr + ms * ts - ms_new * ts_new) / (mr + dm)
-                ts, ms, mr = ts_new, ms_new, mr + dm
+                ms, ts, mr, tr = moved_gas(ms, ts, mr, tr, dm, g1)
             elif pr > ps:
                 back = transferred_mass(pr, tr, mr, ps, vs, opening, area, flow, g, r, dt)
-                mr_new = mr - back
-                tr_new = tr * (mr_new / mr) ** g1
-                ts = (ms * ts + mr * tr - mr_new * tr_new) / (ms + back)
-                tr, mr, ms = tr_new, mr_new, ms + back
+                mr, tr, ms, ts = moved_gas(mr, tr, ms, ts, back, g1)
                 dm = -back
             ts *= (vs / vs_end) ** g1  # the second half of the volume change
         elif vs_end != vs_start:
