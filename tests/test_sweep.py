@@ -232,7 +232,7 @@ values = ["150 kg", "200 kg", "229.6 kg", "300 kg", "350 kg", "5000 kg"]   # 500
 def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
     spec = sweep.load(_sweep(tmp_path, SIX))
     first = sweep.run(spec, tmp_path / "out", workers=2, plots=False)
-    rows = table.read(tmp_path / "out")
+    rows = table.read(tmp_path / "out").to_pylist()
     assert [r["status"] for r in rows] == ["ok"] * 5 + ["interlock"]
     bad = rows[-1]
     assert "spring_overpressure" in bad["error"] and "125 psi" in bad["error"]
@@ -244,7 +244,7 @@ def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
 
     again = sweep.run(spec, tmp_path / "out", workers=2, plots=False)
     assert again.executed == 0 and again.reused == 6, "a second run executes nothing new"
-    rerows = table.read(tmp_path / "out")
+    rerows = table.read(tmp_path / "out").to_pylist()
     assert all(r["cached"] for r in rerows)
     _assert_same_rows(rows, rerows)
 
@@ -253,7 +253,7 @@ def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
                                   dashboard_address="127.0.0.1:0") as cluster:
         on_dask = sweep.run(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, plots=False)
     assert on_dask.executed == 6 and on_dask.backend == "dask"
-    _assert_same_rows(rows, table.read(tmp_path / "dask"))
+    _assert_same_rows(rows, table.read(tmp_path / "dask").to_pylist())
 
 
 def test_reuse_warns_about_other_source_and_fresh_runs_everything_again(tmp_path):
@@ -327,7 +327,7 @@ def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, monkeypa
     monkeypatch.setattr(sweep.runner.Cache, "put", put_then_interrupt)
     run = sweep.run(spec, tmp_path / "out", workers=1, plots=False)
     assert run.interrupted
-    statuses = [r["status"] for r in table.read(tmp_path / "out")]
+    statuses = [r["status"] for r in table.read(tmp_path / "out").to_pylist()]
     assert statuses.count("pending") == 2 and len(statuses) == 3
     monkeypatch.setattr(sweep.runner.Cache, "put", real_put)
     resumed = sweep.run(spec, tmp_path / "out", workers=1, plots=False)
@@ -363,7 +363,7 @@ values = ["5 V", "8 V"]
     for name in ("results.parquet", "results.csv", "sweep.json", "plots/heatmap.png", "plots/pareto.png",
                  "plots/metrics_vs_rig.accumulator.volume.png", "plots/metrics_vs_controller.voltage.png"):
         assert (tmp_path / "out" / name).is_file(), name
-    rows = table.read(tmp_path / "out")
+    rows = table.read(tmp_path / "out").to_pylist()
     assert all(r["sim_time_s"] == pytest.approx(0.4) for r in rows), "--set applies to every variant"
     assert sum(bool(r["pareto"]) for r in rows) >= 1
     assert all(r["command"].startswith("twin run ") and "duration=" in r["command"] for r in rows)

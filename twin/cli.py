@@ -1,7 +1,10 @@
 """Command-line interface: ``twin run``, ``twin check``, ``twin sweep``.
 
 Exit codes: 0 every expectation holds, 1 an expectation failed or the run
-stopped on an interlock or Ctrl-C, 2 invalid input. Invalid input is reported
+stopped on an interlock or Ctrl-C, 2 invalid input; with several scenarios,
+the worst of theirs. A Ctrl-C while the run folder is written is held until
+its files are complete, then ends the command with 1 (interrupted), whatever
+the run's own verdict was. Invalid input is reported
 as one line on stderr, ``twin: error: <file>: <dotted.key>: <what was
 expected>``, without a traceback. ``twin sweep`` exits 0 when every variant
 gave an answer (ok, or stopped by an interlock or divergence: outcomes of the
@@ -12,10 +15,7 @@ interrupted, 2 on invalid input.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__
@@ -57,74 +57,6 @@ def worker_count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
     return value
 
-# Bytes a run holds per recorded control sample (~25 float64 channels)
-# and per physics step (command arrays and their temporaries); used to refuse
-# runs that cannot fit in memory before spending time on them.
-_BYTES_PER_SAMPLE = 200
-_BYTES_PER_STEP = 80
-
-
-def _available_memory() -> int | None:
-    """Available physical memory [bytes] (Linux ``MemAvailable``), None if unknown."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
-def _check_memory(loaded: LoadedScenario) -> None:
-    s = loaded.scenario
-    steps = s.duration * s.physics.rate
-    need = steps * _BYTES_PER_STEP + s.duration * s.controller.rate * _BYTES_PER_SAMPLE
-    available = _available_memory()
-    if available is not None and need > available:
-        raise loaded.error(
-            "duration",
-            f"expected a run that fits in memory: {s.duration:g} s at {s.physics.rate:g} Hz physics / "
-            f"{s.controller.rate:g} Hz recording needs about {need / 1e9:.1f} GB, {available / 1e9:.1f} GB available; "
-            "shorten duration or lower the rates",
-        )
-
-
-def _build(loaded: LoadedScenario):
-    from .sim import Simulation
-
-    _check_memory(loaded)
-    try:
-        return Simulation(loaded)
-    except ScenarioError:
-        raise
-    except MemoryError:
-        raise loaded.error("duration", "expected a run that fits in memory; shorten duration or lower the rates") from None
-    except ValueError as err:  # a component refused its parameters
-        raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
-
-
-def _interrupted_before_stepping(sim):
-    """The result of a run stopped by Ctrl-C before its first step (no samples)."""
-    import numpy as np
-
-    from .sim import Event, RunResult
-
-    names = getattr(sim, "channel_names", None)
-    if names is None:
-        from .channels import CHANNEL_NAMES as names
-    return RunResult(
-        channels={name: np.empty(0) for name in names},
-        events=[Event(0.0, "interrupted", "run stopped by the user (Ctrl-C) before it started stepping", True)],
-        status="interrupted",
-        sim_time_s=0.0,
-        wall_time_s=0.0,
-        bumpstop_hits=0,
-        max_abs_xr_m=0.0,
-        settle_time_s=sim.scenario.settle_time,
-    )
-
-
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
 
@@ -147,35 +79,16 @@ def _spawn_viewer(args: argparse.Namespace, folder: Path, rerun: bool) -> bool:
     return True
 
 
-@contextmanager
-def _outputs_before_interrupts():
-    """Ctrl-C while the run folder is written is held until the files are complete (then it interrupts)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    pressed = []
-
-    def hold(signum, frame):
-        if not pressed:
-            print("twin: finishing the output files first (a few seconds)...", file=sys.stderr, flush=True)
-        pressed.append(signum)
-
-    previous = signal.signal(signal.SIGINT, hold)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if pressed:
-        raise KeyboardInterrupt
+def _notice_writing() -> None:
+    print("twin: finishing the output files first (a few seconds)...", file=sys.stderr, flush=True)
 
 
-def _run(args: argparse.Namespace) -> int:
-    from . import metrics as metrics_mod
-    from .output import clear_run_files, metrics_document, run_folder, summary_table, write_run
+def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None) -> tuple[int, str]:
+    """Run one loaded scenario into its folder, print its summary; the exit code it earns and the run's status."""
+    from .api import run_scenario
+    from .output import run_folder, summary_table
 
-    loaded = load(args.scenario, args.set)
-    sim = _build(loaded)
-    folder = run_folder(loaded, args.out)
+    folder = run_folder(loaded, out)
     s = loaded.scenario
     print(
         f"twin {__version__}: {s.name} ({s.duration:g} s, {s.physics.model} model, {s.controller.type} controller, "
@@ -183,26 +96,58 @@ def _run(args: argparse.Namespace) -> int:
         flush=True,
     )
     spawn = _spawn_viewer(args, folder, s.record.rerun)
-    try:
-        result = sim.run(progress=_PROGRESS[args.progress])
-    except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
-        result = _interrupted_before_stepping(sim)
-    metrics = metrics_mod.compute(result)
-    verdicts = metrics_mod.judge(metrics, s.expect)
-    document = metrics_document(loaded, result, metrics, verdicts)
-    with _outputs_before_interrupts():
-        clear_run_files(folder)
-        write_run(folder, loaded, result, document)
-        if not args.no_record:
-            from .record import write_recordings
-
-            write_recordings(folder, loaded, result, s.record, spawn=spawn)
-    print(summary_table(document), flush=True)
-    if result.status != "completed":
-        terminal = [e for e in result.events if e.terminal]
-        what = f"{terminal[-1].name} at {terminal[-1].time_s:.3f} s" if terminal else result.status
+    run = run_scenario(loaded, out=folder, record=not args.no_record, progress=_PROGRESS[args.progress], spawn=spawn,
+                       on_writing=_notice_writing)
+    print(summary_table(run.document), flush=True)
+    if run.status != "completed":
+        terminal = [e for e in run.events if e.terminal]
+        what = f"{terminal[-1].name} at {terminal[-1].time_s:.3f} s" if terminal else run.status
         print(f"twin: run stopped: {what}; outputs written to {folder}", file=sys.stderr)
-    return EXIT_OK if document["passed"] else EXIT_FAILED
+    return (EXIT_OK if run.passed else EXIT_FAILED), run.status
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst."""
+    if len(args.scenario) == 1:
+        return _run_one(args, load(args.scenario[0], args.set), args.out)[0]
+    worst = EXIT_OK
+    loaded_all = []
+    for path in args.scenario:  # every file is checked before any runs
+        try:
+            loaded_all.append(load(path, args.set))
+        except ScenarioError as err:
+            print(f"twin: error: {err}", file=sys.stderr)
+            worst = EXIT_INVALID
+    folders = batch_folders([loaded.scenario.name for loaded in loaded_all], args.out)
+    for loaded, folder in zip(loaded_all, folders):
+        try:
+            code, status = _run_one(args, loaded, folder)
+        except ScenarioError as err:  # found while building (e.g. a rig that cannot be built)
+            print(f"twin: error: {err}", file=sys.stderr)
+            code, status = EXIT_INVALID, "invalid"
+        worst = max(worst, code)
+        if status == "interrupted":
+            print("twin: interrupted; the remaining scenarios were not run", file=sys.stderr)
+            break
+    return worst
+
+
+def batch_folders(names: list[str], out: Path | None) -> list[Path]:
+    """Run folders of several scenarios: ``out/<name>``, or without ``out`` ``runs/<name>-<UTC timestamp>``;
+    ``-2``, ``-3`` ... appended to repeated names."""
+    import time
+
+    from .output import safe_name
+
+    stamp = "" if out is not None else "-" + time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    parent = out if out is not None else Path("runs")
+    seen: dict[str, int] = {}
+    folders = []
+    for name in names:
+        base = safe_name(name) + stamp
+        seen[base] = seen.get(base, 0) + 1
+        folders.append(parent / (base if seen[base] == 1 else f"{base}-{seen[base]}"))
+    return folders
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -292,8 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="run a scenario headless and write its run folder")
-    run.add_argument("scenario", type=Path, help="scenario TOML file")
-    run.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<name>-<timestamp>)")
+    run.add_argument("scenario", type=Path, nargs="+", help="scenario TOML file(s); several run one after the other, in one process")
+    run.add_argument("--out", type=Path, default=None,
+                     help="run folder (default: runs/<name>-<timestamp>); with several scenarios, the folder that holds one folder per scenario")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. --set rig.accumulator.volume='10 gal' (repeatable)")
     run.add_argument(
         "--progress", choices=tuple(_PROGRESS), default="auto",

@@ -70,15 +70,11 @@ class Variant:
 
 def _run_variant(variant: Variant, source: str, base_dir: str) -> dict:
     """Worker: validate, run and measure one variant (returns plain data)."""
-    from . import metrics
-    from .sim import Simulation
+    from .api import run_scenario
 
     loaded = LoadedScenario(scenario=validate(variant.raw, source), path=Path(base_dir) / "compare.toml", raw=variant.raw, text="")
-    result = Simulation(loaded).run(progress=False)
-    values = metrics.compute(result)
-    values["status"] = result.status
-    values["events"] = [e.name for e in result.events if e.terminal]
-    return values
+    run = run_scenario(loaded, progress=False)
+    return {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal]}
 
 
 def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) -> list[Variant]:

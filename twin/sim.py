@@ -29,12 +29,14 @@ import struct
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from tqdm import tqdm
 
 from .channels import CHANNEL_NAMES
+from .control.base import Controller
 from .control.errors import ControllerDiverged
 from .pneumatics import make_model
 from .rig import Rig
@@ -82,11 +84,15 @@ class RunResult:
 class Simulation:
     """One run of a scenario. Build, then :meth:`run`."""
 
-    def __init__(self, loaded: LoadedScenario, carrier_load: np.ndarray | None = None) -> None:
+    def __init__(self, loaded: LoadedScenario, carrier_load: np.ndarray | None = None, controller: Controller | None = None) -> None:
         """``carrier_load``: optional extra downward force on the carrier [N], one value per
         physics step (``n_steps + 1`` values, e.g. weights laid on it in a static test);
         applied through ``qfrc_applied`` on the carrier joint at each control sample (held in
-        between: loads are quasi-static). None (default) costs nothing."""
+        between: loads are quasi-static). None (default) costs nothing.
+
+        ``controller``: a :class:`~twin.control.base.Controller` to run instead of the one the
+        scenario's ``[controller]`` table builds; it is called at the scenario's
+        ``controller.rate``, so its own ``rate`` must equal it (:func:`twin.api.build` checks)."""
         self.loaded = loaded
         s = loaded.scenario
         self.scenario = s
@@ -97,7 +103,7 @@ class Simulation:
         self.model = make_model(s.physics.model, s.rig)
         self.valve = Valve(s.rig.valve, self.dt)
         self.shaker = ShakerServo(s.rig.shaker, self.rig.static_table_load)
-        self.controller = s.controller.build()
+        self.controller = controller if controller is not None else s.controller.build()
         self.ratio = s.control_ratio
         n_control = self.n_steps // self.ratio + 2
         rng = np.random.default_rng(s.seed)
@@ -127,8 +133,13 @@ class Simulation:
             return "non_positive_pressure", f"Ps={ps} Pa, Pr={pr} Pa"
         raise ValueError(f"unknown interlock code {why}")
 
-    def run(self, progress: bool | None = None) -> RunResult:
-        """Step the whole scenario. ``progress``: None = bar only on a terminal."""
+    def run(self, progress: bool | Callable[[float, float], None] | None = None) -> RunResult:
+        """Step the whole scenario.
+
+        ``progress``: a bar on stderr (None = only on a terminal, True, False), or a function
+        called as ``progress(sim_time_s, duration_s)`` about every 0.1 s of simulated time
+        (from the control sample loop: it may raise KeyboardInterrupt to stop the run as Ctrl-C does).
+        """
         rig, model, valve, shaker, ctrl_law, sensors = self.rig, self.model, self.valve, self.shaker, self.controller, self.sensors
         p = self.params
         m, d = rig.model, rig.data
@@ -153,7 +164,8 @@ class Simulation:
         k = 0
         j = 0  # control samples recorded
         next_control = 0
-        show = sys.stderr.isatty() if progress is None else progress
+        report = progress if callable(progress) else None
+        show = report is not None or (sys.stderr.isatty() if progress is None else bool(progress))
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
@@ -173,7 +185,7 @@ class Simulation:
             jc = rig.dof_carrier
             ctrl_law.reset()
             valve.settle(0.0)
-            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show, delay=2.0, leave=False, file=sys.stderr,
+            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show or report is not None, delay=2.0, leave=False, file=sys.stderr,
                        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
             while True:
                 k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
@@ -197,7 +209,10 @@ class Simulation:
                         record(pack(*outputs()))
                     j += 1
                     if show and k % bar_every == 0:
-                        bar.update(round(bar_every * dt, 3))
+                        if report is not None:
+                            report(t, n_steps * dt)
+                        else:
+                            bar.update(round(bar_every * dt, 3))
                     if k >= n_steps:
                         break
                 elif why == NEW_HIT:

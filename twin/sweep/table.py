@@ -101,11 +101,15 @@ def write(folder: Path, dims: list[str], rows: list[dict], metadata: dict[str, A
     return paths
 
 
-def read(path: str | Path) -> list[dict]:
-    """Rows of a ``results.parquet`` (or a sweep folder) as dicts."""
+def read(path: str | Path):
+    """A sweep's results table (``results.parquet``, or a sweep folder holding one) as a ``pyarrow.Table``.
+
+    ``.to_pandas()`` gives a DataFrame (needs pandas), ``.to_pylist()`` one dict per variant,
+    ``.column("rms_xs_m")`` one column; ``.schema.metadata[b"twin.sweep"]`` holds the sweep's description (JSON).
+    """
     import pyarrow.parquet as pq
 
     path = Path(path)
     if path.is_dir():
         path = path / "results.parquet"
-    return pq.read_table(path).to_pylist()
+    return pq.read_table(path)

@@ -60,21 +60,10 @@ def make_task(loaded, key: str, record_dir: str | None) -> dict[str, Any]:
     return {"key": key, "loaded": loaded, "record_dir": record_dir}
 
 
-def _record(folder: Path, loaded, result, metrics: dict) -> None:
-    """The variant's run folder: the files of ``twin run`` (and recordings, if :mod:`twin.record` is there)."""
-    from .. import metrics as metrics_mod
-    from ..output import metrics_document, write_run
-
-    folder.mkdir(parents=True, exist_ok=True)
+def _with_variant_header(loaded):
+    """``loaded`` with a first line in its scenario text saying it is a sweep variant and its overrides."""
     header = "# twin sweep variant: the base scenario below with --set " + " --set ".join(loaded.overrides) + "\n"
-    loaded = loaded.model_copy(update={"text": header + loaded.text})
-    document = metrics_document(loaded, result, metrics, metrics_mod.judge(metrics, loaded.scenario.expect))
-    write_run(folder, loaded, result, document)
-    try:
-        from ..record import write_recordings
-    except ImportError:
-        return
-    write_recordings(folder, loaded, result, getattr(loaded.scenario, "record", None))
+    return loaded.model_copy(update={"text": header + loaded.text})
 
 
 def run_variant(task: dict[str, Any]) -> dict[str, Any]:
@@ -91,20 +80,12 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
         "twin_version": __version__,
     }
     try:
-        from .. import metrics as metrics_mod
-        from ..scenario import ScenarioError
-        from ..sim import Simulation
+        from ..api import run_scenario, write_folder
 
         loaded = task["loaded"]
-        try:
-            sim = Simulation(loaded)
-        except ScenarioError:
-            raise
-        except ValueError as err:  # a component refused its parameters (as ``twin run`` reports it)
-            raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
-        result = sim.run(progress=False)
-        metrics = metrics_mod.compute(result)
-        out["metrics"] = metrics
+        run = run_scenario(_with_variant_header(loaded) if task.get("record_dir") else loaded, progress=False)
+        result = run.result
+        out["metrics"] = run.metrics
         terminal = [e for e in result.events if e.terminal]
         if result.status == "completed":
             out["status"] = "ok"
@@ -120,7 +101,7 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
             out["stop_time_s"] = e.time_s
         if task.get("record_dir"):
             try:
-                _record(Path(task["record_dir"]), loaded, result, metrics)
+                write_folder(run, task["record_dir"])
             except Exception as err:  # the variant ran; say that its files did not get written
                 out["error"] = _one_line(f"{out['error']}; " if out["error"] else "") + _one_line(f"recording failed: {type(err).__name__}: {err}")
     except KeyboardInterrupt:

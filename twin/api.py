@@ -1,0 +1,327 @@
+"""The run API: one function that runs a scenario the way ``twin run`` does, for scripts, notebooks and studies.
+
+:func:`run_scenario` owns the whole run contract, in this order: load and validate
+the scenario (a file, TOML text, a table or an already loaded scenario, plus
+``--set``-style overrides), refuse a run that cannot fit in memory, build the
+simulation, step it (Ctrl-C stops it at the next control sample with an
+``interrupted`` event), compute the metrics and the expectations' verdicts, and,
+when given a folder, write the run folder and the recordings. ``twin run``, the
+sweep workers and ``twin compare`` all call it, so a run started from Python gives
+exactly what the command line gives.
+
+    >>> import twin
+    >>> run = twin.run_scenario("scenarios/default.toml", overrides=["duration='5 s'"])
+    >>> run.status, run.passed, run.metrics["isolation_ratio"]
+    >>> run.channels["xs_m"], run.units["xs_m"]          # numpy arrays, SI units
+
+Invalid input raises :class:`twin.scenario.ScenarioError` (one line: file, key, what
+was expected). A run that stops early (an interlock, a diverging controller, Ctrl-C)
+is not an error: it returns with ``status`` saying why, and its samples up to the stop.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .scenario import LoadedScenario, ScenarioError, apply_overrides, check_inputs, load, validate
+
+import tomllib
+
+
+def load_text(text: str, *, overrides=(), path=None, calibration=None) -> LoadedScenario:  # MERGE: replaced by twin.scenario's
+    raw = tomllib.loads(text)
+    return load_dict(raw, overrides=overrides, path=path, calibration=calibration, text=text)
+
+
+def load_dict(raw, *, overrides=(), path=None, calibration=None, text="") -> LoadedScenario:  # MERGE: replaced by twin.scenario's
+    overrides = list(overrides)
+    raw = apply_overrides(raw, overrides)
+    raw.setdefault("name", Path(path).stem if path else "scenario")
+    source = str(path) if path else "<scenario>"
+    loaded = LoadedScenario(scenario=validate(raw, source, overrides), path=path, raw=raw, text=text, overrides=overrides)
+    check_inputs(loaded)
+    return loaded
+
+if TYPE_CHECKING:
+    from .control.base import Controller
+    from .sim import Event, RunResult, Simulation
+
+ScenarioSource = str | Path | Mapping[str, Any] | LoadedScenario
+"""What :func:`run_scenario` runs: a path, TOML text (a string containing ``=`` or a newline), a table, or a loaded scenario."""
+
+ProgressSpec = bool | Callable[[float, float], None] | None
+"""A progress bar on stderr (None: only on a terminal; True; False) or a function ``progress(sim_time_s, duration_s)``."""
+
+# Bytes a run holds per recorded control sample (~25 float64 channels) and per physics step (command arrays and
+# their temporaries); used to refuse runs that cannot fit in memory before spending time on them.
+BYTES_PER_SAMPLE = 200
+BYTES_PER_STEP = 80
+
+
+@dataclass
+class Run:
+    """One finished run: what the run folder holds, in memory.
+
+    Attributes
+    ----------
+    loaded : the validated scenario that ran (:class:`~twin.scenario.LoadedScenario`)
+    result : the simulation's :class:`~twin.sim.RunResult` (channels, events, counters)
+    metrics : the run's metrics (SI, the unit in each name; :data:`twin.scenario.METRIC_NAMES`), NaN where undefined
+    document : the content of ``metrics.json`` (metrics, events, verdicts, ``passed``; NaN as None)
+    folder : the run folder written, or None when the run was not written to disk
+    """
+
+    loaded: LoadedScenario
+    result: RunResult
+    metrics: dict[str, Any]
+    document: dict[str, Any]
+    folder: Path | None = None
+
+    @property
+    def status(self) -> str:
+        """``completed``, ``interlock``, ``diverged`` or ``interrupted``."""
+        return self.result.status
+
+    @property
+    def passed(self) -> bool:
+        """The run completed and every expectation held (what makes ``twin run`` exit 0)."""
+        return bool(self.document["passed"])
+
+    @property
+    def verdicts(self) -> list[dict[str, Any]]:
+        """One entry per expectation: ``name``, ``value``, ``bound``, ``passed``."""
+        return self.document["expectations"]
+
+    @property
+    def events(self) -> list[Event]:
+        """What happened, in time order (bump-stop hits, the stopping event)."""
+        return self.result.events
+
+    @property
+    def channels(self) -> dict[str, np.ndarray]:
+        """Every recorded channel, one sample per control period: ``{name: array}``, SI, the unit in the name."""
+        return self.result.channels
+
+    @property
+    def units(self) -> dict[str, str]:
+        """SI unit of each channel (``"1"`` for ratios, ``""`` where a controller's signal names none)."""
+        from .channels import unit_of
+
+        return {name: unit_of(name) for name in self.result.channels}
+
+    def to_pandas(self):
+        """The channels as a ``pandas.DataFrame`` indexed by ``t_s`` (needs pandas: ``pip install 'twin[frames]'``)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Run.to_pandas needs pandas: pip install 'twin[frames]' (or pandas)") from None
+        frame = pd.DataFrame({name: values for name, values in self.channels.items() if name != "t_s"},
+                             index=pd.Index(self.channels["t_s"], name="t_s"))
+        frame.attrs["units"] = self.units
+        frame.attrs["scenario"] = self.loaded.scenario.name
+        return frame
+
+    def to_xarray(self):
+        """The channels as an ``xarray.Dataset`` on the time coordinate ``t_s``, each variable's unit in ``attrs["units"]``
+        (needs xarray: ``pip install 'twin[frames]'``)."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Run.to_xarray needs xarray: pip install 'twin[frames]' (or xarray)") from None
+        units = self.units
+        variables = {name: ("t_s", values, {"units": units[name]}) for name, values in self.channels.items() if name != "t_s"}
+        return xr.Dataset(variables, coords={"t_s": ("t_s", self.channels["t_s"], {"units": "s"})},
+                          attrs={"scenario": self.loaded.scenario.name, "status": self.status})
+
+
+def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, calibration: bool | None = None) -> LoadedScenario:
+    """A validated scenario from a path, TOML text, a table or a loaded scenario, with ``overrides`` (``key=value``) applied.
+
+    ``calibration``: True / False force the calibrated or the built-in rig parameters; None (default) takes the
+    calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise, read now.
+    """
+    overrides = list(overrides)
+    if isinstance(scenario, LoadedScenario):
+        if not overrides and calibration is None:
+            return scenario
+        if scenario.path is not None and scenario.text:
+            return load_text(scenario.text, overrides=scenario.overrides + overrides, path=scenario.path, calibration=calibration)
+        return load_dict(scenario.raw, overrides=overrides, path=scenario.path, calibration=calibration)
+    if isinstance(scenario, Mapping):
+        return load_dict(dict(scenario), overrides=overrides, calibration=calibration)
+    if isinstance(scenario, str) and ("\n" in scenario or "=" in scenario):
+        return load_text(scenario, overrides=overrides, calibration=calibration)
+    if isinstance(scenario, (str, Path)):
+        return load(scenario, overrides)
+    raise TypeError(f"run_scenario: expected a scenario path, TOML text, a table or a LoadedScenario, got {type(scenario).__name__}")
+
+
+def available_memory() -> int | None:
+    """Available physical memory [bytes] (Linux ``MemAvailable``), None if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_memory(loaded: LoadedScenario) -> None:
+    """Refuse (ScenarioError on ``duration``) a run whose arrays would not fit in the available memory."""
+    s = loaded.scenario
+    steps = s.duration * s.physics.rate
+    need = steps * BYTES_PER_STEP + s.duration * s.controller.rate * BYTES_PER_SAMPLE
+    available = available_memory()
+    if available is not None and need > available:
+        raise loaded.error(
+            "duration",
+            f"expected a run that fits in memory: {s.duration:g} s at {s.physics.rate:g} Hz physics / "
+            f"{s.controller.rate:g} Hz recording needs about {need / 1e9:.1f} GB, {available / 1e9:.1f} GB available; "
+            "shorten duration or lower the rates",
+        )
+
+
+def build(loaded: LoadedScenario, controller: Controller | None = None) -> Simulation:
+    """The :class:`~twin.sim.Simulation` of ``loaded`` (memory checked); a part that refuses its parameters is a ScenarioError."""
+    from .sim import Simulation
+
+    check_memory(loaded)
+    rate = loaded.scenario.controller.rate
+    if controller is not None and abs(controller.rate - rate) > 1e-9 * rate:
+        raise loaded.error("controller.rate", f"expected the rate of the controller given ({type(controller).__name__}, "
+                                              f"{controller.rate:g} Hz), got {rate:g} Hz; build the controller with the scenario's rate")
+    try:
+        return Simulation(loaded, controller=controller)
+    except ScenarioError:
+        raise
+    except MemoryError:
+        raise loaded.error("duration", "expected a run that fits in memory; shorten duration or lower the rates") from None
+    except ValueError as err:  # a component refused its parameters
+        raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
+
+
+def _interrupted_before_stepping(sim: Simulation) -> RunResult:
+    """The result of a run stopped by Ctrl-C before its first step (no samples)."""
+    from .sim import Event, RunResult
+
+    return RunResult(
+        channels={name: np.empty(0) for name in sim.channel_names},
+        events=[Event(0.0, "interrupted", "run stopped by the user (Ctrl-C) before it started stepping", True)],
+        status="interrupted",
+        sim_time_s=0.0,
+        wall_time_s=0.0,
+        bumpstop_hits=0,
+        max_abs_xr_m=0.0,
+        settle_time_s=sim.scenario.settle_time,
+    )
+
+
+@contextmanager
+def files_before_interrupts(notice: Callable[[], None] | None = None):
+    """Hold Ctrl-C while files are written; re-raise it as KeyboardInterrupt once they are complete.
+
+    ``notice`` is called at the first press (e.g. to say "finishing the output files first").
+    In a thread other than the main one (where signals cannot be caught) this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+
+    def hold(signum, frame):
+        if not pressed and notice is not None:
+            notice()
+        pressed.append(signum)
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt
+
+
+def run_scenario(
+    scenario: ScenarioSource,
+    *,
+    overrides: Sequence[str] = (),
+    out: str | Path | None = None,
+    record: bool = True,
+    progress: ProgressSpec = False,
+    controller: Controller | None = None,
+    calibration: bool | None = None,
+    spawn: bool = False,
+    on_writing: Callable[[], None] | None = None,
+) -> Run:
+    """Run one scenario end to end and return its :class:`Run`.
+
+    Parameters
+    ----------
+    scenario : a scenario file (path), TOML text, a table (dict, as parsed from TOML) or a
+        :class:`~twin.scenario.LoadedScenario`; quantities with units as in a file
+    overrides : ``key=value`` items applied on top, as ``twin run --set`` (e.g. ``"duration='5 s'"``)
+    out : run folder to write (created; what an earlier run wrote there is replaced). None: nothing
+        is written, the run lives in memory only
+    record : with ``out``, also write the Rerun recording and the MCAP log the scenario's ``[record]`` asks for
+    progress : bar on stderr (None = only on a terminal), or ``progress(sim_time_s, duration_s)``
+        called about every 0.1 s of simulated time
+    controller : a :class:`~twin.control.base.Controller` instance to run instead of the scenario's
+        ``[controller]`` (its ``rate`` must equal the scenario's ``controller.rate``)
+    calibration : True / False force the calibrated or the built-in rig parameters; None = the
+        calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise
+    spawn : after writing, open the recording in a Rerun viewer (needs a display; see :func:`twin.record.can_spawn`)
+    on_writing : called once if Ctrl-C is pressed while the files are written
+
+    Ctrl-C while stepping ends the run at the next control sample (``status == "interrupted"``),
+    and the folder is written as for any run. Ctrl-C while the files are written is held until
+    they are complete, then raised as KeyboardInterrupt (the folder is complete; the caller
+    decides what it means: ``twin run`` exits 1).
+    """
+    from . import metrics as metrics_mod
+    from .output import metrics_document
+
+    loaded = load_scenario(scenario, overrides, calibration=calibration)
+    sim = build(loaded, controller)
+    try:
+        result = sim.run(progress=progress)
+    except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
+        result = _interrupted_before_stepping(sim)
+    metrics = metrics_mod.compute(result)
+    verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
+    run = Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
+    if out is not None:
+        write_folder(run, out, record=record, spawn=spawn, on_writing=on_writing)
+    return run
+
+
+def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bool = False,
+                 on_writing: Callable[[], None] | None = None) -> Path:
+    """Write ``run``'s folder (scenario, resolved scenario, time series, metrics.json; with ``record`` the recordings
+    its ``[record]`` asks for) and set ``run.folder``. Files already there from an earlier run are replaced; each
+    file appears complete or not at all. Ctrl-C meanwhile: see :func:`files_before_interrupts`."""
+    from .output import clear_run_files, write_run
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with files_before_interrupts(on_writing):
+        clear_run_files(folder)
+        write_run(folder, run.loaded, run.result, run.document)
+        if record:
+            from .record import write_recordings
+
+            write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
+    run.folder = folder
+    return folder
+
+__all__ = ["Run", "run_scenario", "write_folder", "load_scenario", "build", "check_memory", "files_before_interrupts"]
