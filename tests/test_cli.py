@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -327,11 +326,11 @@ def test_end_to_end_run_in_a_fresh_process(tmp_path):
     assert len(ts["t_s"]) == 1001
 
 
-def _interrupt_run(out_dir: Path, presses: int, gap_s: float = 0.3):
-    """Run the default scenario for 1200 s in a fresh process, press Ctrl-C ``presses`` times ``gap_s`` apart once it
-    is stepping; return (process, stdout, stderr)."""
+def _interrupt_run(out_dir: Path):
+    """Run the default scenario for 3600 s (a minute or more of stepping on an idle machine, longer on a busy one: it
+    cannot end before the signal) in a fresh process, press Ctrl-C once it is stepping; return (process, stdout, stderr)."""
     cmd = [sys.executable, "-m", "twin", "run", str(DEFAULT), "--out", str(out_dir), "--progress", "on",
-           "--set", "duration='1200 s'", "--set", "settle_time=0"]
+           "--set", "duration='3600 s'", "--set", "settle_time=0"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out_dir.parent, env=env)
     seen = bytearray()
@@ -348,10 +347,7 @@ def _interrupt_run(out_dir: Path, presses: int, gap_s: float = 0.3):
     try:
         assert stepping.wait(timeout=60), "no progress bar within 60 s: " + seen.decode(errors="replace")
         assert proc.poll() is None, "the run ended before it could be interrupted"
-        for k in range(presses):
-            if k:
-                time.sleep(gap_s)
-            proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGINT)
         out = proc.stdout.read().decode()
         proc.wait(timeout=60)
     finally:
@@ -369,7 +365,7 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
     stepped for ~2 s: seeing it proves the stepping loop is running.
     """
     out_dir = tmp_path / "run"
-    proc, out, err = _interrupt_run(out_dir, presses=1)
+    proc, out, err = _interrupt_run(out_dir)
     assert proc.returncode == 1, err
     assert "Traceback" not in err
     assert "interrupted" in err
@@ -378,7 +374,7 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
     terminal = [e for e in doc["events"] if e["terminal"]]
     assert [e["name"] for e in terminal] == ["interrupted"]
     t_stop = terminal[0]["time_s"]
-    assert 1.0 < t_stop < 1200.0
+    assert 1.0 < t_stop < 3600.0
     assert doc["sim_time_s"] == pytest.approx(ts["t_s"][-1])
     assert t_stop - 2e-3 <= ts["t_s"][-1] <= t_stop + 1e-6  # event times are rounded to 1 us
     assert len(ts["t_s"]) == len(ts["xs_m"]) > 1000
@@ -386,17 +382,27 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
     assert "interrupted" in out  # the summary names the event
 
 
-def test_a_second_ctrl_c_while_writing_waits_for_complete_files(tmp_path):
-    """Ctrl-C twice: the first stops the stepping, the second (while the files are written) is held until they are complete."""
+def test_ctrl_c_while_writing_waits_for_complete_files_then_exits_1(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while the run folder is written (a real SIGINT, sent from inside the writer so it arrives then): held until
+    every file is complete, then the command exits 1 (interrupted) although the run itself passed."""
     from tests.test_record import assert_files_valid
 
+    import twin.output
+
+    write_run = twin.output.write_run
+
+    def write_run_pressing_ctrl_c(folder, loaded, result, document):
+        os.kill(os.getpid(), signal.SIGINT)
+        write_run(folder, loaded, result, document)
+
+    monkeypatch.setattr(twin.output, "write_run", write_run_pressing_ctrl_c)
     out_dir = tmp_path / "run"
-    proc, out, err = _interrupt_run(out_dir, presses=2, gap_s=0.3)
-    assert proc.returncode == 1 and "Traceback" not in err
-    assert "finishing the output files first" in err
+    code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", out_dir], capsys)
+    assert code == 1 and "Traceback" not in err
+    assert "finishing the output files first" in err and "twin: interrupted" in err
     assert_files_valid(out_dir)
     doc, _ = _read_run(out_dir)
-    assert doc["status"] == "interrupted"
+    assert doc["status"] == "completed" and doc["passed"] is True
     assert not list(out_dir.glob("*.part"))
 
 

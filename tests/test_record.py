@@ -15,7 +15,6 @@ import struct
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -289,26 +288,24 @@ def test_run_stopped_before_the_first_sample(tmp_path):
 
 
 def test_sigint_mid_run_leaves_valid_files(tmp_path):
-    """A real SIGINT to a process running the pipeline (as Ctrl-C on ``twin run``)."""
+    """A real SIGINT to a process running the pipeline (as Ctrl-C on ``twin run``), sent from inside the stepping loop
+    once 1 s is simulated, so it arrives while stepping however busy the machine is."""
     script = textwrap.dedent(f"""
-        import sys
+        import os, signal
+        import twin
         from twin.record import write_recordings
-        from twin.scenario import load
-        from twin.sim import Simulation
-        loaded = load({str(DEFAULT)!r}, {short("600 s")!r})
-        sim = Simulation(loaded)
-        print("running", flush=True)
-        result = sim.run(progress=False)
-        write_recordings({str(tmp_path)!r}, loaded, result)
-        print(result.status, result.sim_time_s, flush=True)
+
+        def press_ctrl_c(t, total):
+            if t >= 1.0:
+                os.kill(os.getpid(), signal.SIGINT)
+
+        run = twin.run_scenario({str(DEFAULT)!r}, overrides={short("600 s")!r}, progress=press_ctrl_c)
+        write_recordings({str(tmp_path)!r}, run.loaded, run.result)
+        print(run.status, run.result.sim_time_s, flush=True)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "running"
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=120)
-    status, sim_time = out.split()
-    assert proc.returncode == 0 and status == "interrupted" and 0 < float(sim_time) < 600
+    proc = subprocess.run([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, timeout=300)
+    status, sim_time = proc.stdout.split()
+    assert proc.returncode == 0 and status == "interrupted" and 1.0 <= float(sim_time) < 1.2
     assert_files_valid(tmp_path)
     back = read_mcap_channels(tmp_path / MCAP_NAME)
     assert back["t_s"][-1] == pytest.approx(float(sim_time))

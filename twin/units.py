@@ -19,10 +19,6 @@ from functools import lru_cache
 
 import pint
 
-UREG = pint.UnitRegistry()
-UREG.define("psig = psi")  # gauge pressures are given as psi differences (refused where a key is absolute)
-UREG.define("psia = psi")  # absolute
-
 INCH = 0.0254  # m
 PSI = 6894.757293168361  # Pa
 GALLON = 3.785411784e-3  # m^3 (US)
@@ -36,9 +32,22 @@ class UnitError(ValueError):
     """A quantity could not be read in the expected unit."""
 
 
+@lru_cache(maxsize=1)
+def registry() -> pint.UnitRegistry:
+    """The unit registry, built on first use (about 1 s from pint's definition files; ~0.1 s from pint's parse cache in
+    the user's cache folder, which this uses when it can be written), with ``psig``/``psia`` defined."""
+    try:
+        ureg = pint.UnitRegistry(cache_folder=":auto:")
+    except OSError:  # no writable cache folder
+        ureg = pint.UnitRegistry()
+    ureg.define("psig = psi")  # gauge pressures are given as psi differences (refused where a key is absolute)
+    ureg.define("psia = psi")  # absolute
+    return ureg
+
+
 @lru_cache(maxsize=None)
 def _dimensionality(unit: str):
-    return UREG.Quantity(1.0, unit).dimensionality
+    return registry().Quantity(1.0, unit).dimensionality
 
 
 ANGLE_UNITS = {"radian", "degree", "turn", "revolution", "revolutions_per_minute", "arcminute", "arcsecond", "gradian"}
@@ -87,9 +96,9 @@ def _parse_string(text: str, unit: str) -> float:
     match = NUMBER_UNIT.match(text)
     try:
         if match:  # "<number> <unit>": also handles offset units such as degC
-            q = UREG.Quantity(float(match["number"]), (match["unit"] or "").strip())
+            q = registry().Quantity(float(match["number"]), (match["unit"] or "").strip())
         else:
-            q = UREG.Quantity(text.strip())
+            q = registry().Quantity(text.strip())
     except Exception as exc:  # pint raises several unrelated types
         raise UnitError(f"cannot read {text!r} as a quantity in {unit} ({exc})") from None
     if not isinstance(q, pint.Quantity):

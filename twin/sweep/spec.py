@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from ..scenario import ScenarioError, parse_override, read_toml
-from ..units import NUMBER_UNIT, UREG
+from ..units import NUMBER_UNIT, registry
 
 MODES = ("grid", "zip", "random", "lhs")
 TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record")
@@ -182,7 +182,7 @@ def _range(source: str, where: str, table: dict) -> Range:
             raise _fail(source, f"{where}.max", f"expected a quantity such as '20 gal', got {high!r}")
         unit = unit or ""
         try:
-            hi_mag = float(UREG.Quantity(hi_mag, hi_unit or "").to(unit).magnitude)
+            hi_mag = float(registry().Quantity(hi_mag, hi_unit or "").to(unit).magnitude)
         except Exception as err:  # pint raises several unrelated types
             raise _fail(source, f"{where}.max", f"expected a quantity in the unit of min ({unit or 'no unit'}), got {high!r} ({err})") from None
         low, high = lo_mag, hi_mag
