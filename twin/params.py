@@ -3,7 +3,7 @@
 Every field can be overridden from a scenario's ``[rig]`` table or with
 ``--set rig.<group>.<name>=<value>`` (bare SI number or a quantity string such
 as ``"10 gal"``). The defaults below are the twin's single parameter set; their
-provenance is in each field's ``source`` and in the README's parameter table.
+provenance is in each field's ``source`` and in the parameter table of docs/thesis.md.
 
 Calibrated values: ``twin/data/calibrated.toml`` (written by ``twin calibrate``)
 holds the values fitted to the thesis's measurements (SPEC §3.4), each with the
@@ -280,21 +280,22 @@ def parameter_table(params: RigParams | None = None) -> str:
     return "\n".join(lines)
 
 
-README_MARKERS = ("<!-- parameter-table:start -->", "<!-- parameter-table:end -->")
+TABLE_MARKERS = ("<!-- parameter-table:start -->", "<!-- parameter-table:end -->")
+TABLE_PAGE = Path(__file__).resolve().parent.parent / "docs" / "thesis.md"  # the docs page that holds the table (a source checkout)
 
 
-def write_readme_table(path: Path) -> None:
-    """Replace the table between :data:`README_MARKERS` in ``path`` with :func:`parameter_table`."""
+def write_docs_table(path: Path = TABLE_PAGE) -> None:
+    """Replace the table between :data:`TABLE_MARKERS` in ``path`` (default :data:`TABLE_PAGE`) with :func:`parameter_table`."""
     text = path.read_text()
-    start = text.index(README_MARKERS[0]) + len(README_MARKERS[0])
-    end = text.index(README_MARKERS[1])
+    start = text.index(TABLE_MARKERS[0]) + len(TABLE_MARKERS[0])
+    end = text.index(TABLE_MARKERS[1])
     path.write_text(text[:start] + "\n" + parameter_table() + "\n" + text[end:])
 
 
 if __name__ == "__main__":
     import sys
 
-    if sys.argv[1:] == ["--readme"]:  # python -m twin.params --readme: update README.md in place
-        write_readme_table(Path(__file__).resolve().parent.parent / "README.md")
+    if sys.argv[1:] in (["--docs"], ["--readme"]):  # python -m twin.params --docs (old name --readme): update docs/thesis.md in place
+        write_docs_table()
     else:
         print(parameter_table())
