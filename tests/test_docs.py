@@ -1,22 +1,222 @@
-"""The README stays true to the code it documents."""
+"""The README front page and the docs/ pages stay true to the code they document, and to each other."""
 
 from __future__ import annotations
 
+import argparse
+import glob
+import re
+import shlex
 from pathlib import Path
 
-from twin.params import README_MARKERS, parameter_table
+import pytest
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+from twin.channels import CHANNEL_NAMES
+from twin.cli import build_parser
+from twin.params import TABLE_MARKERS, TABLE_PAGE, parameter_table
+from twin.scenario import METRIC_NAMES, Scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+PAGES = (README, *sorted(DOCS.glob("*.md")))
+FRONT_PAGE_MAX_BYTES = 15 * 1024
+PROSE_LINE_MAX = 200
+
+FENCE = re.compile(r"^\s*```")
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+COMMENT = re.compile(r"<!--.*?-->", re.S)
 
 
-def test_readme_parameter_table_matches_the_defaults():
-    text = README.read_text()
-    start = text.index(README_MARKERS[0]) + len(README_MARKERS[0])
-    end = text.index(README_MARKERS[1])
-    assert text[start:end].strip() == parameter_table().strip(), "regenerate with: python -m twin.params --readme"
+def _page(name: str) -> str:
+    return (DOCS / name).read_text()
+
+
+def _prose(text: str) -> list[str]:
+    """The lines outside fenced code blocks and HTML comments (tables included)."""
+    lines, in_code = [], False
+    for line in COMMENT.sub("", text).splitlines():
+        if FENCE.match(line):
+            in_code = not in_code
+        elif not in_code:
+            lines.append(line)
+    return lines
+
+
+def _code_blocks(text: str, lang: str = "bash") -> list[str]:
+    """The lines of every fenced code block opened with ``lang``."""
+    lines, inside = [], False
+    for line in text.splitlines():
+        if FENCE.match(line):
+            inside = not inside and line.strip() == f"```{lang}"
+        elif inside:
+            lines.append(line.strip())
+    return lines
+
+
+def _section(text: str, heading: str) -> str:
+    """The text under ``heading`` (a whole heading line) up to the next heading of the same or a higher level."""
+    level = len(heading) - len(heading.lstrip("#"))
+    start = text.index(f"\n{heading}\n") + 1
+    following = re.compile(rf"^#{{1,{level}}} ", re.M)
+    match = following.search(text, start + len(heading) + 1)
+    return text[start:match.start() if match else len(text)]
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    """The anchors of ``path``'s headings; a repeated heading gets ``-1``, ``-2``, ... as on GitHub."""
+    anchors, seen = set(), {}
+    for line in _prose(path.read_text()):
+        if re.match(r"^#{1,6} ", line):
+            slug = _slug(line.lstrip("#"))
+            count = seen.get(slug, 0)
+            anchors.add(slug if count == 0 else f"{slug}-{count}")
+            seen[slug] = count + 1
+    return anchors
+
+
+def _table_rows(text: str) -> list[list[str]]:
+    """The cells of each body row of the tables in ``text`` (header and separator rows left out)."""
+    lines = [line.strip() for line in text.splitlines() if line.startswith("|")]
+    body = [line for k, line in enumerate(lines) if not re.match(r"^\|[\s:|-]+\|$", line) and not (k + 1 < len(lines) and re.match(r"^\|[\s:|-]+\|$", lines[k + 1]))]
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in body]
+
+
+def _schema_variants(key: str) -> dict[str, dict]:
+    """``type`` -> JSON-schema properties of each variant of the scenario's ``excitation`` or ``controller`` union."""
+    schema = Scenario.model_json_schema()
+    mapping = schema["properties"][key]["discriminator"]["mapping"]
+    return {kind: schema["$defs"][ref.rsplit("/", 1)[-1]]["properties"] for kind, ref in mapping.items()}
+
+
+def _subcommands(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
+    """(command path, its parser) for every ``twin`` subcommand, nested ones included."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*prefix, name), sub
+                yield from _subcommands(sub, (*prefix, name))
+
+
+# --- the front page -------------------------------------------------------------------------------------------
 
 
 def test_readme_opens_with_the_two_commands():
     lines = [line for line in README.read_text().splitlines() if line.startswith("python3 -m venv")]
     assert lines[0].endswith("twin run scenarios/default.toml")
     assert lines[1].endswith("python -m pytest -q")
+    assert _code_blocks(README.read_text())[:2] == lines[:2], "the two commands open the README's first code block"
+
+
+def test_readme_is_a_front_page_of_at_most_15_kb():
+    size = len(README.read_bytes())
+    assert size <= FRONT_PAGE_MAX_BYTES, f"README.md is {size} bytes; move detail into a docs/ page"
+
+
+def test_readme_links_every_docs_page():
+    linked = {(README.parent / target.split("#")[0]).resolve() for target in LINK.findall(COMMENT.sub("", README.read_text()))}
+    missing = [page.name for page in DOCS.glob("*.md") if page.resolve() not in linked]
+    assert not missing, f"docs pages the README does not link: {missing}"
+
+
+def test_cli_at_a_glance_names_every_command_and_the_docs_every_option():
+    glance = _section(README.read_text(), "## Command line at a glance")
+    everything = "\n".join(page.read_text() for page in PAGES)
+    for path, sub in _subcommands(build_parser()):
+        if not any(isinstance(a, argparse._SubParsersAction) for a in sub._actions):
+            assert f"twin {' '.join(path)}" in glance, f"`twin {' '.join(path)}` is missing from the README's command line at a glance"
+        for action in sub._actions:
+            for option in action.option_strings:
+                if option.startswith("--") and option != "--help":
+                    assert re.search(rf"{re.escape(option)}(?![\w-])", everything), f"`twin {' '.join(path)} {option}` is documented nowhere"
+
+
+def _documented_commands() -> list[tuple[str, str]]:
+    """(page, command) for each ``twin`` command line of a bash block, and each inline one in the README's tour."""
+    found = [(page.name, line) for page in PAGES for line in _code_blocks(page.read_text()) if line.startswith("twin ")]
+    tour = _section(README.read_text(), "## A five-minute tour")
+    found += [("README.md tour", span) for span in re.findall(r"`(twin [^`]+)`", " ".join(_prose(tour)))]
+    return found
+
+
+@pytest.mark.parametrize(("page", "command"), _documented_commands())
+def test_documented_commands_parse_and_name_existing_files(page, command):
+    argv = shlex.split(command, comments=True)[1:]
+    try:
+        build_parser().parse_args(argv)
+    except SystemExit as err:
+        pytest.fail(f"{page}: `{command}` does not parse (exit {err.code})")
+    for arg in argv:
+        if arg.endswith(".toml"):
+            assert glob.glob(str(ROOT / arg)), f"{page}: `{command}` names {arg}, which does not exist"
+
+
+# --- the docs pages -------------------------------------------------------------------------------------------
+
+
+def test_parameter_table_in_its_docs_page_matches_the_defaults():
+    assert TABLE_PAGE == DOCS / "thesis.md"
+    text = TABLE_PAGE.read_text()
+    start = text.index(TABLE_MARKERS[0]) + len(TABLE_MARKERS[0])
+    end = text.index(TABLE_MARKERS[1])
+    assert text[start:end].strip() == parameter_table().strip(), "regenerate with: python -m twin.params --docs"
+
+
+def test_scenario_page_documents_every_top_level_key_and_excitation():
+    page = _page("scenarios.md")
+    for key in Scenario.model_fields:
+        assert re.search(rf"(^|[\s`\[]){key}([\s`\].=]|$)", page, re.M), f"scenario key {key!r} is missing from docs/scenarios.md"
+    rows = {row[0].strip("`"): row[1] for row in _table_rows(_section(page, "## Excitations"))}
+    variants = _schema_variants("excitation")
+    assert set(rows) == set(variants), "the excitation table's types differ from the scenario schema's"
+    for kind, props in variants.items():
+        for key in set(props) - {"type", "ramp_time"}:
+            assert re.search(rf"\b{key}\b", rows[kind]), f"excitation {kind!r}: key {key!r} is missing from its row"
+    assert "`ramp_time`" in _section(page, "## Excitations")
+
+
+def test_controller_page_documents_every_type_and_key():
+    page = _page("controllers.md")
+    table = {kind.strip("` ") for row in _table_rows(_section(page, "## Laws and keys")) for kind in row[0].split(",")}
+    variants = _schema_variants("controller")
+    assert table == set(variants), "the controller table's types differ from the scenario schema's"
+    for kind, props in variants.items():
+        for key in set(props) - {"type"}:
+            assert f"`{key}`" in page, f"controller {kind!r}: key {key!r} is missing from docs/controllers.md"
+
+
+def test_outputs_page_lists_every_metric_and_channel():
+    page = _page("outputs.md")
+    metrics, channels = _section(page, "## `metrics.json`"), _section(page, "## `timeseries.npz`")
+    assert [m for m in METRIC_NAMES if f"`{m}`" not in metrics] == [], "metrics missing from docs/outputs.md"
+    assert [c for c in CHANNEL_NAMES if f"`{c}`" not in channels] == [], "channels missing from docs/outputs.md"
+
+
+# --- every page -----------------------------------------------------------------------------------------------
+
+
+def _links() -> list[tuple[str, str]]:
+    return [(page.relative_to(ROOT).as_posix(), target) for page in PAGES for line in _prose(page.read_text())
+            for target in LINK.findall(re.sub(r"`[^`]*`", "", line))]
+
+
+@pytest.mark.parametrize(("page", "target"), _links())
+def test_relative_links_resolve(page, target):
+    if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # https:, mailto: ...
+        return
+    file, _, anchor = target.partition("#")
+    path = (ROOT / page).parent / file if file else ROOT / page
+    assert path.exists(), f"{page}: link to {target} points to no file"
+    if anchor:
+        assert path.suffix == ".md", f"{page}: anchor {target} into a file that is not markdown"
+        assert anchor in _anchors(path), f"{page}: {path.name} has no heading for #{anchor}"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_long_prose_lines(page):
+    long = [line[:60] for line in _prose(page.read_text()) if len(line) > PROSE_LINE_MAX and not line.lstrip().startswith("|")]
+    assert not long, f"{page.name}: prose lines over {PROSE_LINE_MAX} characters (wrap at ~110): {long}"
