@@ -24,7 +24,8 @@ PROSE_LINE_MAX = 200
 
 FENCE = re.compile(r"^\s*```")
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
-COMMENT = re.compile(r"<!--.*?-->", re.S)
+COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
+SEPARATOR = re.compile(r"^\|[\s:|-]+\|$")
 
 
 def _page(name: str) -> str:
@@ -57,7 +58,7 @@ def _section(text: str, heading: str) -> str:
     """The text under ``heading`` (a whole heading line) up to the next heading of the same or a higher level."""
     level = len(heading) - len(heading.lstrip("#"))
     start = text.index(f"\n{heading}\n") + 1
-    following = re.compile(rf"^#{{1,{level}}} ", re.M)
+    following = re.compile(rf"^#{{1,{level}}} ", re.MULTILINE)
     match = following.search(text, start + len(heading) + 1)
     return text[start:match.start() if match else len(text)]
 
@@ -82,8 +83,12 @@ def _anchors(path: Path) -> set[str]:
 def _table_rows(text: str) -> list[list[str]]:
     """The cells of each body row of the tables in ``text`` (header and separator rows left out)."""
     lines = [line.strip() for line in text.splitlines() if line.startswith("|")]
-    body = [line for k, line in enumerate(lines) if not re.match(r"^\|[\s:|-]+\|$", line) and not (k + 1 < len(lines) and re.match(r"^\|[\s:|-]+\|$", lines[k + 1]))]
-    return [[cell.strip() for cell in line.strip("|").split("|")] for line in body]
+    rows = []
+    for k, line in enumerate(lines):
+        header = k + 1 < len(lines) and SEPARATOR.match(lines[k + 1])
+        if not header and not SEPARATOR.match(line):
+            rows.append([cell.strip() for cell in line.strip("|").split("|")])
+    return rows
 
 
 def _schema_variants(key: str) -> dict[str, dict]:
@@ -169,7 +174,7 @@ def test_parameter_table_in_its_docs_page_matches_the_defaults():
 def test_scenario_page_documents_every_top_level_key_and_excitation():
     page = _page("scenarios.md")
     for key in Scenario.model_fields:
-        assert re.search(rf"(^|[\s`\[]){key}([\s`\].=]|$)", page, re.M), f"scenario key {key!r} is missing from docs/scenarios.md"
+        assert re.search(rf"(^|[\s`\[]){key}([\s`\].=]|$)", page, re.MULTILINE), f"scenario key {key!r} is missing from docs/scenarios.md"
     rows = {row[0].strip("`"): row[1] for row in _table_rows(_section(page, "## Excitations"))}
     variants = _schema_variants("excitation")
     assert set(rows) == set(variants), "the excitation table's types differ from the scenario schema's"
