@@ -158,10 +158,10 @@ def test_hybrid_force_is_law_6_25_on_the_filtered_signals():
 def test_an_unstable_reference_block_ends_the_run_as_diverged_long_before_it_overflows(tmp_path):
     """A controller file whose K(s) has poles at +60 1/s: the reference Xsr grows without bound; the run stops with a
     ``diverged`` event naming Xsr within a fraction of a second, not after 10^200 m."""
-    from twin.control.hinf import SS, save_controller, thesis_controller
+    from twin.control.hinf_design import save_controller, thesis_matrices
 
-    k = thesis_controller(corrected=True)
-    unstable = SS(np.asarray(k.A) + 60.0 * np.eye(np.asarray(k.A).shape[0]), k.B, k.C, k.D)
+    a, b, c, d = thesis_matrices(corrected=True)
+    unstable = (a + 60.0 * np.eye(a.shape[0]), b, c, d)
     path = save_controller(tmp_path / "unstable.json", unstable)
     result, _ = _run({"type": "hybrid", "reference": str(path)}, duration=4.0)
     assert result.status == "diverged"

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from twin.control import hinf, smc
+from twin.control import hinf, lti, smc
 from twin.control.errors import ControllerDiverged
 from twin.control.estimators import StateVariableFilter
 from twin.excitation import thesis_components
@@ -51,11 +51,10 @@ def test_law_6_25_by_hand():
 
 def test_reference_is_the_hinf_closed_loop_of_model_6_8(k_synth):
     a, b, c, d = (np.asarray(m) for m in smc.reference_system(k_synth))
-    k = hinf.SS(*(np.atleast_2d(np.asarray(m)) for m in k_synth))
     for w in (1.0, 6.0, 11.0, 40.0):
         s = 1j * w
         h = c @ np.linalg.solve(s * np.eye(a.shape[0]) - a, b) + d
-        kk = k(s)[0, 0]
+        kk = lti.frequency_response(k_synth, s)[0, 0]
         xsr = (1200.6 * s + 22180) / (230 * s**2 + 1200.6 * s + 22180 - kk)  # (C_dr s + K_r)/(M s^2 + C_dr s + K_r - K)
         assert h[0, 0] == pytest.approx(xsr, rel=1e-9)
         assert h[1, 0] == pytest.approx(s * xsr, rel=1e-9)

@@ -1,13 +1,13 @@
 """``twin design hinf``: the thesis's §5.1 H-infinity design, reported and written to files.
 
-:func:`design_hinf` synthesizes the controller (:func:`twin.control.hinf.synthesize`),
+:func:`design_hinf` synthesizes the controller (:func:`twin.control.hinf_design.synthesize`),
 checks it independently, compares it with the thesis's K(s) (5.29), prints
 the summary and writes to ``out_dir``:
 
 ``hinf_controller.json``
     the synthesized K(s): continuous A, B, C, D, transfer function, poles, its
     Tustin discretization at ``rate`` and the design numbers (readable back
-    with :func:`twin.control.hinf.load_controller`; a scenario uses it with
+    with :func:`twin.control.hinf_design.load_controller`; a scenario uses it with
     ``reference = "<path>"``).
 ``hinf_thesis_controller.json``, ``hinf_thesis_corrected_controller.json``
     the thesis's K(s) as printed, and with its constant term read as 7.01e10.
@@ -28,13 +28,11 @@ from typing import Callable
 
 import numpy as np
 
-from .control import hinf
+from .control import hinf_design, lti
 
 
 def _freq(sys, w):
-    s = hinf.as_ss(sys)
-    eye = np.eye(s.nstates)
-    return np.array([(s.C @ np.linalg.solve(1j * x * eye - s.A, s.B) + s.D)[0, 0] for x in w])
+    return np.array([lti.frequency_response(sys, 1j * x)[0, 0] for x in w])
 
 
 def _tfresp(model, w):
@@ -42,7 +40,7 @@ def _tfresp(model, w):
 
 
 def _poles(sys) -> list[list[float]]:
-    return [[float(p.real), float(p.imag)] for p in hinf.as_ss(sys).poles()]
+    return [[float(p.real), float(p.imag)] for p in lti.poles(sys)]
 
 
 def _fmt_poles(poles: list[list[float]]) -> str:
@@ -51,9 +49,9 @@ def _fmt_poles(poles: list[list[float]]) -> str:
 
 def compare_with_thesis(k) -> list[dict]:
     """Coefficient-by-coefficient comparison of ``k`` with Eq. 5.29 (both normalized to a monic denominator)."""
-    num, den = hinf.transfer_function(hinf.as_ss(k))
+    num, den = lti.transfer_function(k)
     rows = []
-    for label, ours, theirs in (("N", num, hinf.THESIS_K[0]), ("D", den, hinf.THESIS_K[1])):
+    for label, ours, theirs in (("N", num, hinf_design.THESIS_K[0]), ("D", den, hinf_design.THESIS_K[1])):
         n = len(theirs) - 1
         ours = np.concatenate([np.zeros(len(theirs) - len(ours)), ours]) if len(ours) < len(theirs) else ours
         for i, (a, b) in enumerate(zip(ours, theirs)):
@@ -83,34 +81,34 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     dt = 1.0 / rate
-    design = hinf.synthesize(gamma_tol)
+    design = hinf_design.synthesize(gamma_tol)
     k = design.controller
-    p = hinf.generalized_plant()
-    cl = hinf.closed_loop(p, k)
-    sweep_peak, sweep_w = hinf.sweep_norm(cl)
-    k_hinfsyn, g_hinfsyn, n_hinfsyn = hinf.hinfsyn_check()
-    controllers = {"synthesized": k, "thesis": hinf.thesis_controller(False), "thesis_corrected": hinf.thesis_controller(True)}
+    p = hinf_design.generalized_plant()
+    cl = lti.closed_loop(p, k)
+    sweep_peak, sweep_w = lti.sweep_norm(cl)
+    k_hinfsyn, g_hinfsyn, n_hinfsyn = hinf_design.hinfsyn_check()
+    controllers = {"synthesized": k, "thesis": hinf_design.thesis_controller(False), "thesis_corrected": hinf_design.thesis_controller(True)}
 
     loops = {}
     for kname, kk in controllers.items():
         loops[kname] = {}
-        for pname, model in hinf.PLANTS.items():
-            loop = hinf.feedback_loop(hinf.realize(model), kk)
+        for pname, model in hinf_design.PLANTS.items():
+            loop = lti.feedback_loop(lti.realize(model), kk)
             poles = _poles(loop)
             loops[kname][pname] = {"stable": bool(max(r for r, _ in poles) < 0), "poles": poles}
     thesis_norms = {}
     for kname in ("thesis", "thesis_corrected"):
-        c = hinf.closed_loop(p, controllers[kname])
-        thesis_norms[kname] = hinf.hinf_norm(c) if hinf.is_stable(c) else float("inf")
+        c = lti.closed_loop(p, controllers[kname])
+        thesis_norms[kname] = lti.hinf_norm(c) if lti.is_stable(c) else float("inf")
 
     w = np.logspace(-1, 3, 2000)
-    gd = _tfresp(hinf.GD, w)
+    gd = _tfresp(hinf_design.GD, w)
     sgd_peak = {}
     for kname, kk in controllers.items():
         kw = _freq(kk, w)
-        sgd_peak[kname] = {pname: float(np.max(np.abs(gd / (1.0 + _tfresp(model, w) * kw)))) for pname, model in hinf.PLANTS.items()}
+        sgd_peak[kname] = {pname: float(np.max(np.abs(gd / (1.0 + _tfresp(model, w) * kw)))) for pname, model in hinf_design.PLANTS.items()}
     comparison = compare_with_thesis(k)
-    kd = hinf.tustin_poles(k, dt)
+    kd = lti.tustin_poles(k, dt)
 
     meta = {
         "source": "thesis §5.1: Gn (5.12), Gu (5.13), Gl (5.14), Gd (5.28), W1 (5.21), W2 = 1/287, P of (5.5), norm (5.11)",
@@ -118,9 +116,9 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
         "gamma_lower_bound_frequency_rad_s": design.lower_bound_frequency, "gamma_hinfsyn": g_hinfsyn,
         "hinfsyn_controller_norm": n_hinfsyn, "gamma_tol": gamma_tol, "method": design.method,
     }
-    hinf.save_controller(out / "hinf_controller.json", k, dt=dt, meta=meta)
-    hinf.save_controller(out / "hinf_thesis_controller.json", controllers["thesis"], dt=dt, meta={"source": "thesis Eq. 5.29 as printed"})
-    hinf.save_controller(out / "hinf_thesis_corrected_controller.json", controllers["thesis_corrected"], dt=dt,
+    hinf_design.save_controller(out / "hinf_controller.json", k, dt=dt, meta=meta)
+    hinf_design.save_controller(out / "hinf_thesis_controller.json", controllers["thesis"], dt=dt, meta={"source": "thesis Eq. 5.29 as printed"})
+    hinf_design.save_controller(out / "hinf_thesis_corrected_controller.json", controllers["thesis_corrected"], dt=dt,
                          meta={"source": "thesis Eq. 5.29 with the constant term 7.01e10 instead of 7.01e11"})
     report = {
         **meta,
@@ -144,7 +142,7 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
     for ax, (kname, kk) in zip(axes, controllers.items()):
         kw = _freq(kk, w)
         ax.semilogx(w, 20 * np.log10(np.abs(gd)), "k--", lw=1, label="open loop |Gd|")
-        for pname, model in hinf.PLANTS.items():
+        for pname, model in hinf_design.PLANTS.items():
             ax.semilogx(w, 20 * np.log10(np.abs(gd / (1.0 + _tfresp(model, w) * kw))), label=f"|S Gd|, {pname}")
         ax.set_title(titles[kname])
         ax.set_xlabel("frequency [rad/s]")
@@ -177,7 +175,7 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
     echo(f"  control.hinfsyn  reports gamma {g_hinfsyn:.4f}, but its controller's closed-loop norm is {n_hinfsyn:.4f} (estimate not achieved)")
     echo(f"  controller order {design.order}; Tustin at {rate:g} Hz, discrete poles |z| <= {np.max(np.abs(kd)):.4f}")
     echo(f"  K poles          {_fmt_poles(_poles(k))}")
-    for pname in hinf.PLANTS:
+    for pname in hinf_design.PLANTS:
         lp = loops["synthesized"][pname]
         echo(f"  closed loop {pname}   {'stable' if lp['stable'] else 'UNSTABLE'}: {_fmt_poles(lp['poles'])}")
     echo("  thesis K(s) (5.29): " + ", ".join(

@@ -90,9 +90,9 @@ def _controller_spec(value: str, allow_passive: bool) -> str:
         return value
     if not Path(value).is_file():
         raise ValueError(f"expected one of {', '.join(names)} or the path of a controller file written by `twin design hinf`, got {value!r}")
-    from .hinf import load_controller
+    from .hinf_design import read_controller
 
-    load_controller(value)  # a file that cannot be read as a controller is this key's error, not the rig's
+    read_controller(value)  # a file that cannot be read as a controller is this key's error, not the rig's
     return value
 
 
