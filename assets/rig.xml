@@ -102,15 +102,6 @@
     <general name="shaker" joint="shaker" gaintype="fixed" biastype="affine" gainprm="25132741" biasprm="0 -25132741 -200000" forcerange="-20000 20000" ctrlrange="-1 1"/>
   </actuator>
 
-  <sensor>
-    <jointpos name="xs" joint="carrier"/>
-    <jointpos name="xd" joint="shaker"/>
-    <tendonpos name="xr" tendon="stroke"/>
-    <tendonvel name="xr_dot" tendon="stroke"/>
-    <actuatorfrc name="spring_force" actuator="air_spring"/>
-    <actuatorfrc name="shaker_force" actuator="shaker"/>
-  </sensor>
-
   <keyframe>
     <!-- Static equilibrium at nominal height: spring force = m_s * g. -->
     <key name="home" qpos="0 0" qvel="0 0" ctrl="2251.607 0.000107147"/>

@@ -6,13 +6,16 @@ state-space system ``x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]`` and
 steps it one sample per call with one of two backends, chosen by size:
 
 * ``"python"``: a generated Python function with the matrix entries as literal
-  constants (zero entries skipped); about 15 ns per non-zero entry, the
-  cheaper choice for small blocks (a 2-state filter costs ~0.25 us);
+  constants (zero entries skipped); its cost grows with the number of non-zero
+  entries, the cheaper choice for small blocks;
 * ``"matvec"``: one call of MuJoCo's C routine ``mju_mulMatVec`` on the stacked
   matrix ``[[C, D], [A, B]]`` times ``[x; u]`` (MuJoCo is already the
-  twin's physics engine, so no new dependency): ~0.9 us whatever the size,
-  against ~1.8 us in Python for the hybrid controller's 13-state block with
-  5 outputs (114 non-zero entries). Same results to rounding.
+  twin's physics engine, so no new dependency): a fixed cost whatever the size,
+  the cheaper choice for large blocks such as the hybrid controller's 13-state
+  block with 5 outputs. Same results to rounding.
+
+``python benchmarks/lti_step.py`` measures both per call against the number of
+non-zero entries (the break-even behind :data:`MATVEC_MIN_TERMS`).
 
 Continuous designs are discretized with the bilinear (Tustin) transform at the
 controller's sample period (:func:`tustin`), the method the thesis's dSPACE
@@ -25,7 +28,7 @@ import mujoco
 import numpy as np
 
 MATVEC_MIN_TERMS = 50
-"""Non-zero matrix entries above which ``backend="auto"`` picks ``"matvec"`` (break-even measured near 50)."""
+"""Non-zero matrix entries above which ``backend="auto"`` picks ``"matvec"`` (the break-even, ``benchmarks/lti_step.py``)."""
 
 
 def tustin(a, b, c, d, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -54,9 +54,6 @@ def _fields(buf: bytes):
         yield number, wire, value
 
 
-_SCALAR = {1: "<f8", 2: "<f4", 3: "int64", 4: "uint64", 5: "int32", 8: "bool", 13: "uint32", 6: "<u8", 7: "<u4", 15: "<i4", 16: "<i8"}
-
-
 def message_fields(descriptor_set: bytes, full_name: str) -> dict[int, tuple[str, int]]:
     """``{field number: (name, FieldDescriptorProto.type)}`` of message ``full_name`` in a FileDescriptorSet."""
     for number, _, file in _fields(descriptor_set):
