@@ -91,7 +91,8 @@ def encodings(seconds: str) -> None:
     from mcap.writer import CompressionType, Writer
 
     from twin.record import RecordConfig
-    from twin.record.mcap_log import proto_schema, write_mcap
+    from twin.record.mcap_columnar import proto_schema
+    from twin.record.mcap_log import write_mcap
     from twin.record.streams import topic_fields
     from twin.scenario import load
     from twin.sim import Simulation

@@ -415,6 +415,43 @@ def test_frame_transform_json_is_fixed_width_and_exact():
         assert msg["timestamp"]["sec"] * 10**9 + msg["timestamp"]["nsec"] == int(t)
 
 
+def test_columnar_writer_is_generic_typed_and_chunked(tmp_path, monkeypatch):
+    """The MCAP writer alone: protobuf schemas from column names and dtypes, several chunks, sparse messages between rows."""
+    from twin.record import mcap_columnar
+    from twin.record.readback import message_fields
+
+    monkeypatch.setattr(mcap_columnar, "CHUNK_BYTES", 4000)  # many chunks, several blocks
+    n = 5000
+    ns = np.arange(n, dtype=np.uint64) * 1_000_000
+    rng = np.random.default_rng(3)
+    columns = {"a": rng.normal(size=n), "b": rng.normal(size=n).astype(np.float32), "c": rng.integers(-2**40, 2**40, n),
+               "d": rng.integers(0, 2**31, n).astype(np.uint32), "e": rng.integers(-2**20, 2**20, n).astype(np.int32)}
+    w = mcap_columnar.ColumnarMcapWriter(ns, library="test")
+    w.add_columns("/x/typed", "pkg.sub.Typed", columns, {"note": "typed"})
+    w.add_columns("/x/plain", "Plain", {"v": np.linspace(0, 1, n)})
+    sid = w.add_schema("Note", "jsonschema", b"{}")
+    cid = w.add_channel(sid, "/x/notes", "json", {})
+    for t in (2.5, 0.0, 4.9995, 1e9):
+        w.add_message(int(t * 1e9), cid, json.dumps({"t": t}).encode())
+    w.add_metadata("meta", {"k": "v"})
+    path = w.write(tmp_path / "generic.mcap")
+    check_mcap_structure(path)
+    back = read_mcap_channels(path)
+    np.testing.assert_array_equal(back["t_s"], ns / 1e9)
+    for name, values in {**columns, "v": np.linspace(0, 1, n)}.items():
+        np.testing.assert_array_equal(back[name], values.astype(float))
+    assert [m[1]["t"] for m in read_mcap_json(path, "/x/notes")] == [0.0, 2.5, 4.9995, 1e9]
+    assert read_mcap_metadata(path, "meta") == {"k": "v"}
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    typed = next(s for s in summary.schemas.values() if s.name == "pkg.sub.Typed")
+    assert message_fields(typed.data, "pkg.sub.Typed") == {1: ("a", 1), 2: ("b", 2), 3: ("c", 16), 4: ("d", 7), 5: ("e", 15)}
+    with pytest.raises(TypeError, match="fixed-size protobuf"):
+        mcap_columnar.ColumnarMcapWriter(ns, library="test").add_columns("/x/bad", "Bad", {"s": np.array(["x"] * n)})
+
+
 def test_controller_and_unknown_channels_are_recorded(default_run, tmp_path):
     """Every ctrl_* channel (and any channel twin.record does not know yet) reaches both files."""
     import dataclasses

@@ -8,7 +8,8 @@ interlocked and interrupted runs record too). Modules, one job each:
 * :mod:`.streams`   which channel goes to which group, topic and plot
 * :mod:`.geometry`  the rig's visual geoms from the MJCF
 * :mod:`.rerun_log` the Rerun recording and its blueprint
-* :mod:`.mcap_log`  the MCAP log (protobuf channels, Foxglove transforms)
+* :mod:`.mcap_log`  the MCAP log's layout (topics, units, Foxglove transforms, events, metadata)
+* :mod:`.mcap_columnar` the generic columnar MCAP/protobuf writer it uses
 * :mod:`.readback`  reading both back (:func:`read_mcap_channels`)
 * :mod:`.viewer`    spawning a viewer, ``twin view``
 
