@@ -41,7 +41,8 @@ def blocks():
     from twin.control.hybrid import linear_part
     from twin.control.smc import SlidingModeLaw
 
-    yield "hybrid linear block (thesis_corrected K)", real_modal(*tustin(*linear_part(controller_matrices("thesis_corrected"), SlidingModeLaw(), 1200.6, 20.0), 1e-3))
+    continuous = linear_part(controller_matrices("thesis_corrected"), SlidingModeLaw(), 1200.6, 20.0)
+    yield "hybrid linear block (thesis_corrected K)", real_modal(*tustin(*continuous, 1e-3))
 
 
 def main() -> None:
