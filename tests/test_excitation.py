@@ -5,7 +5,6 @@ import pytest
 from scipy.signal import welch
 
 from twin.excitation import (
-    INCH,
     ISO8608_GD_N0,
     ISO8608_N0,
     THESIS_TABLES,
@@ -21,6 +20,7 @@ from twin.excitation import (
     taper,
     thesis_components,
 )
+from twin.units import INCH
 
 
 def amplitudes(components):

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from twin import metrics as metrics_mod
-from twin.scenario import METRIC_NAMES, ScenarioError, load
+from twin.metrics import METRIC_NAMES
+from twin.scenario import ScenarioError, load
 from twin.sim import Simulation
 from twin.units import GALLON, INCH, PSI
 

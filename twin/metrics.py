@@ -1,4 +1,8 @@
-"""Run metrics and expectation verdicts (``metrics.json``).
+"""Run metrics, expectation verdicts and the pass rule (``metrics.json``).
+
+:data:`METRIC_NAMES` is the catalogue of metrics (what :func:`compute` returns and
+a scenario's ``[[expect]]`` may bound); a name's suffix gives its SI unit
+(:data:`METRIC_UNITS`).
 
 RMS values are of the signal about zero (the nominal position), over the
 samples after the scenario's settle time. ``isolation_ratio`` is
@@ -12,14 +16,30 @@ computed from the start-up transient.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scenario import Expectation
-from .sim import RunResult
+if TYPE_CHECKING:
+    from .scenario import Expectation
+    from .sim import RunResult
 
+METRIC_NAMES = (
+    "rms_xd_m", "rms_xs_m", "rms_xr_m", "isolation_ratio", "max_abs_xr_m", "bumpstop_hits",
+    "ps_min_pa", "ps_max_pa", "pr_min_pa", "pr_max_pa", "valve_voltage_mean_v", "valve_voltage_rms_v",
+    "shaker_tracking_rms_m", "sim_time_s", "wall_time_s", "realtime_factor",
+)
+"""Every metric of a run, in the order of ``metrics.json``."""
+
+METRIC_UNITS = {"_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
+"""SI unit of a metric by its name's suffix (no suffix: a count or a ratio)."""
 
 MIN_BASE_RMS = 1e-6  # m: below this RMS base motion the isolation ratio is undefined (NaN), not 0 or huge
+
+
+def metric_unit(name: str) -> str:
+    """SI unit of the metric ``name`` (``"1"`` for counts and ratios); pressures are absolute."""
+    return next((unit for suffix, unit in METRIC_UNITS.items() if name.endswith(suffix)), "1")
 
 
 def _rms(x: np.ndarray) -> float:
@@ -68,3 +88,8 @@ def judge(metrics: dict, expectations: list[Expectation]) -> list[dict]:
         bound = {k: v for k, v in (("min", e.min), ("max", e.max)) if v is not None}
         out.append({"name": e.metric, "value": value, "bound": bound, "passed": bool(ok)})
     return out
+
+
+def passed(status: str, verdicts: list[dict]) -> bool:
+    """The pass rule: the run completed (no terminal event, not interrupted) and every expectation holds."""
+    return status == "completed" and all(v["passed"] for v in verdicts)

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import __version__
 from .channels import unit_of
+from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME
 from .scenario import LoadedScenario, dump_resolved
 from .sim import RunResult
@@ -74,7 +75,7 @@ def json_safe(value):
 def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, verdicts: list[dict]) -> dict:
     """The content of ``metrics.json``."""
     s = loaded.scenario
-    passed = result.status == "completed" and all(v["passed"] for v in verdicts)
+    passed = run_passed(result.status, verdicts)
     doc = {
         "scenario": s.name,
         "model": s.physics.model,

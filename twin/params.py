@@ -13,6 +13,11 @@ target it was fitted to, the date and the cost. When it is enabled (its
 values: they are merged *under* the given data, so a scenario's ``[rig]`` table
 and ``--set`` still win, and :func:`parameter_table` shows the calibrated value
 with its provenance.
+
+The choice is made when a :class:`RigParams` is built, never at import: pass it
+explicitly (``RigParams.build(data, calibration=True)``, or the validation
+context ``{"calibration": ...}`` that :func:`twin.scenario.validate` sets), or
+leave it None to read the environment and the file at that moment.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
 
 from . import environment
 from .units import GALLON, INCH, PSI, to_si
@@ -172,29 +177,31 @@ def calibrated_file(path: Path | None = None) -> dict[str, Any]:
         return {}
 
 
-def calibration_enabled() -> bool:
-    """``TWIN_CALIBRATION`` (on/off) if set, else the file's ``enabled`` flag."""
+def calibration_enabled(calibration: bool | None = None) -> bool:
+    """The parameter set in effect: ``calibration`` if given, else ``TWIN_CALIBRATION`` (on/off) if set, else the file's ``enabled`` flag."""
+    if calibration is not None:
+        return calibration
     override = environment.calibration_override()
     if override is not None:
         return override
     return bool(calibrated_file().get("enabled", False))
 
 
-def calibrated_entries() -> dict[str, dict[str, dict[str, Any]]]:
-    """``{group: {name: {value, unit, target, date, cost, ...}}}`` of the calibration file when enabled, else {}."""
-    if not calibration_enabled():
+def calibrated_entries(calibration: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{group: {name: {value, unit, target, date, cost, ...}}}`` of the calibration file when enabled (:func:`calibration_enabled`), else {}."""
+    if not calibration_enabled(calibration):
         return {}
     return calibrated_file().get("rig", {})
 
 
-def calibration_state() -> str:
-    """One line saying which parameter set is in effect."""
+def calibration_state(calibration: bool | None = None) -> str:
+    """One line saying which parameter set is in effect (:func:`calibration_enabled`)."""
     data = calibrated_file()
     if not data:
         return "defaults (no calibration file)"
     meta = data.get("meta", {})
     what = f"twin/data/{CALIBRATED_FILE.name} ({meta.get('date', 'undated')}, cost {meta.get('cost', '?')})"
-    return f"calibrated: {what}" if calibration_enabled() else f"defaults (calibration {what} present but not enabled)"
+    return f"calibrated: {what}" if calibration_enabled(calibration) else f"defaults (calibration {what} present but not enabled)"
 
 
 class RigParams(Group):
@@ -210,11 +217,17 @@ class RigParams(Group):
     thesis: ThesisModelParams = ThesisModelParams()
     operating: OperatingParams = OperatingParams()
 
+    @classmethod
+    def build(cls, data: dict[str, Any] | None = None, *, calibration: bool | None = None) -> "RigParams":
+        """Validate ``data`` (a ``[rig]`` table) starting from the calibrated values (True), the built-in ones (False)
+        or as the environment and the calibration file say now (None)."""
+        return cls.model_validate(data or {}, context={"calibration": calibration})
+
     @model_validator(mode="before")
     @classmethod
-    def _start_from_calibrated(cls, data: Any) -> Any:
-        """Merge the calibrated values (when enabled) under the given data: the given data wins."""
-        entries = calibrated_entries()
+    def _start_from_calibrated(cls, data: Any, info: ValidationInfo) -> Any:
+        """Merge the calibrated values (when chosen: the context's ``calibration``, else at this call) under the given data: the given data wins."""
+        entries = calibrated_entries((info.context or {}).get("calibration"))
         if not entries or not isinstance(data, dict):
             return data
         merged: dict[str, Any] = {group: {name: e["value"] for name, e in values.items()} for group, values in entries.items()}
@@ -260,10 +273,15 @@ class RigParams(Group):
         return math.pi / 4 * self.pipe.diameter**2 * self.pipe.length
 
 
-def parameter_table(params: RigParams | None = None) -> str:
-    """Markdown table of every parameter: scenario key, value, SI unit, source."""
-    params = params or RigParams()
-    calibrated = calibrated_entries()
+def parameter_table(params: RigParams | None = None, *, calibration: bool | None = None) -> str:
+    """Markdown table of every parameter: scenario key, value, SI unit, source.
+
+    ``params``: default the set ``calibration`` chooses (:meth:`RigParams.build`); a value equal to the
+    calibrated one is shown with its calibration provenance when ``calibration`` chooses the file.
+    """
+    calibration = calibration_enabled(calibration)
+    params = params or RigParams.build(calibration=calibration)
+    calibrated = calibrated_entries(calibration)
     lines = ["| key | value | unit | source |", "| --- | --- | --- | --- |"]
     for group_name, group_field in RigParams.model_fields.items():
         group = getattr(params, group_name)

@@ -123,17 +123,7 @@ def nest(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 def params_for(rig: dict) -> RigParams:
     """The built-in defaults (never the calibration file) with ``rig`` overrides."""
-    import os
-
-    saved = os.environ.get("TWIN_CALIBRATION")
-    os.environ["TWIN_CALIBRATION"] = "off"
-    try:
-        return RigParams.model_validate(rig)
-    finally:
-        if saved is None:
-            del os.environ["TWIN_CALIBRATION"]
-        else:
-            os.environ["TWIN_CALIBRATION"] = saved
+    return RigParams.build(rig, calibration=False)
 
 
 # ------------------------------------------------------------------ stage 1: geometry

@@ -28,7 +28,6 @@ def loaded_scenario(raw: dict[str, Any], overrides: Sequence[str] = ()) -> Loade
     """Validate a scenario given as a dict (plus ``--set``-style overrides), without a file."""
     raw = apply_overrides(raw, list(overrides))
     raw.setdefault("name", "characterization")
-    raw.setdefault("rig", {})  # always validate the rig table (calibrated defaults merge in there)
     return LoadedScenario(scenario=validate(raw, "<characterization>"), path=None, raw=raw, text="", overrides=list(overrides))
 
 

@@ -23,7 +23,8 @@ import os
 from pathlib import Path
 
 from .. import __version__
-from ..scenario import LoadedScenario, RideFileExcitation, dump_resolved
+from ..excitation import RideFileExcitation
+from ..scenario import LoadedScenario, dump_resolved
 
 # Outcomes a re-run would reproduce (deterministic given the key); a worker
 # crash or an interrupted run is not cached.

@@ -21,7 +21,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from ..scenario import METRIC_NAMES
+from ..metrics import METRIC_NAMES
 
 STOPPED = ("interlock", "diverged")
 HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")

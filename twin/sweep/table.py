@@ -10,7 +10,7 @@ Columns, in order:
   ``crashed``, ``pending``), ``error`` (one line, empty if none), ``passed``
   (every expectation of the scenario held; empty unless ``ok``), ``pareto``
   (on the isolation-versus-stroke Pareto front);
-* every metric of ``metrics.json`` (:data:`twin.scenario.METRIC_NAMES`; the
+* every metric of ``metrics.json`` (:data:`twin.metrics.METRIC_NAMES`; the
   name carries the unit), over the samples up to a stop for interlocked runs;
 * ``stop_time_s`` (time of the stopping event), ``elapsed_s`` (the variant's
   wall time in its worker: build, run, metrics), ``cached`` (reused from an
@@ -27,7 +27,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..scenario import METRIC_NAMES
+from ..metrics import METRIC_NAMES
 
 INT_METRICS = ("bumpstop_hits",)
 HEAD = ("variant", "id")

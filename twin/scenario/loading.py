@@ -1,0 +1,77 @@
+"""Loading a scenario from a file, a TOML text or a table: overrides, validation, the calibration choice.
+
+``calibration`` chooses the rig's parameter set: True starts every rig value from
+twin/data/calibrated.toml, False from the built-in defaults, None reads the
+choice at the call (``TWIN_CALIBRATION``, else the file's ``enabled`` flag).
+A scenario's ``[rig]`` table and ``--set`` items win over either.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from ..params import calibration_enabled
+from .command import check_inputs
+from .errors import ScenarioError, explain, line
+from .files import parse_toml, read_toml
+from .model import LoadedScenario, Scenario
+from .overrides import apply_overrides, blame
+
+
+def validate(raw: dict[str, Any], source: str, overrides: list[str] | None = None, *, calibration: bool | None = None) -> Scenario:
+    """Validate a raw scenario table; raise :class:`ScenarioError` on the first problem.
+
+    ``overrides``: the ``--set`` items already applied to ``raw``, so a message
+    can name the one that caused it. ``calibration``: the rig's parameter set
+    (True calibrated, False built-in, None as the environment and the calibration file say now).
+    """
+    try:
+        return Scenario.model_validate(raw, context={"calibration": calibration_enabled(calibration)})
+    except ValidationError as err:
+        complaint = explain(Scenario, raw, err.errors(include_url=False)[0])
+        raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides or [], complaint.keys, complaint.related))) from None
+
+
+def load(path: str | Path, overrides: list[str] | None = None, *, calibration: bool | None = None) -> LoadedScenario:
+    """Read, override and validate a scenario file (its name defaults to the file's stem; relative paths start at its folder)."""
+    path = Path(path)
+    text, raw = read_toml(path, "scenario")
+    return _loaded(raw, text, overrides, calibration, path=path, name=path.stem)
+
+
+def load_text(text: str, overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>",
+              folder: str | Path | None = None) -> LoadedScenario:
+    """Override and validate a scenario given as TOML text.
+
+    ``source`` names it in error messages; ``folder``: where relative paths (a ride file) start (default the working folder).
+    """
+    return _loaded(parse_toml(text, source), text, overrides, calibration, source=source, folder=folder)
+
+
+def load_dict(raw: dict[str, Any], overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>",
+              folder: str | Path | None = None) -> LoadedScenario:
+    """Override and validate a scenario given as a table (as TOML would parse it; ``raw`` is not changed).
+
+    Its ``text`` is empty (there is no TOML writer); ``source`` and ``folder`` as for :func:`load_text`.
+    """
+    return _loaded(raw, "", overrides, calibration, source=source, folder=folder)
+
+
+def _loaded(raw: dict[str, Any], text: str, overrides: list[str] | None, calibration: bool | None, *, path: Path | None = None,
+            name: str | None = None, source: str = "<scenario>", folder: str | Path | None = None) -> LoadedScenario:
+    source = str(path) if path is not None else source
+    if "base" in raw and "parameter" in raw and "excitation" not in raw:
+        raise ScenarioError(f"{source}: a sweep file (it has 'base' and [[parameter]]), not a scenario: run it with twin sweep {path or '<file>'}")
+    overrides = list(overrides or [])
+    raw = apply_overrides(raw, overrides)
+    if name is not None:
+        raw.setdefault("name", name)
+    choice = calibration_enabled(calibration)
+    scenario = validate(raw, source, overrides, calibration=choice)
+    loaded = LoadedScenario(scenario=scenario, path=path, raw=raw, text=text, overrides=overrides, calibration=choice,
+                            folder=Path(folder) if folder is not None else None, origin=source)
+    check_inputs(loaded)
+    return loaded

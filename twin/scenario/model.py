@@ -1,0 +1,158 @@
+"""The scenario's schema: the top-level table, ``[physics]``, ``[[expect]]``, and a loaded scenario."""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ..control import ClosedConfig, ControllerConfig
+from ..excitation import ExcitationConfig
+from ..metrics import METRIC_NAMES, metric_unit
+from ..params import Frequency, RigParams, Time
+from ..record.config import RecordConfig
+from ..schema import KeyedError, Strict
+from ..units import UnitError, to_si
+from .errors import ScenarioError, line
+from .overrides import blame
+
+MIN_PHYSICS_RATE = 500.0  # Hz: at 200 Hz a 1 in / 11 rad/s run breaks down; 500 Hz is 5 %, 1 kHz 2 %, 2 kHz 0.1 % from 4 kHz
+
+
+class PhysicsConfig(Strict):
+    rate: Frequency = Field(2000.0, gt=0, description="[Hz] physics step rate (at least 500 Hz)")
+    model: Literal["physical", "thesis"] = "physical"
+
+    @field_validator("rate")
+    @classmethod
+    def _resolves_the_rig(cls, value: float) -> float:
+        if value < MIN_PHYSICS_RATE:
+            raise ValueError(f"expected at least {MIN_PHYSICS_RATE:g} Hz: slower steps do not resolve the bump stops and the shaker's "
+                             f"servo loop (a 1 in sine breaks down at 200 Hz), got {value:g} Hz")
+        return value
+
+
+class Expectation(Strict):
+    """A bound on one metric: ``min <= metric <= max``; bounds in the metric's SI unit or as quantities (``"5 mm"``)."""
+
+    metric: str
+    min: float | None = None
+    max: float | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bounds_with_units(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or not isinstance(data.get("metric"), str):
+            return data
+        unit = metric_unit(data["metric"])
+        out = dict(data)
+        for key in ("min", "max"):
+            if isinstance(out.get(key), str):
+                try:
+                    out[key] = to_si(out[key], unit, absolute=unit == "Pa")  # pressure metrics are absolute
+                except UnitError as err:
+                    raise KeyedError(key, f"expected a bound in {unit} for {data['metric']}: {err}") from None
+        return out
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.metric not in METRIC_NAMES:
+            close = difflib.get_close_matches(self.metric, METRIC_NAMES, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise KeyedError("metric", f"expected one of {', '.join(METRIC_NAMES)}; got {self.metric!r}{hint}")
+        if self.min is None and self.max is None:
+            raise KeyedError("max", "expected a bound: 'min', 'max' or both")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise KeyedError("max", f"expected max >= min ({self.min:g}), got {self.max:g}")
+        return self
+
+
+class Scenario(Strict):
+    name: str = ""
+    description: str = ""
+    duration: Time = Field(..., gt=0, description="[s] simulated time")
+    settle_time: Time = Field(0.0, ge=0, description="[s] metrics ignore the start of the run")
+    seed: int = 0
+    physics: PhysicsConfig = PhysicsConfig()
+    excitation: ExcitationConfig
+    controller: ControllerConfig = ClosedConfig()
+    rig: RigParams = Field(default_factory=dict, validate_default=True)  # validated even when absent: the calibration choice applies
+    expect: list[Expectation] = []
+    record: RecordConfig = RecordConfig()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        ratio = self.physics.rate / self.controller.rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise KeyedError(
+                "physics.rate",
+                f"expected a whole multiple of controller.rate ({self.controller.rate:g} Hz), got {self.physics.rate:g} Hz",
+                related=("controller.rate",),
+            )
+        if self.settle_time >= self.duration:
+            raise KeyedError("settle_time", f"expected less than duration ({self.duration:g} s), got {self.settle_time:g} s", related=("duration",))
+        valve = self.rig.valve
+        if valve.full_voltage <= valve.crack_voltage:
+            raise KeyedError(
+                "rig.valve.full_voltage",
+                f"expected a voltage above rig.valve.crack_voltage ({valve.crack_voltage:g} V), got {valve.full_voltage:g} V",
+                related=("rig.valve.crack_voltage",),
+            )
+        for name in ("spring_pressure", "accumulator_pressure"):
+            value = getattr(self.rig.operating, name)
+            if value is not None and not value > 0:
+                raise KeyedError(f"rig.operating.{name}", f"expected an absolute pressure > 0 Pa (e.g. '71.2 psi'), got {value:g} Pa")
+        problem = self.record.rate_problem(self.controller.rate)
+        if problem:
+            raise KeyedError("record.rate", problem, related=("controller.rate",))
+        return self
+
+    @property
+    def dt(self) -> float:
+        """Physics step [s]."""
+        return 1.0 / self.physics.rate
+
+    @property
+    def control_ratio(self) -> int:
+        """Physics steps per control period."""
+        return int(round(self.physics.rate / self.controller.rate))
+
+
+class LoadedScenario(BaseModel):
+    """A validated scenario with the file it came from (None for a text or a table) and the raw table after overrides."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+    scenario: Scenario
+    path: Path | None
+    raw: dict[str, Any]
+    text: str
+    overrides: list[str] = []
+    calibration: bool | None = None
+    """The parameter set the rig was built from: True calibrated (twin/data/calibrated.toml), False built-in; None: not recorded."""
+    folder: Path | None = None
+    """Where relative paths (a ride file) start when there is no ``path``; None: the working folder."""
+    origin: str = "<scenario>"
+    """How error messages name a scenario that has no ``path``."""
+
+    @property
+    def base_dir(self) -> Path:
+        """Where the scenario's relative paths start: the file's folder, else :attr:`folder` or the working folder."""
+        if self.path:
+            return self.path.parent
+        return self.folder if self.folder is not None else Path.cwd()
+
+    @property
+    def source(self) -> str:
+        """How error messages name this scenario: its file, or :attr:`origin`."""
+        return str(self.path) if self.path else self.origin
+
+    def error(self, key: str, message: str) -> ScenarioError:
+        """A :class:`ScenarioError` about ``key``, naming the ``--set`` item that set it, if any."""
+        return ScenarioError(line(self.source, key, message, blame(self.overrides, key.split("."), ())))
+
+
+def dump_resolved(loaded: LoadedScenario) -> dict[str, Any]:
+    """The fully resolved scenario (every default filled in, SI units) as plain data."""
+    return loaded.scenario.model_dump(mode="json")
