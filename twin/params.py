@@ -219,8 +219,7 @@ class RigParams(Group):
 
     @classmethod
     def build(cls, data: dict[str, Any] | None = None, *, calibration: bool | None = None) -> "RigParams":
-        """Validate ``data`` (a ``[rig]`` table) starting from the calibrated values (True), the built-in ones (False)
-        or as the environment and the calibration file say now (None)."""
+        """Validate ``data`` (a ``[rig]`` table) on top of the chosen set: calibrated (True), built-in (False) or as read now (None)."""
         return cls.model_validate(data or {}, context={"calibration": calibration})
 
     @model_validator(mode="before")

@@ -13,6 +13,7 @@ import difflib
 import re
 import types
 import typing
+from collections.abc import Mapping
 from typing import Annotated, Any, NamedTuple, Union
 
 from pydantic import BaseModel
@@ -132,7 +133,7 @@ def show(value: Any) -> str:
     return repr(value)
 
 
-def _describe(error: dict[str, Any], model: type[BaseModel] | None, field: FieldInfo | None, annotation: Any) -> str:
+def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: FieldInfo | None, annotation: Any) -> str:
     """What was expected, in words, for one pydantic error."""
     kind = error["type"]
     ctx = error.get("ctx") or {}
@@ -209,17 +210,17 @@ class Complaint(NamedTuple):
     """Other keys (absolute, dotted) whose ``--set`` may have caused it."""
 
 
-def explain(root: type[BaseModel], raw: dict[str, Any], error: dict[str, Any]) -> Complaint:
+def explain(root: type[BaseModel], raw: dict[str, Any], error: Mapping[str, Any]) -> Complaint:
     """The :class:`Complaint` of one pydantic error (``error``: an item of ``ValidationError.errors()``) on the table ``raw`` of ``root``."""
     parts, model, field, annotation = _walk(root, raw, tuple(error["loc"]))
     related: tuple[str, ...] = ()
     cause = (error.get("ctx") or {}).get("error")
     if isinstance(cause, KeyedError):
-        parts = parts + cause.key.split(".")
+        parts = [*parts, *cause.key.split(".")]
         related = cause.related
         message = cause.message
     else:
         message = _describe(error, model, field, annotation)
     if error["type"] in ("union_tag_invalid", "union_tag_not_found"):
-        parts = parts + ["type"]
+        parts = [*parts, "type"]
     return Complaint(_dotted(parts), [p for p in parts if isinstance(p, str)], message, related)
