@@ -189,3 +189,10 @@ def test_sweep_read_gives_a_table(tmp_path):
     assert result.num_rows == 1 and result.column("rms_xs_m").to_pylist() == [0.01]
     pytest.importorskip("pandas")
     assert result.to_pandas()["status"].tolist() == ["ok"]
+
+
+def test_a_table_s_run_folder_keeps_it_as_toml(tmp_path):
+    raw = tomllib.loads(SHORT)
+    twin.run_scenario(raw, out=tmp_path, record=False)
+    written = (tmp_path / "scenario.toml").read_text()
+    assert written.startswith("# given as a table") and tomllib.loads(written) == raw

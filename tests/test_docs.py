@@ -13,7 +13,8 @@ import pytest
 from twin.channels import CHANNEL_NAMES
 from twin.cli import build_parser
 from twin.params import TABLE_MARKERS, TABLE_PAGE, parameter_table
-from twin.scenario import METRIC_NAMES, Scenario
+from twin.metrics import METRIC_NAMES
+from twin.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"

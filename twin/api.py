@@ -31,24 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .scenario import LoadedScenario, ScenarioError, apply_overrides, check_inputs, load, validate
-
-import tomllib
-
-
-def load_text(text: str, *, overrides=(), path=None, calibration=None) -> LoadedScenario:  # MERGE: replaced by twin.scenario's
-    raw = tomllib.loads(text)
-    return load_dict(raw, overrides=overrides, path=path, calibration=calibration, text=text)
-
-
-def load_dict(raw, *, overrides=(), path=None, calibration=None, text="") -> LoadedScenario:  # MERGE: replaced by twin.scenario's
-    overrides = list(overrides)
-    raw = apply_overrides(raw, overrides)
-    raw.setdefault("name", Path(path).stem if path else "scenario")
-    source = str(path) if path else "<scenario>"
-    loaded = LoadedScenario(scenario=validate(raw, source, overrides), path=path, raw=raw, text=text, overrides=overrides)
-    check_inputs(loaded)
-    return loaded
+from .scenario import LoadedScenario, ScenarioError, load, load_dict, load_text
 
 if TYPE_CHECKING:
     from .control.base import Controller
@@ -150,17 +133,20 @@ def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, ca
     """
     overrides = list(overrides)
     if isinstance(scenario, LoadedScenario):
-        if not overrides and calibration is None:
+        if not overrides and (calibration is None or calibration == scenario.calibration):
             return scenario
-        if scenario.path is not None and scenario.text:
-            return load_text(scenario.text, overrides=scenario.overrides + overrides, path=scenario.path, calibration=calibration)
-        return load_dict(scenario.raw, overrides=overrides, path=scenario.path, calibration=calibration)
+        where = {"source": scenario.source, "folder": scenario.base_dir}
+        if scenario.path is not None:
+            return load(scenario.path, scenario.overrides + overrides, calibration=calibration)
+        if scenario.text:
+            return load_text(scenario.text, scenario.overrides + overrides, calibration=calibration, **where)
+        return load_dict(scenario.raw, overrides, calibration=calibration, **where)
     if isinstance(scenario, Mapping):
-        return load_dict(dict(scenario), overrides=overrides, calibration=calibration)
+        return load_dict(dict(scenario), overrides, calibration=calibration)
     if isinstance(scenario, str) and ("\n" in scenario or "=" in scenario):
-        return load_text(scenario, overrides=overrides, calibration=calibration)
+        return load_text(scenario, overrides, calibration=calibration)
     if isinstance(scenario, (str, Path)):
-        return load(scenario, overrides)
+        return load(scenario, overrides, calibration=calibration)
     raise TypeError(f"run_scenario: expected a scenario path, TOML text, a table or a LoadedScenario, got {type(scenario).__name__}")
 
 

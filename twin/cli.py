@@ -58,6 +58,15 @@ def worker_count(text: str) -> int:
     return value
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
+_CALIBRATION_HELP = ("rig parameter set for tables without the value: on = calibrated (twin/data/calibrated.toml), off = built-in, "
+                     "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag")
+
+
+def _calibration(args: argparse.Namespace) -> bool | None:
+    """The ``--calibration`` choice, else ``TWIN_CALIBRATION`` (read once, here at the entry point); None: the calibration file decides."""
+    from . import environment
+
+    return {"on": True, "off": False}.get(args.calibration, environment.calibration_override())
 
 
 def _spawn_viewer(args: argparse.Namespace, folder: Path, rerun: bool) -> bool:
@@ -109,12 +118,12 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
 def _run(args: argparse.Namespace) -> int:
     """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst."""
     if len(args.scenario) == 1:
-        return _run_one(args, load(args.scenario[0], args.set), args.out)[0]
+        return _run_one(args, load(args.scenario[0], args.set, calibration=_calibration(args)), args.out)[0]
     worst = EXIT_OK
     loaded_all = []
     for path in args.scenario:  # every file is checked before any runs
         try:
-            loaded_all.append(load(path, args.set))
+            loaded_all.append(load(path, args.set, calibration=_calibration(args)))
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             worst = EXIT_INVALID
@@ -155,7 +164,7 @@ def _compare(args: argparse.Namespace) -> int:
 
     from . import compare
 
-    loaded = load(args.scenario, args.set)
+    loaded = load(args.scenario, args.set, calibration=_calibration(args))
     controllers = [c for c in args.controllers.split(",") if c.strip()]
     if not controllers:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
@@ -191,7 +200,7 @@ def _check(args: argparse.Namespace) -> int:
     status = EXIT_OK
     for path in args.scenarios:
         try:
-            loaded = load(path, args.set)
+            loaded = load(path, args.set, calibration=_calibration(args))
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             status = EXIT_INVALID
@@ -207,7 +216,7 @@ def _sweep(args: argparse.Namespace) -> int:
     spec = sweep.load(args.sweep)
     spec.set = spec.set + list(args.set)
     run = sweep.run(
-        spec, args.out, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh,
+        spec, args.out, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh, calibration=_calibration(args),
         record=True if args.record else None, progress=_PROGRESS[args.progress], log=lambda line: print(line, flush=True),
     )
     for warning in run.warnings:
@@ -247,6 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
     run.add_argument("--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)")
+    run.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
@@ -257,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
     compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
+    compare.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     compare.set_defaults(func=_compare)
 
     design = sub.add_parser("design", help="controller design tools")
@@ -274,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override applied to every file")
+    check.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     check.set_defaults(func=_check)
 
     swp = sub.add_parser("sweep", help="run a what-if sweep (SWEEP.toml): many variants in parallel, one results table")
@@ -285,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")
     swp.add_argument("--record", action="store_true", help="write each variant's run folder (and recordings) under OUT/variants/")
     swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
+    swp.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     swp.set_defaults(func=_sweep)
 
     from .analysis.commands import add_subcommands  # characterize, calibrate, validate

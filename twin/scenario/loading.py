@@ -55,9 +55,21 @@ def load_dict(raw: dict[str, Any], overrides: list[str] | None = None, *, calibr
               folder: str | Path | None = None) -> LoadedScenario:
     """Override and validate a scenario given as a table (as TOML would parse it; ``raw`` is not changed).
 
-    Its ``text`` is empty (there is no TOML writer); ``source`` and ``folder`` as for :func:`load_text`.
+    Its ``text`` (what a run folder's ``scenario.toml`` holds) is the table written as TOML, before the
+    overrides; ``source`` and ``folder`` as for :func:`load_text`.
     """
-    return _loaded(raw, "", overrides, calibration, source=source, folder=folder)
+    return _loaded(raw, _as_toml(raw), overrides, calibration, source=source, folder=folder)
+
+
+def _as_toml(raw: dict[str, Any]) -> str:
+    """``raw`` as TOML text, headed by a comment saying it was given as a table; a note alone if TOML cannot hold it (e.g. None)."""
+    import tomli_w
+
+    header = "# given as a table (not a file) and written out as TOML by twin\n"
+    try:
+        return header + tomli_w.dumps(raw)
+    except (TypeError, ValueError) as err:
+        return header + f"# (it holds a value TOML cannot write: {err}; scenario.resolved.json holds the resolved scenario)\n"
 
 
 def _loaded(raw: dict[str, Any], text: str, overrides: list[str] | None, calibration: bool | None, *, path: Path | None = None,

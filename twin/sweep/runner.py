@@ -114,6 +114,7 @@ def run(
     plots: bool = True,
     log: Callable[[str], None] | None = None,
     task_fn: TaskFn = run_variant,
+    calibration: bool | None = None,
 ) -> SweepRun:
     """Run ``spec``; return the rows (also written to ``out``).
 
@@ -127,6 +128,8 @@ def run(
     progress : progress bar on stderr; None = only on a terminal
     log : called with one-line messages (default: silent)
     task_fn : runs one task (tests inject failures here)
+    calibration : the rig parameter set of every variant: True calibrated, False built-in, None as
+        ``TWIN_CALIBRATION`` or the calibration file say now (resolved here: workers run what was resolved)
     """
     say = log or (lambda _msg: None)
     t0 = time.perf_counter()
@@ -145,7 +148,7 @@ def run(
         row: dict[str, Any] = {"variant": v.index, "label": v.label, "command": _command(spec, v.overrides), "cached": False,
                                "attempts": 0, "error": "", "run_folder": ""}
         try:
-            ls = load_scenario(spec.base, v.overrides)
+            ls = load_scenario(spec.base, v.overrides, calibration=calibration)
             key = variant_key(ls)
             resolved = dump_resolved(ls)
         except ScenarioError as err:
