@@ -19,43 +19,11 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__
+from .arguments import UsageError, positive_float, relative_tolerance, worker_count
 from .scenario import LoadedScenario, ScenarioError, load
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
-
-class UsageError(ValueError):
-    """Invalid command-line input found after parsing (reported in one line, exit code 2)."""
-
-
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
-
-
-def relative_tolerance(text: str) -> float:
-    """argparse type: a relative tolerance, 0 < x < 0.5."""
-    value = positive_float(text)
-    if value >= 0.5:
-        raise argparse.ArgumentTypeError(f"expected a relative tolerance between 0 and 0.5, got {text!r}")
-    return value
-
-
-def worker_count(text: str) -> int:
-    """argparse type: a whole number of worker processes >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
-    return value
 
 # Bytes a run holds per recorded control sample (~25 float64 channels)
 # and per physics step (command arrays and their temporaries); used to refuse

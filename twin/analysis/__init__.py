@@ -4,6 +4,7 @@
   stiffness Kd (§2.3, Figs. 2.10-2.12);
 * :mod:`.steps` - closed-valve step tests, wn and C = 2 zeta wn (§5.1.4, Table 5.2);
 * :mod:`.sysid` - swept-sine frequency responses Xs/Xd and second-order fits (§4.2.2-4.2.3, Eq. 4.5);
+* :mod:`.frf` - the frequency-response estimate and the Eq. 4.5 fit themselves (any record);
 * :mod:`.linearize` - python-control state-space model of the twin about its operating point;
 * :mod:`.calibrate` - fit of the ``physical`` model's uncertain parameters to SPEC §3.4;
 * :mod:`.validate` - the SPEC §3.4 report (``validation/report.md``);

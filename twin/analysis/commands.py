@@ -11,7 +11,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..cli import worker_count
+from ..arguments import worker_count
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 KINDS = ("static", "dynamic", "sysid", "step")
@@ -75,7 +75,7 @@ def _characterize_in(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     from . import calibrate
 
-    from ..cli import UsageError
+    from ..arguments import UsageError
     from ..params import CALIBRATED_FILE, calibrated_file
 
     path = args.out or CALIBRATED_FILE

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..params import STANDARD_GRAVITY, RigParams
 from ..pneumatics.flow import FlowPath
-from .sysid import fit_second_order
+from .frf import fit_second_order
 
 
 @dataclass

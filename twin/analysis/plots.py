@@ -108,7 +108,7 @@ def dynamic_stiffness(results, path: Path) -> Path:
 
 def sysid_bode(results, path: Path, amplitudes: Sequence[float] | None = None) -> Path:
     """Bode plots of Xs/Xd per amplitude, curves per voltage, data and fit (thesis Figs. 4.5-4.7)."""
-    from .sysid import second_order, smooth_response
+    from .frf import second_order, smooth_response
 
     plt = _plt()
     amps = sorted({r.amplitude_in for r in results}) if amplitudes is None else list(amplitudes)

@@ -13,12 +13,12 @@ is how the 1 % recovery check works):
 1. **Drive** (:class:`SweepDesign`): a cosine fade-in at ``f_start``, an
    exponential (log) sweep to ``f_stop`` over ``sweep_time``, a fade-out at
    ``f_stop`` and a quiet tail, so the record starts and ends at rest.
-2. **Frequency response** (:func:`frequency_response`): the ratio of the
+2. **Frequency response** (:func:`.frf.frequency_response`): the ratio of the
    whole-record DFTs of the achieved base motion Xd and the carrier motion Xs.
    For a linear plant that starts and ends at rest this ratio is exact at every
    bin the sweep excites (no windows, no leakage); for the nonlinear twin it is
    the response at the amplitude the sweep had when it passed each frequency.
-3. **Fit** (:func:`fit_second_order`): least squares on the complex logarithm
+3. **Fit** (:func:`.frf.fit_second_order`): least squares on the complex logarithm
    of H (log-magnitude and phase in radians weighted alike), bins weighted by
    1/f so every octave counts the same, between ``fit_band`` (inside the
    swept range, away from the fades).
@@ -32,10 +32,10 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..units import INCH
 from .common import Failed, Run, base_raw, parallel_map, simulate, valve_controller, write_csv
+from .frf import Fit, fit_second_order, frequency_response
 
 # §4.2.2 grid
 GRID_VOLTAGES = tuple(round(5.0 + 0.25 * i, 2) for i in range(13))  # 5-8 V
@@ -91,98 +91,10 @@ class SweepDesign:
 
 
 # --------------------------------------------------------------------------- estimation
-def frequency_response(t: np.ndarray, xd: np.ndarray, xs: np.ndarray, band: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """H = DFT(Xs) / DFT(Xd) at the bins inside ``band`` [Hz]: frequencies [Hz], complex H.
-
-    Both records are first corrected by the straight line through their start
-    and end values (a carrier held off-centre by dry friction at the end
-    otherwise leaks a step into the spectrum; for signals that start and end
-    at zero this does nothing).
-    """
-    dt = float(t[1] - t[0])
-    xd = _endpoint_detrend(np.asarray(xd, dtype=float))
-    xs = _endpoint_detrend(np.asarray(xs, dtype=float))
-    X = np.fft.rfft(xd)
-    Y = np.fft.rfft(xs)
-    f = np.fft.rfftfreq(len(xd), dt)
-    sel = (f >= band[0]) & (f <= band[1]) & (np.abs(X) > 0)
-    return f[sel], Y[sel] / X[sel]
-
-
-def _endpoint_detrend(x: np.ndarray, n: int = 50) -> np.ndarray:
-    a, b = x[:n].mean(), x[-n:].mean()
-    return x - (a + (b - a) * np.linspace(0.0, 1.0, len(x)))
-
-
-def second_order(omega: np.ndarray, wn: float, zeta: float) -> np.ndarray:
-    """Eq. 4.5 at s = j omega: (2 zeta wn s + wn^2) / (s^2 + 2 zeta wn s + wn^2)."""
-    s = 1j * np.asarray(omega)
-    return (2 * zeta * wn * s + wn**2) / (s**2 + 2 * zeta * wn * s + wn**2)
-
-
-@dataclass
-class Fit:
-    """Second-order fit of a frequency response (Eq. 4.5)."""
-
-    wn: float  # rad/s
-    zeta: float  # 1
-    rms_log_error: float  # RMS of the complex-log residual (ln-magnitude and phase [rad])
-    peak_frequency: float  # rad/s, where |H| of the data is largest
-    peak_magnitude: float  # 1
-
-    @property
-    def c(self) -> float:
-        """C / M = 2 zeta wn [1/s] (the thesis's C of Table 5.2)."""
-        return 2 * self.zeta * self.wn
-
-
-def fit_second_order(f_hz: np.ndarray, h: np.ndarray) -> Fit:
-    """Least-squares fit of Eq. 4.5 to ``h`` at ``f_hz`` (complex log, 1/f weights)."""
-    omega = 2 * math.pi * np.asarray(f_hz, dtype=float)
-    h = np.asarray(h, dtype=complex)
-    weight = np.sqrt(1.0 / omega)
-    weight /= np.sqrt(np.sum(weight**2))
-    mag = np.abs(h)
-    i_peak = int(np.argmax(mag))
-    w0 = float(omega[i_peak])
-    z0 = float(np.clip(1.0 / (2.0 * max(mag[i_peak], 1.01)), 0.02, 0.9))
-
-    def residual(p):
-        r = np.log(second_order(omega, math.exp(p[0]), math.exp(p[1])) / h)
-        return np.concatenate([weight * r.real, weight * r.imag])
-
-    best = None
-    for zeta_start in (z0, 0.1, 0.3):
-        sol = least_squares(residual, [math.log(w0), math.log(zeta_start)], bounds=([math.log(0.5), math.log(1e-3)], [math.log(200.0), math.log(5.0)]),
-                            x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12)
-        if best is None or sol.cost < best.cost:
-            best = sol
-    return Fit(
-        wn=math.exp(best.x[0]),
-        zeta=math.exp(best.x[1]),
-        rms_log_error=math.sqrt(best.cost),  # weights sum to 1 per component: sqrt(mean of |ln H_fit/H|^2 / 2)
-        peak_frequency=w0,
-        peak_magnitude=float(mag[i_peak]),
-    )
-
-
 def identify(t: np.ndarray, xd: np.ndarray, xs: np.ndarray, design: SweepDesign) -> tuple[Fit, np.ndarray, np.ndarray]:
     """FRF + fit of one swept-sine record: (fit, f [Hz], H)."""
     f, h = frequency_response(t, xd, xs, design.fit_band)
     return fit_second_order(f, h), f, h
-
-
-def smooth_response(f: np.ndarray, h: np.ndarray, bands: int = 120) -> tuple[np.ndarray, np.ndarray]:
-    """Log-spaced band averages of a response (for Bode plots)."""
-    edges = np.geomspace(f[0], f[-1] * (1 + 1e-9), bands + 1)
-    idx = np.digitize(f, edges) - 1
-    fc, hc = [], []
-    for i in range(bands):
-        sel = idx == i
-        if sel.any():
-            fc.append(float(np.exp(np.mean(np.log(f[sel])))))
-            hc.append(complex(np.mean(h[sel])))
-    return np.array(fc), np.array(hc)
 
 
 # --------------------------------------------------------------------------- the twin's grid

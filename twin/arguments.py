@@ -1,0 +1,43 @@
+"""Command-line value types and the usage error, shared by :mod:`twin.cli` and the subcommands it registers.
+
+Kept apart from :mod:`twin.cli` so a subcommand module (e.g. :mod:`twin.analysis.commands`)
+can use them without importing the command line itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+class UsageError(ValueError):
+    """Invalid command-line input found after parsing (reported in one line, exit code 2)."""
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def relative_tolerance(text: str) -> float:
+    """argparse type: a relative tolerance, 0 < x < 0.5."""
+    value = positive_float(text)
+    if value >= 0.5:
+        raise argparse.ArgumentTypeError(f"expected a relative tolerance between 0 and 0.5, got {text!r}")
+    return value
+
+
+def worker_count(text: str) -> int:
+    """argparse type: a whole number of worker processes >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
+    return value
