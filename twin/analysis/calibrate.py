@@ -57,15 +57,10 @@ from ..params import CALIBRATED_FILE, RigParams
 from .common import merge_rig
 from . import steps as steps_mod
 from .linearize import linearize
-from .stiffness import STATIC_PERIOD, TABLE_2_3, analytic_stiffness, polytropic_index
+from . import targets as T
+from .stiffness import STATIC_PERIOD, analytic_stiffness, polytropic_index
 from .sysid import SweepCase, SweepDesign, rig_overrides, run_grid, trends
-from .validate import thesis_measured
 
-TABLE_5_2_DAMPED = 11.40  # rad/s, pi / T_p of every Table 5.2 pair
-WN_BAND = (9.8, 11.6)  # rad/s, Fig. 4.11 / Eqs. 5.12-5.14
-ZETA_BAND = (0.09, 0.32)  # Fig. 4.12
-SPEC_WN_BAND = (8.5, 12.5)  # rad/s, SPEC §3.4 tolerance
-SPEC_ZETA_BAND = (0.05, 0.4)
 VALVE_VOLTAGES = (5.0, 6.0, 6.5, 7.0, 8.0)
 VALVE_AMPLITUDES = (0.2, 0.4, 0.5, 0.6, 0.7)
 VALVE_SWEEP = SweepDesign()  # the full grid's drive (stop hits near the threshold depend on the sweep rate)
@@ -84,10 +79,12 @@ PARAMS = {  # key: (unit, what it is, bounds)
     "valve.crack_voltage": ("V", "voltage where the valve path starts to pass air", (4.0, 5.0)),
     "valve.laminar_resistance": ("Pa*s/m^3", "linear-loss resistance of the valve passage at full opening (scaled 1/opening; empirical)", (0.0, 2e8)),
 }
-TARGETS = {
-    "geometry": "Table 2.3 static stiffness closed 2.5e4 / open 0.93e4 N/m (±15 %) and Table 5.2 damped frequency pi/T_p = 11.40 rad/s (±10 %)",
-    "friction": "Table 5.2 closed-valve steps 0.2-0.7 in: C (±35 %) and wn (±10 %) by Eqs. 5.23-5.25",
-    "valve": "§4.2.3 swept-sine ID (Figs. 4.11-4.12): no stop hit where the thesis recorded, wn in 9.8-11.6 rad/s, zeta in 0.09-0.32 (SPEC bands 8.5-12.5 / 0.05-0.4 hard), wn falling with V and rising with amplitude",
+TARGETS = {  # what each stage fits, as written into the calibration file
+    "geometry": (f"Table 2.3 static stiffness closed {T.STATIC_STIFFNESS['closed'].value / 1e4:g}e4 / open {T.STATIC_STIFFNESS['open'].value / 1e4:g}e4 N/m "
+                 f"({T.STATIC_STIFFNESS['closed'].text()}) and Table 5.2 damped frequency pi/T_p = {T.DAMPED_FREQUENCY.value:.2f} rad/s ({T.DAMPED_FREQUENCY.text()})"),
+    "friction": f"Table 5.2 closed-valve steps 0.2-0.7 in: C ({T.STEP_C.text()}) and wn ({T.STEP_WN.text()}) by Eqs. 5.23-5.25",
+    "valve": (f"§4.2.3 swept-sine ID (Figs. 4.11-4.12): no stop hit where the thesis recorded, wn in {T.THESIS_WN.text()}, zeta in {T.THESIS_ZETA.text()} "
+              f"(SPEC bands {T.SYSID_WN.range()} / {T.SYSID_ZETA.range()} hard), wn falling with V and rising with amplitude"),
 }
 
 
@@ -145,9 +142,9 @@ def geometry_residuals(rig: dict) -> dict[str, float]:
     lm = linearize(p, 0.0)
     wd = lm.dominant_wn * math.sqrt(1.0 - lm.dominant_zeta**2)
     return {
-        "static_closed": (kc / TABLE_2_3["closed"]["measured"] - 1.0) / 0.15,
-        "static_open": (ko / TABLE_2_3["open"]["measured"] - 1.0) / 0.15,
-        "damped_frequency": (wd / TABLE_5_2_DAMPED - 1.0) / 0.10,
+        "static_closed": T.STATIC_STIFFNESS["closed"].residual(kc),
+        "static_open": T.STATIC_STIFFNESS["open"].residual(ko),
+        "damped_frequency": T.DAMPED_FREQUENCY.residual(wd),
     }
 
 
@@ -180,8 +177,8 @@ def friction_residuals(rig: dict, workers: int | None = None) -> dict[str, float
             raise RuntimeError(f"step run {r.amplitude_in:g} in failed: {r.error}")
         c = r.c if math.isfinite(r.c) else 0.0
         wn = r.wn if math.isfinite(r.wn) else 0.0
-        out[f"C_{r.amplitude_in:g}in"] = (c / r.thesis_c - 1.0) / 0.35
-        out[f"wn_{r.amplitude_in:g}in"] = (wn / r.thesis_wn - 1.0) / 0.10
+        out[f"C_{r.amplitude_in:g}in"] = T.STEP_C.residual(c, r.thesis_c)
+        out[f"wn_{r.amplitude_in:g}in"] = T.STEP_WN.residual(wn, r.thesis_wn)
     return out
 
 
@@ -204,22 +201,22 @@ def valve_residuals(rig: dict, workers: int | None = None, design: SweepDesign =
         out["trend_voltage"] = max(0.0, tr.dwn_dv - TREND_VOLTAGE) / abs(TREND_VOLTAGE) + (STOP_PENALTY if tr.dwn_dv >= 0 else 0.0)
         out["trend_amplitude"] = max(0.0, TREND_AMPLITUDE - tr.dwn_da) / TREND_AMPLITUDE + (STOP_PENALTY if tr.dwn_da <= 0 else 0.0)
         # Fig. 4.11 shows each trend at every voltage / amplitude; the report judges it at most of them
-        out["trend_voltage_majority"] = 0.0 if tr.frac_falls_with_voltage > 0.5 else STOP_PENALTY
-        out["trend_amplitude_majority"] = 0.0 if tr.frac_rises_with_amplitude > 0.5 else STOP_PENALTY
+        out["trend_voltage_majority"] = 0.0 if tr.frac_falls_with_voltage > T.TREND_MAJORITY else STOP_PENALTY
+        out["trend_amplitude_majority"] = 0.0 if tr.frac_rises_with_amplitude > T.TREND_MAJORITY else STOP_PENALTY
     else:
         out["trend_voltage"] = out["trend_amplitude"] = STOP_PENALTY
     for r in results:
         key = f"{r.voltage:g}V_{r.amplitude_in:g}in"
         if r.status == "error":  # a run that raised is not a measurement: stop rather than score it
             raise RuntimeError(f"valve calibration run {key} failed: {r.error}")
-        recorded = thesis_measured(r.voltage, r.amplitude_in) is True  # penalties only where the thesis is known to have data
+        recorded = T.thesis_measured(r.voltage, r.amplitude_in) is True  # penalties only where the thesis is known to have data
         if not r.valid:
             out[key + "_stops"] = STOP_PENALTY if recorded else 0.0
             continue
-        out[key + "_wn"] = _hinge(r.wn, WN_BAND, 1.0)
-        out[key + "_zeta"] = _hinge(r.zeta, ZETA_BAND, 0.05)
+        out[key + "_wn"] = _hinge(r.wn, T.THESIS_WN.bounds, 1.0)
+        out[key + "_zeta"] = _hinge(r.zeta, T.THESIS_ZETA.bounds, 0.05)
         if recorded:  # outside the SPEC tolerance is as bad as a stop hit
-            out[key + "_band"] = STOP_PENALTY if (_hinge(r.wn, SPEC_WN_BAND, 1.0) or _hinge(r.zeta, SPEC_ZETA_BAND, 1.0)) else 0.0
+            out[key + "_band"] = STOP_PENALTY if (_hinge(r.wn, T.SYSID_WN.bounds, 1.0) or _hinge(r.zeta, T.SYSID_ZETA.bounds, 1.0)) else 0.0
     return out
 
 

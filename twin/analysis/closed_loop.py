@@ -19,12 +19,12 @@ import numpy as np
 from ..units import INCH
 from .common import Failed, base_raw, merge_rig, parallel_map, simulate, valve_controller
 from .sysid import rig_dict, rig_overrides
+from .targets import ISOLATION_BAND, ISOLATION_RATIO, RESONANCE_WINDOW
 
 FREQUENCIES = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # rad/s
 QUICK_FREQUENCIES = (11.0, 14.1, 25.0)
 CONTROLLERS = {"closed": {"type": "closed"}, "fixed7v": {"type": "fixed", "voltage": 7.0}, "hybrid": {"type": "hybrid"}}
 DURATION, SETTLE, RAMP = 20.0, 5.0, 2.0
-ISOLATION_BAND = (14.0, 25.0)  # rad/s
 DEMAND_FREQUENCIES = (11.0, 14.1)  # rad/s: where the hybrid should stay inside the stroke and isolate
 DEMAND_VOLTAGES = (0.0, 6.0, 7.0, 8.0, 9.0)  # V; 0 = valve shut
 SMALLER_AMPLITUDES = (0.5, 0.7)  # in: inside the swept-sine data the valve path is calibrated on (0.2-0.7 in)
@@ -125,11 +125,11 @@ def verdict(rows: list[dict[str, Any]], model: str) -> tuple[bool, str]:
     """The §3.4 closed-loop criteria for one model: (passed, one-line summary)."""
     closed = {r["frequency"]: r for r in rows if r["model"] == model and r["controller"] == "closed"}
     hybrid = {r["frequency"]: r for r in rows if r["model"] == model and r["controller"] == "hybrid"}
-    near = [w for w in closed if 8.0 <= w <= 14.5]
+    near = [w for w in closed if w in RESONANCE_WINDOW]
     closed_hits = [w for w in near if closed[w]["bumpstop_hits"] > 0]
     hybrid_hits = [w for w, r in hybrid.items() if r["bumpstop_hits"] > 0 or r["status"] != "completed"]
-    band = [w for w in hybrid if ISOLATION_BAND[0] <= w <= ISOLATION_BAND[1]]
-    not_isolating = [w for w in band if not hybrid[w]["isolation_ratio"] < 1.0]
+    band = [w for w in hybrid if w in ISOLATION_BAND]
+    not_isolating = [w for w in band if not hybrid[w]["isolation_ratio"] < ISOLATION_RATIO]
     ok = bool(closed_hits) and not hybrid_hits and bool(band) and not not_isolating
     parts = [
         f"closed hits stops at {', '.join(f'{w:g}' for w in closed_hits)} rad/s" if closed_hits else "closed stays inside the stroke",

@@ -31,13 +31,10 @@ import numpy as np
 from ..units import INCH
 from .common import Failed, base_raw, parallel_map, simulate, write_csv
 from .sysid import rig_dict, rig_overrides
+from .targets import TABLE_5_2
 
 AMPLITUDES_IN = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 QUICK_AMPLITUDES_IN = (0.2, 0.4, 0.7)
-TABLE_5_2 = {  # amplitude [in]: (C [1/s], wn [rad/s])
-    0.2: (7.57, 12.02), 0.3: (5.41, 11.72), 0.4: (4.08, 11.58),
-    0.5: (3.45, 11.53), 0.6: (2.96, 11.50), 0.7: (2.74, 11.49),
-}
 STEP_TIME = 0.5  # s
 RISE_TIME = 0.02  # s, raised cosine (a shaker cannot make a true step), as scenarios/thesis/step_*.toml
 DURATION = 5.0  # s

@@ -53,9 +53,8 @@ from ..params import STANDARD_GRAVITY, RigParams
 from ..units import INCH
 from .common import Failed, base_raw, loaded_scenario, parallel_map, simulate, valve_controller, write_csv
 from .sysid import rig_dict, rig_overrides
+from .targets import TABLE_2_3
 
-TABLE_2_3 = {"closed": {"isothermal": 1.95e4, "adiabatic": 2.54e4, "measured": 2.5e4},
-             "open": {"isothermal": 1.04e4, "adiabatic": 1.07e4, "measured": 0.93e4}}
 FIG_2_2 = {"closed": -0.0093, "open": -0.025}  # dAeff/dXr [m], l_c and l_o
 OPEN_VOLTAGE = 9.0  # V, fully open (§2.1.4)
 STATIC_PERIOD = {"closed": 10.0, "open": 60.0}  # s

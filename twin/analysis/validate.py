@@ -21,6 +21,7 @@ import numpy as np
 from .. import __version__
 from ..control.mapping import APPENDIX_D
 from . import closed_loop, plots, steps, stiffness, sysid
+from . import targets as T
 from .common import write_csv
 from .linearize import linearize
 
@@ -42,33 +43,6 @@ class Row:
         p = self.passed.get(model)
         mark = "n/a" if p is None else ("pass" if p else "**FAIL**")
         return f"{v} ({mark})"
-
-
-# ------------------------------------------------------------------ thesis coverage of the sysid grid
-THESIS_RECORDED_POINTS = 63  # of the 78-point grid (§4.2.3)
-
-
-def thesis_measured(voltage: float, amplitude_in: float) -> bool | None:
-    """Whether the thesis recorded this §4.2.2 grid point: True, False, or None where its text does not say.
-
-    §4.2.3 recorded 63 of the 78 points; tests at large amplitude and low voltage were aborted. Stated there:
-    0.2 and 0.4 in span 5-8 V (Figs. 4.5-4.6: "each figure includes the results for V_in from 5 volts to 8
-    volts"); 0.3 in is quoted at <= 6 V; at 6-8 V in 0.5 V steps 0.2-0.7 in were collected except 0.7 in at
-    6 V (Figs. 4.8-4.10); 0.6 in starts at 6 V (Fig. 4.7a). Read from that: 0.7 in not below 6 V either.
-    Not stated: 0.5 in below 6 V, and 0.5 / 0.7 in at 6.25, 6.75, 7.25, 7.75 V (6 of the 15 missing points
-    are among these 12).
-    """
-    a = round(amplitude_in, 2)
-    v = round(voltage, 2)
-    if a <= 0.4:
-        return True
-    if a == 0.6:
-        return v >= 6.0
-    if a == 0.7 and v <= 6.0:
-        return False
-    if v in (6.0, 6.5, 7.0, 7.5, 8.0):
-        return True
-    return None
 
 
 # ------------------------------------------------------------------ the run
@@ -143,101 +117,103 @@ def build_rows(m: Measurements) -> list[Row]:
 
     # 1-2 static stiffness vs Table 2.3
     for valve, label in (("closed", "closed"), ("open", "open (9 V)")):
-        target = stiffness.TABLE_2_3[valve]["measured"]
+        target = T.STATIC_STIFFNESS[valve]
         row = Row(f"static_{valve}", f"Static stiffness, valve {label} (quasi-static loading, T = {stiffness.STATIC_PERIOD[valve]:g} s)",
-                  f"Table 2.3: Ke = {target:.3g} N/m", "±15 %")
+                  f"Table 2.3: Ke = {target.value:.3g} {target.unit}", target.text())
         for r in m.static:
             if r.valve != valve:
                 continue
-            err = r.k_load / target - 1.0
+            err = target.error(r.k_load)
             row.values[r.model] = f"{r.k_load:.4g} N/m ({_pct(err)})"
-            row.passed[r.model] = abs(err) <= 0.15
+            row.passed[r.model] = target.within(r.k_load)
             if not row.passed[r.model]:
                 row.reasons[r.model] = (f"the model's own Eqs. 2.13-2.18 give {r.k_analytic:.4g} N/m at n = {r.polytropic_index:.2f}"
                                         + (" (Table 3.1 Ab = 0.0042 m² and l_c/l_o, isothermal)" if r.model == "thesis" else ""))
         rows.append(row)
 
     # 3 the static test vs the analytic formulas
-    row = Row("static_analytic", "Static test reproduces the model's own Eqs. 2.13-2.18", "Eqs. 2.13-2.18", "±2 %")
+    row = Row("static_analytic", "Static test reproduces the model's own Eqs. 2.13-2.18", "Eqs. 2.13-2.18", T.ANALYTIC_STIFFNESS.text())
     for model in models:
         rs = [r for r in m.static if r.model == model]
         errs = [abs(r.load_error) for r in rs] + [abs(r.spring_error) for r in rs]
         worst = max(errs) if errs else math.nan
         row.values[model] = ", ".join(f"{r.valve} {r.k_load:.4g} vs {r.k_analytic:.4g} ({_pct(r.load_error)}; spring force {_pct(r.spring_error)})" for r in rs)
-        row.passed[model] = bool(errs) and worst <= 0.02
+        row.passed[model] = bool(errs) and worst <= T.ANALYTIC_STIFFNESS.relative
         if not row.passed[model]:
             row.reasons[model] = f"worst deviation {worst * 100:.1f} %"
     rows.append(row)
 
     # 4-5 closed-valve steps vs Table 5.2
-    row_wn = Row("step_wn", "Closed-valve steps 0.2-0.7 in: wn (Eqs. 5.23-5.24)", "Table 5.2: " + ", ".join(f"{v[1]:g}" for v in steps.TABLE_5_2.values()) + " rad/s", "±10 % each")
-    row_c = Row("step_c", "Closed-valve steps 0.2-0.7 in: C = 2 zeta wn, falling with amplitude (Eq. 5.25)", "Table 5.2: " + ", ".join(f"{v[0]:g}" for v in steps.TABLE_5_2.values()) + " 1/s", "±35 % each, falling")
+    row_wn = Row("step_wn", "Closed-valve steps 0.2-0.7 in: wn (Eqs. 5.23-5.24)", "Table 5.2: " + ", ".join(f"{v[1]:g}" for v in T.TABLE_5_2.values()) + f" {T.STEP_WN.unit}",
+                 f"{T.STEP_WN.text()} each")
+    row_c = Row("step_c", "Closed-valve steps 0.2-0.7 in: C = 2 zeta wn, falling with amplitude (Eq. 5.25)", "Table 5.2: " + ", ".join(f"{v[0]:g}" for v in T.TABLE_5_2.values()) + f" {T.STEP_C.unit}",
+                f"{T.STEP_C.text()} each, falling")
     for model, res in m.steps.items():
         wn = [r.wn for r in res]
         c = [r.c for r in res]
-        wn_err = [r.wn / r.thesis_wn - 1 for r in res]
-        c_err = [r.c / r.thesis_c - 1 for r in res]
+        wn_err = [T.STEP_WN.error(r.wn, r.thesis_wn) for r in res]
+        c_err = [T.STEP_C.error(r.c, r.thesis_c) for r in res]
         row_wn.values[model] = ", ".join(f"{x:.2f}" for x in wn) + f" (worst {_pct(max(wn_err, key=abs))})" if all(map(math.isfinite, wn)) else "not measurable"
-        row_wn.passed[model] = all(math.isfinite(e) and abs(e) <= 0.10 for e in wn_err)
+        row_wn.passed[model] = all(T.STEP_WN.within(r.wn, r.thesis_wn) for r in res)
         if not row_wn.passed[model]:
-            bad = [f"{r.amplitude_in:g} in: {r.wn:.2f} ({_pct(e)})" for r, e in zip(res, wn_err) if not (math.isfinite(e) and abs(e) <= 0.10)]
-            row_wn.reasons[model] = "outside at " + "; ".join(bad) + f"; damped frequency pi/Tp = {np.nanmean([r.damped_frequency for r in res]):.2f} rad/s (Table 5.2's six pairs all give 11.40)"
+            bad = [f"{r.amplitude_in:g} in: {r.wn:.2f} ({_pct(e)})" for r, e in zip(res, wn_err) if not T.STEP_WN.within(r.wn, r.thesis_wn)]
+            row_wn.reasons[model] = "outside at " + "; ".join(bad) + f"; damped frequency pi/Tp = {np.nanmean([r.damped_frequency for r in res]):.2f} rad/s (Table 5.2's six pairs all give {T.DAMPED_FREQUENCY.value:.2f})"
         amps = np.array([r.amplitude_in for r in res])
         finite = np.isfinite(c)
         slope = float(np.polyfit(amps[finite], np.array(c)[finite], 1)[0]) if finite.sum() >= 2 else math.nan
         falling = math.isfinite(slope) and slope < 0 and finite[0] and finite[-1] and c[-1] < c[0]
-        within = all(math.isfinite(e) and abs(e) <= 0.35 for e in c_err)
+        within = all(T.STEP_C.within(r.c, r.thesis_c) for r in res)
         row_c.values[model] = ", ".join(f"{x:.2f}" for x in c) + (f" (worst {_pct(max(c_err, key=lambda e: abs(e) if math.isfinite(e) else 9))}; slope {slope:+.1f} 1/s/in)" if math.isfinite(slope) else "")
         row_c.passed[model] = bool(falling and within)
         if not row_c.passed[model]:
             why = []
             if not falling:
                 why.append("C does not fall with amplitude")
-            bad = [f"{r.amplitude_in:g} in: {r.c:.2f} ({_pct(e)})" for r, e in zip(res, c_err) if not (math.isfinite(e) and abs(e) <= 0.35)]
+            bad = [f"{r.amplitude_in:g} in: {r.c:.2f} ({_pct(e)})" for r, e in zip(res, c_err) if not T.STEP_C.within(r.c, r.thesis_c)]
             if bad:
-                why.append("outside ±35 % at " + "; ".join(bad))
+                why.append(f"outside {T.STEP_C.text()} at " + "; ".join(bad))
             why.append("settling times " + ", ".join(f"{r.settling_time:.2f}" for r in res) + " s")
             row_c.reasons[model] = "; ".join(why)
     rows += [row_wn, row_c]
 
     # 6-10 swept-sine identification
     grid_note = "quick subset 5, 6.5, 8 V x 0.3, 0.6 in" if m.quick else "5-8 V (0.25 V) x 0.2-0.7 in (0.1 in)"
-    r_range = Row("sysid_wn_range", f"Swept-sine ID ({grid_note}): wn of the identifiable points", "Figs. 4.11, Eqs. 5.12-5.14: 9.8-11.6 rad/s", "8.5-12.5 rad/s")
+    r_range = Row("sysid_wn_range", f"Swept-sine ID ({grid_note}): wn of the identifiable points", f"Figs. 4.11, Eqs. 5.12-5.14: {T.THESIS_WN.text()}", T.SYSID_WN.text())
     r_v = Row("sysid_wn_voltage", "Swept-sine ID: wn falls with valve voltage", "Fig. 4.11: falls with V", "dwn/dV < 0, falling at most amplitudes")
     r_a = Row("sysid_wn_amplitude", "Swept-sine ID: wn rises with amplitude", "Fig. 4.11: rises with Xd", "dwn/dA > 0, rising at most voltages")
-    r_z = Row("sysid_zeta_range", "Swept-sine ID: zeta of the identifiable points", "Fig. 4.12: 0.09-0.32", "0.05-0.4")
-    r_cov = Row("sysid_coverage", "Swept-sine ID: no bump-stop hit where the thesis recorded data", "63 of 78 points recorded (§4.2.3)",
-                "0 hits at points known recorded; >= 63 identified (full grid)")
+    r_z = Row("sysid_zeta_range", "Swept-sine ID: zeta of the identifiable points", f"Fig. 4.12: {T.THESIS_ZETA.text()}", T.SYSID_ZETA.text())
+    r_cov = Row("sysid_coverage", "Swept-sine ID: no bump-stop hit where the thesis recorded data", f"{T.THESIS_RECORDED_POINTS} of 78 points recorded (§4.2.3)",
+                f"0 hits at points known recorded; >= {T.THESIS_RECORDED_POINTS} identified (full grid)")
     for model, res in m.sysid.items():
         tr = sysid.trends(res)
         valid = [r for r in res if r.valid]
         r_range.values[model] = f"{tr.wn_min:.2f}-{tr.wn_max:.2f} rad/s ({tr.n_valid} of {tr.n_points} points)"
-        out = [r for r in valid if not 8.5 <= r.wn <= 12.5]
+        out = [r for r in valid if r.wn not in T.SYSID_WN]
         r_range.passed[model] = tr.n_valid > 0 and not out
         if not r_range.passed[model]:
             r_range.reasons[model] = ("outside at " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in: {r.wn:.2f}" for r in out[:8])) if out else "no identifiable point"
         r_v.values[model] = f"{tr.dwn_dv:+.2f} rad/s per V (falls on {tr.frac_falls_with_voltage * 100:.0f} % of the amplitudes)" if math.isfinite(tr.dwn_dv) else "n/a"
-        r_v.passed[model] = bool(tr.falls_with_voltage) and tr.frac_falls_with_voltage > 0.5  # Fig. 4.11: at every amplitude
+        r_v.passed[model] = bool(tr.falls_with_voltage) and tr.frac_falls_with_voltage > T.TREND_MAJORITY  # Fig. 4.11: at every amplitude
         r_a.values[model] = f"{tr.dwn_da:+.2f} rad/s per in (rises at {tr.frac_rises_with_amplitude * 100:.0f} % of the voltages)" if math.isfinite(tr.dwn_da) else "n/a"
-        r_a.passed[model] = bool(tr.rises_with_amplitude) and tr.frac_rises_with_amplitude > 0.5  # Fig. 4.11: at every voltage
-        zout = [r for r in valid if not 0.05 <= r.zeta <= 0.4]
+        r_a.passed[model] = bool(tr.rises_with_amplitude) and tr.frac_rises_with_amplitude > T.TREND_MAJORITY  # Fig. 4.11: at every voltage
+        zout = [r for r in valid if r.zeta not in T.SYSID_ZETA]
         r_z.values[model] = f"{tr.zeta_min:.3f}-{tr.zeta_max:.3f}"
         r_z.passed[model] = tr.n_valid > 0 and not zout
         if not r_z.passed[model]:
             r_z.reasons[model] = ("outside at " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in: {r.zeta:.3f}" for r in zout[:8])) if zout else "no identifiable point"
-        recorded = [r for r in res if thesis_measured(r.voltage, r.amplitude_in) is True]
+        recorded = [r for r in res if T.thesis_measured(r.voltage, r.amplitude_in) is True]
         hits = [r for r in recorded if not r.valid]
         n_valid = sum(r.valid for r in res)
         full = len(res) == len(sysid.GRID_VOLTAGES) * len(sysid.GRID_AMPLITUDES_IN)
         r_cov.values[model] = (f"{len(recorded) - len(hits)} of the {len(recorded)} points the thesis is known to have recorded; "
-                               f"{n_valid} of {len(res)} identified in all" + (f" (thesis {THESIS_RECORDED_POINTS})" if full else ""))
-        r_cov.passed[model] = not hits and (not full or n_valid >= THESIS_RECORDED_POINTS)
+                               f"{n_valid} of {len(res)} identified in all" + (f" (thesis {T.THESIS_RECORDED_POINTS})" if full else ""))
+        r_cov.passed[model] = not hits and (not full or n_valid >= T.THESIS_RECORDED_POINTS)
         if not r_cov.passed[model]:
             why = []
             if hits:
                 why.append("stops hit at known-recorded " + "; ".join(f"{r.voltage:g} V {r.amplitude_in:g} in" + (f" ({r.status})" if r.status != "completed" else "") for r in hits[:12]) + ("; ..." if len(hits) > 12 else ""))
-            if full and n_valid < THESIS_RECORDED_POINTS:
-                why.append(f"{n_valid} points identified, fewer than the thesis's {THESIS_RECORDED_POINTS}")
+            if full and n_valid < T.THESIS_RECORDED_POINTS:
+                why.append(f"{n_valid} points identified, fewer than the thesis's {T.THESIS_RECORDED_POINTS}")
             r_cov.reasons[model] = "; ".join(why)
         for rr in (r_v, r_a):
             if not rr.passed[model]:
@@ -247,7 +223,7 @@ def build_rows(m: Measurements) -> list[Row]:
 
     # 11 closed loop
     row = Row("closed_loop", "§7.3.1 1 in sines 5-30 rad/s: closed valve hits the stops near resonance; hybrid stays inside the stroke and isolates 14-25 rad/s",
-              "Fig. 7.23", "closed hits; hybrid 0 hits; hybrid Xs/Xd < 1 at 14.1, 25 rad/s")
+              "Fig. 7.23", f"closed hits; hybrid 0 hits; hybrid Xs/Xd < {T.ISOLATION_RATIO:g} at 14.1, 25 rad/s")
     for model in models:
         if m.hybrid_missing:
             row.values[model] = "not available (hybrid controller missing)"
@@ -282,7 +258,7 @@ def relaxation_bound(static: Sequence, model: str) -> str:
     if not (math.isfinite(kc) and math.isfinite(ko) and 0.0 < ko < kc):
         return ""
     n = (kc - ko) / ko
-    tc, to = stiffness.TABLE_2_3["closed"]["measured"], stiffness.TABLE_2_3["open"]["measured"]
+    tc, to = T.STATIC_STIFFNESS["closed"].value, T.STATIC_STIFFNESS["open"].value
     return (f"; relaxation-isolator bound: with this model's adiabatic stiffness {kc:.4g} N/m closed / {ko:.4g} N/m open "
             f"(N = {n:.2f}) no fixed valve opening brings the peak |Xs/Xd| below 1 + 2/N = {1 + 2 / n:.2f} (Table 2.3's "
             f"{tc:.3g} / {to:.3g} N/m: {1 + 2 * to / (tc - to):.2f})")
@@ -473,7 +449,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
     for model in m.sysid:
         out += [f"### `{model}` model", ""] + img(f"maps_{model}", f"wn and zeta maps, {model}") + img(f"bode_{model}", f"Bode plots, {model}")
         out += _table(["V", "A [in]", "wn [rad/s]", "zeta", "stop hits", "thesis recorded", "fit rms"],
-                      [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, {True: "yes", False: "no", None: "not stated"}[thesis_measured(r.voltage, r.amplitude_in)], r.rms_log_error) for r in m.sysid[model]])
+                      [(r.voltage, r.amplitude_in, r.wn, r.zeta, r.bumpstop_hits, {True: "yes", False: "no", None: "not stated"}[T.thesis_measured(r.voltage, r.amplitude_in)], r.rms_log_error) for r in m.sysid[model]])
         out.append("")
     if "physical" in m.sysid:
         out += _damping_section(m.sysid["physical"], m.carrier_mass)
@@ -486,7 +462,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
     out += ["", "## Closed-valve steps (thesis §5.1.4: Fig. 5.11, Table 5.2, Eqs. 5.23-5.25)", "",
             "20 ms raised-cosine base step, valve shut. T_p from mid-rise to the first maximum; t_s the last exit from ±2 % of the step height around the final value; "
             "C = 8/t_s, wn = sqrt((pi/T_p)^2 + (C/2)^2) exactly as the thesis read its Fig. 5.11. "
-            "Table 5.2's pairs all give pi/T_p = 11.40 rad/s: its wn falls with amplitude only through C.", ""]
+            f"Table 5.2's pairs all give pi/T_p = {T.DAMPED_FREQUENCY.value:.2f} rad/s: its wn falls with amplitude only through C.", ""]
     for model, res in m.steps.items():
         out += [f"`{model}`:", ""] + _table(["step [in]", "wn", "Table 5.2 wn", "C [1/s]", "Table 5.2 C", "t_s [s]", "T_p [s]", "pi/T_p"],
                                              [(r.amplitude_in, r.wn, r.thesis_wn, r.c, r.thesis_c, r.settling_time, r.peak_time, r.damped_frequency) for r in res]) + [""]
