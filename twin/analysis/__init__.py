@@ -7,7 +7,8 @@
 * :mod:`.frf` - the frequency-response estimate and the Eq. 4.5 fit themselves (any record);
 * :mod:`.linearize` - python-control state-space model of the twin about its operating point;
 * :mod:`.calibrate` - fit of the ``physical`` model's uncertain parameters to SPEC §3.4;
-* :mod:`.validate` - the SPEC §3.4 report (``validation/report.md``);
+* :mod:`.targets` - the SPEC §3.4 targets and tolerances (read by calibrate and validate);
+* :mod:`.validate` - the SPEC §3.4 measurements and verdicts; :mod:`.report` writes them as ``validation/report.md``;
 * :mod:`.plots` - the PNGs.
 
 Every test builds its scenarios in memory and runs :class:`twin.sim.Simulation`;
