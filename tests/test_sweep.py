@@ -70,7 +70,7 @@ def _assert_same_rows(a: list[dict], b: list[dict]) -> None:
 
 
 # --------------------------------------------------------------------------- task functions the tests inject
-# (top-level, so the local workers can import them: python -m twin.sweep.serve tests.test_sweep:<name>)
+# (top-level, so the local workers can import them: python -m twin.batch.serve tests.test_sweep:<name>)
 def raising_task(task: dict) -> dict:
     """run_variant, but the simulation raises inside the run for seed 13."""
     if task["loaded"].scenario.seed != 13:

@@ -5,18 +5,14 @@ from __future__ import annotations
 import copy
 import csv
 import math
-import os
-import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-import multiprocessing
 import numpy as np
 
-from .. import environment
+from ..batch import map_items
 from ..scenario import LoadedScenario, apply_overrides, validate
 from ..units import INCH
 
@@ -117,54 +113,14 @@ def valve_controller(voltage: float | None) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- parallel grids
-@dataclass
-class Failed:
-    """A grid point whose run raised; the others still finish."""
-
-    item: Any
-    error: str
-
-
-def _call(fn, item):
-    try:
-        return fn(item)
-    except Exception as err:  # noqa: BLE001 - reported per grid point
-        return Failed(item, f"{type(err).__name__}: {err}")
-
-
-def default_workers() -> int:
-    return environment.workers() or max(1, os.cpu_count() or 1)
-
-
 def parallel_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,
                  desc: str = "", progress: bool | None = None) -> list[Any]:
-    """``[fn(item) for item in items]`` on local processes, in order, with a progress bar.
+    """``[fn(item) for item in items]`` on the local worker pool (:func:`twin.batch.map_items`), in order, with a progress bar.
 
-    A raising item gives a :class:`Failed` entry. ``progress`` None: a bar on a terminal only.
-    ``fn`` must be a module-level function (it is pickled).
+    A raising item gives a :class:`~twin.batch.Failed` entry. ``progress`` None: a bar on a terminal only.
+    ``workers`` None: :func:`twin.batch.default_workers`. ``fn`` must be a module-level function (workers import it).
     """
-    from tqdm import tqdm
-
-    items = list(items)
-    workers = min(workers or default_workers(), len(items)) if items else 1
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=len(items), desc=desc, unit="run", disable=not show, leave=False, file=sys.stderr)
-    out: list[Any] = [None] * len(items)
-    try:
-        if workers <= 1:
-            for i, item in enumerate(items):
-                out[i] = _call(fn, item)
-                bar.update(1)
-        else:
-            ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(_call, fn, item): i for i, item in enumerate(items)}
-                for future in as_completed(futures):
-                    out[futures[future]] = future.result()
-                    bar.update(1)
-    finally:
-        bar.close()
-    return out
+    return map_items(fn, items, workers=workers, progress=progress, desc=desc)
 
 
 # --------------------------------------------------------------------------- tables

@@ -28,8 +28,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..batch import Failed
 from ..units import INCH
-from .common import Failed, base_raw, parallel_map, simulate, write_csv
+from .common import base_raw, parallel_map, simulate, write_csv
 from .sysid import rig_dict, rig_overrides
 from .targets import TABLE_5_2
 

@@ -49,9 +49,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..batch import Failed
 from ..params import STANDARD_GRAVITY, RigParams
 from ..units import INCH
-from .common import Failed, base_raw, loaded_scenario, parallel_map, simulate, valve_controller, write_csv
+from .common import base_raw, loaded_scenario, parallel_map, simulate, valve_controller, write_csv
 from .sysid import rig_dict, rig_overrides
 from .targets import TABLE_2_3
 

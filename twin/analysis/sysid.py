@@ -33,8 +33,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..batch import Failed
 from ..units import INCH
-from .common import Failed, Run, base_raw, parallel_map, simulate, valve_controller, write_csv
+from .common import Run, base_raw, parallel_map, simulate, valve_controller, write_csv
 from .frf import Fit, fit_second_order, frequency_response
 
 # §4.2.2 grid

@@ -3,8 +3,8 @@
 A sweep file (``SWEEP.toml``, :mod:`.spec`) names a base scenario and the
 scenario keys to vary; :mod:`.variants` turns it into variants (each the base
 plus ``--set`` overrides); :mod:`.runner` resolves them, reuses finished ones
-(:mod:`.cache`), runs the rest on a backend (:mod:`.backends`: local worker
-processes by default, Dask with a scheduler address), each through
+(:mod:`.cache`), runs the rest on a backend (:mod:`.backends`, the shared :mod:`twin.batch`
+backends: local worker processes by default, Dask with a scheduler address), each through
 :func:`.worker.run_variant`, and writes the results table (:mod:`.table`) and
 plots (:mod:`.plots`).
 

@@ -22,10 +22,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .. import __version__
+from ..batch import BatchError
 from ..scenario import LoadedScenario, ScenarioError, dump_resolved
 from ..scenario import load as load_scenario
 from . import table
-from .backends import DaskBackend, LocalPool, TaskFn
+from .backends import TaskFn, backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
 from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
@@ -120,7 +121,7 @@ def run(
     Parameters
     ----------
     out : output folder; default ``sweeps/<spec.name>``
-    workers : local worker processes; default the core count (ignored with ``scheduler``)
+    workers : local worker processes; default :func:`twin.batch.default_workers` (TWIN_WORKERS, else the cores; ignored with ``scheduler``)
     scheduler : Dask scheduler address (``tcp://HOST:8786``); default: local processes
     fresh : ignore (and overwrite) cached results
     record : write each variant's run folder (and recordings); default the sweep file's ``record``
@@ -192,7 +193,7 @@ def run(
     task_keys = list(todo)
     tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None) for k in task_keys]
 
-    backend = DaskBackend(scheduler, task_fn=task_fn) if scheduler else LocalPool(workers, task_fn=task_fn)
+    backend = make_backend(task_fn, workers, scheduler)
     result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
     if stale:
         result.warnings.append(f"{stale} reused variant{'s were' if stale != 1 else ' was'} computed by other source code of twin "
@@ -210,7 +211,8 @@ def run(
     bar = tqdm(total=len(tasks), unit="variant", desc=spec.name, disable=not show or not tasks, file=sys.stderr, smoothing=0.05, dynamic_ncols=True)
     tally: Counter = Counter()
 
-    def on_outcome(t: int, outcome: dict) -> None:
+    def on_outcome(t: int, outcome: dict, attempts: int) -> None:
+        outcome.setdefault("attempts", attempts)
         key = task_keys[t]
         for i in todo[key]:
             _fill(rows[i], outcome, loaded[i], cached=False)
@@ -229,6 +231,8 @@ def run(
         backend.run(tasks, on_outcome)
     except KeyboardInterrupt:
         result.interrupted = True
+    except BatchError as err:  # workers that cannot start, an unreachable scheduler: invalid set-up, one line
+        raise SweepError(str(err)) from None
     finally:
         bar.close()
     result.warnings += getattr(backend, "warnings", [])

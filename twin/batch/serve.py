@@ -1,28 +1,21 @@
-"""A local sweep worker: ``python -m twin.sweep.serve MODULE:FUNCTION``.
+"""A local pool worker: ``python -m twin.batch.serve MODULE:FUNCTION``.
 
 Reads ``(index, task)`` frames from stdin, runs ``FUNCTION(task)`` on each and
 writes ``(index, outcome)`` frames to stdout, until stdin closes or a ``None``
 frame arrives (frames: :mod:`.frames`). The worker says :data:`READY` once its imports are done; anything the simulation
 prints goes to stderr, so it cannot corrupt the frames. Ctrl-C is ignored:
-the sweep that started the worker handles it.
+the pool that started the worker handles it. A ``FUNCTION`` that raises ends the worker (the pool
+counts it as a dead worker); :func:`twin.batch.map_items` sends :func:`twin.batch.call_item` tasks, which catch.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import sys
 
 from .frames import READY, receive, send
-
-
-def _resolve(ref: str):
-    module, _, name = ref.partition(":")
-    obj = importlib.import_module(module)
-    for part in name.split("."):
-        obj = getattr(obj, part)
-    return obj
+from .refs import resolve
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,8 +25,8 @@ def main(argv: list[str] | None = None) -> int:
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray output (Python or C) goes to stderr
     sys.stdout = sys.stderr
-    fn = _resolve(argv[0] if argv else "twin.sweep.worker:run_variant")
-    import twin.sim  # noqa: F401  - pay the import before the first variant
+    fn = resolve(argv[0])
+    import twin.sim  # noqa: F401  - pay the import before the first task
     from twin.stepping import warm_up
 
     warm_up()  # and the compiled loop's load

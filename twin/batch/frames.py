@@ -1,4 +1,4 @@
-"""Frames between the sweep and its local workers: an 8-byte little-endian length and a pickle."""
+"""Frames between a local pool and its workers: an 8-byte little-endian length and a pickle."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pickle
 import struct
 from typing import Any, BinaryIO
 
-READY = "twin-sweep-worker-ready"  # a worker's first frame, once its imports are done
+READY = "twin-batch-worker-ready"  # a worker's first frame, once its imports are done
 DEAD = object()  # never sent: what a pool's reader reports when a worker is gone
 _HEADER = struct.Struct("<Q")
 
