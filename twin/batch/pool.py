@@ -27,6 +27,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from .. import environment
 from . import frames
 from .refs import function_ref
 
@@ -43,8 +44,6 @@ class BatchError(RuntimeError):
 
 def default_workers() -> int:
     """Local worker processes by default: ``TWIN_WORKERS`` if set, else the cores this process may use (its CPU affinity)."""
-    from .. import environment
-
     configured = environment.workers()
     if configured:
         return configured
@@ -54,17 +53,17 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def failed(task: Any, error: str, attempts: int) -> Failed:
-    """The default ``on_crash``: a :class:`Failed` with the worker's death as its error."""
-    return Failed(task, error)
-
-
 @dataclass
 class Failed:
     """A task that raised (or whose worker died): ``item`` and ``error`` (``Type: message``); the other tasks still finish."""
 
     item: Any
     error: str
+
+
+def failed(task: Any, error: str, attempts: int) -> Failed:
+    """The default ``on_crash``: a :class:`Failed` with the worker's death as its error."""
+    return Failed(task, error)
 
 
 def _death(exitcode: int | None) -> str:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from typing import Any, Callable
 
 
 def function_ref(fn: Callable) -> str:
@@ -17,7 +17,7 @@ def function_ref(fn: Callable) -> str:
 def resolve(ref: str) -> Callable:
     """The function a :func:`function_ref` names (imports its module)."""
     module, _, name = ref.partition(":")
-    obj = importlib.import_module(module)
+    obj: Any = importlib.import_module(module)
     for part in name.split("."):
         obj = getattr(obj, part)
     return obj
