@@ -11,7 +11,7 @@ Conventions: SI units; Xr = Xs - Xd (air-spring extension positive); pressures
 absolute unless the name ends in ``_gauge``.
 """
 
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = ["Run", "run_scenario", "load_scenario", "__version__"]
 

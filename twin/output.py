@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .version import __version__
 from .channels import unit_of
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME

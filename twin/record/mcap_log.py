@@ -37,7 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from .config import RecordConfig
 from .geometry import RigGeometry, load_geometry
 from .mcap_columnar import ColumnarMcapWriter, fixed_point, fixed_point_width, int_digits, text_column

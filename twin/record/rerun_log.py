@@ -28,7 +28,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .. import __version__
+from ..version import __version__
 from .config import RecordConfig
 from .geometry import BAG_GEOM, VALVE_GEOM, RigGeometry, load_geometry, valve_colour
 from .streams import Plot, plots_for

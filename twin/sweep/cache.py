@@ -22,7 +22,7 @@ import json
 import os
 from pathlib import Path
 
-from .. import __version__
+from ..version import __version__
 from ..excitation import RideFileExcitation
 from ..scenario import LoadedScenario, dump_resolved
 

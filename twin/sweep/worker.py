@@ -23,7 +23,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from ..version import __version__
 
 DIVERGED_EVENTS = ("non_finite_state", "non_positive_pressure", "diverged", "controller_diverged")
 
