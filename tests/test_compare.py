@@ -46,7 +46,7 @@ def test_compare_runs_each_controller_on_the_same_scenario():
 def test_frequency_set_is_the_thesis_7_3_1_sines(tmp_path):
     todo = compare.variants(make_scenario(BASE), ["closed", "hybrid"], True)
     assert [v.frequency for v in todo[:6]] == [5.0, 8.5, 11.0, 14.1, 25.0, 30.0]
-    assert all(v.raw["excitation"]["amplitude"] == "1 in" for v in todo)
+    assert all(v.loaded.raw["excitation"]["amplitude"] == "1 in" for v in todo)
     fake = [(v, {"rms_xs_m": 0.01 * (i + 1), "rms_xd_m": 0.018, "bumpstop_hits": i % 2, "status": "completed", "events": []}) for i, v in enumerate(todo)]
     compare.plot_frequencies(fake, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 10_000
@@ -58,3 +58,16 @@ def test_frequency_table_keeps_long_controller_labels_apart():
     fake = [(v, {"rms_xs_m": 0.01, "rms_xd_m": 0.018, "bumpstop_hits": 0, "status": "completed", "events": []}) for v in todo]
     rows = [line.split()[2] for line in compare.frequency_table(fake).splitlines() if line.strip().startswith("RMS Xs")]
     assert rows == ["hybrid:1", "hybrid:2", "skyhook:continuous"]
+
+
+def test_variants_keep_the_base_scenario_s_calibration_choice():
+    """Built-in parameters chosen for the base scenario stay built-in in every variant, whatever the environment says."""
+    from twin.params import RigParams
+    from twin.scenario import load_dict
+
+    for choice in (False, True):
+        base = load_dict(BASE, calibration=choice)
+        expected = RigParams.build({}, calibration=choice).valve.discharge_coefficient
+        for v in compare.variants(base, ["closed", "fixed:7V"], True):
+            assert v.loaded.calibration is choice and v.loaded.scenario.rig.valve.discharge_coefficient == expected
+    assert RigParams.build({}, calibration=False).valve.discharge_coefficient != RigParams.build({}, calibration=True).valve.discharge_coefficient

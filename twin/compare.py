@@ -19,13 +19,12 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from .metrics import METRIC_NAMES
 from .output import json_safe
-from .scenario import LoadedScenario, ScenarioError, validate
+from .scenario import LoadedScenario, ScenarioError, load_dict
 
 FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
 SINE_AMPLITUDE = "1 in"
@@ -65,47 +64,46 @@ def parse_controller(spec: str) -> dict:
 class Variant:
     label: str  # controller spec as given
     frequency: float | None  # rad/s for --frequencies, else None
-    raw: dict
+    loaded: LoadedScenario  # the scenario with this controller (and excitation), validated
 
 
-def _run_variant(variant: Variant, source: str, base_dir: str) -> dict:
-    """Worker: validate, run and measure one variant (returns plain data)."""
+def run_variant(loaded: LoadedScenario) -> dict:
+    """Worker: run and measure one variant through the run API (returns plain data)."""
     from .api import run_scenario
 
-    loaded = LoadedScenario(scenario=validate(variant.raw, source), path=Path(base_dir) / "compare.toml", raw=variant.raw, text="")
     run = run_scenario(loaded, progress=False)
-    return {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal]}
+    return {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
 
 
 def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) -> list[Variant]:
-    """One variant per controller (and per §7.3.1 frequency with ``frequencies``)."""
-    out = []
+    """One variant per controller (and per §7.3.1 frequency with ``frequencies``), each validated here before any runs,
+    with the base scenario's calibration choice and folder (ride files)."""
+    tables = []
     base = dict(loaded.raw)
     for spec in controllers:
-        table = parse_controller(spec)
-        raw = {**base, "controller": table}
+        raw = {**base, "controller": parse_controller(spec)}
         if not frequencies:
-            out.append(Variant(spec, None, raw))
+            tables.append((spec, None, raw))
             continue
         ramp = 2.0
         for w in FREQUENCIES_RAD_S:
             sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
-            out.append(Variant(spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
-    for v in out:  # validate everything before spending time on any of it
-        validate(v.raw, f"{loaded.source} (controller {v.label})")
-    return out
+            tables.append((spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
+    return [Variant(label, w, load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})",
+                                        folder=loaded.base_dir)) for label, w, raw in tables]
 
 
 def run(loaded: LoadedScenario, controllers: list[str], frequencies: bool = False, workers: int | None = None) -> list[tuple[Variant, dict]]:
-    """Run every variant, in parallel processes; results in variant order."""
+    """Run every variant on the batch runner (:func:`twin.batch.map_items`); results in variant order.
+
+    A variant whose run raised is a row with ``status`` ``error`` and the message in ``error``; the others still finish.
+    """
+    from .batch import Failed, map_items
+
     todo = variants(loaded, controllers, frequencies)
-    workers = workers or os.cpu_count() or 1
-    base_dir = str(loaded.base_dir)
-    if workers == 1 or len(todo) == 1:
-        return [(v, _run_variant(v, loaded.source, base_dir)) for v in todo]
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
-        futures = [pool.submit(_run_variant, v, loaded.source, base_dir) for v in todo]
-        return [(v, f.result()) for v, f in zip(todo, futures)]
+    results = map_items(run_variant, [v.loaded for v in todo], workers=workers, desc="compare")
+    failed = {name: math.nan for name in METRIC_NAMES}
+    return [(v, {**failed, "status": "error", "events": [], "error": r.error} if isinstance(r, Failed) else r) for v, r in zip(todo, results)]
 
 
 def _fmt(value, scale: float) -> str:
