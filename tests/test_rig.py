@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from twin.params import STANDARD_GRAVITY, RigParams
 from twin.rig import ASSETS, Rig
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.mark.parametrize("name", ["rig.xml", "scene.xml"])
@@ -26,6 +30,13 @@ def test_mjcf_compiles_and_steps_one_second_without_warnings(name):
         mujoco.mj_step(model, data)
     assert all(w.number == 0 for w in data.warning)
     assert np.all(np.abs(data.qpos) < 1e-3)  # the home keyframe is static equilibrium
+
+
+def test_the_repository_assets_folder_is_the_packaged_model():
+    top = ROOT / "assets"  # a link to twin/assets, for the MuJoCo viewer and the project layout
+    for name in ("rig.xml", "scene.xml"):
+        assert (top / name).read_bytes() == (ASSETS / name).read_bytes(), name
+    mujoco.MjModel.from_xml_path(str(top / "scene.xml"))  # includes rig.xml beside it
 
 
 def test_mjcf_names_and_conventions():

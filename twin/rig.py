@@ -1,4 +1,4 @@
-"""The MuJoCo rig: loads ``assets/rig.xml``, applies parameters, named accessors.
+"""The MuJoCo rig: loads ``assets/rig.xml`` (shipped in the package), applies parameters, named accessors.
 
 Joint coordinates are zero at nominal height, so ``xs``/``xd`` are the thesis's
 Xs/Xd and ``xr = xs - xd`` its Xr (extension positive).
@@ -6,6 +6,7 @@ Xs/Xd and ``xr = xs - xd`` its Xr (extension positive).
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 import mujoco
@@ -13,7 +14,9 @@ import mujoco
 from .params import STANDARD_GRAVITY, RigParams
 from .shaker import ShakerServo
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+ASSETS = Path(str(resources.files(__package__) / "assets"))
+"""The MJCF folder, package data (``twin/assets``; the repository's top-level ``assets`` links to it). A real folder:
+MuJoCo reads files by path and ``scene.xml`` includes ``rig.xml`` beside it."""
 RIG_XML = ASSETS / "rig.xml"
 
 
@@ -22,7 +25,7 @@ class Rig:
 
     def __init__(self, params: RigParams, timestep: float, xml: Path = RIG_XML) -> None:
         if not xml.exists():
-            raise FileNotFoundError(f"rig model not found: {xml} (install the package editable from its repository: pip install -e .)")
+            raise FileNotFoundError(f"rig model not found: {xml}")
         self.model = mujoco.MjModel.from_xml_path(str(xml))
         self.params = params
         m = self.model

@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from importlib import resources
 from pathlib import Path
 
 from .. import __version__
@@ -31,13 +32,13 @@ CACHED_STATUSES = ("ok", "interlock", "diverged", "error")
 _NOT_SIMULATED = ("name", "description", "expect", "record")
 
 
-_ROOT = Path(__file__).resolve().parent.parent  # the twin package
+_ROOT = Path(str(resources.files("twin")))  # the package folder, wherever it is installed
 
 
 def source_fingerprint() -> str:
-    """Short SHA-256 of the package's ``.py`` files and ``assets/*.xml`` (what the results depend on)."""
+    """Short SHA-256 of the package's ``.py`` files and its rig model ``twin/assets/*.xml`` (what the results depend on)."""
     digest = hashlib.sha256()
-    files = sorted(_ROOT.rglob("*.py")) + sorted((_ROOT.parent / "assets").glob("*.xml"))
+    files = sorted(_ROOT.rglob("*.py")) + sorted((_ROOT / "assets").glob("*.xml"))
     for path in files:
         try:
             data = path.read_bytes()
