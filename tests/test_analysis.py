@@ -55,6 +55,7 @@ def test_step_reading_of_a_linear_second_order_system():
     assert r.wn == pytest.approx(wn, rel=0.01)
 
 
+@pytest.mark.slow
 def test_static_characterization_reproduces_the_models_own_analytic_stiffness_within_2_percent():
     results = stiffness.run_static_tests(("physical", "thesis"), workers=1, progress=False)
     assert {(r.model, r.valve) for r in results} == {(m, v) for m in ("physical", "thesis") for v in ("closed", "open")}

@@ -164,6 +164,7 @@ def test_controller_file_round_trip(tmp_path, design):
         hinf.load_controller(tmp_path / "bad.json")
 
 
+@pytest.mark.slow
 def test_design_command_writes_controller_report_and_plots(tmp_path):
     lines: list[str] = []
     assert design_hinf(tmp_path, echo=lines.append) == 0

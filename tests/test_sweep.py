@@ -276,6 +276,7 @@ def test_a_variant_that_raises_is_a_row_with_its_error(tmp_path):
     assert "ZeroDivisionError" in by_seed[13]["error"] and "test_sweep.py" in by_seed[13]["error"]
 
 
+@pytest.mark.slow
 def test_a_dead_worker_costs_only_its_variant(tmp_path, monkeypatch):
     monkeypatch.setenv("TWIN_TEST_MARKERS", str(tmp_path))
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [1, 2, 3, 4]\n'))
@@ -335,6 +336,7 @@ def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, monkeypa
     assert [r["status"] for r in resumed.rows] == ["ok"] * 3
 
 
+@pytest.mark.slow
 def test_record_writes_each_variants_run_folder(tmp_path):
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [1, 2]\n'))
     run = sweep.run(spec, tmp_path / "out", workers=2, plots=False, record=True)
@@ -345,6 +347,7 @@ def test_record_writes_each_variants_run_folder(tmp_path):
     assert sweep.run(spec, tmp_path / "out", workers=2, plots=False, record=True).executed == 0
 
 
+@pytest.mark.slow
 def test_cli_sweep_writes_table_and_plots(tmp_path, capsys):
     path = _sweep(tmp_path, """
 name = "cli"

@@ -9,6 +9,8 @@ import pytest
 from twin.cli import main
 from twin.params import calibrated_file
 
+pytestmark = pytest.mark.slow  # the quick report takes tens of seconds (run with -m slow)
+
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
