@@ -3,7 +3,7 @@
 The wheel is built from a copy of the package's sources (so the checkout gets no ``build/``), installed with
 ``--no-deps`` into a venv that borrows the dependencies (mujoco, numba, ...) of the interpreter running the tests
 through a ``.pth`` line, and run with no ``PYTHONPATH`` from a temporary folder: the run can only use the installed
-copy and its packaged rig model. Building needs the build backend (``setuptools>=68``): from this interpreter when it
+copy and its packaged rig model. Building needs the build backend (``setuptools>=77``): from this interpreter when it
 has it, else from the package index; the test skips when that index cannot be reached.
 """
 
@@ -48,12 +48,12 @@ def _build_wheel(tmp: Path, env: dict) -> Path:
         shutil.copy2(ROOT / name, src / name)
     shutil.copytree(ROOT / "twin", src / "twin", ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
     cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-cache-dir", "-w", tmp / "dist", src]
-    local_backend = _has("setuptools", 68) and _has("wheel")
+    local_backend = _has("setuptools", 77) and _has("wheel")
     if local_backend:
         cmd.append("--no-build-isolation")
     proc = _run(cmd, tmp, {**env, "PIP_RETRIES": "1", "PIP_TIMEOUT": "15"})
     if proc.returncode != 0 and not local_backend and any(word in proc.stdout + proc.stderr for word in OFFLINE):
-        pytest.skip("no package index reachable for the build backend (setuptools>=68, wheel): " + (proc.stderr.strip().splitlines() or ["?"])[-1])
+        pytest.skip("no package index reachable for the build backend (setuptools>=77, wheel): " + (proc.stderr.strip().splitlines() or ["?"])[-1])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     (wheel,) = (tmp / "dist").glob("twin-*.whl")
     return wheel
