@@ -10,9 +10,8 @@ import pytest
 
 from tests.conftest import make_scenario
 from twin.sim import Simulation
-from twin.channels import CHANNEL_NAMES
-from twin.stepping import (AT_STOP, COL_VOLTS, EVENT_XR, HITS, MAX_ABS_XR, N_TRACK, NEW_HIT, NON_FINITE, OVERRUN, REACHED, SAMPLED,
-                           SPRING_OVERPRESSURE, VALVE_OVERPRESSURE, advance_physics, run_constants)
+from twin.channels import CHANNEL_NAMES, COL
+from twin.stepping import WHY, advance_physics, loop_record
 
 SINE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.5 in", "frequency": "2 Hz"}, "controller": {"type": "fixed", "voltage": 6.5}}
 
@@ -28,23 +27,24 @@ def _fresh(model: str) -> Simulation:
 
 def _loop_args(sim: Simulation, drive: np.ndarray, stroke: float = 1.0, overrun: float = 2.0, spring_limit: float = 1e9,
                valve_limit: float = 1e9) -> tuple[tuple, np.ndarray, np.ndarray]:
-    """advance_physics's arguments after (k, k_end, sample_at, j), its track array and its sample rows."""
-    rig, d = sim.rig, sim.rig.data
-    track = np.zeros(N_TRACK)
+    """advance_physics's arguments after (k, k_end, sample_at, j), its loop bookkeeping (a view of the ``loop`` record) and its sample rows."""
+    rig, d, sensors = sim.rig, sim.rig.data, sim.sensors
     rows = np.zeros((4, len(CHANNEL_NAMES)))
-    run = run_constants(sim.dt, sim.params.gas.ambient_pressure, spring_limit, valve_limit, sim.sensors, stroke, overrun,
-                        rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table, rig.act_spring, rig.act_shaker)
+    loop = loop_record(dt=sim.dt, ambient_pressure=sim.params.gas.ambient_pressure, spring_limit=spring_limit, valve_limit=valve_limit,
+                       sx=sensors.sx, sp=sensors.sp, lsb=sensors.lsb, adc_range=sensors.range, stroke=stroke, overrun=overrun, kind=sim.model.kind,
+                       model_address=rig.model._address, data_address=d._address, qpos_carrier=rig.qpos_carrier, qpos_table=rig.qpos_table,
+                       dof_carrier=rig.dof_carrier, dof_table=rig.dof_table, act_spring=rig.act_spring, act_shaker=rig.act_shaker)
     inputs = np.stack([drive, np.linspace(0.0, 1.0, len(drive))])
-    args = (sim.model.kind, rig.model._address, d._address, d.qpos, d.qvel, d.ctrl, d.actuator_force, sim.model.state,
-            sim.model.constants(sim.dt), sim.valve.state, inputs, track, sim.sensors.noise, rows, run)
-    return args, track, rows
+    args = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, sim.model.state, sim.model.constants(sim.dt), sim.valve.state, inputs,
+            sensors.noise, rows)
+    return args, loop[0], rows
 
 
 def _compiled(sim: Simulation, steps: int) -> np.ndarray:
     d = sim.rig.data
     args, _, _ = _loop_args(sim, sim.shaker.servo_input(sim.x_cmd, sim.v_cmd))
     k, why = advance_physics(0, steps, steps + 1, 0, *args)  # no sample due at the end
-    assert (k, why) == (steps, REACHED)
+    assert (k, why) == (steps, WHY.reached)
     return np.concatenate([d.qpos, d.qvel, sim.model.state, sim.valve.state])
 
 
@@ -76,14 +76,14 @@ def test_compiled_loop_stops_before_a_new_hit_and_an_overrun_then_resumes():
     d.qpos[rig.qpos_carrier] = 0.03  # Xr = +30 mm, past a 20 mm "stroke", inside 20 + 15 mm
     args, track, _ = _loop_args(sim, np.zeros(10), stroke=0.02, overrun=0.035)
     k, why = advance_physics(0, 5, 99, 0, *args)
-    assert (k, why) == (0, NEW_HIT)  # step 0 not taken
-    assert track[HITS] == 1 and track[AT_STOP] == 1 and track[EVENT_XR] == pytest.approx(0.03) and track[MAX_ABS_XR] == pytest.approx(0.03)
+    assert (k, why) == (0, WHY.new_hit)  # step 0 not taken
+    assert track["hits"] == 1 and track["at_stop"] and track["event_xr"] == pytest.approx(0.03) and track["max_abs_xr"] == pytest.approx(0.03)
     k, why = advance_physics(0, 1, 99, 0, *args)
-    assert (k, why) == (1, REACHED) and track[HITS] == 1  # still at the stop: not counted again
+    assert (k, why) == (1, WHY.reached) and track["hits"] == 1  # still at the stop: not counted again
     d.qpos[rig.qpos_carrier] = d.qpos[rig.qpos_table] - 0.04  # Xr = -40 mm: beyond 20 + 15 mm
     k, why = advance_physics(1, 5, 99, 0, *args)
-    assert (k, why) == (1, OVERRUN) and track[HITS] == 1  # outside the stroke ever since the hit: no new one
-    assert track[EVENT_XR] == pytest.approx(-0.04) and math.isclose(track[MAX_ABS_XR], 0.04)
+    assert (k, why) == (1, WHY.overrun) and track["hits"] == 1  # outside the stroke ever since the hit: no new one
+    assert track["event_xr"] == pytest.approx(-0.04) and math.isclose(track["max_abs_xr"], 0.04)
 
 
 def test_the_control_sample_records_the_state_the_transducers_and_trips_the_interlocks():
@@ -92,7 +92,7 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
     sensors.noise[:] = np.random.default_rng(3).normal(0.0, 0.002, sensors.noise.shape)
     args, _, rows = _loop_args(sim, sim.shaker.servo_input(sim.x_cmd, sim.v_cmd))
     k, why = advance_physics(0, 300, 300, 2, *args)  # 300 steps, then sample number 2
-    assert (k, why) == (300, SAMPLED)
+    assert (k, why) == (300, WHY.sampled)
     row = dict(zip(CHANNEL_NAMES, rows[2]))
     xs, xd = d.qpos[rig.qpos_carrier], d.qpos[rig.qpos_table]
     expected = {"t_s": 300 * sim.dt, "xd_cmd_m": 300 / (len(sim.x_cmd) - 1), "xd_m": xd, "xs_m": xs, "xr_m": xs - xd,
@@ -106,14 +106,14 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
     for name, si, sens, noise in (("sensor_xs_v", xs, sensors.sx, sensors.noise[2, 0]), ("sensor_xd_v", xd, sensors.sx, sensors.noise[2, 1]),
                                   ("sensor_ps_v", model.ps - sim.params.gas.ambient_pressure, sensors.sp, sensors.noise[2, 2])):
         assert row[name] == round((sens * si + noise) / lsb) * lsb, name  # 16-bit A/D of volts + noise
-    assert rows[2, COL_VOLTS] == 0.0 and not rows[[0, 1, 3]].any()  # the controller writes the voltage; other rows untouched
+    assert rows[2, COL.valve_voltage_v] == 0.0 and not rows[[0, 1, 3]].any()  # the controller writes the voltage; other rows untouched
     # the interlocks: limits below the state trip them at the sample
-    for spring_limit, valve_limit, code in ((model.ps - 1.0, 1e9, SPRING_OVERPRESSURE), (1e9, min(model.ps, model.pr) - 1.0, VALVE_OVERPRESSURE)):
+    for spring_limit, valve_limit, code in ((model.ps - 1.0, 1e9, WHY.spring_overpressure), (1e9, min(model.ps, model.pr) - 1.0, WHY.valve_overpressure)):
         args, _, _ = _loop_args(sim, np.zeros(400), spring_limit=spring_limit, valve_limit=valve_limit)
         assert advance_physics(300, 300, 300, 0, *args) == (300, code)
     d.qpos[rig.qpos_carrier] = math.nan
     args, _, _ = _loop_args(sim, np.zeros(400), stroke=math.inf, overrun=math.inf)
-    assert advance_physics(300, 300, 300, 0, *args) == (300, NON_FINITE)
+    assert advance_physics(300, 300, 300, 0, *args) == (300, WHY.non_finite)
 
 
 def test_a_mujoco_error_raises_before_the_compiled_loop_instead_of_ending_the_process():

@@ -3,11 +3,18 @@
 A run's time series is a dict of equal-length arrays keyed by these names
 (unit suffix in the name). Controllers add their own channels with the prefix
 ``ctrl_`` (see :class:`twin.control.base.Controller.signals`).
+
+The physical channels of :data:`CHANNELS` are, in their order, the columns of
+the simulator's sample rows (:data:`COL`). Adding one is its line here plus
+its value in the control sample of :func:`twin.stepping.advance_physics`
+(``row[COL.name] = ...``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from .layout import positions
 
 
 @dataclass(frozen=True)
@@ -41,6 +48,8 @@ CHANNELS: tuple[Channel, ...] = (
 )
 
 CHANNEL_NAMES: tuple[str, ...] = tuple(c.name for c in CHANNELS)
+COL = positions("Columns", CHANNEL_NAMES)
+"""Column of each channel in the simulator's sample rows, by name (``COL.xs_m``); compiled code reads it as constants."""
 
 
 _UNITS = {c.name: c.unit for c in CHANNELS}

@@ -34,16 +34,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from .channels import CHANNEL_NAMES
+from .channels import CHANNEL_NAMES, COL
 from .control.errors import ControllerDiverged
 from .pneumatics import make_model
 from .rig import Rig
 from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
 from .shaker import ShakerServo
-from .stepping import (COL_PR, COL_PS, COL_SENSOR_PS, COL_SENSOR_XD, COL_SENSOR_XS, COL_VOLTS, COL_XD, COL_XS, EVENT_XR, HITS, MAX_ABS_XR,
-                       NEW_HIT, NON_FINITE, NON_POSITIVE_PRESSURE, N_TRACK, OVERRUN, REACHED, SAMPLED, SPRING_OVERPRESSURE,
-                       VALVE_OVERPRESSURE, advance_physics, probe_step, run_constants, warm_up)
+from .stepping import REASONS, WHY, advance_physics, loop_record, probe_step, warm_up
 from .units import PSI
 from .valve import Valve
 
@@ -113,18 +111,18 @@ class Simulation:
                 raise ValueError(f"carrier_load must be {self.n_steps + 1} finite values [N] (one per physics step), got shape {load.shape}")
             self.carrier_load = load
 
-    def _interlock(self, why: int, row: np.ndarray) -> tuple[str, str]:
-        """Event name and detail of the interlock ``why`` (:mod:`twin.stepping` codes), from the sample ``row`` that tripped it."""
+    def _interlock(self, why: int, row: np.ndarray) -> str:
+        """Event detail of the interlock ``why`` a control sample tripped (a :data:`twin.stepping.WHY` code), from its ``row``."""
         p, pa = self.params, self.params.gas.ambient_pressure
-        xs, xd, ps, pr = (float(row[c]) for c in (COL_XS, COL_XD, COL_PS, COL_PR))
-        if why == NON_FINITE:
-            return "non_finite_state", f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}"
-        if why == SPRING_OVERPRESSURE:
-            return "spring_overpressure", f"Ps gauge {(ps - pa) / PSI:.1f} psi > {p.spring.max_pressure_gauge / PSI:.0f} psi rating"
-        if why == VALVE_OVERPRESSURE:
-            return "valve_overpressure", f"{(max(ps, pr) - pa) / PSI:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / PSI:.0f} psi rating"
-        if why == NON_POSITIVE_PRESSURE:
-            return "non_positive_pressure", f"Ps={ps} Pa, Pr={pr} Pa"
+        xs, xd, ps, pr = (float(row[c]) for c in (COL.xs_m, COL.xd_m, COL.ps_pa, COL.pr_pa))
+        if why == WHY.non_finite:
+            return f"Xs={xs}, Xd={xd}, Ps={ps}, Pr={pr}"
+        if why == WHY.spring_overpressure:
+            return f"Ps gauge {(ps - pa) / PSI:.1f} psi > {p.spring.max_pressure_gauge / PSI:.0f} psi rating"
+        if why == WHY.valve_overpressure:
+            return f"{(max(ps, pr) - pa) / PSI:.1f} psi gauge at the valve > {p.valve.max_pressure_gauge / PSI:.0f} psi rating"
+        if why == WHY.non_positive_pressure:
+            return f"Ps={ps} Pa, Pr={pr} Pa"
         raise ValueError(f"unknown interlock code {why}")
 
     def run(self, progress: bool | None = None) -> RunResult:
@@ -136,13 +134,17 @@ class Simulation:
         pa = p.gas.ambient_pressure
         sx, sp = sensors.sx, sensors.sp
         update, outputs = ctrl_law.update, ctrl_law.outputs
-        track = np.zeros(N_TRACK)
         rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
         row_values = memoryview(rows.reshape(-1))  # element access gives Python floats
         width = rows.shape[1]
-        run = run_constants(dt, pa, pa + p.spring.max_pressure_gauge, pa + p.valve.max_pressure_gauge, sensors,
-                            p.spring.stroke, p.spring.stroke + STROKE_OVERRUN_MARGIN,
-                            rig.qpos_carrier, rig.qpos_table, rig.dof_carrier, rig.dof_table, rig.act_spring, rig.act_shaker)
+        xs_col, xd_col, ps_col, volts_col = COL.sensor_xs_v, COL.sensor_xd_v, COL.sensor_ps_v, COL.valve_voltage_v
+        sampled, new_hit, overrun, reached = WHY.sampled, WHY.new_hit, WHY.overrun, WHY.reached
+        loop = loop_record(dt=dt, ambient_pressure=pa, spring_limit=pa + p.spring.max_pressure_gauge, valve_limit=pa + p.valve.max_pressure_gauge,
+                           sx=sensors.sx, sp=sensors.sp, lsb=sensors.lsb, adc_range=sensors.range,
+                           stroke=p.spring.stroke, overrun=p.spring.stroke + STROKE_OVERRUN_MARGIN, kind=model.kind,
+                           model_address=m._address, data_address=d._address, qpos_carrier=rig.qpos_carrier, qpos_table=rig.qpos_table,
+                           dof_carrier=rig.dof_carrier, dof_table=rig.dof_table, act_spring=rig.act_spring, act_shaker=rig.act_shaker)
+        track = loop[0]  # the loop's bookkeeping: hits, largest |Xr|, Xr of the last hit
 
         probe_step(m)  # a MuJoCo error raises here, not inside the compiled loop
         events: list[Event] = []
@@ -166,8 +168,7 @@ class Simulation:
             model.reset()
             inputs = np.stack([shaker.servo_input(self.x_cmd, self.v_cmd), self.x_cmd])  # per step: shaker drive, commanded Xd [m]
             # the compiled loop's arguments that never change during the run
-            fixed = (model.kind, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.actuator_force,
-                     model.state, model.constants(dt), valve.state, inputs, track, sensors.noise, rows, run)
+            fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, sensors.noise, rows)
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
             jc = rig.dof_carrier
@@ -177,20 +178,20 @@ class Simulation:
                        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
             while True:
                 k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
-                if why == SAMPLED:
+                if why == sampled:
                     if interrupt[0]:
                         raise KeyboardInterrupt
                     next_control += ratio
                     t = k * dt
                     b = j * width
                     try:
-                        volts = update(t, row_values[b + COL_SENSOR_XS] / sx, row_values[b + COL_SENSOR_XD] / sx, row_values[b + COL_SENSOR_PS] / sp)
+                        volts = update(t, row_values[b + xs_col] / sx, row_values[b + xd_col] / sx, row_values[b + ps_col] / sp)
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
                         status = "diverged"
                         break
                     valve.command(volts)
-                    row_values[b + COL_VOLTS] = volts
+                    row_values[b + volts_col] = volts
                     if loads is not None:
                         qfrc[jc] = -loads[k]
                     if record is not None:
@@ -200,18 +201,19 @@ class Simulation:
                         bar.update(round(bar_every * dt, 3))
                     if k >= n_steps:
                         break
-                elif why == NEW_HIT:
-                    if track[HITS] <= MAX_LOGGED_HITS:
-                        xr = track[EVENT_XR]
-                        events.append(Event(k * dt, "bumpstop_hit", f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
-                elif why == OVERRUN:
-                    events.append(Event(k * dt, "stroke_overrun", f"|Xr| = {abs(track[EVENT_XR]) * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm", True))
+                elif why == new_hit:
+                    if track["hits"] <= MAX_LOGGED_HITS:
+                        xr = float(track["event_xr"])
+                        events.append(Event(k * dt, REASONS[why].event, f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
+                elif why == overrun:
+                    detail = f"|Xr| = {abs(track['event_xr']) * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm"
+                    events.append(Event(k * dt, REASONS[why].event, detail, True))
                     status = "interlock"
                     break
-                elif why == REACHED:  # the end, between control samples
+                elif why == reached:  # the end, between control samples
                     break
                 else:
-                    events.append(Event(k * dt, *self._interlock(why, rows[j]), True))
+                    events.append(Event(k * dt, REASONS[why].event, self._interlock(why, rows[j]), True))
                     status = "interlock"
                     break
         except KeyboardInterrupt:
@@ -222,7 +224,7 @@ class Simulation:
                 signal.signal(signal.SIGINT, previous_handler)
             if bar is not None:
                 bar.close()
-        hits, max_abs_xr = int(track[HITS]), float(track[MAX_ABS_XR])
+        hits, max_abs_xr = int(track["hits"]), float(track["max_abs_xr"])
         wall = time.perf_counter() - wall0
         if hits > MAX_LOGGED_HITS:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))

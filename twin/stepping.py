@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes.util
 import glob
 import os
+from dataclasses import dataclass
 
 import llvmlite.binding as llvm
 import mujoco
@@ -37,10 +38,12 @@ import numpy as np
 from numba import types
 
 from . import channels as channels_module
+from . import layout as layout_module
 from . import sensors as sensors_module
 from . import valve as valve_module
-from .channels import CHANNEL_NAMES
+from .channels import COL
 from .compiled import kernel, source_stamp
+from .layout import positions
 from .pneumatics import base as base_module
 from .pneumatics import flow as flow_module
 from .pneumatics import physical as physical_module
@@ -71,86 +74,123 @@ _load_mujoco_library()
 mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp))
 """``void mj_step(const mjModel* m, mjData* d)``, pointers passed as integers (``MjModel._address``)."""
 
-# Layout of the ``track`` array: at a stop now (1) or not (0), stop hits so far, largest |Xr| [m],
-# Xr [m] of the step that returned early.
-AT_STOP, HITS, MAX_ABS_XR, EVENT_XR = range(4)
-N_TRACK = 4
-# Layout of the ``run`` array (:func:`run_constants`): physics step [s], ambient pressure [Pa], the spring's
-# and the valve's interlock pressures [Pa abs], sensitivities [V/m, V/Pa], A/D step and range [V], bump-stop
-# stroke and overrun limit [m], and the MuJoCo indices (qpos of carrier and table, their dofs, the spring's
-# and the shaker's actuators), stored as floats.
-(RUN_DT, RUN_PA, RUN_SPRING_LIMIT, RUN_VALVE_LIMIT, RUN_SX, RUN_SP, RUN_LSB, RUN_ADC_RANGE, RUN_STROKE, RUN_OVERRUN,
- RUN_QPOS_CARRIER, RUN_QPOS_TABLE, RUN_DOF_CARRIER, RUN_DOF_TABLE, RUN_ACT_SPRING, RUN_ACT_SHAKER) = range(16)
-N_RUN = 16
-# Why advance_physics returned: the end of its range with no sample due, a new stop hit, an overrun, a control
-# sample taken, or a control sample that found the state outside the rig's safety limits (the interlocks).
-REACHED, NEW_HIT, OVERRUN, SAMPLED, NON_FINITE, SPRING_OVERPRESSURE, VALVE_OVERPRESSURE, NON_POSITIVE_PRESSURE = range(8)
-INTERLOCKS = (NON_FINITE, SPRING_OVERPRESSURE, VALVE_OVERPRESSURE, NON_POSITIVE_PRESSURE)
-# Columns of a sample row: the physical channels of twin.channels, in their order.
-(COL_T, COL_XD_CMD, COL_XD, COL_XS, COL_XR, COL_XR_DOT, COL_PS, COL_PR, COL_TS, COL_TR, COL_MS, COL_MR, COL_MDOT,
- COL_SPRING_FORCE, COL_SHAKER_FORCE, COL_VOLTS, COL_OPENING, COL_SENSOR_XS, COL_SENSOR_XD, COL_SENSOR_PS) = range(len(CHANNEL_NAMES))
-assert CHANNEL_NAMES[COL_SENSOR_PS] == "sensor_ps_v" and CHANNEL_NAMES[COL_VOLTS] == "valve_voltage_v"
+# The ``loop`` record of advance_physics (:func:`loop_record`): the run's constants, set once ...
+RUN_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("dt", "f8", "physics step [s]"),
+    ("ambient_pressure", "f8", "ambient pressure [Pa abs]"),
+    ("spring_limit", "f8", "air-spring pressure that trips spring_overpressure [Pa abs]"),
+    ("valve_limit", "f8", "spring or accumulator pressure that trips valve_overpressure [Pa abs]"),
+    ("sx", "f8", "position transducer sensitivity [V/m]"),
+    ("sp", "f8", "pressure transducer sensitivity [V/Pa]"),
+    ("lsb", "f8", "A/D step [V] (0: not quantized)"),
+    ("adc_range", "f8", "A/D range [V], +-"),
+    ("stroke", "f8", "bump-stop stroke: |Xr| beyond it is a stop hit [m]"),
+    ("overrun", "f8", "|Xr| that trips stroke_overrun [m]"),
+    ("kind", "i8", "pneumatic model (twin.pneumatics.base KIND_*)"),
+    ("model_address", "u8", "the mjModel (MjModel._address)"),
+    ("data_address", "u8", "the mjData (MjData._address)"),
+    ("qpos_carrier", "i8", "qpos index of the carrier joint"),
+    ("qpos_table", "i8", "qpos index of the table joint"),
+    ("dof_carrier", "i8", "qvel index of the carrier joint"),
+    ("dof_table", "i8", "qvel index of the table joint"),
+    ("act_spring", "i8", "actuator of the air-spring force"),
+    ("act_shaker", "i8", "actuator of the shaker"),
+)
+# ... and the bookkeeping the loop updates in place (zero at the start of a run).
+TRACK_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("at_stop", "?", "the stroke is beyond the bump stops now"),
+    ("hits", "i8", "bump-stop hits so far, one per excursion"),
+    ("max_abs_xr", "f8", "largest |Xr| so far [m]"),
+    ("event_xr", "f8", "Xr [m] of the step that returned new_hit or overrun"),
+)
+LOOP = np.dtype([(name, dtype) for name, dtype, _ in RUN_FIELDS + TRACK_FIELDS], align=True)
 
 
-def run_constants(dt: float, ambient: float, spring_limit: float, valve_limit: float, sensors, stroke: float, overrun: float,
-                  qpos_carrier: int, qpos_table: int, dof_carrier: int, dof_table: int, act_spring: int, act_shaker: int) -> np.ndarray:
-    """The ``run`` array of :func:`advance_physics` (layout above); ``sensors``: a :class:`twin.sensors.Transducers`."""
-    run = np.empty(N_RUN)
-    run[RUN_DT], run[RUN_PA], run[RUN_SPRING_LIMIT], run[RUN_VALVE_LIMIT] = dt, ambient, spring_limit, valve_limit
-    run[RUN_SX], run[RUN_SP], run[RUN_LSB], run[RUN_ADC_RANGE] = sensors.sx, sensors.sp, sensors.lsb, sensors.range
-    run[RUN_STROKE], run[RUN_OVERRUN] = stroke, overrun
-    run[RUN_QPOS_CARRIER], run[RUN_QPOS_TABLE], run[RUN_DOF_CARRIER], run[RUN_DOF_TABLE] = qpos_carrier, qpos_table, dof_carrier, dof_table
-    run[RUN_ACT_SPRING], run[RUN_ACT_SHAKER] = act_spring, act_shaker
-    return run
+@dataclass(frozen=True)
+class Reason:
+    """Why :func:`advance_physics` returned: the code's name (:data:`WHY`), the run-log event it stands for ('' for none), its meaning."""
+
+    name: str
+    event: str
+    meaning: str
+
+
+REASONS: tuple[Reason, ...] = (
+    Reason("reached", "", "the end of the steps asked for, no control sample due"),
+    Reason("new_hit", "bumpstop_hit", "the stroke went beyond the bump stops (step k not taken, its Xr in event_xr)"),
+    Reason("overrun", "stroke_overrun", "interlock: the stroke beyond the stops by the overrun margin (step k not taken, its Xr in event_xr)"),
+    Reason("sampled", "", "a control sample taken, the state inside the rig's safety limits"),
+    Reason("non_finite", "non_finite_state", "interlock at a control sample: a position or pressure is NaN or infinite"),
+    Reason("spring_overpressure", "spring_overpressure", "interlock at a control sample: air-spring pressure above its rating"),
+    Reason("valve_overpressure", "valve_overpressure", "interlock at a control sample: spring or accumulator pressure above the valve's rating"),
+    Reason("non_positive_pressure", "non_positive_pressure", "interlock at a control sample: a pressure at or below zero absolute"),
+)
+WHY = positions("Why", (r.name for r in REASONS))
+"""The codes :func:`advance_physics` returns, by name (``WHY.sampled``); ``REASONS[code]`` says what each means."""
+
+
+def loop_record(**constants: float) -> np.ndarray:
+    """A fresh ``loop`` record (shape (1,), dtype :data:`LOOP`): every field of :data:`RUN_FIELDS` by name, the bookkeeping zero."""
+    names = {name for name, _, _ in RUN_FIELDS}
+    if set(constants) != names:
+        raise TypeError(f"loop_record: missing {sorted(names - set(constants))}, unknown {sorted(set(constants) - names)}")
+    loop = np.zeros(1, LOOP)
+    for name, value in constants.items():
+        loop[name] = value
+    return loop
 
 
 def _build_loop(stamp: int):
     """The compiled loop, its cache keyed to ``stamp`` (:func:`twin.compiled.source_stamp` of every module it takes code from)."""
 
     @kernel(nogil=True)
-    def advance_physics(k: int, k_end: int, sample_at: int, j: int, kind: int, model_address: int, data_address: int,
-                        qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, actuator_force: np.ndarray,
-                        gas_state: np.ndarray, gas_constants: np.ndarray, valve: np.ndarray, inputs: np.ndarray,
-                        track: np.ndarray, noise: np.ndarray, rows: np.ndarray, run: np.ndarray) -> tuple[int, int]:
+    def advance_physics(k: int, k_end: int, sample_at: int, j: int, loop: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray,
+                        actuator_force: np.ndarray, gas_state: np.ndarray, gas_constants: np.ndarray, valve: np.ndarray,
+                        inputs: np.ndarray, noise: np.ndarray, rows: np.ndarray) -> tuple[int, int]:
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``.
 
+        ``loop``: :func:`loop_record` (the run's constants, and the
+        bookkeeping below); ``qpos`` .. ``actuator_force``: the rig's
+        ``mjData`` arrays; ``why``: a code of :data:`WHY`.
+
         Per step: Xr = Xs - Xd from ``qpos`` [m]; the stop check (``|Xr| >
-        stroke``: a hit, counted once per excursion in ``track``; ``> overrun``:
+        stroke``: a hit, counted once per excursion in ``loop``; ``> overrun``:
         stop); the valve lag (``valve``, :func:`twin.valve.valve_step`); the gas
-        step of model ``kind`` (``gas_state`` advanced in place, force [N] into
-        ``ctrl[act_spring]``); shaker drive ``inputs[0, k]`` into
-        ``ctrl[act_shaker]``; ``mj_step``. On NEW_HIT and OVERRUN step ``k`` is
-        not taken and ``track[EVENT_XR]`` holds its Xr; calling again continues
-        (the hit is not counted twice).
+        step of model ``kind`` (``gas_state`` advanced in place with
+        ``gas_constants``, force [N] into ``ctrl[act_spring]``); shaker drive
+        ``inputs[0, k]`` into ``ctrl[act_shaker]``; ``mj_step``. On new_hit and
+        overrun step ``k`` is not taken and ``loop["event_xr"]`` holds its Xr;
+        calling again continues (the hit is not counted twice).
 
         The control sample at step ``sample_at`` fills row ``j`` of ``rows``
         (every physical channel of :mod:`twin.channels` except the valve voltage
         the controller is about to choose; commanded base motion ``inputs[1, k]``;
         transducer volts with ``noise[j]``, :func:`twin.sensors.adc_sample`) and
-        checks the interlocks: SAMPLED, or the interlock that trips (the row
-        then holds the state that tripped it). ``run``: :func:`run_constants`.
+        checks the interlocks: sampled, or the interlock that trips (the row
+        then holds the state that tripped it).
         """
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
-            return k, REACHED
-        stroke, overrun = run[RUN_STROKE], run[RUN_OVERRUN]
-        i_carrier, i_table = int(run[RUN_QPOS_CARRIER]), int(run[RUN_QPOS_TABLE])
-        a_spring, a_shaker = int(run[RUN_ACT_SPRING]), int(run[RUN_ACT_SHAKER])
+            return k, WHY.reached
+        lp = loop[0]
+        stroke, overrun, kind = lp.stroke, lp.overrun, lp.kind
+        i_carrier, i_table, a_spring, a_shaker = lp.qpos_carrier, lp.qpos_table, lp.act_spring, lp.act_shaker
+        model_address, data_address = lp.model_address, lp.data_address
         while k < k_end:
             xr = qpos[i_carrier] - qpos[i_table]
             axr = xr if xr > 0.0 else -xr
-            if axr > track[MAX_ABS_XR]:
-                track[MAX_ABS_XR] = axr
+            if axr > lp.max_abs_xr:
+                lp.max_abs_xr = axr
             if axr <= stroke:
-                track[AT_STOP] = 0.0
+                lp.at_stop = False
             else:
-                if track[AT_STOP] == 0.0:
-                    track[AT_STOP] = 1.0
-                    track[HITS] += 1.0
-                    track[EVENT_XR] = xr
-                    return k, NEW_HIT
+                if not lp.at_stop:
+                    lp.at_stop = True
+                    lp.hits += 1
+                    lp.event_xr = xr
+                    return k, WHY.new_hit
                 if axr > overrun:
-                    track[EVENT_XR] = xr
-                    return k, OVERRUN
+                    lp.event_xr = xr
+                    return k, WHY.overrun
             opening = valve_step(valve)
             if kind == KIND_PHYSICAL:
                 ctrl[a_spring] = physical_gas_step(gas_state, gas_constants, xr, opening)
@@ -162,35 +202,48 @@ def _build_loop(stamp: int):
             mj_step(model_address, data_address)
             k += 1
         if k != sample_at:
-            return k, REACHED
+            return k, WHY.reached
         if kind == KIND_PHYSICAL:
             ps, pr, ts, tr, ms, mr, mdot = physical_readings(gas_state, gas_constants)
         else:
             ps, pr, ts, tr, ms, mr, mdot = thesis_readings(gas_state, gas_constants)
         xs, xd = qpos[i_carrier], qpos[i_table]
-        pa = run[RUN_PA]
-        v_xs, v_xd, v_ps = adc_sample(noise, j, xs, xd, ps - pa, run[RUN_SX], run[RUN_SP], run[RUN_LSB], run[RUN_ADC_RANGE])
+        v_xs, v_xd, v_ps = adc_sample(noise, j, xs, xd, ps - lp.ambient_pressure, lp.sx, lp.sp, lp.lsb, lp.adc_range)
         row = rows[j]
-        row[COL_T], row[COL_XD_CMD], row[COL_XD], row[COL_XS], row[COL_XR] = k * run[RUN_DT], inputs[1, k], xd, xs, xs - xd
-        row[COL_XR_DOT] = qvel[int(run[RUN_DOF_CARRIER])] - qvel[int(run[RUN_DOF_TABLE])]
-        row[COL_PS], row[COL_PR], row[COL_TS], row[COL_TR], row[COL_MS], row[COL_MR], row[COL_MDOT] = ps, pr, ts, tr, ms, mr, mdot
-        row[COL_SPRING_FORCE], row[COL_SHAKER_FORCE], row[COL_OPENING] = ctrl[a_spring], actuator_force[a_shaker], valve[OPENING]
-        row[COL_SENSOR_XS], row[COL_SENSOR_XD], row[COL_SENSOR_PS] = v_xs, v_xd, v_ps
+        row[COL.t_s] = k * lp.dt
+        row[COL.xd_cmd_m] = inputs[1, k]
+        row[COL.xd_m] = xd
+        row[COL.xs_m] = xs
+        row[COL.xr_m] = xs - xd
+        row[COL.xr_dot_m_s] = qvel[lp.dof_carrier] - qvel[lp.dof_table]
+        row[COL.ps_pa] = ps
+        row[COL.pr_pa] = pr
+        row[COL.ts_k] = ts
+        row[COL.tr_k] = tr
+        row[COL.ms_kg] = ms
+        row[COL.mr_kg] = mr
+        row[COL.mdot_kg_s] = mdot
+        row[COL.spring_force_n] = ctrl[a_spring]
+        row[COL.shaker_force_n] = actuator_force[a_shaker]
+        row[COL.valve_opening] = valve[OPENING]
+        row[COL.sensor_xs_v] = v_xs
+        row[COL.sensor_xd_v] = v_xd
+        row[COL.sensor_ps_v] = v_ps
         if not np.isfinite(xs + xd + ps + pr):  # any NaN or inf propagates into the sum
-            return k, NON_FINITE
-        if ps > run[RUN_SPRING_LIMIT]:
-            return k, SPRING_OVERPRESSURE
-        if ps > run[RUN_VALVE_LIMIT] or pr > run[RUN_VALVE_LIMIT]:
-            return k, VALVE_OVERPRESSURE
+            return k, WHY.non_finite
+        if ps > lp.spring_limit:
+            return k, WHY.spring_overpressure
+        if ps > lp.valve_limit or pr > lp.valve_limit:
+            return k, WHY.valve_overpressure
         if ps <= 0.0 or pr <= 0.0:
-            return k, NON_POSITIVE_PRESSURE
-        return k, SAMPLED
+            return k, WHY.non_positive_pressure
+        return k, WHY.sampled
 
     return advance_physics
 
 
 advance_physics = _build_loop(source_stamp(__file__, *(m.__file__ for m in (base_module, flow_module, physical_module, thesis_module,
-                                                                            valve_module, sensors_module, channels_module))))
+                                                                            valve_module, sensors_module, channels_module, layout_module))))
 
 
 def probe_step(model: mujoco.MjModel) -> None:
@@ -201,5 +254,5 @@ def probe_step(model: mujoco.MjModel) -> None:
 def warm_up() -> None:
     """Load (first time in a fresh install: compile, ~1 s) the compiled loop without stepping anything."""
     if not advance_physics.signatures:
-        z, z2 = np.zeros(N_RUN), np.zeros((1, 1))
-        advance_physics(0, 0, 1, 0, KIND_PHYSICAL, 0, 0, z, z, z, z, z, z, z, z2, z, z2, z2, z)
+        z, z2 = np.zeros(1), np.zeros((1, 1))
+        advance_physics(0, 0, 1, 0, np.zeros(1, LOOP), z, z, z, z, z, z, z, z2, z2, z2)
