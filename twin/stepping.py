@@ -74,7 +74,8 @@ _load_mujoco_library()
 mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp))
 """``void mj_step(const mjModel* m, mjData* d)``, pointers passed as integers (``MjModel._address``)."""
 
-# The ``loop`` record of advance_physics (:func:`loop_record`): the run's constants, set once ...
+# The fields of the ``loop`` record of advance_physics (:data:`LOOP`, :func:`loop_record`): name, NumPy type, meaning.
+# First the run's constants, set once ...
 RUN_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("dt", "f8", "physics step [s]"),
     ("ambient_pressure", "f8", "ambient pressure [Pa abs]"),
@@ -104,6 +105,7 @@ TRACK_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("event_xr", "f8", "Xr [m] of the step that returned new_hit or overrun"),
 )
 LOOP = np.dtype([(name, dtype) for name, dtype, _ in RUN_FIELDS + TRACK_FIELDS], align=True)
+"""The ``loop`` record's type; compiled code reads its fields by name (``lp.stroke``), Python as ``loop["hits"]``."""
 
 
 @dataclass(frozen=True)
