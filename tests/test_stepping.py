@@ -11,7 +11,7 @@ import pytest
 from tests.conftest import make_scenario
 from twin.sim import Simulation
 from twin.channels import CHANNEL_NAMES, COL
-from twin.stepping import WHY, advance_physics, loop_record
+from twin.stepping import LOOP, REASONS, RUN_FIELDS, WHY, advance_physics, loop_record
 
 SINE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.5 in", "frequency": "2 Hz"}, "controller": {"type": "fixed", "voltage": 6.5}}
 
@@ -114,6 +114,18 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
     d.qpos[rig.qpos_carrier] = math.nan
     args, _, _ = _loop_args(sim, np.zeros(400), stroke=math.inf, overrun=math.inf)
     assert advance_physics(300, 300, 300, 0, *args) == (300, WHY.non_finite)
+
+
+def test_the_loop_layouts_are_their_tables():
+    assert [getattr(COL, name) for name in CHANNEL_NAMES] == list(range(len(CHANNEL_NAMES)))  # a row's columns: the channels, in order
+    assert [REASONS[getattr(WHY, r.name)] for r in REASONS] == list(REASONS)
+    assert {r.event for r in REASONS if r.meaning.startswith("interlock")} == {"stroke_overrun", "non_finite_state", "spring_overpressure",
+                                                                                "valve_overpressure", "non_positive_pressure"}
+    constants = {name: 1 for name, _, _ in RUN_FIELDS}
+    loop = loop_record(**constants)
+    assert loop.dtype == LOOP and loop.shape == (1,) and loop["hits"][0] == 0 and not loop["at_stop"][0]
+    with pytest.raises(TypeError, match=r"missing \['stroke'\], unknown \['strok'\]"):
+        loop_record(**{("strok" if name == "stroke" else name): v for name, v in constants.items()})
 
 
 def test_a_mujoco_error_raises_before_the_compiled_loop_instead_of_ending_the_process():

@@ -9,9 +9,10 @@ later processes load (about 0.2 s).
   ``NUMBA_CACHE_DIR`` if set, else ``~/.cache/twin-numba``, else a folder in the
   temporary directory, so a read-only install without a home still runs.
 * **When stale**: Numba checks only the source file of the function it caches.
-  A kernel that compiles in functions from other modules (the stepping loop
-  takes in the gas models, the flow law and the valve lag) would keep old
-  machine code after an edit of those modules. :func:`source_stamp` hashes the
+  A kernel that compiles in functions or constants from other modules (the
+  stepping loop takes in the gas models, the flow law, the valve lag and the
+  channel columns of :mod:`twin.channels`) would keep old machine code after
+  an edit of those modules. :func:`source_stamp` hashes the
   sources a kernel depends on; the kernel is built by a factory that closes over
   the stamp and reads it, and Numba's cache key includes the closure's
   variables, so an edit anywhere in the stamped files compiles afresh.
