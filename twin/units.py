@@ -9,6 +9,9 @@ dimensionless, so it would read ``1 Hz`` as 1 rad/s and ``6.28 rad/s`` as
 per metre (``rad/s``, ``rpm``, ``deg/s``, ``rad/m``: divided by 2*pi); other keys
 are not touched (``200 rad/s`` on a 1/s key is 200). Absolute pressures (``absolute=True``) refuse gauge
 units (``psig``, ``barg``), which are for the keys that hold gauge values.
+
+pint's answer for each exact string is remembered across processes (:mod:`twin.unit_memo`), so a run
+that reads only strings read before does not import pint at all.
 """
 
 from __future__ import annotations
@@ -16,8 +19,12 @@ from __future__ import annotations
 import math
 import re
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
-import pint
+from . import unit_memo
+
+if TYPE_CHECKING:
+    import pint
 
 INCH = 0.0254  # m
 PSI = 6894.757293168361  # Pa
@@ -36,6 +43,8 @@ class UnitError(ValueError):
 def registry() -> pint.UnitRegistry:
     """The unit registry, built on first use (about 1 s from pint's definition files; ~0.1 s from pint's parse cache in
     the user's cache folder, which this uses when it can be written), with ``psig``/``psia`` defined."""
+    import pint
+
     try:
         ureg = pint.UnitRegistry(cache_folder=":auto:")
     except OSError:  # no writable cache folder
@@ -84,7 +93,10 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
     elif isinstance(value, str):
         if absolute and GAUGE_UNITS.search(value):
             raise UnitError(f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)")
-        out = _parse_string(value, unit)
+        remembered = unit_memo.recall(value, unit, absolute)
+        out = _parse_string(value, unit) if remembered is None else remembered
+        if remembered is None and math.isfinite(out):
+            unit_memo.remember(value, unit, absolute, out)
     else:
         raise UnitError(f"expected a number or a quantity in {unit}, got {value!r}")
     if math.isnan(out) or (math.isinf(out) and not allow_infinite):
@@ -93,6 +105,8 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
 
 
 def _parse_string(text: str, unit: str) -> float:
+    import pint
+
     match = NUMBER_UNIT.match(text)
     try:
         if match:  # "<number> <unit>": also handles offset units such as degC

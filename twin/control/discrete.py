@@ -24,6 +24,8 @@ implementation would use for a transfer-function block.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 
@@ -70,12 +72,31 @@ def real_modal(a, b, c, d, max_condition: float = 1e8):
     coordinates it costs about 2n. The input/output map is unchanged. Returns
     the matrices unchanged when A has repeated or near-defective eigenvalues
     (eigenvector condition number above ``max_condition``).
+
+    The result is kept in the user's cache folder (:mod:`twin.user_cache`, keyed to the
+    matrices, ``max_condition``, this module's source, NumPy and SciPy): the transformation
+    needs ``scipy.linalg``, whose import alone costs about 0.2 s of a controller's start.
     """
-    from scipy.linalg import cdf2rdf
+    from .. import user_cache
 
     a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (a, b, c, d))
     if a.shape[0] < 2:
         return a, b, c, d
+    key = repr(max_condition) + "".join(f"{m.shape}{m.tobytes().hex()}" for m in (a, b, c, d))
+    path = user_cache.keyed_path("modal", ".npz", sources=(Path(__file__),), packages=("numpy", "scipy"), extra=key)
+    try:
+        with np.load(path) as kept:
+            return tuple(kept[name] for name in "abcd")
+    except (OSError, KeyError, ValueError):
+        out = _real_modal(a, b, c, d, max_condition)
+    user_cache.write_atomic(path, lambda fh: np.savez(fh, **dict(zip("abcd", out))))
+    return out
+
+
+def _real_modal(a, b, c, d, max_condition: float):
+    """:func:`real_modal`, computed."""
+    from scipy.linalg import cdf2rdf
+
     w, v = np.linalg.eig(a)
     v = v / np.linalg.norm(v, axis=0)
     if not np.isfinite(np.linalg.cond(v)) or np.linalg.cond(v) > max_condition:
