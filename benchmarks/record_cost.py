@@ -77,7 +77,9 @@ def measure(record: bool, out: Path, seconds: str, via_cli: bool) -> dict:
         subprocess.run(cmd, check=False, capture_output=True)
         return {"total": time.perf_counter() - t0}
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", CHILD, "record" if record else "plain", str(out), seconds, str(DEFAULT)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD, "record" if record else "plain", str(out), seconds, str(DEFAULT)], capture_output=True, text=True
+    )
     wall = time.perf_counter() - t0
     if proc.returncode:
         sys.exit(proc.stderr)
@@ -139,14 +141,20 @@ def encodings(seconds: str) -> None:
 
         for kind in ("json", "protobuf"):
             wall, size = per_message(kind)
-            print(f"  {kind:<8} one message at a time (mcap-python Writer): {wall:6.2f} s  {size / 1e6:6.1f} MB  ({wall / n_msgs * 1e6:.1f} us/message)")
+            print(
+                f"  {kind:<8} one message at a time (mcap-python Writer): {wall:6.2f} s  {size / 1e6:6.1f} MB  ({wall / n_msgs * 1e6:.1f} us/message)"
+            )
         path = tmp / "twin.mcap"
         t0 = time.perf_counter()
         write_mcap(path, loaded, result, RecordConfig(groups=groups), ch)
         wall = time.perf_counter() - t0
-        print(f"  protobuf vectorised (twin.record.mcap_log):        {wall:6.2f} s  {path.stat().st_size / 1e6:6.1f} MB  ({wall / n_msgs * 1e6:.2f} us/message)")
-    print("  -> twin uses protobuf: fixed-layout messages of doubles let numpy encode every sample at once;"
-          " JSON needs one Python format per message (and 17 digits per value, no NaN).")
+        print(
+            f"  protobuf vectorised (twin.record.mcap_log):        {wall:6.2f} s  {path.stat().st_size / 1e6:6.1f} MB  ({wall / n_msgs * 1e6:.2f} us/message)"
+        )
+    print(
+        "  -> twin uses protobuf: fixed-layout messages of doubles let numpy encode every sample at once;"
+        " JSON needs one Python format per message (and 17 digits per value, no NaN)."
+    )
 
 
 def main() -> None:
@@ -162,18 +170,24 @@ def main() -> None:
             plain.append(measure(False, Path(tmp) / f"plain{i}", args.seconds, via_cli))
             record.append(measure(True, Path(tmp) / f"record{i}", args.seconds, via_cli))
         sizes = {p.name: p.stat().st_size for p in (Path(tmp) / f"record{args.repeats - 1}").glob("*") if p.suffix in (".rrd", ".mcap")}
-    print(f"default scenario ({args.seconds if args.seconds != 'default' else 60} s, 2 kHz physics, 1 kHz logging), "
-          f"median of {args.repeats}, {'twin run [--no-record]' if via_cli else 'pipeline in fresh processes (cli not wired yet)'}; {os.cpu_count()} CPUs")
+    print(
+        f"default scenario ({args.seconds if args.seconds != 'default' else 60} s, 2 kHz physics, 1 kHz logging), "
+        f"median of {args.repeats}, {'twin run [--no-record]' if via_cli else 'pipeline in fresh processes (cli not wired yet)'}; {os.cpu_count()} CPUs"
+    )
     key = "total"
     t_plain = statistics.median(m[key] for m in plain)
     t_record = statistics.median(m[key] for m in record)
     if not via_cli:
         for name in ("setup", "sim", "write_run", "record"):
-            print(f"  {name:<10} without {statistics.median(m[name] for m in plain):6.2f} s   with {statistics.median(m[name] for m in record):6.2f} s")
+            print(
+                f"  {name:<10} without {statistics.median(m[name] for m in plain):6.2f} s   with {statistics.median(m[name] for m in record):6.2f} s"
+            )
     print(f"  wall time without recording : {t_plain:6.2f} s")
     print(f"  wall time with recording    : {t_record:6.2f} s")
     ratio = t_record / t_plain
-    print(f"  ratio with/without          : {ratio:6.3f}  (recording adds {100 * (ratio - 1):.0f} %; target <= 50 %: {'PASS' if ratio <= 1.5 else 'FAIL'})")
+    print(
+        f"  ratio with/without          : {ratio:6.3f}  (recording adds {100 * (ratio - 1):.0f} %; target <= 50 %: {'PASS' if ratio <= 1.5 else 'FAIL'})"
+    )
     for name, size in sorted(sizes.items()):
         print(f"  {name:<14} {size / 1e6:6.2f} MB  (target < 20 MB: {'PASS' if size < 20e6 else 'FAIL'})")
     if not args.no_encodings:

@@ -36,7 +36,10 @@ def commands(out: Path) -> dict[str, tuple[list[str], float | None]]:
         "python -c 'import mujoco, numpy'": (["-c", "import mujoco, numpy"], None),
         "python -c 'import twin'": (["-c", "import twin"], 0.3),
         f"twin check {SCENARIO}": (["-m", "twin", "check", SCENARIO], 0.6),
-        f"twin run {SCENARIO} --set duration='10 s' --no-record": (["-m", "twin", "run", SCENARIO, "--set", "duration='10 s'", "--no-record", "--out", str(out)], 1.5),
+        f"twin run {SCENARIO} --set duration='10 s' --no-record": (
+            ["-m", "twin", "run", SCENARIO, "--set", "duration='10 s'", "--no-record", "--out", str(out)],
+            1.5,
+        ),
     }
 
 

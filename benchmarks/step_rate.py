@@ -46,7 +46,10 @@ def main() -> None:
     args = ap.parse_args()
     common = [f"duration={args.seconds}", "settle_time=0", f"physics.model='{args.model}'"]
     cases = {
-        f"fixed {args.voltage:g} V": (load(ROOT / "scenarios" / "default.toml", common + [f"controller={{type='fixed', voltage={args.voltage}}}"]), 0.5),
+        f"fixed {args.voltage:g} V": (
+            load(ROOT / "scenarios" / "default.toml", common + [f"controller={{type='fixed', voltage={args.voltage}}}"]),
+            0.5,
+        ),
         "hybrid 1 kHz": (load(ROOT / "scenarios" / "default.toml", common + ["controller={type='hybrid'}"]), 0.4),
     }
     sims = {name: Simulation(loaded) for name, (loaded, _) in cases.items()}

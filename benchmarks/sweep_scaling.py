@@ -98,16 +98,19 @@ def main() -> None:
     load_avg = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     contention = free_cores_check()
     duration = variant_duration(args.seconds)
-    print(f"{args.variants} variants of {duration:g} s simulated (~{args.seconds:g} s wall each); {cores} cores, load average {load_avg:.2f}; "
-          f"two parallel CPU loops take {contention:.2f}x one (1.0 = two idle cores; more means other load, and the speed-up cannot reach 1.8x)")
+    print(
+        f"{args.variants} variants of {duration:g} s simulated (~{args.seconds:g} s wall each); {cores} cores, load average {load_avg:.2f}; "
+        f"two parallel CPU loops take {contention:.2f}x one (1.0 = two idle cores; more means other load, and the speed-up cannot reach 1.8x)"
+    )
 
     from distributed import LocalCluster
 
     labels = ("local, 1 worker", "local, 2 workers", "Dask, 2 workers")
     best: dict[str, tuple[float, sweep.SweepRun]] = {}
-    with tempfile.TemporaryDirectory() as tmp, LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"
-    ) as cluster:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster,
+    ):
         tmp = Path(tmp)
         spec = make_sweep(tmp, args.variants, duration)
         options = {labels[0]: {"workers": 1}, labels[1]: {"workers": 2}, labels[2]: {"scheduler": cluster.scheduler_address}}

@@ -84,8 +84,7 @@ def test_linearized_closed_valve_matches_the_adiabatic_stiffness():
 
 
 def test_tangent_linearization_of_a_bare_orifice_acts_open_and_the_equivalent_one_stiffens_with_pressure_swing():
-    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0},
-                                       "valve": {"laminar_resistance": 0.0}})
+    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0}, "valve": {"laminar_resistance": 0.0}})
     k_open = make_model("physical", params).stiffness(valve_open=True, polytropic_index=1.4)
     tangent = linearize(params, 7.0)
     assert tangent.dominant_wn == pytest.approx(math.sqrt(k_open / params.carrier.mass), rel=0.02)
@@ -95,8 +94,7 @@ def test_tangent_linearization_of_a_bare_orifice_acts_open_and_the_equivalent_on
 
 
 def test_a_laminar_valve_passage_keeps_the_tangent_linearization_between_open_and_closed():
-    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0},
-                                       "valve": {"laminar_resistance": 5e7}})
+    params = RigParams.model_validate({"thermal": {"time_constant": math.inf}, "spring": {"bag_damping": 0.0}, "valve": {"laminar_resistance": 5e7}})
     model = make_model("physical", params)
     wn_open, wn_closed = (math.sqrt(model.stiffness(valve_open=v, polytropic_index=1.4) / params.carrier.mass) for v in (True, False))
     tangent = linearize(params, 7.0)
@@ -126,15 +124,19 @@ def test_calibrated_values_merge_under_the_given_data(tmp_path, monkeypatch):
     import twin.params as params_mod
 
     path = tmp_path / "calibrated.toml"
-    path.write_text('enabled = true\n[meta]\ndate = "2024-01-01"\ncost = 0.5\n'
-                    '[rig.spring.volume0]\nvalue = 1.2e-3\ntarget = "Table 2.3"\ndate = "2024-01-01"\ncost = 0.5\ndefault = 1.33e-3\n')
+    path.write_text(
+        'enabled = true\n[meta]\ndate = "2024-01-01"\ncost = 0.5\n'
+        '[rig.spring.volume0]\nvalue = 1.2e-3\ntarget = "Table 2.3"\ndate = "2024-01-01"\ncost = 0.5\ndefault = 1.33e-3\n'
+    )
     monkeypatch.setattr(params_mod, "CALIBRATED_FILE", path)
     monkeypatch.delenv("TWIN_CALIBRATION", raising=False)
     assert RigParams().spring.volume0 == pytest.approx(1.2e-3)
     assert RigParams.model_validate({"spring": {"volume0": 1.0e-3}}).spring.volume0 == pytest.approx(1.0e-3)  # given data wins
     assert RigParams.model_validate({"spring": {"aeff0": 0.006}}).spring.volume0 == pytest.approx(1.2e-3)  # merged per field
     assert make_scenario({"duration": 1.0, "excitation": {"type": "none"}, "rig": {}}).scenario.rig.spring.volume0 == pytest.approx(1.2e-3)
-    assert make_scenario({"duration": 1.0, "excitation": {"type": "none"}, "rig": {}}, ["rig.spring.volume0=1.1e-3"]).scenario.rig.spring.volume0 == pytest.approx(1.1e-3)
+    assert make_scenario(
+        {"duration": 1.0, "excitation": {"type": "none"}, "rig": {}}, ["rig.spring.volume0=1.1e-3"]
+    ).scenario.rig.spring.volume0 == pytest.approx(1.1e-3)
     assert "calibrated (2024-01-01, cost 0.5) against Table 2.3" in parameter_table()
     monkeypatch.setenv("TWIN_CALIBRATION", "off")
     assert RigParams().spring.volume0 == pytest.approx(1.33e-3)

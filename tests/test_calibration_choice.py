@@ -84,11 +84,17 @@ print(json.dumps(load(sys.argv[3]).scenario.rig.valve.discharge_coefficient))
 """
 
 
-@pytest.mark.parametrize("before, after, expected", [
-    ("off", "-", "BUILT_IN"), ("on", "-", "CALIBRATED"),  # set before import
-    ("-", "off", "BUILT_IN"), ("-", "on", "CALIBRATED"),  # set after import
-    ("on", "off", "BUILT_IN"), ("off", "on", "CALIBRATED"),  # changed after import: the value at load counts
-])
+@pytest.mark.parametrize(
+    "before, after, expected",
+    [
+        ("off", "-", "BUILT_IN"),
+        ("on", "-", "CALIBRATED"),  # set before import
+        ("-", "off", "BUILT_IN"),
+        ("-", "on", "CALIBRATED"),  # set after import
+        ("on", "off", "BUILT_IN"),
+        ("off", "on", "CALIBRATED"),  # changed after import: the value at load counts
+    ],
+)
 def test_both_orders_in_a_fresh_process(before, after, expected):
     env = {k: v for k, v in os.environ.items() if k != "TWIN_CALIBRATION"}
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")

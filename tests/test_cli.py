@@ -21,9 +21,23 @@ DEFAULT = ROOT / "scenarios" / "default.toml"
 RESONANT_CLOSED = ROOT / "scenarios" / "thesis" / "sine_1in_11rads_closed.toml"
 
 REQUIRED_KEYS = {
-    "rms_xd_m", "rms_xs_m", "rms_xr_m", "isolation_ratio", "max_abs_xr_m", "bumpstop_hits",
-    "ps_min_pa", "ps_max_pa", "pr_min_pa", "pr_max_pa", "valve_voltage_mean_v",
-    "sim_time_s", "wall_time_s", "realtime_factor", "events", "expectations", "passed",
+    "rms_xd_m",
+    "rms_xs_m",
+    "rms_xr_m",
+    "isolation_ratio",
+    "max_abs_xr_m",
+    "bumpstop_hits",
+    "ps_min_pa",
+    "ps_max_pa",
+    "pr_min_pa",
+    "pr_max_pa",
+    "valve_voltage_mean_v",
+    "sim_time_s",
+    "wall_time_s",
+    "realtime_factor",
+    "events",
+    "expectations",
+    "passed",
 }
 
 GOOD = """\
@@ -224,7 +238,9 @@ def test_failing_expectation_exits_1(tmp_path, capsys):
 
 def test_set_changes_the_run(tmp_path, capsys):
     out_dir = tmp_path / "run"
-    code, _, _ = _cli(["run", _write(tmp_path, GOOD), "--out", out_dir, "--set", "duration='0.5 s'", "--set", "rig.accumulator.volume='10 gal'"], capsys)
+    code, _, _ = _cli(
+        ["run", _write(tmp_path, GOOD), "--out", out_dir, "--set", "duration='0.5 s'", "--set", "rig.accumulator.volume='10 gal'"], capsys
+    )
     assert code == 0
     doc, _ = _read_run(out_dir)
     assert doc["sim_time_s"] == pytest.approx(0.5)
@@ -235,7 +251,21 @@ def test_set_changes_the_run(tmp_path, capsys):
 def test_spring_overpressure_interlock(tmp_path, capsys):
     """A 1-inch resonant run with the spring rated at 60 psi trips the interlock."""
     out_dir = tmp_path / "run"
-    code, _, err = _cli(["run", RESONANT_CLOSED, "--out", out_dir, "--set", "rig.spring.max_pressure_gauge='60 psi'", "--set", "duration=6", "--set", "settle_time=0"], capsys)
+    code, _, err = _cli(
+        [
+            "run",
+            RESONANT_CLOSED,
+            "--out",
+            out_dir,
+            "--set",
+            "rig.spring.max_pressure_gauge='60 psi'",
+            "--set",
+            "duration=6",
+            "--set",
+            "settle_time=0",
+        ],
+        capsys,
+    )
     assert code == 1
     assert "spring_overpressure" in err and "Traceback" not in err
     doc, ts = _read_run(out_dir)
@@ -271,17 +301,22 @@ def test_unusable_environment_variables_are_one_line_errors_before_anything_runs
     env = {**os.environ, "TWIN_CALIBRATION": "bogus", "TWIN_WORKERS": "abc"}
     proc = subprocess.run([sys.executable, "-m", "twin", "check", str(_write(tmp_path, GOOD))], capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert proc.stderr.splitlines() == ["twin: error: TWIN_CALIBRATION: expected on or off, got 'bogus'",
-                                        "twin: error: TWIN_WORKERS: expected a positive whole number of worker processes, got 'abc'"]
+    assert proc.stderr.splitlines() == [
+        "twin: error: TWIN_CALIBRATION: expected on or off, got 'bogus'",
+        "twin: error: TWIN_WORKERS: expected a positive whole number of worker processes, got 'abc'",
+    ]
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["design", "hinf", "--rate", "0"], "--rate"),
-    (["design", "hinf", "--gamma-tol", "5"], "--gamma-tol"),
-    (["compare", str(ROOT / "scenarios" / "default.toml"), "--controllers", ",,"], "--controllers"),
-    (["compare", str(ROOT / "scenarios" / "default.toml"), "--workers", "0"], "--workers"),
-    (["calibrate", "--quick"], "--out"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["design", "hinf", "--rate", "0"], "--rate"),
+        (["design", "hinf", "--gamma-tol", "5"], "--gamma-tol"),
+        (["compare", str(ROOT / "scenarios" / "default.toml"), "--controllers", ",,"], "--controllers"),
+        (["compare", str(ROOT / "scenarios" / "default.toml"), "--workers", "0"], "--workers"),
+        (["calibrate", "--quick"], "--out"),
+    ],
+)
 def test_bad_command_line_values_are_one_line_errors(argv, words, capsys):
     try:
         code = main(argv)
@@ -329,8 +364,21 @@ def test_end_to_end_run_in_a_fresh_process(tmp_path):
 def _interrupt_run(out_dir: Path):
     """Run the default scenario for 3600 s (a minute or more of stepping on an idle machine, longer on a busy one: it
     cannot end before the signal) in a fresh process, press Ctrl-C once it is stepping; return (process, stdout, stderr)."""
-    cmd = [sys.executable, "-m", "twin", "run", str(DEFAULT), "--out", str(out_dir), "--progress", "on",
-           "--set", "duration='3600 s'", "--set", "settle_time=0"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "twin",
+        "run",
+        str(DEFAULT),
+        "--out",
+        str(out_dir),
+        "--progress",
+        "on",
+        "--set",
+        "duration='3600 s'",
+        "--set",
+        "settle_time=0",
+    ]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out_dir.parent, env=env)
     seen = bytearray()
@@ -385,9 +433,8 @@ def test_ctrl_c_stops_the_run_with_valid_files(tmp_path):
 def test_ctrl_c_while_writing_waits_for_complete_files_then_exits_1(tmp_path, capsys, monkeypatch):
     """Ctrl-C while the run folder is written (a real SIGINT, sent from inside the writer so it arrives then): held until
     every file is complete, then the command exits 1 (interrupted) although the run itself passed."""
-    from tests.test_record import assert_files_valid
-
     import twin.output
+    from tests.test_record import assert_files_valid
 
     write_run = twin.output.write_run
 

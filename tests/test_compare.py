@@ -47,7 +47,9 @@ def test_frequency_set_is_the_thesis_7_3_1_sines(tmp_path):
     todo = compare.variants(make_scenario(BASE), ["closed", "hybrid"], True)
     assert [v.frequency for v in todo[:6]] == [5.0, 8.5, 11.0, 14.1, 25.0, 30.0]
     assert all(v.loaded.raw["excitation"]["amplitude"] == "1 in" for v in todo)
-    fake = [(v, {"rms_xs_m": 0.01 * (i + 1), "rms_xd_m": 0.018, "bumpstop_hits": i % 2, "status": "completed", "events": []}) for i, v in enumerate(todo)]
+    fake = [
+        (v, {"rms_xs_m": 0.01 * (i + 1), "rms_xd_m": 0.018, "bumpstop_hits": i % 2, "status": "completed", "events": []}) for i, v in enumerate(todo)
+    ]
     compare.plot_frequencies(fake, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 10_000
     assert "RMS Xs hybrid" in compare.frequency_table(fake)

@@ -168,7 +168,14 @@ def test_controller_file_round_trip(tmp_path, design):
 def test_design_command_writes_controller_report_and_plots(tmp_path):
     lines: list[str] = []
     assert design_hinf(tmp_path, echo=lines.append) == 0
-    for name in ("hinf_controller.json", "hinf_thesis_controller.json", "hinf_thesis_corrected_controller.json", "hinf_report.json", "hinf_sgd.png", "hinf_k.png"):
+    for name in (
+        "hinf_controller.json",
+        "hinf_thesis_controller.json",
+        "hinf_thesis_corrected_controller.json",
+        "hinf_report.json",
+        "hinf_sgd.png",
+        "hinf_k.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
     text = "\n".join(lines)
     assert "gamma" in text and "controller order 7" in text and "closed loop Gu   stable" in text

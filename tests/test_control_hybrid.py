@@ -27,8 +27,19 @@ def _run(controller: dict, duration: float = 4.0, excitation: dict | None = None
 
 def test_every_controller_type_validates_with_units():
     tables = [
-        {"type": "hybrid", "m": "200 1/s", "rho": "-2000 N", "phi": "0.05 m/s", "k_r": "22180 N/m", "mass": "230 kg",
-         "c_dr": "1200 N*s/m", "mapping": 1, "velocity_bandwidth": "25 Hz", "row_hysteresis": "0.5 mm", "reference": "thesis"},
+        {
+            "type": "hybrid",
+            "m": "200 1/s",
+            "rho": "-2000 N",
+            "phi": "0.05 m/s",
+            "k_r": "22180 N/m",
+            "mass": "230 kg",
+            "c_dr": "1200 N*s/m",
+            "mapping": 1,
+            "velocity_bandwidth": "25 Hz",
+            "row_hysteresis": "0.5 mm",
+            "reference": "thesis",
+        },
         {"type": "hybrid", "reference": "passive", "fit": "endpoints"},
         {"type": "hinf", "controller": "thesis_corrected"},
         {"type": "skyhook", "mode": "continuous", "c_sky": "2 kN*s/m"},
@@ -45,13 +56,16 @@ def test_every_controller_type_validates_with_units():
     assert (d.m, d.rho, d.phi, d.k_r, d.mass, d.mapping, d.rate) == (200.0, -2000.0, 0.05, 22180.0, 230.0, 2, 1000.0)
 
 
-@pytest.mark.parametrize("table, key", [
-    ({"type": "hybrid", "reference": "nonsense"}, "reference"),
-    ({"type": "hybrid", "rho": 2000}, "rho"),
-    ({"type": "hybrid", "velocity_bandwidth": "600 Hz"}, "velocity_bandwidth"),
-    ({"type": "skyhook", "mode": "sometimes"}, "mode"),
-    ({"type": "hinf", "mapping": 3}, "mapping"),
-])
+@pytest.mark.parametrize(
+    "table, key",
+    [
+        ({"type": "hybrid", "reference": "nonsense"}, "reference"),
+        ({"type": "hybrid", "rho": 2000}, "rho"),
+        ({"type": "hybrid", "velocity_bandwidth": "600 Hz"}, "velocity_bandwidth"),
+        ({"type": "skyhook", "mode": "sometimes"}, "mode"),
+        ({"type": "hinf", "mapping": 3}, "mapping"),
+    ],
+)
 def test_bad_controller_settings_name_their_key(table, key):
     with pytest.raises(ScenarioError, match=key):
         make_scenario({"duration": 1.0, "excitation": {"type": "none"}, "controller": table})
@@ -83,10 +97,17 @@ def test_controllers_run_at_their_own_rate():
         make_scenario({"duration": 1.0, "excitation": {"type": "none"}, "controller": {"type": "hybrid", "rate": "3 kHz"}})
 
 
-@pytest.mark.parametrize("table", [
-    {"type": "hinf"}, {"type": "skyhook"}, {"type": "skyhook", "mode": "continuous"},
-    {"type": "groundhook"}, {"type": "groundhook", "mode": "continuous"}, {"type": "hybrid", "reference": "thesis"},
-])
+@pytest.mark.parametrize(
+    "table",
+    [
+        {"type": "hinf"},
+        {"type": "skyhook"},
+        {"type": "skyhook", "mode": "continuous"},
+        {"type": "groundhook"},
+        {"type": "groundhook", "mode": "continuous"},
+        {"type": "hybrid", "reference": "thesis"},
+    ],
+)
 def test_each_controller_runs_in_the_twin(table):
     result, m = _run(table, duration=3.0)
     assert result.status == "completed"

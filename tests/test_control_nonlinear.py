@@ -18,20 +18,32 @@ from tests.conftest import make_scenario
 from twin import metrics
 from twin.sim import Simulation
 
-CALIBRATION = ("at 1 in the twin's valve path cannot damp the resonance enough at any voltage (its swept-sine C = 2 zeta wn M "
-               "stays below Appendix D's at 0.5-0.7 in; validation/report.md)")
+CALIBRATION = (
+    "at 1 in the twin's valve path cannot damp the resonance enough at any voltage (its swept-sine C = 2 zeta wn M "
+    "stays below Appendix D's at 0.5-0.7 in; validation/report.md)"
+)
 
 
 def _sine(w: float, controller: dict):
-    raw = {"duration": 16.0, "settle_time": 8.0, "seed": 1, "controller": controller,
-           "excitation": {"type": "sine", "amplitude": "1 in", "frequency": f"{w} rad/s", "ramp_time": 3.0}}
+    raw = {
+        "duration": 16.0,
+        "settle_time": 8.0,
+        "seed": 1,
+        "controller": controller,
+        "excitation": {"type": "sine", "amplitude": "1 in", "frequency": f"{w} rad/s", "ramp_time": 3.0},
+    }
     result = Simulation(make_scenario(raw)).run(progress=False)
     return result, metrics.compute(result)
 
 
 def _table_7_3(row: int, controller: dict):
-    raw = {"duration": 30.0, "settle_time": 8.0, "seed": 1, "controller": controller,
-           "excitation": {"type": "sum_of_sines", "table": "7.3", "row": row, "ramp_time": 2.0}}
+    raw = {
+        "duration": 30.0,
+        "settle_time": 8.0,
+        "seed": 1,
+        "controller": controller,
+        "excitation": {"type": "sum_of_sines", "table": "7.3", "row": row, "ramp_time": 2.0},
+    }
     result = Simulation(make_scenario(raw)).run(progress=False)
     return result, metrics.compute(result)
 

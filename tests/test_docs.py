@@ -12,8 +12,8 @@ import pytest
 
 from twin.channels import CHANNEL_NAMES
 from twin.cli import build_parser
-from twin.params import TABLE_MARKERS, TABLE_PAGE, parameter_table
 from twin.metrics import METRIC_NAMES
+from twin.params import TABLE_MARKERS, TABLE_PAGE, parameter_table
 from twin.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,7 +61,7 @@ def _section(text: str, heading: str) -> str:
     start = text.index(f"\n{heading}\n") + 1
     following = re.compile(rf"^#{{1,{level}}} ", re.MULTILINE)
     match = following.search(text, start + len(heading) + 1)
-    return text[start:match.start() if match else len(text)]
+    return text[start : match.start() if match else len(text)]
 
 
 def _slug(heading: str) -> str:
@@ -206,8 +206,12 @@ def test_outputs_page_lists_every_metric_and_channel():
 
 
 def _links() -> list[tuple[str, str]]:
-    return [(page.relative_to(ROOT).as_posix(), target) for page in PAGES for line in _prose(page.read_text())
-            for target in LINK.findall(re.sub(r"`[^`]*`", "", line))]
+    return [
+        (page.relative_to(ROOT).as_posix(), target)
+        for page in PAGES
+        for line in _prose(page.read_text())
+        for target in LINK.findall(re.sub(r"`[^`]*`", "", line))
+    ]
 
 
 @pytest.mark.parametrize(("page", "target"), _links())

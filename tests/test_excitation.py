@@ -42,9 +42,7 @@ def test_table_6_1_amplitude_is_b_times_a():
 
 
 def test_table_7_2_row_3_differs_from_6_1_row_3():
-    assert amplitudes(thesis_components("7.2", 3)) == pytest.approx(
-        [0.8 * 0.6 * INCH, 0.5 * 0.6 * INCH, 0.6 * 0.6 * INCH]
-    )
+    assert amplitudes(thesis_components("7.2", 3)) == pytest.approx([0.8 * 0.6 * INCH, 0.5 * 0.6 * INCH, 0.6 * 0.6 * INCH])
 
 
 def test_table_5_1_keeps_phases():

@@ -22,8 +22,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = "Scripts" if os.name == "nt" else "bin"
-OFFLINE = ("NewConnectionError", "Network is unreachable", "Temporary failure in name resolution", "Name or service not known",
-           "No matching distribution found", "Could not find a version that satisfies", "ProxyError", "ConnectTimeout", "ReadTimeout")
+OFFLINE = (
+    "NewConnectionError",
+    "Network is unreachable",
+    "Temporary failure in name resolution",
+    "Name or service not known",
+    "No matching distribution found",
+    "Could not find a version that satisfies",
+    "ProxyError",
+    "ConnectTimeout",
+    "ReadTimeout",
+)
 """pip's words for a package index it cannot reach (or one without the build backend)."""
 
 pytestmark = pytest.mark.slow
@@ -83,8 +92,10 @@ def test_built_wheel_runs_a_scenario_and_a_sweep_outside_the_repository(tmp_path
     work = tmp_path / "work"
     work.mkdir()
 
-    probe = ("import json, mujoco, twin, twin.rig; mujoco.MjModel.from_xml_path(str(twin.rig.ASSETS / 'scene.xml'));"
-             "print(json.dumps({'twin': twin.__file__, 'rig': str(twin.rig.RIG_XML)}))")
+    probe = (
+        "import json, mujoco, twin, twin.rig; mujoco.MjModel.from_xml_path(str(twin.rig.ASSETS / 'scene.xml'));"
+        "print(json.dumps({'twin': twin.__file__, 'rig': str(twin.rig.RIG_XML)}))"
+    )
     proc = _run([python, "-c", probe], work, env)
     assert proc.returncode == 0, proc.stderr
     where = json.loads(proc.stdout)
@@ -100,8 +111,10 @@ def test_built_wheel_runs_a_scenario_and_a_sweep_outside_the_repository(tmp_path
     assert metrics["status"] == "completed", metrics
 
     # a sweep: its worker processes (python -m twin.sweep.serve) import the installed copy too
-    (work / "tiny.toml").write_text('name = "tiny"\nbase = "default.toml"\nset = ["duration=\'2 s\'", "settle_time=\'1 s\'"]\n'
-                                    'controllers = [{ type = "closed" }]\n\n[[parameter]]\nkey = "rig.carrier.mass"\nvalues = ["200 kg", "250 kg"]\n')
+    (work / "tiny.toml").write_text(
+        'name = "tiny"\nbase = "default.toml"\nset = ["duration=\'2 s\'", "settle_time=\'1 s\'"]\n'
+        'controllers = [{ type = "closed" }]\n\n[[parameter]]\nkey = "rig.carrier.mass"\nvalues = ["200 kg", "250 kg"]\n'
+    )
     proc = _run([twin, "sweep", "tiny.toml", "--workers", "1", "--out", "S", "--progress", "off"], work, env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "2 ok" in proc.stdout, proc.stdout

@@ -96,8 +96,13 @@ def test_open_valve_equalizes_and_conserves_total_mass():
 def test_open_valve_flow_conserves_internal_energy_with_the_walls_away(start, dt):
     """Table still, adiabatic, rigid chambers: the flow moves energy, never makes or loses it (any step size, either direction),
     and the pressures settle where mixing the two gases at constant total energy puts them."""
-    params = RigParams.model_validate({"operating": {"accumulator_pressure": start}, "thermal": {"time_constant": "inf"},
-                                       "valve": {"discharge_coefficient": 0.6, "laminar_resistance": 0.0}})
+    params = RigParams.model_validate(
+        {
+            "operating": {"accumulator_pressure": start},
+            "thermal": {"time_constant": "inf"},
+            "valve": {"discharge_coefficient": 0.6, "laminar_resistance": 0.0},
+        }
+    )
     model = make_model("physical", params)
     energy = model.ms * model.ts + model.mr * model.tr  # internal energy / cv [kg K]
     vs, vr = model.state[4], model.vr

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import struct
 import subprocess
 import sys
@@ -32,6 +31,8 @@ from twin.sim import Simulation
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT = REPO / "scenarios" / "default.toml"
 INCH = 0.0254
+
+
 def short(duration: str) -> list[str]:
     """Overrides for a short run of the default scenario."""
     return [f"duration='{duration}'", "settle_time='0 s'"]
@@ -114,7 +115,7 @@ def check_mcap_structure(path: Path) -> None:
             assert op == 0x06 and 9 + length == ci.chunk_length
             body = fh.read(length)
             k = 28 + 4 + len(b"zstd")
-            records = zstandard.ZstdDecompressor().decompress(body[k + 8:], max_output_size=ci.uncompressed_size)
+            records = zstandard.ZstdDecompressor().decompress(body[k + 8 :], max_output_size=ci.uncompressed_size)
             assert len(records) == ci.uncompressed_size
             for cid, offset in ci.message_index_offsets.items():
                 fh.seek(offset)
@@ -123,7 +124,7 @@ def check_mcap_structure(path: Path) -> None:
                 body = fh.read(length)
                 channel, size = struct.unpack_from("<HI", body)
                 assert channel == cid
-                entries = np.frombuffer(body[6:6 + size], dtype="<u8").reshape(-1, 2)
+                entries = np.frombuffer(body[6 : 6 + size], dtype="<u8").reshape(-1, 2)
                 assert np.all(np.diff(entries[:, 0].astype(np.int64)) >= 0)
                 for log_time, at in entries[:: max(1, len(entries) // 50)]:  # a sample of entries
                     op, _, ch, _, lt = struct.unpack_from("<BQHIQ", records, int(at))
@@ -198,15 +199,29 @@ def test_mcap_transforms_and_scene(default_run):
         t = np.array([m["timestamp"]["sec"] + m["timestamp"]["nsec"] * 1e-9 for _, m in msgs])
         np.testing.assert_allclose(t, result.channels["t_s"], atol=1e-9)
         assert all(m["parent_frame_id"] == "world" and m["rotation"]["w"] == 1 for _, m in msgs)
-    (t0, scene), = read_mcap_json(folder / MCAP_NAME, "/rig/scene")
+    ((t0, scene),) = read_mcap_json(folder / MCAP_NAME, "/rig/scene")
     assert t0 == 0.0 and {e["frame_id"] for e in scene["entities"]} == {"world", "table", "carrier"}
 
 
 def test_rrd_round_trip(default_run):
     folder, _, result, _ = default_run
     back = read_rrd_channels(folder / RRD_NAME)
-    expected = {"xd_cmd_m", "xd_m", "xs_m", "xr_m", "ps_pa", "pr_pa", "valve_voltage_v", "valve_opening",
-                "sensor_xs_v", "sensor_xd_v", "sensor_ps_v", "spring_force_n", "shaker_force_n", "xr_dot_m_s"}
+    expected = {
+        "xd_cmd_m",
+        "xd_m",
+        "xs_m",
+        "xr_m",
+        "ps_pa",
+        "pr_pa",
+        "valve_voltage_v",
+        "valve_opening",
+        "sensor_xs_v",
+        "sensor_xd_v",
+        "sensor_ps_v",
+        "spring_force_n",
+        "shaker_force_n",
+        "xr_dot_m_s",
+    }
     assert expected <= set(back)
     assert not {"ts_k", "ms_kg", "mdot_kg_s"} & set(back)  # gas states: MCAP only by default
     np.testing.assert_allclose(back["t_s"], result.channels["t_s"], rtol=0, atol=1e-9)
@@ -421,8 +436,13 @@ def test_columnar_writer_is_generic_typed_and_chunked(tmp_path, monkeypatch):
     n = 5000
     ns = np.arange(n, dtype=np.uint64) * 1_000_000
     rng = np.random.default_rng(3)
-    columns = {"a": rng.normal(size=n), "b": rng.normal(size=n).astype(np.float32), "c": rng.integers(-2**40, 2**40, n),
-               "d": rng.integers(0, 2**31, n).astype(np.uint32), "e": rng.integers(-2**20, 2**20, n).astype(np.int32)}
+    columns = {
+        "a": rng.normal(size=n),
+        "b": rng.normal(size=n).astype(np.float32),
+        "c": rng.integers(-(2**40), 2**40, n),
+        "d": rng.integers(0, 2**31, n).astype(np.uint32),
+        "e": rng.integers(-(2**20), 2**20, n).astype(np.int32),
+    }
     w = mcap_columnar.ColumnarMcapWriter(ns, library="test")
     w.add_columns("/x/typed", "pkg.sub.Typed", columns, {"note": "typed"})
     w.add_columns("/x/plain", "Plain", {"v": np.linspace(0, 1, n)})

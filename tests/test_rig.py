@@ -45,9 +45,14 @@ def test_mjcf_names_and_conventions():
     assert model.body_mass[carrier] == pytest.approx(229.6)
     tendon = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, "stroke")
     assert model.tendon_range[tendon] == pytest.approx([-0.0508, 0.0508])
-    for kind, name in [(mujoco.mjtObj.mjOBJ_ACTUATOR, "air_spring"), (mujoco.mjtObj.mjOBJ_ACTUATOR, "shaker"),
-                       (mujoco.mjtObj.mjOBJ_JOINT, "carrier"), (mujoco.mjtObj.mjOBJ_JOINT, "shaker"),
-                       (mujoco.mjtObj.mjOBJ_GEOM, "valve"), (mujoco.mjtObj.mjOBJ_GEOM, "accumulator")]:
+    for kind, name in [
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, "air_spring"),
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, "shaker"),
+        (mujoco.mjtObj.mjOBJ_JOINT, "carrier"),
+        (mujoco.mjtObj.mjOBJ_JOINT, "shaker"),
+        (mujoco.mjtObj.mjOBJ_GEOM, "valve"),
+        (mujoco.mjtObj.mjOBJ_GEOM, "accumulator"),
+    ]:
         assert mujoco.mj_name2id(model, kind, name) >= 0, name
     # Xr = Xs - Xd: moving the carrier up extends the tendon
     data = mujoco.MjData(model)

@@ -151,13 +151,16 @@ def test_later_override_wins_and_file_is_untouched():
     assert load(DEFAULT).scenario.rig.carrier.mass == pytest.approx(229.6)
 
 
-@pytest.mark.parametrize("item, words", [
-    ("rig.operating.spring_pressure='56.5 psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
-    ("rig.operating.spring_pressure='56.5psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
-    ("expect=[{metric='ps_max_pa', max='100 psig'}]", ("expect", "absolute pressure")),
-    ("rig.operating.accumulator_pressure='10 psi'", ("operating.accumulator_pressure", "above the ambient")),
-    ("rig.spring.volume0=1e-9", ("spring", "volume", "positive")),
-])
+@pytest.mark.parametrize(
+    "item, words",
+    [
+        ("rig.operating.spring_pressure='56.5 psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
+        ("rig.operating.spring_pressure='56.5psig'", ("rig.operating.spring_pressure", "absolute pressure", "gauge")),
+        ("expect=[{metric='ps_max_pa', max='100 psig'}]", ("expect", "absolute pressure")),
+        ("rig.operating.accumulator_pressure='10 psi'", ("operating.accumulator_pressure", "above the ambient")),
+        ("rig.spring.volume0=1e-9", ("spring", "volume", "positive")),
+    ],
+)
 def test_physically_impossible_rig_values_are_refused(item, words):
     with pytest.raises(ScenarioError) as err:
         load(DEFAULT, [item])

@@ -55,8 +55,12 @@ def test_still_table_open_valve_equalizes_unequal_pressures_conserving_mass():
 
 
 def test_bump_stops_hold_at_one_inch_resonance():
-    raw = {"duration": 15.0, "settle_time": 3.0, "controller": {"type": "closed"},
-           "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": 2.0}}
+    raw = {
+        "duration": 15.0,
+        "settle_time": 3.0,
+        "controller": {"type": "closed"},
+        "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": 2.0},
+    }
     result, m = run(raw)
     assert m["bumpstop_hits"] > 0  # the closed valve near resonance does hit them (thesis §7.3.1)
     assert m["max_abs_xr_m"] <= 2 * INCH + 1e-3
@@ -66,16 +70,24 @@ def test_bump_stops_hold_at_one_inch_resonance():
 
 def test_physical_model_converges_in_physics_rate():
     """2 kHz and 10 kHz physics agree on RMS Xs within 1 % (Table 7.3 case 2, valve at 6.5 V)."""
-    raw = {"duration": 8.0, "settle_time": 3.0, "controller": {"type": "fixed", "voltage": 6.5},
-           "excitation": {"type": "sum_of_sines", "table": "7.3", "row": 2, "ramp_time": 1.0}}
+    raw = {
+        "duration": 8.0,
+        "settle_time": 3.0,
+        "controller": {"type": "fixed", "voltage": 6.5},
+        "excitation": {"type": "sum_of_sines", "table": "7.3", "row": 2, "ramp_time": 1.0},
+    }
     _, coarse = run(raw, ["physics.rate=2000"])
     _, fine = run(raw, ["physics.rate=10000"])
     assert coarse["rms_xs_m"] == pytest.approx(fine["rms_xs_m"], rel=0.01)
 
 
 def test_same_seed_gives_identical_metrics_and_noise_depends_on_seed():
-    raw = {"duration": 2.0, "seed": 7, "controller": {"type": "fixed", "voltage": 6.0},
-           "excitation": {"type": "iso8608", "road_class": "B", "speed": "10 m/s"}}
+    raw = {
+        "duration": 2.0,
+        "seed": 7,
+        "controller": {"type": "fixed", "voltage": 6.0},
+        "excitation": {"type": "iso8608", "road_class": "B", "speed": "10 m/s"},
+    }
     a, ma = run(raw)
     b, mb = run(raw)
     c, mc = run(raw, ["seed=8"])
@@ -86,8 +98,12 @@ def test_same_seed_gives_identical_metrics_and_noise_depends_on_seed():
 
 
 def test_shaker_tracks_slow_commands_and_lags_fast_ones():
-    slow = {"duration": 6.0, "settle_time": 3.0, "controller": {"type": "closed"},
-            "excitation": {"type": "sine", "amplitude": "0.2 in", "frequency": "0.5 Hz", "ramp_time": 1.0}}
+    slow = {
+        "duration": 6.0,
+        "settle_time": 3.0,
+        "controller": {"type": "closed"},
+        "excitation": {"type": "sine", "amplitude": "0.2 in", "frequency": "0.5 Hz", "ramp_time": 1.0},
+    }
     _, m_slow = run(slow)
     _, m_fast = run(slow, ["excitation.frequency='15 Hz'"])
     assert m_slow["shaker_tracking_rms_m"] < 0.05 * m_slow["rms_xd_m"]
@@ -95,8 +111,11 @@ def test_shaker_tracks_slow_commands_and_lags_fast_ones():
 
 
 def test_spring_overpressure_interlock_stops_the_run():
-    raw = {"duration": 10.0, "controller": {"type": "closed"},
-           "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": 1.0}}
+    raw = {
+        "duration": 10.0,
+        "controller": {"type": "closed"},
+        "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": 1.0},
+    }
     result, _ = run(raw, ["rig.spring.max_pressure_gauge='62 psi'"])
     assert result.status == "interlock"
     event = result.events[-1]
@@ -129,8 +148,12 @@ def test_valve_lag_and_rate_limit():
 def test_a_run_that_stops_before_its_settle_time_has_no_settled_metrics_and_fails_their_expectations():
     from twin.scenario import Expectation
 
-    raw = {"duration": 4.0, "settle_time": 3.0, "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": "0.5 s"},
-           "controller": {"type": "closed"}}
+    raw = {
+        "duration": 4.0,
+        "settle_time": 3.0,
+        "excitation": {"type": "sine", "amplitude": "1 in", "frequency": "11 rad/s", "ramp_time": "0.5 s"},
+        "controller": {"type": "closed"},
+    }
     result, _ = run(raw, ["rig.spring.max_pressure_gauge='70 psi'"])  # the interlock trips within the first second
     assert result.status == "interlock" and result.sim_time_s < 3.0
     m = metrics.compute(result)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import make_scenario
-from twin.sim import Simulation
 from twin.channels import CHANNEL_NAMES, COL
+from twin.sim import Simulation
 from twin.stepping import LOOP, REASONS, RUN_FIELDS, WHY, advance_physics, loop_record
 
 SINE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.5 in", "frequency": "2 Hz"}, "controller": {"type": "fixed", "voltage": 6.5}}
@@ -25,18 +25,47 @@ def _fresh(model: str) -> Simulation:
     return sim
 
 
-def _loop_args(sim: Simulation, drive: np.ndarray, stroke: float = 1.0, overrun: float = 2.0, spring_limit: float = 1e9,
-               valve_limit: float = 1e9) -> tuple[tuple, np.ndarray, np.ndarray]:
+def _loop_args(
+    sim: Simulation, drive: np.ndarray, stroke: float = 1.0, overrun: float = 2.0, spring_limit: float = 1e9, valve_limit: float = 1e9
+) -> tuple[tuple, np.ndarray, np.ndarray]:
     """advance_physics's arguments after (k, k_end, sample_at, j), its loop bookkeeping (a view of the ``loop`` record) and its sample rows."""
     rig, d, sensors = sim.rig, sim.rig.data, sim.sensors
     rows = np.zeros((4, len(CHANNEL_NAMES)))
-    loop = loop_record(dt=sim.dt, ambient_pressure=sim.params.gas.ambient_pressure, spring_limit=spring_limit, valve_limit=valve_limit,
-                       sx=sensors.sx, sp=sensors.sp, lsb=sensors.lsb, adc_range=sensors.range, stroke=stroke, overrun=overrun, kind=sim.model.kind,
-                       model_address=rig.model._address, data_address=d._address, qpos_carrier=rig.qpos_carrier, qpos_table=rig.qpos_table,
-                       dof_carrier=rig.dof_carrier, dof_table=rig.dof_table, act_spring=rig.act_spring, act_shaker=rig.act_shaker)
+    loop = loop_record(
+        dt=sim.dt,
+        ambient_pressure=sim.params.gas.ambient_pressure,
+        spring_limit=spring_limit,
+        valve_limit=valve_limit,
+        sx=sensors.sx,
+        sp=sensors.sp,
+        lsb=sensors.lsb,
+        adc_range=sensors.range,
+        stroke=stroke,
+        overrun=overrun,
+        kind=sim.model.kind,
+        model_address=rig.model._address,
+        data_address=d._address,
+        qpos_carrier=rig.qpos_carrier,
+        qpos_table=rig.qpos_table,
+        dof_carrier=rig.dof_carrier,
+        dof_table=rig.dof_table,
+        act_spring=rig.act_spring,
+        act_shaker=rig.act_shaker,
+    )
     inputs = np.stack([drive, np.linspace(0.0, 1.0, len(drive))])
-    args = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, sim.model.state, sim.model.constants(sim.dt), sim.valve.state, inputs,
-            sensors.noise, rows)
+    args = (
+        loop,
+        d.qpos,
+        d.qvel,
+        d.ctrl,
+        d.actuator_force,
+        sim.model.state,
+        sim.model.constants(sim.dt),
+        sim.valve.state,
+        inputs,
+        sensors.noise,
+        rows,
+    )
     return args, loop[0], rows
 
 
@@ -95,20 +124,40 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
     assert (k, why) == (300, WHY.sampled)
     row = dict(zip(CHANNEL_NAMES, rows[2]))
     xs, xd = d.qpos[rig.qpos_carrier], d.qpos[rig.qpos_table]
-    expected = {"t_s": 300 * sim.dt, "xd_cmd_m": 300 / (len(sim.x_cmd) - 1), "xd_m": xd, "xs_m": xs, "xr_m": xs - xd,
-                "xr_dot_m_s": d.qvel[rig.dof_carrier] - d.qvel[rig.dof_table], "ps_pa": model.ps, "pr_pa": model.pr,
-                "ts_k": model.ts, "tr_k": model.tr, "ms_kg": model.ms, "mr_kg": model.mr, "mdot_kg_s": model.mdot,
-                "spring_force_n": d.ctrl[rig.act_spring], "shaker_force_n": d.actuator_force[rig.act_shaker],
-                "valve_voltage_v": 0.0, "valve_opening": sim.valve.opening}
+    expected = {
+        "t_s": 300 * sim.dt,
+        "xd_cmd_m": 300 / (len(sim.x_cmd) - 1),
+        "xd_m": xd,
+        "xs_m": xs,
+        "xr_m": xs - xd,
+        "xr_dot_m_s": d.qvel[rig.dof_carrier] - d.qvel[rig.dof_table],
+        "ps_pa": model.ps,
+        "pr_pa": model.pr,
+        "ts_k": model.ts,
+        "tr_k": model.tr,
+        "ms_kg": model.ms,
+        "mr_kg": model.mr,
+        "mdot_kg_s": model.mdot,
+        "spring_force_n": d.ctrl[rig.act_spring],
+        "shaker_force_n": d.actuator_force[rig.act_shaker],
+        "valve_voltage_v": 0.0,
+        "valve_opening": sim.valve.opening,
+    }
     for name, value in expected.items():
         assert row[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
     lsb = sensors.lsb
-    for name, si, sens, noise in (("sensor_xs_v", xs, sensors.sx, sensors.noise[2, 0]), ("sensor_xd_v", xd, sensors.sx, sensors.noise[2, 1]),
-                                  ("sensor_ps_v", model.ps - sim.params.gas.ambient_pressure, sensors.sp, sensors.noise[2, 2])):
+    for name, si, sens, noise in (
+        ("sensor_xs_v", xs, sensors.sx, sensors.noise[2, 0]),
+        ("sensor_xd_v", xd, sensors.sx, sensors.noise[2, 1]),
+        ("sensor_ps_v", model.ps - sim.params.gas.ambient_pressure, sensors.sp, sensors.noise[2, 2]),
+    ):
         assert row[name] == round((sens * si + noise) / lsb) * lsb, name  # 16-bit A/D of volts + noise
     assert rows[2, COL.valve_voltage_v] == 0.0 and not rows[[0, 1, 3]].any()  # the controller writes the voltage; other rows untouched
     # the interlocks: limits below the state trip them at the sample
-    for spring_limit, valve_limit, code in ((model.ps - 1.0, 1e9, WHY.spring_overpressure), (1e9, min(model.ps, model.pr) - 1.0, WHY.valve_overpressure)):
+    for spring_limit, valve_limit, code in (
+        (model.ps - 1.0, 1e9, WHY.spring_overpressure),
+        (1e9, min(model.ps, model.pr) - 1.0, WHY.valve_overpressure),
+    ):
         args, _, _ = _loop_args(sim, np.zeros(400), spring_limit=spring_limit, valve_limit=valve_limit)
         assert advance_physics(300, 300, 300, 0, *args) == (300, code)
     d.qpos[rig.qpos_carrier] = math.nan
@@ -119,8 +168,13 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
 def test_the_loop_layouts_are_their_tables():
     assert [getattr(COL, name) for name in CHANNEL_NAMES] == list(range(len(CHANNEL_NAMES)))  # a row's columns: the channels, in order
     assert [REASONS[getattr(WHY, r.name)] for r in REASONS] == list(REASONS)
-    assert {r.event for r in REASONS if r.meaning.startswith("interlock")} == {"stroke_overrun", "non_finite_state", "spring_overpressure",
-                                                                                "valve_overpressure", "non_positive_pressure"}
+    assert {r.event for r in REASONS if r.meaning.startswith("interlock")} == {
+        "stroke_overrun",
+        "non_finite_state",
+        "spring_overpressure",
+        "valve_overpressure",
+        "non_positive_pressure",
+    }
     constants = {name: 1 for name, _, _ in RUN_FIELDS}
     loop = loop_record(**constants)
     assert loop.dtype == LOOP and loop.shape == (1,) and loop["hits"][0] == 0 and not loop["at_stop"][0]

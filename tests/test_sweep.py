@@ -103,7 +103,10 @@ def dying_task(task: dict) -> dict:
 
 # --------------------------------------------------------------------------- sweep files and variants
 def test_grid_uses_every_combination_with_units_as_written(tmp_path):
-    spec = sweep.load(_sweep(tmp_path, """
+    spec = sweep.load(
+        _sweep(
+            tmp_path,
+            """
 [[parameter]]
 key = "rig.accumulator.volume"
 values = ["1 gal", "20 gal"]
@@ -112,7 +115,9 @@ key = "controller.voltage"
 min = "5 V"
 max = "8 V"
 num = 4
-"""))
+""",
+        )
+    )
     variants = sweep.generate(spec)
     assert len(variants) == 8
     assert variants[0].overrides == ['rig.accumulator.volume="1 gal"', 'controller.voltage="5 V"']
@@ -123,7 +128,10 @@ num = 4
 
 
 def test_zip_random_and_latin_hypercube(tmp_path):
-    zipped = sweep.load(_sweep(tmp_path, """
+    zipped = sweep.load(
+        _sweep(
+            tmp_path,
+            """
 mode = "zip"
 [[parameter]]
 key = "rig.carrier.mass"
@@ -133,7 +141,9 @@ key = "rig.pipe.diameter"
 min = "0.25 in"
 max = "1 in"
 num = 3
-"""))
+""",
+        )
+    )
     assert [v.values for v in sweep.generate(zipped)] == [
         {"rig.carrier.mass": 150, "rig.pipe.diameter": "0.25 in"},
         {"rig.carrier.mass": 250, "rig.pipe.diameter": "0.625 in"},
@@ -166,19 +176,24 @@ max = 5
 
 
 def test_controllers_multiply_the_points(tmp_path):
-    spec = sweep.load(_sweep(tmp_path, """
+    spec = sweep.load(
+        _sweep(
+            tmp_path,
+            """
 controllers = [{type = "closed"}, {type = "fixed", voltage = "7 V"}]
 [[parameter]]
 key = "rig.carrier.mass"
 values = [200, 300]
-"""))
+""",
+        )
+    )
     variants = sweep.generate(spec)
     assert [v.controller for v in variants] == ["closed", "closed", "fixed voltage=7 V", "fixed voltage=7 V"]
     assert load(spec.base, variants[0].overrides).scenario.controller.type == "closed"
     assert load(spec.base, variants[3].overrides).scenario.controller.voltage == 7.0
 
 
-@pytest.mark.parametrize("value", [1, -2.5, 1e-9, True, "5 gal", "it's \"quoted\"", [1, "a"], {"type": "fixed", "voltage": "6 V"}])
+@pytest.mark.parametrize("value", [1, -2.5, 1e-9, True, "5 gal", 'it\'s "quoted"', [1, "a"], {"type": "fixed", "voltage": "6 V"}])
 def test_override_values_read_back_unchanged(value):
     _, parsed = parse_override(f"a.b={toml_value(value)}")
     assert parsed == value
@@ -191,11 +206,17 @@ BAD_SWEEPS = {
     "values and range": ('[[parameter]]\nkey = "seed"\nvalues = [1]\nmin = 1\nmax = 2\n', ["parameter[1]", "not both"]),
     "max below min": ('[[parameter]]\nkey = "rig.carrier.mass"\nmin = "300 kg"\nmax = "200 kg"\nnum = 3\n', ["parameter[1].max", "min"]),
     "units that do not convert": ('[[parameter]]\nkey = "rig.carrier.mass"\nmin = "200 kg"\nmax = "3 m"\nnum = 3\n', ["parameter[1].max", "kg"]),
-    "zip of unequal lengths": ('mode = "zip"\n[[parameter]]\nkey = "seed"\nvalues = [1, 2]\n[[parameter]]\nkey = "rig.carrier.mass"\nvalues = [200]\n', ["zip", "seed: 2"]),
+    "zip of unequal lengths": (
+        'mode = "zip"\n[[parameter]]\nkey = "seed"\nvalues = [1, 2]\n[[parameter]]\nkey = "rig.carrier.mass"\nvalues = [200]\n',
+        ["zip", "seed: 2"],
+    ),
     "samples in grid mode": ('samples = 3\n[[parameter]]\nkey = "seed"\nvalues = [1]\n', ["samples", "random"]),
     "unknown mode": ('mode = "sobol"\n[[parameter]]\nkey = "seed"\nvalues = [1]\n', ["mode", "'lhs'"]),
     "swept twice": ('[[parameter]]\nkey = "seed"\nvalues = [1]\n[[parameter]]\nkey = "seed"\nvalues = [2]\n', ["parameter[2].key", "twice"]),
-    "every variant invalid": ('[[parameter]]\nkey = "rig.acumulator.volume"\nvalues = ["5 gal"]\n', ["every variant is invalid", "rig.acumulator", "unknown key"]),
+    "every variant invalid": (
+        '[[parameter]]\nkey = "rig.acumulator.volume"\nvalues = ["5 gal"]\n',
+        ["every variant is invalid", "rig.acumulator", "unknown key"],
+    ),
 }
 
 
@@ -249,8 +270,9 @@ def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
     _assert_same_rows(rows, rerows)
 
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address="127.0.0.1:0") as cluster:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address="127.0.0.1:0"
+    ) as cluster:
         on_dask = sweep.run(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, plots=False)
     assert on_dask.executed == 6 and on_dask.backend == "dask"
     _assert_same_rows(rows, table.read(tmp_path / "dask").to_pylist())
@@ -349,7 +371,9 @@ def test_record_writes_each_variants_run_folder(tmp_path):
 
 @pytest.mark.slow
 def test_cli_sweep_writes_table_and_plots(tmp_path, capsys):
-    path = _sweep(tmp_path, """
+    path = _sweep(
+        tmp_path,
+        """
 name = "cli"
 [[parameter]]
 key = "rig.accumulator.volume"
@@ -357,14 +381,22 @@ values = ["1 gal", "5 gal"]
 [[parameter]]
 key = "controller.voltage"
 values = ["5 V", "8 V"]
-""")
+""",
+    )
     argv = ["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "2", "--progress", "off", "--set", "duration='0.4 s'"]
     code = main(argv)
     out = capsys.readouterr().out
     assert code == 0, out
     assert "4 variants: 4 ok" in out
-    for name in ("results.parquet", "results.csv", "sweep.json", "plots/heatmap.png", "plots/pareto.png",
-                 "plots/metrics_vs_rig.accumulator.volume.png", "plots/metrics_vs_controller.voltage.png"):
+    for name in (
+        "results.parquet",
+        "results.csv",
+        "sweep.json",
+        "plots/heatmap.png",
+        "plots/pareto.png",
+        "plots/metrics_vs_rig.accumulator.volume.png",
+        "plots/metrics_vs_controller.voltage.png",
+    ):
         assert (tmp_path / "out" / name).is_file(), name
     rows = table.read(tmp_path / "out").to_pylist()
     assert all(r["sim_time_s"] == pytest.approx(0.4) for r in rows), "--set applies to every variant"

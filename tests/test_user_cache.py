@@ -14,8 +14,16 @@ from twin.units import to_si
 values = [to_si(t, u, absolute=a) for t, u, a in json.loads(sys.argv[1])]
 print(json.dumps({"values": values, "pint": "pint" in sys.modules}))
 """
-CASES = [["0.3 in", "m", False], ["71.2 psi", "Pa", True], ["5 gal", "m**3", False], ["11 rad/s", "rad/s", False],
-         ["2 Hz", "rad/s", False], ["2 kHz", "Hz", False], ["20 degC", "K", False], ["56.5 psig", "Pa", False]]
+CASES = [
+    ["0.3 in", "m", False],
+    ["71.2 psi", "Pa", True],
+    ["5 gal", "m**3", False],
+    ["11 rad/s", "rad/s", False],
+    ["2 Hz", "rad/s", False],
+    ["2 kHz", "Hz", False],
+    ["20 degC", "K", False],
+    ["56.5 psig", "Pa", False],
+]
 
 
 def _run(tmp_path, cases, code=SCRIPT):

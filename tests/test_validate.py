@@ -31,16 +31,29 @@ def test_quick_validation_writes_every_row_and_its_figures(quick_report):
     assert ("FAIL" in text) == ("## Why rows fail\n\nNo row fails." not in text)
 
 
-ROWS = ("static_closed", "static_open", "static_analytic", "step_wn", "step_c", "sysid_wn_range", "sysid_wn_voltage",
-        "sysid_wn_amplitude", "sysid_zeta_range", "sysid_coverage", "closed_loop")
+ROWS = (
+    "static_closed",
+    "static_open",
+    "static_analytic",
+    "step_wn",
+    "step_c",
+    "sysid_wn_range",
+    "sysid_wn_voltage",
+    "sysid_wn_amplitude",
+    "sysid_zeta_range",
+    "sysid_coverage",
+    "closed_loop",
+)
 
 
 # Rows the calibrated physical model does not meet yet, with the understood reason (validation/report.md):
 # strict, so the suite notices the day they pass.
 NOT_YET = {
     "closed_loop": "at 1 in no valve setting damps 11-14.1 rad/s enough to stay inside the stroke (relaxation-isolator bound; Appendix D damping not reached)",
-    "sysid_wn_amplitude": ("the quick subset's two voltages cannot show a rise at most voltages (one of two rises); the full grid's 13 do "
-                           "(62 %, validation/report.md), weakly: the calibrated valve path is nearly linear"),
+    "sysid_wn_amplitude": (
+        "the quick subset's two voltages cannot show a rise at most voltages (one of two rises); the full grid's 13 do "
+        "(62 %, validation/report.md), weakly: the calibrated valve path is nearly linear"
+    ),
 }
 
 

@@ -106,8 +106,9 @@ class Run:
             import pandas as pd
         except ImportError:
             raise ImportError("Run.to_pandas needs pandas: pip install 'twin[frames]' (or pandas)") from None
-        frame = pd.DataFrame({name: values for name, values in self.channels.items() if name != "t_s"},
-                             index=pd.Index(self.channels["t_s"], name="t_s"))
+        frame = pd.DataFrame(
+            {name: values for name, values in self.channels.items() if name != "t_s"}, index=pd.Index(self.channels["t_s"], name="t_s")
+        )
         frame.attrs["units"] = self.units
         frame.attrs["scenario"] = self.loaded.scenario.name
         return frame
@@ -121,8 +122,11 @@ class Run:
             raise ImportError("Run.to_xarray needs xarray: pip install 'twin[frames]' (or xarray)") from None
         units = self.units
         variables = {name: ("t_s", values, {"units": units[name]}) for name, values in self.channels.items() if name != "t_s"}
-        return xr.Dataset(variables, coords={"t_s": ("t_s", self.channels["t_s"], {"units": "s"})},
-                          attrs={"scenario": self.loaded.scenario.name, "status": self.status})
+        return xr.Dataset(
+            variables,
+            coords={"t_s": ("t_s", self.channels["t_s"], {"units": "s"})},
+            attrs={"scenario": self.loaded.scenario.name, "status": self.status},
+        )
 
 
 def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, calibration: bool | None = None) -> LoadedScenario:
@@ -184,8 +188,11 @@ def build(loaded: LoadedScenario, controller: Controller | None = None) -> Simul
     check_memory(loaded)
     rate = loaded.scenario.controller.rate
     if controller is not None and abs(controller.rate - rate) > 1e-9 * rate:
-        raise loaded.error("controller.rate", f"expected the rate of the controller given ({type(controller).__name__}, "
-                                              f"{controller.rate:g} Hz), got {rate:g} Hz; build the controller with the scenario's rate")
+        raise loaded.error(
+            "controller.rate",
+            f"expected the rate of the controller given ({type(controller).__name__}, "
+            f"{controller.rate:g} Hz), got {rate:g} Hz; build the controller with the scenario's rate",
+        )
     try:
         return Simulation(loaded, controller=controller)
     except ScenarioError:
@@ -291,8 +298,7 @@ def run_scenario(
     return run
 
 
-def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bool = False,
-                 on_writing: Callable[[], None] | None = None) -> Path:
+def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bool = False, on_writing: Callable[[], None] | None = None) -> Path:
     """Write ``run``'s folder (scenario, resolved scenario, time series, metrics.json; with ``record`` the recordings
     its ``[record]`` asks for) and set ``run.folder``. Files already there from an earlier run are replaced; each
     file appears complete or not at all. Ctrl-C meanwhile: see :func:`files_before_interrupts`."""
@@ -309,5 +315,6 @@ def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bo
             write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
     run.folder = folder
     return folder
+
 
 __all__ = ["Run", "run_scenario", "write_folder", "load_scenario", "build", "check_memory", "files_before_interrupts"]

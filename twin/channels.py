@@ -55,8 +55,16 @@ COL = positions("Columns", CHANNEL_NAMES)
 _UNITS = {c.name: c.unit for c in CHANNELS}
 # SI unit by name suffix, longest first: controllers name their signals this way (``f_adj_n``, ``c_n_s_m``).
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
-    ("_n_s_m", "N*s/m"), ("_kg_s", "kg/s"), ("_m_s", "m/s"), ("_kg", "kg"), ("_pa", "Pa"),
-    ("_m", "m"), ("_n", "N"), ("_v", "V"), ("_k", "K"), ("_s", "s"),
+    ("_n_s_m", "N*s/m"),
+    ("_kg_s", "kg/s"),
+    ("_m_s", "m/s"),
+    ("_kg", "kg"),
+    ("_pa", "Pa"),
+    ("_m", "m"),
+    ("_n", "N"),
+    ("_v", "V"),
+    ("_k", "K"),
+    ("_s", "s"),
 )
 
 

@@ -18,16 +18,18 @@ import argparse
 import sys
 from pathlib import Path
 
-from .version import __version__
 from .arguments import UsageError, positive_float, relative_tolerance, worker_count
 from .scenario import LoadedScenario, ScenarioError, load
+from .version import __version__
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
-_CALIBRATION_HELP = ("rig parameter set for tables without the value: on = calibrated (twin/data/calibrated.toml), off = built-in, "
-                     "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag")
+_CALIBRATION_HELP = (
+    "rig parameter set for tables without the value: on = calibrated (twin/data/calibrated.toml), off = built-in, "
+    "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag"
+)
 
 
 def _calibration(args: argparse.Namespace) -> bool | None:
@@ -73,8 +75,7 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
         flush=True,
     )
     spawn = _spawn_viewer(args, folder, s.record.rerun)
-    run = run_scenario(loaded, out=folder, record=not args.no_record, progress=_PROGRESS[args.progress], spawn=spawn,
-                       on_writing=_notice_writing)
+    run = run_scenario(loaded, out=folder, record=not args.no_record, progress=_PROGRESS[args.progress], spawn=spawn, on_writing=_notice_writing)
     print(summary_table(run.document), flush=True)
     if run.status != "completed":
         terminal = [e for e in run.events if e.terminal]
@@ -184,8 +185,15 @@ def _sweep(args: argparse.Namespace) -> int:
     spec = sweep.load(args.sweep)
     spec.set = spec.set + list(args.set)
     run = sweep.run(
-        spec, args.out, workers=args.workers, scheduler=args.scheduler, fresh=args.fresh, calibration=_calibration(args),
-        record=True if args.record else None, progress=_PROGRESS[args.progress], log=lambda line: print(line, flush=True),
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        fresh=args.fresh,
+        calibration=_calibration(args),
+        record=True if args.record else None,
+        progress=_PROGRESS[args.progress],
+        log=lambda line: print(line, flush=True),
     )
     for warning in run.warnings:
         print(f"twin: warning: {warning}", file=sys.stderr)
@@ -215,23 +223,42 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario headless and write its run folder")
     run.add_argument("scenario", type=Path, nargs="+", help="scenario TOML file(s); several run one after the other, in one process")
-    run.add_argument("--out", type=Path, default=None,
-                     help="run folder (default: runs/<name>-<timestamp>); with several scenarios, the folder that holds one folder per scenario")
-    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. --set rig.accumulator.volume='10 gal' (repeatable)")
     run.add_argument(
-        "--progress", choices=tuple(_PROGRESS), default="auto",
+        "--out",
+        type=Path,
+        default=None,
+        help="run folder (default: runs/<name>-<timestamp>); with several scenarios, the folder that holds one folder per scenario",
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set rig.accumulator.volume='10 gal' (repeatable)",
+    )
+    run.add_argument(
+        "--progress",
+        choices=tuple(_PROGRESS),
+        default="auto",
         help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
     )
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
-    run.add_argument("--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)")
+    run.add_argument(
+        "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
+    )
     run.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
     compare.add_argument("scenario", type=Path, help="scenario TOML file (its rig, rates and excitation)")
-    compare.add_argument("--controllers", default="closed,fixed:7V,hybrid,skyhook",
-                         help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous (default: %(default)s)")
-    compare.add_argument("--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)")
+    compare.add_argument(
+        "--controllers",
+        default="closed,fixed:7V,hybrid,skyhook",
+        help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous (default: %(default)s)",
+    )
+    compare.add_argument(
+        "--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)"
+    )
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
     compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
@@ -259,7 +286,13 @@ def build_parser() -> argparse.ArgumentParser:
     swp = sub.add_parser("sweep", help="run a what-if sweep (SWEEP.toml): many variants in parallel, one results table")
     swp.add_argument("sweep", type=Path, help="sweep TOML file (a base scenario and the keys to vary)")
     swp.add_argument("--out", type=Path, default=None, help="output folder (default: sweeps/<name>; running again there resumes)")
-    swp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key in every variant (after the sweep file's 'set'; repeatable)")
+    swp.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key in every variant (after the sweep file's 'set'; repeatable)",
+    )
     swp.add_argument("--workers", type=worker_count, default=None, metavar="N", help="local worker processes (default: the core count)")
     swp.add_argument("--scheduler", default=None, metavar="URL", help="run on a Dask cluster, e.g. tcp://HOST:8786 (needs the 'dask' extra)")
     swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")

@@ -30,10 +30,17 @@ FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
 SINE_AMPLITUDE = "1 in"
 SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping"}
 TABLE_METRICS = (
-    ("rms_xd_m", "RMS Xd [mm]", 1e3), ("rms_xs_m", "RMS Xs [mm]", 1e3), ("rms_xr_m", "RMS Xr [mm]", 1e3),
-    ("isolation_ratio", "RMS Xs/Xd", 1.0), ("max_abs_xr_m", "max |Xr| [mm]", 1e3), ("bumpstop_hits", "bump-stop hits", 1.0),
-    ("ps_min_pa", "Ps min [kPa abs]", 1e-3), ("ps_max_pa", "Ps max [kPa abs]", 1e-3), ("valve_voltage_mean_v", "mean V [V]", 1.0),
-    ("valve_voltage_rms_v", "RMS V [V]", 1.0), ("realtime_factor", "real-time x", 1.0),
+    ("rms_xd_m", "RMS Xd [mm]", 1e3),
+    ("rms_xs_m", "RMS Xs [mm]", 1e3),
+    ("rms_xr_m", "RMS Xr [mm]", 1e3),
+    ("isolation_ratio", "RMS Xs/Xd", 1.0),
+    ("max_abs_xr_m", "max |Xr| [mm]", 1e3),
+    ("bumpstop_hits", "bump-stop hits", 1.0),
+    ("ps_min_pa", "Ps min [kPa abs]", 1e-3),
+    ("ps_max_pa", "Ps max [kPa abs]", 1e-3),
+    ("valve_voltage_mean_v", "mean V [V]", 1.0),
+    ("valve_voltage_rms_v", "RMS V [V]", 1.0),
+    ("realtime_factor", "real-time x", 1.0),
 )
 
 
@@ -89,8 +96,10 @@ def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) 
         for w in FREQUENCIES_RAD_S:
             sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
             tables.append((spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
-    return [Variant(label, w, load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})",
-                                        folder=loaded.base_dir)) for label, w, raw in tables]
+    return [
+        Variant(label, w, load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})", folder=loaded.base_dir))
+        for label, w, raw in tables
+    ]
 
 
 def run(loaded: LoadedScenario, controllers: list[str], frequencies: bool = False, workers: int | None = None) -> list[tuple[Variant, dict]]:

@@ -32,7 +32,10 @@ def _cache_dir_for_read_only_install() -> str | None:
     """A writable cache folder when the package folder is read-only (None: Numba's default is fine)."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.access(Path(__file__).parent, os.W_OK):
         return None
-    for folder in (Path.home() / ".cache" / "twin-numba", Path(tempfile.gettempdir()) / f"twin-numba-{os.getuid() if hasattr(os, 'getuid') else 'user'}"):
+    for folder in (
+        Path.home() / ".cache" / "twin-numba",
+        Path(tempfile.gettempdir()) / f"twin-numba-{os.getuid() if hasattr(os, 'getuid') else 'user'}",
+    ):
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError:

@@ -23,8 +23,8 @@ the summary and writes to ``out_dir``:
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -55,7 +55,15 @@ def compare_with_thesis(k) -> list[dict]:
         n = len(theirs) - 1
         ours = np.concatenate([np.zeros(len(theirs) - len(ours)), ours]) if len(ours) < len(theirs) else ours
         for i, (a, b) in enumerate(zip(ours, theirs)):
-            rows.append({"polynomial": label, "power": n - i, "thesis": float(b), "synthesized": float(a), "relative_difference": float(a / b - 1.0) if b else None})
+            rows.append(
+                {
+                    "polynomial": label,
+                    "power": n - i,
+                    "thesis": float(b),
+                    "synthesized": float(a),
+                    "relative_difference": float(a / b - 1.0) if b else None,
+                }
+            )
     return rows
 
 
@@ -112,18 +120,28 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
 
     meta = {
         "source": "thesis §5.1: Gn (5.12), Gu (5.13), Gl (5.14), Gd (5.28), W1 (5.21), W2 = 1/287, P of (5.5), norm (5.11)",
-        "gamma": design.gamma, "achieved_norm": design.achieved_norm, "gamma_lower_bound": design.lower_bound,
-        "gamma_lower_bound_frequency_rad_s": design.lower_bound_frequency, "gamma_hinfsyn": g_hinfsyn,
-        "hinfsyn_controller_norm": n_hinfsyn, "gamma_tol": gamma_tol, "method": design.method,
+        "gamma": design.gamma,
+        "achieved_norm": design.achieved_norm,
+        "gamma_lower_bound": design.lower_bound,
+        "gamma_lower_bound_frequency_rad_s": design.lower_bound_frequency,
+        "gamma_hinfsyn": g_hinfsyn,
+        "hinfsyn_controller_norm": n_hinfsyn,
+        "gamma_tol": gamma_tol,
+        "method": design.method,
     }
     hinf_design.save_controller(out / "hinf_controller.json", k, dt=dt, meta=meta)
     hinf_design.save_controller(out / "hinf_thesis_controller.json", controllers["thesis"], dt=dt, meta={"source": "thesis Eq. 5.29 as printed"})
-    hinf_design.save_controller(out / "hinf_thesis_corrected_controller.json", controllers["thesis_corrected"], dt=dt,
-                         meta={"source": "thesis Eq. 5.29 with the constant term 7.01e10 instead of 7.01e11"})
+    hinf_design.save_controller(
+        out / "hinf_thesis_corrected_controller.json",
+        controllers["thesis_corrected"],
+        dt=dt,
+        meta={"source": "thesis Eq. 5.29 with the constant term 7.01e10 instead of 7.01e11"},
+    )
     report = {
         **meta,
         "order": design.order,
-        "independent_sweep_norm": sweep_peak, "independent_sweep_frequency_rad_s": sweep_w,
+        "independent_sweep_norm": sweep_peak,
+        "independent_sweep_frequency_rad_s": sweep_w,
         "rcond": design.rcond,
         "controller_poles": _poles(k),
         "discretization": {"method": "tustin", "rate_hz": rate, "max_abs_z": float(np.max(np.abs(kd)))},
@@ -137,8 +155,11 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
 
     # --- plots
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), sharey=True)
-    titles = {"synthesized": f"synthesized K (gamma = {design.gamma:.2f})", "thesis": "thesis K (5.29) as printed",
-              "thesis_corrected": "thesis K (5.29), constant 7.01e10"}
+    titles = {
+        "synthesized": f"synthesized K (gamma = {design.gamma:.2f})",
+        "thesis": "thesis K (5.29) as printed",
+        "thesis_corrected": "thesis K (5.29), constant 7.01e10",
+    }
     for ax, (kname, kk) in zip(axes, controllers.items()):
         kw = _freq(kk, w)
         ax.semilogx(w, 20 * np.log10(np.abs(gd)), "k--", lw=1, label="open loop |Gd|")
@@ -170,7 +191,9 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
 
     # --- summary
     echo("H-infinity mixed-sensitivity design, thesis §5.1 (Gn 5.12, Gd 5.28, W1 5.21, W2 = 1/287)")
-    echo(f"  gamma            {design.gamma:.4f}  (certified: closed-loop norm {design.achieved_norm:.4f}; independent sweep {sweep_peak:.4f} at {sweep_w:.2f} rad/s)")
+    echo(
+        f"  gamma            {design.gamma:.4f}  (certified: closed-loop norm {design.achieved_norm:.4f}; independent sweep {sweep_peak:.4f} at {sweep_w:.2f} rad/s)"
+    )
     echo(f"  lower bound      {design.lower_bound:.4f} at {design.lower_bound_frequency:.2f} rad/s (no controller does better)")
     echo(f"  control.hinfsyn  reports gamma {g_hinfsyn:.4f}, but its controller's closed-loop norm is {n_hinfsyn:.4f} (estimate not achieved)")
     echo(f"  controller order {design.order}; Tustin at {rate:g} Hz, discrete poles |z| <= {np.max(np.abs(kd)):.4f}")
@@ -178,11 +201,18 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
     for pname in hinf_design.PLANTS:
         lp = loops["synthesized"][pname]
         echo(f"  closed loop {pname}   {'stable' if lp['stable'] else 'UNSTABLE'}: {_fmt_poles(lp['poles'])}")
-    echo("  thesis K(s) (5.29): " + ", ".join(
-        f"{kname}: norm {thesis_norms[kname]:.2f}, loops {'all stable' if all(v['stable'] for v in loops[kname].values()) else 'NOT all stable'}"
-        for kname in ("thesis", "thesis_corrected")))
-    echo("  peak |S Gd|       " + "; ".join(f"{kname}: " + ", ".join(f"{pn} {v:.2f}" for pn, v in sgd_peak[kname].items()) for kname in controllers)
-         + f"; open loop |Gd| {np.max(np.abs(gd)):.2f}")
+    echo(
+        "  thesis K(s) (5.29): "
+        + ", ".join(
+            f"{kname}: norm {thesis_norms[kname]:.2f}, loops {'all stable' if all(v['stable'] for v in loops[kname].values()) else 'NOT all stable'}"
+            for kname in ("thesis", "thesis_corrected")
+        )
+    )
+    echo(
+        "  peak |S Gd|       "
+        + "; ".join(f"{kname}: " + ", ".join(f"{pn} {v:.2f}" for pn, v in sgd_peak[kname].items()) for kname in controllers)
+        + f"; open loop |Gd| {np.max(np.abs(gd)):.2f}"
+    )
     echo("  coefficients (thesis -> synthesized):")
     for row in comparison:
         rel = row["relative_difference"]

@@ -25,9 +25,22 @@ if TYPE_CHECKING:
     from .sim import RunResult
 
 METRIC_NAMES = (
-    "rms_xd_m", "rms_xs_m", "rms_xr_m", "isolation_ratio", "max_abs_xr_m", "bumpstop_hits",
-    "ps_min_pa", "ps_max_pa", "pr_min_pa", "pr_max_pa", "valve_voltage_mean_v", "valve_voltage_rms_v",
-    "shaker_tracking_rms_m", "sim_time_s", "wall_time_s", "realtime_factor",
+    "rms_xd_m",
+    "rms_xs_m",
+    "rms_xr_m",
+    "isolation_ratio",
+    "max_abs_xr_m",
+    "bumpstop_hits",
+    "ps_min_pa",
+    "ps_max_pa",
+    "pr_min_pa",
+    "pr_max_pa",
+    "valve_voltage_mean_v",
+    "valve_voltage_rms_v",
+    "shaker_tracking_rms_m",
+    "sim_time_s",
+    "wall_time_s",
+    "realtime_factor",
 )
 """Every metric of a run, in the order of ``metrics.json``."""
 

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .version import __version__
 from .channels import unit_of
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME
 from .scenario import LoadedScenario, dump_resolved
 from .sim import RunResult
+from .version import __version__
 
 RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", RRD_NAME, MCAP_NAME)
 """What a run writes into its folder."""

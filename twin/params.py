@@ -81,13 +81,20 @@ class CarrierParams(Group):
 
 class SpringParams(Group):
     aeff0: Area = param(0.0058, "m^2", "thesis Table 3.1, Aeff at nominal height", gt=0)
-    aeff_slope: Length = param(-0.021, "m", "dAeff/dXr: one geometric slope that gives both Table 2.3 stiffnesses (closed 2.5e4, open 0.93e4 N/m); twin reading")
+    aeff_slope: Length = param(
+        -0.021, "m", "dAeff/dXr: one geometric slope that gives both Table 2.3 stiffnesses (closed 2.5e4, open 0.93e4 N/m); twin reading"
+    )
     volume0: Volume = param(1.33e-3, "m^3", "thesis Table 3.1, Vs at nominal height", gt=0)
     dvdx: Area = param(0.0058, "m^2", "dVs/dXr = Aeff (piston relation; twin reading). Table 3.1 says 0.0042, Table 2.2 0.0050", gt=0)
     stroke: Length = param(2 * INCH, "m", "Firestone 1102-0074 datasheet: +-2 in from nominal", gt=0)
     nominal_height: Length = param(4 * INCH, "m", "Firestone 1102-0074 datasheet: 4 in design height", gt=0)
     bag_damping: Damping = param(186.0, "N*s/m", "Table 5.2 fit C(A) = c0 + k/A: c0 * m_s (viscous bag loss, on Xr)", ge=0)
-    bag_friction: Force = param(12.0, "N", "Table 5.2 fit C(A) = c0 + k/A: total Coulomb force 18 N (k = 16 Ff wn / (pi K), settling-time reading) less the guide friction; bag hysteresis on Xr", ge=0)
+    bag_friction: Force = param(
+        12.0,
+        "N",
+        "Table 5.2 fit C(A) = c0 + k/A: total Coulomb force 18 N (k = 16 Ff wn / (pi K), settling-time reading) less the guide friction; bag hysteresis on Xr",
+        ge=0,
+    )
     max_pressure_gauge: Pressure = param(125 * PSI, "Pa", "Firestone datasheet: 125 psi maximum", gt=0)
 
 
@@ -105,8 +112,19 @@ class PipeParams(Group):
 
 class ValveParams(Group):
     orifice_diameter: Length = param(0.375 * INCH, "m", "IQ Valves 203319: orifice 0 to 0.375 in", gt=0)
-    discharge_coefficient: Dimensionless = param(0.02, "1", "built-in value (calibration off): keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)", gt=0, le=1)
-    laminar_resistance: LaminarResistance = param(0.0, "Pa*s/m^3", "valve passage's loss linear in the volume flow at full opening, in series with the orifice, scaled 1/opening (empirical: the gap's Reynolds number is ~1e4, not laminar); 0 = none (the calibration fits it to the swept-sine ID)", ge=0)
+    discharge_coefficient: Dimensionless = param(
+        0.02,
+        "1",
+        "built-in value (calibration off): keeps the 10.5-11 rad/s resonance at 5-8 V as Fig. 4.11 shows (a bare sharp-edged bore, 0.6, would not)",
+        gt=0,
+        le=1,
+    )
+    laminar_resistance: LaminarResistance = param(
+        0.0,
+        "Pa*s/m^3",
+        "valve passage's loss linear in the volume flow at full opening, in series with the orifice, scaled 1/opening (empirical: the gap's Reynolds number is ~1e4, not laminar); 0 = none (the calibration fits it to the swept-sine ID)",
+        ge=0,
+    )
     crack_voltage: Voltage = param(4.0, "V", "thesis §2.1.4: starts to open at 4 V")
     full_voltage: Voltage = param(9.0, "V", "thesis §2.1.4: fully open at 9 V")
     bandwidth: Frequency = param(5.0, "Hz", "assumed: first-order lag of the solenoid and driver (thesis §7.3 bandwidth limit)", gt=0)
@@ -130,7 +148,9 @@ class ShakerParams(Group):
     table_mass: Mass = param(45.0, "kg", "assumed: platen + rod", gt=0)
     bandwidth: Frequency = param(20.0, "Hz", "assumed: -3 dB of the servo-hydraulic position loop", gt=0)
     force_limit: Force = param(20000.0, "N", "assumed: supply pressure x piston area", gt=0)
-    servo_damping: Damping = param(2.0e5, "N*s/m", "assumed: servo valve + cylinder force per velocity error (position gain = this x 2 pi bandwidth)", gt=0)
+    servo_damping: Damping = param(
+        2.0e5, "N*s/m", "assumed: servo valve + cylinder force per velocity error (position gain = this x 2 pi bandwidth)", gt=0
+    )
     velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
 
 
@@ -145,7 +165,9 @@ class SensorParams(Group):
 class ThesisModelParams(Group):
     """Parameters used only by the ``thesis`` model (Eq. 3.25 family)."""
 
-    volume0: Volume = param(1.33e-3, "m^3", "thesis Table 3.1: Vs at nominal height (the thesis model's own, as published; spring.volume0 is the physical model's)", gt=0)
+    volume0: Volume = param(
+        1.33e-3, "m^3", "thesis Table 3.1: Vs at nominal height (the thesis model's own, as published; spring.volume0 is the physical model's)", gt=0
+    )
     ab: Area = param(0.0042, "m^2", "thesis Table 3.1: dVs/dXr", gt=0)
     lc: Length = param(-0.0093, "m", "thesis §2.1.4: dAeff/dXr, valve closed")
     lo: Length = param(-0.025, "m", "thesis §2.1.4: dAeff/dXr, valve open")
@@ -218,7 +240,7 @@ class RigParams(Group):
     operating: OperatingParams = OperatingParams()
 
     @classmethod
-    def build(cls, data: dict[str, Any] | None = None, *, calibration: bool | None = None) -> "RigParams":
+    def build(cls, data: dict[str, Any] | None = None, *, calibration: bool | None = None) -> RigParams:
         """Validate ``data`` (a ``[rig]`` table) on top of the chosen set: calibrated (True), built-in (False) or as read now (None)."""
         return cls.model_validate(data or {}, context={"calibration": calibration})
 
@@ -238,21 +260,25 @@ class RigParams(Group):
         return merged
 
     @model_validator(mode="after")
-    def _physically_possible(self) -> "RigParams":
+    def _physically_possible(self) -> RigParams:
         """Pressures above ambient (they are absolute), and a spring with positive area and volume over its whole stroke."""
         pa = self.gas.ambient_pressure
         for name in ("spring_pressure", "accumulator_pressure"):
             value = getattr(self.operating, name)
             if value is not None and value <= pa:
-                raise ValueError(f"operating.{name}: expected an absolute pressure above the ambient {pa:.6g} Pa "
-                                 f"({pa / PSI:.1f} psi), got {value:.6g} Pa ({value / PSI:.1f} psi); for a gauge reading add the ambient")
+                raise ValueError(
+                    f"operating.{name}: expected an absolute pressure above the ambient {pa:.6g} Pa "
+                    f"({pa / PSI:.1f} psi), got {value:.6g} Pa ({value / PSI:.1f} psi); for a gauge reading add the ambient"
+                )
         sp, stroke = self.spring, self.spring.stroke
         for xr in (-stroke, stroke):
             area = sp.aeff0 + sp.aeff_slope * xr
             volume = sp.volume0 + xr * (sp.dvdx + 0.5 * sp.aeff_slope * xr)
             if area <= 0.0 or volume <= 0.0:
-                raise ValueError(f"spring: at Xr = {xr * 1000:+.1f} mm (the stroke's end) the effective area would be {area:.4g} m^2 and the "
-                                 f"volume {volume:.4g} m^3; both must stay positive (check aeff0, aeff_slope, volume0, dvdx, stroke)")
+                raise ValueError(
+                    f"spring: at Xr = {xr * 1000:+.1f} mm (the stroke's end) the effective area would be {area:.4g} m^2 and the "
+                    f"volume {volume:.4g} m^3; both must stay positive (check aeff0, aeff_slope, volume0, dvdx, stroke)"
+                )
         return self
 
     def equilibrium_pressure(self) -> float:
@@ -282,7 +308,7 @@ def parameter_table(params: RigParams | None = None, *, calibration: bool | None
     params = params or RigParams.build(calibration=calibration)
     calibrated = calibrated_entries(calibration)
     lines = ["| key | value | unit | source |", "| --- | --- | --- | --- |"]
-    for group_name, group_field in RigParams.model_fields.items():
+    for group_name in RigParams.model_fields:
         group = getattr(params, group_name)
         for name, field in type(group).model_fields.items():
             extra = field.json_schema_extra or {}

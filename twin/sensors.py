@@ -36,8 +36,9 @@ class Transducers:
 
 
 @kernel
-def adc_sample(noise: np.ndarray, j: int, xs: float, xd: float, ps_gauge: float,
-               sx: float, sp: float, lsb: float, lim: float) -> tuple[float, float, float]:
+def adc_sample(
+    noise: np.ndarray, j: int, xs: float, xd: float, ps_gauge: float, sx: float, sp: float, lsb: float, lim: float
+) -> tuple[float, float, float]:
     """Sample ``j`` of the three transducers [V]: ``xs``, ``xd`` [m], ``ps_gauge`` [Pa] through
     sensitivities ``sx`` [V/m], ``sp`` [V/Pa], plus ``noise[j]``, clipped to +-``lim`` and rounded to
     the nearest multiple of ``lsb`` [V] (halves to even; ``lsb`` = 0: not quantized)."""

@@ -150,11 +150,27 @@ class Simulation:
         width = rows.shape[1]
         xs_col, xd_col, ps_col, volts_col = COL.sensor_xs_v, COL.sensor_xd_v, COL.sensor_ps_v, COL.valve_voltage_v
         sampled, new_hit, overrun, reached = WHY.sampled, WHY.new_hit, WHY.overrun, WHY.reached
-        loop = loop_record(dt=dt, ambient_pressure=pa, spring_limit=pa + p.spring.max_pressure_gauge, valve_limit=pa + p.valve.max_pressure_gauge,
-                           sx=sensors.sx, sp=sensors.sp, lsb=sensors.lsb, adc_range=sensors.range,
-                           stroke=p.spring.stroke, overrun=p.spring.stroke + STROKE_OVERRUN_MARGIN, kind=model.kind,
-                           model_address=m._address, data_address=d._address, qpos_carrier=rig.qpos_carrier, qpos_table=rig.qpos_table,
-                           dof_carrier=rig.dof_carrier, dof_table=rig.dof_table, act_spring=rig.act_spring, act_shaker=rig.act_shaker)
+        loop = loop_record(
+            dt=dt,
+            ambient_pressure=pa,
+            spring_limit=pa + p.spring.max_pressure_gauge,
+            valve_limit=pa + p.valve.max_pressure_gauge,
+            sx=sensors.sx,
+            sp=sensors.sp,
+            lsb=sensors.lsb,
+            adc_range=sensors.range,
+            stroke=p.spring.stroke,
+            overrun=p.spring.stroke + STROKE_OVERRUN_MARGIN,
+            kind=model.kind,
+            model_address=m._address,
+            data_address=d._address,
+            qpos_carrier=rig.qpos_carrier,
+            qpos_table=rig.qpos_table,
+            dof_carrier=rig.dof_carrier,
+            dof_table=rig.dof_table,
+            act_spring=rig.act_spring,
+            act_shaker=rig.act_shaker,
+        )
         track = loop[0]  # the loop's bookkeeping: hits, largest |Xr|, Xr of the last hit
 
         probe_step(m)  # a MuJoCo error raises here, not inside the compiled loop
@@ -186,8 +202,15 @@ class Simulation:
             jc = rig.dof_carrier
             ctrl_law.reset()
             valve.settle(0.0)
-            bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", disable=not show or report is not None, delay=2.0, leave=False, file=sys.stderr,
-                       bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
+            bar = tqdm(
+                total=round(n_steps * dt, 3),
+                unit="sim s",
+                disable=not show or report is not None,
+                delay=2.0,
+                leave=False,
+                file=sys.stderr,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+            )
             while True:
                 k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
                 if why == sampled:
@@ -219,7 +242,9 @@ class Simulation:
                 elif why == new_hit:
                     if track["hits"] <= MAX_LOGGED_HITS:
                         xr = float(track["event_xr"])
-                        events.append(Event(k * dt, REASONS[why].event, f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)"))
+                        events.append(
+                            Event(k * dt, REASONS[why].event, f"Xr = {xr * 1000:+.1f} mm ({'extension' if xr > 0 else 'compression'} stop)")
+                        )
                 elif why == overrun:
                     detail = f"|Xr| = {abs(track['event_xr']) * 1000:.1f} mm > stops + {STROKE_OVERRUN_MARGIN * 1000:.0f} mm"
                     events.append(Event(k * dt, REASONS[why].event, detail, True))

@@ -62,8 +62,11 @@ def _load_mujoco_library() -> None:
     external library are found through the system's library search.
     """
     folder = os.path.dirname(mujoco.__file__)
-    found = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
-                   + glob.glob(os.path.join(folder, "mujoco.dll")))
+    found = sorted(
+        glob.glob(os.path.join(folder, "libmujoco.so*"))
+        + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
+        + glob.glob(os.path.join(folder, "mujoco.dll"))
+    )
     path = found[0] if found else ctypes.util.find_library("mujoco")
     if not path:
         raise ImportError(f"twin: no MuJoCo shared library (libmujoco.so*, libmujoco*.dylib or mujoco.dll) in {folder} or on the library path")
@@ -146,9 +149,23 @@ def _build_loop(stamp: int):
     """The compiled loop, its cache keyed to ``stamp`` (:func:`twin.compiled.source_stamp` of every module it takes code from)."""
 
     @kernel(nogil=True)
-    def advance_physics(k: int, k_end: int, sample_at: int, j: int, loop: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray,
-                        actuator_force: np.ndarray, gas_state: np.ndarray, gas_constants: np.ndarray, valve: np.ndarray,
-                        inputs: np.ndarray, noise: np.ndarray, rows: np.ndarray) -> tuple[int, int]:
+    def advance_physics(
+        k: int,
+        k_end: int,
+        sample_at: int,
+        j: int,
+        loop: np.ndarray,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        ctrl: np.ndarray,
+        actuator_force: np.ndarray,
+        gas_state: np.ndarray,
+        gas_constants: np.ndarray,
+        valve: np.ndarray,
+        inputs: np.ndarray,
+        noise: np.ndarray,
+        rows: np.ndarray,
+    ) -> tuple[int, int]:
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``.
 
         ``loop``: :func:`loop_record` (the run's constants, and the
@@ -244,8 +261,15 @@ def _build_loop(stamp: int):
     return advance_physics
 
 
-advance_physics = _build_loop(source_stamp(__file__, *(m.__file__ for m in (base_module, flow_module, physical_module, thesis_module,
-                                                                            valve_module, sensors_module, channels_module, layout_module))))
+advance_physics = _build_loop(
+    source_stamp(
+        __file__,
+        *(
+            m.__file__
+            for m in (base_module, flow_module, physical_module, thesis_module, valve_module, sensors_module, channels_module, layout_module)
+        ),
+    )
+)
 
 
 def probe_step(model: mujoco.MjModel) -> None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import re
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import TYPE_CHECKING
 
 from . import unit_memo
@@ -54,7 +54,7 @@ def registry() -> pint.UnitRegistry:
     return ureg
 
 
-@lru_cache(maxsize=None)
+@cache
 def _dimensionality(unit: str):
     return registry().Quantity(1.0, unit).dimensionality
 
@@ -92,7 +92,9 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
         out = float(value)
     elif isinstance(value, str):
         if absolute and GAUGE_UNITS.search(value):
-            raise UnitError(f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)")
+            raise UnitError(
+                f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)"
+            )
         remembered = unit_memo.recall(value, unit, absolute)
         out = _parse_string(value, unit) if remembered is None else remembered
         if remembered is None and math.isfinite(out):

@@ -46,18 +46,19 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
 from ..params import CALIBRATED_FILE, RigParams
-from .common import merge_rig
 from . import steps as steps_mod
-from .linearize import linearize
 from . import targets as T
+from .common import merge_rig
+from .linearize import linearize
 from .stiffness import STATIC_PERIOD, analytic_stiffness, polytropic_index
 from .sysid import SweepCase, SweepDesign, rig_overrides, run_grid, trends
 
@@ -80,11 +81,15 @@ PARAMS = {  # key: (unit, what it is, bounds)
     "valve.laminar_resistance": ("Pa*s/m^3", "linear-loss resistance of the valve passage at full opening (scaled 1/opening; empirical)", (0.0, 2e8)),
 }
 TARGETS = {  # what each stage fits, as written into the calibration file
-    "geometry": (f"Table 2.3 static stiffness closed {T.STATIC_STIFFNESS['closed'].value / 1e4:g}e4 / open {T.STATIC_STIFFNESS['open'].value / 1e4:g}e4 N/m "
-                 f"({T.STATIC_STIFFNESS['closed'].text()}) and Table 5.2 damped frequency pi/T_p = {T.DAMPED_FREQUENCY.value:.2f} rad/s ({T.DAMPED_FREQUENCY.text()})"),
+    "geometry": (
+        f"Table 2.3 static stiffness closed {T.STATIC_STIFFNESS['closed'].value / 1e4:g}e4 / open {T.STATIC_STIFFNESS['open'].value / 1e4:g}e4 N/m "
+        f"({T.STATIC_STIFFNESS['closed'].text()}) and Table 5.2 damped frequency pi/T_p = {T.DAMPED_FREQUENCY.value:.2f} rad/s ({T.DAMPED_FREQUENCY.text()})"
+    ),
     "friction": f"Table 5.2 closed-valve steps 0.2-0.7 in: C ({T.STEP_C.text()}) and wn ({T.STEP_WN.text()}) by Eqs. 5.23-5.25",
-    "valve": (f"§4.2.3 swept-sine ID (Figs. 4.11-4.12): no stop hit where the thesis recorded, wn in {T.THESIS_WN.text()}, zeta in {T.THESIS_ZETA.text()} "
-              f"(SPEC bands {T.SYSID_WN.range()} / {T.SYSID_ZETA.range()} hard), wn falling with V and rising with amplitude"),
+    "valve": (
+        f"§4.2.3 swept-sine ID (Figs. 4.11-4.12): no stop hit where the thesis recorded, wn in {T.THESIS_WN.text()}, zeta in {T.THESIS_ZETA.text()} "
+        f"(SPEC bands {T.SYSID_WN.range()} / {T.SYSID_ZETA.range()} hard), wn falling with V and rising with amplitude"
+    ),
 }
 
 
@@ -176,13 +181,24 @@ def fit_friction(base: dict, log: Callable[[str], None], workers: int | None, qu
     keys = ("spring.bag_friction", "spring.bag_damping")
     frictions = (5.0, 15.0, 25.0, 35.0) if quick else (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
     dampings = (100.0, 300.0, 600.0) if quick else (100.0, 186.0, 300.0, 450.0, 600.0, 800.0)
-    return _grid_then_simplex("friction", keys, [(f, c) for f in frictions for c in dampings],
-                              lambda vals: friction_residuals(merge_rig(base, nest(vals)), workers), log, simplex_iter=0 if quick else 40)
+    return _grid_then_simplex(
+        "friction",
+        keys,
+        [(f, c) for f in frictions for c in dampings],
+        lambda vals: friction_residuals(merge_rig(base, nest(vals)), workers),
+        log,
+        simplex_iter=0 if quick else 40,
+    )
 
 
 # ------------------------------------------------------------------ stage 3: valve
-def valve_residuals(rig: dict, workers: int | None = None, design: SweepDesign = VALVE_SWEEP,
-                    voltages: Sequence[float] = VALVE_VOLTAGES, amplitudes: Sequence[float] = VALVE_AMPLITUDES) -> dict[str, float]:
+def valve_residuals(
+    rig: dict,
+    workers: int | None = None,
+    design: SweepDesign = VALVE_SWEEP,
+    voltages: Sequence[float] = VALVE_VOLTAGES,
+    amplitudes: Sequence[float] = VALVE_AMPLITUDES,
+) -> dict[str, float]:
     cases = [SweepCase(v, a, "physical", design, rig_overrides(rig)) for a in amplitudes for v in voltages]
     out: dict[str, float] = {}
     results = run_grid(cases, workers, progress=False, desc="calibrate valve")
@@ -219,13 +235,20 @@ def fit_valve(base: dict, log: Callable[[str], None], workers: int | None, quick
     cds = (0.1, 0.3, 0.6) if quick else (0.15, 0.3, 0.45, 0.6)
     resistances = (0.0, 3e7) if quick else (0.0, 1e7, 2e7, 2.6e7, 3.2e7, 4e7, 5e7)
     kw = dict(voltages=(5.0, 8.0), amplitudes=(0.2, 0.6)) if quick else {}
-    return _grid_then_simplex("valve", keys, [(cd, rv) for rv in resistances for cd in cds],
-                              lambda vals: valve_residuals(merge_rig(base, nest(vals)), workers, **kw), log, simplex_iter=0 if quick else 25)
+    return _grid_then_simplex(
+        "valve",
+        keys,
+        [(cd, rv) for rv in resistances for cd in cds],
+        lambda vals: valve_residuals(merge_rig(base, nest(vals)), workers, **kw),
+        log,
+        simplex_iter=0 if quick else 25,
+    )
 
 
 # ------------------------------------------------------------------ search
-def _grid_then_simplex(stage: str, keys: Sequence[str], grid: Sequence[tuple], residuals: Callable[[dict], dict],
-                       log: Callable[[str], None], simplex_iter: int) -> StageResult:
+def _grid_then_simplex(
+    stage: str, keys: Sequence[str], grid: Sequence[tuple], residuals: Callable[[dict], dict], log: Callable[[str], None], simplex_iter: int
+) -> StageResult:
     cache: dict[tuple, tuple[float, dict]] = {}
     bounds = [PARAMS[k][2] for k in keys]
 
@@ -245,12 +268,19 @@ def _grid_then_simplex(stage: str, keys: Sequence[str], grid: Sequence[tuple], r
         span = np.array([hi - lo for lo, hi in bounds])
         start = np.array(best)
         simplex = [start] + [start + 0.08 * span * np.eye(len(keys))[i] for i in range(len(keys))]
-        minimize(evaluate, start, method="Nelder-Mead", options={"initial_simplex": np.array(simplex), "maxfev": simplex_iter, "xatol": 1e-3, "fatol": 1e-3})
+        minimize(
+            evaluate,
+            start,
+            method="Nelder-Mead",
+            options={"initial_simplex": np.array(simplex), "maxfev": simplex_iter, "xatol": 1e-3, "fatol": 1e-3},
+        )
         best = min(cache, key=lambda k: cache[k][0])
     cost, r = cache[best]
     values = dict(zip(keys, best))
-    log(f"{stage}: {_show(values)}; cost {cost:.4g} after {len(cache)} evaluations; nonzero residuals "
-        + _show({k: v for k, v in r.items() if abs(v) > 1e-9}))
+    log(
+        f"{stage}: {_show(values)}; cost {cost:.4g} after {len(cache)} evaluations; nonzero residuals "
+        + _show({k: v for k, v in r.items() if abs(v) > 1e-9})
+    )
     return StageResult(stage, values, cost, r, len(cache))
 
 
@@ -288,16 +318,33 @@ def write_file(path: Path, result: CalibrationResult, enable: bool) -> Path:
             group, name = key.split(".", 1)
             unit, what, _ = PARAMS[key]
             default = getattr(getattr(defaults, group), name)
-            lines += ["", f"[rig.{key}]", f"value = {value:.6g}", f'unit = "{unit}"', f'what = "{what}"',
-                      f'target = "{TARGETS[s.stage]}"', f'stage = "{s.stage}"', f'date = "{today}"', f"cost = {s.cost:.4g}", f"default = {default:.6g}"]
+            lines += [
+                "",
+                f"[rig.{key}]",
+                f"value = {value:.6g}",
+                f'unit = "{unit}"',
+                f'what = "{what}"',
+                f'target = "{TARGETS[s.stage]}"',
+                f'stage = "{s.stage}"',
+                f'date = "{today}"',
+                f"cost = {s.cost:.4g}",
+                f"default = {default:.6g}",
+            ]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def run(out: Path | None = None, quick: bool = False, workers: int | None = None, progress: bool | None = None,
-        enable: bool = False, stages: Sequence[str] | None = None, log: Callable[[str], None] = print,
-        start: dict | None = None) -> CalibrationResult:
+def run(
+    out: Path | None = None,
+    quick: bool = False,
+    workers: int | None = None,
+    progress: bool | None = None,
+    enable: bool = False,
+    stages: Sequence[str] | None = None,
+    log: Callable[[str], None] = print,
+    start: dict | None = None,
+) -> CalibrationResult:
     """Run the stages in order (each from the previous stages' values), write the file.
 
     Every run inside starts from the built-in defaults (``TWIN_CALIBRATION=off`` for this
@@ -339,8 +386,11 @@ def _run(out, quick, workers, progress, enable, stages, log, start) -> Calibrati
             if kept:
                 meta = previous.get("meta", {})
                 residuals = {k.split(".", 1)[1]: v for k, v in meta.get("residuals", {}).items() if k.startswith(stage + ".")}
-                result.stages.append(StageResult(stage, kept, float(meta.get(f"stage_{stage}_cost", math.nan)), residuals,
-                                                 int(meta.get(f"stage_{stage}_evaluations", 0))))
+                result.stages.append(
+                    StageResult(
+                        stage, kept, float(meta.get(f"stage_{stage}_cost", math.nan)), residuals, int(meta.get(f"stage_{stage}_evaluations", 0))
+                    )
+                )
             continue
         log(f"stage {stage}: {TARGETS[stage]}")
         if stage == "geometry":

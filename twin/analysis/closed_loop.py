@@ -11,8 +11,9 @@ RMS Xd) between 14 and 25 rad/s. Runs here mirror ``scenarios/thesis/sine_1in_*`
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,9 +66,15 @@ def run_sine(case: SineCase) -> dict[str, Any]:
     window = ch["t_s"] >= SETTLE
     rms = lambda x: float(np.sqrt(np.mean(np.square(x[window])))) if window.any() else math.nan  # noqa: E731
     return {
-        "model": case.model, "controller": case.controller, "frequency": case.frequency, "amplitude_in": case.amplitude_in,
-        "status": run.status, "bumpstop_hits": run.bumpstop_hits, "max_abs_xr_in": run.max_abs_xr_m / INCH,
-        "rms_xd_in": rms(ch["xd_m"]) / INCH, "rms_xs_in": rms(ch["xs_m"]) / INCH,
+        "model": case.model,
+        "controller": case.controller,
+        "frequency": case.frequency,
+        "amplitude_in": case.amplitude_in,
+        "status": run.status,
+        "bumpstop_hits": run.bumpstop_hits,
+        "max_abs_xr_in": run.max_abs_xr_m / INCH,
+        "rms_xd_in": rms(ch["xd_m"]) / INCH,
+        "rms_xs_in": rms(ch["xs_m"]) / INCH,
         "isolation_ratio": rms(ch["xs_m"]) / rms(ch["xd_m"]) if window.any() else math.nan,
         "valve_mean_v": float(np.mean(ch["valve_voltage_v"][window])) if window.any() else math.nan,
         "error": "; ".join(run.events),
@@ -79,30 +86,48 @@ def _run_cases(cases: Sequence[SineCase], workers: int | None, progress: bool | 
     rows = []
     for case, res in zip(cases, parallel_map(run_sine, cases, workers, desc, progress)):
         if isinstance(res, Failed):
-            res = {"model": case.model, "controller": case.controller, "frequency": case.frequency, "amplitude_in": case.amplitude_in,
-                   "status": "error", "bumpstop_hits": 0, "max_abs_xr_in": math.nan, "rms_xd_in": math.nan, "rms_xs_in": math.nan,
-                   "isolation_ratio": math.nan, "valve_mean_v": math.nan, "error": res.error}
+            res = {
+                "model": case.model,
+                "controller": case.controller,
+                "frequency": case.frequency,
+                "amplitude_in": case.amplitude_in,
+                "status": "error",
+                "bumpstop_hits": 0,
+                "max_abs_xr_in": math.nan,
+                "rms_xd_in": math.nan,
+                "rms_xs_in": math.nan,
+                "isolation_ratio": math.nan,
+                "valve_mean_v": math.nan,
+                "error": res.error,
+            }
         rows.append(res)
     return rows
 
 
-def run_closed_loop(models: Sequence[str] = ("physical",), controllers: Sequence[str] = ("closed", "hybrid"),
-                    frequencies: Sequence[float] = FREQUENCIES, rig: dict | None = None, workers: int | None = None,
-                    progress: bool | None = None) -> list[dict[str, Any]]:
+def run_closed_loop(
+    models: Sequence[str] = ("physical",),
+    controllers: Sequence[str] = ("closed", "hybrid"),
+    frequencies: Sequence[float] = FREQUENCIES,
+    rig: dict | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> list[dict[str, Any]]:
     cases = [SineCase(m, c, w, rig_overrides(rig)) for m in models for c in controllers for w in frequencies]
     return _run_cases(cases, workers, progress, "1 in sines")
 
 
-def run_smaller_amplitudes(rig: dict | None = None, workers: int | None = None, progress: bool | None = None,
-                           controllers: Sequence[str] = ("closed", "hybrid")) -> list[dict[str, Any]]:
+def run_smaller_amplitudes(
+    rig: dict | None = None, workers: int | None = None, progress: bool | None = None, controllers: Sequence[str] = ("closed", "hybrid")
+) -> list[dict[str, Any]]:
     """The §7.3.1 comparison at :data:`SMALLER_AMPLITUDES` (physical model), where the valve path's calibration data lie.
 
     A diagnostic for the closed-loop row: which of its criteria the twin meets
     once the amplitude is inside the 0.2-0.7 in of the swept sines it was fitted
     to. Judge each amplitude with :func:`verdict` on its rows.
     """
-    cases = [SineCase("physical", c, w, rig_overrides(rig), amplitude_in=a)
-             for a in SMALLER_AMPLITUDES for c in controllers for w in SMALLER_FREQUENCIES]
+    cases = [
+        SineCase("physical", c, w, rig_overrides(rig), amplitude_in=a) for a in SMALLER_AMPLITUDES for c in controllers for w in SMALLER_FREQUENCIES
+    ]
     return _run_cases(cases, workers, progress, "smaller sines")
 
 

@@ -6,9 +6,10 @@ import copy
 import csv
 import math
 import tempfile
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,8 +44,13 @@ class Run:
         return self.status == "completed"
 
 
-def simulate(raw: dict[str, Any], overrides: Sequence[str] = (), carrier_load: np.ndarray | None = None,
-             keep: Iterable[str] = KEEP, command: tuple[np.ndarray, np.ndarray] | None = None) -> Run:
+def simulate(
+    raw: dict[str, Any],
+    overrides: Sequence[str] = (),
+    carrier_load: np.ndarray | None = None,
+    keep: Iterable[str] = KEEP,
+    command: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Run:
     """Run one in-memory scenario and keep the channels ``keep``.
 
     ``command``: an explicit commanded base motion (displacement, velocity per
@@ -85,8 +91,9 @@ def write_drive_file(path: Path, x: np.ndarray, dt: float) -> None:
         fh.write("\n")
 
 
-def base_raw(model: str = "physical", duration: float = 10.0, controller: dict | None = None,
-             rig: dict | None = None, rate: float = 2000.0) -> dict[str, Any]:
+def base_raw(
+    model: str = "physical", duration: float = 10.0, controller: dict | None = None, rig: dict | None = None, rate: float = 2000.0
+) -> dict[str, Any]:
     """A scenario table for a characterization run (truth channels; noise does not matter here)."""
     return {
         "duration": duration,
@@ -112,8 +119,9 @@ def valve_controller(voltage: float | None) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- parallel grids
-def parallel_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,
-                 desc: str = "", progress: bool | None = None) -> list[Any]:
+def parallel_map(
+    fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None, desc: str = "", progress: bool | None = None
+) -> list[Any]:
     """``[fn(item) for item in items]`` on the local worker pool (:func:`twin.batch.map_items`), in order, with a progress bar.
 
     A raising item gives a :class:`~twin.batch.Failed` entry. ``progress`` None: a bar on a terminal only.

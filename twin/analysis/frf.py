@@ -76,8 +76,15 @@ def fit_second_order(f_hz: np.ndarray, h: np.ndarray) -> Fit:
 
     best = None
     for zeta_start in (z0, 0.1, 0.3):
-        sol = least_squares(residual, [math.log(w0), math.log(zeta_start)], bounds=([math.log(0.5), math.log(1e-3)], [math.log(200.0), math.log(5.0)]),
-                            x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        sol = least_squares(
+            residual,
+            [math.log(w0), math.log(zeta_start)],
+            bounds=([math.log(0.5), math.log(1e-3)], [math.log(200.0), math.log(5.0)]),
+            x_scale=1.0,
+            xtol=1e-12,
+            ftol=1e-12,
+            gtol=1e-12,
+        )
         if best is None or sol.cost < best.cost:
             best = sol
     return Fit(

@@ -84,8 +84,13 @@ def path_conductance(params: RigParams, opening: float, pressure_amplitude: floa
     return float(b1 / d)
 
 
-def linearize(params: RigParams, voltage: float, pressure_amplitude: float | None = None,
-              stroke_amplitude: float | None = None, band_hz: tuple[float, float] = (0.6, 6.0)) -> LinearModel:
+def linearize(
+    params: RigParams,
+    voltage: float,
+    pressure_amplitude: float | None = None,
+    stroke_amplitude: float | None = None,
+    band_hz: tuple[float, float] = (0.6, 6.0),
+) -> LinearModel:
     """Linearize the ``physical`` twin at its operating point with the valve held at ``voltage`` [V]."""
     import control
 
@@ -133,9 +138,13 @@ def linearize(params: RigParams, voltage: float, pressure_amplitude: float | Non
         mdot = g * (ps - pr)
         force = (ps - pa) * (a0 + slope * xr)
         acc = (force - m * STANDARD_GRAVITY - c_bag * vrel - c_guide * vs) / m
-        out = {"xs": vs, "vs": acc, "ms": -mdot,
-               "ts": -(gamma - 1.0) * ts * (dvs_dxr * vrel / vs_vol + mdot / ms) + (heat * (tw - ts) if thermal_states else 0.0),
-               "tr": (gamma - 1.0) * tr * mdot / mr + (heat * (tw - tr) if thermal_states else 0.0)}
+        out = {
+            "xs": vs,
+            "vs": acc,
+            "ms": -mdot,
+            "ts": -(gamma - 1.0) * ts * (dvs_dxr * vrel / vs_vol + mdot / ms) + (heat * (tw - ts) if thermal_states else 0.0),
+            "tr": (gamma - 1.0) * tr * mdot / mr + (heat * (tw - tr) if thermal_states else 0.0),
+        }
         return np.array([out[n] for n in names])
 
     z0 = np.array([{"xs": 0.0, "vs": 0.0, "ms": ms0, "ts": tw, "tr": tw}[n] for n in names])
@@ -159,8 +168,9 @@ def linearize(params: RigParams, voltage: float, pressure_amplitude: float | Non
     poles = np.linalg.eigvals(a)
     osc = [p for p in poles if p.imag > 1e-6]
     dom = min(osc, key=lambda p: abs(p.real)) if osc else None
-    return LinearModel(ss, tuple(names), g, fit.wn, fit.zeta, poles,
-                       abs(dom) if dom is not None else math.nan, -dom.real / abs(dom) if dom is not None else math.nan)
+    return LinearModel(
+        ss, tuple(names), g, fit.wn, fit.zeta, poles, abs(dom) if dom is not None else math.nan, -dom.real / abs(dom) if dom is not None else math.nan
+    )
 
 
 def make_closed_stiffness(params: RigParams) -> float:

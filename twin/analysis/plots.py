@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -101,7 +101,7 @@ def dynamic_stiffness(results, path: Path) -> Path:
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     for row in axes:
-        for ax in row[len(amps) if row is axes[0] else len(freqs):]:
+        for ax in row[len(amps) if row is axes[0] else len(freqs) :]:
             ax.axis("off")
     return _save(fig, path)
 

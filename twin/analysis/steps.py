@@ -22,9 +22,10 @@ not a change of the oscillation period.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -127,8 +128,9 @@ def run_step(case: StepCase) -> StepResult:
     raw["excitation"] = {"type": "step", "amplitude": case.amplitude_in * INCH, "time": STEP_TIME, "rise_time": RISE_TIME}
     run = simulate(raw, keep=("t_s", "xs_m", "xd_m"))
     c_th, wn_th = TABLE_5_2.get(case.amplitude_in, (math.nan, math.nan))
-    res = StepResult(case.amplitude_in, case.model, thesis_wn=wn_th, thesis_c=c_th, bumpstop_hits=run.bumpstop_hits,
-                     status=run.status, error="; ".join(run.events))
+    res = StepResult(
+        case.amplitude_in, case.model, thesis_wn=wn_th, thesis_c=c_th, bumpstop_hits=run.bumpstop_hits, status=run.status, error="; ".join(run.events)
+    )
     if run.status != "completed":
         return res
     t, xs = run.channels["t_s"], run.channels["xs_m"]
@@ -140,8 +142,13 @@ def run_step(case: StepCase) -> StepResult:
     return res
 
 
-def run_steps(amplitudes_in: Sequence[float] = AMPLITUDES_IN, model: str = "physical", rig: dict | None = None,
-              workers: int | None = None, progress: bool | None = None) -> list[StepResult]:
+def run_steps(
+    amplitudes_in: Sequence[float] = AMPLITUDES_IN,
+    model: str = "physical",
+    rig: dict | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> list[StepResult]:
     cases = [StepCase(a, model, rig_overrides(rig)) for a in amplitudes_in]
     out = []
     for case, res in zip(cases, parallel_map(run_step, cases, workers, f"steps {model}", progress)):
@@ -151,8 +158,9 @@ def run_steps(amplitudes_in: Sequence[float] = AMPLITUDES_IN, model: str = "phys
     return out
 
 
-def characterize(out: Path, quick: bool = False, model: str = "physical", workers: int | None = None,
-                 progress: bool | None = None, rig: dict | None = None) -> list[StepResult]:
+def characterize(
+    out: Path, quick: bool = False, model: str = "physical", workers: int | None = None, progress: bool | None = None, rig: dict | None = None
+) -> list[StepResult]:
     """``twin characterize step``: Table 5.2 on the twin, CSV and plot into ``out``."""
     from . import plots
 

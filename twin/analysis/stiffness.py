@@ -43,9 +43,10 @@ aggressive vibration with low V_in").
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -155,12 +156,20 @@ def run_static(case: StaticCase) -> StaticResult:
     tau = params.thermal.time_constant
     index = polytropic_index(params.gas.gamma, tau, case.period) if case.model == "physical" else 1.0
     valve_open = case.valve == "open"
-    res = StaticResult(case.model, case.valve, case.period, case.load, index,
-                       k_analytic=analytic_stiffness(params, case.model, valve_open, index),
-                       k_adiabatic=analytic_stiffness(params, case.model, valve_open, params.gas.gamma) if case.model == "physical" else math.nan,
-                       k_isothermal=analytic_stiffness(params, case.model, valve_open, 1.0),
-                       thesis_measured=TABLE_2_3[case.valve]["measured"], thesis_slope=FIG_2_2[case.valve], status=run.status,
-                       error="; ".join(run.events))
+    res = StaticResult(
+        case.model,
+        case.valve,
+        case.period,
+        case.load,
+        index,
+        k_analytic=analytic_stiffness(params, case.model, valve_open, index),
+        k_adiabatic=analytic_stiffness(params, case.model, valve_open, params.gas.gamma) if case.model == "physical" else math.nan,
+        k_isothermal=analytic_stiffness(params, case.model, valve_open, 1.0),
+        thesis_measured=TABLE_2_3[case.valve]["measured"],
+        thesis_slope=FIG_2_2[case.valve],
+        status=run.status,
+        error="; ".join(run.events),
+    )
     if run.status != "completed":
         return res
     ch = run.channels
@@ -193,8 +202,13 @@ def static_cases(model: str = "physical", rig: dict | None = None, periods: dict
     return [StaticCase(model, valve, periods[valve], rig=rig_overrides(rig)) for valve in ("closed", "open")]
 
 
-def run_static_tests(models: Sequence[str] = ("physical",), rig: dict | None = None, workers: int | None = None,
-                     progress: bool | None = None, periods: dict | None = None) -> list[StaticResult]:
+def run_static_tests(
+    models: Sequence[str] = ("physical",),
+    rig: dict | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    periods: dict | None = None,
+) -> list[StaticResult]:
     cases = [c for m in models for c in static_cases(m, rig, periods)]
     out = []
     for case, res in zip(cases, parallel_map(run_static, cases, workers, "static", progress)):
@@ -249,8 +263,9 @@ def run_dynamic(case: DynamicCase) -> DynamicResult:
     raw = base_raw(case.model, duration, valve_controller(case.voltage), rig_dict(case.rig), case.rate)
     raw["excitation"] = {"type": "sine", "amplitude": case.amplitude_in * INCH, "frequency": case.frequency, "ramp_time": 2.0}
     run = simulate(raw, keep=("t_s", "xr_m", "spring_force_n"))
-    res = DynamicResult(case.model, case.amplitude_in, case.frequency, case.voltage, bumpstop_hits=run.bumpstop_hits,
-                        status=run.status, error="; ".join(run.events))
+    res = DynamicResult(
+        case.model, case.amplitude_in, case.frequency, case.voltage, bumpstop_hits=run.bumpstop_hits, status=run.status, error="; ".join(run.events)
+    )
     if run.status != "completed":
         return res
     ch = run.channels
@@ -286,8 +301,9 @@ def run_dynamic_grid(cases: Sequence[DynamicCase], workers: int | None = None, p
     return out
 
 
-def characterize_static(out: Path, models: Sequence[str] = ("physical", "thesis"), workers: int | None = None,
-                        progress: bool | None = None, rig: dict | None = None) -> list[StaticResult]:
+def characterize_static(
+    out: Path, models: Sequence[str] = ("physical", "thesis"), workers: int | None = None, progress: bool | None = None, rig: dict | None = None
+) -> list[StaticResult]:
     from . import plots
 
     out.mkdir(parents=True, exist_ok=True)
@@ -297,8 +313,9 @@ def characterize_static(out: Path, models: Sequence[str] = ("physical", "thesis"
     return results
 
 
-def characterize_dynamic(out: Path, quick: bool = False, model: str = "physical", workers: int | None = None,
-                         progress: bool | None = None, rig: dict | None = None) -> list[DynamicResult]:
+def characterize_dynamic(
+    out: Path, quick: bool = False, model: str = "physical", workers: int | None = None, progress: bool | None = None, rig: dict | None = None
+) -> list[DynamicResult]:
     from . import plots
 
     out.mkdir(parents=True, exist_ok=True)

@@ -27,9 +27,10 @@ is how the 1 % recovery check works):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -166,8 +167,15 @@ def run_sweep(case: SweepCase) -> SweepResult:
     t = np.arange(int(round(d.duration / dt)) + 1) * dt
     command = d.command(t, amplitude)
     run: Run = simulate(raw, command=command)
-    res = SweepResult(case.voltage, case.amplitude_in, case.model, bumpstop_hits=run.bumpstop_hits,
-                      max_abs_xr_in=run.max_abs_xr_m / INCH, status=run.status, error="; ".join(run.events))
+    res = SweepResult(
+        case.voltage,
+        case.amplitude_in,
+        case.model,
+        bumpstop_hits=run.bumpstop_hits,
+        max_abs_xr_in=run.max_abs_xr_m / INCH,
+        status=run.status,
+        error="; ".join(run.events),
+    )
     ch = run.channels
     if run.status != "completed" or len(ch["t_s"]) < 100:
         return res
@@ -192,8 +200,14 @@ def _instantaneous_frequency(t: np.ndarray, d: SweepDesign) -> np.ndarray:
     return f
 
 
-def grid(quick: bool = False, voltages: Sequence[float] | None = None, amplitudes_in: Sequence[float] | None = None,
-         model: str = "physical", design: SweepDesign | None = None, rig: dict | None = None) -> list[SweepCase]:
+def grid(
+    quick: bool = False,
+    voltages: Sequence[float] | None = None,
+    amplitudes_in: Sequence[float] | None = None,
+    model: str = "physical",
+    design: SweepDesign | None = None,
+    rig: dict | None = None,
+) -> list[SweepCase]:
     """The §4.2.2 grid (or its quick subset) as cases."""
     if design is None:
         design = SweepDesign()  # quick runs fewer points, not shorter sweeps (stop hits near the threshold depend on the sweep rate)
@@ -256,16 +270,26 @@ def trends(results: Sequence[SweepResult]) -> Trends:
         return float(np.mean([sign * s > 0 for s in slopes])) if slopes else math.nan
 
     return Trends(
-        n_points=len(results), n_valid=len(valid), n_stop_hits=len(hits), stop_hits_at=hits,
-        wn_min=float(wn.min()), wn_max=float(wn.max()), zeta_min=float(zeta.min()), zeta_max=float(zeta.max()),
-        dwn_dv=float(coef[1]), dwn_da=float(coef[2]),
-        falls_with_voltage=bool(coef[1] < 0), rises_with_amplitude=bool(coef[2] > 0),  # False when not measurable
-        frac_falls_with_voltage=frac("amplitude_in", "voltage", -1), frac_rises_with_amplitude=frac("voltage", "amplitude_in", +1),
+        n_points=len(results),
+        n_valid=len(valid),
+        n_stop_hits=len(hits),
+        stop_hits_at=hits,
+        wn_min=float(wn.min()),
+        wn_max=float(wn.max()),
+        zeta_min=float(zeta.min()),
+        zeta_max=float(zeta.max()),
+        dwn_dv=float(coef[1]),
+        dwn_da=float(coef[2]),
+        falls_with_voltage=bool(coef[1] < 0),
+        rises_with_amplitude=bool(coef[2] > 0),  # False when not measurable
+        frac_falls_with_voltage=frac("amplitude_in", "voltage", -1),
+        frac_rises_with_amplitude=frac("voltage", "amplitude_in", +1),
     )
 
 
-def characterize(out: Path, quick: bool = False, model: str = "physical", workers: int | None = None,
-                 progress: bool | None = None, rig: dict | None = None) -> list[SweepResult]:
+def characterize(
+    out: Path, quick: bool = False, model: str = "physical", workers: int | None = None, progress: bool | None = None, rig: dict | None = None
+) -> list[SweepResult]:
     """``twin characterize sysid``: the grid, CSV, Bode plots and wn/zeta maps into ``out``."""
     from . import plots
 

@@ -74,17 +74,25 @@ class Band:
 
 
 # ------------------------------------------------------------------ static stiffness (§2.1.4, §2.2)
-TABLE_2_3 = {"closed": {"isothermal": 1.95e4, "adiabatic": 2.54e4, "measured": 2.5e4},
-             "open": {"isothermal": 1.04e4, "adiabatic": 1.07e4, "measured": 0.93e4}}
+TABLE_2_3 = {
+    "closed": {"isothermal": 1.95e4, "adiabatic": 2.54e4, "measured": 2.5e4},
+    "open": {"isothermal": 1.04e4, "adiabatic": 1.07e4, "measured": 0.93e4},
+}
 """Table 2.3 [N/m]: the thesis's isothermal and adiabatic predictions and the measured Ke, valve closed and open (9 V)."""
 
-STATIC_STIFFNESS = {valve: Relative(0.15, "N/m", f"Table 2.3: measured Ke, valve {valve}", TABLE_2_3[valve]["measured"]) for valve in ("closed", "open")}
+STATIC_STIFFNESS = {
+    valve: Relative(0.15, "N/m", f"Table 2.3: measured Ke, valve {valve}", TABLE_2_3[valve]["measured"]) for valve in ("closed", "open")
+}
 ANALYTIC_STIFFNESS = Relative(0.02, "N/m", "Eqs. 2.13-2.18 with the model's own parameters at the static test's polytropic index")
 
 # ------------------------------------------------------------------ closed-valve steps (§5.1.4)
 TABLE_5_2 = {  # amplitude [in]: (C [1/s], wn [rad/s])
-    0.2: (7.57, 12.02), 0.3: (5.41, 11.72), 0.4: (4.08, 11.58),
-    0.5: (3.45, 11.53), 0.6: (2.96, 11.50), 0.7: (2.74, 11.49),
+    0.2: (7.57, 12.02),
+    0.3: (5.41, 11.72),
+    0.4: (4.08, 11.58),
+    0.5: (3.45, 11.53),
+    0.6: (2.96, 11.50),
+    0.7: (2.74, 11.49),
 }
 """Table 5.2: C = 2 zeta wn [1/s] and wn [rad/s] of the closed-valve steps, read off Fig. 5.11 by Eqs. 5.23-5.25."""
 

@@ -18,8 +18,9 @@ from __future__ import annotations
 import atexit
 import sys
 import threading
+from collections.abc import Callable, Sequence
 from functools import lru_cache
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from .cluster import DaskBackend
 from .pool import BatchError, Failed, LocalPool, default_workers
@@ -30,8 +31,14 @@ _SHARED_LOCK = threading.Lock()  # guards _SHARED (end of the module)
 __all__ = ["BatchError", "DaskBackend", "Failed", "LocalPool", "call_item", "default_workers", "function_ref", "map_items"]
 
 
-def map_items(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None, scheduler: str | None = None,
-              progress: bool | None = None, desc: str = "") -> list[Any]:
+def map_items(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    desc: str = "",
+) -> list[Any]:
     """``[fn(item) for item in items]`` in parallel, in the items' order, with a progress bar.
 
     Parameters

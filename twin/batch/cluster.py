@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import re
 import uuid
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from .pool import BatchError, OnCrash, OnOutcome, failed
 
@@ -23,8 +24,14 @@ class DaskBackend:
 
     name = "dask"
 
-    def __init__(self, address: str, task_fn: Callable[[Any], Any], timeout: float = 10.0, on_crash: OnCrash = failed,
-                 label: Callable[[Any], str] = lambda task: "task") -> None:
+    def __init__(
+        self,
+        address: str,
+        task_fn: Callable[[Any], Any],
+        timeout: float = 10.0,
+        on_crash: OnCrash = failed,
+        label: Callable[[Any], str] = lambda task: "task",
+    ) -> None:
         self.address = address
         self.task_fn = task_fn
         self.timeout = timeout
@@ -40,13 +47,17 @@ class DaskBackend:
         try:
             from distributed import Client
         except ImportError:
-            raise BatchError(f"--scheduler {self.address}: Dask is not installed; install it with pip install 'twin[dask]' (dask[distributed])") from None
+            raise BatchError(
+                f"--scheduler {self.address}: Dask is not installed; install it with pip install 'twin[dask]' (dask[distributed])"
+            ) from None
         if not SCHEDULER_ADDRESS.match(self.address):  # before Client: a malformed address leaves its thread hanging at exit
             raise BatchError(f"--scheduler {self.address}: expected a Dask scheduler address like tcp://HOST:8786 (scheme optional, port required)")
         try:
             client = Client(self.address, timeout=self.timeout, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as err:
-            raise BatchError(f"--scheduler {self.address}: expected a reachable Dask scheduler (start one with: dask scheduler), got {type(err).__name__}: {' '.join(str(err).split())}") from None
+            raise BatchError(
+                f"--scheduler {self.address}: expected a reachable Dask scheduler (start one with: dask scheduler), got {type(err).__name__}: {' '.join(str(err).split())}"
+            ) from None
         threads = client.nthreads()
         self.workers = sum(threads.values())
         if not threads:

@@ -24,8 +24,9 @@ import subprocess
 import sys
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from .. import environment
 from . import frames
@@ -98,7 +99,9 @@ class _Worker:
 
     def __init__(self, ref: str, events: queue.Queue) -> None:
         self.key = _start_key()
-        self.proc = subprocess.Popen([sys.executable, "-m", "twin.batch.serve", ref], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=_worker_env())
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "twin.batch.serve", ref], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=_worker_env()
+        )
         self.busy: int | None = None
         self.ready = False
         self.events = events
@@ -153,8 +156,9 @@ class LocalPool:
 
     name = "local"
 
-    def __init__(self, task_fn: Callable[[Any], Any], workers: int | None = None, retries: int = 1, on_crash: OnCrash = failed,
-                 keep: bool = False) -> None:
+    def __init__(
+        self, task_fn: Callable[[Any], Any], workers: int | None = None, retries: int = 1, on_crash: OnCrash = failed, keep: bool = False
+    ) -> None:
         self.workers = max(1, int(workers)) if workers else default_workers()
         self.retries = retries
         self.ref = function_ref(task_fn)
@@ -246,5 +250,3 @@ class LocalPool:
         else:
             for w in pool + spare:
                 w.close()
-
-

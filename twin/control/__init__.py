@@ -22,7 +22,7 @@ Every quantity takes a bare SI number or a string with units
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -70,7 +70,9 @@ class _ValveChainConfig(_ControllerConfig):
     amplitude_time_constant: Time = Field(2.0, gt=0, description="[s] window of the online excitation-amplitude estimate (row selection)")
     row_hysteresis: Length = Field(0.02 * INCH, ge=0, description="[m] the amplitude estimate must pass a row midpoint by this much to change rows")
     velocity_deadband: Speed = Field(0.02, ge=0, description="[m/s] below this relative speed C = F/v is held at its last value")
-    fit: Literal["printed", "endpoints"] = Field("printed", description="V = f(C): the printed Appendix D polynomials, or the line through each row's C/V range corners")
+    fit: Literal["printed", "endpoints"] = Field(
+        "printed", description="V = f(C): the printed Appendix D polynomials, or the line through each row's C/V range corners"
+    )
 
     def _damper(self):
         from .mapping import DampingToVoltage
@@ -100,7 +102,10 @@ class HybridConfig(_ValveChainConfig):
     """Thesis Fig. 7.1: H-infinity reference -> sliding mode (6.25) -> C = F/v -> V = f(C)."""
 
     type: Literal["hybrid"]
-    reference: str = Field("synthesized", description="H-infinity K(s) of the reference: synthesized, thesis (Eq. 5.29 as printed), thesis_corrected, passive (no H-infinity), or a controller JSON file")
+    reference: str = Field(
+        "synthesized",
+        description="H-infinity K(s) of the reference: synthesized, thesis (Eq. 5.29 as printed), thesis_corrected, passive (no H-infinity), or a controller JSON file",
+    )
     m: PerSecond = Field(200.0, gt=0, description="[1/s] sliding-surface slope (Eq. 6.15)")
     rho: Force = Field(-2000.0, lt=0, description="[N] switching gain (Eq. 6.25), negative")
     phi: Speed = Field(0.05, gt=0, description="[m/s] boundary-layer thickness (Eq. 6.26)")
@@ -144,7 +149,9 @@ class HinfConfig(_ValveChainConfig):
 
 class _HookConfig(_ValveChainConfig):
     mode: Literal["on_off", "continuous"] = Field("on_off", description="on_off: v_on / v_off; continuous: C = F/v through the mapping")
-    v_on: Voltage | None = Field(None, ge=0, le=10, description="[V] on/off 'on' voltage; default: the peak-damping voltage of the amplitude row (5.75-7 V)")
+    v_on: Voltage | None = Field(
+        None, ge=0, le=10, description="[V] on/off 'on' voltage; default: the peak-damping voltage of the amplitude row (5.75-7 V)"
+    )
     v_off: Voltage = Field(0.0, ge=0, le=10, description="[V] on/off 'off' voltage (0 V: valve shut, least damping)")
 
 
@@ -173,11 +180,20 @@ class GroundhookConfig(_HookConfig):
 
 
 ControllerConfig = Annotated[
-    Union[ClosedConfig, FixedConfig, HybridConfig, HinfConfig, SkyhookConfig, GroundhookConfig],
+    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig,
     Field(discriminator="type"),
 ]
 
 __all__ = [
-    "Controller", "ControllerConfig", "ControllerDiverged", "ClosedConfig", "FixedConfig", "HybridConfig", "HinfConfig",
-    "SkyhookConfig", "GroundhookConfig", "ClosedValve", "FixedVoltage",
+    "Controller",
+    "ControllerConfig",
+    "ControllerDiverged",
+    "ClosedConfig",
+    "FixedConfig",
+    "HybridConfig",
+    "HinfConfig",
+    "SkyhookConfig",
+    "GroundhookConfig",
+    "ClosedValve",
+    "FixedVoltage",
 ]

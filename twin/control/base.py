@@ -26,7 +26,7 @@ class Controller(ABC):
         self.rate = rate  # Hz
         self.dt = 1.0 / rate
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - an optional hook: stateless laws need not override it
         """Clear internal state before a run."""
 
     @abstractmethod

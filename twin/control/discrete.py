@@ -165,7 +165,7 @@ class DiscreteLTI:
             self.step = self._compile()
 
     @classmethod
-    def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False, backend: str = "auto") -> "DiscreteLTI":
+    def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False, backend: str = "auto") -> DiscreteLTI:
         """Tustin-discretize a continuous system at period ``dt`` [s] (``modal``: in modal coordinates, see :func:`real_modal`)."""
         m = tustin(a, b, c, d, dt)
         return cls(*(real_modal(*m) if modal else m), dt, backend=backend)

@@ -309,8 +309,9 @@ def synthesized_matrices(gamma_tol: float = 1e-3) -> ABCD:
     from .. import user_cache
 
     here = Path(__file__).resolve().parent
-    path = user_cache.keyed_path("hinf", ".npz", sources=(here / "hinf_design.py", here / "lti.py"),
-                                 packages=("slycot", "numpy", "scipy"), extra=repr(float(gamma_tol)))
+    path = user_cache.keyed_path(
+        "hinf", ".npz", sources=(here / "hinf_design.py", here / "lti.py"), packages=("slycot", "numpy", "scipy"), extra=repr(float(gamma_tol))
+    )
     try:
         with np.load(path) as kept:
             k = tuple(kept[name] for name in "abcd")
@@ -389,7 +390,27 @@ def load_controller(path: str | Path):
 
 
 __all__ = [
-    "GN", "GU", "GL", "GD", "W1", "W2", "THESIS_K", "THESIS_K_CORRECTED", "PLANTS", "CONTROLLER_FORMAT", "tf", "generalized_plant",
-    "gamma_lower_bound", "HinfDesign", "hinfsyn_check", "synthesize", "synthesized_matrices", "thesis_matrices", "thesis_controller",
-    "controller_document", "save_controller", "read_controller", "load_controller",
+    "GN",
+    "GU",
+    "GL",
+    "GD",
+    "W1",
+    "W2",
+    "THESIS_K",
+    "THESIS_K_CORRECTED",
+    "PLANTS",
+    "CONTROLLER_FORMAT",
+    "tf",
+    "generalized_plant",
+    "gamma_lower_bound",
+    "HinfDesign",
+    "hinfsyn_check",
+    "synthesize",
+    "synthesized_matrices",
+    "thesis_matrices",
+    "thesis_controller",
+    "controller_document",
+    "save_controller",
+    "read_controller",
+    "load_controller",
 ]

@@ -46,9 +46,9 @@ from .discrete import DiscreteLTI
 from .errors import ControllerDiverged
 from .estimators import BUTTERWORTH_DAMPING
 from .mapping import DampingToVoltage
+from .smc import SlidingModeLaw, reference_system
 
 REFERENCE_LIMIT = 10.0  # m: |Xsr| beyond this is divergence (40 times the carrier's +-0.25 m guide range)
-from .smc import SlidingModeLaw, reference_system
 
 
 def linear_part(k_matrices: tuple | None, law: SlidingModeLaw, c_dr: float, bandwidth: float):
@@ -109,10 +109,21 @@ class HybridController(Controller):
     """
 
     name = "hybrid"
-    signals = ("xsr_m", "fd_n", "f_adj_n", "s_m_s", "vr_m_s", "c_demand_n_s_m", "c_n_s_m", "amp_m", "row_amp_m")  # the commanded V is the valve_voltage_v channel
+    signals = (
+        "xsr_m",
+        "fd_n",
+        "f_adj_n",
+        "s_m_s",
+        "vr_m_s",
+        "c_demand_n_s_m",
+        "c_n_s_m",
+        "amp_m",
+        "row_amp_m",
+    )  # the commanded V is the valve_voltage_v channel
 
-    def __init__(self, rate: float, law: SlidingModeLaw, k_matrices: tuple | None, c_dr: float,
-                 damper: DampingToVoltage, velocity_bandwidth: float) -> None:
+    def __init__(
+        self, rate: float, law: SlidingModeLaw, k_matrices: tuple | None, c_dr: float, damper: DampingToVoltage, velocity_bandwidth: float
+    ) -> None:
         super().__init__(rate)
         if not 0.0 < velocity_bandwidth < rate / 2.0:
             raise ValueError(f"velocity bandwidth {velocity_bandwidth:g} Hz must lie between 0 and {rate / 2:g} Hz")
@@ -144,8 +155,13 @@ class HybridController(Controller):
         if f - f != 0.0:  # NaN or infinite
             raise ControllerDiverged(t, "F_adj", f, math.inf, f"hybrid force not finite (Xs = {xs}, Xd = {xd})")
         if not -REFERENCE_LIMIT <= xsr <= REFERENCE_LIMIT:
-            raise ControllerDiverged(t, "Xsr", xsr, REFERENCE_LIMIT, "reference Xsr beyond any motion the carrier can make: "
-                                     "the reference block is unstable, or undamped and driven at its resonance")
+            raise ControllerDiverged(
+                t,
+                "Xsr",
+                xsr,
+                REFERENCE_LIMIT,
+                "reference Xsr beyond any motion the carrier can make: the reference block is unstable, or undamped and driven at its resonance",
+            )
         self.vr, self.s, self.force, self.xsr, self.fd = vr, s, f, xsr, fd
         return self.damper.command(f, vr, xd)
 

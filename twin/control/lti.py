@@ -167,6 +167,21 @@ def tustin_poles(sys, dt: float) -> np.ndarray:
 
 
 __all__ = [
-    "ABCD", "abcd", "statespace", "nstates", "poles", "is_stable", "frequency_response", "realize", "realize_abcd", "transfer_function",
-    "closed_loop", "closed_loop_abcd", "feedback_loop", "scale_output", "hinf_norm", "sweep_norm", "tustin_poles",
+    "ABCD",
+    "abcd",
+    "statespace",
+    "nstates",
+    "poles",
+    "is_stable",
+    "frequency_response",
+    "realize",
+    "realize_abcd",
+    "transfer_function",
+    "closed_loop",
+    "closed_loop_abcd",
+    "feedback_loop",
+    "scale_output",
+    "hinf_norm",
+    "sweep_norm",
+    "tustin_poles",
 ]

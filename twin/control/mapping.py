@@ -191,8 +191,9 @@ class DampingToVoltage:
         Row in use.
     """
 
-    def __init__(self, rate: float, mapping: int, amplitude_time_constant: float, row_hysteresis: float, velocity_deadband: float,
-                 fit: str = "printed") -> None:
+    def __init__(
+        self, rate: float, mapping: int, amplitude_time_constant: float, row_hysteresis: float, velocity_deadband: float, fit: str = "printed"
+    ) -> None:
         if mapping not in APPENDIX_D:
             raise ValueError(f"mapping must be 1 or 2, got {mapping!r}")
         if fit not in ("printed", "endpoints"):

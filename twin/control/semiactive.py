@@ -37,8 +37,9 @@ from .mapping import PEAK_DAMPING_VOLTAGE_IN, DampingToVoltage
 class _SemiActive(Controller):
     signals = ("vs_m_s", "vr_m_s", "f_demand_n", "on", "c_n_s_m", "amp_m")  # the commanded V is the valve_voltage_v channel
 
-    def __init__(self, rate: float, mode: str, gain: float, damper: DampingToVoltage, velocity_bandwidth: float,
-                 v_on: float | None, v_off: float) -> None:
+    def __init__(
+        self, rate: float, mode: str, gain: float, damper: DampingToVoltage, velocity_bandwidth: float, v_on: float | None, v_off: float
+    ) -> None:
         super().__init__(rate)
         if mode not in ("on_off", "continuous"):
             raise ValueError(f"mode must be 'on_off' or 'continuous', got {mode!r}")

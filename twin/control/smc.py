@@ -168,8 +168,16 @@ class SlidingModeTracker:
     filtered base displacement too: reference and plant then see the same lag.
     """
 
-    def __init__(self, rate: float, law: SlidingModeLaw, k_matrices: tuple | None, c_dr: float = DEFAULT_C_DR,
-                 s_limit: float = math.inf, e1_limit: float = 0.5, grace: float = 1.0) -> None:
+    def __init__(
+        self,
+        rate: float,
+        law: SlidingModeLaw,
+        k_matrices: tuple | None,
+        c_dr: float = DEFAULT_C_DR,
+        s_limit: float = math.inf,
+        e1_limit: float = 0.5,
+        grace: float = 1.0,
+    ) -> None:
         self.rate = rate
         self.law = law
         self.c_dr = c_dr
@@ -196,7 +204,9 @@ class SlidingModeTracker:
         if e1 > self.e1_limit or -e1 > self.e1_limit:
             raise ControllerDiverged(t, "e1", e1, self.e1_limit, "tracking error Xs - Xsr beyond its bound")
         if t >= self.grace and (s > self.s_limit or -s > self.s_limit):
-            raise ControllerDiverged(t, "s", s, self.s_limit, f"sliding variable beyond {self.s_limit / self.law.phi:g} phi after the {self.grace:g} s reaching time")
+            raise ControllerDiverged(
+                t, "s", s, self.s_limit, f"sliding variable beyond {self.s_limit / self.law.phi:g} phi after the {self.grace:g} s reaching time"
+            )
         return force
 
 
@@ -217,8 +227,16 @@ class LinearPlantRun:
         return self.t >= t0
 
 
-def simulate_linear_plant(tracker: SlidingModeTracker, components, *, stiffness: float = 15000.0, mass: float = DEFAULT_MASS,
-                          duration: float = 10.0, sub_steps: int = 10, velocity=None) -> LinearPlantRun:
+def simulate_linear_plant(
+    tracker: SlidingModeTracker,
+    components,
+    *,
+    stiffness: float = 15000.0,
+    mass: float = DEFAULT_MASS,
+    duration: float = 10.0,
+    sub_steps: int = 10,
+    velocity=None,
+) -> LinearPlantRun:
     """The thesis's §6.4 study: plant (6.10) under the sampled law, ideal force actuator.
 
     The plant ``M Xs'' + K (Xs - Xd) + F_adj = 0`` starts at rest and is

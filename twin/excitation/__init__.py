@@ -26,7 +26,7 @@ Every config has ``ramp_time``, a cosine fade-in of the command (:func:`apply_ta
 
 from __future__ import annotations
 
-from typing import Annotated, Union
+from typing import Annotated
 
 from pydantic import Field
 
@@ -34,18 +34,48 @@ from .base import Excitation, NoExcitation, Signal, apply_taper, taper
 from .ride_file import RideFileError, RideFileExcitation, ride_file
 from .road import ISO8608_GD_N0, ISO8608_N0, RoadExcitation, iso8608_road
 from .sines import (
-    THESIS_TABLES, SineComponent, SineComponentConfig, SineExcitation, SumOfSinesExcitation, SweptSineExcitation, sine, sum_of_sines,
-    swept_sine, thesis_components,
+    THESIS_TABLES,
+    SineComponent,
+    SineComponentConfig,
+    SineExcitation,
+    SumOfSinesExcitation,
+    SweptSineExcitation,
+    sine,
+    sum_of_sines,
+    swept_sine,
+    thesis_components,
 )
 from .step import StepExcitation, step
 
 ExcitationConfig = Annotated[
-    Union[NoExcitation, SineExcitation, SumOfSinesExcitation, SweptSineExcitation, StepExcitation, RideFileExcitation, RoadExcitation],
+    NoExcitation | SineExcitation | SumOfSinesExcitation | SweptSineExcitation | StepExcitation | RideFileExcitation | RoadExcitation,
     Field(discriminator="type"),
 ]
 
 __all__ = [
-    "ExcitationConfig", "Excitation", "NoExcitation", "SineExcitation", "SineComponentConfig", "SumOfSinesExcitation", "SweptSineExcitation",
-    "StepExcitation", "RideFileExcitation", "RoadExcitation", "Signal", "SineComponent", "THESIS_TABLES", "ISO8608_GD_N0", "ISO8608_N0",
-    "RideFileError", "apply_taper", "iso8608_road", "ride_file", "sine", "step", "sum_of_sines", "swept_sine", "taper", "thesis_components",
+    "ExcitationConfig",
+    "Excitation",
+    "NoExcitation",
+    "SineExcitation",
+    "SineComponentConfig",
+    "SumOfSinesExcitation",
+    "SweptSineExcitation",
+    "StepExcitation",
+    "RideFileExcitation",
+    "RoadExcitation",
+    "Signal",
+    "SineComponent",
+    "THESIS_TABLES",
+    "ISO8608_GD_N0",
+    "ISO8608_N0",
+    "RideFileError",
+    "apply_taper",
+    "iso8608_road",
+    "ride_file",
+    "sine",
+    "step",
+    "sum_of_sines",
+    "swept_sine",
+    "taper",
+    "thesis_components",
 ]

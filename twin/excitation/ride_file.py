@@ -43,10 +43,7 @@ def _read_ride_file(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:
         where = f"{path}, line {lineno}"
         cells = [cell.strip() for cell in line.split(",")]
         if len(cells) != 2:
-            raise RideFileError(
-                f"{where}: expected 2 comma-separated columns (time, displacement), "
-                f"got {len(cells)}: {line!r}"
-            )
+            raise RideFileError(f"{where}: expected 2 comma-separated columns (time, displacement), got {len(cells)}: {line!r}")
         if first and not _is_number(cells[0]):
             time_name, disp_name = (cell.lower() for cell in cells)
             if time_name not in _TIME_UNITS or disp_name not in _DISPLACEMENT_UNITS:
@@ -66,10 +63,7 @@ def _read_ride_file(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:
         if not (np.isfinite(time_i) and np.isfinite(disp_i)):
             raise RideFileError(f"{where}: expected finite numbers, got {line!r}")
         if times and time_i <= times[-1]:
-            raise RideFileError(
-                f"{where}: expected strictly increasing time, but {time_i:g} s "
-                f"follows {times[-1]:g} s"
-            )
+            raise RideFileError(f"{where}: expected strictly increasing time, but {time_i:g} s follows {times[-1]:g} s")
         times.append(time_i)
         disps.append(disp_i)
     if len(times) < 2:
@@ -129,8 +123,7 @@ def ride_file(path: str | PathLike, t, scale: float = 1.0, time_offset: float = 
     lo, hi = query.min(), query.max()
     if lo < t0 - tol or hi > t1 + tol:
         raise RideFileError(
-            f"{path}: file covers [{t0:g}, {t1:g}] s but the scenario needs file "
-            f"times from {lo:g} s up to {hi:g} s (time_offset = {time_offset:g} s)"
+            f"{path}: file covers [{t0:g}, {t1:g}] s but the scenario needs file times from {lo:g} s up to {hi:g} s (time_offset = {time_offset:g} s)"
         )
     x = scale * np.interp(query, file_time, file_disp)
     v = np.gradient(x, t) if t.size > 1 else np.zeros_like(x)

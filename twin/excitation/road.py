@@ -81,10 +81,7 @@ def iso8608_road(
     """
     key = str(road_class).upper()
     if key not in ISO8608_GD_N0:
-        raise ValueError(
-            f"unknown ISO 8608 road class {road_class!r}; valid classes: "
-            f"{', '.join(ISO8608_GD_N0)}"
-        )
+        raise ValueError(f"unknown ISO 8608 road class {road_class!r}; valid classes: {', '.join(ISO8608_GD_N0)}")
     if speed <= 0:
         raise ValueError(f"speed must be > 0 m/s, got {speed}")
     if not 0 < n_min < n_max:
@@ -105,9 +102,7 @@ def iso8608_road(
     )
 
 
-def _equispaced_cosines(
-    t: np.ndarray, omega0: float, d_omega: float, amplitude: np.ndarray, phase: np.ndarray
-) -> Signal:
+def _equispaced_cosines(t: np.ndarray, omega0: float, d_omega: float, amplitude: np.ndarray, phase: np.ndarray) -> Signal:
     """``x = sum_i a_i cos(w_i t + phi_i)`` with ``w_i = omega0 + i d_omega``, and dx/dt.
 
     Splitting the index as i = p K + q (K ~ sqrt(N)) factors
@@ -130,9 +125,7 @@ def _equispaced_cosines(
     for start in range(0, flat.size, _CHUNK):
         tc = flat[start : start + _CHUNK]
         inner = np.vander(np.exp(1j * d_omega * tc), k, increasing=True)  # (L, k)
-        outer = np.exp(1j * omega0 * tc)[:, None] * np.vander(
-            np.exp(1j * k * d_omega * tc), p, increasing=True
-        )  # (L, p)
+        outer = np.exp(1j * omega0 * tc)[:, None] * np.vander(np.exp(1j * k * d_omega * tc), p, increasing=True)  # (L, p)
         blocks = (inner @ coef).reshape(tc.size, 2, p)
         xv = np.einsum("lsp,lp->sl", blocks, outer).real
         x[start : start + _CHUNK] = xv[0]

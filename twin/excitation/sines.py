@@ -117,10 +117,7 @@ _TABLE_7_3 = {
 
 def _to_si(table: dict[int, tuple[tuple[float, float, float], ...]]):
     """Convert rows of (A [in], w [rad/s], phi [rad]) to SineComponents in SI."""
-    return {
-        row: tuple(SineComponent(a_in * INCH, w, phi) for a_in, w, phi in terms)
-        for row, terms in table.items()
-    }
+    return {row: tuple(SineComponent(a_in * INCH, w, phi) for a_in, w, phi in terms) for row, terms in table.items()}
 
 
 THESIS_TABLES: dict[str, dict[int, tuple[SineComponent, ...]]] = {
@@ -153,14 +150,10 @@ def thesis_components(table: str, row: int) -> tuple[SineComponent, ...]:
         If the table or the row does not exist; the message lists valid ones.
     """
     if table not in THESIS_TABLES:
-        raise ValueError(
-            f"unknown thesis table {table!r}; valid tables: {', '.join(THESIS_TABLES)}"
-        )
+        raise ValueError(f"unknown thesis table {table!r}; valid tables: {', '.join(THESIS_TABLES)}")
     rows = THESIS_TABLES[table]
     if row not in rows:
-        raise ValueError(
-            f"thesis table {table} has no row {row!r}; valid rows: {', '.join(map(str, rows))}"
-        )
+        raise ValueError(f"thesis table {table} has no row {row!r}; valid rows: {', '.join(map(str, rows))}")
     return rows[row]
 
 

@@ -35,7 +35,6 @@ def step(t, amplitude: float, t_step: float, rise_time: float) -> Signal:
     return amplitude * w, amplitude * dw
 
 
-
 class StepExcitation(Excitation):
     type: Literal["step"]
     amplitude: Length = Field(..., description="[m] step height")

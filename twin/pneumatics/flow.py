@@ -85,8 +85,16 @@ class FlowPath:
         opening [Pa s / m^3], scaled 1 / opening; 0 = none.
     """
 
-    def __init__(self, valve_area_full: float, pipe_area: float, pipe_loss: float, laminar_resistance_mu: float, gamma: float, gas_constant: float,
-                 valve_laminar_resistance: float = 0.0) -> None:
+    def __init__(
+        self,
+        valve_area_full: float,
+        pipe_area: float,
+        pipe_loss: float,
+        laminar_resistance_mu: float,
+        gamma: float,
+        gas_constant: float,
+        valve_laminar_resistance: float = 0.0,
+    ) -> None:
         self.valve_area_full = valve_area_full
         self.pipe_area = pipe_area
         self.pipe_loss = pipe_loss
@@ -106,7 +114,7 @@ class FlowPath:
         c[INV_GAMMA] = 1.0 / g
 
     @classmethod
-    def from_params(cls, params) -> "FlowPath":
+    def from_params(cls, params) -> FlowPath:
         """Build from a :class:`twin.params.RigParams`."""
         v, p, gas = params.valve, params.pipe, params.gas
         pipe_area = math.pi / 4 * p.diameter**2

@@ -157,8 +157,19 @@ def physical_readings(s: np.ndarray, c: np.ndarray) -> tuple[float, float, float
 
 
 @kernel
-def transferred_mass(p_up: float, t_up: float, m_up: float, p_down: float, v_down: float, opening: float, area: float, flow: np.ndarray,
-                     gamma: float, gas_constant: float, dt: float) -> float:
+def transferred_mass(
+    p_up: float,
+    t_up: float,
+    m_up: float,
+    p_down: float,
+    v_down: float,
+    opening: float,
+    area: float,
+    flow: np.ndarray,
+    gamma: float,
+    gas_constant: float,
+    dt: float,
+) -> float:
     """Mass [kg] the path moves from the upstream chamber over ``dt`` [s] (module docstring, step 2).
 
     With the secant conductance ``G = mdot(dP) / dP`` of :func:`~.flow.series_mass_flow` and

@@ -69,4 +69,15 @@ def read_mcap_channels(path: str | Path):
     return read(path)
 
 
-__all__ = ["RecordConfig", "GROUPS", "write_recordings", "read_mcap_channels", "can_spawn", "spawn_unavailable_reason", "open_command", "view", "RRD_NAME", "MCAP_NAME"]
+__all__ = [
+    "RecordConfig",
+    "GROUPS",
+    "write_recordings",
+    "read_mcap_channels",
+    "can_spawn",
+    "spawn_unavailable_reason",
+    "open_command",
+    "view",
+    "RRD_NAME",
+    "MCAP_NAME",
+]

@@ -94,15 +94,17 @@ def load_geometry(xml: Path = RIG_XML) -> RigGeometry:
         body = int(m.geom_bodyid[g])
         if kind is None or body == 0:
             continue
-        geoms.append(Geom(
-            name=name(mujoco.mjtObj.mjOBJ_GEOM, g),
-            body=name(mujoco.mjtObj.mjOBJ_BODY, body),
-            kind=kind,
-            pos=m.geom_pos[g].copy(),
-            quat_wxyz=m.geom_quat[g].copy(),
-            size=m.geom_size[g].copy(),
-            rgba=m.geom_rgba[g].copy(),
-        ))
+        geoms.append(
+            Geom(
+                name=name(mujoco.mjtObj.mjOBJ_GEOM, g),
+                body=name(mujoco.mjtObj.mjOBJ_BODY, body),
+                kind=kind,
+                pos=m.geom_pos[g].copy(),
+                quat_wxyz=m.geom_quat[g].copy(),
+                size=m.geom_size[g].copy(),
+                rgba=m.geom_rgba[g].copy(),
+            )
+        )
     by_name = {g.name: g for g in geoms}
     spring = None
     if all(n in by_name for n in (BAG_GEOM, BAG_BOTTOM_GEOM, BAG_TOP_GEOM)):

@@ -33,7 +33,15 @@ import zstandard
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x07, 0x08, 0x0B, 0x0C, 0x0D, 0x0E, 0x0F
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
+    0x07,
+    0x08,
+    0x0B,
+    0x0C,
+    0x0D,
+    0x0E,
+    0x0F,
+)
 MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 CHUNK_BYTES = 2 * 1024 * 1024  # uncompressed chunk size target
 CHUNKS_PER_BLOCK = 8  # sample rows are encoded this many chunks at a time (bounded memory for long runs)
@@ -341,7 +349,7 @@ class ColumnarMcapWriter:
             # built, compressed (in threads) and written a block of CHUNKS_PER_BLOCK chunks at a time
             ranges = [(bounds[i], bounds[i + 1], i == len(bounds) - 2) for i in range(len(bounds) - 1)]
             for block in range(0, len(ranges), CHUNKS_PER_BLOCK):
-                part = ranges[block:block + CHUNKS_PER_BLOCK]
+                part = ranges[block : block + CHUNKS_PER_BLOCK]
                 lo, hi = part[0][0], part[-1][1]
                 flat = memoryview(_sample_rows(streams, template, ns, lo, hi).view(np.uint8).reshape(-1)) if hi > lo else memoryview(b"")
                 chunks = []  # (data, {channel: [entries (m, 2)]}, t0, t1)
@@ -355,7 +363,7 @@ class ColumnarMcapWriter:
                     for j in take:
                         p = min(int(sparse_pos[j]), b)
                         if p > cursor:
-                            pieces.append(flat[(cursor - lo) * width:(p - lo) * width])
+                            pieces.append(flat[(cursor - lo) * width : (p - lo) * width])
                             cursor = p
                         lt, cid, _ = sparse[j]
                         index.setdefault(cid, []).append(np.array([[lt, (p - a) * width + extra]], dtype="<u8"))
@@ -364,7 +372,7 @@ class ColumnarMcapWriter:
                         sp_rows.append(p)
                         sp_extra.append(extra)
                     if b > cursor:
-                        pieces.append(flat[(cursor - lo) * width:(b - lo) * width])
+                        pieces.append(flat[(cursor - lo) * width : (b - lo) * width])
                     data = pieces[0] if len(pieces) == 1 else b"".join(pieces)
                     if b > a:
                         r = np.arange(a, b)
@@ -393,10 +401,20 @@ class ColumnarMcapWriter:
                             entries = entries[np.argsort(entries[:, 1], kind="stable")]
                         counts[cid] += len(entries)
                         body = entries.tobytes()
-                        offsets.append(struct.pack("<HQ", cid, out.write(struct.pack("<BQHI", OP_MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body)))
+                        offsets.append(
+                            struct.pack("<HQ", cid, out.write(struct.pack("<BQHI", OP_MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body))
+                        )
                     offsets_map = b"".join(offsets)
-                    chunk_indexes.append(_record(OP_CHUNK_INDEX, struct.pack("<QQQQI", t0, t1, chunk_start, chunk_length, len(offsets_map)) + offsets_map
-                                                 + struct.pack("<Q", out.offset - index_start) + _s("zstd") + struct.pack("<QQ", len(compressed), len(data))))
+                    chunk_indexes.append(
+                        _record(
+                            OP_CHUNK_INDEX,
+                            struct.pack("<QQQQI", t0, t1, chunk_start, chunk_length, len(offsets_map))
+                            + offsets_map
+                            + struct.pack("<Q", out.offset - index_start)
+                            + _s("zstd")
+                            + struct.pack("<QQ", len(compressed), len(data)),
+                        )
+                    )
                 del flat, chunks
             out.write(_record(OP_DATA_END, struct.pack("<I", out.crc)))
 
@@ -406,9 +424,29 @@ class ColumnarMcapWriter:
             group_offsets = []
             all_times = chunk_times
             counts_map = b"".join(struct.pack("<HQ", cid, c) for cid, c in counts.items())
-            statistics = _record(OP_STATISTICS, struct.pack("<QHIIIIQQI", sum(counts.values()), len(schemas), len(chans), 0, len(metadata_indexes), len(chunk_indexes),
-                                                            min(all_times, default=0), max(all_times, default=0), len(counts_map)) + counts_map)
-            for op, records in ((OP_SCHEMA, schemas), (OP_CHANNEL, chans), (OP_STATISTICS, [statistics]), (OP_METADATA_INDEX, metadata_indexes), (OP_CHUNK_INDEX, chunk_indexes)):
+            statistics = _record(
+                OP_STATISTICS,
+                struct.pack(
+                    "<QHIIIIQQI",
+                    sum(counts.values()),
+                    len(schemas),
+                    len(chans),
+                    0,
+                    len(metadata_indexes),
+                    len(chunk_indexes),
+                    min(all_times, default=0),
+                    max(all_times, default=0),
+                    len(counts_map),
+                )
+                + counts_map,
+            )
+            for op, records in (
+                (OP_SCHEMA, schemas),
+                (OP_CHANNEL, chans),
+                (OP_STATISTICS, [statistics]),
+                (OP_METADATA_INDEX, metadata_indexes),
+                (OP_CHUNK_INDEX, chunk_indexes),
+            ):
                 if records:
                     group_offsets.append((op, summary_start + len(summary), sum(map(len, records))))
                     for rec in records:

@@ -48,9 +48,18 @@ LIBRARY = f"twin/{__version__} (twin.record.mcap_log)"
 
 # --------------------------------------------------------------------------- JSON schemas
 _NUM = {"type": "number"}
-_TIME = {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
+_TIME = {
+    "type": "object",
+    "title": "time",
+    "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
+}
 _VEC3 = {"type": "object", "title": "foxglove.Vector3", "properties": {"x": _NUM, "y": _NUM, "z": _NUM}, "required": ["x", "y", "z"]}
-_QUAT = {"type": "object", "title": "foxglove.Quaternion", "properties": {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM}, "required": ["x", "y", "z", "w"]}
+_QUAT = {
+    "type": "object",
+    "title": "foxglove.Quaternion",
+    "properties": {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM},
+    "required": ["x", "y", "z", "w"],
+}
 _COLOR = {"type": "object", "title": "foxglove.Color", "properties": {"r": _NUM, "g": _NUM, "b": _NUM, "a": _NUM}, "required": ["r", "g", "b", "a"]}
 _POSE = {"type": "object", "title": "foxglove.Pose", "properties": {"position": _VEC3, "orientation": _QUAT}, "required": ["position", "orientation"]}
 
@@ -68,7 +77,12 @@ FRAME_TRANSFORM_SCHEMA = {
     "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
 }
 
-_CUBE = {"type": "object", "title": "foxglove.CubePrimitive", "properties": {"pose": _POSE, "size": _VEC3, "color": _COLOR}, "required": ["pose", "size", "color"]}
+_CUBE = {
+    "type": "object",
+    "title": "foxglove.CubePrimitive",
+    "properties": {"pose": _POSE, "size": _VEC3, "color": _COLOR},
+    "required": ["pose", "size", "color"],
+}
 _CYLINDER = {
     "type": "object",
     "title": "foxglove.CylinderPrimitive",
@@ -144,10 +158,18 @@ class FrameTransformsJson:
     def __call__(self, lo: int, hi: int) -> np.ndarray:
         n = hi - lo
         sec, nsec = np.divmod(self.ns[lo:hi], 1_000_000_000)
-        return np.concatenate([
-            text_column(self.head, n), int_digits(sec, self.sec_width), text_column(',"nsec":', n), int_digits(nsec, 9),
-            text_column(self.middle, n), fixed_point(self.z[lo:hi], 9, self.z_width), text_column(self.tail, n),
-        ], axis=1)
+        return np.concatenate(
+            [
+                text_column(self.head, n),
+                int_digits(sec, self.sec_width),
+                text_column(',"nsec":', n),
+                int_digits(nsec, 9),
+                text_column(self.middle, n),
+                fixed_point(self.z[lo:hi], 9, self.z_width),
+                text_column(self.tail, n),
+            ],
+            axis=1,
+        )
 
 
 def _scene_update(geometry: RigGeometry) -> dict:
@@ -160,17 +182,33 @@ def _scene_update(geometry: RigGeometry) -> dict:
     entities = {}
     for g in geometry.geoms:
         frame = g.body if g.body in ("table", "carrier") else "world"
-        e = entities.setdefault(g.body, {
-            "timestamp": {"sec": 0, "nsec": 0}, "frame_id": frame, "id": f"rig/{g.body}", "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": True, "metadata": [], "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
-            "triangles": [], "texts": [], "models": [],
-        })
+        e = entities.setdefault(
+            g.body,
+            {
+                "timestamp": {"sec": 0, "nsec": 0},
+                "frame_id": frame,
+                "id": f"rig/{g.body}",
+                "lifetime": {"sec": 0, "nsec": 0},
+                "frame_locked": True,
+                "metadata": [],
+                "arrows": [],
+                "cubes": [],
+                "spheres": [],
+                "cylinders": [],
+                "lines": [],
+                "triangles": [],
+                "texts": [],
+                "models": [],
+            },
+        )
         if g.kind == "box":
             e["cubes"].append({"pose": pose(g), "size": dict(zip("xyz", map(float, 2 * g.size))), "color": colour(g)})
         elif g.kind in ("cylinder", "capsule"):  # capsules (the pipe) drawn as cylinders of the same length
             length = 2 * g.size[1] + (2 * g.size[0] if g.kind == "capsule" else 0.0)
             d = 2 * float(g.size[0])
-            e["cylinders"].append({"pose": pose(g), "size": {"x": d, "y": d, "z": float(length)}, "bottom_scale": 1.0, "top_scale": 1.0, "color": colour(g)})
+            e["cylinders"].append(
+                {"pose": pose(g), "size": {"x": d, "y": d, "z": float(length)}, "bottom_scale": 1.0, "top_scale": 1.0, "color": colour(g)}
+            )
         elif g.kind == "sphere":
             d = 2 * float(g.size[0])
             e["spheres"].append({"pose": pose(g), "size": {"x": d, "y": d, "z": d}, "color": colour(g)})
@@ -203,7 +241,9 @@ def write_mcap(path: Path, loaded, result, config: RecordConfig, channels: dict[
         sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())
         cid = w.add_channel(sid, "/rig/events", "json", {})
         for e in result.events:
-            w.add_message(int(round(e.time_s * 1e9)), cid, json.dumps({"time_s": e.time_s, "name": e.name, "detail": e.detail, "terminal": e.terminal}).encode())
+            w.add_message(
+                int(round(e.time_s * 1e9)), cid, json.dumps({"time_s": e.time_s, "name": e.name, "detail": e.detail, "terminal": e.terminal}).encode()
+            )
     w.add_metadata("twin", _metadata(loaded, result, config))
     return w.write(path)
 

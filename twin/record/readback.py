@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
-
 OP_MESSAGE, OP_CHUNK = 0x05, 0x06
 
 
@@ -43,12 +42,12 @@ def _fields(buf: bytes):
         if wire == 0:
             value, i = _varint(buf, i)
         elif wire == 1:
-            value, i = buf[i:i + 8], i + 8
+            value, i = buf[i : i + 8], i + 8
         elif wire == 2:
             length, i = _varint(buf, i)
-            value, i = buf[i:i + length], i + length
+            value, i = buf[i : i + length], i + length
         elif wire == 5:
-            value, i = buf[i:i + 4], i + 4
+            value, i = buf[i : i + 4], i + 4
         else:
             raise ValueError(f"unsupported protobuf wire type {wire}")
         yield number, wire, value
@@ -122,7 +121,7 @@ def _decode_protobuf(payloads: list[bytes], fields: dict[int, tuple[str, int]]) 
         if tags_match:
             out = {name: np.full(len(payloads), 0.0) for name in names}  # proto3: absent = 0
             for number, _, k1 in layout:
-                out[fields[number][0]] = raw[:, k1:k1 + 8].copy().view("<f8").ravel()
+                out[fields[number][0]] = raw[:, k1 : k1 + 8].copy().view("<f8").ravel()
             return out
     rows = [_decode_one(p, fields) for p in payloads]
     return {name: np.array([r.get(name, 0.0) for r in rows], dtype=float) for name in names}
@@ -145,8 +144,8 @@ def _messages_by_channel(path: Path) -> tuple[object, dict[int, list[int]], dict
                 times[channel.id].append(message.log_time)
                 payloads[channel.id].append(message.data)
             return summary, times, payloads
-        import zstandard
         import lz4.frame
+        import zstandard
 
         for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
             fh.seek(index.chunk_start_offset)
@@ -158,10 +157,10 @@ def _messages_by_channel(path: Path) -> tuple[object, dict[int, list[int]], dict
             _, _, size, _ = struct.unpack_from("<QQQI", body, 0)
             k = 28
             (clen,) = struct.unpack_from("<I", body, k)
-            compression = body[k + 4:k + 4 + clen].decode()
+            compression = body[k + 4 : k + 4 + clen].decode()
             k += 4 + clen
             (rlen,) = struct.unpack_from("<Q", body, k)
-            records = body[k + 8:k + 8 + rlen]
+            records = body[k + 8 : k + 8 + rlen]
             if compression == "zstd":
                 records = zstandard.ZstdDecompressor().decompress(records, max_output_size=size)
             elif compression == "lz4":
@@ -175,7 +174,7 @@ def _messages_by_channel(path: Path) -> tuple[object, dict[int, list[int]], dict
                 if op == OP_MESSAGE:
                     cid, _, log_time, _ = unpack("<HIQQ", records, i + 9)
                     times[cid].append(log_time)
-                    payloads[cid].append(records[i + 9 + 22:i + 9 + length])
+                    payloads[cid].append(records[i + 9 + 22 : i + 9 + length])
                 i += 9 + length
     return summary, times, payloads
 
@@ -289,7 +288,7 @@ def read_rrd_channels(path: str | Path) -> dict[str, np.ndarray]:
     the display scaling.
     """
     out: dict[str, np.ndarray] = {}
-    for entity, comps in read_rrd_entities(path).items():
+    for comps in read_rrd_entities(path).values():
         meta = comps.get("static", {})
         if "twin_channels" not in meta or "Scalars:scalars" not in comps:
             continue

@@ -64,10 +64,18 @@ def _log_geoms(rec: rr.RecordingStream, geometry: RigGeometry, dynamic: set[str]
         if g.kind == "box":
             rec.log(path, rr.Boxes3D(centers=[g.pos], half_sizes=[g.size], quaternions=quat, colors=colour, fill_mode=solid), static=True)
         elif g.kind == "cylinder":
-            rec.log(path, rr.Cylinders3D(centers=[g.pos], lengths=[2 * g.size[1]], radii=[g.size[0]], quaternions=quat, colors=colour, fill_mode=solid), static=True)
+            rec.log(
+                path,
+                rr.Cylinders3D(centers=[g.pos], lengths=[2 * g.size[1]], radii=[g.size[0]], quaternions=quat, colors=colour, fill_mode=solid),
+                static=True,
+            )
         elif g.kind == "capsule":
             start = g.pos - g.axis * g.size[1]
-            rec.log(path, rr.Capsules3D(translations=[start], lengths=[2 * g.size[1]], radii=[g.size[0]], quaternions=quat, colors=colour, fill_mode=solid), static=True)
+            rec.log(
+                path,
+                rr.Capsules3D(translations=[start], lengths=[2 * g.size[1]], radii=[g.size[0]], quaternions=quat, colors=colour, fill_mode=solid),
+                static=True,
+            )
         elif g.kind == "sphere":
             rec.log(path, rr.Ellipsoids3D(centers=[g.pos], half_sizes=[[g.size[0]] * 3], colors=colour, fill_mode=solid), static=True)
 
@@ -87,7 +95,11 @@ def _send_rig_motion(rec: rr.RecordingStream, geometry: RigGeometry, channels: d
         bottom, top = spring.span(heights["table"], heights["carrier"])
         centres = np.empty((n, 3), dtype=np.float32)
         centres[:, 0], centres[:, 1], centres[:, 2] = spring.xy[0], spring.xy[1], 0.5 * (bottom + top)
-        rec.log("rig/air_spring", rr.Cylinders3D.from_fields(radii=[spring.radius], colors=[_u8(spring.rgba)], fill_mode=rr.components.FillMode.Solid), static=True)
+        rec.log(
+            "rig/air_spring",
+            rr.Cylinders3D.from_fields(radii=[spring.radius], colors=[_u8(spring.rgba)], fill_mode=rr.components.FillMode.Solid),
+            static=True,
+        )
         rec.send_columns("rig/air_spring", indexes=times, columns=rr.Cylinders3D.columns(lengths=(top - bottom).astype(np.float32), centers=centres))
 
 
@@ -100,7 +112,17 @@ def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[s
     rows = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
     shown = level[rows] / VALVE_COLOUR_STEPS
     path = f"rig/{valve.body}/{valve.name}"
-    rec.log(path, rr.Boxes3D.from_fields(centers=[valve.pos], half_sizes=[valve.size], quaternions=[rr.Quaternion(xyzw=valve.quat_xyzw)], fill_mode=rr.components.FillMode.Solid, show_labels=True), static=True)
+    rec.log(
+        path,
+        rr.Boxes3D.from_fields(
+            centers=[valve.pos],
+            half_sizes=[valve.size],
+            quaternions=[rr.Quaternion(xyzw=valve.quat_xyzw)],
+            fill_mode=rr.components.FillMode.Solid,
+            show_labels=True,
+        ),
+        static=True,
+    )
     rec.send_columns(
         path,
         indexes=[_time_column(channels["t_s"][rows])],
@@ -111,8 +133,12 @@ def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[s
 def _send_plots(rec: rr.RecordingStream, plots: list[Plot], channels: dict[str, np.ndarray], times: list) -> None:
     for plot in plots:
         # the channel names and display scales make the recording self-describing (see readback)
-        rec.log(plot.entity, rr.SeriesLines(names=[s.label for s in plot.series]),
-                rr.AnyValues(twin_channels=[s.channel for s in plot.series], twin_scales=np.array([s.scale for s in plot.series])), static=True)
+        rec.log(
+            plot.entity,
+            rr.SeriesLines(names=[s.label for s in plot.series]),
+            rr.AnyValues(twin_channels=[s.channel for s in plot.series], twin_scales=np.array([s.scale for s in plot.series])),
+            static=True,
+        )
         values = np.column_stack([channels[s.channel] * s.scale for s in plot.series])
         rec.send_columns(plot.entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
 
@@ -171,10 +197,17 @@ def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[s
     rec.save(str(tmp), default_blueprint=layout)
     try:
         rec.send_recording_name(f"{s.name} ({path.parent.name})")
-        rec.send_property("twin", rr.AnyValues(
-            scenario=s.name, model=s.physics.model, controller=s.controller.type, twin_version=__version__,
-            status=result.status, scenario_toml=loaded.text,
-        ))
+        rec.send_property(
+            "twin",
+            rr.AnyValues(
+                scenario=s.name,
+                model=s.physics.model,
+                controller=s.controller.type,
+                twin_version=__version__,
+                status=result.status,
+                scenario_toml=loaded.text,
+            ),
+        )
         times = [_time_column(channels["t_s"])]
         if rig:
             geometry = load_geometry()

@@ -39,27 +39,42 @@ class Plot:
 
 
 PLOTS: tuple[Plot, ...] = (
-    Plot("plots/displacement_mm", "Displacement [mm]", "displacements", (
-        Series("xd_cmd_m", "Xd command", 1e3),
-        Series("xd_m", "Xd base", 1e3),
-        Series("xs_m", "Xs carrier", 1e3),
-        Series("xr_m", "Xr stroke", 1e3),
-    )),
+    Plot(
+        "plots/displacement_mm",
+        "Displacement [mm]",
+        "displacements",
+        (
+            Series("xd_cmd_m", "Xd command", 1e3),
+            Series("xd_m", "Xd base", 1e3),
+            Series("xs_m", "Xs carrier", 1e3),
+            Series("xr_m", "Xr stroke", 1e3),
+        ),
+    ),
     Plot("plots/stroke_rate_mm_s", "Stroke rate [mm/s]", "displacements", (Series("xr_dot_m_s", "dXr/dt", 1e3),)),
-    Plot("plots/pressure_kPa", "Pressure [kPa abs]", "pressures", (
-        Series("ps_pa", "Ps spring", 1e-3),
-        Series("pr_pa", "Pr accumulator", 1e-3),
-    )),
+    Plot(
+        "plots/pressure_kPa",
+        "Pressure [kPa abs]",
+        "pressures",
+        (
+            Series("ps_pa", "Ps spring", 1e-3),
+            Series("pr_pa", "Pr accumulator", 1e-3),
+        ),
+    ),
     Plot("plots/gas/temperature_K", "Gas temperature [K]", "gas", (Series("ts_k", "Ts spring"), Series("tr_k", "Tr accumulator"))),
     Plot("plots/gas/air_mass_g", "Air mass [g]", "gas", (Series("ms_kg", "ms spring", 1e3), Series("mr_kg", "mr accumulator", 1e3))),
     Plot("plots/gas/mass_flow_g_s", "Mass flow spring -> accumulator [g/s]", "gas", (Series("mdot_kg_s", "mdot", 1e3),)),
     Plot("plots/voltage_V", "Voltage [V]", "valve", (Series("valve_voltage_v", "valve command"),)),
     Plot("plots/valve_opening_pct", "Valve opening [%]", "valve", (Series("valve_opening", "opening", 100.0),)),
-    Plot("plots/voltage_V", "Voltage [V]", "sensors", (
-        Series("sensor_xs_v", "transducer Xs"),
-        Series("sensor_xd_v", "transducer Xd"),
-        Series("sensor_ps_v", "transducer Ps"),
-    )),
+    Plot(
+        "plots/voltage_V",
+        "Voltage [V]",
+        "sensors",
+        (
+            Series("sensor_xs_v", "transducer Xs"),
+            Series("sensor_xd_v", "transducer Xd"),
+            Series("sensor_ps_v", "transducer Ps"),
+        ),
+    ),
     Plot("plots/force_N", "Force [N]", "forces", (Series("spring_force_n", "air spring"), Series("shaker_force_n", "shaker"))),
 )
 """Plots of the known channels. Two groups may share an entity (``plots/voltage_V``)."""

@@ -81,8 +81,13 @@ def open_in_viewer(recording: Path) -> bool:
     the recording is already saved.
     """
     try:
-        subprocess.Popen([rerun_executable(), str(recording)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
+        subprocess.Popen(
+            [rerun_executable(), str(recording)],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
     except OSError as err:
         print(f"twin: could not start the Rerun viewer ({err}); open the recording later with: {open_command(recording)}", file=sys.stderr)
         return False

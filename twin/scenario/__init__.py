@@ -32,6 +32,20 @@ from .model import MIN_PHYSICS_RATE, Expectation, LoadedScenario, PhysicsConfig,
 from .overrides import apply_overrides, parse_override
 
 __all__ = [
-    "Scenario", "ScenarioError", "LoadedScenario", "Expectation", "PhysicsConfig", "MIN_PHYSICS_RATE", "load", "load_text", "load_dict",
-    "validate", "apply_overrides", "parse_override", "read_toml", "check_inputs", "command_signal", "dump_resolved",
+    "Scenario",
+    "ScenarioError",
+    "LoadedScenario",
+    "Expectation",
+    "PhysicsConfig",
+    "MIN_PHYSICS_RATE",
+    "load",
+    "load_text",
+    "load_dict",
+    "validate",
+    "apply_overrides",
+    "parse_override",
+    "read_toml",
+    "check_inputs",
+    "command_signal",
+    "dump_resolved",
 ]

@@ -18,7 +18,9 @@ def check_inputs(loaded: LoadedScenario) -> None:
         if not path.is_absolute():
             path = loaded.base_dir / path
         if not path.is_file():
-            raise loaded.error("excitation.path", f"expected a ride file (CSV time,displacement; relative paths start at the scenario's folder), {path} not found")
+            raise loaded.error(
+                "excitation.path", f"expected a ride file (CSV time,displacement; relative paths start at the scenario's folder), {path} not found"
+            )
         t = np.array([0.0, loaded.scenario.duration])
         try:
             ex._generate(t, loaded.scenario.seed, loaded.base_dir)

@@ -108,11 +108,35 @@ def _dotted(parts: list[str | int]) -> str:
     return out or "(top level)"
 
 
-_UNIT_NAMES = {"m": "a length", "m^2": "an area", "m^3": "a volume", "kg": "a mass", "N": "a force", "Pa": "a pressure",
-               "K": "a temperature", "s": "a time", "Hz": "a frequency", "rad/s": "an angular frequency", "V": "a voltage",
-               "rad": "an angle", "m/s": "a speed", "1/m": "a spatial frequency"}
-_UNIT_EXAMPLES = {"m": "0.3 in", "m^3": "5 gal", "Pa": "71.2 psi", "s": "20 s", "Hz": "2 kHz", "rad/s": "11 rad/s",
-                  "V": "6.5 V", "kg": "229.6 kg", "N": "72 N", "m/s": "10 m/s", "rad": "90 deg"}
+_UNIT_NAMES = {
+    "m": "a length",
+    "m^2": "an area",
+    "m^3": "a volume",
+    "kg": "a mass",
+    "N": "a force",
+    "Pa": "a pressure",
+    "K": "a temperature",
+    "s": "a time",
+    "Hz": "a frequency",
+    "rad/s": "an angular frequency",
+    "V": "a voltage",
+    "rad": "an angle",
+    "m/s": "a speed",
+    "1/m": "a spatial frequency",
+}
+_UNIT_EXAMPLES = {
+    "m": "0.3 in",
+    "m^3": "5 gal",
+    "Pa": "71.2 psi",
+    "s": "20 s",
+    "Hz": "2 kHz",
+    "rad/s": "11 rad/s",
+    "V": "6.5 V",
+    "kg": "229.6 kg",
+    "N": "72 N",
+    "m/s": "10 m/s",
+    "rad": "90 deg",
+}
 
 
 def _unit(field: FieldInfo | None) -> str | None:
@@ -194,10 +218,12 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: Fi
 
 def _tags(annotation: Any) -> str:
     """The ``type`` values a tagged union accepts, quoted and comma separated."""
-    tags = [typing.get_args(m.model_fields["type"].annotation)[0] for m in typing.get_args(_strip(annotation))
-            if isinstance(m, type) and issubclass(m, BaseModel) and "type" in m.model_fields]
+    tags = [
+        typing.get_args(m.model_fields["type"].annotation)[0]
+        for m in typing.get_args(_strip(annotation))
+        if isinstance(m, type) and issubclass(m, BaseModel) and "type" in m.model_fields
+    ]
     return ", ".join(repr(t) for t in tags) or "a known type"
-
 
 
 class Complaint(NamedTuple):

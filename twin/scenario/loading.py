@@ -42,8 +42,9 @@ def load(path: str | Path, overrides: list[str] | None = None, *, calibration: b
     return _loaded(raw, text, overrides, calibration, path=path, name=path.stem)
 
 
-def load_text(text: str, overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>",
-              folder: str | Path | None = None) -> LoadedScenario:
+def load_text(
+    text: str, overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>", folder: str | Path | None = None
+) -> LoadedScenario:
     """Override and validate a scenario given as TOML text.
 
     ``source`` names it in error messages; ``folder``: where relative paths (a ride file) start (default the working folder).
@@ -51,8 +52,14 @@ def load_text(text: str, overrides: list[str] | None = None, *, calibration: boo
     return _loaded(parse_toml(text, source), text, overrides, calibration, source=source, folder=folder)
 
 
-def load_dict(raw: dict[str, Any], overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>",
-              folder: str | Path | None = None) -> LoadedScenario:
+def load_dict(
+    raw: dict[str, Any],
+    overrides: list[str] | None = None,
+    *,
+    calibration: bool | None = None,
+    source: str = "<scenario>",
+    folder: str | Path | None = None,
+) -> LoadedScenario:
     """Override and validate a scenario given as a table (as TOML would parse it; ``raw`` is not changed).
 
     Its ``text`` (what a run folder's ``scenario.toml`` holds) is the table written as TOML, before the
@@ -72,8 +79,17 @@ def _as_toml(raw: dict[str, Any]) -> str:
         return header + f"# (it holds a value TOML cannot write: {err}; scenario.resolved.json holds the resolved scenario)\n"
 
 
-def _loaded(raw: dict[str, Any], text: str, overrides: list[str] | None, calibration: bool | None, *, path: Path | None = None,
-            name: str | None = None, source: str = "<scenario>", folder: str | Path | None = None) -> LoadedScenario:
+def _loaded(
+    raw: dict[str, Any],
+    text: str,
+    overrides: list[str] | None,
+    calibration: bool | None,
+    *,
+    path: Path | None = None,
+    name: str | None = None,
+    source: str = "<scenario>",
+    folder: str | Path | None = None,
+) -> LoadedScenario:
     source = str(path) if path is not None else source
     if "base" in raw and "parameter" in raw and "excitation" not in raw:
         raise ScenarioError(f"{source}: a sweep file (it has 'base' and [[parameter]]), not a scenario: run it with twin sweep {path or '<file>'}")
@@ -83,7 +99,15 @@ def _loaded(raw: dict[str, Any], text: str, overrides: list[str] | None, calibra
         raw.setdefault("name", name)
     choice = calibration_enabled(calibration)
     scenario = validate(raw, source, overrides, calibration=choice)
-    loaded = LoadedScenario(scenario=scenario, path=path, raw=raw, text=text, overrides=overrides, calibration=choice,
-                            folder=Path(folder) if folder is not None else None, origin=source)
+    loaded = LoadedScenario(
+        scenario=scenario,
+        path=path,
+        raw=raw,
+        text=text,
+        overrides=overrides,
+        calibration=choice,
+        folder=Path(folder) if folder is not None else None,
+        origin=source,
+    )
     check_inputs(loaded)
     return loaded

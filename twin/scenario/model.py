@@ -29,8 +29,10 @@ class PhysicsConfig(Strict):
     @classmethod
     def _resolves_the_rig(cls, value: float) -> float:
         if value < MIN_PHYSICS_RATE:
-            raise ValueError(f"expected at least {MIN_PHYSICS_RATE:g} Hz: slower steps do not resolve the bump stops and the shaker's "
-                             f"servo loop (a 1 in sine breaks down at 200 Hz), got {value:g} Hz")
+            raise ValueError(
+                f"expected at least {MIN_PHYSICS_RATE:g} Hz: slower steps do not resolve the bump stops and the shaker's "
+                f"servo loop (a 1 in sine breaks down at 200 Hz), got {value:g} Hz"
+            )
         return value
 
 

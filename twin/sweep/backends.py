@@ -8,7 +8,8 @@ becomes a ``crashed`` row). Each calls the runner's ``on_outcome(i, outcome, att
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ..batch import DaskBackend, LocalPool
 
@@ -17,8 +18,17 @@ TaskFn = Callable[[dict], dict]
 
 def crashed(task: dict, error: str, attempts: int) -> dict[str, Any]:
     """The outcome of a variant whose worker died on every attempt."""
-    return {"key": task.get("key"), "status": "crashed", "error": " ".join(error.split()), "metrics": {},
-            "stop_time_s": None, "elapsed_s": None, "worker": "", "twin_version": "", "attempts": attempts}
+    return {
+        "key": task.get("key"),
+        "status": "crashed",
+        "error": " ".join(error.split()),
+        "metrics": {},
+        "stop_time_s": None,
+        "elapsed_s": None,
+        "worker": "",
+        "twin_version": "",
+        "attempts": attempts,
+    }
 
 
 def backend(task_fn: TaskFn, workers: int | None = None, scheduler: str | None = None) -> LocalPool | DaskBackend:

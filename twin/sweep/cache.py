@@ -23,9 +23,9 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from ..version import __version__
 from ..excitation import RideFileExcitation
 from ..scenario import LoadedScenario, dump_resolved
+from ..version import __version__
 
 # Outcomes a re-run would reproduce (deterministic given the key); a worker
 # crash or an interrupted run is not cached.

@@ -116,14 +116,23 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
         ylabel, scale = metric_axis(metric)
         stop_label = "stopped (interlock, diverged): value at the stop"
         for g, (name, members) in enumerate(groups.items()):
-            ok = sorted(((axis.x(r.get(key)), r.get(metric) * scale) for r in members
-                         if r.get("status") == "ok" and axis.x(r.get(key)) is not None and _num(r.get(metric))), key=lambda p: p[0])
+            ok = sorted(
+                (
+                    (axis.x(r.get(key)), r.get(metric) * scale)
+                    for r in members
+                    if r.get("status") == "ok" and axis.x(r.get(key)) is not None and _num(r.get(metric))
+                ),
+                key=lambda p: p[0],
+            )
             label = f"{group_key} = {name}" if group_axis else None
             connect = group_axis is not None or len(others) == 0
             if ok:
                 ax.plot([p[0] for p in ok], [p[1] for p in ok], "o-" if connect else "o", ms=3.5, lw=1.0, color=f"C{g % 10}", label=label)
-            stopped = [(axis.x(r.get(key)), r.get(metric) * scale) for r in members
-                       if r.get("status") in STOPPED and axis.x(r.get(key)) is not None and _num(r.get(metric))]
+            stopped = [
+                (axis.x(r.get(key)), r.get(metric) * scale)
+                for r in members
+                if r.get("status") in STOPPED and axis.x(r.get(key)) is not None and _num(r.get(metric))
+            ]
             if stopped:
                 ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red", label=stop_label)
                 stop_label = None
@@ -209,8 +218,16 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
         front = sorted((r for r in ok if r.get("pareto")), key=lambda r: r["max_abs_xr_m"])
         if front:
             ax.plot([r["max_abs_xr_m"] * 1e3 for r in front], [r["isolation_ratio"] for r in front], "-", color="red", lw=1.2, zorder=1)
-            ax.scatter([r["max_abs_xr_m"] * 1e3 for r in front], [r["isolation_ratio"] for r in front], s=80,
-                       facecolors="none", edgecolors="red", lw=1.5, zorder=3, label=f"Pareto front ({len(front)} variants)")
+            ax.scatter(
+                [r["max_abs_xr_m"] * 1e3 for r in front],
+                [r["isolation_ratio"] for r in front],
+                s=80,
+                facecolors="none",
+                edgecolors="red",
+                lw=1.5,
+                zorder=3,
+                label=f"Pareto front ({len(front)} variants)",
+            )
             axes = [_Axis(d, rows, units) for d in dims]
             span_x = (max(xs) - min(xs)) or 1.0
             span_y = (max(ys) - min(ys)) or 1.0
@@ -223,8 +240,15 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
                     continue
                 placed.append((x, y))
                 short = ", ".join(a.text(r.get(a.key)) for a in axes)
-                ax.annotate(short, (x, y), fontsize=7, xytext=(6, 6 + 9 * (len(placed) % 2)), textcoords="offset points",
-                            color="darkred", arrowprops={"arrowstyle": "-", "color": "darkred", "lw": 0.5})
+                ax.annotate(
+                    short,
+                    (x, y),
+                    fontsize=7,
+                    xytext=(6, 6 + 9 * (len(placed) % 2)),
+                    textcoords="offset points",
+                    color="darkred",
+                    arrowprops={"arrowstyle": "-", "color": "darkred", "lw": 0.5},
+                )
     xlim, ylim = ax.get_xlim(), ax.get_ylim()
     if stroke_m and xlim[0] <= stroke_m * 1e3 <= xlim[1] * 1.25:
         ax.axvline(stroke_m * 1e3, color="0.4", ls="--", lw=1, label=f"bump stops ({stroke_m * 1e3:.1f} mm)")
@@ -238,8 +262,13 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
     ax.set_xlabel("peak stroke used max |Xr| [mm]")
     ax.set_ylabel("isolation ratio RMS(Xs)/RMS(Xd)")
     legend = "front labels: " + ", ".join(dims) if dims else ""
-    ax.set_title((title or "isolation versus stroke use") + f"\n{len(ok)} completed variants shown" + (f", {stopped} stopped or failed not shown" if stopped else "")
-                 + (f"\n{legend}" if legend else ""), fontsize=9)
+    ax.set_title(
+        (title or "isolation versus stroke use")
+        + f"\n{len(ok)} completed variants shown"
+        + (f", {stopped} stopped or failed not shown" if stopped else "")
+        + (f"\n{legend}" if legend else ""),
+        fontsize=9,
+    )
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="best")

@@ -17,16 +17,18 @@ import shlex
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
-from ..version import __version__
 from ..batch import BatchError
 from ..scenario import LoadedScenario, ScenarioError, dump_resolved
 from ..scenario import load as load_scenario
+from ..version import __version__
 from . import table
-from .backends import TaskFn, backend as make_backend
+from .backends import TaskFn
+from .backends import backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
 from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
@@ -146,8 +148,15 @@ def run(
     rows: list[dict] = []
     errors: list[str] = []
     for v in variants:
-        row: dict[str, Any] = {"variant": v.index, "label": v.label, "command": _command(spec, v.overrides), "cached": False,
-                               "attempts": 0, "error": "", "run_folder": ""}
+        row: dict[str, Any] = {
+            "variant": v.index,
+            "label": v.label,
+            "command": _command(spec, v.overrides),
+            "cached": False,
+            "attempts": 0,
+            "error": "",
+            "run_folder": "",
+        }
         try:
             ls = load_scenario(spec.base, v.overrides, calibration=calibration)
             key = variant_key(ls)
@@ -157,8 +166,7 @@ def run(
             row.update(status="invalid", error=str(err))
             errors.append(str(err))
         for d in dims:
-            row[d] = v.controller if d == "controller" and spec.controllers else (
-                _param_cell(_lookup(resolved, d)) if resolved is not None else None)
+            row[d] = v.controller if d == "controller" and spec.controllers else (_param_cell(_lookup(resolved, d)) if resolved is not None else None)
         if key is not None:
             row.update(key=key, id=key[:12])
         loaded.append(ls)
@@ -199,14 +207,18 @@ def run(
     backend = make_backend(task_fn, workers, scheduler)
     result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
     if stale:
-        result.warnings.append(f"{stale} reused variant{'s were' if stale != 1 else ' was'} computed by other source code of twin "
-                               f"{__version__} (an edited working copy); run with --fresh to recompute")
+        result.warnings.append(
+            f"{stale} reused variant{'s were' if stale != 1 else ' was'} computed by other source code of twin "
+            f"{__version__} (an edited working copy); run with --fresh to recompute"
+        )
     n_invalid = len(errors)
-    say(f"twin {__version__}: sweep {spec.name}: {len(variants)} variant{'s' if len(variants) != 1 else ''}"
+    say(
+        f"twin {__version__}: sweep {spec.name}: {len(variants)} variant{'s' if len(variants) != 1 else ''}"
         + (f", {reused} reused from {out / 'cache'}" if reused else "")
         + (f", {n_invalid} invalid" if n_invalid else "")
         + (f", {len(tasks)} to run on {backend.describe() if backend.name == 'local' else 'Dask at ' + scheduler}" if tasks else ", nothing to run")
-        + f" -> {out}")
+        + f" -> {out}"
+    )
 
     from tqdm import tqdm
 
@@ -246,13 +258,29 @@ def run(
     result.wall_s = time.perf_counter() - t0
     units = display_units(spec, variants, rows)
     meta = {
-        "name": spec.name, "description": spec.description, "sweep_file": spec.source, "base": str(spec.base),
-        "mode": spec.mode, "samples": spec.samples, "seed": spec.seed, "set": spec.set, "dimensions": dims,
+        "name": spec.name,
+        "description": spec.description,
+        "sweep_file": spec.source,
+        "base": str(spec.base),
+        "mode": spec.mode,
+        "samples": spec.samples,
+        "seed": spec.seed,
+        "set": spec.set,
+        "dimensions": dims,
         "display_units": {k: {"unit": u, "per_si": f} for k, (u, f) in units.items()},
-        "variants": len(rows), "counts": dict(result.counts), "executed": result.executed, "reused": reused,
-        "backend": backend.name, "scheduler": scheduler, "workers": getattr(backend, "workers", None),
-        "record": record, "fresh": fresh, "interrupted": result.interrupted, "started_utc": started,
-        "wall_s": round(result.wall_s, 3), "twin_version": __version__,
+        "variants": len(rows),
+        "counts": dict(result.counts),
+        "executed": result.executed,
+        "reused": reused,
+        "backend": backend.name,
+        "scheduler": scheduler,
+        "workers": getattr(backend, "workers", None),
+        "record": record,
+        "fresh": fresh,
+        "interrupted": result.interrupted,
+        "started_utc": started,
+        "wall_s": round(result.wall_s, 3),
+        "twin_version": __version__,
         "note": "parameter columns hold resolved values in SI units; metrics carry their unit in the name",
     }
     result.files += table.write(out, dims, rows, meta)

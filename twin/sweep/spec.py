@@ -55,7 +55,6 @@ PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
 
-
 class SweepError(ScenarioError):
     """Invalid sweep input; one line: file: key: what was expected."""
 
@@ -216,7 +215,9 @@ def _parameter(source: str, i: int, table: Any, mode: str) -> Parameter:
     has_values = "values" in table
     has_range = "min" in table or "max" in table
     if has_values == has_range:
-        raise _fail(source, f"{where}", f"expected either 'values' (a list) or 'min' and 'max' (a range) for {key}, not {'both' if has_values else 'neither'}")
+        raise _fail(
+            source, f"{where}", f"expected either 'values' (a list) or 'min' and 'max' (a range) for {key}, not {'both' if has_values else 'neither'}"
+        )
     if has_values:
         values = table["values"]
         if not isinstance(values, list) or not values:
@@ -289,7 +290,9 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     controllers = raw.get("controllers")
     if controllers is not None:
         if not isinstance(controllers, list) or not controllers:
-            raise _fail(source, "controllers", "expected a non-empty array of controller tables (e.g. [{type = 'closed'}, {type = 'fixed', voltage = '6 V'}])")
+            raise _fail(
+                source, "controllers", "expected a non-empty array of controller tables (e.g. [{type = 'closed'}, {type = 'fixed', voltage = '6 V'}])"
+            )
         for i, entry in enumerate(controllers):
             ok = isinstance(entry, dict) or isinstance(entry, str) or (isinstance(entry, list) and all(isinstance(s, str) for s in entry))
             if not ok:
@@ -324,8 +327,17 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     if mode in ("random", "lhs") and not parameters:
         raise _fail(source, "parameter", f"expected at least one [[parameter]] to sample in mode {mode!r}")
     spec = SweepSpec(
-        name=name.strip(), path=None if source == "<sweep>" else Path(source), base=base_path, description=description,
-        set=list(sets), mode=mode, samples=samples, seed=seed, controllers=controllers, parameters=parameters, record=record,
+        name=name.strip(),
+        path=None if source == "<sweep>" else Path(source),
+        base=base_path,
+        description=description,
+        set=list(sets),
+        mode=mode,
+        samples=samples,
+        seed=seed,
+        controllers=controllers,
+        parameters=parameters,
+        record=record,
     )
     n = count(spec)
     if n > MAX_VARIANTS:

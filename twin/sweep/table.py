@@ -56,12 +56,25 @@ def schema(dims: list[str], rows: list[dict]):
     fields = [pa.field("variant", pa.int64()), pa.field("id", pa.string())]
     for d in dims:
         fields.append(pa.field(d, _param_type(pa, [r.get(d) for r in rows])))
-    fields += [pa.field("label", pa.string()), pa.field("status", pa.string()), pa.field("error", pa.string()),
-               pa.field("passed", pa.bool_()), pa.field("pareto", pa.bool_())]
+    fields += [
+        pa.field("label", pa.string()),
+        pa.field("status", pa.string()),
+        pa.field("error", pa.string()),
+        pa.field("passed", pa.bool_()),
+        pa.field("pareto", pa.bool_()),
+    ]
     fields += [pa.field(m, pa.int64() if m in INT_METRICS else pa.float64()) for m in METRIC_NAMES]
-    fields += [pa.field("stop_time_s", pa.float64()), pa.field("elapsed_s", pa.float64()), pa.field("cached", pa.bool_()),
-               pa.field("attempts", pa.int64()), pa.field("worker", pa.string()), pa.field("twin_version", pa.string()),
-               pa.field("key", pa.string()), pa.field("command", pa.string()), pa.field("run_folder", pa.string())]
+    fields += [
+        pa.field("stop_time_s", pa.float64()),
+        pa.field("elapsed_s", pa.float64()),
+        pa.field("cached", pa.bool_()),
+        pa.field("attempts", pa.int64()),
+        pa.field("worker", pa.string()),
+        pa.field("twin_version", pa.string()),
+        pa.field("key", pa.string()),
+        pa.field("command", pa.string()),
+        pa.field("run_folder", pa.string()),
+    ]
     return pa.schema(fields)
 
 

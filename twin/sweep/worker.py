@@ -34,7 +34,7 @@ def _one_line(text: str) -> str:
 
 def _short(filename: str) -> str:
     parts = Path(filename).parts
-    return "/".join(parts[len(parts) - 1 - parts[::-1].index("twin"):]) if "twin" in parts else "/".join(parts[-2:])
+    return "/".join(parts[len(parts) - 1 - parts[::-1].index("twin") :]) if "twin" in parts else "/".join(parts[-2:])
 
 
 def _where(err: BaseException) -> str:
