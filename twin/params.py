@@ -37,32 +37,33 @@ STANDARD_GRAVITY = 9.80665  # m/s^2
 KGF = 9.80665  # N per kgf
 
 
-def quantity(unit: str, allow_infinite: bool = False, absolute: bool = False):
-    """Annotated float type that accepts SI numbers or quantity strings in ``unit`` (``absolute``: no gauge pressure units)."""
-    return Annotated[float, BeforeValidator(lambda value: to_si(value, unit, allow_infinite, absolute))]
+def in_si(unit: str, allow_infinite: bool = False, absolute: bool = False) -> BeforeValidator:
+    """The validator of a float field in the SI unit ``unit`` that also accepts quantity strings (``"0.3 in"``), for
+    ``Annotated[float, in_si("m")]`` (``absolute``: no gauge pressure units; ``allow_infinite``: ``inf`` is a value)."""
+    return BeforeValidator(lambda value: to_si(value, unit, allow_infinite, absolute))
 
 
-Length = quantity("m")
-Area = quantity("m**2")
-Volume = quantity("m**3")
-Mass = quantity("kg")
-Force = quantity("N")
-Pressure = quantity("Pa")
-AbsolutePressure = quantity("Pa", absolute=True)
-Temperature = quantity("K")
-Time = quantity("s")
-TimeOrInfinite = quantity("s", allow_infinite=True)
-Frequency = quantity("Hz")
-Voltage = quantity("V")
-Damping = quantity("N*s/m")
-Viscosity = quantity("Pa*s")
-PerSecond = quantity("1/s")
-PerVolt = quantity("1/V")
-Dimensionless = quantity("1")
-SpecificGasConstant = quantity("J/(kg*K)")
-VoltsPerMetre = quantity("V/m")
-VoltsPerPascal = quantity("V/Pa")
-LaminarResistance = quantity("Pa*s/m**3")
+Length = Annotated[float, in_si("m")]
+Area = Annotated[float, in_si("m**2")]
+Volume = Annotated[float, in_si("m**3")]
+Mass = Annotated[float, in_si("kg")]
+Force = Annotated[float, in_si("N")]
+Pressure = Annotated[float, in_si("Pa")]
+AbsolutePressure = Annotated[float, in_si("Pa", absolute=True)]
+Temperature = Annotated[float, in_si("K")]
+Time = Annotated[float, in_si("s")]
+TimeOrInfinite = Annotated[float, in_si("s", allow_infinite=True)]
+Frequency = Annotated[float, in_si("Hz")]
+Voltage = Annotated[float, in_si("V")]
+Damping = Annotated[float, in_si("N*s/m")]
+Viscosity = Annotated[float, in_si("Pa*s")]
+PerSecond = Annotated[float, in_si("1/s")]
+PerVolt = Annotated[float, in_si("1/V")]
+Dimensionless = Annotated[float, in_si("1")]
+SpecificGasConstant = Annotated[float, in_si("J/(kg*K)")]
+VoltsPerMetre = Annotated[float, in_si("V/m")]
+VoltsPerPascal = Annotated[float, in_si("V/Pa")]
+LaminarResistance = Annotated[float, in_si("Pa*s/m**3")]
 
 
 def param(default: Any, unit: str, source: str, **constraints) -> Any:

@@ -26,14 +26,14 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, quantity
+from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, in_si
 from ..units import INCH
 from .base import Controller
 from .errors import ControllerDiverged
 from .passive import ClosedValve, FixedVoltage
 
-Speed = quantity("m/s")
-Stiffness = quantity("N/m")
+Speed = Annotated[float, in_si("m/s")]
+Stiffness = Annotated[float, in_si("N/m")]
 
 CONTROLLER_NAMES = ("synthesized", "thesis", "thesis_corrected")
 

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..params import quantity
+from ..params import in_si
 from ..schema import KeyedError
 from .base import Excitation, Signal
 
-Speed = quantity("m/s")
-SpatialFrequency = quantity("1/m")
+Speed = Annotated[float, in_si("m/s")]
+SpatialFrequency = Annotated[float, in_si("1/m")]
 
 ISO8608_N0 = 0.1  # reference spatial frequency [cycles/m]
 # Geometric-mean displacement PSD Gd(n0) of each road class [m^3]

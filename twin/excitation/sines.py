@@ -7,18 +7,18 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..params import Frequency, Length, Time, quantity
+from ..params import Frequency, Length, Time, in_si
 from ..schema import KeyedError, Strict
 from ..units import INCH
 from .base import Excitation, Signal
 
-AngularFrequency = quantity("rad/s")
-Angle = quantity("rad")
+AngularFrequency = Annotated[float, in_si("rad/s")]
+Angle = Annotated[float, in_si("rad")]
 
 
 @dataclass(frozen=True)
