@@ -29,29 +29,9 @@ def _loop_args(
     sim: Simulation, drive: np.ndarray, stroke: float = 1.0, overrun: float = 2.0, spring_limit: float = 1e9, valve_limit: float = 1e9
 ) -> tuple[tuple, np.ndarray, np.ndarray]:
     """advance_physics's arguments after (k, k_end, sample_at, j), its loop bookkeeping (a view of the ``loop`` record) and its sample rows."""
-    rig, d, sensors = sim.rig, sim.rig.data, sim.sensors
+    d, sensors = sim.rig.data, sim.sensors
     rows = np.zeros((4, len(CHANNEL_NAMES)))
-    loop = loop_record(
-        dt=sim.dt,
-        ambient_pressure=sim.params.gas.ambient_pressure,
-        spring_limit=spring_limit,
-        valve_limit=valve_limit,
-        sx=sensors.sx,
-        sp=sensors.sp,
-        lsb=sensors.lsb,
-        adc_range=sensors.range,
-        stroke=stroke,
-        overrun=overrun,
-        kind=sim.model.kind,
-        model_address=rig.model._address,
-        data_address=d._address,
-        qpos_carrier=rig.qpos_carrier,
-        qpos_table=rig.qpos_table,
-        dof_carrier=rig.dof_carrier,
-        dof_table=rig.dof_table,
-        act_spring=rig.act_spring,
-        act_shaker=rig.act_shaker,
-    )
+    loop = sim.loop_record(stroke=stroke, overrun=overrun, spring_limit=spring_limit, valve_limit=valve_limit)
     inputs = np.stack([drive, np.linspace(0.0, 1.0, len(drive))])
     args = (
         loop,

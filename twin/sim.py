@@ -131,6 +131,40 @@ class Simulation:
             return f"Ps={ps} Pa, Pr={pr} Pa"
         raise ValueError(f"unknown interlock code {why}")
 
+    def loop_record(self, **limits: float) -> np.ndarray:
+        """The compiled loop's record (:func:`twin.stepping.loop_record`) for this run: its constants and fresh bookkeeping.
+
+        ``limits`` replace the rig's own (``stroke``, ``overrun`` [m], ``spring_limit``, ``valve_limit`` [Pa abs]),
+        e.g. to test the loop's checks.
+        """
+        p, rig, sensors = self.params, self.rig, self.sensors
+        pa = p.gas.ambient_pressure
+        constants = {
+            "stroke": p.spring.stroke,
+            "overrun": p.spring.stroke + STROKE_OVERRUN_MARGIN,
+            "spring_limit": pa + p.spring.max_pressure_gauge,
+            "valve_limit": pa + p.valve.max_pressure_gauge,
+            **limits,
+        }
+        return loop_record(
+            dt=self.dt,
+            ambient_pressure=pa,
+            sx=sensors.sx,
+            sp=sensors.sp,
+            lsb=sensors.lsb,
+            adc_range=sensors.range,
+            kind=self.model.kind,
+            model_address=rig.model._address,
+            data_address=rig.data._address,
+            qpos_carrier=rig.qpos_carrier,
+            qpos_table=rig.qpos_table,
+            dof_carrier=rig.dof_carrier,
+            dof_table=rig.dof_table,
+            act_spring=rig.act_spring,
+            act_shaker=rig.act_shaker,
+            **constants,
+        )
+
     def run(self, progress: bool | Callable[[float, float], None] | None = None) -> RunResult:
         """Step the whole scenario.
 
@@ -139,10 +173,8 @@ class Simulation:
         (from the control sample loop: it may raise KeyboardInterrupt to stop the run as Ctrl-C does).
         """
         rig, model, valve, shaker, ctrl_law, sensors = self.rig, self.model, self.valve, self.shaker, self.controller, self.sensors
-        p = self.params
         m, d = rig.model, rig.data
         dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
-        pa = p.gas.ambient_pressure
         sx, sp = sensors.sx, sensors.sp
         update, outputs = ctrl_law.update, ctrl_law.outputs
         rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
@@ -150,27 +182,7 @@ class Simulation:
         width = rows.shape[1]
         xs_col, xd_col, ps_col, volts_col = COL.sensor_xs_v, COL.sensor_xd_v, COL.sensor_ps_v, COL.valve_voltage_v
         sampled, new_hit, overrun, reached = WHY.sampled, WHY.new_hit, WHY.overrun, WHY.reached
-        loop = loop_record(
-            dt=dt,
-            ambient_pressure=pa,
-            spring_limit=pa + p.spring.max_pressure_gauge,
-            valve_limit=pa + p.valve.max_pressure_gauge,
-            sx=sensors.sx,
-            sp=sensors.sp,
-            lsb=sensors.lsb,
-            adc_range=sensors.range,
-            stroke=p.spring.stroke,
-            overrun=p.spring.stroke + STROKE_OVERRUN_MARGIN,
-            kind=model.kind,
-            model_address=m._address,
-            data_address=d._address,
-            qpos_carrier=rig.qpos_carrier,
-            qpos_table=rig.qpos_table,
-            dof_carrier=rig.dof_carrier,
-            dof_table=rig.dof_table,
-            act_spring=rig.act_spring,
-            act_shaker=rig.act_shaker,
-        )
+        loop = self.loop_record()
         track = loop[0]  # the loop's bookkeeping: hits, largest |Xr|, Xr of the last hit
 
         probe_step(m)  # a MuJoCo error raises here, not inside the compiled loop
