@@ -138,7 +138,7 @@ NOTES: dict[tuple[str, str], str] = {
     (
         "sysid_wn_range",
         "thesis",
-    ): "With the published laminar conductance the spring and accumulator equalize in ~0.2 ms once Kcr > 0 (V > 4.4 V): every voltage acts as a fully open valve, wn = the open-valve 6.7 rad/s (README, Readings of the thesis).",
+    ): "With the published laminar conductance the spring and accumulator equalize in ~0.2 ms once Kcr > 0 (V > 4.4 V): every voltage acts as a fully open valve, wn = the open-valve 6.7 rad/s (docs/thesis.md, Readings of the thesis).",
     ("sysid_wn_voltage", "thesis"): "The valve acts fully open at every voltage (laminar conductance), so the voltage hardly changes wn.",
     ("sysid_wn_amplitude", "thesis"): "A laminar (linear) conductance has no amplitude dependence; what remains is friction.",
     ("sysid_zeta_range", "thesis"): "The valve acts fully open (laminar conductance), leaving only the bag damping and friction.",
