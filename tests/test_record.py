@@ -372,6 +372,15 @@ def test_view_opens_the_recording_with_a_display(default_run, monkeypatch):
     assert started[0][1:] == [str(folder / RRD_NAME)] and Path(started[0][0]).name.startswith("rerun")
 
 
+def test_open_in_viewer_without_a_rerun_command(tmp_path, monkeypatch, capsys):
+    from twin.record import viewer
+
+    monkeypatch.setattr(viewer, "rerun_executable", lambda: None)
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("must not start a viewer"))
+    assert viewer.open_in_viewer(tmp_path / RRD_NAME) is False
+    assert "no rerun command found" in capsys.readouterr().err
+
+
 def test_view_without_recording(tmp_path):
     assert view(tmp_path) == 2
 
@@ -467,6 +476,30 @@ def test_columnar_writer_is_generic_typed_and_chunked(tmp_path, monkeypatch):
     assert message_fields(typed.data, "pkg.sub.Typed") == {1: ("a", 1), 2: ("b", 2), 3: ("c", 16), 4: ("d", 7), 5: ("e", 15)}
     with pytest.raises(TypeError, match="fixed-size protobuf"):
         mcap_columnar.ColumnarMcapWriter(ns, library="test").add_columns("/x/bad", "Bad", {"s": np.array(["x"] * n)})
+
+
+def test_mcap_without_summary_reads_back(tmp_path):
+    """A file whose footer names no summary section (e.g. written by another tool): schemas and channels from the records."""
+    from mcap.reader import make_reader
+
+    from twin.record import mcap_columnar
+
+    n = 50
+    ns = np.arange(n, dtype=np.uint64) * 1_000_000
+    w = mcap_columnar.ColumnarMcapWriter(ns, library="test")
+    w.add_columns("/x/plain", "Plain", {"v": np.linspace(0, 1, n)})
+    cid = w.add_channel(w.add_schema("Note", "jsonschema", b"{}"), "/x/notes", "json", {})
+    w.add_message(0, cid, b'{"t": 0.0}')
+    path = w.write(tmp_path / "plain.mcap")
+    data = bytearray(path.read_bytes())
+    data[-37 + 9 : -37 + 29] = bytes(20)  # the footer record (before the closing magic): summary start, summary offset start, CRC -> none
+    path.write_bytes(bytes(data))
+    with open(path, "rb") as fh:
+        assert make_reader(fh).get_summary() is None
+    back = read_mcap_channels(path)
+    np.testing.assert_array_equal(back["t_s"], ns / 1e9)
+    np.testing.assert_array_equal(back["v"], np.linspace(0, 1, n))
+    assert read_mcap_json(path, "/x/notes") == [(0.0, {"t": 0.0})]
 
 
 def test_controller_and_unknown_channels_are_recorded(default_run, tmp_path):

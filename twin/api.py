@@ -139,12 +139,12 @@ def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, ca
     if isinstance(scenario, LoadedScenario):
         if not overrides and (calibration is None or calibration == scenario.calibration):
             return scenario
-        where = {"source": scenario.source, "folder": scenario.base_dir}
+        source, folder = scenario.source, scenario.base_dir
         if scenario.path is not None:
             return load(scenario.path, scenario.overrides + overrides, calibration=calibration)
         if scenario.text:
-            return load_text(scenario.text, scenario.overrides + overrides, calibration=calibration, **where)
-        return load_dict(scenario.raw, overrides, calibration=calibration, **where)
+            return load_text(scenario.text, scenario.overrides + overrides, calibration=calibration, source=source, folder=folder)
+        return load_dict(scenario.raw, overrides, calibration=calibration, source=source, folder=folder)
     if isinstance(scenario, Mapping):
         return load_dict(dict(scenario), overrides, calibration=calibration)
     if isinstance(scenario, str) and ("\n" in scenario or "=" in scenario):

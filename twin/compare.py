@@ -21,6 +21,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .metrics import METRIC_NAMES
 from .output import json_safe
@@ -85,7 +86,7 @@ def run_variant(loaded: LoadedScenario) -> dict:
 def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) -> list[Variant]:
     """One variant per controller (and per §7.3.1 frequency with ``frequencies``), each validated here before any runs,
     with the base scenario's calibration choice and folder (ride files)."""
-    tables = []
+    tables: list[tuple[str, float | None, dict[str, Any]]] = []
     base = dict(loaded.raw)
     for spec in controllers:
         raw = {**base, "controller": parse_controller(spec)}
@@ -152,6 +153,17 @@ def frequency_table(results: list[tuple[Variant, dict]]) -> str:
     return "\n".join(lines)
 
 
+def _by_frequency(results: list[tuple[Variant, dict]], label: str) -> list[tuple[float, dict]]:
+    """(excitation frequency [rad/s], metrics) of the variants of controller ``label``, by frequency."""
+    pts = []
+    for v, r in results:
+        if v.label == label:
+            if v.frequency is None:
+                raise ValueError(f"variant {label}: no excitation frequency to plot against")
+            pts.append((v.frequency, r))
+    return sorted(pts, key=lambda p: p[0])
+
+
 def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
     """RMS(Xs) vs excitation frequency per controller, RMS(Xd) dashed (thesis Fig. 7.23)."""
     import matplotlib
@@ -162,13 +174,13 @@ def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     labels = list(dict.fromkeys(v.label for v, _ in results))
     for label in labels:
-        pts = sorted((v.frequency, r) for v, r in results if v.label == label)
+        pts = _by_frequency(results, label)
         ws = [w for w, _ in pts]
         ax.plot(ws, [r["rms_xs_m"] * 1e3 for _, r in pts], marker="o", label=f"RMS Xs, {label}")
         hit = [(w, r["rms_xs_m"] * 1e3) for w, r in pts if r["bumpstop_hits"]]
         if hit:
             ax.scatter(*zip(*hit), marker="x", color="k", zorder=5)
-    pts = sorted((v.frequency, r) for v, r in results if v.label == labels[0])
+    pts = _by_frequency(results, labels[0])
     ax.plot([w for w, _ in pts], [r["rms_xd_m"] * 1e3 for _, r in pts], "k--", label="RMS Xd (base)")
     ax.set_xlabel("excitation frequency [rad/s] (1 in sine)")
     ax.set_ylabel("RMS displacement [mm]")

@@ -47,7 +47,7 @@ def _cache_dir_for_read_only_install() -> str | None:
 
 _fallback = _cache_dir_for_read_only_install()
 if _fallback:
-    numba.config.CACHE_DIR = _fallback
+    numba.config.CACHE_DIR = _fallback  # type: ignore[attr-defined]  # numba.config sets its options at import, undeclared
 
 
 def source_stamp(*files: str | os.PathLike) -> int:

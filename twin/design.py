@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -97,7 +98,7 @@ def design_hinf(out_dir: str | Path, rate: float = 1000.0, gamma_tol: float = 1e
     k_hinfsyn, g_hinfsyn, n_hinfsyn = hinf_design.hinfsyn_check()
     controllers = {"synthesized": k, "thesis": hinf_design.thesis_controller(False), "thesis_corrected": hinf_design.thesis_controller(True)}
 
-    loops = {}
+    loops: dict[str, dict[str, dict[str, Any]]] = {}
     for kname, kk in controllers.items():
         loops[kname] = {}
         for pname, model in hinf_design.PLANTS.items():

@@ -12,6 +12,7 @@ import os
 import re
 import time
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -99,7 +100,7 @@ def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document:
     def save_npz(p: Path) -> None:
         units = json.dumps({name: unit_of(name) for name in result.channels})
         with open(p, "wb") as fh:
-            np.savez_compressed(fh, **result.channels, __units__=np.array(units))
+            np.savez_compressed(fh, **cast(dict[str, Any], result.channels), __units__=np.array(units))  # numpy types **kwds against allow_pickle
 
     _atomic_write(folder / "timeseries.npz", save_npz)
     _atomic_write(folder / "metrics.json", lambda p: p.write_text(json.dumps(document, indent=2)))

@@ -31,6 +31,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from tqdm import tqdm
@@ -146,7 +147,7 @@ class Simulation:
         sx, sp = sensors.sx, sensors.sp
         update, outputs = ctrl_law.update, ctrl_law.outputs
         rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
-        row_values = memoryview(rows.reshape(-1))  # element access gives Python floats
+        row_values = cast("memoryview[float]", rows.reshape(-1).data)  # element access gives Python floats (typeshed types every memoryview as int)
         width = rows.shape[1]
         xs_col, xd_col, ps_col, volts_col = COL.sensor_xs_v, COL.sensor_xd_v, COL.sensor_ps_v, COL.valve_voltage_v
         sampled, new_hit, overrun, reached = WHY.sampled, WHY.new_hit, WHY.overrun, WHY.reached

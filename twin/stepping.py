@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import ctypes.util
 import glob
+import inspect
 import os
 from dataclasses import dataclass
 
@@ -265,7 +266,7 @@ advance_physics = _build_loop(
     source_stamp(
         __file__,
         *(
-            m.__file__
+            inspect.getfile(m)
             for m in (base_module, flow_module, physical_module, thesis_module, valve_module, sensors_module, channels_module, layout_module)
         ),
     )

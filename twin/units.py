@@ -46,7 +46,7 @@ def registry() -> pint.UnitRegistry:
     import pint
 
     try:
-        ureg = pint.UnitRegistry(cache_folder=":auto:")
+        ureg: pint.UnitRegistry = pint.UnitRegistry(cache_folder=":auto:")
     except OSError:  # no writable cache folder
         ureg = pint.UnitRegistry()
     ureg.define("psig = psi")  # gauge pressures are given as psi differences (refused where a key is absolute)

@@ -234,12 +234,12 @@ def fit_valve(base: dict, log: Callable[[str], None], workers: int | None, quick
     keys = ("valve.discharge_coefficient", "valve.laminar_resistance")
     cds = (0.1, 0.3, 0.6) if quick else (0.15, 0.3, 0.45, 0.6)
     resistances = (0.0, 3e7) if quick else (0.0, 1e7, 2e7, 2.6e7, 3.2e7, 4e7, 5e7)
-    kw = dict(voltages=(5.0, 8.0), amplitudes=(0.2, 0.6)) if quick else {}
+    voltages, amplitudes = ((5.0, 8.0), (0.2, 0.6)) if quick else (VALVE_VOLTAGES, VALVE_AMPLITUDES)
     return _grid_then_simplex(
         "valve",
         keys,
         [(cd, rv) for rv in resistances for cd in cds],
-        lambda vals: valve_residuals(merge_rig(base, nest(vals)), workers, **kw),
+        lambda vals: valve_residuals(merge_rig(base, nest(vals)), workers, voltages=voltages, amplitudes=amplitudes),
         log,
         simplex_iter=0 if quick else 25,
     )

@@ -25,7 +25,7 @@ from .targets import ISOLATION_BAND, ISOLATION_RATIO, RESONANCE_WINDOW
 
 FREQUENCIES = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # rad/s
 QUICK_FREQUENCIES = (11.0, 14.1, 25.0)
-CONTROLLERS = {"closed": {"type": "closed"}, "fixed7v": {"type": "fixed", "voltage": 7.0}, "hybrid": {"type": "hybrid"}}
+CONTROLLERS: dict[str, dict[str, Any]] = {"closed": {"type": "closed"}, "fixed7v": {"type": "fixed", "voltage": 7.0}, "hybrid": {"type": "hybrid"}}
 DURATION, SETTLE, RAMP = 20.0, 5.0, 2.0
 DEMAND_FREQUENCIES = (11.0, 14.1)  # rad/s: where the hybrid should stay inside the stroke and isolate
 DEMAND_VOLTAGES = (0.0, 6.0, 7.0, 8.0, 9.0)  # V; 0 = valve shut

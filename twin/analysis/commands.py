@@ -55,28 +55,26 @@ def _characterize_in(args: argparse.Namespace) -> int:
     progress = _PROGRESS[args.progress]
     models = ("physical", "thesis") if args.model == "both" else (args.model,)
     if args.kind == "static":
-        res = stiffness.characterize_static(out, models, args.workers, progress)
-        for r in res:
+        for r in stiffness.characterize_static(out, models, args.workers, progress):
             print(
                 f"{r.model:>8} valve {r.valve:>6}: K load {r.k_load:8.0f} N/m, K spring {r.k_spring:8.0f} N/m, analytic {r.k_analytic:8.0f} N/m "
                 f"(n = {r.polytropic_index:.3f}), Table 2.3 {r.thesis_measured:.3g}; dAeff/dXr {r.aeff_slope:+.4f} m"
             )
     for model in models:
         if args.kind == "dynamic":
-            res = stiffness.characterize_dynamic(out, args.quick, model, args.workers, progress)
-            print(f"{model}: {len(res)} runs, {sum(not r.valid for r in res)} hit the stops -> {out}")
+            dynamic = stiffness.characterize_dynamic(out, args.quick, model, args.workers, progress)
+            print(f"{model}: {len(dynamic)} runs, {sum(not d.valid for d in dynamic)} hit the stops -> {out}")
         elif args.kind == "sysid":
-            res = sysid.characterize(out, args.quick, model, args.workers, progress)
-            tr = sysid.trends(res)
+            tr = sysid.trends(sysid.characterize(out, args.quick, model, args.workers, progress))
             print(
                 f"{model}: {tr.n_valid} of {tr.n_points} points identified (no stop hit); wn {tr.wn_min:.2f}-{tr.wn_max:.2f} rad/s "
                 f"(dwn/dV {tr.dwn_dv:+.2f} rad/s/V, dwn/dA {tr.dwn_da:+.2f} rad/s/in); zeta {tr.zeta_min:.3f}-{tr.zeta_max:.3f}"
             )
         elif args.kind == "step":
-            for r in steps.characterize(out, args.quick, model, args.workers, progress):
+            for s in steps.characterize(out, args.quick, model, args.workers, progress):
                 print(
-                    f"{model:>8} {r.amplitude_in:.1f} in: wn {r.wn:6.2f} rad/s (Table 5.2 {r.thesis_wn:g}), C {r.c:5.2f} 1/s ({r.thesis_c:g}), "
-                    f"t_s {r.settling_time:.2f} s, T_p {r.peak_time:.3f} s"
+                    f"{model:>8} {s.amplitude_in:.1f} in: wn {s.wn:6.2f} rad/s (Table 5.2 {s.thesis_wn:g}), C {s.c:5.2f} 1/s ({s.thesis_c:g}), "
+                    f"t_s {s.settling_time:.2f} s, T_p {s.peak_time:.3f} s"
                 )
     print(f"tables and plots in {out}")
     return 0

@@ -74,9 +74,8 @@ def fit_second_order(f_hz: np.ndarray, h: np.ndarray) -> Fit:
         r = np.log(second_order(omega, math.exp(p[0]), math.exp(p[1])) / h)
         return np.concatenate([weight * r.real, weight * r.imag])
 
-    best = None
-    for zeta_start in (z0, 0.1, 0.3):
-        sol = least_squares(
+    def solve(zeta_start: float):
+        return least_squares(
             residual,
             [math.log(w0), math.log(zeta_start)],
             bounds=([math.log(0.5), math.log(1e-3)], [math.log(200.0), math.log(5.0)]),
@@ -85,8 +84,8 @@ def fit_second_order(f_hz: np.ndarray, h: np.ndarray) -> Fit:
             ftol=1e-12,
             gtol=1e-12,
         )
-        if best is None or sol.cost < best.cost:
-            best = sol
+
+    best = min((solve(zeta_start) for zeta_start in (z0, 0.1, 0.3)), key=lambda sol: sol.cost)  # the first of equal costs
     return Fit(
         wn=math.exp(best.x[0]),
         zeta=math.exp(best.x[1]),

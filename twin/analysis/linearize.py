@@ -175,6 +175,6 @@ def linearize(
 
 def make_closed_stiffness(params: RigParams) -> float:
     """Adiabatic closed-valve stiffness of the ``physical`` model [N/m] (for the friction equivalents)."""
-    from ..pneumatics import make_model
+    from ..pneumatics import PhysicalModel
 
-    return make_model("physical", params).stiffness(False, params.gas.gamma)
+    return PhysicalModel(params).stiffness(False, params.gas.gamma)

@@ -159,9 +159,9 @@ def sysid_maps(results, path: Path, linear: dict | None = None) -> Path:
             axes[0].plot(v, wn, "x", color=c, ms=5)
             axes[1].plot(v, z, "x", color=c, ms=5)
     if linear:
-        v = sorted(linear)
-        axes[0].plot(v, [linear[k][0] for k in v], "k--", lw=1, label="linearization")
-        axes[1].plot(v, [linear[k][1] for k in v], "k--", lw=1, label="linearization")
+        volts = sorted(linear)
+        axes[0].plot(volts, [linear[k][0] for k in volts], "k--", lw=1, label="linearization")
+        axes[1].plot(volts, [linear[k][1] for k in volts], "k--", lw=1, label="linearization")
     axes[0].axhspan(8.5, 12.5, color="g", alpha=0.06, label="SPEC band 8.5-12.5")
     axes[0].axhspan(9.8, 11.6, color="b", alpha=0.06, label="thesis 9.8-11.6")
     axes[1].axhspan(0.05, 0.4, color="g", alpha=0.06, label="SPEC band 0.05-0.4")
@@ -208,9 +208,9 @@ def closed_loop(rows, path: Path) -> Path:
             for wi, xi, hi in pts:
                 if hi:
                     ax.annotate("stops", (wi, xi), fontsize=6)
-    pts = sorted((r["frequency"], r["rms_xd_in"]) for r in rows if r["controller"] == "closed")
-    if pts:
-        ax.plot(*zip(*pts), "k:", label="RMS Xd")
+    xd_pts = sorted((r["frequency"], r["rms_xd_in"]) for r in rows if r["controller"] == "closed")
+    if xd_pts:
+        ax.plot(*zip(*xd_pts), "k:", label="RMS Xd")
     ax.set(xlabel="excitation frequency [rad/s]", ylabel="RMS [in]", title="1 in sines: vibration isolation (thesis Fig. 7.23)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

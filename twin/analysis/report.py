@@ -438,7 +438,7 @@ def _damping_section(results: Sequence, mass: float) -> list[str]:
             for r in rows
         ],
     )
-    peaks = {}
+    peaks: dict[float, float] = {}
     for r in results:
         if r.valid:
             peaks[r.amplitude_in] = max(peaks.get(r.amplitude_in, 0.0), 2.0 * r.zeta * r.wn * mass)

@@ -81,10 +81,10 @@ def polytropic_index(gamma: float, tau: float, period: float) -> float:
 
 def analytic_stiffness(params: RigParams, model: str, valve_open: bool, index: float) -> float:
     """The model's own Eqs. 2.13-2.18 [N/m] at its operating point (``thesis``: Ab, l_c / l_o, isothermal)."""
-    from ..pneumatics import make_model
+    from ..pneumatics import PhysicalModel
 
     if model == "physical":
-        return make_model("physical", params).stiffness(valve_open, index)
+        return PhysicalModel(params).stiffness(valve_open, index)
     ps = params.equilibrium_pressure()
     psg = ps - params.gas.ambient_pressure
     th = params.thesis

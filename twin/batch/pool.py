@@ -102,6 +102,9 @@ class _Worker:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "twin.batch.serve", ref], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=_worker_env()
         )
+        if self.proc.stdin is None or self.proc.stdout is None:  # never with PIPE
+            raise RuntimeError("worker process started without its pipes")
+        self.stdin, self.stdout = self.proc.stdin, self.proc.stdout
         self.busy: int | None = None
         self.ready = False
         self.events = events
@@ -111,13 +114,13 @@ class _Worker:
     def _read(self) -> None:
         try:
             while True:
-                self.events.put((self, frames.receive(self.proc.stdout)))
+                self.events.put((self, frames.receive(self.stdout)))
         except Exception:  # EOF, broken pipe, a garbled frame: the worker is gone
             self.events.put((self, frames.DEAD))
 
     def send(self, message: Any) -> None:
         try:
-            frames.send(self.proc.stdin, message)
+            frames.send(self.stdin, message)
         except (OSError, ValueError):
             pass  # the worker is gone: its reader reports it
 
@@ -130,7 +133,7 @@ class _Worker:
     def close(self) -> None:
         self.send(None)
         try:
-            self.proc.stdin.close()
+            self.stdin.close()
         except OSError:
             pass
         try:

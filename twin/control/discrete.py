@@ -25,6 +25,7 @@ implementation would use for a transfer-function block.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -32,8 +33,11 @@ import numpy as np
 MATVEC_MIN_TERMS = 50
 """Non-zero matrix entries above which ``backend="auto"`` picks ``"matvec"`` (the break-even, ``benchmarks/lti_step.py``)."""
 
+StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""State-space matrices ``(A, B, C, D)``."""
 
-def tustin(a, b, c, d, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+
+def tustin(a, b, c, d, dt: float) -> StateSpace:
     """Bilinear (Tustin) discretization of a continuous state-space system.
 
     ``s = (2/dt) (z - 1)/(z + 1)``, without pre-warping. Equivalent to
@@ -65,7 +69,7 @@ def tustin(a, b, c, d, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     return ad, bd, cd, dd
 
 
-def real_modal(a, b, c, d, max_condition: float = 1e8):
+def real_modal(a, b, c, d, max_condition: float = 1e8) -> StateSpace:
     """Similar system with A real block-diagonal (1x1 and 2x2 blocks), when well conditioned.
 
     Stepping a dense n-state system costs n^2 products for ``A x``; in modal
@@ -86,14 +90,14 @@ def real_modal(a, b, c, d, max_condition: float = 1e8):
     path = user_cache.keyed_path("modal", ".npz", sources=(Path(__file__),), packages=("numpy", "scipy"), extra=key)
     try:
         with np.load(path) as kept:
-            return tuple(kept[name] for name in "abcd")
+            return kept["a"], kept["b"], kept["c"], kept["d"]
     except (OSError, KeyError, ValueError):
         out = _real_modal(a, b, c, d, max_condition)
-    user_cache.write_atomic(path, lambda fh: np.savez(fh, **dict(zip("abcd", out))))
+    user_cache.write_atomic(path, lambda fh: np.savez(fh, **cast(dict[str, Any], dict(zip("abcd", out)))))
     return out
 
 
-def _real_modal(a, b, c, d, max_condition: float):
+def _real_modal(a, b, c, d, max_condition: float) -> StateSpace:
     """:func:`real_modal`, computed."""
     from scipy.linalg import cdf2rdf
 
@@ -167,8 +171,8 @@ class DiscreteLTI:
     @classmethod
     def from_continuous(cls, a, b, c, d, dt: float, modal: bool = False, backend: str = "auto") -> DiscreteLTI:
         """Tustin-discretize a continuous system at period ``dt`` [s] (``modal``: in modal coordinates, see :func:`real_modal`)."""
-        m = tustin(a, b, c, d, dt)
-        return cls(*(real_modal(*m) if modal else m), dt, backend=backend)
+        ad, bd, cd, dd = real_modal(*tustin(a, b, c, d, dt)) if modal else tustin(a, b, c, d, dt)
+        return cls(ad, bd, cd, dd, dt, backend=backend)
 
     def _matvec(self):
         n, p, q = self.n_states, self.n_inputs, self.n_outputs

@@ -66,6 +66,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -317,7 +318,7 @@ def synthesized_matrices(gamma_tol: float = 1e-3) -> ABCD:
             k = tuple(kept[name] for name in "abcd")
     except (OSError, KeyError, ValueError):
         k = synthesize(gamma_tol).matrices
-        user_cache.write_atomic(path, lambda fh: np.savez(fh, **dict(zip("abcd", k))))
+        user_cache.write_atomic(path, lambda fh: np.savez(fh, **cast(dict[str, Any], dict(zip("abcd", k)))))
     for m in k:
         m.setflags(write=False)
     return k

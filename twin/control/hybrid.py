@@ -42,7 +42,7 @@ import math
 import numpy as np
 
 from .base import Controller
-from .discrete import DiscreteLTI
+from .discrete import DiscreteLTI, StateSpace
 from .errors import ControllerDiverged
 from .estimators import BUTTERWORTH_DAMPING
 from .mapping import DampingToVoltage
@@ -51,7 +51,7 @@ from .smc import SlidingModeLaw, reference_system
 REFERENCE_LIMIT = 10.0  # m: |Xsr| beyond this is divergence (40 times the carrier's +-0.25 m guide range)
 
 
-def linear_part(k_matrices: tuple | None, law: SlidingModeLaw, c_dr: float, bandwidth: float):
+def linear_part(k_matrices: tuple | None, law: SlidingModeLaw, c_dr: float, bandwidth: float) -> StateSpace:
     """Continuous system from (Xs, Xd) [m] to ``[vr, s_lin, F_lin, Xsr, F_d]``.
 
     ``vr = Xs' - Xd'`` (estimated), ``s_lin = m e1 + e2`` [m/s] and

@@ -210,12 +210,13 @@ class DampingToVoltage:
         self._up_var = [u * u / 2.0 for u in sel.up]
         self._down_var = [max(dn, 0.0) ** 2 / 2.0 for dn in sel.down]
         self._top = len(self.rows) - 1
-        self._params = []
+        # per row: C range [N s/m], V range [V], then the printed polynomial (None: the endpoint fit) and the endpoint line's slope, intercept
+        self._params: list[tuple[float, float, float, float, tuple[float, ...] | None, float, float]] = []
         for row in self.rows:
             if fit == "printed":
-                self._params.append((row.c_min, row.c_max, row.v_min, row.v_max, row.coeffs, None))
+                self._params.append((row.c_min, row.c_max, row.v_min, row.v_max, row.coeffs, math.nan, math.nan))
             else:
-                self._params.append((row.c_min, row.c_max, row.v_min, row.v_max, None, row.endpoint_line()))
+                self._params.append((row.c_min, row.c_max, row.v_min, row.v_max, None, *row.endpoint_line()))
         self.reset()
 
     def reset(self) -> None:
@@ -269,7 +270,7 @@ class DampingToVoltage:
         ``row``: a row of this mapping to use instead of the current one.
         """
         i = self._index if row is None else self.rows.index(row)
-        lo, hi, v_lo, v_hi, coeffs, line = self._params[i]
+        lo, hi, v_lo, v_hi, coeffs, slope, intercept = self._params[i]
         c = lo if not c_demand > lo else (hi if c_demand > hi else c_demand)  # NaN and C < C_min -> C_min
         self.c = c
         if coeffs is not None:
@@ -278,6 +279,6 @@ class DampingToVoltage:
                 v = v * c + k
             v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
         else:
-            v = line[0] * c + line[1]
+            v = slope * c + intercept
         self.volts = v
         return v

@@ -43,12 +43,16 @@ signal is not finite.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .discrete import DiscreteLTI
+from .discrete import DiscreteLTI, StateSpace
 from .errors import ControllerDiverged
+
+Estimator = Callable[[float], tuple[float, float]]
+"""A position -> (position, velocity) estimator [m -> m, m/s], e.g. ``StateVariableFilter(rate, 30).update``."""
 
 DEFAULT_MASS = 230.0  # kg, Gn (5.12): 1/230
 DEFAULT_K_R = 22180.0  # N/m, §6.4.1
@@ -56,7 +60,7 @@ DEFAULT_C_DR = 5.22 * 230.0  # N s/m, Gn (5.12)
 DIVERGENCE_S_FACTOR = 20.0  # |s| > 20 phi after the reaching time: the law has lost the sliding regime
 
 
-def reference_system(k_matrices: tuple | None, mass: float = DEFAULT_MASS, k_r: float = DEFAULT_K_R, c_dr: float = DEFAULT_C_DR):
+def reference_system(k_matrices: tuple | None, mass: float = DEFAULT_MASS, k_r: float = DEFAULT_K_R, c_dr: float = DEFAULT_C_DR) -> StateSpace:
     """Continuous reference: model (6.8) closed with ``F_d = K(s)(0 - Xsr)``.
 
     Parameters
@@ -235,7 +239,7 @@ def simulate_linear_plant(
     mass: float = DEFAULT_MASS,
     duration: float = 10.0,
     sub_steps: int = 10,
-    velocity=None,
+    velocity: Callable[[], Estimator] | None = None,
 ) -> LinearPlantRun:
     """The thesis's §6.4 study: plant (6.10) under the sampled law, ideal force actuator.
 
@@ -267,7 +271,8 @@ def simulate_linear_plant(
     x_d, v_d = sum_of_sines(tt, components)
     x_mid, _ = sum_of_sines(tt[:-1] + h / 2, components)
     x_d, v_d, x_mid = x_d.tolist(), v_d.tolist(), x_mid.tolist()
-    est_s = est_d = None
+    est_s: Estimator | None = None
+    est_d: Estimator | None = None
     if velocity is not None:
         est_s, est_d = velocity(), velocity()
     tracker.reset()
@@ -279,7 +284,7 @@ def simulate_linear_plant(
         i0 = k * sub_steps
         t = k * dt
         xd, vd = x_d[i0], v_d[i0]
-        if est_s is None:
+        if est_s is None or est_d is None:  # both set or neither
             ms, mvs, md, mvd = xs, vs, xd, vd
         else:
             ms, mvs = est_s(xs)

@@ -5,7 +5,7 @@ The thesis tables store their raw numbers (amplitudes in inches) and are convert
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
@@ -115,7 +115,7 @@ _TABLE_7_3 = {
 }
 
 
-def _to_si(table: dict[int, tuple[tuple[float, float, float], ...]]):
+def _to_si(table: Mapping[int, Sequence[tuple[float, float, float]]]) -> dict[int, tuple[SineComponent, ...]]:
     """Convert rows of (A [in], w [rad/s], phi [rad]) to SineComponents in SI."""
     return {row: tuple(SineComponent(a_in * INCH, w, phi) for a_in, w, phi in terms) for row, terms in table.items()}
 
@@ -257,6 +257,8 @@ class SumOfSinesExcitation(Excitation):
     def components_si(self) -> tuple[SineComponent, ...]:
         if self.components is not None:
             base = tuple(SineComponent(c.amplitude, c.frequency, c.phase) for c in self.components)
+        elif self.table is None or self.row is None:
+            raise ValueError("sum_of_sines: neither 'components' nor 'table' and 'row' (the validator requires one)")
         else:
             base = thesis_components(self.table, self.row)
         return tuple(SineComponent(c.amplitude * self.scale, c.omega, c.phase) for c in base)

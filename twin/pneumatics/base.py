@@ -44,13 +44,6 @@ class PneumaticModel(ABC):
     name: str = ""
     kind: int  # KIND_PHYSICAL or KIND_THESIS: which compiled step advances ``state``
     state: np.ndarray  # the gas state, advanced in place by the compiled step
-    ps: float
-    pr: float
-    ts: float
-    tr: float
-    ms: float
-    mr: float
-    mdot: float
 
     def __init__(self, params: RigParams) -> None:
         self.params = params
@@ -80,6 +73,41 @@ class PneumaticModel(ABC):
     @abstractmethod
     def area(self, xr: float) -> float:
         """Effective area [m^2] used for the force at stroke ``xr``."""
+
+    @property
+    @abstractmethod
+    def ps(self) -> float:
+        """Absolute spring pressure [Pa]."""
+
+    @property
+    @abstractmethod
+    def pr(self) -> float:
+        """Absolute accumulator pressure [Pa]."""
+
+    @property
+    @abstractmethod
+    def ts(self) -> float:
+        """Spring gas temperature [K]."""
+
+    @property
+    @abstractmethod
+    def tr(self) -> float:
+        """Accumulator gas temperature [K]."""
+
+    @property
+    @abstractmethod
+    def ms(self) -> float:
+        """Spring gas mass [kg]."""
+
+    @property
+    @abstractmethod
+    def mr(self) -> float:
+        """Accumulator gas mass [kg]."""
+
+    @property
+    @abstractmethod
+    def mdot(self) -> float:
+        """Mass flow from spring to accumulator over the last step [kg/s]."""
 
     @property
     def total_mass(self) -> float:

@@ -197,7 +197,8 @@ class _Stream:
 
 def _protobuf_stream(channel_id: int, values: list[np.ndarray]) -> _Stream:
     """Fields numbered 1.. in order, fixed-size wire types (:data:`PROTO_TYPES`): tag bytes then the little-endian value each."""
-    fields, constants, columns = [], {}, {}
+    fields: list[tuple] = []
+    constants, columns = {}, {}
     for number, column in enumerate(values, start=1):
         dtype = _wire_dtype(column.dtype)
         tag = np.frombuffer(_varint(number << 3 | PROTO_TYPES[dtype][1]), dtype=np.uint8)
@@ -220,11 +221,12 @@ def _row_dtype(streams: list[_Stream]) -> tuple[np.dtype, np.ndarray, list[int]]
         fields += [(f"{j}op", np.uint8), (f"{j}len", "<u8"), (f"{j}ch", "<u2"), (f"{j}seq", "<u4"), (f"{j}lt", "<u8"), (f"{j}pt", "<u8")]
         fields += [(f"{j}{f[0]}", *f[1:]) for f in st.payload_fields]
     dtype = np.dtype(fields)
+    offset_of = {name: spec[1] for name, spec in (dtype.fields or {}).items()}
     template = np.zeros(1, dtype=dtype)
     offsets = []
     for j, st in enumerate(streams):
         payload = sum(np.dtype((f[1], f[2]) if len(f) > 2 else f[1]).itemsize for f in st.payload_fields)
-        offsets.append(dtype.fields[f"{j}op"][1])
+        offsets.append(offset_of[f"{j}op"])
         template[f"{j}op"], template[f"{j}len"], template[f"{j}ch"] = OP_MESSAGE, MESSAGE_HEADER + payload, st.channel_id
         for name, value in st.constants.items():
             template[f"{j}{name}"] = value
@@ -325,7 +327,7 @@ class ColumnarMcapWriter:
             dtype, template, stream_offsets = _row_dtype(streams)
             width = dtype.itemsize
         else:
-            template, stream_offsets, width = None, [], 0
+            template, stream_offsets, width = np.zeros(0, dtype=np.uint8), [], 0  # (no sample rows: never used)
         n_dense = n if width else 0
         rows_per_chunk = max(1, CHUNK_BYTES // width) if width else 1
         bounds = list(range(0, n_dense, rows_per_chunk)) + [n_dense] if n_dense else [0, 0]
@@ -351,13 +353,14 @@ class ColumnarMcapWriter:
             for block in range(0, len(ranges), CHUNKS_PER_BLOCK):
                 part = ranges[block : block + CHUNKS_PER_BLOCK]
                 lo, hi = part[0][0], part[-1][1]
-                flat = memoryview(_sample_rows(streams, template, ns, lo, hi).view(np.uint8).reshape(-1)) if hi > lo else memoryview(b"")
+                flat = _sample_rows(streams, template, ns, lo, hi).view(np.uint8).reshape(-1).data if hi > lo else memoryview(b"")
                 chunks = []  # (data, {channel: [entries (m, 2)]}, t0, t1)
                 for a, b, last in part:
                     take = [j for j in range(len(sparse)) if a <= sparse_pos[j] < b or (last and sparse_pos[j] >= b)]
                     if b == a and not take:
                         continue
-                    pieces, cursor, extra = [], a, 0
+                    pieces: list[bytes | memoryview] = []
+                    cursor, extra = a, 0
                     index: dict[int, list[np.ndarray]] = {}
                     sp_rows, sp_extra = [], []
                     for j in take:

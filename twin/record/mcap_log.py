@@ -33,6 +33,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -179,7 +180,7 @@ def _scene_update(geometry: RigGeometry) -> dict:
         return {"position": dict(zip("xyz", map(float, pos))), "orientation": dict(zip("xyzw", map(float, q)))}
 
     colour = lambda g: dict(zip("rgba", map(float, g.rgba)))  # noqa: E731
-    entities = {}
+    entities: dict[str, dict[str, Any]] = {}
     for g in geometry.geoms:
         frame = g.body if g.body in ("table", "carrier") else "world"
         e = entities.setdefault(

@@ -14,9 +14,11 @@ import json
 import struct
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from mcap.reader import make_reader
+from mcap.summary import Summary
 
 OP_MESSAGE, OP_CHUNK = 0x05, 0x06
 
@@ -36,6 +38,7 @@ def _varint(buf: bytes, i: int) -> tuple[int, int]:
 def _fields(buf: bytes):
     """(field number, wire type, value) of a protobuf message (value: int or bytes)."""
     i = 0
+    value: int | bytes
     while i < len(buf):
         key, i = _varint(buf, i)
         number, wire = key >> 3, key & 7
@@ -128,11 +131,12 @@ def _decode_protobuf(payloads: list[bytes], fields: dict[int, tuple[str, int]]) 
 
 
 # --------------------------------------------------------------------------- MCAP
-def _messages_by_channel(path: Path) -> tuple[object, dict[int, list[int]], dict[int, list[bytes]]]:
+def _messages_by_channel(path: Path) -> tuple[Summary, dict[int, list[int]], dict[int, list[bytes]]]:
     """All messages of a file, grouped by channel id: (summary, log times, payloads).
 
     Walks the chunks named by the chunk index (fast path for indexed files);
-    falls back to mcap's streaming reader for files without a summary.
+    falls back to mcap's streaming reader for files without a summary or chunk index
+    (the summary's schemas and channels then completed from the records read).
     """
     times: dict[int, list[int]] = defaultdict(list)
     payloads: dict[int, list[bytes]] = defaultdict(list)
@@ -140,7 +144,11 @@ def _messages_by_channel(path: Path) -> tuple[object, dict[int, list[int]], dict
         reader = make_reader(fh)
         summary = reader.get_summary()
         if summary is None or not summary.chunk_indexes:
-            for _, channel, message in reader.iter_messages(log_time_order=False):
+            summary = summary or Summary()
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if schema is not None:
+                    summary.schemas.setdefault(schema.id, schema)
+                summary.channels.setdefault(channel.id, channel)
                 times[channel.id].append(message.log_time)
                 payloads[channel.id].append(message.data)
             return summary, times, payloads
@@ -240,7 +248,7 @@ def _arrow_to_numpy(column):
     return values.reshape(len(column), -1) if len(column) and values.size % len(column) == 0 else values
 
 
-def read_rrd_entities(path: str | Path) -> dict[str, dict[str, object]]:
+def read_rrd_entities(path: str | Path) -> dict[str, dict[str, Any]]:
     """Components of a recording: ``{entity: {"sim_time": s, component: values, "static": {...}}}``.
 
     Temporal values are numpy arrays (rows x instances); several chunks of one
@@ -249,8 +257,8 @@ def read_rrd_entities(path: str | Path) -> dict[str, dict[str, object]]:
     """
     from rerun.chunk import RrdReader
 
-    parts: dict[str, list[dict[str, object]]] = defaultdict(list)
-    static: dict[str, dict[str, object]] = defaultdict(dict)
+    parts: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    static: dict[str, dict[str, Any]] = defaultdict(dict)
     for chunk in RrdReader(str(path)).store().stream().to_chunks():
         batch = chunk.to_record_batch()
         names = [n for n in batch.schema.names if n != "rerun.controls.RowId"]
@@ -260,16 +268,16 @@ def read_rrd_entities(path: str | Path) -> dict[str, dict[str, object]]:
             continue
         if "sim_time" not in chunk.timeline_names:
             continue
-        cols: dict[str, object] = {"sim_time": batch.column("sim_time").cast("int64").to_numpy() / 1e9}
+        cols: dict[str, Any] = {"sim_time": batch.column("sim_time").cast("int64").to_numpy() / 1e9}
         for name in names:
             if name in chunk.timeline_names:
                 continue
             cols[name] = _arrow_to_numpy(batch.column(name))
         parts[chunk.entity_path].append(cols)
-    out: dict[str, dict[str, object]] = {}
+    out: dict[str, dict[str, Any]] = {}
     for entity, chunks in parts.items():
         chunks.sort(key=lambda c: c["sim_time"][0] if len(c["sim_time"]) else 0.0)
-        merged: dict[str, object] = {}
+        merged: dict[str, Any] = {}
         for k in set().union(*chunks):
             pieces = [c[k] for c in chunks if k in c]
             merged[k] = np.concatenate(pieces) if all(isinstance(p, np.ndarray) for p in pieces) else sum((list(p) for p in pieces), [])

@@ -80,9 +80,16 @@ def open_in_viewer(recording: Path) -> bool:
     Returns whether it started; a viewer that cannot be started is reported in one line, never raised:
     the recording is already saved.
     """
+    executable = rerun_executable()
+    if executable is None:
+        print(
+            f"twin: could not start the Rerun viewer (no rerun command found); open the recording later with: {open_command(recording)}",
+            file=sys.stderr,
+        )
+        return False
     try:
         subprocess.Popen(
-            [rerun_executable(), str(recording)],
+            [executable, str(recording)],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,

@@ -52,7 +52,7 @@ def source_fingerprint() -> str:
 def variant_key(loaded: LoadedScenario) -> str:
     """Hex SHA-256 of what determines a variant's result."""
     resolved = {k: v for k, v in dump_resolved(loaded).items() if k not in _NOT_SIMULATED}
-    inputs = {}
+    inputs: dict[str, str | None] = {}
     ex = loaded.scenario.excitation
     if isinstance(ex, RideFileExcitation):
         path = Path(ex.path) if Path(ex.path).is_absolute() else loaded.base_dir / ex.path

@@ -77,8 +77,11 @@ class _Axis:
         self.categories = list(dict.fromkeys(str(v) for v in values if v is not None))
 
     def x(self, value: Any) -> float | None:
-        if value is None:
-            return None
+        """Axis coordinate of ``value``; None for a missing value."""
+        return None if value is None else self.position(value)
+
+    def position(self, value: Any) -> float:
+        """Axis coordinate of a value that is not None."""
         if self.numeric:
             return float(value) * self.factor
         return float(self.categories.index(str(value)))
@@ -114,13 +117,13 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
     for k, metric in enumerate(METRIC_NAMES):
         ax = fig.add_subplot(nrows, cols, k + 1)
         ylabel, scale = metric_axis(metric)
-        stop_label = "stopped (interlock, diverged): value at the stop"
+        stop_label: str | None = "stopped (interlock, diverged): value at the stop"
         for g, (name, members) in enumerate(groups.items()):
             ok = sorted(
                 (
-                    (axis.x(r.get(key)), r.get(metric) * scale)
+                    (at, r[metric] * scale)
                     for r in members
-                    if r.get("status") == "ok" and axis.x(r.get(key)) is not None and _num(r.get(metric))
+                    if r.get("status") == "ok" and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
                 ),
                 key=lambda p: p[0],
             )
@@ -129,9 +132,9 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
             if ok:
                 ax.plot([p[0] for p in ok], [p[1] for p in ok], "o-" if connect else "o", ms=3.5, lw=1.0, color=f"C{g % 10}", label=label)
             stopped = [
-                (axis.x(r.get(key)), r.get(metric) * scale)
+                (at, r[metric] * scale)
                 for r in members
-                if r.get("status") in STOPPED and axis.x(r.get(key)) is not None and _num(r.get(metric))
+                if r.get("status") in STOPPED and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
             ]
             if stopped:
                 ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red", label=stop_label)
@@ -161,8 +164,8 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
     import numpy as np
 
     ya, xa = _Axis(dims[0], rows, units), _Axis(dims[1], rows, units)
-    yv = sorted({r.get(dims[0]) for r in rows if r.get(dims[0]) is not None}, key=lambda v: ya.x(v))
-    xv = sorted({r.get(dims[1]) for r in rows if r.get(dims[1]) is not None}, key=lambda v: xa.x(v))
+    yv = sorted({r.get(dims[0]) for r in rows if r.get(dims[0]) is not None}, key=ya.position)
+    xv = sorted({r.get(dims[1]) for r in rows if r.get(dims[1]) is not None}, key=xa.position)
     fig = _figure(6.4 * 2, 4.6 * 2)
     for k, metric in enumerate(HEATMAP_METRICS):
         ax = fig.add_subplot(2, 2, k + 1)
@@ -278,7 +281,7 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
 
 def plot_all(folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None) -> list[Path]:
     """Every plot the sweep calls for; returns the paths written."""
-    paths = []
+    paths: list[Path] = []
     if not rows:
         return paths
     for key in dims:

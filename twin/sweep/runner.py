@@ -216,7 +216,7 @@ def run(
         f"twin {__version__}: sweep {spec.name}: {len(variants)} variant{'s' if len(variants) != 1 else ''}"
         + (f", {reused} reused from {out / 'cache'}" if reused else "")
         + (f", {n_invalid} invalid" if n_invalid else "")
-        + (f", {len(tasks)} to run on {backend.describe() if backend.name == 'local' else 'Dask at ' + scheduler}" if tasks else ", nothing to run")
+        + (f", {len(tasks)} to run on {backend.describe() if backend.name == 'local' else f'Dask at {scheduler}'}" if tasks else ", nothing to run")
         + f" -> {out}"
     )
 

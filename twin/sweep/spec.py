@@ -111,12 +111,15 @@ class Parameter:
         """The unit the user wrote the values in (``""`` if bare numbers or mixed)."""
         if self.range is not None:
             return self.range.unit
-        units = {_split_quantity(v)[1] for v in self.values or () if isinstance(v, str)}
-        units.discard(None)
+        units = {u for v in self.values or () if isinstance(v, str) and (u := _split_quantity(v)[1]) is not None}
         return units.pop() if len(units) == 1 else ""
 
     def grid_values(self) -> list[Any]:
-        return list(self.values) if self.values is not None else self.range.points(self.num)
+        if self.values is not None:
+            return list(self.values)
+        if self.range is None or self.num is None:
+            raise ValueError(f"parameter {self.key}: a grid needs values or a range with num")
+        return self.range.points(self.num)
 
 
 @dataclass
@@ -129,7 +132,7 @@ class SweepSpec:
     description: str = ""
     set: list[str] = field(default_factory=list)
     mode: str = "grid"
-    samples: int | None = None
+    samples: int | None = None  # random / lhs (required there)
     seed: int = 0
     controllers: list[Any] | None = None
     parameters: list[Parameter] = field(default_factory=list)
@@ -161,14 +164,18 @@ def _unknown(source: str, where: str, key: str, known: tuple[str, ...]) -> Sweep
     return _fail(source, f"{where}{key}", f"unknown key; {hint}expected one of: {', '.join(known)}")
 
 
+def _bound(source: str, where: str, table: dict, name: str) -> int | float | str:
+    v = table.get(name)
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise _fail(source, f"{where}.{name}", f"expected a number or a quantity string such as '5 gal', got {v!r}")
+    return v
+
+
 def _range(source: str, where: str, table: dict) -> Range:
-    low, high = table.get("min"), table.get("max")
     log = table.get("log", False)
     if not isinstance(log, bool):
         raise _fail(source, f"{where}.log", f"expected true or false, got {log!r}")
-    for name, v in (("min", low), ("max", high)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-            raise _fail(source, f"{where}.{name}", f"expected a number or a quantity string such as '5 gal', got {v!r}")
+    low, high = _bound(source, where, table, "min"), _bound(source, where, table, "max")
     integer = isinstance(low, int) and isinstance(high, int)
     if isinstance(low, str) or isinstance(high, str):
         if not (isinstance(low, str) and isinstance(high, str)):
@@ -181,10 +188,10 @@ def _range(source: str, where: str, table: dict) -> Range:
             raise _fail(source, f"{where}.max", f"expected a quantity such as '20 gal', got {high!r}")
         unit = unit or ""
         try:
-            hi_mag = float(registry().Quantity(hi_mag, hi_unit or "").to(unit).magnitude)
+            hi_in_unit = float(registry().Quantity(hi_mag, hi_unit or "").to(unit).magnitude)
         except Exception as err:  # pint raises several unrelated types
             raise _fail(source, f"{where}.max", f"expected a quantity in the unit of min ({unit or 'no unit'}), got {high!r} ({err})") from None
-        low, high = lo_mag, hi_mag
+        low, high = lo_mag, hi_in_unit
     else:
         unit = ""
     low, high = float(low), float(high)
@@ -354,6 +361,8 @@ def count(spec: SweepSpec) -> int:
             n *= len(p.grid_values())
     elif spec.mode == "zip":
         n = len(spec.parameters[0].grid_values()) if spec.parameters else 1
+    elif spec.samples is None:
+        raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
     else:
         n = spec.samples
     return n * n_ctrl

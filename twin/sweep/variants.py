@@ -94,6 +94,8 @@ def _points(spec: SweepSpec) -> list[dict[str, Any]]:
     if spec.mode == "zip":
         lists = [p.grid_values() for p in params]
         return [dict(zip((p.key for p in params), combo)) for combo in zip(*lists)]
+    if spec.samples is None:
+        raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
     u = _unit_samples(spec.mode, spec.samples, len(params), spec.seed)
     return [{p.key: _at(p, u[i, j]) for j, p in enumerate(params)} for i in range(spec.samples)]
 
@@ -116,6 +118,8 @@ def _at(p: Parameter, u: float) -> Any:
     if p.values is not None:
         n = len(p.values)
         return p.values[min(int(u * n), n - 1)]
+    if p.range is None:
+        raise ValueError(f"parameter {p.key}: neither values nor a range")
     return p.range.at(float(u))
 
 
@@ -123,7 +127,7 @@ def generate(spec: SweepSpec) -> list[Variant]:
     """Every variant of the sweep, in a deterministic order (controllers vary slowest)."""
     points = _points(spec)
     controllers = spec.controllers if spec.controllers else [None]
-    variants = []
+    variants: list[Variant] = []
     for entry in controllers:
         for point in points:
             overrides = list(spec.set)
