@@ -473,3 +473,27 @@ def test_checking_a_sweep_file_as_a_scenario_says_what_it_is(capsys):
     path = ROOT / "scenarios" / "sweeps" / "carrier_mass.toml"
     code, _, err = _cli(["check", path], capsys)
     assert code == 2 and "a sweep file" in err and f"twin sweep {path}" in err
+
+
+@pytest.mark.parametrize("kind", ["static", "dynamic", "sysid", "step"])
+def test_characterize_prints_each_kind(kind, tmp_path, monkeypatch, capsys):
+    """The summary lines of ``twin characterize KIND``, on stubbed grids (each kind's result type has its own fields)."""
+    from twin.analysis import steps, stiffness, sysid
+
+    static = stiffness.StaticResult("physical", "closed", 2.0, 500.0, 1.2, k_spring=14000.0, k_load=15000.0, k_analytic=14500.0)
+    dynamic = [stiffness.DynamicResult("physical", 1.0, 2.0, 5.0, kd=16000.0, status="completed"), stiffness.DynamicResult("physical", 1.0, 4.0, 5.0)]
+    swept = [sysid.SweepResult(v, a, "physical", wn=9.0 + v / 10 - a, zeta=0.2, status="completed") for v in (5.0, 8.0) for a in (0.2, 0.7)]
+    step = steps.StepResult(1.0, "physical", wn=9.5, c=1.2, settling_time=3.1, peak_time=0.33, thesis_wn=9.6, thesis_c=1.1)
+    monkeypatch.setattr(stiffness, "characterize_static", lambda *a: [static])
+    monkeypatch.setattr(stiffness, "characterize_dynamic", lambda *a: dynamic)
+    monkeypatch.setattr(sysid, "characterize", lambda *a: swept)
+    monkeypatch.setattr(steps, "characterize", lambda *a: [step])
+    assert main(["characterize", kind, "--out", str(tmp_path), "--progress", "off"]) == 0
+    out = capsys.readouterr().out
+    expected = {
+        "static": "physical valve closed: K load    15000 N/m, K spring    14000 N/m, analytic    14500 N/m (n = 1.200)",
+        "dynamic": "physical: 2 runs, 1 hit the stops",
+        "sysid": "physical: 4 of 4 points identified (no stop hit); wn 8.80-9.60 rad/s (dwn/dV +0.10 rad/s/V, dwn/dA -1.00 rad/s/in)",
+        "step": "physical 1.0 in: wn   9.50 rad/s (Table 5.2 9.6), C  1.20 1/s (1.1), t_s 3.10 s, T_p 0.330 s",
+    }[kind]
+    assert expected in out and f"tables and plots in {tmp_path}" in out
