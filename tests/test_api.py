@@ -196,3 +196,11 @@ def test_a_table_s_run_folder_keeps_it_as_toml(tmp_path):
     twin.run_scenario(raw, out=tmp_path, record=False)
     written = (tmp_path / "scenario.toml").read_text()
     assert written.startswith("# given as a table") and tomllib.loads(written) == raw
+
+
+def test_a_loaded_scenario_takes_more_overrides_and_keeps_the_earlier_ones():
+    first = twin.load_scenario(tomllib.loads(SHORT), ["controller.voltage='7 V'"])
+    again = twin.load_scenario(first, ["duration='1 s'"])
+    assert again.overrides == ["controller.voltage='7 V'", "duration='1 s'"]
+    assert again.scenario.controller.voltage == 7.0 and again.scenario.duration == 1.0
+    assert twin.load_scenario(first) is first

@@ -144,7 +144,8 @@ def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, ca
             return load(scenario.path, scenario.overrides + overrides, calibration=calibration)
         if scenario.text:
             return load_text(scenario.text, scenario.overrides + overrides, calibration=calibration, source=source, folder=folder)
-        return load_dict(scenario.raw, overrides, calibration=calibration, source=source, folder=folder)
+        # raw has the earlier overrides applied already; applying them again is a no-op and keeps them on record
+        return load_dict(scenario.raw, scenario.overrides + overrides, calibration=calibration, source=source, folder=folder)
     if isinstance(scenario, Mapping):
         return load_dict(dict(scenario), overrides, calibration=calibration)
     if isinstance(scenario, str) and ("\n" in scenario or "=" in scenario):
