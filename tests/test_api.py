@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import twin
+from tests.test_cli import GOOD
 from twin.cli import main
 from twin.control.base import Controller
 from twin.control.passive import FixedVoltage
@@ -17,24 +18,13 @@ from twin.output import load_timeseries
 from twin.scenario import ScenarioError
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = ROOT / "scenarios" / "default.toml"
 
-SHORT = """\
-name = "short"
-duration = "1.5 s"
-settle_time = "0.5 s"
-[excitation]
-type = "sine"
-amplitude = "0.3 in"
-frequency = "11 rad/s"
-ramp_time = "0.2 s"
-[controller]
-type = "fixed"
-voltage = "6.5 V"
-[[expect]]
-metric = "max_abs_xr_m"
-max = "2 in"
-"""
+# the command-line tests' one-second sine, 1.5 s long with a settle time and an expectation
+SHORT = (
+    'name = "short"\nsettle_time = "0.5 s"\n'
+    + GOOD.replace('duration = "1 s"', 'duration = "1.5 s"')
+    + '[[expect]]\nmetric = "max_abs_xr_m"\nmax = "2 in"\n'
+)
 
 
 def _same_run(a: twin.Run, b: twin.Run) -> None:
