@@ -8,13 +8,15 @@ import os
 import signal
 import typing
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from twin import sweep
 from twin.cli import main
+from twin.metrics import METRIC_NAMES
 from twin.scenario import ScenarioError, apply_overrides, load, parse_override
-from twin.sweep import table
+from twin.sweep import plots, table
 from twin.sweep.variants import toml_value
 from twin.sweep.worker import run_variant
 
@@ -407,6 +409,93 @@ values = ["5 V", "8 V"]
 def test_pareto_front():
     points = [(1, 5), (2, 3), (3, 4), (4, 1), (2, 3), (5, 5)]
     assert sweep.pareto_front(points) == [True, True, False, True, True, False]
+
+
+# --------------------------------------------------------------------------- plots of rows that lack values
+PLOT_DIMS = ["controller.voltage", "excitation.scale"]
+PLOT_UNITS = {"controller.voltage": ("V", 1.0)}
+
+
+def _plot_row(status: str, volts: float | None, scale: float | None, **metrics: float | None) -> dict:
+    """A table row as the runner leaves it: an invalid one has no parameter values, a failed one no metrics."""
+    row: dict = {"status": status, "controller.voltage": volts, "excitation.scale": scale, "pareto": None}
+    if status in ("ok", "interlock", "diverged"):
+        row.update({m: 0.001 * (1 + volts + scale) for m in METRIC_NAMES}, isolation_ratio=0.5 + scale, bumpstop_hits=0)
+        row.update(metrics)
+        row["pareto"] = status == "ok"
+    return row
+
+
+def _plot(tmp_path: Path, rows: list[dict], mode: str = "zip", dims: list[str] | None = None) -> tuple[list[str], list[str]]:
+    lines: list[str] = []
+    spec = SimpleNamespace(mode=mode, name="plots")
+    paths = plots.plot_all(tmp_path / "plots", spec, dims or PLOT_DIMS, rows, PLOT_UNITS, stroke_m=0.0508, log=lines.append)
+    assert all(p.is_file() and p.stat().st_size > 10_000 for p in paths)
+    assert not list((tmp_path / "plots").glob("*.part.png")) if paths else True
+    return sorted(p.name for p in paths), lines
+
+
+def test_plots_leave_out_variants_without_values_and_say_so(tmp_path):
+    rows = [
+        _plot_row("ok", 6.0, 0.3),
+        _plot_row("invalid", None, None),  # e.g. 50 V: refused before running, no resolved parameters
+        _plot_row("ok", 7.0, 0.7),
+        _plot_row("error", 7.5, 0.8),
+        _plot_row("crashed", 8.0, 0.9),
+        _plot_row("pending", 8.5, 1.0),
+        _plot_row("interlock", 9.0, 1.1, isolation_ratio=math.nan, rms_xs_m=None),  # stopped before its settle time
+        _plot_row("ok", 9.5, 1.2, isolation_ratio=math.nan),  # a completed run with a NaN metric
+    ]
+    names, lines = _plot(tmp_path, rows)
+    assert names == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"]
+    assert len(lines) == 1, lines
+    assert "4 of 8 variants not shown" in lines[0] and "1 crashed, 1 error, 1 invalid, 1 pending" in lines[0]
+
+
+def test_plots_of_a_grid_with_an_invalid_column_keep_the_heat_map(tmp_path):
+    rows = [_plot_row("invalid", None, None) if v == 50.0 else _plot_row("ok", v, s) for s in (0.3, 0.5) for v in (6.0, 50.0, 7.0)]
+    rows[0] = _plot_row("interlock", 6.0, 0.3, isolation_ratio=math.nan)
+    names, lines = _plot(tmp_path, rows, mode="grid")
+    assert "heatmap.png" in names and len(names) == 4
+    assert lines == ["plots: 2 of 6 variants not shown, having no metrics (2 invalid; see results.csv)"]
+
+
+def test_plots_of_string_values_a_single_variant_and_none(tmp_path):
+    labels = [_plot_row("ok", 6.0, 0.3) | {"controller": name} for name in ("closed", "fixed voltage=6.5 V", "skyhook")]
+    labels[1] = _plot_row("error", 6.0, 0.3) | {"controller": "fixed voltage=6.5 V"}
+    names, lines = _plot(tmp_path / "labels", labels, mode="grid", dims=["controller"])
+    assert names == ["metrics_vs_controller.png", "pareto.png"] and "1 error" in lines[0]
+
+    names, lines = _plot(tmp_path / "single", [_plot_row("ok", 6.0, 0.3), _plot_row("invalid", None, None)])
+    assert names == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"] and len(lines) == 1
+
+    failed = [_plot_row("error", 6.0, 0.3), _plot_row("invalid", None, None), _plot_row("pending", 7.0, 0.5)]
+    names, lines = _plot(tmp_path / "none", failed)
+    assert names == [] and not (tmp_path / "none" / "plots").exists()
+    assert lines == ["plots: none written, no variant has metrics to plot (1 error, 1 invalid, 1 pending)"]
+
+
+def test_cli_zip_sweep_with_an_invalid_variant_keeps_its_plots(tmp_path, capsys):
+    path = _sweep(
+        tmp_path,
+        """
+name = "zip"
+mode = "zip"
+[[parameter]]
+key = "controller.voltage"
+values = ["6 V", "50 V", "7 V"]
+[[parameter]]
+key = "excitation.amplitude"
+values = ["0.2 in", "0.3 in", "0.4 in"]
+""",
+    )
+    code = main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--progress", "off", "--set", "duration='0.3 s'"])
+    captured = capsys.readouterr()
+    assert code == 1, captured.out  # an invalid variant is a failed one
+    assert "plots not written" not in captured.err and "Traceback" not in captured.err
+    assert "plots: 1 of 3 variants not shown, having no metrics (1 invalid; see results.csv)" in captured.out
+    written = sorted(p.name for p in (tmp_path / "out" / "plots").iterdir())
+    assert written == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.amplitude.png", "pareto.png"]
 
 
 # --------------------------------------------------------------------------- the example sweeps

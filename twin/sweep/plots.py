@@ -10,6 +10,13 @@
 * ``pareto.png``: isolation ratio against peak stroke used for the completed
   variants, the Pareto front (no other variant is better in both) marked.
 
+A variant with no value to draw (invalid: no resolved parameters; error,
+crashed, pending: no metrics; a metric that is NaN, e.g. the isolation ratio
+of a run stopped before its settle time) is left out of a plot, never the
+plot: each figure counts what it leaves out, by status, and
+:func:`plot_all` logs one line with the count (or, when no variant has
+anything to draw, why there are no plots).
+
 Parameters are shown in the unit the sweep file wrote them in; metrics in mm,
 kPa, V and s.
 """
@@ -18,12 +25,16 @@ from __future__ import annotations
 
 import math
 import re
+from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_NAMES
 
 STOPPED = ("interlock", "diverged")
+MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics
+GROUP_COLOURS = tuple(f"C{i}" for i in range(10) if i != 3)  # the default cycle without its red: red marks the stopped variants
 HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
 
 
@@ -42,6 +53,29 @@ def metric_axis(name: str) -> tuple[str, float]:
 
 def _num(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _placed(row: dict, dims: list[str]) -> bool:
+    """Whether the row has a value for every swept key (an invalid variant has none)."""
+    return all(row.get(d) is not None for d in dims)
+
+
+def _partition(rows: list[dict], keep: Callable[[dict], bool]) -> tuple[list[dict], Counter]:
+    """The rows ``keep`` accepts, and the others counted by status."""
+    shown: list[dict] = []
+    left: Counter[str] = Counter()
+    for r in rows:
+        if keep(r):
+            shown.append(r)
+        else:
+            status = r.get("status") or "no status"
+            left["ok without a value" if status == "ok" else status] += 1
+    return shown, left
+
+
+def tally(left: Counter) -> str:
+    """``2 invalid, 1 error``: a count of left-out variants by status ('' for none)."""
+    return ", ".join(f"{n} {status}" for status, n in sorted(left.items()))
 
 
 def _safe(key: str) -> str:
@@ -99,8 +133,9 @@ class _Axis:
 
 
 def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units) -> Path:
-    """Every metric against ``key``."""
-    axis = _Axis(key, rows, units)
+    """Every metric against ``key``: the variants with metrics (completed or stopped); the others counted in the title."""
+    axis = _Axis(key, [r for r in rows if _placed(r, dims)], units)  # a failed variant keeps its place on the axis, empty
+    rows, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims))
     others = [d for d in dims if d != key]
     group_key = None
     if len(others) == 1:
@@ -128,9 +163,17 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
                 key=lambda p: p[0],
             )
             label = f"{group_key} = {name}" if group_axis else None
-            connect = group_axis is not None or len(others) == 0
+            connect = axis.numeric and (group_axis is not None or len(others) == 0)  # no lines between categories
             if ok:
-                ax.plot([p[0] for p in ok], [p[1] for p in ok], "o-" if connect else "o", ms=3.5, lw=1.0, color=f"C{g % 10}", label=label)
+                ax.plot(
+                    [p[0] for p in ok],
+                    [p[1] for p in ok],
+                    "o-" if connect else "o",
+                    ms=3.5,
+                    lw=1.0,
+                    color=GROUP_COLOURS[g % len(GROUP_COLOURS)],
+                    label=label,
+                )
             stopped = [
                 (at, r[metric] * scale)
                 for r in members
@@ -139,7 +182,8 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
             if stopped:
                 ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red", label=stop_label)
                 stop_label = None
-        ax.set_title(ylabel, fontsize=9)
+        missing = sum(1 for r in rows if not _num(r.get(metric)))
+        ax.set_title(ylabel + (f"  ({missing} without a value)" if missing else ""), fontsize=9)
         ax.tick_params(labelsize=7)
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
@@ -154,15 +198,20 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
                 labels.append(lab)
     if handles:
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.972), ncol=min(len(labels), 6), fontsize=8, frameon=False)
-    fig.suptitle(f"metrics against {axis.label}", y=0.995, fontsize=11)
+    note = f"; not shown (no metrics): {tally(left)}" if left else ""
+    fig.suptitle(f"metrics against {axis.label}{note}", y=0.995, fontsize=11)
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=0.9, wspace=0.22, hspace=0.38)  # tight_layout costs ~1 s here
     return _save(fig, folder / f"metrics_vs_{_safe(key)}.png")
 
 
 def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str = "") -> Path:
-    """Key metrics over a two-key grid (rows: the first key, columns: the second)."""
+    """Key metrics over a two-key grid (rows: the first key, columns: the second).
+
+    A variant without metrics is a grey cell named by its status; one without values of the keys (invalid) has no cell and is counted in the title.
+    """
     import numpy as np
 
+    rows, left = _partition(rows, lambda r: _placed(r, dims))
     ya, xa = _Axis(dims[0], rows, units), _Axis(dims[1], rows, units)
     yv = sorted({r.get(dims[0]) for r in rows if r.get(dims[0]) is not None}, key=ya.position)
     xv = sorted({r.get(dims[1]) for r in rows if r.get(dims[1]) is not None}, key=xa.position)
@@ -198,6 +247,7 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         ax.set_title(label, fontsize=10)
     stopped = sum(1 for r in rows if r.get("status") != "ok")
     note = f" (grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell)" if stopped else ""
+    note += f"; no cell: {tally(left)}" if left else ""
     fig.suptitle((title or "sweep heat map") + note, fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     return _save(fig, folder / "heatmap.png")
@@ -207,13 +257,15 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
     """Isolation ratio against peak stroke used, the Pareto front marked."""
     fig = _figure(8.0, 6.0)
     ax = fig.add_subplot(1, 1, 1)
-    ok = [r for r in rows if r.get("status") == "ok" and _num(r.get("isolation_ratio")) and _num(r.get("max_abs_xr_m"))]
-    colour_key = next((d for d in dims if _Axis(d, rows, units).numeric), None)
+    ok, left = _partition(
+        rows, lambda r: r.get("status") == "ok" and _placed(r, dims) and _num(r.get("isolation_ratio")) and _num(r.get("max_abs_xr_m"))
+    )
+    colour_key = next((d for d in dims if _Axis(d, ok, units).numeric and len({r.get(d) for r in ok}) > 1), None)  # a colour scale needs 2 values
     if ok:
         xs = [r["max_abs_xr_m"] * 1e3 for r in ok]
         ys = [r["isolation_ratio"] for r in ok]
         if colour_key:
-            cax = _Axis(colour_key, rows, units)
+            cax = _Axis(colour_key, ok, units)
             sc = ax.scatter(xs, ys, c=[cax.x(r.get(colour_key)) for r in ok], cmap="viridis", s=28, zorder=2)
             fig.colorbar(sc, ax=ax).set_label(cax.label, fontsize=8)
         else:
@@ -229,9 +281,9 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
                 edgecolors="red",
                 lw=1.5,
                 zorder=3,
-                label=f"Pareto front ({len(front)} variants)",
+                label=f"Pareto front ({len(front)} variant{'s' if len(front) != 1 else ''})",
             )
-            axes = [_Axis(d, rows, units) for d in dims]
+            axes = [_Axis(d, ok, units) for d in dims]
             span_x = (max(xs) - min(xs)) or 1.0
             span_y = (max(ys) - min(ys)) or 1.0
             placed: list[tuple[float, float]] = []
@@ -261,14 +313,13 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
         ylim = (min(ylim[0], 0.97), max(ylim[1], 1.03))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
-    stopped = len(rows) - len(ok)
     ax.set_xlabel("peak stroke used max |Xr| [mm]")
     ax.set_ylabel("isolation ratio RMS(Xs)/RMS(Xd)")
     legend = "front labels: " + ", ".join(dims) if dims else ""
     ax.set_title(
         (title or "isolation versus stroke use")
-        + f"\n{len(ok)} completed variants shown"
-        + (f", {stopped} stopped or failed not shown" if stopped else "")
+        + f"\n{len(ok)} completed variant{'s' if len(ok) != 1 else ''} shown"
+        + (f"; not shown: {tally(left)}" if left else "")
         + (f"\n{legend}" if legend else ""),
         fontsize=9,
     )
@@ -279,14 +330,22 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
     return _save(fig, folder / "pareto.png")
 
 
-def plot_all(folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None) -> list[Path]:
-    """Every plot the sweep calls for; returns the paths written."""
-    paths: list[Path] = []
-    if not rows:
-        return paths
-    for key in dims:
-        paths.append(metrics_vs(folder, key, dims, rows, units))
-    varying = [d for d in dims if len({str(r.get(d)) for r in rows}) > 1]
+def plot_all(
+    folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, log: Callable[[str], None] | None = None
+) -> list[Path]:
+    """Every plot the sweep calls for; returns the paths written.
+
+    ``log`` gets one line when variants are left out (how many, by status) or when nothing can be plotted (why).
+    """
+    say = log or (lambda _msg: None)
+    drawable, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and any(_num(r.get(m)) for m in METRIC_NAMES))
+    if not drawable:
+        say(f"plots: none written, no variant has metrics to plot ({tally(left) or 'no variants'})")
+        return []
+    if left:
+        say(f"plots: {sum(left.values())} of {len(rows)} variants not shown, having no metrics ({tally(left)}; see results.csv)")
+    paths = [metrics_vs(folder, key, dims, rows, units) for key in dims]
+    varying = [d for d in dims if len({str(r.get(d)) for r in rows if _placed(r, dims)}) > 1]
     if spec.mode == "grid" and len(varying) == 2:
         paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}"))
     paths.append(pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use"))

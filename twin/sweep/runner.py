@@ -292,7 +292,7 @@ def run(
 
         strokes = {ls.scenario.rig.spring.stroke for ls in loaded if ls is not None}
         try:
-            result.files += plots_mod.plot_all(out / "plots", spec, dims, rows, units, stroke_m=strokes.pop() if len(strokes) == 1 else None)
+            result.files += plots_mod.plot_all(out / "plots", spec, dims, rows, units, stroke_m=strokes.pop() if len(strokes) == 1 else None, log=say)
         except Exception as err:  # noqa: BLE001 - a plot problem must not lose the table
             result.warnings.append(f"plots not written: {type(err).__name__}: {err}")
     return result
