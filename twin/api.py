@@ -4,8 +4,10 @@
 the scenario (a file, TOML text, a table or an already loaded scenario, plus
 ``--set``-style overrides), refuse a run that cannot fit in memory, build the
 simulation, step it (Ctrl-C stops it at the next control sample with an
-``interrupted`` event), compute the metrics and the expectations' verdicts, and,
-when given a folder, write the run folder and the recordings. ``twin run``, the
+``interrupted`` event, SIGTERM and SIGHUP with a ``terminated`` one), compute the
+metrics and the expectations' verdicts, and, when given a folder, write the run
+folder and the recordings (the folder locked against a second run from before
+stepping until its files are complete: :mod:`twin.folder_lock`). ``twin run``, the
 sweep workers and ``twin compare`` all call it, so a run started from Python gives
 exactly what the command line gives.
 
@@ -15,22 +17,26 @@ exactly what the command line gives.
     >>> run.channels["xs_m"], run.units["xs_m"]          # numpy arrays, SI units
 
 Invalid input raises :class:`twin.scenario.ScenarioError` (one line: file, key, what
-was expected). A run that stops early (an interlock, a diverging controller, Ctrl-C)
-is not an error: it returns with ``status`` saying why, and its samples up to the stop.
+was expected). A run that stops early (an interlock, a diverging controller, Ctrl-C,
+SIGTERM) is not an error: it returns with ``status`` saying why, and its samples up to
+the stop. A run folder that cannot be used raises before stepping: an ``OSError``
+naming it (read-only, no permission) or :class:`twin.folder_lock.RunFolderBusy`; a file
+that cannot be written after the run raises :class:`twin.atomic.OutputError` (an
+``OSError``: a full disk), the files completed before it left in place.
 """
 
 from __future__ import annotations
 
-import signal
-import threading
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import stop_signals
+from .folder_lock import lock_run_folder
 from .scenario import LoadedScenario, ScenarioError, load, load_dict, load_text
 
 if TYPE_CHECKING:
@@ -204,13 +210,14 @@ def build(loaded: LoadedScenario, controller: Controller | None = None) -> Simul
         raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
 
 
-def _interrupted_before_stepping(sim: Simulation) -> RunResult:
-    """The result of a run stopped by Ctrl-C before its first step (no samples)."""
+def _interrupted_before_stepping(sim: Simulation, err: KeyboardInterrupt) -> RunResult:
+    """The result of a run stopped by Ctrl-C (or SIGTERM, SIGHUP: ``err``) before its first step (no samples)."""
     from .sim import Event, RunResult
 
+    event, detail = stop_signals.stop_event(stop_signals.signal_of(err))
     return RunResult(
         channels={name: np.empty(0) for name in sim.channel_names},
-        events=[Event(0.0, "interrupted", "run stopped by the user (Ctrl-C) before it started stepping", True)],
+        events=[Event(0.0, event, f"{detail} before it started stepping", True)],
         status="interrupted",
         sim_time_s=0.0,
         wall_time_s=0.0,
@@ -222,28 +229,14 @@ def _interrupted_before_stepping(sim: Simulation) -> RunResult:
 
 @contextmanager
 def files_before_interrupts(notice: Callable[[], None] | None = None):
-    """Hold Ctrl-C while files are written; re-raise it as KeyboardInterrupt once they are complete.
+    """Hold Ctrl-C, SIGTERM and SIGHUP while files are written; re-raise the first as KeyboardInterrupt (or
+    :class:`twin.stop_signals.Terminated`) once they are complete.
 
-    ``notice`` is called at the first press (e.g. to say "finishing the output files first").
+    ``notice`` is called at the first signal (e.g. to say "finishing the output files first").
     In a thread other than the main one (where signals cannot be caught) this does nothing.
     """
-    if threading.current_thread() is not threading.main_thread():
+    with stop_signals.held(notice):
         yield
-        return
-    pressed: list[int] = []
-
-    def hold(signum, frame):
-        if not pressed and notice is not None:
-            notice()
-        pressed.append(signum)
-
-    previous = signal.signal(signal.SIGINT, hold)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if pressed:
-        raise KeyboardInterrupt
 
 
 def run_scenario(
@@ -275,47 +268,77 @@ def run_scenario(
     calibration : True / False force the calibrated or the built-in rig parameters; None = the
         calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise
     spawn : after writing, open the recording in a Rerun viewer (needs a display; see :func:`twin.record.can_spawn`)
-    on_writing : called once if Ctrl-C is pressed while the files are written
+    on_writing : called once if Ctrl-C (SIGTERM, SIGHUP) arrives while the files are written
 
-    Ctrl-C while stepping ends the run at the next control sample (``status == "interrupted"``),
-    and the folder is written as for any run. Ctrl-C while the files are written is held until
-    they are complete, then raised as KeyboardInterrupt (the folder is complete; the caller
-    decides what it means: ``twin run`` exits 1).
+    Ctrl-C, SIGTERM and SIGHUP (where their handlers are Python's defaults, in the main thread; restored
+    on return) are handled alike. Before and while stepping, they end the run at the next control sample
+    (before the first one when they arrive while it is set up: ``status == "interrupted"``, the event
+    ``interrupted`` or ``terminated``), and the folder is written as for any run. After stepping (while
+    the run is measured and its files written) they are held until the files are complete, then raised
+    as KeyboardInterrupt (:class:`twin.stop_signals.Terminated` for SIGTERM, SIGHUP; the folder is
+    complete; the caller decides what it means: ``twin run`` exits 1).
+
+    With ``out``, the folder is created and locked before the simulation is built: an ``OSError`` naming
+    it if it cannot hold files (read-only, no permission), :class:`twin.folder_lock.RunFolderBusy` if
+    another run holds it; nothing has run then. A file that cannot be written after the run raises
+    :class:`twin.atomic.OutputError` (e.g. no space left on device).
     """
+    stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
+    with stop_signals.Handlers(stops.append):
+        loaded = load_scenario(scenario, overrides, calibration=calibration)
+        with lock_run_folder(out) if out is not None else nullcontext():
+            sim = build(loaded, controller)
+            try:
+                if stops:  # before stepping: the run stops before its first step
+                    signum = stops[0]
+                    stops.clear()
+                    raise stop_signals.stop_exception(signum)
+                result = sim.run(progress=progress)
+            except KeyboardInterrupt as err:
+                result = _interrupted_before_stepping(sim, err)
+            with files_before_interrupts(on_writing):
+                run = _measure(loaded, result)
+                if out is not None:
+                    _write_folder(run, Path(out), record=record, spawn=spawn)
+    if stops:  # between stepping and writing: now that the files are complete
+        raise stop_signals.stop_exception(stops[0])
+    return run
+
+
+def _measure(loaded: LoadedScenario, result: RunResult) -> Run:
+    """The :class:`Run` of ``result``: its metrics and the expectations' verdicts."""
     from . import metrics as metrics_mod
     from .output import metrics_document
 
-    loaded = load_scenario(scenario, overrides, calibration=calibration)
-    sim = build(loaded, controller)
-    try:
-        result = sim.run(progress=progress)
-    except KeyboardInterrupt:  # Ctrl-C while the run was still setting up
-        result = _interrupted_before_stepping(sim)
     metrics = metrics_mod.compute(result)
     verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
-    run = Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
-    if out is not None:
-        write_folder(run, out, record=record, spawn=spawn, on_writing=on_writing)
-    return run
+    return Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
 
 
 def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bool = False, on_writing: Callable[[], None] | None = None) -> Path:
     """Write ``run``'s folder (scenario, resolved scenario, time series, metrics.json; with ``record`` the recordings
     its ``[record]`` asks for) and set ``run.folder``. Files already there from an earlier run are replaced; each
-    file appears complete or not at all. Ctrl-C meanwhile: see :func:`files_before_interrupts`."""
+    file appears complete or not at all. Ctrl-C meanwhile: see :func:`files_before_interrupts`.
+
+    The folder is locked meanwhile (:func:`twin.folder_lock.lock_run_folder`: RunFolderBusy if another run holds it);
+    a file that cannot be written raises :class:`twin.atomic.OutputError`, the files before it left complete."""
+    folder = Path(folder)
+    with lock_run_folder(folder), files_before_interrupts(on_writing):
+        _write_folder(run, folder, record=record, spawn=spawn)
+    return folder
+
+
+def _write_folder(run: Run, folder: Path, *, record: bool, spawn: bool) -> None:
+    """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
     from .output import clear_run_files, write_run
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    with files_before_interrupts(on_writing):
-        clear_run_files(folder)
-        write_run(folder, run.loaded, run.result, run.document)
-        if record:
-            from .record import write_recordings
+    clear_run_files(folder)
+    write_run(folder, run.loaded, run.result, run.document)
+    if record:
+        from .record import write_recordings
 
-            write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
+        write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
     run.folder = folder
-    return folder
 
 
 __all__ = ["Run", "run_scenario", "write_folder", "load_scenario", "build", "check_memory", "files_before_interrupts"]

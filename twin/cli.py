@@ -1,12 +1,17 @@
 """Command-line interface: ``twin run``, ``twin check``, ``twin sweep``.
 
 Exit codes: 0 every expectation holds, 1 an expectation failed or the run
-stopped on an interlock or Ctrl-C, 2 invalid input; with several scenarios,
-the worst of theirs. A Ctrl-C while the run folder is written is held until
-its files are complete, then ends the command with 1 (interrupted), whatever
-the run's own verdict was. Invalid input is reported
-as one line on stderr, ``twin: error: <file>: <dotted.key>: <what was
-expected>``, without a traceback. ``twin sweep`` exits 0 when every variant
+stopped on an interlock, Ctrl-C, SIGTERM or SIGHUP, or its files could not
+be written (a full disk), 2 invalid input or a run folder refused before the
+run (read-only, no permission, in use by another twin run); with several
+scenarios, the worst of theirs. Ctrl-C, SIGTERM and SIGHUP are handled alike
+(:mod:`twin.stop_signals`): while stepping they stop the run at the next control
+sample and its folder is written (event ``interrupted``, or ``terminated`` naming
+the signal; status ``interrupted``); while the run folder is written they are
+held until its files are complete, then end the command with 1, whatever the
+run's own verdict was. Invalid input and failing files are reported as one
+line on stderr, ``twin: error: <file>: <dotted.key>: <what was expected>`` or
+``twin: error: <path>: <why>`` (e.g. no space left on device), without a traceback. ``twin sweep`` exits 0 when every variant
 gave an answer (ok, or stopped by an interlock or divergence: outcomes of the
 design), 1 when a variant errored, was invalid or crashed, or the sweep was
 interrupted, 2 on invalid input.
@@ -15,10 +20,14 @@ interrupted, 2 on invalid input.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
+from . import stop_signals
 from .arguments import UsageError, positive_float, relative_tolerance, worker_count
+from .atomic import OutputError
+from .folder_lock import RunFolderBusy
 from .scenario import LoadedScenario, ScenarioError, load
 from .version import __version__
 
@@ -100,9 +109,8 @@ def _run(args: argparse.Namespace) -> int:
     for loaded, folder in zip(loaded_all, folders):
         try:
             code, status = _run_one(args, loaded, folder)
-        except ScenarioError as err:  # found while building (e.g. a rig that cannot be built)
-            print(f"twin: error: {err}", file=sys.stderr)
-            code, status = EXIT_INVALID, "invalid"
+        except (ScenarioError, RunFolderBusy, OSError) as err:  # found while building (e.g. a rig that cannot be built), or its folder
+            code, status = _error(err), "invalid"
         worst = max(worst, code)
         if status == "interrupted":
             print("twin: interrupted; the remaining scenarios were not run", file=sys.stderr)
@@ -307,21 +315,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _error(err: Exception) -> int:
+    """Say ``err`` in one line on stderr; its exit code: 1 for a file not written after the run, else 2 (nothing ran)."""
+    if isinstance(err, OSError):
+        why = err.strerror or str(err)
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"twin: error: {where}{why[:1].lower()}{why[1:]}", file=sys.stderr)
+        return EXIT_FAILED if isinstance(err, OutputError) else EXIT_INVALID
+    print(f"twin: error: {err}", file=sys.stderr)
+    return EXIT_INVALID
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
-    except (ScenarioError, UsageError) as err:
-        print(f"twin: error: {err}", file=sys.stderr)
-        return EXIT_INVALID
-    except (FileExistsError, NotADirectoryError, IsADirectoryError, PermissionError, FileNotFoundError) as err:
-        where = f"{err.filename}: " if err.filename else ""
-        print(f"twin: error: {where}{err.strerror or err}", file=sys.stderr)
-        return EXIT_INVALID
-    except KeyboardInterrupt:
-        # Ctrl-C while stepping is handled by the simulation (an ``interrupted``
-        # event and a complete run folder); this is Ctrl-C during set-up or writing.
-        print("twin: interrupted", file=sys.stderr)
+        with stop_signals.raising():  # SIGTERM and SIGHUP as Ctrl-C (the run installs its own while stepping and writing)
+            return args.func(args)
+    except (ScenarioError, UsageError, RunFolderBusy, OSError) as err:
+        return _error(err)
+    except KeyboardInterrupt as err:
+        # a stop signal while stepping is handled by the simulation (an ``interrupted`` or ``terminated``
+        # event and a complete run folder); this is one during set-up or writing.
+        signum = stop_signals.signal_of(err)
+        print("twin: interrupted" if signum == signal.SIGINT else f"twin: terminated ({signal.Signals(signum).name})", file=sys.stderr)
         return EXIT_FAILED
 
 

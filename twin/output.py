@@ -1,14 +1,13 @@
 """The run folder: metrics.json, timeseries.npz, the scenario, and a summary table.
 
-Files are written to a temporary name and renamed into place, so a run that is
-interrupted while writing never leaves a truncated file behind.
+Files are written to a temporary name and renamed into place (:mod:`twin.atomic`), so a run
+that is interrupted or fails while writing (a full disk) never leaves a truncated file behind.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from .atomic import atomic_file, write_bytes
 from .channels import unit_of
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME
@@ -56,12 +56,6 @@ def clear_run_files(folder: Path) -> None:
                 stale.unlink()
 
 
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".part")
-    write(tmp)
-    os.replace(tmp, path)
-
-
 def json_safe(value):
     """``value`` with every non-finite float as None (strict JSON has no NaN), through dicts and lists."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -93,17 +87,16 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
 
 
 def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict) -> None:
-    """Write every file of a run into ``folder``."""
-    _atomic_write(folder / "scenario.toml", lambda p: p.write_text(loaded.text))
-    _atomic_write(folder / "scenario.resolved.json", lambda p: p.write_text(json.dumps(dump_resolved(loaded), indent=2, default=str)))
+    """Write every file of a run into ``folder``, ``metrics.json`` last (its presence says the others are complete).
 
-    def save_npz(p: Path) -> None:
-        units = json.dumps({name: unit_of(name) for name in result.channels})
-        with open(p, "wb") as fh:
-            np.savez_compressed(fh, **cast(dict[str, Any], result.channels), __units__=np.array(units))  # numpy types **kwds against allow_pickle
-
-    _atomic_write(folder / "timeseries.npz", save_npz)
-    _atomic_write(folder / "metrics.json", lambda p: p.write_text(json.dumps(document, indent=2)))
+    A file that cannot be written raises :class:`twin.atomic.OutputError` and the files after it are not written.
+    """
+    write_bytes(folder / "scenario.toml", loaded.text.encode())
+    write_bytes(folder / "scenario.resolved.json", json.dumps(dump_resolved(loaded), indent=2, default=str).encode())
+    units = json.dumps({name: unit_of(name) for name in result.channels})
+    with atomic_file(folder / "timeseries.npz") as fh:
+        np.savez_compressed(fh, **cast(dict[str, Any], result.channels), __units__=np.array(units))  # numpy types **kwds against allow_pickle
+    write_bytes(folder / "metrics.json", json.dumps(document, indent=2).encode())
 
 
 def load_timeseries(folder: str | Path) -> dict[str, np.ndarray]:

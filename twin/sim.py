@@ -19,15 +19,14 @@ Interlocks end the run as the rig's safety chain would, with a named event:
 ``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
 ``stroke_overrun`` (beyond the bump stops by more than 5 mm),
 ``non_finite_state`` and ``non_positive_pressure``; a controller that loses
-convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``. Whatever happens, the samples up to the stop are returned.
+convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``, SIGTERM and SIGHUP with
+``terminated`` (status ``interrupted`` for the three; :mod:`twin.stop_signals`). Whatever happens, the samples up to the stop are returned.
 """
 
 from __future__ import annotations
 
-import signal
 import struct
 import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ from .scenario import LoadedScenario, command_signal
 from .sensors import Transducers
 from .shaker import ShakerServo
 from .stepping import REASONS, WHY, advance_physics, loop_record, probe_step, warm_up
+from .stop_signals import Handlers, signal_of, stop_event, stop_exception
 from .units import PSI
 from .valve import Valve
 
@@ -172,6 +172,9 @@ class Simulation:
         ``progress``: a bar on stderr (None = only on a terminal, True, False), or a function
         called as ``progress(sim_time_s, duration_s)`` about every 0.1 s of simulated time
         (from the control sample loop: it may raise KeyboardInterrupt to stop the run as Ctrl-C does).
+
+        Ctrl-C, SIGTERM and SIGHUP (their default handlers, in the main thread) stop the run at the next
+        control sample; the handlers are restored on return.
         """
         rig, model, valve, shaker, ctrl_law, sensors = self.rig, self.model, self.valve, self.shaker, self.controller, self.sensors
         m, d = rig.model, rig.data
@@ -200,10 +203,8 @@ class Simulation:
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
         wall0 = time.perf_counter()
-        interrupt = [False]  # Ctrl-C: stop at the next control sample, between compiled calls
-        previous_handler = None
-        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            previous_handler = signal.signal(signal.SIGINT, lambda signum, frame: interrupt.__setitem__(0, True))
+        stop: list[int] = []  # a stop signal's number (Ctrl-C, SIGTERM, SIGHUP): stop at the next control sample, between compiled calls
+        handlers = Handlers(stop.append).install()
         try:
             rig.reset()
             model.reset()
@@ -227,8 +228,8 @@ class Simulation:
             while True:
                 k, why = advance_physics(k, min(next_control, n_steps), next_control, j, *fixed)
                 if why == sampled:
-                    if interrupt[0]:
-                        raise KeyboardInterrupt
+                    if stop:
+                        raise stop_exception(stop[0])
                     next_control += ratio
                     t = k * dt
                     b = j * width
@@ -269,12 +270,11 @@ class Simulation:
                     events.append(Event(k * dt, REASONS[why].event, self._interlock(why, rows[j]), True))
                     status = "interlock"
                     break
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as err:  # also twin.stop_signals.Terminated (SIGTERM, SIGHUP)
             status = "interrupted"
-            events.append(Event(k * dt, "interrupted", "run stopped by the user (Ctrl-C)", True))
+            events.append(Event(k * dt, *stop_event(signal_of(err)), True))
         finally:
-            if previous_handler is not None:
-                signal.signal(signal.SIGINT, previous_handler)
+            handlers.restore()
             if bar is not None:
                 bar.close()
         hits, max_abs_xr = int(track["hits"]), float(track["max_abs_xr"])

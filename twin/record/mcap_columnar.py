@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import zstandard
 
+from ..atomic import atomic_file
+
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
@@ -315,7 +317,8 @@ class ColumnarMcapWriter:
         self.metadata.append((name, items))
 
     def write(self, path: Path) -> Path:
-        """Write ``path`` under a temporary name and rename it into place once complete."""
+        """Write ``path`` under a temporary name and rename it into place once complete (:func:`twin.atomic.atomic_file`:
+        a failed write leaves no file and raises :class:`twin.atomic.OutputError`)."""
         ns, streams, schemas, chans = self.ns, self.streams, self.schemas, self.channels
         n = len(ns)
         sparse = sorted(self.sparse, key=lambda m: m[0])
@@ -332,11 +335,10 @@ class ColumnarMcapWriter:
         rows_per_chunk = max(1, CHUNK_BYTES // width) if width else 1
         bounds = list(range(0, n_dense, rows_per_chunk)) + [n_dense] if n_dense else [0, 0]
 
-        tmp = path.with_name(path.name + ".part")
         counts: dict[int, int] = {cid: 0 for cid in range(1, len(chans) + 1)}
         chunk_indexes: list[bytes] = []
         chunk_times: list[int] = []
-        with open(tmp, "wb") as fh, ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
+        with atomic_file(path) as fh, ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
             out = _File(fh)
             out.write(MAGIC)
             out.write(_record(OP_HEADER, _s(self.profile) + _s(self.library)))
@@ -461,7 +463,6 @@ class ColumnarMcapWriter:
             fh.write(bytes(summary))
             fh.write(footer_head + struct.pack("<I", zlib.crc32(footer_head, zlib.crc32(summary))))
             fh.write(MAGIC)
-        os.replace(tmp, path)
         return path
 
 

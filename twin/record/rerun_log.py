@@ -20,7 +20,7 @@ plots) is stored in the file as its default layout.
 
 from __future__ import annotations
 
-import os
+import errno
 import uuid
 from pathlib import Path
 
@@ -28,6 +28,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..atomic import OutputError, write_bytes
 from ..version import __version__
 from .config import RecordConfig
 from .geometry import BAG_GEOM, VALVE_GEOM, RigGeometry, load_geometry, valve_colour
@@ -36,6 +37,7 @@ from .streams import Plot, plots_for
 TIMELINE = "sim_time"
 APPLICATION_ID = "twin"
 VALVE_COLOUR_STEPS = 50  # valve colour/label re-logged when the opening moves by 2 %
+ENCODE_TIMEOUT_S = 600.0  # the most the Rerun encoder may take to finish a recording held in memory
 
 
 def _time_column(t_s) -> rr.TimeColumn:
@@ -182,8 +184,12 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
 def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
     """Write ``path`` (an .rrd) from a finished run.
 
-    ``channels`` are the run's channels at the logging rate. The file is written
-    under a temporary name and renamed into place once complete.
+    ``channels`` are the run's channels at the logging rate. The recording is encoded in memory
+    (a Rerun binary stream, read once: each flush of a stream ends it with its own footer) and
+    the file written by :func:`twin.atomic.write_bytes`, under a temporary name renamed into place
+    once complete. Not Rerun's file sink: on a full disk it logs the error and then hangs at its
+    next flush or disconnect (rerun-sdk 0.46); here a failed write raises
+    :class:`twin.atomic.OutputError` like every other file of the run.
     """
     s = loaded.scenario
     groups = config.rerun_groups
@@ -193,8 +199,8 @@ def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[s
     events = "events" in groups
     layout = blueprint(plots, rig=rig, events=events)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-    tmp = path.with_name(path.name + ".part")
-    rec.save(str(tmp), default_blueprint=layout)
+    stream = rr.binary_stream(rec)
+    rec.send_blueprint(layout, make_active=False, make_default=True)  # what rr.save(default_blueprint=) sends
     try:
         rec.send_recording_name(f"{s.name} ({path.parent.name})")
         rec.send_property(
@@ -222,8 +228,10 @@ def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[s
             _send_plots(rec, plots, channels, times)
         if events:
             _send_events(rec, result.events)
-        rec.flush()
+        try:
+            data = stream.read(flush=True, flush_timeout_sec=ENCODE_TIMEOUT_S)
+        except RuntimeError as err:  # the flush timed out
+            raise OutputError(errno.ETIMEDOUT, f"the Rerun encoder did not finish in {ENCODE_TIMEOUT_S:g} s ({err})", str(path)) from None
     finally:
         rec.disconnect()
-    os.replace(tmp, path)
-    return path
+    return write_bytes(path, data or b"")

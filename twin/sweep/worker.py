@@ -9,8 +9,9 @@ excepted).
 Outcome statuses: ``ok`` (the run completed), ``interlock`` (the rig's safety
 chain stopped it: over-pressure, stroke overrun), ``diverged`` (non-finite or
 non-positive states, or a control law that lost convergence), ``error`` (an
-exception; the message and where it was raised), ``interrupted`` (Ctrl-C
-reached the worker).
+exception; the message and where it was raised), ``interrupted`` (Ctrl-C,
+SIGTERM or SIGHUP reached the worker; ``error`` names the event, ``interrupted``
+or ``terminated``, and for the latter the signal).
 """
 
 from __future__ import annotations
@@ -104,8 +105,11 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
                 write_folder(run, task["record_dir"])
             except Exception as err:  # the variant ran; say that its files did not get written
                 out["error"] = _one_line(f"{out['error']}; " if out["error"] else "") + _one_line(f"recording failed: {type(err).__name__}: {err}")
-    except KeyboardInterrupt:
-        out["status"], out["error"] = "interrupted", "interrupted (Ctrl-C) while setting up"
+    except KeyboardInterrupt as err:  # also twin.stop_signals.Terminated (SIGTERM, SIGHUP)
+        from ..stop_signals import signal_of, stop_event
+
+        name, detail = stop_event(signal_of(err))
+        out["status"], out["error"] = "interrupted", f"{name} while setting up: {detail}"
     except Exception as err:  # noqa: BLE001 - the point is to report anything
         from ..scenario import ScenarioError
 
