@@ -31,6 +31,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
 
 from . import environment
+from .schema import STRICT
 from .units import GALLON, INCH, PSI, to_si
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
@@ -72,7 +73,7 @@ def param(default: Any, unit: str, source: str, **constraints) -> Any:
 
 
 class Group(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    model_config = ConfigDict(STRICT, validate_assignment=True, frozen=False)
 
 
 class CarrierParams(Group):
@@ -142,7 +143,9 @@ class GasParams(Group):
 
 
 class ThermalParams(Group):
-    time_constant: TimeOrInfinite = param(10.0, "s", "assumed: wall heat-exchange time constant; 0 = isothermal, inf = adiabatic", ge=0)
+    time_constant: TimeOrInfinite = param(
+        10.0, "s", "assumed: wall heat-exchange time constant; 0 = isothermal, inf = adiabatic", ge=0, allow_inf_nan=True
+    )
 
 
 class ShakerParams(Group):

@@ -35,6 +35,10 @@ GALLON = 3.785411784e-3  # m^3 (US)
 NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>1\s*/.*|[^\d\s].*)?$")
 
 
+UNITLESS = "expected a quantity with its unit or a bare number"
+"""How the error about a number written as a string without a unit (``"0.3"`` for a voltage) starts."""
+
+
 class UnitError(ValueError):
     """A quantity could not be read in the expected unit."""
 
@@ -78,6 +82,9 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
 
     allow_infinite : bool
         Accept ``inf`` (e.g. an infinite heat-exchange time constant).
+
+    A string must carry a unit unless ``unit`` is ``"1"``: ``"0.3"`` for a voltage is an error (write ``"0.3 V"``
+    or the number ``0.3``), so that a forgotten unit is never read as SI.
     absolute : bool
         The key holds an absolute pressure: gauge units are an error.
 
@@ -89,8 +96,17 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
     if isinstance(value, bool):
         raise UnitError(f"expected a number or a quantity in {unit}, got {value!r}")
     if isinstance(value, (int, float)):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise UnitError(
+                f"expected a finite value in {unit}, got an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+            ) from None
     elif isinstance(value, str):
+        bare = NUMBER_UNIT.match(value)
+        if bare and not (bare["unit"] or "").strip() and unit != "1":
+            number = bare["number"]
+            raise UnitError(f"{UNITLESS} (in {unit}): write '{number} {unit}' or the bare number {number}, not the string {value!r}")
         if absolute and GAUGE_UNITS.search(value):
             raise UnitError(
                 f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)"

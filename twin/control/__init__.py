@@ -24,9 +24,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, in_si
+from ..schema import NO_BOOL, Strict
 from ..units import INCH
 from .base import Controller
 from .errors import ControllerDiverged
@@ -38,8 +39,7 @@ Stiffness = Annotated[float, in_si("N/m")]
 CONTROLLER_NAMES = ("synthesized", "thesis", "thesis_corrected")
 
 
-class _ControllerConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _ControllerConfig(Strict):
     rate: Frequency = Field(1000.0, gt=0, description="[Hz] sample rate; the physics rate must be a whole multiple")
 
 
@@ -66,7 +66,9 @@ class _ValveChainConfig(_ControllerConfig):
     """Shared by every controller that turns a force demand into a valve voltage."""
 
     velocity_bandwidth: Frequency = Field(20.0, gt=0, description="[Hz] -3 dB corner of the position/velocity state-variable filters")
-    mapping: Literal[1, 2] = Field(2, description="[1] Appendix D V = f(C) set: 1 (about 5-7 V) or 2 (5.75-8 V, the thesis's choice)")
+    mapping: Annotated[Literal[1, 2], NO_BOOL] = Field(
+        2, description="[1] Appendix D V = f(C) set: 1 (about 5-7 V) or 2 (5.75-8 V, the thesis's choice)"
+    )
     amplitude_time_constant: Time = Field(2.0, gt=0, description="[s] window of the online excitation-amplitude estimate (row selection)")
     row_hysteresis: Length = Field(0.02 * INCH, ge=0, description="[m] the amplitude estimate must pass a row midpoint by this much to change rows")
     velocity_deadband: Speed = Field(0.02, ge=0, description="[m/s] below this relative speed C = F/v is held at its last value")

@@ -36,19 +36,18 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from ..params import Frequency
+from ..schema import Strict
 
 GroupName = Literal["rig3d", "displacements", "pressures", "gas", "valve", "sensors", "forces", "controller", "other", "events"]
 GROUPS: tuple[str, ...] = GroupName.__args__  # type: ignore[attr-defined]
 RERUN_DEFAULT_SKIP = ("gas",)
 
 
-class RecordConfig(BaseModel):
+class RecordConfig(Strict):
     """What a run records (the ``[record]`` table of a scenario)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     rate: Annotated[Frequency, Field(gt=0)] | None = Field(
         None, description="[Hz] logging rate; default (None): the controller rate, i.e. every recorded sample; must divide the controller rate evenly"

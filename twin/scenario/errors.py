@@ -10,6 +10,7 @@ names the ``--set`` item that caused the problem, if any.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 import types
 import typing
@@ -20,7 +21,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from ..schema import KeyedError
-from ..units import UnitError
+from ..units import UNITLESS, UnitError
 
 
 class ScenarioError(ValueError):
@@ -147,9 +148,14 @@ def _unit(field: FieldInfo | None) -> str | None:
 
 
 def show(value: Any) -> str:
-    """A value as a message shows it: floats with %g, tables and arrays by kind, anything else repr."""
+    """A value as a message shows it: booleans as TOML writes them, floats with %g, huge integers by their length,
+    tables and arrays by kind, anything else repr (a string with a newline stays on one line)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"  # as TOML writes it
     if isinstance(value, float):
         return f"{value:g}"
+    if isinstance(value, int) and abs(value) >= 10**30:
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
@@ -197,6 +203,8 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: Fi
         return f"expected an array (e.g. [[{error['loc'][-1]}]] tables), got {show(value)}"
     if kind.startswith("int_"):
         return f"expected a whole number, got {show(value)}"
+    if kind == "finite_number":
+        return f"expected a finite number{in_unit}, got {show(value)}"
     if kind.startswith("float_"):
         return f"expected a number{in_unit}, got {show(value)}"
     if kind.startswith("bool_"):
@@ -204,7 +212,7 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: Fi
     if kind == "string_type":
         return f"expected a string, got {show(value)}"
     message = error["msg"].removeprefix("Value error, ").replace("**", "^")
-    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith(("expected a finite", "expected an absolute")):
+    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith(("expected a finite", "expected an absolute", UNITLESS)):
         example = _UNIT_EXAMPLES.get(unit)
         what = _UNIT_NAMES.get(unit, "a quantity")
         reason = re.search(r"\('([^']*)' is not defined in the unit registry\)", message)
