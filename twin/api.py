@@ -47,6 +47,8 @@ ProgressSpec = bool | Callable[[float, float], None] | None
 # their temporaries); used to refuse runs that cannot fit in memory before spending time on them.
 BYTES_PER_SAMPLE = 200
 BYTES_PER_STEP = 80
+MAX_STEPS = 1e9
+"""Most physics steps a run may take (5.8 days of simulated time at the default 2 kHz): more is a typing error, not a run."""
 
 
 @dataclass
@@ -167,6 +169,33 @@ def available_memory() -> int | None:
     return None
 
 
+def check_steps(loaded: LoadedScenario) -> None:
+    """Refuse (ScenarioError on ``duration``) a run of more than :data:`MAX_STEPS` physics steps."""
+    s = loaded.scenario
+    steps = s.duration * s.physics.rate
+    if steps > MAX_STEPS:
+        raise loaded.error(
+            "duration",
+            f"expected at most {MAX_STEPS:.0e} physics steps (duration x physics.rate): {s.duration:g} s at {s.physics.rate:g} Hz "
+            f"is {steps:.3g} steps; shorten duration or lower physics.rate",
+        )
+
+
+def check_runnable(loaded: LoadedScenario) -> None:
+    """Everything a run of ``loaded`` refuses before stepping, without building it (what ``twin check`` adds to loading).
+
+    The step count (:func:`check_steps`), the memory (:func:`check_memory`) and the commanded base motion (finite,
+    within the shaker's stroke: :func:`twin.scenario.command_signal`, generated on the run's time grid).
+    ScenarioError naming the key, as the run would raise it.
+    """
+    from .scenario import command_signal
+
+    check_steps(loaded)
+    check_memory(loaded)
+    s = loaded.scenario
+    command_signal(loaded, np.arange(int(round(s.duration / s.dt)) + 1) * s.dt)
+
+
 def check_memory(loaded: LoadedScenario) -> None:
     """Refuse (ScenarioError on ``duration``) a run whose arrays would not fit in the available memory."""
     s = loaded.scenario
@@ -186,6 +215,7 @@ def build(loaded: LoadedScenario, controller: Controller | None = None) -> Simul
     """The :class:`~twin.sim.Simulation` of ``loaded`` (memory checked); a part that refuses its parameters is a ScenarioError."""
     from .sim import Simulation
 
+    check_steps(loaded)
     check_memory(loaded)
     rate = loaded.scenario.controller.rate
     if controller is not None and abs(controller.rate - rate) > 1e-9 * rate:
@@ -318,4 +348,14 @@ def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bo
     return folder
 
 
-__all__ = ["Run", "run_scenario", "write_folder", "load_scenario", "build", "check_memory", "files_before_interrupts"]
+__all__ = [
+    "Run",
+    "run_scenario",
+    "write_folder",
+    "load_scenario",
+    "build",
+    "check_steps",
+    "check_memory",
+    "check_runnable",
+    "files_before_interrupts",
+]

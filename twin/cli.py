@@ -166,16 +166,21 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    """``twin check A.toml [B.toml ...]``: refuse what ``twin run`` would refuse before stepping (:func:`twin.api.check_runnable`)."""
+    from .api import check_runnable
+    from .scenario.errors import shown_path
+
     status = EXIT_OK
     for path in args.scenarios:
         try:
             loaded = load(path, args.set, calibration=_calibration(args))
+            check_runnable(loaded)
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             status = EXIT_INVALID
             continue
         s = loaded.scenario
-        print(f"{path}: ok ({s.name}: {s.excitation.type}, {s.controller.type}, {s.duration:g} s)")
+        print(f"{shown_path(path)}: ok ({' '.join(s.name.split())}: {s.excitation.type}, {s.controller.type}, {s.duration:g} s)")
     return status
 
 

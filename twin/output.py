@@ -142,7 +142,9 @@ def summary_table(document: dict) -> str:
         if e["terminal"]:
             lines.append(f"  event at {e['time_s']:.3f} s: {e['name']} - {e['detail']}")
     for v in d["expectations"]:
-        bound = " and ".join(f"{'>=' if k == 'min' else '<='} {b:g}" for k, b in v["bound"].items())
+        bound = " and ".join(
+            f"{'>=' if k == 'min' else '<='} {'-' if b is None else format(b, 'g')}" for k, b in v["bound"].items()
+        )  # None: NaN in JSON
         value = "n/a" if v["value"] is None else f"{v['value']:.6g}"
         lines.append(f"  [{'PASS' if v['passed'] else 'FAIL'}] {v['name']} = {value} (expected {bound})")
     lines.append(f"  => {'PASSED' if d['passed'] else 'FAILED'}")

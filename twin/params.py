@@ -156,6 +156,13 @@ class ShakerParams(Group):
         2.0e5, "N*s/m", "assumed: servo valve + cylinder force per velocity error (position gain = this x 2 pi bandwidth)", gt=0
     )
     velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
+    stroke: Length = param(
+        3 * INCH,
+        "m",
+        "assumed: +-3 in from mid-stroke, a typical servo cylinder of a single-axis rig of this class (the thesis gives none; its tests "
+        "command at most 1.1 in); a commanded base motion beyond it is refused",
+        gt=0,
+    )
 
 
 class SensorParams(Group):

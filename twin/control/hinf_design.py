@@ -370,19 +370,46 @@ def save_controller(path: str | Path, k, *, dt: float | None = None, meta: dict 
 
 
 def read_controller(path: str | Path) -> ABCD:
-    """(A, B, C, D) of the continuous part of a controller file written by :func:`save_controller`."""
+    """(A, B, C, D) of the continuous part of a controller file written by :func:`save_controller`.
+
+    Raises ``ValueError`` (one line naming the file) unless the file is a JSON object of format
+    :data:`CONTROLLER_FORMAT` whose ``continuous`` table holds finite numeric matrices of one SISO system of order
+    n >= 1: A n x n, B n x 1, C 1 x n, D 1 x 1 (input e [m], output F_d [N]).
+    """
     path = Path(path)
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
+        doc = json.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as err:  # ValueError: JSON, or a number too long
         raise ValueError(f"{path}: not a readable controller file ({err})") from None
-    if doc.get("format") != CONTROLLER_FORMAT:
-        raise ValueError(f"{path}: not a {CONTROLLER_FORMAT} file")
-    c = doc["continuous"]
-    try:
-        return tuple(np.atleast_2d(np.array(c[k], dtype=float)) for k in ("A", "B", "C", "D"))  # type: ignore[return-value]
-    except (KeyError, TypeError, ValueError) as err:
-        raise ValueError(f"{path}: malformed controller matrices ({err})") from None
+    if not isinstance(doc, dict) or doc.get("format") != CONTROLLER_FORMAT:
+        raise ValueError(f'{path}: not a {CONTROLLER_FORMAT} file (expected a JSON object with "format": "{CONTROLLER_FORMAT}")')
+    c = doc.get("continuous")
+    if not isinstance(c, dict):
+        raise ValueError(f"{path}: expected a 'continuous' table with the matrices A, B, C, D")
+    matrices = tuple(_read_matrix(path, c, name) for name in ("A", "B", "C", "D"))
+    n = matrices[0].shape[0]
+    expected = {"A": (n, n), "B": (n, 1), "C": (1, n), "D": (1, 1)}
+    for name, m in zip("ABCD", matrices):
+        if m.shape != expected[name] or n < 1:
+            shapes = ", ".join(f"{k} {r}x{q}" for k, (r, q) in expected.items())
+            raise ValueError(
+                f"{path}: expected the matrices of one SISO system ({shapes} for order n = {n} >= 1), got {name} {m.shape[0]}x{m.shape[1]}"
+            )
+    return cast(ABCD, matrices)
+
+
+def _read_matrix(path: Path, table: dict, name: str) -> np.ndarray:
+    """The matrix ``table[name]``: a list of rows of finite numbers (a scalar or a flat list is one row)."""
+    if name not in table:
+        raise ValueError(f"{path}: continuous.{name}: expected a matrix (a list of rows of numbers), missing")
+    rows = table[name]
+    rows = rows if isinstance(rows, list) and rows and all(isinstance(r, list) for r in rows) else [rows if isinstance(rows, list) else [rows]]
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for r in rows for x in r) or len({len(r) for r in rows}) != 1:
+        raise ValueError(f"{path}: continuous.{name}: expected a matrix (rows of numbers, all of one length)")
+    m = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"{path}: continuous.{name}: expected finite numbers, got {m[~np.isfinite(m)][0]}")
+    return m
 
 
 def load_controller(path: str | Path):

@@ -28,7 +28,7 @@ from .command import check_inputs, command_signal
 from .errors import ScenarioError
 from .files import read_toml
 from .loading import load, load_dict, load_text, validate
-from .model import MIN_PHYSICS_RATE, Expectation, LoadedScenario, PhysicsConfig, Scenario, dump_resolved
+from .model import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, Expectation, LoadedScenario, PhysicsConfig, Scenario, dump_resolved
 from .overrides import apply_overrides, parse_override
 
 __all__ = [
@@ -38,6 +38,7 @@ __all__ = [
     "Expectation",
     "PhysicsConfig",
     "MIN_PHYSICS_RATE",
+    "MAX_PHYSICS_RATE",
     "load",
     "load_text",
     "load_dict",

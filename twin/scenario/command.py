@@ -1,4 +1,8 @@
-"""The commanded base motion of a loaded scenario, and the load-time check that its inputs exist."""
+"""The commanded base motion of a loaded scenario, and the load-time check that its inputs exist.
+
+The command is generated with NumPy's floating-point warnings silenced: a command that overflows is refused in
+one line (:func:`command_signal`), never announced by a screenful of ``RuntimeWarning``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..excitation import RideFileError, RideFileExcitation
+from ..units import INCH
 from .model import LoadedScenario
 
 
@@ -23,20 +28,36 @@ def check_inputs(loaded: LoadedScenario) -> None:
             )
         t = np.array([0.0, loaded.scenario.duration])
         try:
-            ex._generate(t, loaded.scenario.seed, loaded.base_dir)
+            with np.errstate(all="ignore"):
+                ex._generate(t, loaded.scenario.seed, loaded.base_dir)
         except RideFileError as err:
             raise loaded.error("excitation.path", str(err)) from None
 
 
 def command_signal(loaded: LoadedScenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s]."""
+    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s].
+
+    Raises :class:`~.errors.ScenarioError` on ``excitation`` when the command is not finite or leaves the
+    shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke).
+    """
     s = loaded.scenario
     try:
-        x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
+        with np.errstate(all="ignore"):
+            x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
     except RideFileError as err:
         raise loaded.error("excitation.path", str(err)) from None
     except ValueError as err:
         raise loaded.error("excitation", f"expected a valid excitation: {err}") from None
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
-        raise loaded.error("excitation", "expected a finite command; this one is not finite")
+    if not np.all(np.isfinite(x)):
+        raise loaded.error("excitation", "expected a finite command; this one overflows (check the amplitudes, the scale, the ride file's values)")
+    stroke = s.rig.shaker.stroke
+    if x.size and np.max(np.abs(x)) > stroke:
+        i = int(np.argmax(np.abs(x)))
+        raise loaded.error(
+            "excitation",
+            f"expected a base motion within the shaker's stroke (rig.shaker.stroke = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
+            f"the command reaches {x[i] * 1000:.6g} mm ({x[i] / INCH:.4g} in) at t = {t[i]:g} s",
+        )
+    if not np.all(np.isfinite(v)):
+        raise loaded.error("excitation", "expected a finite command; its velocity is not finite")
     return x, v

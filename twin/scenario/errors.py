@@ -29,11 +29,26 @@ class ScenarioError(ValueError):
 
 
 def line(source: str, key: str, message: str, blame: str | None) -> str:
-    """``<source>: <key>: <message>``, with `` (from --set <blame>)`` when a ``--set`` item caused it; always one line."""
-    text = f"{source}: {key}: {message}"
+    """``<source>: <key>: <message>``, with `` (from --set <blame>)`` when a ``--set`` item caused it; always one line
+    (``source`` as :func:`shown_path` shows it, a long ``blame`` shortened with :func:`brief`)."""
+    text = f"{shown_path(source)}: {key}: {message}"
     if blame:
-        text += f" (from --set {blame})"
+        text += f" (from --set {brief(blame)})"
     return " ".join(text.split())  # one line, whatever the parts contain
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def shown_path(path: object) -> str:
+    """A file name as messages show it: control characters (a newline, a tab) escaped as Python writes them (``\\n``),
+    so the name stays on one line and can be told apart; anything else as it is (showing it again changes nothing)."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(path))
+
+
+def brief(text: str, limit: int = 100) -> str:
+    """``text``, or its start and its length when longer than ``limit`` characters (a 5000-digit ``--set`` value)."""
+    return text if len(text) <= limit else f"{text[: limit - 40]}... ({len(text)} characters)"
 
 
 _UNIONS = (Union, types.UnionType)

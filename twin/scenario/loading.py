@@ -15,8 +15,8 @@ from pydantic import ValidationError
 
 from ..params import calibration_enabled
 from .command import check_inputs
-from .errors import ScenarioError, explain, line
-from .files import parse_toml, read_toml
+from .errors import ScenarioError, explain, line, shown_path
+from .files import MAX_DEPTH, parse_toml, read_toml, too_deep
 from .model import LoadedScenario, Scenario
 from .overrides import apply_overrides, blame
 
@@ -92,7 +92,12 @@ def _loaded(
 ) -> LoadedScenario:
     source = str(path) if path is not None else source
     if "base" in raw and "parameter" in raw and "excitation" not in raw:
-        raise ScenarioError(f"{source}: a sweep file (it has 'base' and [[parameter]]), not a scenario: run it with twin sweep {path or '<file>'}")
+        raise ScenarioError(
+            f"{shown_path(source)}: a sweep file (it has 'base' and [[parameter]]), not a scenario: run it with twin sweep {path or '<file>'}"
+        )
+    deep = too_deep(raw)
+    if deep is not None:  # a table given from Python (a file's is checked as it is read)
+        raise ScenarioError(line(source, deep, f"expected values nested at most {MAX_DEPTH} deep (arrays, tables)", None))
     overrides = list(overrides or [])
     raw = apply_overrides(raw, overrides)
     if name is not None:

@@ -15,14 +15,15 @@ from ..params import Frequency, RigParams, Time
 from ..record.config import RecordConfig
 from ..schema import KeyedError, Strict
 from ..units import UnitError, to_si
-from .errors import ScenarioError, line
+from .errors import ScenarioError, line, shown_path
 from .overrides import blame
 
 MIN_PHYSICS_RATE = 500.0  # Hz: at 200 Hz a 1 in / 11 rad/s run breaks down; 500 Hz is 5 %, 1 kHz 2 %, 2 kHz 0.1 % from 4 kHz
+MAX_PHYSICS_RATE = 1e6  # Hz: 500 x the default; the results converge by 4 kHz, faster steps only cost time
 
 
 class PhysicsConfig(Strict):
-    rate: Frequency = Field(2000.0, gt=0, description="[Hz] physics step rate (at least 500 Hz)")
+    rate: Frequency = Field(2000.0, gt=0, le=MAX_PHYSICS_RATE, description="[Hz] physics step rate (at least 500 Hz, at most 1 MHz)")
     model: Literal["physical", "thesis"] = "physical"
 
     @field_validator("rate")
@@ -76,7 +77,7 @@ class Scenario(Strict):
     description: str = ""
     duration: Time = Field(..., gt=0, description="[s] simulated time")
     settle_time: Time = Field(0.0, ge=0, description="[s] metrics ignore the start of the run")
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="[1] seed of the random road's phases and the sensor noise (a whole number >= 0)")
     physics: PhysicsConfig = PhysicsConfig()
     excitation: ExcitationConfig
     controller: ControllerConfig = ClosedConfig()
@@ -147,8 +148,8 @@ class LoadedScenario(BaseModel):
 
     @property
     def source(self) -> str:
-        """How error messages name this scenario: its file, or :attr:`origin`."""
-        return str(self.path) if self.path else self.origin
+        """How error messages name this scenario: its file, or :attr:`origin` (control characters escaped, :func:`~.errors.shown_path`)."""
+        return shown_path(self.path) if self.path else shown_path(self.origin)
 
     def error(self, key: str, message: str) -> ScenarioError:
         """A :class:`ScenarioError` about ``key``, naming the ``--set`` item that set it, if any."""

@@ -3,26 +3,34 @@
 from __future__ import annotations
 
 import copy
+import sys
 import tomllib
 from typing import Any
 
-from .errors import ScenarioError, show
+from .errors import ScenarioError, brief, show
+from .files import MAX_DEPTH, too_deep
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:
     """Split ``"a.b.c=value"``; the value is read as TOML (number, string, bool, table) or a bare string."""
     if "=" not in item:
-        raise ScenarioError(f"--set {item}: expected key=value (e.g. rig.accumulator.volume='10 gal')")
+        raise ScenarioError(f"--set {brief(item)}: expected key=value (e.g. rig.accumulator.volume='10 gal')")
     key, text = item.split("=", 1)
     key = key.strip()
     if not key or any(not part.strip() for part in key.split(".")):
-        raise ScenarioError(f"--set {item}: expected a dotted key before '=' such as rig.carrier.mass")
+        raise ScenarioError(f"--set {brief(item)}: expected a dotted key before '=' such as rig.carrier.mass")
     if not text.strip():
-        raise ScenarioError(f"--set {item}: expected a value after '=' (a number, or a quantity such as '10 gal')")
+        raise ScenarioError(f"--set {brief(item)}: expected a value after '=' (a number, or a quantity such as '10 gal')")
     try:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         value = text.strip()
+    except RecursionError:
+        raise ScenarioError(f"--set {brief(item)}: expected a value nested at most {MAX_DEPTH} deep (arrays, tables)") from None
+    except ValueError:  # an integer beyond Python's int-string limit
+        raise ScenarioError(f"--set {brief(item)}: expected a number of at most {sys.get_int_max_str_digits()} digits") from None
+    if too_deep(value) is not None:
+        raise ScenarioError(f"--set {brief(item)}: expected a value nested at most {MAX_DEPTH} deep (arrays, tables)")
     return [part.strip() for part in key.split(".")], value
 
 
@@ -36,7 +44,7 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
                 where = ".".join(keys[: i + 1])
-                raise ScenarioError(f"--set {item}: {where}: expected a table to set {keys[i + 1]!r} in, but {where} is {show(child)}")
+                raise ScenarioError(f"--set {brief(item)}: {where}: expected a table to set {keys[i + 1]!r} in, but {where} is {show(child)}")
             node = child
         node[keys[-1]] = value
     return out
