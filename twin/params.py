@@ -73,7 +73,7 @@ def param(default: Any, unit: str, source: str, **constraints) -> Any:
 
 
 class Group(BaseModel):
-    model_config = ConfigDict(STRICT, validate_assignment=True, frozen=False)
+    model_config = ConfigDict(**STRICT, validate_assignment=True, frozen=False)
 
 
 class CarrierParams(Group):

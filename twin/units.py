@@ -100,7 +100,7 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
             out = float(value)
         except OverflowError:  # an integer beyond the float range
             raise UnitError(
-                f"expected a finite value in {unit}, got an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+                f"expected a finite value in {unit}, got an integer of about {int(int(value).bit_length() * math.log10(2)) + 1} digits"
             ) from None
     elif isinstance(value, str):
         bare = NUMBER_UNIT.match(value)

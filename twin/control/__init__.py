@@ -40,7 +40,7 @@ CONTROLLER_NAMES = ("synthesized", "thesis", "thesis_corrected")
 
 
 class _ControllerConfig(Strict):
-    rate: Frequency = Field(1000.0, gt=0, description="[Hz] sample rate; the physics rate must be a whole multiple")
+    rate: Frequency = Field(1000.0, ge=1, description="[Hz] sample rate, at least 1 Hz; the physics rate must be a whole multiple")
 
 
 class ClosedConfig(_ControllerConfig):

@@ -47,7 +47,9 @@ def shown_path(path: object) -> str:
 
 
 def brief(text: str, limit: int = 100) -> str:
-    """``text``, or its start and its length when longer than ``limit`` characters (a 5000-digit ``--set`` value)."""
+    """``text`` (a ``--set`` item) as messages show it: control characters escaped (:func:`shown_path`), and only its
+    start and its length when longer than ``limit`` characters (a 5000-digit value)."""
+    text = shown_path(text)
     return text if len(text) <= limit else f"{text[: limit - 40]}... ({len(text)} characters)"
 
 

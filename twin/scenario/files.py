@@ -49,11 +49,11 @@ def parse_toml(text: str, source: str, error: type[ScenarioError] = ScenarioErro
     except ValueError:  # an integer beyond Python's int-string limit
         limit = sys.get_int_max_str_digits()
         long = re.search(rf"\d[\d_]{{{limit},}}", text)
-        where = f"line {text.count(NEWLINE, 0, long.start()) + 1}" if long else "(file)"
-        raise error(line(source, where, f"expected a number of at most {limit} digits", None)) from None
-    deep = too_deep(table)
-    if deep is not None:
-        raise error(line(source, deep, f"expected values nested at most {MAX_DEPTH} deep (arrays, tables)", None))
+        at = f"line {text.count(NEWLINE, 0, long.start()) + 1}" if long else "(file)"
+        raise error(line(source, at, f"expected a number of at most {limit} digits", None)) from None
+    nested = too_deep(table)
+    if nested is not None:
+        raise error(line(source, nested, f"expected values nested at most {MAX_DEPTH} deep (arrays, tables)", None))
     return table
 
 
