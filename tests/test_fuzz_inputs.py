@@ -185,7 +185,10 @@ def _twin(*argv: str) -> tuple[int, str]:
     err = io.StringIO()
     with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         warnings.simplefilter("always")
-        code = main(list(argv))
+        try:
+            code = main(list(argv))
+        except SystemExit as stop:  # argparse's usage errors (an item that looks like an option)
+            code = stop.code if isinstance(stop.code, int) else 2
     shown = [w for w in caught if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))]
     assert not shown, f"twin {argv}: warnings reached the user: {[str(w.message) for w in shown]}"
     return code, err.getvalue()
@@ -197,7 +200,7 @@ def _one_line_or_ok(code: int, err: str, allowed: tuple[int, ...]) -> None:
     if code == 2:
         lines = err.splitlines()
         assert len(lines) == 1 and err.endswith("\n"), f"expected one line on stderr, got {len(lines)}: {err!r}"
-        assert lines[0].startswith("twin: error: ")
+        assert lines[0].startswith("twin") and "error: " in lines[0]  # "twin: error: ..." or argparse's "twin check: error: ..."
 
 
 def check_property(sets: list[str]) -> int:

@@ -92,7 +92,11 @@ def _controller_spec(value: str, allow_passive: bool) -> str:
     names = CONTROLLER_NAMES + (("passive",) if allow_passive else ())
     if value in names:
         return value
-    if not Path(value).is_file():
+    try:
+        is_file = Path(value).is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL character
+        is_file = False
+    if not is_file:
         raise ValueError(f"expected one of {', '.join(names)} or the path of a controller file written by `twin design hinf`, got {value!r}")
     from .hinf_design import read_controller
 

@@ -22,7 +22,11 @@ def check_inputs(loaded: LoadedScenario) -> None:
         path = Path(ex.path)
         if not path.is_absolute():
             path = loaded.base_dir / path
-        if not path.is_file():
+        try:
+            is_file = path.is_file()
+        except (OSError, ValueError):  # a name too long for the file system, a NUL character
+            is_file = False
+        if not is_file:
             raise loaded.error(
                 "excitation.path", f"expected a ride file (CSV time,displacement; relative paths start at the scenario's folder), {path} not found"
             )
