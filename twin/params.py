@@ -31,6 +31,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
 
 from . import environment
+from .schema import STRICT
 from .units import GALLON, INCH, PSI, to_si
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
@@ -72,7 +73,7 @@ def param(default: Any, unit: str, source: str, **constraints) -> Any:
 
 
 class Group(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    model_config = ConfigDict(**STRICT, validate_assignment=True, frozen=False)
 
 
 class CarrierParams(Group):
@@ -142,7 +143,9 @@ class GasParams(Group):
 
 
 class ThermalParams(Group):
-    time_constant: TimeOrInfinite = param(10.0, "s", "assumed: wall heat-exchange time constant; 0 = isothermal, inf = adiabatic", ge=0)
+    time_constant: TimeOrInfinite = param(
+        10.0, "s", "assumed: wall heat-exchange time constant; 0 = isothermal, inf = adiabatic", ge=0, allow_inf_nan=True
+    )
 
 
 class ShakerParams(Group):
@@ -153,6 +156,13 @@ class ShakerParams(Group):
         2.0e5, "N*s/m", "assumed: servo valve + cylinder force per velocity error (position gain = this x 2 pi bandwidth)", gt=0
     )
     velocity_feedforward: Dimensionless = param(0.0, "1", "assumed: 0 = pure position loop (achieved motion lags the command)", ge=0, le=1)
+    stroke: Length = param(
+        3 * INCH,
+        "m",
+        "assumed: +-3 in from mid-stroke, a typical servo cylinder of a single-axis rig of this class (the thesis gives none; its tests "
+        "command at most 1.1 in); a commanded base motion beyond it is refused",
+        gt=0,
+    )
 
 
 class SensorParams(Group):

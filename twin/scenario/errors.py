@@ -10,6 +10,7 @@ names the ``--set`` item that caused the problem, if any.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 import types
 import typing
@@ -20,7 +21,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from ..schema import KeyedError
-from ..units import UnitError
+from ..units import UNITLESS, UnitError
 
 
 class ScenarioError(ValueError):
@@ -28,11 +29,28 @@ class ScenarioError(ValueError):
 
 
 def line(source: str, key: str, message: str, blame: str | None) -> str:
-    """``<source>: <key>: <message>``, with `` (from --set <blame>)`` when a ``--set`` item caused it; always one line."""
-    text = f"{source}: {key}: {message}"
+    """``<source>: <key>: <message>``, with `` (from --set <blame>)`` when a ``--set`` item caused it; always one line
+    (``source`` as :func:`shown_path` shows it, a long ``blame`` shortened with :func:`brief`)."""
+    text = f"{shown_path(source)}: {key}: {message}"
     if blame:
-        text += f" (from --set {blame})"
+        text += f" (from --set {brief(blame)})"
     return " ".join(text.split())  # one line, whatever the parts contain
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def shown_path(path: object) -> str:
+    """A file name as messages show it: control characters (a newline, a tab) escaped as Python writes them (``\\n``),
+    so the name stays on one line and can be told apart; anything else as it is (showing it again changes nothing)."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(path))
+
+
+def brief(text: str, limit: int = 100) -> str:
+    """``text`` (a ``--set`` item) as messages show it: control characters escaped (:func:`shown_path`), and only its
+    start and its length when longer than ``limit`` characters (a 5000-digit value)."""
+    text = shown_path(text)
+    return text if len(text) <= limit else f"{text[: limit - 40]}... ({len(text)} characters)"
 
 
 _UNIONS = (Union, types.UnionType)
@@ -147,9 +165,14 @@ def _unit(field: FieldInfo | None) -> str | None:
 
 
 def show(value: Any) -> str:
-    """A value as a message shows it: floats with %g, tables and arrays by kind, anything else repr."""
+    """A value as a message shows it: booleans as TOML writes them, floats with %g, huge integers by their length,
+    tables and arrays by kind, anything else repr (a string with a newline stays on one line)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"  # as TOML writes it
     if isinstance(value, float):
         return f"{value:g}"
+    if isinstance(value, int) and abs(value) >= 10**30:
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
@@ -197,6 +220,8 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: Fi
         return f"expected an array (e.g. [[{error['loc'][-1]}]] tables), got {show(value)}"
     if kind.startswith("int_"):
         return f"expected a whole number, got {show(value)}"
+    if kind == "finite_number":
+        return f"expected a finite number{in_unit}, got {show(value)}"
     if kind.startswith("float_"):
         return f"expected a number{in_unit}, got {show(value)}"
     if kind.startswith("bool_"):
@@ -204,7 +229,7 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None, field: Fi
     if kind == "string_type":
         return f"expected a string, got {show(value)}"
     message = error["msg"].removeprefix("Value error, ").replace("**", "^")
-    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith(("expected a finite", "expected an absolute")):
+    if isinstance(ctx.get("error"), UnitError) and unit and not message.startswith(("expected a finite", "expected an absolute", UNITLESS)):
         example = _UNIT_EXAMPLES.get(unit)
         what = _UNIT_NAMES.get(unit, "a quantity")
         reason = re.search(r"\('([^']*)' is not defined in the unit registry\)", message)
