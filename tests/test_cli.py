@@ -286,6 +286,17 @@ def _subprocess(args, cwd):
     return subprocess.run([sys.executable, "-m", "twin", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
+def test_an_unstable_rig_s_mujoco_warning_goes_to_metrics_not_to_the_terminal_or_the_working_folder(tmp_path):
+    """MuJoCo's own handler would print the warning and append it to MUJOCO_LOG.TXT in the working folder."""
+    sets = ["--set", "duration='1 s'", "--set", "settle_time=0", "--set", "rig.spring.aeff0='586140 m^2'"]
+    proc = _subprocess(["run", DEFAULT, *sets, "--out", tmp_path / "out", "--no-record"], tmp_path)
+    (line,) = proc.stderr.splitlines()  # the stop, and nothing from MuJoCo
+    assert proc.returncode == 1 and line.startswith("twin: run stopped: stroke_overrun at ")
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    warnings = json.loads((tmp_path / "out" / "metrics.json").read_text())["mujoco_warnings"]
+    assert warnings[0] == "mjWARN_BADCTRL: 1 time(s)" and warnings[1].startswith("latest: Nan, Inf or huge value in CTRL")
+
+
 def test_end_to_end_bad_input_in_a_fresh_process(tmp_path):
     path = _write(tmp_path, GOOD + "[rig.accumulator]\nvolme = '5 gal'\n")
     proc = _subprocess(["run", path, "--set", "duration=0.5"], tmp_path)

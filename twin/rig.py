@@ -14,6 +14,19 @@ import mujoco
 from .params import STANDARD_GRAVITY, RigParams
 from .shaker import ShakerServo
 
+LAST_MUJOCO_WARNING: list[str] = []
+"""The text of MuJoCo's latest warning in this process (one entry at most); each run counts its own in ``mjData.warning``."""
+
+
+def _keep_warning(message: str) -> None:
+    LAST_MUJOCO_WARNING[:] = [" ".join(message.split())]
+
+
+# MuJoCo's default warning handler prints to stderr and appends to MUJOCO_LOG.TXT in the working folder; a run reports
+# its warnings in metrics.json instead (Rig.warnings). Only when nobody has installed a handler of their own.
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_keep_warning)
+
 ASSETS = Path(str(resources.files(__package__) / "assets"))
 """The MJCF folder, package data (``twin/assets``; the repository's top-level ``assets`` links to it). A real folder:
 MuJoCo reads files by path and ``scene.xml`` includes ``rig.xml`` beside it."""
@@ -105,9 +118,11 @@ class Rig:
         return self.xs - self.xd
 
     def warnings(self) -> list[str]:
-        """MuJoCo warnings raised so far, as text."""
+        """MuJoCo warnings raised so far, as text (counts of each kind; then MuJoCo's latest message, if any was raised)."""
         out = []
         for i, w in enumerate(self.data.warning):
             if w.number:
                 out.append(f"{mujoco.mjtWarning(i).name}: {w.number} time(s)")
+        if out and LAST_MUJOCO_WARNING:
+            out.append(f"latest: {LAST_MUJOCO_WARNING[0]}")
         return out
