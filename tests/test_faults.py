@@ -419,3 +419,10 @@ def test_two_real_runs_started_together_on_one_folder(tmp_path):
     assert second.returncode == 2 and second.stderr.splitlines() == [f"twin: error: run folder {out} is in use by another twin run (pid {first.pid})"]
     assert valid_files(out) == list(RUN_FILES)
     assert json.loads((out / "scenario.resolved.json").read_text())["seed"] == 1
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_line_even_with_a_newline_in_its_name(tmp_path, capsys):
+    """/proc cannot hold a new folder (for root too); the name's newline is shown escaped."""
+    out = "/proc/twin-test\nrun"
+    code, _, err = _cli(["run", _write(tmp_path, GOOD), "--no-record", "--out", out], capsys)
+    assert code == 2 and err.count("\n") == 1 and err.startswith("twin: error: /proc/twin-test\\nrun: ")

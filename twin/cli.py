@@ -322,12 +322,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _error(err: Exception) -> int:
     """Say ``err`` in one line on stderr; its exit code: 1 for a file not written after the run, else 2 (nothing ran)."""
+    from .scenario.errors import shown_path
+
     if isinstance(err, OSError):
         why = err.strerror or str(err)
         where = f"{err.filename}: " if err.filename else ""
-        print(f"twin: error: {where}{why[:1].lower()}{why[1:]}", file=sys.stderr)
+        print(f"twin: error: {shown_path(where + why[:1].lower() + why[1:])}", file=sys.stderr)
         return EXIT_FAILED if isinstance(err, OutputError) else EXIT_INVALID
-    print(f"twin: error: {err}", file=sys.stderr)
+    print(f"twin: error: {shown_path(err)}", file=sys.stderr)
     return EXIT_INVALID
 
 
