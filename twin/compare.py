@@ -11,7 +11,10 @@ Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
 ``VALUE`` is the voltage for ``fixed`` (``fixed:7V``), the mode for
 ``skyhook``/``groundhook`` (``skyhook:continuous``) and the mapping for
 ``hybrid``/``hinf`` (``hybrid:1``); ``key=value`` pairs set any key of the
-controller's ``[controller]`` table (``hybrid:mapping=1+m=100``).
+controller's ``[controller]`` table (``hybrid:mapping=1+m=100``). A plugin controller is
+``python:CLASS`` with ``CLASS`` as its ``class`` key (``python:controllers/my_law.py:MyLaw``, relative
+to the scenario's folder; ``python:module:Class``; ``python:entry-point-name``), then ``+key=value``
+items for its ``[controller.params]`` (``+rate=500`` sets ``controller.rate``).
 """
 
 from __future__ import annotations
@@ -49,6 +52,8 @@ def parse_controller(spec: str) -> dict:
     """``"fixed:7V"`` -> ``{"type": "fixed", "voltage": "7V"}`` (see the module docstring)."""
     spec = spec.strip()
     kind, _, rest = spec.partition(":")
+    if kind == "python":
+        return _python_controller(spec, rest)
     if not kind:
         raise ScenarioError(f"--controllers {spec!r}: expected TYPE, TYPE:VALUE or TYPE:key=value+key=value")
     table: dict = {"type": kind}
@@ -65,6 +70,31 @@ def parse_controller(spec: str) -> dict:
             table[key.strip()] = int(value) if key.strip() == "mapping" else float(value)
         except ValueError:
             table[key.strip()] = value
+    return table
+
+
+def _python_controller(spec: str, rest: str) -> dict:
+    """``python:CLASS+key=value+...`` -> a ``type = "python"`` table: ``rate`` sets ``controller.rate``, other keys its ``params``."""
+    where, *settings = rest.split("+")
+    if not where.strip():
+        raise ScenarioError(f"--controllers {spec!r}: expected python:file.py:Class, python:module:Class or python:entry-point-name")
+    table: dict = {"type": "python", "class": where.strip()}
+    params: dict = {}
+    for part in settings:
+        key, eq, value = part.partition("=")
+        if not eq or not key.strip():
+            raise ScenarioError(f"--controllers {spec!r}: expected +key=value after the class, got {part!r}")
+        value = value.strip()
+        try:
+            number: float | str = float(value)
+        except ValueError:
+            number = value
+        if key.strip() == "rate":
+            table["rate"] = number
+        else:
+            params[key.strip()] = number
+    if params:
+        table["params"] = params
     return table
 
 

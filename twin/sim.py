@@ -19,12 +19,15 @@ Interlocks end the run as the rig's safety chain would, with a named event:
 ``spring_overpressure`` (> 125 psig), ``valve_overpressure`` (> 120 psig),
 ``stroke_overrun`` (beyond the bump stops by more than 5 mm),
 ``non_finite_state`` and ``non_positive_pressure``; a controller that loses
-convergence ends it with ``diverged``; Ctrl-C ends it with ``interrupted``, SIGTERM and SIGHUP with
+convergence ends it with ``diverged``, one whose ``update`` raises or returns anything but a finite number
+with ``controller_error`` (status ``controller_error``; the detail names the exception or the value); Ctrl-C ends it with ``interrupted``, SIGTERM and SIGHUP with
 ``terminated`` (status ``interrupted`` for the three; :mod:`twin.stop_signals`). Whatever happens, the samples up to the stop are returned.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 import struct
 import sys
 import time
@@ -36,6 +39,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .channels import CHANNEL_NAMES, COL
+from .control import build_controller
 from .control.base import Controller
 from .control.errors import ControllerDiverged
 from .pneumatics import make_model
@@ -48,6 +52,7 @@ from .stop_signals import Handlers, signal_of, stop_event, stop_exception
 from .units import PSI
 from .valve import Valve
 
+INF = math.inf
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
 MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
 
@@ -71,13 +76,27 @@ class RunResult:
 
     channels: dict[str, np.ndarray]
     events: list[Event]
-    status: str  # "completed", "interlock", "diverged" or "interrupted"
+    status: str  # "completed", "interlock", "diverged", "controller_error" or "interrupted"
     sim_time_s: float
     wall_time_s: float
     bumpstop_hits: int
     max_abs_xr_m: float
     settle_time_s: float
     warnings: list[str] = field(default_factory=list)
+
+
+class BadCommand(ValueError):
+    """A controller's :meth:`~twin.control.base.Controller.update` returned something that is not a finite number of volts."""
+
+
+def command_volts(value: object) -> float:
+    """``value`` (what ``update`` returned, not a finite float) as a float voltage [V]; :class:`BadCommand` if it is not a finite real number."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        volts = float(value)
+        if math.isfinite(volts):
+            return volts
+        raise BadCommand(f"update returned {volts!r} V, expected a finite voltage")
+    raise BadCommand(f"update returned {value!r} ({type(value).__name__}), expected a number of volts")
 
 
 class Simulation:
@@ -102,7 +121,7 @@ class Simulation:
         self.model = make_model(s.physics.model, s.rig)
         self.valve = Valve(s.rig.valve, self.dt)
         self.shaker = ShakerServo(s.rig.shaker, self.rig.static_table_load)
-        self.controller = controller if controller is not None else s.controller.build()
+        self.controller = controller if controller is not None else build_controller(s.controller, loaded.base_dir)
         self.ratio = s.control_ratio
         n_control = self.n_steps // self.ratio + 2
         rng = np.random.default_rng(s.seed)
@@ -235,9 +254,16 @@ class Simulation:
                     b = j * width
                     try:
                         volts = update(t, row_values[b + xs_col] / sx, row_values[b + xd_col] / sx, row_values[b + ps_col] / sp)
+                        if not (isinstance(volts, float) and -INF < volts < INF):  # NaN fails both comparisons
+                            volts = command_volts(volts)
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
                         status = "diverged"
+                        break
+                    except Exception as err:  # noqa: BLE001 - a controller's failure ends the run with an event, never a traceback
+                        detail = str(err) if isinstance(err, BadCommand) else f"{type(err).__name__}: {err}"
+                        events.append(Event(t, "controller_error", " ".join(detail.split()), True))
+                        status = "controller_error"
                         break
                     valve.command(volts)
                     row_values[b + volts_col] = volts

@@ -13,7 +13,10 @@ scenario, discriminated by ``type``) and a class implementing
 ``hinf``       H-infinity force alone, V = f(C)                               :mod:`.hinf`
 ``skyhook``    skyhook, on/off or continuous                                  :mod:`.semiactive`
 ``groundhook`` groundhook, on/off or continuous                               :mod:`.semiactive`
+``python``     a user's :class:`Controller` subclass (a file, a module, an entry point)  :mod:`.plugins`
 =============  =============================================================  ==========================
+
+:class:`Controller` is the public, stable interface a user's law implements (docs/controllers-yours.md).
 
 Every quantity takes a bare SI number or a string with units
 (``velocity_bandwidth = "20 Hz"``, ``phi = "0.05 m/s"``, ``row_hysteresis = "0.02 in"``).
@@ -22,12 +25,12 @@ Every quantity takes a bare SI number or a string with units
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, in_si
-from ..schema import NO_BOOL, Strict
+from ..schema import NO_BOOL, STRICT, Strict
 from ..units import INCH
 from .base import Controller
 from .errors import ControllerDiverged
@@ -185,10 +188,50 @@ class GroundhookConfig(_HookConfig):
         return Groundhook(self.rate, self.mode, self.c_gnd, self._damper(), self.velocity_bandwidth, self.v_on, self.v_off)
 
 
+class PythonConfig(_ControllerConfig):
+    """A user's controller class (:mod:`.plugins`), built as ``cls(rate, **params)``.
+
+    The config holds the class's name, never the class: a sweep or compare worker, which gets the scenario
+    pickled, loads it again from its file.
+    """
+
+    model_config = ConfigDict(**STRICT, serialize_by_alias=True)
+    type: Literal["python"]
+    class_: str = Field(
+        ...,
+        alias="class",
+        min_length=1,
+        description="file.py:Class (relative to the scenario's folder), module:Class, or a 'twin.controllers' entry-point name",
+    )
+    params: dict[str, Any] = Field(
+        default_factory=dict, description="keyword arguments of the constructor; quantities in the units the class's param_units declares"
+    )
+
+    @field_validator("params")
+    @classmethod
+    def _names(cls, value: dict[str, Any]) -> dict[str, Any]:
+        bad = [name for name in value if not name.isidentifier() or name == "rate"]
+        if bad:
+            raise ValueError(f"expected parameter names that are Python identifiers other than 'rate' (set rate in [controller]), got {bad[0]!r}")
+        return value
+
+    def build(self, base_dir: Path | None = None) -> Controller:
+        """Load the class and build it; :class:`~.plugins.PluginError` (naming the key) when that fails."""
+        from .plugins import build_plugin
+
+        return build_plugin(self.class_, self.rate, self.params, base_dir if base_dir is not None else Path.cwd())
+
+
 ControllerConfig = Annotated[
-    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig,
+    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig | PythonConfig,
     Field(discriminator="type"),
 ]
+
+
+def build_controller(config: Any, base_dir: Path) -> Controller:
+    """The controller a scenario's ``[controller]`` config describes (a plugin's relative file starting at ``base_dir``)."""
+    return config.build(base_dir) if isinstance(config, PythonConfig) else config.build()
+
 
 __all__ = [
     "Controller",
@@ -200,6 +243,8 @@ __all__ = [
     "HinfConfig",
     "SkyhookConfig",
     "GroundhookConfig",
+    "PythonConfig",
+    "build_controller",
     "ClosedValve",
     "FixedVoltage",
 ]

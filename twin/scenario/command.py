@@ -10,13 +10,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control import PythonConfig
+from ..control.plugins import PluginError
 from ..excitation import RideFileError, RideFileExcitation
 from ..units import INCH
 from .model import LoadedScenario
 
 
 def check_inputs(loaded: LoadedScenario) -> None:
-    """Checks that need the file system (e.g. that a ride file exists and covers the run)."""
+    """Checks that need the file system (e.g. that a ride file exists and covers the run, that a plugin controller loads and builds)."""
+    ctrl = loaded.scenario.controller
+    if isinstance(ctrl, PythonConfig):
+        try:
+            ctrl.build(loaded.base_dir)
+        except PluginError as err:
+            raise loaded.error(err.key, err.message) from None
     ex = loaded.scenario.excitation
     if isinstance(ex, RideFileExcitation):
         path = Path(ex.path)

@@ -3,7 +3,8 @@
 The key is the SHA-256 of the variant's fully resolved scenario (every default
 filled in, SI units; :func:`twin.scenario.dump_resolved`) without the fields
 that cannot change the simulation (``name``, ``description``, ``expect`` and
-``record``), the content of a ride file if the excitation plays one, and
+``record``), the content of a ride file if the excitation plays one, that of the
+file defining a plugin controller's class (``[controller] type = "python"``), and
 ``twin.__version__``. Each finished variant is one small JSON file,
 ``<out>/cache/<key>.json``, written atomically as soon as the variant finishes,
 so an interrupted sweep resumes where it stopped.
@@ -23,6 +24,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
+from ..control import PythonConfig
+from ..control.plugins import source_sha256
 from ..excitation import RideFileExcitation
 from ..scenario import LoadedScenario, dump_resolved
 from ..version import __version__
@@ -60,6 +63,9 @@ def variant_key(loaded: LoadedScenario) -> str:
             inputs["ride_file_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
         except OSError:
             inputs["ride_file_sha256"] = None
+    ctrl = loaded.scenario.controller
+    if isinstance(ctrl, PythonConfig):  # an edited plugin is rerun
+        inputs["controller_source_sha256"] = source_sha256(ctrl.class_, loaded.base_dir)
     blob = json.dumps({"twin": __version__, "scenario": resolved, "inputs": inputs}, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
 

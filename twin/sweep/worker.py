@@ -9,7 +9,8 @@ excepted).
 Outcome statuses: ``ok`` (the run completed), ``interlock`` (the rig's safety
 chain stopped it: over-pressure, stroke overrun), ``diverged`` (non-finite or
 non-positive states, or a control law that lost convergence), ``error`` (an
-exception; the message and where it was raised), ``interrupted`` (Ctrl-C,
+exception; the message and where it was raised; or a ``controller_error`` event: the
+controller's ``update`` raised or returned no finite number), ``interrupted`` (Ctrl-C,
 SIGTERM or SIGHUP reached the worker; ``error`` names the event, ``interrupted``
 or ``terminated``, and for the latter the signal).
 """
@@ -92,6 +93,8 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
             out["status"] = "ok"
         elif result.status == "interrupted":
             out["status"] = "interrupted"
+        elif result.status == "controller_error":  # the controller's update raised or returned no finite number
+            out["status"] = "error"
         else:  # an interlock, or a divergence of the states or of the control law
             event = terminal[-1] if terminal else None
             diverged = result.status == "diverged" or (event is not None and event.name in DIVERGED_EVENTS)

@@ -1,0 +1,203 @@
+"""User controllers: ``[controller] type = "python"``, loaded from a file, a module or an installed package's entry point.
+
+``class`` names the controller class in one of three ways:
+
+* ``"controllers/my_law.py:MyLaw"``: a Python file (relative paths start at the scenario's folder) and a class in it;
+* ``"my_package.laws:MyLaw"``: an importable module and a class in it;
+* ``"my-law"`` (no ``:``): an entry point of that name in the group ``twin.controllers`` (an installed package's
+  ``[project.entry-points."twin.controllers"] my-law = "my_package.laws:MyLaw"``).
+
+The class must subclass :class:`~twin.control.base.Controller`; it is built as ``MyLaw(rate, **params)``.
+``params`` (the ``[controller.params]`` table) are converted first: a parameter the class declares in its
+``param_units`` mapping (name -> SI unit in pint syntax, e.g. ``{"c_sky": "N*s/m"}``) takes a bare SI number or a
+quantity string (``"1.5 kN*s/m"``) and reaches the constructor as a float in that unit; any other parameter is
+passed as TOML gave it (a number, string, boolean, array or table).
+
+A file is executed afresh at every load (an edited plugin is what runs), as a module named after its path's hash,
+so a sweep or compare worker, which receives only the scenario, loads it again from the file. Every problem raises
+:class:`PluginError` naming the scenario key (``controller.class`` or ``controller.params.<name>``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import math
+import sys
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from ..units import UnitError, to_si
+from .base import Controller
+
+ENTRY_POINT_GROUP = "twin.controllers"
+
+
+class PluginError(ValueError):
+    """A user controller that cannot be loaded or built; ``key`` is the scenario key to blame."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
+        self.message = message
+
+
+def split_spec(spec: str) -> tuple[str, str] | None:
+    """``"where:Class"`` -> ``("where", "Class")``; None for an entry-point name (no ``:``)."""
+    where, colon, name = spec.rpartition(":")
+    return (where, name) if colon else None
+
+
+def is_file_spec(where: str) -> bool:
+    """Whether the part before ``:`` names a file (ends in ``.py`` or holds a path separator) rather than a module."""
+    return where.endswith(".py") or "/" in where or "\\" in where
+
+
+def plugin_file(where: str, base_dir: Path) -> Path:
+    """The plugin file ``where`` names (relative to ``base_dir``)."""
+    path = Path(where)
+    return path if path.is_absolute() else base_dir / path
+
+
+def _from_file(path: Path, name: str) -> Any:
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError):
+        is_file = False
+    if not is_file:
+        raise PluginError(
+            "controller.class", f"expected a Python file and a class (file.py:Class; relative paths start at the scenario's folder), {path} not found"
+        )
+    module_name = "_twin_plugin_" + hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:16]
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    if spec is None or spec.loader is None:
+        raise PluginError("controller.class", f"{path} cannot be loaded as a Python module")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module  # dataclasses and pickle look classes up by module
+    try:
+        spec.loader.exec_module(module)
+    except Exception as err:  # noqa: BLE001 - any error in the user's file is this key's error
+        sys.modules.pop(module_name, None)
+        raise PluginError("controller.class", f"{path} raised {_what(err)} while loading") from None
+    return _attribute(module, name, str(path))
+
+
+def _from_module(where: str, name: str) -> Any:
+    try:
+        module = importlib.import_module(where)
+    except ImportError as err:
+        raise PluginError("controller.class", f"expected an importable module:Class, cannot import {where!r}: {err}") from None
+    except Exception as err:  # noqa: BLE001
+        raise PluginError("controller.class", f"module {where!r} raised {_what(err)} while loading") from None
+    return _attribute(module, name, f"module {where!r}")
+
+
+def _from_entry_point(name: str) -> Any:
+    found = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
+    if not found:
+        known = sorted({ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)})
+        listing = f"installed: {', '.join(known)}" if known else "none is installed"
+        raise PluginError(
+            "controller.class", f"expected file.py:Class, module:Class or the name of a {ENTRY_POINT_GROUP!r} entry point, got {name!r} ({listing})"
+        )
+    try:
+        return found[0].load()
+    except Exception as err:  # noqa: BLE001
+        raise PluginError("controller.class", f"entry point {name!r} ({found[0].value}) cannot be loaded: {_what(err)}") from None
+
+
+def _attribute(module: Any, name: str, where: str) -> Any:
+    if not name.isidentifier():
+        raise PluginError("controller.class", f"expected a class name after ':', got {name!r}")
+    try:
+        return getattr(module, name)
+    except AttributeError:
+        raise PluginError("controller.class", f"{where} has no class {name!r}") from None
+
+
+def _what(err: BaseException) -> str:
+    return " ".join(f"{type(err).__name__}: {err}".split())
+
+
+def load_class(spec: str, base_dir: Path) -> type[Controller]:
+    """The controller class ``spec`` names (module docstring), checked to subclass :class:`Controller`."""
+    parts = split_spec(spec)
+    if parts is None:
+        cls = _from_entry_point(spec)
+    else:
+        where, name = parts
+        if not where:
+            raise PluginError("controller.class", f"expected file.py:Class, module:Class or an entry-point name, got {spec!r}")
+        cls = _from_file(plugin_file(where, base_dir), name) if is_file_spec(where) else _from_module(where, name)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise PluginError("controller.class", f"expected a subclass of twin.control.Controller, {spec!r} is {cls!r}")
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(getattr(cls, "__abstractmethods__", ())))
+        raise PluginError("controller.class", f"{cls.__name__} does not implement {missing}")
+    return cls
+
+
+def convert_params(cls: type[Controller], params: Mapping[str, Any]) -> dict[str, Any]:
+    """``params`` as the constructor gets them: the ones in ``cls.param_units`` in SI floats, the others as given."""
+    units = getattr(cls, "param_units", {}) or {}
+    out: dict[str, Any] = {}
+    for name, value in params.items():
+        if name in units:
+            try:
+                out[name] = to_si(value, units[name])
+            except UnitError as err:
+                raise PluginError(f"controller.params.{name}", str(err)) from None
+        else:
+            out[name] = value
+    return out
+
+
+def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Path) -> Controller:
+    """Load ``spec``'s class and build it as ``cls(rate, **params)`` (params converted: :func:`convert_params`)."""
+    cls = load_class(spec, base_dir)
+    kwargs = convert_params(cls, params)
+    try:
+        inspect.signature(cls).bind(rate, **kwargs)
+    except TypeError as err:
+        unknown = [name for name in kwargs if not _accepts(cls, name)]
+        key = f"controller.params.{unknown[0]}" if unknown else "controller.params"
+        raise PluginError(key, f"{cls.__name__}(rate, **params) refuses them: {err}") from None
+    try:
+        controller = cls(rate, **kwargs)
+    except Exception as err:  # noqa: BLE001 - the constructor's complaint about its params
+        raise PluginError("controller.params", f"{cls.__name__}(rate, **params) raised {_what(err)}") from None
+    if not (isinstance(getattr(controller, "rate", None), (int, float)) and math.isclose(controller.rate, rate)):
+        raise PluginError("controller.class", f"{cls.__name__} must call Controller.__init__(self, rate) (its rate is not the controller.rate given)")
+    return controller
+
+
+def _accepts(cls: type, name: str) -> bool:
+    try:
+        ps = inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return True
+    return name in ps or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in ps.values())
+
+
+def source_sha256(spec: str, base_dir: Path) -> str | None:
+    """SHA-256 of the file that defines ``spec``'s class (the plugin file, or the module's source), None if unknown."""
+    parts = split_spec(spec)
+    try:
+        if parts is None:
+            found = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == spec]
+            if not found:
+                return None
+            where = found[0].value.partition(":")[0].strip()
+        else:
+            where = parts[0]
+            if is_file_spec(where):
+                return hashlib.sha256(plugin_file(where, base_dir).read_bytes()).hexdigest()
+        module = importlib.util.find_spec(where)
+        origin = module.origin if module is not None else None
+        return hashlib.sha256(Path(origin).read_bytes()).hexdigest() if origin else None
+    except (OSError, ValueError, ImportError):
+        return None
