@@ -249,3 +249,9 @@ def test_the_api_runs_a_plugin_instance_too(tmp_path):
     assert isinstance(law, Controller)
     run = run_scenario(loaded, controller=law)
     assert run.status == "completed" and run.channels["valve_voltage_v"][-1] == 6.5
+
+
+def test_the_example_sweep_varies_the_plugin_gain():
+    spec = sweep.load(ROOT / "examples" / "controllers" / "skyhook_c_sky.toml")
+    gains = [load(spec.base, v.overrides).scenario.controller.build(EXAMPLE.parent).c_sky for v in sweep.generate(spec)]
+    assert gains == [500.0, 1000.0, 1500.0, 2000.0, 3000.0]

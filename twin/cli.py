@@ -267,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument(
         "--controllers",
         default="closed,fixed:7V,hybrid,skyhook",
-        help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous (default: %(default)s)",
+        help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous; a plugin: python:file.py:Class+key=value (default: %(default)s)",
     )
     compare.add_argument(
         "--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)"
