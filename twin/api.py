@@ -78,7 +78,7 @@ class Run:
 
     @property
     def status(self) -> str:
-        """``completed``, ``interlock``, ``diverged`` or ``interrupted``."""
+        """``completed``, ``interlock``, ``diverged``, ``controller_error`` or ``interrupted``."""
         return self.result.status
 
     @property

@@ -52,7 +52,6 @@ from .stop_signals import Handlers, signal_of, stop_event, stop_exception
 from .units import PSI
 from .valve import Valve
 
-INF = math.inf
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
 MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
 
@@ -200,6 +199,7 @@ class Simulation:
         dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
         sx, sp = sensors.sx, sensors.sp
         update, outputs = ctrl_law.update, ctrl_law.outputs
+        inf = math.inf
         rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
         row_values = cast("memoryview[float]", rows.reshape(-1).data)  # element access gives Python floats (typeshed types every memoryview as int)
         width = rows.shape[1]
@@ -254,7 +254,7 @@ class Simulation:
                     b = j * width
                     try:
                         volts = update(t, row_values[b + xs_col] / sx, row_values[b + xd_col] / sx, row_values[b + ps_col] / sp)
-                        if not (isinstance(volts, float) and -INF < volts < INF):  # NaN fails both comparisons
+                        if not (isinstance(volts, float) and -inf < volts < inf):  # NaN fails both comparisons; ~60 ns a sample
                             volts = command_volts(volts)
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
