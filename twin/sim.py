@@ -41,7 +41,7 @@ from tqdm import tqdm
 from .channels import CHANNEL_NAMES, COL
 from .control import build_controller
 from .control.base import Controller
-from .control.errors import ControllerDiverged
+from .control.errors import ControllerDiverged, ControllerFault
 from .pneumatics import make_model
 from .rig import Rig
 from .scenario import LoadedScenario, command_signal
@@ -199,6 +199,7 @@ class Simulation:
         dt, ratio, n_steps = self.dt, self.ratio, self.n_steps
         sx, sp = sensors.sx, sensors.sp
         update, outputs = ctrl_law.update, ctrl_law.outputs
+        sensor_volts = getattr(ctrl_law, "sensor_volts", None)  # a controller that also takes the transducer volts (the external one)
         inf = math.inf
         rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
         row_values = cast("memoryview[float]", rows.reshape(-1).data)  # element access gives Python floats (typeshed types every memoryview as int)
@@ -253,12 +254,18 @@ class Simulation:
                     t = k * dt
                     b = j * width
                     try:
+                        if sensor_volts is not None:
+                            sensor_volts(row_values[b + xs_col], row_values[b + xd_col], row_values[b + ps_col])
                         volts = update(t, row_values[b + xs_col] / sx, row_values[b + xd_col] / sx, row_values[b + ps_col] / sp)
                         if not (isinstance(volts, float) and -inf < volts < inf):  # NaN fails both comparisons; ~60 ns a sample
                             volts = command_volts(volts)
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
                         status = "diverged"
+                        break
+                    except ControllerFault as err:  # e.g. an external controller that does not answer (controller_timeout)
+                        events.append(Event(t, err.event, " ".join(str(err).split()), True))
+                        status = "controller_error"
                         break
                     except Exception as err:  # noqa: BLE001 - a controller's failure ends the run with an event, never a traceback
                         detail = str(err) if isinstance(err, BadCommand) else f"{type(err).__name__}: {err}"
@@ -301,6 +308,9 @@ class Simulation:
             events.append(Event(k * dt, *stop_event(signal_of(err)), True))
         finally:
             handlers.restore()
+            close = getattr(ctrl_law, "close", None)  # a controller holding a connection (the external one) ends it
+            if close is not None:
+                close()
             if bar is not None:
                 bar.close()
         hits, max_abs_xr = int(track["hits"]), float(track["max_abs_xr"])

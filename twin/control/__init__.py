@@ -14,6 +14,7 @@ scenario, discriminated by ``type``) and a class implementing
 ``skyhook``    skyhook, on/off or continuous                                  :mod:`.semiactive`
 ``groundhook`` groundhook, on/off or continuous                               :mod:`.semiactive`
 ``python``     a user's :class:`Controller` subclass (a file, a module, an entry point)  :mod:`.plugins`
+``external``   another process's answer at every sample (ZeroMQ, lock-step)   :mod:`.external`
 =============  =============================================================  ==========================
 
 :class:`Controller` is the public, stable interface a user's law implements (docs/controllers-yours.md).
@@ -222,8 +223,31 @@ class PythonConfig(_ControllerConfig):
         return build_plugin(self.class_, self.rate, self.params, base_dir if base_dir is not None else Path.cwd())
 
 
+class ExternalConfig(_ControllerConfig):
+    """Another process's controller (:mod:`.external`, :func:`twin.client.serve`), one request and reply per sample."""
+
+    type: Literal["external"]
+    address: str = Field(
+        "tcp://127.0.0.1:5555", description="ZeroMQ endpoint the controller binds (tcp://host:port or ipc://path); loopback unless you write another"
+    )
+    timeout: Time = Field(2.0, gt=0, description="[s] how long to wait for each answer (and for the peer to appear, at the first sample)")
+
+    @field_validator("address")
+    @classmethod
+    def _address(cls, value: str) -> str:
+        scheme, sep, rest = value.partition("://")
+        if not (sep and scheme in ("tcp", "ipc") and rest):
+            raise ValueError(f"expected a ZeroMQ endpoint tcp://host:port or ipc://path, got {value!r}")
+        return value
+
+    def build(self) -> Controller:
+        from .external import ExternalController
+
+        return ExternalController(self.rate, self.address, self.timeout)
+
+
 ControllerConfig = Annotated[
-    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig | PythonConfig,
+    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig | PythonConfig | ExternalConfig,
     Field(discriminator="type"),
 ]
 
@@ -244,6 +268,7 @@ __all__ = [
     "SkyhookConfig",
     "GroundhookConfig",
     "PythonConfig",
+    "ExternalConfig",
     "build_controller",
     "ClosedValve",
     "FixedVoltage",

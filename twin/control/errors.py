@@ -30,3 +30,19 @@ class ControllerDiverged(RuntimeError):
         self.limit = limit
         text = f"{quantity} = {value:.4g} beyond {limit:.4g} at t = {time_s:.3f} s"
         super().__init__(f"{text}: {detail}" if detail else text)
+
+
+class ControllerFault(RuntimeError):
+    """A controller that cannot give a voltage (e.g. an external controller that does not answer).
+
+    Raised from :meth:`~twin.control.base.Controller.update`; the simulator turns it into a terminal event named
+    :attr:`event` at the sample time (status ``controller_error``, exit 1) whose detail is the message.
+    """
+
+    event = "controller_error"
+
+
+class ControllerTimeout(ControllerFault):
+    """No answer within the controller's timeout: the terminal event ``controller_timeout``."""
+
+    event = "controller_timeout"
