@@ -22,6 +22,16 @@ def pytest_configure(config):
     settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE") or ("slow" if marks.strip() == "slow" else "ci"))
 
 
+def short_sine(controller: str, name: str = "short", duration: str = "0.5 s") -> str:
+    """Scenario text of a short, fast run: ``duration`` of a 0.3 in sine at 11 rad/s (0.1 s ramp, 0.1 s settle), with
+    ``controller`` as the body of its ``[controller]`` table (TOML lines; it may open further tables after it)."""
+    return (
+        f'name = "{name}"\nduration = "{duration}"\nsettle_time = "0.1 s"\nseed = 1\n'
+        '[excitation]\ntype = "sine"\namplitude = "0.3 in"\nfrequency = "11 rad/s"\nramp_time = "0.1 s"\n'
+        f"[controller]\n{controller}\n"
+    )
+
+
 def make_scenario(raw: dict, overrides: list[str] | None = None) -> LoadedScenario:
     """Validate a scenario given as a dict (plus ``--set``-style overrides)."""
     raw = apply_overrides(raw, overrides or [])

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import short_sine
 from twin import run_scenario
 from twin.channels import CHANNEL_NAMES
 from twin.cli import main
@@ -23,20 +24,7 @@ from twin.scenario import ScenarioError, load_text
 from .test_record import assert_files_valid
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIO = """\
-name = "external"
-duration = "{duration}"
-settle_time = "0.1 s"
-seed = 1
-[excitation]
-type = "sine"
-amplitude = "0.3 in"
-frequency = "11 rad/s"
-ramp_time = "0.1 s"
-[controller]
-{controller}
-rate = "1 kHz"
-"""
+SCENARIO = short_sine('{controller}\nrate = "1 kHz"', name="external", duration="{duration}")
 SKYHOOK = "type = 'skyhook'\nmode = 'continuous'"
 VOLATILE = {"wall_time_s", "realtime_factor"}
 

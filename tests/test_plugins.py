@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import short_sine
 from twin import compare, run_scenario, sweep
 from twin.channels import CHANNEL_NAMES
 from twin.cli import main
@@ -67,23 +68,7 @@ class Abstract(Controller):
     pass
 """
 
-SCENARIO = """\
-name = "plugin"
-duration = "0.5 s"
-settle_time = "0.1 s"
-seed = 1
-[excitation]
-type = "sine"
-amplitude = "0.3 in"
-frequency = "11 rad/s"
-ramp_time = "0.1 s"
-[controller]
-type = "python"
-class = "{cls}"
-rate = "1 kHz"
-[controller.params]
-{params}
-"""
+SCENARIO = short_sine('type = "python"\nclass = "{cls}"\nrate = "1 kHz"\n[controller.params]\n{params}', name="plugin")
 
 
 def _scenario(folder: Path, cls: str = "law.py:Held", params: str = 'voltage = "6.5 V"', name: str = "s.toml") -> Path:

@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from tests.conftest import short_sine
 from twin import sweep
 from twin.cli import main
 from twin.metrics import METRIC_NAMES
@@ -24,20 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "scenarios" / "sweeps").glob("*.toml"))
 
 # a short, fast base: 0.5 s of a 0.3 in sine at 11 rad/s, valve held at 6.5 V
-BASE = """\
-name = "short"
-duration = "0.5 s"
-settle_time = "0.1 s"
-seed = 1
-[excitation]
-type = "sine"
-amplitude = "0.3 in"
-frequency = "11 rad/s"
-ramp_time = "0.1 s"
-[controller]
-type = "fixed"
-voltage = "6.5 V"
-"""
+BASE = short_sine('type = "fixed"\nvoltage = "6.5 V"')
 
 # columns that may differ between two runs of the same variant (timing, where it ran)
 VOLATILE = {"wall_time_s", "realtime_factor", "elapsed_s", "worker", "cached", "attempts"}
