@@ -1,8 +1,9 @@
 """Shared helpers: build scenarios in memory without files; the Hypothesis profiles.
 
 Hypothesis profiles: "ci" (the default suite: a fixed, small number of examples, derandomized so every run of the
-suite tries the same ones, no deadline since a run's first example compiles) and "slow" (loaded for ``-m slow``, or
-with ``HYPOTHESIS_PROFILE=slow``: more examples, random, so each slow run explores new ones).
+suite tries the same ones, no deadline since a run's first example compiles), "slow" (loaded for ``-m slow``, or
+with ``HYPOTHESIS_PROFILE=slow``: more examples, also derandomized, so CI stays deterministic) and "explore"
+(``HYPOTHESIS_PROFILE=explore``: many random examples, a new search each time, for a fuzz campaign by hand).
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from hypothesis import settings
 from twin.scenario import LoadedScenario, apply_overrides, validate
 
 settings.register_profile("ci", max_examples=40, derandomize=True, deadline=None, print_blob=True)
-settings.register_profile("slow", max_examples=500, derandomize=False, deadline=None, print_blob=True)
+settings.register_profile("slow", max_examples=500, derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("explore", max_examples=2000, derandomize=False, deadline=None, print_blob=True)
 
 
 def pytest_configure(config):

@@ -339,3 +339,32 @@ def test_check_of_any_scenario_file_is_ok_or_one_line_many(tmp_path, table, bom)
 @given(overrides)
 def test_check_and_a_short_run_agree_many(tmp_path, sets):
     run_agrees_property(sets, tmp_path / "run")
+
+
+def test_a_string_pint_reads_as_a_number_beyond_the_float_range_is_one_line(capsys):
+    """Found by the slow profile: a --set value TOML cannot parse stays a string, which pint reads as a 310-digit number."""
+    big = "1" + "0" * 309
+    code = main(["check", str(DEFAULT), "--set", f'duration={{"type" = {big}, "a" = "\x7f"}}'])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "duration: expected a finite value in s" in err and "beyond the float range" in err
+
+
+def test_rig_values_that_overflow_a_part_s_arithmetic_are_one_line(capsys, tmp_path):
+    """Found by a random campaign: a 1.3e77 m pipe overflows the flow path's loss coefficient while the rig is built."""
+    code = main(
+        [
+            "run",
+            str(DEFAULT),
+            "--set",
+            "duration='0.05 s'",
+            "--set",
+            "settle_time=0",
+            "--set",
+            "rig.pipe.diameter=1.3065738120985214e+77",
+            "--no-record",
+            "--out",
+            "/tmp/twin-overflow-test",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith(f"twin: error: {DEFAULT}: rig: expected parameters the rig can be built with")

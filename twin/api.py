@@ -236,7 +236,7 @@ def build(loaded: LoadedScenario, controller: Controller | None = None) -> Simul
         raise
     except MemoryError:
         raise loaded.error("duration", "expected a run that fits in memory; shorten duration or lower the rates") from None
-    except ValueError as err:  # a component refused its parameters
+    except (ValueError, ArithmeticError) as err:  # a component refused its parameters, or they overflow its arithmetic
         raise ScenarioError(f"{loaded.source}: rig: expected parameters the rig can be built with: {err}") from None
 
 

@@ -112,7 +112,10 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
                 f"expected an absolute pressure, got the gauge reading {value!r}: add the ambient pressure (e.g. 56.5 psig = 71.2 psi absolute)"
             )
         remembered = unit_memo.recall(value, unit, absolute)
-        out = _parse_string(value, unit) if remembered is None else remembered
+        try:
+            out = _parse_string(value, unit) if remembered is None else remembered
+        except OverflowError:  # pint read it, but as a number beyond the float range (e.g. a 310-digit integer)
+            raise UnitError(f"expected a finite value in {unit}, got {_cut(value)!r}, a number beyond the float range") from None
         if remembered is None and math.isfinite(out):
             unit_memo.remember(value, unit, absolute, out)
     else:
@@ -120,6 +123,11 @@ def to_si(value: object, unit: str, allow_infinite: bool = False, absolute: bool
     if math.isnan(out) or (math.isinf(out) and not allow_infinite):
         raise UnitError(f"expected a finite value in {unit}, got {value!r}")
     return out
+
+
+def _cut(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters (a message quotes it, a 300-digit number would swamp it)."""
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _parse_string(text: str, unit: str) -> float:
