@@ -363,7 +363,7 @@ def test_rig_values_that_overflow_a_part_s_arithmetic_are_one_line(capsys, tmp_p
             "rig.pipe.diameter=1.3065738120985214e+77",
             "--no-record",
             "--out",
-            "/tmp/twin-overflow-test",
+            str(tmp_path / "out"),
         ]
     )
     err = capsys.readouterr().err
