@@ -286,14 +286,23 @@ def _subprocess(args, cwd):
     return subprocess.run([sys.executable, "-m", "twin", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
-def test_an_unstable_rig_s_mujoco_warning_goes_to_metrics_not_to_the_terminal_or_the_working_folder(tmp_path):
-    """MuJoCo's own handler would print the warning and append it to MUJOCO_LOG.TXT in the working folder."""
-    sets = ["--set", "duration='1 s'", "--set", "settle_time=0", "--set", "rig.spring.aeff0='586140 m^2'"]
-    proc = _subprocess(["run", DEFAULT, *sets, "--out", tmp_path / "out", "--no-record"], tmp_path)
-    (line,) = proc.stderr.splitlines()  # the stop, and nothing from MuJoCo
-    assert proc.returncode == 1 and line.startswith("twin: run stopped: stroke_overrun at ")
+def test_a_mujoco_warning_goes_to_the_rig_s_report_not_to_the_terminal_or_the_working_folder(tmp_path):
+    """MuJoCo's own handler would print the warning and append it to MUJOCO_LOG.TXT in the working folder. No rig inside
+    the plausible spans of twin.params makes MuJoCo warn (a 586140 m^2 spring once did), so the twin's rig is given a NaN
+    force directly; the run folder's metrics.json carries ``Rig.warnings`` as ``mujoco_warnings``."""
+    script = (
+        "import json, math, mujoco\n"
+        "from twin.params import RigParams\n"
+        "from twin.rig import Rig\n"
+        "rig = Rig(RigParams.build(), 5e-4)\n"
+        "rig.data.ctrl[:] = math.nan\n"
+        "mujoco.mj_step(rig.model, rig.data)\n"
+        "print(json.dumps(rig.warnings()))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
-    warnings = json.loads((tmp_path / "out" / "metrics.json").read_text())["mujoco_warnings"]
+    warnings = json.loads(proc.stdout)
     assert warnings[0] == "mjWARN_BADCTRL: 1 time(s)" and warnings[1].startswith("latest: Nan, Inf or huge value in CTRL")
 
 

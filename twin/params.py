@@ -31,7 +31,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
 
 from . import environment
-from .schema import STRICT
+from .schema import STRICT, KeyedError
 from .units import GALLON, INCH, PSI, to_si
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
@@ -72,8 +72,49 @@ def param(default: Any, unit: str, source: str, **constraints) -> Any:
     return Field(default, description=f"[{unit}] {source}", json_schema_extra={"unit": unit, "source": source}, **constraints)
 
 
+# The span a value of each unit can have on a rig of any sensible build, orders of magnitude wider than this one's
+# (lower end: for the strictly positive parameters only). Beyond it a value is a typo or a wrong unit, and it would
+# overflow or underflow the parts' arithmetic (a 1e77 m pipe) instead of simulating anything.
+PLAUSIBLE_SPAN: dict[str, tuple[float, float]] = {
+    "m": (1e-6, 100.0),
+    "m^2": (1e-8, 100.0),
+    "m^3": (1e-9, 1e3),
+    "kg": (1e-3, 1e6),
+    "N": (1e-3, 1e9),
+    "N*s/m": (1e-3, 1e10),
+    "Pa": (1.0, 1e9),
+    "Pa*s/m^3": (1e-3, 1e15),
+    "Pa*s": (1e-9, 1e3),
+    "V": (1e-6, 1e3),
+    "Hz": (1e-6, 1e6),
+    "1/s": (1e-6, 1e6),
+    "1/V": (1e-6, 1e3),
+    "J/(kg*K)": (1.0, 1e6),
+    "K": (1.0, 1e4),
+    "s": (1e-9, 1e9),
+    "V/m": (1e-6, 1e9),
+    "V/Pa": (1e-12, 1.0),
+    "1": (1e-9, 1e6),
+}
+
+
 class Group(BaseModel):
     model_config = ConfigDict(**STRICT, validate_assignment=True, frozen=False)
+
+    @model_validator(mode="after")
+    def _within_plausible_span(self) -> Group:
+        """Every quantity inside :data:`PLAUSIBLE_SPAN` of its unit (magnitude; the lower end for positive-only fields)."""
+        for name, field in type(self).model_fields.items():
+            extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
+            value = getattr(self, name)
+            if not isinstance(value, float) or math.isinf(value) or str(extra.get("unit")) not in PLAUSIBLE_SPAN:
+                continue
+            low, high = PLAUSIBLE_SPAN[str(extra["unit"])]
+            positive = any(getattr(m, "gt", None) is not None for m in field.metadata)
+            if abs(value) > high or (positive and value < low):
+                span = f"{low:g} to {high:g}" if positive else f"-{high:g} to {high:g}"
+                raise KeyedError(name, f"expected a value from {span} {extra['unit']} (a rig of any sensible build), got {value:.6g} {extra['unit']}")
+        return self
 
 
 class CarrierParams(Group):
