@@ -1,0 +1,69 @@
+"""Measured rig records: readers (one module per format), the channel map, and the synthetic-record generator.
+
+Not to be confused with :mod:`twin.record`, which writes a run's recordings (Rerun, MCAP). Here, data a rig
+recorded comes in: :func:`read_record` reads a file into a :class:`Record` (channels on their own time bases,
+the units the file declares, its metadata and SHA-256); a :class:`~twin.records.channel_map.ChannelMap` (TOML)
+says which channel is which twin quantity and in what unit, and :func:`~twin.records.channel_map.ChannelMap.apply`
+turns a record into :class:`~twin.records.channel_map.Measured` arrays in SI on one time grid (the control rate).
+
+    >>> from twin.records import read_record, load_map
+    >>> record = read_record("examples/records/synthetic_sweep.mf4")
+    >>> measured = load_map("examples/records/synthetic.map.toml").apply(record, rate=1000.0)
+    >>> measured.t_s, measured.channels["xs_m"]
+
+Formats by suffix: ``.csv`` ``.txt`` (CSV), ``.parquet`` ``.pq``, ``.mf4`` ``.mdf`` (MDF4, needs asammdf),
+``.tdms`` (needs npTDMS), ``.rsp`` ``.drv`` ``.tim`` ``.rpc`` (RPC-III). Bad input raises :class:`RecordError`
+(a :class:`~twin.scenario.ScenarioError`: one line naming the file and the channel or key).
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from pathlib import Path
+
+from .base import MIN_SAMPLES, Record, RecordChannel, RecordError, record_error
+
+FORMATS = {
+    ".csv": "csv_file",
+    ".txt": "csv_file",
+    ".parquet": "parquet_file",
+    ".pq": "parquet_file",
+    ".mf4": "mdf4",
+    ".mdf": "mdf4",
+    ".tdms": "tdms",
+    ".rsp": "rpc3",
+    ".drv": "rpc3",
+    ".tim": "rpc3",
+    ".rpc": "rpc3",
+}
+"""Reader module (in this package) by file suffix."""
+
+
+def read_record(path: str | Path, time: str | None = None) -> Record:
+    """Read the record at ``path`` with the reader its suffix names (:data:`FORMATS`).
+
+    ``time``: the time column of a CSV or Parquet table (or TDMS group), when it is not detected by its name.
+    Raises :class:`RecordError` for a missing, unreadable, truncated or corrupt file, or an unknown suffix.
+    """
+    path = Path(path)
+    module = FORMATS.get(path.suffix.lower())
+    if module is None:
+        raise record_error(path, "", f"expected a record file ending in one of {', '.join(FORMATS)}, got {path.suffix or 'no suffix'!r}")
+    if not path.is_file():
+        raise record_error(path, "", "no such record file" if not path.exists() else "expected a record file, got a folder")
+    try:
+        return import_module(f".{module}", __name__).read(path, time)
+    except OSError as err:
+        raise record_error(path, "", f"cannot read it: {err.strerror or err}") from None
+    except MemoryError:
+        raise record_error(path, "", "cannot read it: it does not fit in memory") from None
+
+
+def load_map(path: str | Path):
+    """The :class:`~twin.records.channel_map.ChannelMap` in the TOML file ``path`` (RecordError naming the key on bad input)."""
+    from .channel_map import load
+
+    return load(path)
+
+
+__all__ = ["FORMATS", "MIN_SAMPLES", "Record", "RecordChannel", "RecordError", "read_record", "load_map"]
