@@ -326,3 +326,66 @@ def test_record_errors_through_the_map_name_file_and_channel(tmp_path):
 def test_rpc3_writer_refuses_overlong_header_values(tmp_path):
     with pytest.raises(ValueError, match="too long"):
         rpc3.write(tmp_path / "r.rsp", 0.01, {"x" * 100: (XD, "in")})
+
+
+# --- the synthetic records ---
+
+
+def test_synthetic_records_read_back_to_the_perturbed_run(tmp_path):
+    """A 1.5 s synthetic record in every format, read through its map: the perturbed run's channels within the sensor
+    noise, aligned in time (the 0.25 s logger lead undone by the map's time_shift), named synthetic everywhere."""
+    import json
+
+    import twin
+    from tests.conftest import short_sine
+    from twin.records import load_map
+    from twin.records.synth import FORMATS, make_records
+
+    scenario = short_sine('type = "fixed"\nvoltage = "6 V"\nrate = "1 kHz"', duration="1.5 s")
+    paths = make_records(scenario, tmp_path, name="short")
+    truth = json.loads((tmp_path / "synthetic_short.truth.json").read_text())
+    assert truth["synthetic"] and truth["parameters"]["rig.accumulator.volume"] == pytest.approx(4 * 3.785411784e-3)
+    ratio = truth["parameters"]["rig.spring.bag_damping"] / truth["default_parameters"]["rig.spring.bag_damping"]
+    assert ratio == pytest.approx(0.7)
+    run = twin.run_scenario(scenario, overrides=[f"{k}={v!r}" for k, v in truth["parameters"].items()])
+    channel_map = load_map(tmp_path / "synthetic.map.toml")
+    for fmt in FORMATS:
+        path = tmp_path / f"synthetic_short.{fmt}"
+        assert path in paths
+        record = read_record(path)
+        assert record.synthetic, fmt
+        measured = channel_map.apply(record, rate=1000.0)
+        n = measured.t_s.size
+        assert n >= 1400, fmt
+        assert np.allclose(measured.t_s, run.channels["t_s"][:n], rtol=0, atol=1e-9)
+        inner = slice(20, n - 20)  # away from the filters' ends
+        # the sensor noise (synth.SENSORS) in SI: Xs 0.002 V / (0.2 V/in), Xd 0.0005 in, Ps 0.002 V / (0.016 V/psi); the valve none
+        for name, noise in (("xs_m", 0.01 * INCH), ("xd_m", 5e-4 * INCH), ("ps_pa", 0.125 * PSI), ("valve_voltage_v", 1e-4)):
+            error = measured.channels[name][inner] - run.channels[name][:n][inner]
+            rms = np.sqrt(np.mean(error**2))
+            assert rms < 1.5 * noise, (fmt, name, rms)  # the noise, no more: no misalignment, no wrong conversion
+            assert abs(np.mean(error)) < 0.2 * noise + 1e-4 * np.ptp(run.channels[name]), (fmt, name)  # no offset left
+
+
+def test_the_shipped_synthetic_set_reads_through_its_map():
+    from twin.records import load_map
+
+    folder = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples" / "records"
+    channel_map = load_map(folder / "synthetic.map.toml")
+    reference = None
+    for path in sorted(folder.glob("synthetic_sweep.*")):
+        if path.suffix == ".json" or (path.suffix in (".mf4", ".tdms") and not _has(path.suffix)):
+            continue
+        record = read_record(path)
+        assert record.synthetic and path.name.startswith("synthetic_")
+        measured = channel_map.apply(record, rate=1000.0)
+        xs = measured.channels["xs_m"][:19_000]
+        reference = xs if reference is None else reference
+        assert np.max(np.abs(xs - reference)) < 2e-4, path.name  # every format holds the same record (RPC-III: int16)
+    assert reference is not None
+
+
+def _has(suffix: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("asammdf" if suffix == ".mf4" else "nptdms") is not None

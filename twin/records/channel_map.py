@@ -24,7 +24,7 @@
 
 Every used channel must pass :meth:`twin.records.base.RecordChannel.checked` (time strictly increasing, no NaN
 gap, at least MIN_SAMPLES samples) and cover the window. Channels on other rates are resampled with
-``scipy.signal.resample_poly`` (a polyphase FIR, Kaiser window beta = 5, cut-off at the lower of the two Nyquist
+``scipy.signal.resample_poly`` (a polyphase FIR, Kaiser window beta = 10 (:data:`KAISER`), cut-off at the lower of the two Nyquist
 frequencies: the anti-aliasing filter; the rate ratio as a fraction with denominator <= 1000), then linearly
 interpolated onto the grid ``t = k / rate`` (a sub-sample shift). Everything wrong is a :class:`RecordError`
 naming the map or the record file and the quantity or channel.
@@ -60,6 +60,8 @@ AMBIENT = 101325.0  # Pa
 TOP_KEYS = ("rate", "time", "time_shift", "window", "ambient", "channels", "description")
 CHANNEL_KEYS = ("channel", "unit", "sensitivity", "offset", "pressure", "time_shift", "scale")
 MAX_RATIO_DENOMINATOR = 1000
+KAISER = ("kaiser", 10.0)
+"""The anti-aliasing FIR's window in ``resample_poly``: beta 10 keeps the polyphase gain ripple below 3e-6 (scipy's default, 5, leaves 5e-4 when upsampling)."""
 IRREGULAR = 0.01
 """A channel whose sample intervals differ from their median by more than this fraction is first interpolated onto a uniform grid."""
 
@@ -243,7 +245,7 @@ def resample(ch: RecordChannel, grid: np.ndarray) -> np.ndarray:
     rate_out = 1.0 / float(grid[1] - grid[0]) if grid.size > 1 else rate_in
     ratio = Fraction(rate_out / rate_in).limit_denominator(MAX_RATIO_DENOMINATOR)
     if ratio != 1 and ratio.numerator > 0:
-        v = resample_poly(v, ratio.numerator, ratio.denominator, padtype="line")
+        v = resample_poly(v, ratio.numerator, ratio.denominator, window=KAISER, padtype="line")
         t = t[0] + np.arange(v.size) * (median * ratio.denominator / ratio.numerator)
     return np.interp(grid, t, v)
 

@@ -122,6 +122,8 @@ def measure(channels: dict[str, np.ndarray], rate: float, logger_rate: float, ti
 
     from scipy.signal import resample_poly
 
+    from .channel_map import KAISER
+
     rng = np.random.default_rng(seed)
     hold = int(round(time_shift * rate))
     truth = dict(channels)
@@ -133,7 +135,7 @@ def measure(channels: dict[str, np.ndarray], rate: float, logger_rate: float, ti
         si = truth[sensor.quantity] - (ambient if sensor.gauge else 0.0)
         si = np.concatenate([np.full(hold, si[0]), si])  # at rest before the excitation
         ratio = Fraction(fs / rate).limit_denominator(1000)
-        logged = resample_poly(si, ratio.numerator, ratio.denominator, padtype="line")
+        logged = resample_poly(si, ratio.numerator, ratio.denominator, window=KAISER, padtype="line")
         logged = sensor.gain * logged + sensor.offset + sensor.noise * rng.standard_normal(logged.size)
         out[sensor.name] = logged
         out["time_slow" if sensor.slow else "time"] = np.arange(logged.size) / fs
@@ -160,6 +162,7 @@ def make_records(
     twin's own parameters.
     """
     from ..api import load_scenario, run_scenario
+    from ..params import calibration_enabled
     from ..version import __version__
     from . import csv_file, mdf4, parquet_file, rpc3, tdms
 
@@ -214,6 +217,7 @@ def make_records(
     document = {
         "synthetic": True,
         "scenario": s.name,
+        "calibrated_base": calibration_enabled(run.loaded.calibration),  # the set the factors multiplied
         "parameters": truth,
         "default_parameters": {k: value_of(loaded, k) for k in truth},
         "time_shift_s": time_shift,
