@@ -317,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .analysis.commands import add_subcommands  # characterize, calibrate, validate
 
     add_subcommands(sub)
+    from .records.commands import add_subcommands as add_record_subcommands  # replay
+
+    add_record_subcommands(sub)
     return parser
 
 

@@ -1,0 +1,252 @@
+"""Replay a measured record on the twin (open loop, as thesis §4.3 compares its model) and score the twin against it.
+
+:func:`replay` maps the record (:mod:`twin.records.channel_map`) onto the scenario's control grid, then runs the
+scenario through :func:`twin.run_scenario` with
+
+* the measured *achieved* base motion ``xd`` as the shaker's command, written beside the run as ``replay_xd.csv``
+  and played by a ``ride_file`` excitation, with the shaker's velocity feed-forward set to 1 so that its position
+  loop tracks the command without the lag of a pure position loop (the achieved ``xd_m`` follows the measured
+  one within micrometres; ``replay.json`` reports how close);
+* the measured valve voltage played sample by sample (:class:`VoltagePlayback`, open loop), or with
+  ``controller=True`` the scenario's own controller (a closed-loop comparison).
+
+It writes the run folder (:func:`twin.run_scenario`'s files), ``measured.csv`` (the mapped record on the run's
+grid), ``replay.json`` (per channel: NRMSE, max error, correlation, RMS ratio; the record's provenance) and
+``replay.png`` (measured dashed over the twin).
+
+Metrics, per channel the record and the twin share, over the whole replay: ``nrmse`` = RMS(twin - measured) /
+(max - min of measured); ``max_error`` [SI] = max |twin - measured|; ``correlation`` = Pearson's r; ``rms_ratio``
+= RMS(twin - its mean) / RMS(measured - its mean). The carrier acceleration ``as_m_s2`` of the twin is the second
+difference of its ``xs_m``.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.base import Controller
+from .base import record_error
+from .channel_map import ChannelMap, Measured
+
+DEFAULT_SCENARIO: dict[str, Any] = {
+    "name": "replay",
+    "duration": 1.0,  # the record's, and its base motion, replace these two
+    "excitation": {"type": "none"},
+    "settle_time": 0.0,
+    "physics": {"rate": "2 kHz", "model": "physical"},
+    "controller": {"type": "closed", "rate": "1 kHz"},
+}
+"""The scenario a replay runs when none is given (the default rig, physics and control rates)."""
+
+COMPARED = ("xd_m", "xs_m", "xr_m", "ps_pa", "pr_pa", "valve_voltage_v", "as_m_s2")
+RIDE_NAME = "replay_xd.csv"
+MEASURED_NAME = "measured.csv"
+REPLAY_NAME = "replay.json"
+PLOT_NAME = "replay.png"
+
+
+class VoltagePlayback(Controller):
+    """Open loop: the valve voltage of sample ``k`` is ``voltages[k]`` (the last one held after the end)."""
+
+    name = "playback"
+
+    def __init__(self, rate: float, voltages: np.ndarray) -> None:
+        super().__init__(rate)
+        self.voltages = np.asarray(voltages, dtype=np.float64)
+
+    def update(self, t: float, xs: float, xd: float, ps_gauge: float) -> float:
+        k = min(int(round(t * self.rate)), self.voltages.size - 1)
+        return float(self.voltages[k])
+
+
+@dataclass
+class Replay:
+    """A finished replay: the twin's run, the measured channels on its grid, and the scores (``replay.json``)."""
+
+    run: Any  # twin.api.Run
+    measured: Measured
+    scores: dict[str, dict[str, float]]
+    document: dict[str, Any]
+    folder: Path | None
+
+
+def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float) -> dict[str, dict[str, float]]:
+    """Per shared channel: nrmse, max_error, correlation, rms_ratio (see the module's description)."""
+    out = {}
+    n = min(twin["t_s"].size, measured["t_s"].size)
+    own = dict(twin)
+    if "xs_m" in own and own["xs_m"].size > 2:
+        own["as_m_s2"] = np.gradient(np.gradient(own["xs_m"], 1 / rate), 1 / rate)
+    for name in COMPARED:
+        if name not in measured or name not in own:
+            continue
+        a, b = own[name][:n], measured[name][:n]
+        error = a - b
+        span = float(np.ptp(b)) if b.size else 0.0
+        ac_a, ac_b = a - a.mean(), b - b.mean()
+        rms_b = float(np.sqrt(np.mean(ac_b**2)))
+        out[name] = {
+            "nrmse": float(np.sqrt(np.mean(error**2)) / span) if span > 0 else float("nan"),
+            "max_error": float(np.max(np.abs(error))),
+            "correlation": float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else float("nan"),
+            "rms_ratio": float(np.sqrt(np.mean(ac_a**2)) / rms_b) if rms_b > 0 else float("nan"),
+        }
+    return out
+
+
+def replay(
+    record_path: str | Path,
+    channel_map: ChannelMap,
+    *,
+    scenario=None,
+    overrides: Sequence[str] = (),
+    out: str | Path | None = None,
+    controller: bool = False,
+    calibration: bool | None = None,
+    record: bool = False,
+    progress=False,
+) -> Replay:
+    """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
+
+    ``out``: the run folder (None: nothing written). ``controller``: run the scenario's controller instead of the
+    measured valve voltage. ``record``: also the Rerun/MCAP recordings. Raises RecordError (one line) for a record
+    or map that cannot be used, ScenarioError for the scenario.
+    """
+    from ..api import load_scenario, run_scenario
+    from ..scenario import load_dict
+    from . import read_record
+
+    base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
+    rate = base.scenario.controller.rate
+    rec = read_record(record_path, channel_map.time)
+    measured = channel_map.apply(rec, rate=rate)
+    if "xd_m" not in measured.channels:
+        raise record_error(channel_map.source, "channels.xd", "a replay needs the base motion: map xd (the achieved table displacement)")
+    if not controller and "valve_voltage_v" not in measured.channels:
+        raise record_error(
+            channel_map.source,
+            "channels.valve_voltage",
+            "an open-loop replay needs the valve voltage: map valve_voltage, or replay with the scenario's controller",
+        )
+    duration = float(measured.t_s[-1])
+    folder = Path(out) if out is not None else None
+    raw = dict(base.raw)
+    raw["duration"] = duration
+    raw["settle_time"] = 0.0
+    rig = dict(raw.get("rig", {}))
+    rig["shaker"] = {**dict(rig.get("shaker", {})), "velocity_feedforward": 1.0}
+    raw["rig"] = rig
+    with _ride_folder(folder) as where:
+        ride = (where / RIDE_NAME).resolve()
+        _write_ride(ride, measured)
+        raw["excitation"] = {"type": "ride_file", "path": str(ride)}
+        if not controller:  # what scenario.toml shows; the playback runs
+            raw["controller"] = {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
+        loaded = load_dict(raw, [], calibration=calibration, source=base.source, folder=base.base_dir)
+        playback = None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"])
+        run = run_scenario(loaded, out=folder, record=record, controller=playback, progress=progress)
+    table = scores(run.channels, measured.channels, rate)
+    document = {
+        "record": measured.source,
+        "scenario": loaded.scenario.name,
+        "mode": "closed loop (the scenario's controller)" if controller else "open loop (the measured valve voltage)",
+        "status": run.status,
+        "duration_s": duration,
+        "rate_hz": rate,
+        "t0_record_s": measured.t0,
+        "metrics": table,
+    }
+    if folder is not None:
+        from ..atomic import write_bytes
+        from ..output import json_safe
+
+        _write_measured(folder / MEASURED_NAME, measured)
+        write_bytes(folder / REPLAY_NAME, (json.dumps(json_safe(document), indent=2) + "\n").encode())
+        plot(
+            run.channels,
+            measured,
+            table,
+            folder / PLOT_NAME,
+            title=f"{Path(record_path).name}{' (synthetic)' if measured.source.get('synthetic') else ''}",
+        )
+    return Replay(run, measured, table, document, folder)
+
+
+@contextmanager
+def _ride_folder(folder: Path | None) -> Iterator[Path]:
+    """Where the base-motion file goes: the run folder (created), or a temporary folder for a run kept in memory."""
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        yield folder
+    else:
+        with tempfile.TemporaryDirectory(prefix="twin-replay-") as tmp:
+            yield Path(tmp)
+
+
+def _write_ride(path: Path, measured: Measured) -> None:
+    from ..atomic import write_bytes
+
+    rows = "".join(f"{t!r},{x!r}\n" for t, x in zip(measured.t_s.tolist(), measured.channels["xd_m"].tolist()))
+    write_bytes(
+        path,
+        (
+            "# measured achieved base motion of " + str(measured.source.get("record", "")).replace("\n", " ") + "\ntime_s,displacement_m\n" + rows
+        ).encode(),
+    )
+
+
+def _write_measured(path: Path, measured: Measured) -> None:
+    from ..atomic import write_bytes
+
+    names = list(measured.channels)
+    data = np.column_stack([measured.channels[n] for n in names])
+    lines = [",".join(names)] + [",".join(repr(v) for v in row) for row in data.tolist()]
+    write_bytes(path, ("\n".join(lines) + "\n").encode())
+
+
+PANELS = (
+    ("xd_m", "base Xd", 1e3, "mm"),
+    ("xs_m", "carrier Xs", 1e3, "mm"),
+    ("ps_pa", "spring Ps (abs.)", 1e-3, "kPa"),
+    ("valve_voltage_v", "valve voltage", 1.0, "V"),
+)
+
+
+def plot(twin: dict[str, np.ndarray], measured: Measured, table: dict[str, dict[str, float]], path: Path, title: str = "") -> None:
+    """Measured (dashed) over the twin, one panel per channel of :data:`PANELS` the record holds, NRMSE in each title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [p for p in PANELS if p[0] in measured.channels and p[0] in twin]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    n = min(twin["t_s"].size, measured.t_s.size)
+    for ax, (name, label, scale, unit) in zip(axes[:, 0], panels):
+        ax.plot(measured.t_s[:n], measured.channels[name][:n] * scale, color="C3", lw=0.9, ls="--", label="measured", zorder=2)
+        ax.plot(twin["t_s"][:n], twin[name][:n] * scale, color="C0", lw=0.9, label="twin", zorder=3, alpha=0.85)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        values = measured.channels[name][:n] * scale
+        middle, half = float(np.mean(values)), max(float(np.ptp(values)), float(np.ptp(twin[name][:n] * scale))) * 0.55
+        if half < 0.05 * max(abs(middle), 1.0):  # a (nearly) constant channel: show it as constant, not its ripple magnified
+            ax.set_ylim(middle - 0.05 * max(abs(middle), 1.0), middle + 0.05 * max(abs(middle), 1.0))
+        score = table.get(name, {})
+        ax.set_ylabel(f"{label} [{unit}]")
+        ax.set_title(
+            f"{label}: NRMSE {100 * score.get('nrmse', float('nan')):.2f} %, r = {score.get('correlation', float('nan')):.4f}", fontsize=9, loc="left"
+        )
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(f"replay of {title}" if title else "replay", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
