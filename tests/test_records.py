@@ -155,7 +155,12 @@ def _one_line(err: pytest.ExceptionInfo, *parts: str) -> None:
     assert "\n" not in text and all(part in text for part in parts), text
 
 
-def test_truncated_and_corrupt_files_are_refused(tmp_path, capsys):
+def test_truncated_and_corrupt_files_are_refused(tmp_path, capsys, monkeypatch):
+    import gc
+    import sys
+
+    unraisable: list = []  # what a library object's failing destructor would print (asammdf's, after a failed open)
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
     pytest.importorskip("asammdf")
     pytest.importorskip("nptdms")
     from twin.records import mdf4, tdms
@@ -176,13 +181,18 @@ def test_truncated_and_corrupt_files_are_refused(tmp_path, capsys):
             with pytest.raises(RecordError) as err:
                 read_record(bad)
             _one_line(err, bad.name)
+            del err
+            gc.collect()  # a half-opened file's objects go now, outside the reader (asammdf's destructor fails on them)
         junk = tmp_path / f"junk_{name}"
         junk.write_bytes(b"not a record at all " * 40)
         with pytest.raises(RecordError) as err:
             read_record(junk)
         _one_line(err, junk.name)
+        del err
+        gc.collect()
     out = capsys.readouterr()
     assert out.out == "" and out.err == "", "a reader library printed"
+    assert not unraisable, [u.exc_value for u in unraisable]
 
 
 def test_rpc3_header_errors_name_the_keyword(tmp_path):

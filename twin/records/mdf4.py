@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import Record, RecordChannel, RecordError, as_float64, file_sha256, record_error
+from .base import Record, RecordChannel, as_float64, file_sha256, record_error
 from .quiet import library_output
 
 MAGIC = b"MDF     "
@@ -35,6 +35,7 @@ def read(path: str | Path, time: str | None = None) -> Record:
         raise record_error(path, "", f"expected an MDF file (it starts with {MAGIC!r}), got {magic!r}")
     asammdf = _import()
     channels: dict[str, RecordChannel] = {}
+    failure = ""
     with library_output("asammdf") as messages:
         try:
             with asammdf.MDF(path) as mdf:
@@ -42,11 +43,14 @@ def read(path: str | Path, time: str | None = None) -> Record:
                 for signal in mdf.iter_channels():
                     name = signal.name if signal.name not in channels else f"{signal.name} (group {signal.group_index})"
                     unit = signal.unit if isinstance(signal.unit, str) else ""
-                    channels[name] = RecordChannel(name, as_float64(signal.timestamps, path, name), as_float64(signal.samples, path, name), unit)
-        except RecordError:
-            raise
+                    channels[name] = RecordChannel(name, np.asarray(signal.timestamps), np.asarray(signal.samples), unit)
         except Exception as err:  # asammdf raises many types on a truncated or corrupt file
-            raise record_error(path, "", f"expected a complete MDF4 file, could not read it: truncated or corrupt ({_brief(err)})") from None
+            failure = _brief(err)  # raised below, once the half-opened file's objects are gone (their destructors fail)
+    if failure:
+        raise record_error(path, "", f"expected a complete MDF4 file, could not read it: truncated or corrupt ({failure})")
+    channels = {
+        name: RecordChannel(name, as_float64(ch.time, path, name), as_float64(ch.values, path, name), ch.unit) for name, ch in channels.items()
+    }
     if not channels:
         why = f" ({messages[0]})" if messages else ""
         raise record_error(path, "", f"expected an MDF4 file with channels, found none{why}")

@@ -29,6 +29,7 @@ def _import():
 def read(path: str | Path, time: str | None = None) -> Record:
     """Read a TDMS file (``time``: the time channel's name where channels have no waveform timing)."""
     nptdms = _import()
+    failure = ""
     with library_output("nptdms") as messages:
         try:
             tdms = nptdms.TdmsFile.read(path)
@@ -36,9 +37,9 @@ def read(path: str | Path, time: str | None = None) -> Record:
             metadata = {str(k): str(v) for k, v in tdms.properties.items()}
             data = {(g, c.name): (c[:], dict(c.properties)) for g, chans in groups for c in chans}
         except Exception as err:  # npTDMS raises many types on a corrupt file
-            raise record_error(
-                path, "", f"expected a TDMS file, could not read it: truncated or corrupt ({type(err).__name__}: {' '.join(str(err).split())[:120]})"
-            ) from None
+            failure = f"{type(err).__name__}: {' '.join(str(err).split())[:120]}"  # raised below, the library's objects gone
+    if failure:
+        raise record_error(path, "", f"expected a TDMS file, could not read it: truncated or corrupt ({failure})")
     short = [m for m in messages if "less data than expected" in m or "not a multiple" in m]
     if short:
         raise record_error(path, "", f"expected a complete TDMS file, got a truncated one ({short[0]})")
