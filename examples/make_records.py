@@ -1,10 +1,10 @@
-"""Write synthetic "measured" records from the twin itself (twin.records.synth), in every format twin reads.
+"""Write synthetic "measured" records from the twin itself (twin.measured.synth), in every format twin reads.
 
     python examples/make_records.py                       # the shipped set: examples/records/
     python examples/make_records.py --scenario S.toml --name mine --set duration='30 s' --out /tmp/records
 
 The twin runs the scenario with a perturbed rig (a 4 gal accumulator, valve discharge coefficient x1.3, bag
-damping x0.7: twin.records.synth.PERTURBATION), and its channels are "measured" as a rig logger would: transducer
+damping x0.7: twin.measured.synth.PERTURBATION), and its channels are "measured" as a rig logger would: transducer
 volts with sensitivities and offsets, gauge pressures, inches, sensor noise, 500 Hz (pressures 250 Hz where the
 format keeps several time bases), the logger started 0.25 s before the excitation. Every file is named
 synthetic_* and says synthetic: true in its metadata; synthetic_<name>.truth.json holds the true parameters and
@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from twin.records.synth import FORMATS, make_records
+from twin.measured.synth import FORMATS, make_records
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = [

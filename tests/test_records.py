@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twin.records import RecordError, csv_file, parquet_file, read_record, rpc3
-from twin.records.channel_map import loads
+from twin.measured import RecordError, csv_file, parquet_file, read_record, rpc3
+from twin.measured.channel_map import loads
 from twin.units import INCH, PSI
 
 T = np.arange(400) / 500.0  # 0.8 s at 500 Hz
@@ -47,7 +47,7 @@ def test_parquet_round_trips_exactly(tmp_path):
 
 def test_mdf4_round_trips_with_one_time_base_per_group(tmp_path):
     pytest.importorskip("asammdf")
-    from twin.records import mdf4
+    from twin.measured import mdf4
 
     path = tmp_path / "r.mf4"
     slow = T[::2]
@@ -61,7 +61,7 @@ def test_mdf4_round_trips_with_one_time_base_per_group(tmp_path):
 
 def test_tdms_round_trips_waveform_channels(tmp_path):
     pytest.importorskip("nptdms")
-    from twin.records import tdms
+    from twin.measured import tdms
 
     path = tmp_path / "r.tdms"
     tdms.write(path, {"Xd": (0.0, 0.002, XD, "in"), "Ps": (0.1, 0.004, PS[::2], "psi")}, {"synthetic": "true"})
@@ -163,7 +163,7 @@ def test_truncated_and_corrupt_files_are_refused(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
     pytest.importorskip("asammdf")
     pytest.importorskip("nptdms")
-    from twin.records import mdf4, tdms
+    from twin.measured import mdf4, tdms
 
     whole = {
         "r.mf4": lambda p: mdf4.write(p, [(T, {"Xd": (XD, "in")})]),
@@ -348,8 +348,8 @@ def test_synthetic_records_read_back_to_the_perturbed_run(tmp_path):
 
     import twin
     from tests.conftest import short_sine
-    from twin.records import load_map
-    from twin.records.synth import FORMATS, make_records
+    from twin.measured import load_map
+    from twin.measured.synth import FORMATS, make_records
 
     scenario = short_sine('type = "fixed"\nvoltage = "6 V"\nrate = "1 kHz"', duration="1.5 s")
     paths = make_records(scenario, tmp_path, name="short")
@@ -378,7 +378,7 @@ def test_synthetic_records_read_back_to_the_perturbed_run(tmp_path):
 
 
 def test_the_shipped_synthetic_set_reads_through_its_map():
-    from twin.records import load_map
+    from twin.measured import load_map
 
     folder = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples" / "records"
     channel_map = load_map(folder / "synthetic.map.toml")

@@ -13,8 +13,8 @@ import tomli_w
 from hypothesis import given
 from hypothesis import strategies as st
 
-from twin.records import RecordError, read_record
-from twin.records.channel_map import CHANNEL_KEYS, QUANTITIES, TOP_KEYS, from_dict, loads
+from twin.measured import RecordError, read_record
+from twin.measured.channel_map import CHANNEL_KEYS, QUANTITIES, TOP_KEYS, from_dict, loads
 
 FOLDER = Path(tempfile.mkdtemp(prefix="twin-records-fuzz-"))
 T = np.arange(200) / 500.0

@@ -11,9 +11,9 @@ import pytest
 
 from tests.conftest import short_sine
 from twin.cli import main
-from twin.records import load_map
-from twin.records.replay import VoltagePlayback, replay
-from twin.records.synth import make_records
+from twin.measured import load_map
+from twin.measured.replay import VoltagePlayback, replay
+from twin.measured.synth import make_records
 
 
 @pytest.fixture(scope="module")

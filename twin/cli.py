@@ -317,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .analysis.commands import add_subcommands  # characterize, calibrate, validate
 
     add_subcommands(sub)
-    from .records.commands import add_subcommands as add_record_subcommands  # replay
+    from .measured.commands import add_subcommands as add_record_subcommands  # replay
 
     add_record_subcommands(sub)
     return parser

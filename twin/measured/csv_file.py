@@ -3,7 +3,7 @@
 The delimiter is the header's: a comma, a semicolon or a tab. Lines starting with ``#`` before the header are
 comments; those of the form ``# key: value`` become the record's metadata (the synthetic generator writes its
 provenance there). An empty cell or ``nan`` is a missing sample (a NaN gap, refused where the channel is used).
-Columns and units: :mod:`twin.records.columns`. The decimal separator is the point.
+Columns and units: :mod:`twin.measured.columns`. The decimal separator is the point.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ DELIMITERS = (",", ";", "\t")
 
 
 def read(path: str | Path, time: str | None = None) -> Record:
-    """Read a CSV record; :class:`~twin.records.base.RecordError` naming the file, the line and the column on bad input."""
+    """Read a CSV record; :class:`~twin.measured.base.RecordError` naming the file, the line and the column on bad input."""
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as err:

@@ -1,7 +1,7 @@
-"""Parquet records: one numeric column per channel and a time column (:mod:`twin.records.columns`), read with pyarrow.
+"""Parquet records: one numeric column per channel and a time column (:mod:`twin.measured.columns`), read with pyarrow.
 
 A column's unit is its field metadata ``unit``, else a bracketed unit in its name (``Ps [psi]``); the file's
-key-value metadata (``twin.records.synth`` writes its provenance there) becomes the record's metadata.
+key-value metadata (``twin.measured.synth`` writes its provenance there) becomes the record's metadata.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from .columns import from_columns, split_name
 
 
 def read(path: str | Path, time: str | None = None) -> Record:
-    """Read a Parquet record; :class:`~twin.records.base.RecordError` if the file is not Parquet, truncated or not numeric."""
+    """Read a Parquet record; :class:`~twin.measured.base.RecordError` if the file is not Parquet, truncated or not numeric."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 

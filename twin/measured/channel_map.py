@@ -22,7 +22,7 @@
     time_shift = "2 ms"       # optional, per channel: added to the map's (a channel logged late)
     scale = -1                # optional, per channel: a factor (a transducer mounted the other way round)
 
-Every used channel must pass :meth:`twin.records.base.RecordChannel.checked` (time strictly increasing, no NaN
+Every used channel must pass :meth:`twin.measured.base.RecordChannel.checked` (time strictly increasing, no NaN
 gap, at least MIN_SAMPLES samples) and cover the window. Channels on other rates are resampled with
 ``scipy.signal.resample_poly`` (a polyphase FIR, Kaiser window beta = 10 (:data:`KAISER`), cut-off at the lower of the two Nyquist
 frequencies: the anti-aliasing filter; the rate ratio as a fraction with denominator <= 1000), then linearly

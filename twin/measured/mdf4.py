@@ -20,10 +20,9 @@ _TX = re.compile(r"<TX>(.*?)</TX>", re.S)
 
 
 def _import():
-    try:
-        import asammdf
-    except ImportError:
-        raise ImportError("reading MDF4 records needs asammdf: pip install 'twin[records]' (or asammdf)") from None
+    """The library, imported on first use (it is slow to import)."""
+    import asammdf
+
     return asammdf
 
 

@@ -1,6 +1,6 @@
 """Replay a measured record on the twin (open loop, as thesis §4.3 compares its model) and score the twin against it.
 
-:func:`replay` maps the record (:mod:`twin.records.channel_map`) onto the scenario's control grid, then runs the
+:func:`replay` maps the record (:mod:`twin.measured.channel_map`) onto the scenario's control grid, then runs the
 scenario through :func:`twin.run_scenario` with
 
 * the measured *achieved* base motion ``xd`` as the shaker's command, written beside the run as ``replay_xd.csv``

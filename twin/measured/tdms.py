@@ -1,7 +1,7 @@
 """TDMS records (National Instruments DAQ, LabVIEW), read and written with npTDMS.
 
 A channel's time base is its waveform properties (``wf_increment`` [s], ``wf_start_offset`` [s]), else a channel
-of its group named as a time column (``time``, ``t``, ...: :data:`twin.records.columns.TIME_NAMES`). Its unit is
+of its group named as a time column (``time``, ``t``, ...: :data:`twin.measured.columns.TIME_NAMES`). Its unit is
 its ``unit_string`` property. A name that occurs in several groups is called ``group/name``. The file's root
 properties become the record's metadata. A file whose last segment holds less data than its header says
 (truncated) is refused, not read in part.
@@ -19,10 +19,9 @@ from .quiet import library_output
 
 
 def _import():
-    try:
-        import nptdms
-    except ImportError:
-        raise ImportError("reading TDMS records needs npTDMS: pip install 'twin[records]' (or npTDMS)") from None
+    """The library, imported on first use (it is slow to import)."""
+    import nptdms
+
     return nptdms
 
 

@@ -2,11 +2,11 @@
 
 Not to be confused with :mod:`twin.record`, which writes a run's recordings (Rerun, MCAP). Here, data a rig
 recorded comes in: :func:`read_record` reads a file into a :class:`Record` (channels on their own time bases,
-the units the file declares, its metadata and SHA-256); a :class:`~twin.records.channel_map.ChannelMap` (TOML)
-says which channel is which twin quantity and in what unit, and :func:`~twin.records.channel_map.ChannelMap.apply`
-turns a record into :class:`~twin.records.channel_map.Measured` arrays in SI on one time grid (the control rate).
+the units the file declares, its metadata and SHA-256); a :class:`~twin.measured.channel_map.ChannelMap` (TOML)
+says which channel is which twin quantity and in what unit, and :func:`~twin.measured.channel_map.ChannelMap.apply`
+turns a record into :class:`~twin.measured.channel_map.Measured` arrays in SI on one time grid (the control rate).
 
-    >>> from twin.records import read_record, load_map
+    >>> from twin.measured import read_record, load_map
     >>> record = read_record("examples/records/synthetic_sweep.mf4")
     >>> measured = load_map("examples/records/synthetic.map.toml").apply(record, rate=1000.0)
     >>> measured.t_s, measured.channels["xs_m"]
@@ -60,7 +60,7 @@ def read_record(path: str | Path, time: str | None = None) -> Record:
 
 
 def load_map(path: str | Path):
-    """The :class:`~twin.records.channel_map.ChannelMap` in the TOML file ``path`` (RecordError naming the key on bad input)."""
+    """The :class:`~twin.measured.channel_map.ChannelMap` in the TOML file ``path`` (RecordError naming the key on bad input)."""
     from .channel_map import load
 
     return load(path)

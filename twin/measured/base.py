@@ -5,7 +5,7 @@ different rates, MDF4 and TDMS keep one time base per group), the unit the file 
 declares none), the file's metadata and its SHA-256 (provenance for replays and fits). Readers check the file's
 structure (truncated, corrupt, not the format); the signal checks a channel must pass before it is used (time
 strictly increasing, no NaN, enough samples) are :meth:`RecordChannel.checked`, applied by the channel map
-(:mod:`twin.records.channel_map`) to the channels it uses, so an unused channel cannot fail a record.
+(:mod:`twin.measured.channel_map`) to the channels it uses, so an unused channel cannot fail a record.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ class Record:
 
     @property
     def synthetic(self) -> bool:
-        """The record says it was made by the twin (:mod:`twin.records.synth`), not measured (metadata ``synthetic``, RPC-III ``TWIN.SYNTHETIC``)."""
+        """The record says it was made by the twin (:mod:`twin.measured.synth`), not measured (metadata ``synthetic``, RPC-III ``TWIN.SYNTHETIC``)."""
         return any(key.lower().rpartition(".")[2] == "synthetic" and value.lower() in ("true", "1", "yes") for key, value in self.metadata.items())
 
 

@@ -57,7 +57,7 @@ SENSORS: tuple[Sensor, ...] = (
 )
 
 MAP_TEXT = """\
-# Channel map of the synthetic records (twin.records.synth): which logger channel is which twin quantity.
+# Channel map of the synthetic records (twin.measured.synth): which logger channel is which twin quantity.
 description = "synthetic records made by the twin (not measured)"
 time_shift = "0.25 s"   # the logger started 0.25 s before the excitation
 
@@ -183,7 +183,7 @@ def make_records(
     logged = measure(run.channels, s.controller.rate, logger_rate, time_shift, ambient, seed)
     metadata = {
         "synthetic": "true",
-        "generator": f"twin {__version__} twin.records.synth",
+        "generator": f"twin {__version__} twin.measured.synth",
         "scenario": s.name,
         "truth": ", ".join(f"{k}={v:.6g}" for k, v in truth.items()),
         "time_shift_s": f"{time_shift:g}",
