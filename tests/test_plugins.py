@@ -186,7 +186,7 @@ def test_a_failing_update_exits_1_with_valid_files(tmp_path, capsys):
     assert_files_valid(out)
 
 
-def test_compare_parses_and_runs_a_plugin_spec(tmp_path):
+def test_compare_parses_and_runs_a_plugin_spec(tmp_path, monkeypatch):
     assert compare.parse_controller("python:controllers/my_law.py:MyLaw+gain=2.5+q='1 m'+rate=500") == {
         "type": "python",
         "class": "controllers/my_law.py:MyLaw",
@@ -197,6 +197,7 @@ def test_compare_parses_and_runs_a_plugin_spec(tmp_path):
     with pytest.raises(ScenarioError, match="expected \\+key=value"):
         compare.parse_controller("python:law.py:Held+voltage")
     loaded = load(_scenario(tmp_path))
+    monkeypatch.chdir(tmp_path)  # a compare spec's relative file starts at the current directory
     results = compare.run(loaded, ["fixed:7V", "python:law.py:Held+voltage=7 V", "python:law.py:Failing"], workers=2)
     (_, fixed), (_, plugin), (_, failing) = results
     assert plugin["status"] == "completed" and plugin["rms_xs_m"] == fixed["rms_xs_m"]

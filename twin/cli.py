@@ -142,7 +142,7 @@ def _compare(args: argparse.Namespace) -> int:
     from . import compare
 
     loaded = load(args.scenario, args.set, calibration=_calibration(args))
-    controllers = [c for c in args.controllers.split(",") if c.strip()]
+    controllers = compare.split_specs(args.controllers)
     if not controllers:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
     out = args.out or Path("runs") / f"compare-{loaded.scenario.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
@@ -267,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument(
         "--controllers",
         default="closed,fixed:7V,hybrid,skyhook",
-        help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous; a plugin: python:file.py:Class+key=value (default: %(default)s)",
+        help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous; a plugin: python:file.py:Class+key=value (a relative file from the current directory); another process: external:ADDRESS (default: %(default)s)",
     )
     compare.add_argument(
         "--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)"

@@ -9,12 +9,19 @@ the thesis's Fig. 7.23.
 
 Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
 ``VALUE`` is the voltage for ``fixed`` (``fixed:7V``), the mode for
-``skyhook``/``groundhook`` (``skyhook:continuous``) and the mapping for
-``hybrid``/``hinf`` (``hybrid:1``); ``key=value`` pairs set any key of the
+``skyhook``/``groundhook`` (``skyhook:continuous``), the mapping for
+``hybrid``/``hinf`` (``hybrid:1``) and the address for ``external``
+(``external:tcp://127.0.0.1:5556``); ``key=value`` pairs set any key of the
 controller's ``[controller]`` table (``hybrid:mapping=1+m=100``). A plugin controller is
-``python:CLASS`` with ``CLASS`` as its ``class`` key (``python:controllers/my_law.py:MyLaw``, relative
-to the scenario's folder; ``python:module:Class``; ``python:entry-point-name``), then ``+key=value``
-items for its ``[controller.params]`` (``+rate=500`` sets ``controller.rate``).
+``python:CLASS`` with ``CLASS`` as its ``class`` key (``python:controllers/my_law.py:MyLaw``,
+a relative file starting at the current directory, like the scenario's own path; ``python:module:Class``;
+``python:entry-point-name``), then ``+key=value`` items for its ``[controller.params]``
+(``+rate=500`` sets ``controller.rate``).
+
+Splitting: a ``,`` starts the next spec only where a spec can start (a name, then ``:``, ``,`` or the end),
+and a ``+`` starts the next setting only before ``key=``, so values and paths may hold both
+(``+gain=1e+3``, ``python:runs/a,b/law.py:Law``); a ``python:`` class ends at the first ``:Name``
+followed by ``+`` or the end, so a path may hold ``:`` (``python:C:/laws/law.py:Law``).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +40,10 @@ from .scenario import LoadedScenario, ScenarioError, load_dict
 
 FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
 SINE_AMPLITUDE = "1 in"
-SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping"}
+SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping", "external": "address"}
+SPEC_START = re.compile(r"\s*[A-Za-z_][\w-]*\s*(?::|$)")  # where a spec can start: TYPE, then ":" or the end
+SETTING = re.compile(r"\+(?=\s*[A-Za-z_]\w*\s*=)")  # a "+" that starts a key=value setting
+PLUGIN_CLASS = re.compile(r".*?:[A-Za-z_]\w*(?=\+|$)|[^+:]*(?=\+|$)")  # a python: spec's class: up to the first ":Name" before "+" or the end
 TABLE_METRICS = (
     ("rms_xd_m", "RMS Xd [mm]", 1e3),
     ("rms_xs_m", "RMS Xs [mm]", 1e3),
@@ -48,6 +59,17 @@ TABLE_METRICS = (
 )
 
 
+def split_specs(text: str) -> list[str]:
+    """``"closed,fixed:7V"`` -> ``["closed", "fixed:7V"]``: a comma starts a spec only where one can start (module docstring)."""
+    specs: list[str] = []
+    for piece in text.split(","):
+        if specs and not (SPEC_START.match(piece) or not piece.strip()):
+            specs[-1] += "," + piece
+        else:
+            specs.append(piece)
+    return [spec.strip() for spec in specs if spec.strip()]
+
+
 def parse_controller(spec: str) -> dict:
     """``"fixed:7V"`` -> ``{"type": "fixed", "voltage": "7V"}`` (see the module docstring)."""
     spec = spec.strip()
@@ -59,7 +81,7 @@ def parse_controller(spec: str) -> dict:
     table: dict = {"type": kind}
     if not rest:
         return table
-    for part in rest.split("+"):
+    for part in SETTING.split(rest):
         key, eq, value = part.partition("=")
         if not eq:
             if kind not in SHORTHAND:
@@ -75,15 +97,17 @@ def parse_controller(spec: str) -> dict:
 
 def _python_controller(spec: str, rest: str) -> dict:
     """``python:CLASS+key=value+...`` -> a ``type = "python"`` table: ``rate`` sets ``controller.rate``, other keys its ``params``."""
-    where, *settings = rest.split("+")
+    found = PLUGIN_CLASS.match(rest)
+    where = found.group(0) if found else ""
     if not where.strip():
         raise ScenarioError(f"--controllers {spec!r}: expected python:file.py:Class, python:module:Class or python:entry-point-name")
+    first, *settings = SETTING.split(rest[len(where) :])
+    if first:
+        raise ScenarioError(f"--controllers {spec!r}: expected +key=value after the class, got {first!r}")
     table: dict = {"type": "python", "class": where.strip()}
     params: dict = {}
     for part in settings:
-        key, eq, value = part.partition("=")
-        if not eq or not key.strip():
-            raise ScenarioError(f"--controllers {spec!r}: expected +key=value after the class, got {part!r}")
+        key, _, value = part.partition("=")
         value = value.strip()
         try:
             number: float | str = float(value)
@@ -96,6 +120,16 @@ def _python_controller(spec: str, rest: str) -> dict:
     if params:
         table["params"] = params
     return table
+
+
+def from_current_directory(table: dict, cwd: Path) -> dict:
+    """A ``python:`` table whose class is a relative file, with the file made absolute from ``cwd`` (the scenario's folder plays no part)."""
+    from .control.plugins import is_file_spec, split_spec
+
+    parts = split_spec(table["class"]) if table.get("type") == "python" else None
+    if parts is None or not is_file_spec(parts[0]) or Path(parts[0]).is_absolute():
+        return table
+    return {**table, "class": f"{cwd / parts[0]}:{parts[1]}"}
 
 
 @dataclass
@@ -119,7 +153,7 @@ def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) 
     tables: list[tuple[str, float | None, dict[str, Any]]] = []
     base = dict(loaded.raw)
     for spec in controllers:
-        raw = {**base, "controller": parse_controller(spec)}
+        raw = {**base, "controller": from_current_directory(parse_controller(spec), Path.cwd())}
         if not frequencies:
             tables.append((spec, None, raw))
             continue

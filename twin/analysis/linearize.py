@@ -84,16 +84,29 @@ def path_conductance(params: RigParams, opening: float, pressure_amplitude: floa
     return float(b1 / d)
 
 
-def linearize(
-    params: RigParams,
-    voltage: float,
-    pressure_amplitude: float | None = None,
-    stroke_amplitude: float | None = None,
-    band_hz: tuple[float, float] = (0.6, 6.0),
-) -> LinearModel:
-    """Linearize the ``physical`` twin at its operating point with the valve held at ``voltage`` [V]."""
-    import control
+@dataclass
+class Plant:
+    """The linearization in physical coordinates, with a mass flow through the valve path as an extra input.
 
+    ``z' = a z + b u``, ``y = c z + d u`` about the operating point: ``z`` the deviations of :attr:`states`
+    (``xs`` [m], ``vs`` [m/s], ``ms`` [kg], ``ts``, ``tr`` [K]); inputs ``u = (Xd [m], Xd' [m/s], q [kg/s])``, ``q``
+    a mass flow from the spring to the accumulator added to the path's own ``G (Ps - Pr)``; outputs
+    ``y = (Xs [m], Ps - Ps° [Pa], Ps - Pr [Pa])``. A shut valve's model has no gas states (``q``'s column is zero).
+    """
+
+    a: np.ndarray
+    b: np.ndarray  # columns: xd, vd, q
+    c: np.ndarray  # rows: xs, ps, ps - pr
+    d: np.ndarray
+    states: tuple[str, ...]
+    conductance: float  # kg/(s Pa): G of the valve path at the voltage
+
+
+def plant(params: RigParams, voltage: float, pressure_amplitude: float | None = None, stroke_amplitude: float | None = None) -> Plant:
+    """Linearize the ``physical`` twin at its operating point with the valve held at ``voltage`` [V] (:class:`Plant`).
+
+    ``pressure_amplitude`` [Pa] and ``stroke_amplitude`` [m] as in :func:`linearize`.
+    """
     gas, spring = params.gas, params.spring
     r, gamma, tw = gas.gas_constant, gas.gamma, gas.temperature
     tau = params.thermal.time_constant
@@ -127,15 +140,20 @@ def linearize(
         d = dict(zip(names, z))
         return (d["xs"], d["vs"], d.get("ms", ms0), d.get("ts", tw), d.get("tr", tw))
 
-    def rhs(z, xd, vd):
+    def gas(z, xd):
+        """(Ps [Pa], Pr [Pa], Vs [m^3]) at state ``z`` and base position ``xd``."""
+        xs, _, ms, ts, tr = unpack(z)
+        xr = xs - xd
+        vs_vol = v0 + xr * (dvdx + 0.5 * slope * xr)  # SpringGeometry.volume
+        return ms * r * ts / vs_vol, (total - ms) * r * tr / vr, vs_vol
+
+    def rhs(z, xd, vd, q=0.0):
         xs, vs, ms, ts, tr = unpack(z)
         xr, vrel = xs - xd, vs - vd
-        vs_vol = v0 + xr * (dvdx + 0.5 * slope * xr)  # SpringGeometry.volume
+        ps, pr, vs_vol = gas(z, xd)
         dvs_dxr = dvdx + slope * xr
-        ps = ms * r * ts / vs_vol
         mr = total - ms
-        pr = mr * r * tr / vr
-        mdot = g * (ps - pr)
+        mdot = g * (ps - pr) + q
         force = (ps - pa) * (a0 + slope * xr)
         acc = (force - m * STANDARD_GRAVITY - c_bag * vrel - c_guide * vs) / m
         out = {
@@ -147,21 +165,46 @@ def linearize(
         }
         return np.array([out[n] for n in names])
 
+    def outputs(z, xd):
+        ps, pr, _ = gas(z, xd)
+        return np.array([unpack(z)[0], ps - p0, ps - pr])
+
     z0 = np.array([{"xs": 0.0, "vs": 0.0, "ms": ms0, "ts": tw, "tr": tw}[n] for n in names])
     scale = np.array([{"xs": 1e-4, "vs": 1e-3, "ms": 1e-6 * ms0, "ts": 1e-4 * tw, "tr": 1e-4 * tw}[n] for n in names])
     n = len(names)
     a = np.zeros((n, n))
+    c = np.zeros((3, n))
     for j in range(n):
         dz = np.zeros(n)
         dz[j] = scale[j]
         a[:, j] = (rhs(z0 + dz, 0.0, 0.0) - rhs(z0 - dz, 0.0, 0.0)) / (2 * scale[j])
+        c[:, j] = (outputs(z0 + dz, 0.0) - outputs(z0 - dz, 0.0)) / (2 * scale[j])
     b0 = (rhs(z0, 1e-4, 0.0) - rhs(z0, -1e-4, 0.0)) / 2e-4
     b1 = (rhs(z0, 0.0, 1e-3) - rhs(z0, 0.0, -1e-3)) / 2e-3
-    c = np.zeros((1, n))
-    c[0, 0] = 1.0
+    dq = 1e-9  # kg/s
+    bq = (rhs(z0, 0.0, 0.0, dq) - rhs(z0, 0.0, 0.0, -dq)) / (2 * dq) if gas_states else np.zeros(n)
+    d = np.zeros((3, 3))
+    d[:, 0] = (outputs(z0, 1e-4) - outputs(z0, -1e-4)) / 2e-4
+    return Plant(a, np.column_stack([b0, b1, bq]), c, d, tuple(names), g)
+
+
+def linearize(
+    params: RigParams,
+    voltage: float,
+    pressure_amplitude: float | None = None,
+    stroke_amplitude: float | None = None,
+    band_hz: tuple[float, float] = (0.6, 6.0),
+) -> LinearModel:
+    """Linearize the ``physical`` twin at its operating point with the valve held at ``voltage`` [V]."""
+    import control
+
+    pl = plant(params, voltage, pressure_amplitude, stroke_amplitude)
+    a, b0, b1 = pl.a, pl.b[:, 0], pl.b[:, 1]
+    n = a.shape[0]
+    c = pl.c[:1]
     b = (a @ b1 + b0).reshape(n, 1)
     d = (c @ b1).reshape(1, 1)
-    ss = control.ss(a, b, c, d, inputs=["xd"], outputs=["xs"], states=names)
+    ss = control.ss(a, b, c, d, inputs=["xd"], outputs=["xs"], states=list(pl.states))
     f = np.geomspace(band_hz[0], band_hz[1], 400)
     h = np.array([complex((c @ np.linalg.solve(2j * math.pi * fi * np.eye(n) - a, b) + d)[0, 0]) for fi in f])
     fit = fit_second_order(f, h)
@@ -169,7 +212,14 @@ def linearize(
     osc = [p for p in poles if p.imag > 1e-6]
     dom = min(osc, key=lambda p: abs(p.real)) if osc else None
     return LinearModel(
-        ss, tuple(names), g, fit.wn, fit.zeta, poles, abs(dom) if dom is not None else math.nan, -dom.real / abs(dom) if dom is not None else math.nan
+        ss,
+        pl.states,
+        pl.conductance,
+        fit.wn,
+        fit.zeta,
+        poles,
+        abs(dom) if dom is not None else math.nan,
+        -dom.real / abs(dom) if dom is not None else math.nan,
     )
 
 
