@@ -140,7 +140,7 @@ def plant(params: RigParams, voltage: float, pressure_amplitude: float | None = 
         d = dict(zip(names, z))
         return (d["xs"], d["vs"], d.get("ms", ms0), d.get("ts", tw), d.get("tr", tw))
 
-    def gas(z, xd):
+    def pressures(z, xd):
         """(Ps [Pa], Pr [Pa], Vs [m^3]) at state ``z`` and base position ``xd``."""
         xs, _, ms, ts, tr = unpack(z)
         xr = xs - xd
@@ -150,7 +150,7 @@ def plant(params: RigParams, voltage: float, pressure_amplitude: float | None = 
     def rhs(z, xd, vd, q=0.0):
         xs, vs, ms, ts, tr = unpack(z)
         xr, vrel = xs - xd, vs - vd
-        ps, pr, vs_vol = gas(z, xd)
+        ps, pr, vs_vol = pressures(z, xd)
         dvs_dxr = dvdx + slope * xr
         mr = total - ms
         mdot = g * (ps - pr) + q
@@ -166,7 +166,7 @@ def plant(params: RigParams, voltage: float, pressure_amplitude: float | None = 
         return np.array([out[n] for n in names])
 
     def outputs(z, xd):
-        ps, pr, _ = gas(z, xd)
+        ps, pr, _ = pressures(z, xd)
         return np.array([unpack(z)[0], ps - p0, ps - pr])
 
     z0 = np.array([{"xs": 0.0, "vs": 0.0, "ms": ms0, "ts": tw, "tr": tw}[n] for n in names])
