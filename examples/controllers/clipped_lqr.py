@@ -140,7 +140,7 @@ class ClippedLQR(Controller):
         rate: float,
         xs_ref: float = 0.005,
         xr_ref: float = 0.02,
-        flow_ref: float = 0.002,
+        flow_ref: float = 0.0005,
         disturbance_frequency: float = 12.0,
         disturbance_damping: float = 0.1,
         pressure_amplitude: float = 2.0e4,
@@ -152,6 +152,9 @@ class ClippedLQR(Controller):
                 raise ValueError(f"{key} must be positive, got {value:g}")
         if not 0 < disturbance_damping < 1:
             raise ValueError(f"disturbance_damping must lie between 0 and 1, got {disturbance_damping:g}")
+        self.xs_ref, self.xr_ref, self.flow_ref = xs_ref, xr_ref, flow_ref
+        self.disturbance_frequency, self.disturbance_damping = disturbance_frequency, disturbance_damping
+        self.pressure_amplitude = pressure_amplitude
         self.d = design(rate, xs_ref, xr_ref, flow_ref, disturbance_frequency, disturbance_damping, pressure_amplitude)
         self.deadband = pressure_deadband
         self.reset()
