@@ -192,11 +192,11 @@ def table(results: list[tuple[Variant, dict]]) -> str:
     """Metrics side by side, one column per controller."""
     labels = [v.label for v, _ in results]
     width = max(len(name) for _, name, _ in TABLE_METRICS)
-    colw = max(10, *(len(label) for label in labels))
-    lines = [" " * (width + 2) + "".join(f"{label:>{colw + 2}}" for label in labels)]
-    lines.append(f"  {'status':<{width}}" + "".join(f"{r['status']:>{colw + 2}}" for _, r in results))
+    colw = [max(10, len(label)) for label in labels]  # each column as wide as its own label
+    lines = [" " * (width + 2) + "".join(f"{label:>{w + 2}}" for label, w in zip(labels, colw))]
+    lines.append(f"  {'status':<{width}}" + "".join(f"{r['status']:>{w + 2}}" for (_, r), w in zip(results, colw)))
     for key, name, scale in TABLE_METRICS:
-        lines.append(f"  {name:<{width}}" + "".join(f"{_fmt(r[key], scale):>{colw + 2}}" for _, r in results))
+        lines.append(f"  {name:<{width}}" + "".join(f"{_fmt(r[key], scale):>{w + 2}}" for (_, r), w in zip(results, colw)))
     return "\n".join(lines)
 
 
