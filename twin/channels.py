@@ -31,6 +31,12 @@ CHANNELS: tuple[Channel, ...] = (
     Channel("xs_m", "m", "carrier (sprung mass) displacement Xs"),
     Channel("xr_m", "m", "air-spring stroke Xr = Xs - Xd, extension positive"),
     Channel("xr_dot_m_s", "m/s", "stroke rate dXr/dt"),
+    Channel(
+        "as_m_s2",
+        "m/s^2",
+        "carrier acceleration d2Xs/dt2, up positive, gravity excluded (an accelerometer reads as_m_s2 + g): MuJoCo's qacc of the "
+        "carrier joint in the physics step before the sample",
+    ),
     Channel("ps_pa", "Pa", "air-spring absolute pressure Ps"),
     Channel("pr_pa", "Pa", "accumulator absolute pressure Pr"),
     Channel("ts_k", "K", "air-spring gas temperature"),
@@ -56,6 +62,7 @@ _UNITS = {c.name: c.unit for c in CHANNELS}
 # SI unit by name suffix, longest first: controllers name their signals this way (``f_adj_n``, ``c_n_s_m``).
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_n_s_m", "N*s/m"),
+    ("_m_s2", "m/s^2"),
     ("_kg_s", "kg/s"),
     ("_m_s", "m/s"),
     ("_kg", "kg"),

@@ -230,7 +230,20 @@ class Simulation:
             model.reset()
             inputs = np.stack([shaker.servo_input(self.x_cmd, self.v_cmd), self.x_cmd])  # per step: shaker drive, commanded Xd [m]
             # the compiled loop's arguments that never change during the run
-            fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, sensors.noise, rows)
+            fixed = (
+                loop,
+                d.qpos,
+                d.qvel,
+                d.qacc,
+                d.ctrl,
+                d.actuator_force,
+                model.state,
+                model.constants(dt),
+                valve.state,
+                inputs,
+                sensors.noise,
+                rows,
+            )
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
             jc = rig.dof_carrier

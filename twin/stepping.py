@@ -158,6 +158,7 @@ def _build_loop(stamp: int):
         loop: np.ndarray,
         qpos: np.ndarray,
         qvel: np.ndarray,
+        qacc: np.ndarray,
         ctrl: np.ndarray,
         actuator_force: np.ndarray,
         gas_state: np.ndarray,
@@ -236,6 +237,7 @@ def _build_loop(stamp: int):
         row[COL.xs_m] = xs
         row[COL.xr_m] = xs - xd
         row[COL.xr_dot_m_s] = qvel[lp.dof_carrier] - qvel[lp.dof_table]
+        row[COL.as_m_s2] = qacc[lp.dof_carrier]  # forward dynamics of the last step, like the forces below
         row[COL.ps_pa] = ps
         row[COL.pr_pa] = pr
         row[COL.ts_k] = ts
@@ -282,4 +284,4 @@ def warm_up() -> None:
     """Load (first time in a fresh install: compile, ~1 s) the compiled loop without stepping anything."""
     if not advance_physics.signatures:
         z, z2 = np.zeros(1), np.zeros((1, 1))
-        advance_physics(0, 0, 1, 0, np.zeros(1, LOOP), z, z, z, z, z, z, z, z2, z2, z2)
+        advance_physics(0, 0, 1, 0, np.zeros(1, LOOP), z, z, z, z, z, z, z, z, z2, z2, z2)

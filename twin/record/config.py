@@ -1,9 +1,12 @@
 """The scenario's ``[record]`` section: what a run records, at what rate, to which files.
 
-Groups (any subset). Default (``groups`` not given): every group in the MCAP log,
-and every group but ``gas`` in the Rerun recording, which keeps a 60 s run at
-1 kHz well under 20 MB (the gas states are analysis data, not review data).
-Given explicitly, ``groups`` applies to both files.
+Groups (any subset). Default (``groups`` not given): every group but
+``acceleration`` in the MCAP log, and every group but ``acceleration`` and ``gas``
+in the Rerun recording, which keeps a 60 s run at 1 kHz under 20 MB per file (the
+gas states are analysis data, not review data; the carrier acceleration, 0.3 MB
+in the ``.rrd`` and 0.5 MB in the ``.mcap`` per minute, would take both files past
+the budget: it is always in ``timeseries.npz``, and in the recordings when asked
+for). Given explicitly, ``groups`` applies to both files.
 
 ============= =============================================================== =================
 group         content                                                         MCAP topic
@@ -12,6 +15,7 @@ rig3d         the 3D rig: transforms of ``table`` and ``carrier``, the air     `
               spring at its current height, the valve coloured by its         ``/rig/scene``
               opening (Rerun); Foxglove FrameTransform + SceneUpdate (MCAP)
 displacements commanded and achieved base Xd, carrier Xs, stroke Xr, dXr/dt   ``/rig/motion``
+acceleration  carrier acceleration As (not recorded unless listed)            ``/rig/motion``
 forces        air-spring force, shaker cylinder force                         ``/rig/motion``
 pressures     spring Ps and accumulator Pr (absolute)                         ``/rig/pneumatics``
 gas           gas temperatures, air masses, mass flow spring -> accumulator   ``/rig/pneumatics``
@@ -41,9 +45,10 @@ from pydantic import Field, field_validator
 from ..params import Frequency
 from ..schema import Strict
 
-GroupName = Literal["rig3d", "displacements", "pressures", "gas", "valve", "sensors", "forces", "controller", "other", "events"]
+GroupName = Literal["rig3d", "displacements", "acceleration", "pressures", "gas", "valve", "sensors", "forces", "controller", "other", "events"]
 GROUPS: tuple[str, ...] = GroupName.__args__  # type: ignore[attr-defined]
-RERUN_DEFAULT_SKIP = ("gas",)
+MCAP_DEFAULT_SKIP = ("acceleration",)
+RERUN_DEFAULT_SKIP = ("gas", "acceleration")
 
 
 class RecordConfig(Strict):
@@ -53,7 +58,9 @@ class RecordConfig(Strict):
         None, description="[Hz] logging rate; default (None): the controller rate, i.e. every recorded sample; must divide the controller rate evenly"
     )
     groups: list[GroupName] | None = Field(
-        None, description="channel groups to record in both files; default: all in the MCAP log, all but 'gas' in the Rerun recording"
+        None,
+        description="channel groups to record in both files; default: all but 'acceleration' in the MCAP log, all but 'acceleration' and 'gas' "
+        "in the Rerun recording",
     )
     rerun: bool = Field(True, description="write RUN/recording.rrd (Rerun)")
     mcap: bool = Field(True, description="write RUN/log.mcap (MCAP)")
@@ -86,7 +93,7 @@ class RecordConfig(Strict):
     @property
     def mcap_groups(self) -> list[str]:
         """Groups written to the MCAP log."""
-        return list(GROUPS) if self.groups is None else list(self.groups)
+        return [g for g in GROUPS if g not in MCAP_DEFAULT_SKIP] if self.groups is None else list(self.groups)
 
     @property
     def rerun_groups(self) -> list[str]:

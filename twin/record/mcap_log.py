@@ -2,7 +2,7 @@
 
 Topics
 ------
-``/rig/motion``      protobuf ``twin.rig.Motion``: Xd command, Xd, Xs, Xr, dXr/dt, spring and shaker forces
+``/rig/motion``      protobuf ``twin.rig.Motion``: Xd command, Xd, Xs, Xr, dXr/dt, carrier acceleration, spring and shaker forces
 ``/rig/pneumatics``  protobuf ``twin.rig.Pneumatics``: Ps, Pr, gas temperatures and masses, mass flow, valve voltage and opening
 ``/rig/sensors``     protobuf ``twin.rig.Sensors``: the three transducer voltages
 ``/rig/controller``  protobuf ``twin.rig.Controller``: every ``ctrl_*`` channel (when the controller has any)

@@ -51,6 +51,7 @@ PLOTS: tuple[Plot, ...] = (
         ),
     ),
     Plot("plots/stroke_rate_mm_s", "Stroke rate [mm/s]", "displacements", (Series("xr_dot_m_s", "dXr/dt", 1e3),)),
+    Plot("plots/acceleration_m_s2", "Carrier acceleration [m/s²]", "acceleration", (Series("as_m_s2", "As carrier"),)),
     Plot(
         "plots/pressure_kPa",
         "Pressure [kPa abs]",
@@ -94,7 +95,7 @@ def group_of(channel: str) -> str:
 
 
 MCAP_TOPICS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("motion", ("displacements", "forces")),
+    ("motion", ("displacements", "acceleration", "forces")),
     ("pneumatics", ("pressures", "gas", "valve")),
     ("sensors", ("sensors",)),
     ("controller", ("controller",)),
