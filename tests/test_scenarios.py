@@ -52,6 +52,9 @@ def test_scenario_validates_and_runs_shortened(path):
     for name, value in metrics.items():
         if name == "isolation_ratio" and metrics["rms_xd_m"] == 0:
             continue  # the table held still: the ratio is undefined
+        if name == "stroke_needed_m" and metrics["bumpstop_hits"] > 0:
+            assert math.isnan(value)  # the stops cut the stroke short: what it needs is unknown (physics.free_stroke tells)
+            continue
         assert math.isfinite(value), f"{name} = {value}"
     # every expectation can be judged (its metric exists and has a value)
     verdicts = metrics_mod.judge(metrics, full.scenario.expect)

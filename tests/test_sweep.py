@@ -384,6 +384,7 @@ values = ["5 V", "8 V"]
         "sweep.json",
         "plots/heatmap.png",
         "plots/pareto.png",
+        "plots/comfort_vs_stroke.png",
         "plots/metrics_vs_rig.accumulator.volume.png",
         "plots/metrics_vs_controller.voltage.png",
     ):
@@ -435,7 +436,7 @@ def test_plots_leave_out_variants_without_values_and_say_so(tmp_path):
         _plot_row("ok", 9.5, 1.2, isolation_ratio=math.nan),  # a completed run with a NaN metric
     ]
     names, lines = _plot(tmp_path, rows)
-    assert names == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"]
+    assert names == ["comfort_vs_stroke.png", "metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"]
     assert len(lines) == 1, lines
     assert "4 of 8 variants not shown" in lines[0] and "1 crashed, 1 error, 1 invalid, 1 pending" in lines[0]
 
@@ -444,7 +445,7 @@ def test_plots_of_a_grid_with_an_invalid_column_keep_the_heat_map(tmp_path):
     rows = [_plot_row("invalid", None, None) if v == 50.0 else _plot_row("ok", v, s) for s in (0.3, 0.5) for v in (6.0, 50.0, 7.0)]
     rows[0] = _plot_row("interlock", 6.0, 0.3, isolation_ratio=math.nan)
     names, lines = _plot(tmp_path, rows, mode="grid")
-    assert "heatmap.png" in names and len(names) == 4
+    assert "heatmap.png" in names and len(names) == 5
     assert lines == ["plots: 2 of 6 variants not shown, having no metrics (2 invalid; see results.csv)"]
 
 
@@ -452,10 +453,12 @@ def test_plots_of_string_values_a_single_variant_and_none(tmp_path):
     labels = [_plot_row("ok", 6.0, 0.3) | {"controller": name} for name in ("closed", "fixed voltage=6.5 V", "skyhook")]
     labels[1] = _plot_row("error", 6.0, 0.3) | {"controller": "fixed voltage=6.5 V"}
     names, lines = _plot(tmp_path / "labels", labels, mode="grid", dims=["controller"])
-    assert names == ["metrics_vs_controller.png", "pareto.png"] and "1 error" in lines[0]
+    assert names == ["comfort_vs_stroke.png", "metrics_vs_controller.png", "pareto.png"] and "1 error" in lines[0]
 
     names, lines = _plot(tmp_path / "single", [_plot_row("ok", 6.0, 0.3), _plot_row("invalid", None, None)])
-    assert names == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"] and len(lines) == 1
+    assert (
+        names == ["comfort_vs_stroke.png", "metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"] and len(lines) == 1
+    )
 
     failed = [_plot_row("error", 6.0, 0.3), _plot_row("invalid", None, None), _plot_row("pending", 7.0, 0.5)]
     names, lines = _plot(tmp_path / "none", failed)
@@ -483,7 +486,7 @@ values = ["0.2 in", "0.3 in", "0.4 in"]
     assert "plots not written" not in captured.err and "Traceback" not in captured.err
     assert "plots: 1 of 3 variants not shown, having no metrics (1 invalid; see results.csv)" in captured.out
     written = sorted(p.name for p in (tmp_path / "out" / "plots").iterdir())
-    assert written == ["metrics_vs_controller.voltage.png", "metrics_vs_excitation.amplitude.png", "pareto.png"]
+    assert written == ["comfort_vs_stroke.png", "metrics_vs_controller.voltage.png", "metrics_vs_excitation.amplitude.png", "pareto.png"]
 
 
 # --------------------------------------------------------------------------- the example sweeps

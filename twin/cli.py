@@ -35,6 +35,8 @@ EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
+FREE_STROKE_OVERRIDE = "physics.free_stroke=true"
+"""What ``twin run --free-stroke`` adds to the ``--set`` overrides (so it is recorded with them)."""
 _CALIBRATION_HELP = (
     "rig parameter set for tables without the value: on = calibrated (twin/data/calibrated.toml), off = built-in, "
     "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag"
@@ -95,6 +97,8 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
 
 def _run(args: argparse.Namespace) -> int:
     """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst."""
+    if args.free_stroke:
+        args.set = [*args.set, FREE_STROKE_OVERRIDE]
     if len(args.scenario) == 1:
         return _run_one(args, load(args.scenario[0], args.set, calibration=_calibration(args)), args.out)[0]
     worst = EXIT_OK
@@ -256,6 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
     )
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
+    run.add_argument(
+        "--free-stroke",
+        action="store_true",
+        help="bump stops out of the way (--set physics.free_stroke=true): metrics.json's stroke_needed_m is the stroke the test needs; "
+        "the pressure interlocks stay (lift them with --set rig.spring.max_pressure_gauge=... and rig.valve.max_pressure_gauge=...)",
+    )
     run.add_argument(
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )

@@ -40,6 +40,7 @@ TABLE_METRICS = (
     ("isolation_ratio", "RMS Xs/Xd", 1.0),
     ("max_abs_xr_m", "max |Xr| [mm]", 1e3),
     ("bumpstop_hits", "bump-stop hits", 1.0),
+    ("rms_as_wk_m_s2", "RMS As,wk [m/s²]", 1.0),
     ("ps_min_pa", "Ps min [kPa abs]", 1e-3),
     ("ps_max_pa", "Ps max [kPa abs]", 1e-3),
     ("valve_voltage_mean_v", "mean V [V]", 1.0),

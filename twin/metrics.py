@@ -7,7 +7,15 @@ a scenario's ``[[expect]]`` may bound); a name's suffix gives its SI unit
 RMS values are of the signal about zero (the nominal position), over the
 samples after the scenario's settle time. ``isolation_ratio`` is
 RMS(Xs) / RMS(Xd) with the achieved base motion Xd (NaN without base motion,
-RMS Xd below 1 um). A run that stopped before
+RMS Xd below 1 um). The ride-comfort metrics of the carrier acceleration
+(``rms_as_m_s2``, the ISO 2631-1 Wk-weighted ``rms_as_wk_m_s2``, ``vdv_m_s1_75``,
+``crest_factor``) are :func:`twin.comfort.comfort_metrics`, over the same window.
+Counted at every physics step over the whole run, as the stops act from the
+start: ``bumpstop_hits``, ``max_abs_xr_m``, and ``stroke_needed_m``, the stroke
+the test needs: ``max_abs_xr_m`` when the stops never acted (no hit; always so
+with ``physics.free_stroke``, the stops out of the way), NaN when they cut the
+stroke short. The pressure extremes and ``ps_swing_pa`` (max - min of Ps) are
+over the whole run too. A run that stopped before
 its settle time has no such samples: those metrics are NaN (null in
 ``metrics.json``) and any expectation on them fails, rather than being
 computed from the start-up transient.
@@ -20,6 +28,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .comfort import comfort_metrics
+
 if TYPE_CHECKING:
     from .scenario import Expectation
     from .sim import RunResult
@@ -29,10 +39,16 @@ METRIC_NAMES = (
     "rms_xs_m",
     "rms_xr_m",
     "isolation_ratio",
+    "rms_as_m_s2",
+    "rms_as_wk_m_s2",
+    "vdv_m_s1_75",
+    "crest_factor",
     "max_abs_xr_m",
     "bumpstop_hits",
+    "stroke_needed_m",
     "ps_min_pa",
     "ps_max_pa",
+    "ps_swing_pa",
     "pr_min_pa",
     "pr_max_pa",
     "valve_voltage_mean_v",
@@ -44,7 +60,7 @@ METRIC_NAMES = (
 )
 """Every metric of a run, in the order of ``metrics.json``."""
 
-METRIC_UNITS = {"_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
+METRIC_UNITS = {"_m_s2": "m/s^2", "_m_s1_75": "m/s^1.75", "_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
 """SI unit of a metric by its name's suffix (no suffix: a count or a ratio)."""
 
 MIN_BASE_RMS = 1e-6  # m: below this RMS base motion the isolation ratio is undefined (NaN), not 0 or huge
@@ -67,15 +83,19 @@ def compute(result: RunResult) -> dict[str, float | int]:
     xd, xs, xr = ch["xd_m"][window], ch["xs_m"][window], ch["xr_m"][window]
     rms_xd, rms_xs = _rms(xd), _rms(xs)
     volts = ch["valve_voltage_v"][window]
+    ps_min, ps_max = (float(ch["ps_pa"].min()), float(ch["ps_pa"].max())) if t.size else (math.nan, math.nan)
     metrics = {
         "rms_xd_m": rms_xd,
         "rms_xs_m": rms_xs,
         "rms_xr_m": _rms(xr),
         "isolation_ratio": rms_xs / rms_xd if rms_xd >= MIN_BASE_RMS else math.nan,
+        **comfort_metrics(t, ch["as_m_s2"], result.settle_time_s),
         "max_abs_xr_m": float(result.max_abs_xr_m),
         "bumpstop_hits": int(result.bumpstop_hits),
-        "ps_min_pa": float(ch["ps_pa"].min()) if t.size else math.nan,
-        "ps_max_pa": float(ch["ps_pa"].max()) if t.size else math.nan,
+        "stroke_needed_m": float(result.max_abs_xr_m) if result.bumpstop_hits == 0 else math.nan,
+        "ps_min_pa": ps_min,
+        "ps_max_pa": ps_max,
+        "ps_swing_pa": ps_max - ps_min,
         "pr_min_pa": float(ch["pr_pa"].min()) if t.size else math.nan,
         "pr_max_pa": float(ch["pr_pa"].max()) if t.size else math.nan,
         "valve_voltage_mean_v": float(volts.mean()) if volts.size else math.nan,

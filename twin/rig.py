@@ -34,9 +34,13 @@ RIG_XML = ASSETS / "rig.xml"
 
 
 class Rig:
-    """MuJoCo model + data of the rig with parameters applied."""
+    """MuJoCo model + data of the rig with parameters applied.
 
-    def __init__(self, params: RigParams, timestep: float, xml: Path = RIG_XML) -> None:
+    ``free_stroke``: the bump stops (the ``stroke`` tendon's limits) out of the way; the joints keep their travel
+    (carrier guides +-250 mm, shaker +-150 mm in ``rig.xml``).
+    """
+
+    def __init__(self, params: RigParams, timestep: float, xml: Path = RIG_XML, free_stroke: bool = False) -> None:
         if not xml.exists():
             raise FileNotFoundError(f"rig model not found: {xml}")
         self.model = mujoco.MjModel.from_xml_path(str(xml))
@@ -56,6 +60,8 @@ class Rig:
         self.act_shaker = self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, "shaker")
         self.home_key = self._id(mujoco.mjtObj.mjOBJ_KEY, "home")
         self._apply(params)
+        if free_stroke:
+            m.tendon_limited[self.tendon] = 0
         self.data = mujoco.MjData(m)
         self.reset()
 

@@ -116,7 +116,7 @@ class Simulation:
         self.params = s.rig
         self.dt = s.dt
         self.n_steps = int(round(s.duration / self.dt))
-        self.rig = Rig(s.rig, self.dt)
+        self.rig = Rig(s.rig, self.dt, free_stroke=s.physics.free_stroke)
         self.model = make_model(s.physics.model, s.rig)
         self.valve = Valve(s.rig.valve, self.dt)
         self.shaker = ShakerServo(s.rig.shaker, self.rig.static_table_load)
@@ -158,9 +158,10 @@ class Simulation:
         """
         p, rig, sensors = self.params, self.rig, self.sensors
         pa = p.gas.ambient_pressure
+        stroke = math.inf if self.scenario.physics.free_stroke else p.spring.stroke  # free stroke: no hit, no overrun
         constants = {
-            "stroke": p.spring.stroke,
-            "overrun": p.spring.stroke + STROKE_OVERRUN_MARGIN,
+            "stroke": stroke,
+            "overrun": stroke + STROKE_OVERRUN_MARGIN,
             "spring_limit": pa + p.spring.max_pressure_gauge,
             "valve_limit": pa + p.valve.max_pressure_gauge,
             **limits,

@@ -31,8 +31,8 @@ DEMAND_FREQUENCIES = (11.0, 14.1)  # rad/s: where the hybrid should stay inside 
 DEMAND_VOLTAGES = (0.0, 6.0, 7.0, 8.0, 9.0)  # V; 0 = valve shut
 SMALLER_AMPLITUDES = (0.5, 0.7)  # in: inside the swept-sine data the valve path is calibrated on (0.2-0.7 in)
 SMALLER_FREQUENCIES = (11.0, 14.1, 25.0)  # rad/s: the closed-valve resonance and the isolation band's ends
-UNLIMITED = {"spring": {"stroke": 6.0 * INCH, "max_pressure_gauge": 1e7}, "valve": {"max_pressure_gauge": 1e7}}
-"""Rig overrides that take the bump stops (+-6 in) and the pressure interlocks out of the way."""
+UNLIMITED = {"spring": {"max_pressure_gauge": 1e7}, "valve": {"max_pressure_gauge": 1e7}}
+"""Rig overrides that take the pressure interlocks out of the way (the stops: ``physics.free_stroke``, :attr:`SineCase.free_stroke`)."""
 
 
 def hybrid_available() -> str | None:
@@ -54,12 +54,14 @@ class SineCase:
     rig: tuple = ()
     voltage: float | None = None  # a fixed voltage instead of ``controller`` (0 = valve shut)
     amplitude_in: float = 1.0  # sine amplitude [in]; the thesis's runs are 1 in
+    free_stroke: bool = False  # the bump stops out of the way (physics.free_stroke): max |Xr| is the stroke the sine needs
 
 
 def run_sine(case: SineCase) -> dict[str, Any]:
     controller = CONTROLLERS[case.controller] if case.voltage is None else valve_controller(case.voltage)
     raw = base_raw(case.model, DURATION, controller, rig_dict(case.rig))
     raw["settle_time"] = SETTLE
+    raw["physics"]["free_stroke"] = case.free_stroke
     raw["excitation"] = {"type": "sine", "amplitude": case.amplitude_in * INCH, "frequency": case.frequency, "ramp_time": RAMP}
     run = simulate(raw, keep=("t_s", "xd_m", "xs_m", "valve_voltage_v"))
     ch = run.channels
@@ -135,12 +137,13 @@ def run_stroke_demand(rig: dict | None = None, workers: int | None = None, progr
     """The stroke a 1 in sine needs at fixed valve voltages, with the stops and interlocks out of the way (physical model).
 
     A diagnostic for the closed-loop row: the same runs as :func:`run_closed_loop`
-    with :data:`UNLIMITED` merged into the rig, at :data:`DEMAND_FREQUENCIES` and
-    :data:`DEMAND_VOLTAGES`. ``max_abs_xr_in`` above 2 in is what the bump stops
+    with the stops out of the way as ``twin run --free-stroke`` does (``physics.free_stroke``;
+    ``max_abs_xr_in`` is then the run's ``stroke_needed_m``) and :data:`UNLIMITED` merged into the rig, at
+    :data:`DEMAND_FREQUENCIES` and :data:`DEMAND_VOLTAGES`. ``max_abs_xr_in`` above 2 in is what the bump stops
     would have to absorb.
     """
     merged = merge_rig(rig or {}, UNLIMITED)
-    cases = [SineCase("physical", f"{v:g} V", w, rig_overrides(merged), v) for v in DEMAND_VOLTAGES for w in DEMAND_FREQUENCIES]
+    cases = [SineCase("physical", f"{v:g} V", w, rig_overrides(merged), v, free_stroke=True) for v in DEMAND_VOLTAGES for w in DEMAND_FREQUENCIES]
     rows = _run_cases(cases, workers, progress, "stroke demand")
     for case, row in zip(cases, rows):
         row["voltage"] = case.voltage

@@ -366,8 +366,9 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
         out += [
             "### Stroke a 1 in sine needs (`physical` model, fixed voltages, stops and pressure interlocks removed)",
             "",
-            "The same 1 in sines with the bump stops moved to +-6 in and the 125/120 psi interlocks lifted: how far the spring would travel "
-            "at each fixed valve voltage. Above 2 in the real stops take it; 6 in or more means it reached even the moved stops. A diagnostic of row 11, not a rig test.",
+            "The same 1 in sines with the bump stops out of the way (as `twin run --free-stroke`: its `stroke_needed_m`) and the 125/120 psi "
+            "interlocks lifted: how far the spring would travel at each fixed valve voltage. Above 2 in the real stops take it. "
+            "A diagnostic of row 11, not a rig test.",
             "",
         ]
         out += _table(

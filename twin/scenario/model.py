@@ -25,6 +25,11 @@ MAX_PHYSICS_RATE = 1e6  # Hz: 500 x the default; the results converge by 4 kHz, 
 class PhysicsConfig(Strict):
     rate: Frequency = Field(2000.0, gt=0, le=MAX_PHYSICS_RATE, description="[Hz] physics step rate (at least 500 Hz, at most 1 MHz)")
     model: Literal["physical", "thesis"] = "physical"
+    free_stroke: bool = Field(
+        False,
+        description="move the bump stops out of the way (no stop hits, no stroke_overrun; the pressure interlocks stay): "
+        "stroke_needed_m is then the stroke the test needs",
+    )
 
     @field_validator("rate")
     @classmethod

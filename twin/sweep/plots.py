@@ -8,7 +8,12 @@
   stroke, RMS carrier motion and bump-stop hits over the grid, with stopped
   cells greyed and named;
 * ``pareto.png``: isolation ratio against peak stroke used for the completed
-  variants, the Pareto front (no other variant is better in both) marked.
+  variants, the Pareto front (no other variant is better in both) marked;
+* ``comfort_vs_stroke.png``: ride comfort (ISO 2631-1 Wk-weighted RMS carrier
+  acceleration) against peak stroke used, the Pareto front among the variants
+  that completed without touching the stops (:func:`comfort_front`); variants
+  that hit the stops or stopped on an interlock are drawn, marked, and kept off
+  the front.
 
 A variant with no value to draw (invalid: no resolved parameters; error,
 crashed, pending: no metrics; a metric that is NaN, e.g. the isolation ratio
@@ -31,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_NAMES
+from .runner import pareto_front
 
 STOPPED = ("interlock", "diverged")
 MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics
@@ -40,6 +46,10 @@ HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits
 
 def metric_axis(name: str) -> tuple[str, float]:
     """Axis label and factor from SI for a metric."""
+    if name.endswith("_m_s2"):
+        return f"{name[:-5]} [m/s²]", 1.0
+    if name.endswith("_m_s1_75"):
+        return f"{name[:-8]} [m/s^1.75]", 1.0
     if name.endswith("_m"):
         return f"{name[:-2]} [mm]", 1e3
     if name.endswith("_pa"):
@@ -330,6 +340,85 @@ def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: flo
     return _save(fig, folder / "pareto.png")
 
 
+COMFORT = "rms_as_wk_m_s2"
+STROKE = "max_abs_xr_m"
+
+
+def _comfort_point(r: dict) -> bool:
+    return _num(r.get(COMFORT)) and _num(r.get(STROKE))
+
+
+def comfort_front(rows: list[dict]) -> list[dict]:
+    """The rows on the comfort-versus-stroke Pareto front (both minimized): completed, no bump-stop hit, both values finite."""
+    candidates = [r for r in rows if r.get("status") == "ok" and r.get("bumpstop_hits") == 0 and _comfort_point(r)]
+    flags = pareto_front([(r[STROKE], r[COMFORT]) for r in candidates])
+    return [r for r, on in zip(candidates, flags) if on]
+
+
+def comfort_vs_stroke(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
+    """Wk-weighted RMS carrier acceleration against peak stroke used; the front among the variants clear of the stops."""
+    fig = _figure(8.0, 6.0)
+    ax = fig.add_subplot(1, 1, 1)
+    shown, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and _comfort_point(r))
+    clear = [r for r in shown if r.get("status") == "ok" and r.get("bumpstop_hits") == 0]
+    hit = [r for r in shown if r.get("status") == "ok" and r.get("bumpstop_hits") != 0]
+    stopped = [r for r in shown if r.get("status") in STOPPED]
+    front = sorted(comfort_front(shown), key=lambda r: r[STROKE])
+
+    def xy(group: list[dict]) -> tuple[list[float], list[float]]:
+        return [r[STROKE] * 1e3 for r in group], [r[COMFORT] for r in group]
+
+    colour_key = next((d for d in dims if _Axis(d, clear, units).numeric and len({r.get(d) for r in clear}) > 1), None)
+    if clear and colour_key:
+        cax = _Axis(colour_key, clear, units)
+        sc = ax.scatter(
+            *xy(clear),
+            c=[cax.x(r.get(colour_key)) for r in clear],
+            cmap="viridis",
+            s=28,
+            zorder=2,
+            label=f"completed inside the stops ({len(clear)})",
+        )
+        fig.colorbar(sc, ax=ax).set_label(cax.label, fontsize=8)
+    elif clear:
+        ax.scatter(*xy(clear), s=28, color="C0", zorder=2, label=f"completed inside the stops ({len(clear)})")
+    if hit:
+        ax.scatter(*xy(hit), s=40, marker="^", color="orange", zorder=2, label=f"hit the bump stops ({len(hit)}; not on the front)")
+    if stopped:
+        ax.scatter(*xy(stopped), s=46, marker="x", color="red", zorder=2, label=f"stopped: interlock, diverged ({len(stopped)}; at the stop)")
+    if front:
+        ax.plot(*xy(front), "-", color="darkred", lw=1.2, zorder=1)
+        ax.scatter(*xy(front), s=90, facecolors="none", edgecolors="darkred", lw=1.5, zorder=3, label=f"Pareto front ({len(front)})")
+        axes = [_Axis(d, shown, units) for d in dims]
+        for n, r in enumerate(front[:12]):
+            ax.annotate(
+                ", ".join(a.text(r.get(a.key)) for a in axes),
+                (r[STROKE] * 1e3, r[COMFORT]),
+                fontsize=7,
+                xytext=(6, 6 + 9 * (n % 2)),
+                textcoords="offset points",
+                color="darkred",
+            )
+    xlim = ax.get_xlim()
+    if stroke_m and xlim[0] <= stroke_m * 1e3 <= xlim[1] * 1.25:
+        ax.axvline(stroke_m * 1e3, color="0.4", ls="--", lw=1, label=f"bump stops ({stroke_m * 1e3:.1f} mm)")
+        ax.set_xlim(xlim[0], max(xlim[1], stroke_m * 1e3 * 1.03))
+    ax.set_xlabel("peak stroke used max |Xr| [mm]")
+    ax.set_ylabel("Wk-weighted RMS carrier acceleration [m/s²] (ISO 2631-1)")
+    ax.set_title(
+        (title or "ride comfort versus stroke use")
+        + f"\n{len(shown)} variant{'s' if len(shown) != 1 else ''} shown"
+        + (f"; not shown: {tally(left)}" if left else "")
+        + (f"\nfront labels: {', '.join(dims)}" if dims and front else ""),
+        fontsize=9,
+    )
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    return _save(fig, folder / "comfort_vs_stroke.png")
+
+
 def plot_all(
     folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, log: Callable[[str], None] | None = None
 ) -> list[Path]:
@@ -349,4 +438,6 @@ def plot_all(
     if spec.mode == "grid" and len(varying) == 2:
         paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}"))
     paths.append(pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use"))
+    if any(_comfort_point(r) for r in drawable):
+        paths.append(comfort_vs_stroke(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: ride comfort versus stroke use"))
     return paths
