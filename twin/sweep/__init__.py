@@ -15,7 +15,8 @@ plots (:mod:`.plots`).
 
 from __future__ import annotations
 
-from .runner import SweepRun, pareto_front, run
+from .pareto import pareto_front
+from .runner import SweepRun, run
 from .spec import SweepError, SweepSpec, load, parse
 from .table import read
 from .variants import Variant, generate

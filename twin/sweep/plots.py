@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_NAMES
-from .runner import pareto_front
+from .pareto import pareto_front
 
 STOPPED = ("interlock", "diverged")
 MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics

@@ -30,6 +30,7 @@ from . import table
 from .backends import TaskFn
 from .backends import backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
+from .pareto import pareto_front
 from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
 from .worker import make_task, run_variant
@@ -317,15 +318,6 @@ def _fill(row: dict, outcome: dict, loaded: LoadedScenario | None, cached: bool)
         row["passed"] = all(v["passed"] for v in verdicts)
     else:
         row["passed"] = None
-
-
-def pareto_front(points: list[tuple[float, float]]) -> list[bool]:
-    """Which points no other point beats in both coordinates (both minimized)."""
-    flags = []
-    for i, (x, y) in enumerate(points):
-        dominated = any((x2 <= x and y2 <= y) and (x2 < x or y2 < y) for j, (x2, y2) in enumerate(points) if j != i)
-        flags.append(not dominated)
-    return flags
 
 
 def _finite(v: Any) -> bool:
