@@ -107,7 +107,10 @@ def test_the_external_example_equals_the_plugin_bit_for_bit(tmp_path):
     address = _free_address()
     peer = subprocess.Popen([sys.executable, str(EXAMPLES / "external_lqr.py"), address], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     try:
-        external = run_scenario(EXAMPLES / "external_lqr.toml", overrides=[*SHORT, f"controller.address='{address}'"])
+        # the peer imports twin and designs its law before it answers: on a loaded CI machine that can take longer than
+        # the example's 5 s, and this test checks equality, not timing
+        wait = "controller.timeout='120 s'"
+        external = run_scenario(EXAMPLES / "external_lqr.toml", overrides=[*SHORT, f"controller.address='{address}'", wait])
         out, _ = peer.communicate(timeout=30)
     finally:
         peer.kill()
