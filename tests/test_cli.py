@@ -282,6 +282,11 @@ def test_spring_overpressure_interlock(tmp_path, capsys):
     assert ts["ps_pa"].max() <= gauge_limit < ts["ps_pa"].max() + 20e3  # it tripped on its way past the rating
 
 
+def _isolation(summary: str) -> str:
+    """The isolation ratio a console summary prints, as the warnings write it (two decimals)."""
+    return f"{float(next(line.split()[-1] for line in summary.splitlines() if 'isolation RMS Xs/Xd' in line)):.2f}"
+
+
 def _subprocess(args, cwd):
     return subprocess.run([sys.executable, "-m", "twin", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
@@ -364,7 +369,10 @@ def test_end_to_end_run_in_a_fresh_process(tmp_path):
     path = _write(tmp_path, GOOD)
     proc = _subprocess(["run", path, "--set", "rig.carrier.mass='300 kg'"], tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "PASSED" in proc.stdout and proc.stderr == ""  # no progress bar when stderr is not a terminal
+    assert "PASSED" in proc.stdout  # no progress bar when stderr is not a terminal: only the warning that the carrier moved more than the base
+    assert proc.stderr.splitlines() == [
+        f"twin: warning: case: PASSED (no expectations) with isolation ratio {_isolation(proc.stdout)} > 1: the carrier moved more than the base (RMS Xs/Xd)"
+    ]
     (folder,) = (tmp_path / "runs").iterdir()  # the default run folder: runs/<name>-<timestamp>
     assert folder.name.startswith("case-")
     doc, ts = _read_run(folder)

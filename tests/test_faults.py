@@ -28,6 +28,7 @@ from tests.test_cli import GOOD, _cli, _write
 from tests.test_record import mcap_check, rrd_verify
 from twin.folder_lock import LOCK_NAME, RunFolderBusy, lock_run_folder
 from twin.output import RUN_FILES
+from twin.report.run_plots import PLOT_FILES
 from twin.record import MCAP_NAME, RRD_NAME
 from twin.stop_signals import Terminated
 
@@ -50,6 +51,9 @@ def valid_files(folder: Path) -> list[str]:
                 assert {"t_s", "__units__"} <= set(npz.files) and all(np.asarray(npz[k]).size >= 0 for k in npz.files)
         elif name.endswith(".json"):
             json.loads(path.read_text())
+        elif name.endswith(".png"):
+            data = path.read_bytes()
+            assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and data[-8:-4] == b"IEND", name
         else:
             tomllib.loads(path.read_text())
     return present
@@ -117,7 +121,8 @@ def test_sigterm_while_setting_up_writes_a_run_folder_with_no_samples(tmp_path):
     doc = _metrics(out)
     assert doc["status"] == "interrupted" and [e["name"] for e in doc["events"]] == ["terminated"]
     assert "before it started stepping" in doc["events"][0]["detail"] and doc["sim_time_s"] == 0.0
-    assert valid_files(out) == list(RUN_FILES)
+    assert valid_files(out) == [name for name in RUN_FILES if name not in PLOT_FILES]  # nothing to draw, and it says so
+    assert "  note: no plots: the run recorded 0 samples" in proc.stdout.splitlines()
 
 
 def test_run_scenario_handles_sigterm_in_the_main_thread_and_restores_the_handlers(tmp_path):
@@ -365,7 +370,7 @@ def test_a_second_run_on_a_folder_in_use_is_refused_and_touches_nothing_and_a_ki
         holder.wait()
     assert (out / LOCK_NAME).exists()
     code, _, err = _cli(["run", scenario, "--out", out, "--progress", "off", "--set", "seed=3"], capsys)
-    assert code == 0 and err == ""
+    assert code == 0 and all(line.startswith("twin: warning: case: PASSED") for line in err.splitlines())  # no error, only the verdict's warnings
     assert valid_files(out) == list(RUN_FILES) and json.loads((out / "scenario.resolved.json").read_text())["seed"] == 3
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,6 +68,7 @@ class Run:
     metrics : the run's metrics (SI, the unit in each name; :data:`twin.scenario.METRIC_NAMES`), NaN where undefined
     document : the content of ``metrics.json`` (metrics, events, verdicts, ``passed``; NaN as None)
     folder : the run folder written, or None when the run was not written to disk
+    notes : one line for each file the folder's writing left out on purpose (a plot a run too short cannot have)
     """
 
     loaded: LoadedScenario
@@ -75,6 +76,8 @@ class Run:
     metrics: dict[str, Any]
     document: dict[str, Any]
     folder: Path | None = None
+    notes: list[str] = field(default_factory=list)
+    """What writing the folder left out and why (e.g. ``no spectra.png: 40 samples after the settle time ...``)."""
 
     @property
     def status(self) -> str:
@@ -90,6 +93,12 @@ class Run:
     def verdicts(self) -> list[dict[str, Any]]:
         """One entry per expectation: ``name``, ``value``, ``bound``, ``passed``."""
         return self.document["expectations"]
+
+    @property
+    def warnings(self) -> list[str]:
+        """One line each about a verdict a reader should not take at face value (stops hit, no isolation, near an interlock)
+        and about values read in a unit the writer may not have meant (:mod:`twin.report.cautions`); also in ``metrics.json``."""
+        return self.document["warnings"]
 
     @property
     def events(self) -> list[Event]:
@@ -275,6 +284,7 @@ def run_scenario(
     overrides: Sequence[str] = (),
     out: str | Path | None = None,
     record: bool = True,
+    plots: bool = True,
     progress: ProgressSpec = False,
     controller: Controller | None = None,
     calibration: bool | None = None,
@@ -291,6 +301,7 @@ def run_scenario(
     out : run folder to write (created; what an earlier run wrote there is replaced). None: nothing
         is written, the run lives in memory only
     record : with ``out``, also write the Rerun recording and the MCAP log the scenario's ``[record]`` asks for
+    plots : with ``out``, also draw ``summary.png`` and ``spectra.png`` (:mod:`twin.report.run_plots`; independent of ``record``)
     progress : bar on stderr (None = only on a terminal), or ``progress(sim_time_s, duration_s)``
         called about every 0.1 s of simulated time
     controller : a :class:`~twin.control.base.Controller` instance to run instead of the scenario's
@@ -329,7 +340,7 @@ def run_scenario(
             with files_before_interrupts(on_writing):
                 run = _measure(loaded, result)
                 if out is not None:
-                    _write_folder(run, Path(out), record=record, spawn=spawn)
+                    _write_folder(run, Path(out), record=record, plots=plots, spawn=spawn)
     if stops:  # between stepping and writing: now that the files are complete
         raise stop_signals.stop_exception(stops[0])
     return run
@@ -345,25 +356,41 @@ def _measure(loaded: LoadedScenario, result: RunResult) -> Run:
     return Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
 
 
-def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bool = False, on_writing: Callable[[], None] | None = None) -> Path:
-    """Write ``run``'s folder (scenario, resolved scenario, time series, metrics.json; with ``record`` the recordings
-    its ``[record]`` asks for) and set ``run.folder``. Files already there from an earlier run are replaced; each
+def write_folder(
+    run: Run, folder: str | Path, *, record: bool = True, plots: bool = True, spawn: bool = False, on_writing: Callable[[], None] | None = None
+) -> Path:
+    """Write ``run``'s folder (scenario, resolved scenario, time series, metrics.json; with ``plots`` summary.png and
+    spectra.png; with ``record`` the recordings its ``[record]`` asks for) and set ``run.folder``. Files already there from an earlier run are replaced; each
     file appears complete or not at all. Ctrl-C meanwhile: see :func:`files_before_interrupts`.
 
     The folder is locked meanwhile (:func:`twin.folder_lock.lock_run_folder`: RunFolderBusy if another run holds it);
     a file that cannot be written raises :class:`twin.atomic.OutputError`, the files before it left complete."""
     folder = Path(folder)
     with lock_run_folder(folder), files_before_interrupts(on_writing):
-        _write_folder(run, folder, record=record, spawn=spawn)
+        _write_folder(run, folder, record=record, plots=plots, spawn=spawn)
     return folder
 
 
-def _write_folder(run: Run, folder: Path, *, record: bool, spawn: bool) -> None:
-    """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
+def _write_folder(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool) -> None:
+    """:func:`write_folder` into a folder whose lock this process holds, stop signals held.
+
+    The plots come after ``metrics.json``: a figure that cannot be drawn (a bug, not a full disk) is a note in
+    ``run.notes``, never a run folder without its metrics."""
     from .output import clear_run_files, write_run
 
     clear_run_files(folder)
+    run.notes = []
     write_run(folder, run.loaded, run.result, run.document)
+    if plots:
+        from .atomic import OutputError
+        from .report.run_plots import write_plots
+
+        try:
+            run.notes += write_plots(run, folder)[1]
+        except OutputError:
+            raise
+        except Exception as err:  # noqa: BLE001 - a figure must not cost the run its recordings
+            run.notes.append(f"plots not written: {type(err).__name__}: {' '.join(str(err).split())}")
     if record:
         from .record import write_recordings
 

@@ -71,8 +71,15 @@ def _notice_writing() -> None:
     print("twin: finishing the output files first (a few seconds)...", file=sys.stderr, flush=True)
 
 
-def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None) -> tuple[int, str]:
-    """Run one loaded scenario into its folder, print its summary; the exit code it earns and the run's status."""
+def _warn(lines: list[str]) -> None:
+    for text in lines:
+        print(f"twin: warning: {text}", file=sys.stderr, flush=True)
+
+
+def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None, cases: list | None = None) -> tuple[int, str]:
+    """Run one loaded scenario into its folder, print its summary (and its warnings); the exit code it earns and the run's status.
+
+    ``cases``: the JUnit report's cases so far, to which this run's (or its error's) is added."""
     from .api import run_scenario
     from .output import run_folder, summary_table
 
@@ -83,9 +90,31 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
         f"{s.physics.rate:g} Hz physics) -> {folder}",
         flush=True,
     )
+    _warn(loaded.warnings)
     spawn = _spawn_viewer(args, folder, s.record.rerun)
-    run = run_scenario(loaded, out=folder, record=not args.no_record, progress=_PROGRESS[args.progress], spawn=spawn, on_writing=_notice_writing)
-    print(summary_table(run.document), flush=True)
+    try:
+        run = run_scenario(
+            loaded,
+            out=folder,
+            record=not args.no_record,
+            plots=not args.no_plots,
+            progress=_PROGRESS[args.progress],
+            spawn=spawn,
+            on_writing=_notice_writing,
+        )
+    except (ScenarioError, RunFolderBusy, OSError, KeyboardInterrupt) as err:
+        if cases is not None:
+            _add_error_case(cases, s.name, err)
+        raise
+    summary = summary_table(run.document)
+    print(summary, flush=True)
+    for note in run.notes:  # what the folder leaves out on purpose (a spectrum of a run too short for one)
+        print(f"  note: {note}", flush=True)
+    _warn([w for w in run.warnings if w not in loaded.warnings])
+    if cases is not None:
+        from .report import junit
+
+        cases.append(junit.run_case(run, summary))
     if run.status != "completed":
         terminal = [e for e in run.events if e.terminal]
         what = f"{terminal[-1].name} at {terminal[-1].time_s:.3f} s" if terminal else run.status
@@ -93,10 +122,41 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
     return (EXIT_OK if run.passed else EXIT_FAILED), run.status
 
 
+def _add_error_case(cases: list, name: str, err: BaseException) -> None:
+    """A JUnit error case for a scenario that did not give a run (invalid, its folder refused, interrupted while writing)."""
+    from .report import junit
+
+    if isinstance(err, KeyboardInterrupt):
+        cases.append(junit.error_case(name, "interrupted while its files were written", "interrupted"))
+    else:
+        cases.append(junit.error_case(name, " ".join(str(err).split()), type(err).__name__))
+
+
 def _run(args: argparse.Namespace) -> int:
-    """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst."""
+    """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst.
+
+    With ``--junit FILE``, one JUnit report of every scenario, written at the end (also when a scenario's error ends the command)."""
+    if args.junit is not None and args.junit.is_dir():
+        raise UsageError(f"--junit {args.junit}: expected a file to write the JUnit XML report to, got a folder")
+    cases: list | None = [] if args.junit is not None else None
+    try:
+        return _run_all(args, cases)
+    finally:
+        if cases is not None:
+            from .report import junit
+
+            junit.write(args.junit, cases)
+
+
+def _run_all(args: argparse.Namespace, cases: list | None) -> int:
     if len(args.scenario) == 1:
-        return _run_one(args, load(args.scenario[0], args.set, calibration=_calibration(args)), args.out)[0]
+        try:
+            loaded = load(args.scenario[0], args.set, calibration=_calibration(args))
+        except ScenarioError as err:
+            if cases is not None:
+                _add_error_case(cases, args.scenario[0].stem, err)
+            raise
+        return _run_one(args, loaded, args.out, cases)[0]
     worst = EXIT_OK
     loaded_all = []
     for path in args.scenario:  # every file is checked before any runs
@@ -104,11 +164,13 @@ def _run(args: argparse.Namespace) -> int:
             loaded_all.append(load(path, args.set, calibration=_calibration(args)))
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
+            if cases is not None:
+                _add_error_case(cases, path.stem, err)
             worst = EXIT_INVALID
     folders = batch_folders([loaded.scenario.name for loaded in loaded_all], args.out)
     for loaded, folder in zip(loaded_all, folders):
         try:
-            code, status = _run_one(args, loaded, folder)
+            code, status = _run_one(args, loaded, folder, cases)
         except (ScenarioError, RunFolderBusy, OSError) as err:  # found while building (e.g. a rig that cannot be built), or its folder
             code, status = _error(err), "invalid"
         worst = max(worst, code)
@@ -182,6 +244,7 @@ def _check(args: argparse.Namespace) -> int:
     for path in args.scenarios:
         try:
             loaded = load(path, args.set, calibration=_calibration(args))
+            _warn(loaded.warnings)
             check_runnable(loaded)
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
@@ -256,6 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar on stderr for runs longer than a few seconds: auto = only on a terminal (default), on, off",
     )
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording (recording.rrd) and the MCAP log (log.mcap)")
+    run.add_argument("--no-plots", action="store_true", help="skip the pictures of the run (summary.png, spectra.png)")
+    run.add_argument(
+        "--junit",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write a JUnit XML report: one test case per scenario, its expectations as assertions (for CI)",
+    )
     run.add_argument(
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )

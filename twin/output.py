@@ -19,11 +19,12 @@ from .atomic import atomic_file, write_bytes
 from .channels import unit_of
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME
+from .report.run_plots import PLOT_FILES
 from .scenario import LoadedScenario, dump_resolved
 from .sim import RunResult
 from .version import __version__
 
-RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", RRD_NAME, MCAP_NAME)
+RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", *PLOT_FILES, RRD_NAME, MCAP_NAME)
 """What a run writes into its folder."""
 
 
@@ -67,11 +68,22 @@ def json_safe(value):
     return value
 
 
+def run_provenance(loaded: LoadedScenario) -> dict[str, Any]:
+    """``overrides`` (the ``--set`` items applied, in order) and ``provenance`` (calibration file and hash, git commit:
+    :func:`twin.provenance.provenance`), as ``metrics.json`` and ``scenario.resolved.json`` record them."""
+    from .provenance import provenance
+
+    return {"overrides": list(loaded.overrides), "provenance": provenance(loaded.calibration)}
+
+
 def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, verdicts: list[dict]) -> dict:
-    """The content of ``metrics.json``."""
+    """The content of ``metrics.json``; its ``warnings`` (:func:`twin.report.cautions.verdict_warnings`, after the
+    scenario's own: bare numbers far from their defaults) say what a PASSED verdict does not."""
+    from .report.cautions import verdict_warnings
+
     s = loaded.scenario
     passed = run_passed(result.status, verdicts)
-    doc = {
+    doc: dict[str, Any] = {
         "scenario": s.name,
         "model": s.physics.model,
         "controller": s.controller.type,
@@ -82,8 +94,11 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
         "expectations": verdicts,
         "passed": passed,
         "mujoco_warnings": result.warnings,
+        **run_provenance(loaded),
     }
-    return json_safe(doc)
+    doc = json_safe(doc)
+    doc["warnings"] = list(loaded.warnings) + verdict_warnings(loaded, doc)
+    return doc
 
 
 def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict) -> None:
@@ -92,7 +107,8 @@ def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document:
     A file that cannot be written raises :class:`twin.atomic.OutputError` and the files after it are not written.
     """
     write_bytes(folder / "scenario.toml", loaded.text.encode())
-    write_bytes(folder / "scenario.resolved.json", json.dumps(dump_resolved(loaded), indent=2, default=str).encode())
+    resolved = {**dump_resolved(loaded), **run_provenance(loaded)}
+    write_bytes(folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
     units = json.dumps({name: unit_of(name) for name in result.channels})
     with atomic_file(folder / "timeseries.npz") as fh:
         np.savez_compressed(fh, **cast(dict[str, Any], result.channels), __units__=np.array(units))  # numpy types **kwds against allow_pickle

@@ -14,6 +14,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..params import calibration_enabled
+from .bare_numbers import bare_number_warnings
 from .command import check_inputs
 from .errors import ScenarioError, explain, line, shown_path
 from .files import MAX_DEPTH, parse_toml, read_toml, too_deep
@@ -113,6 +114,7 @@ def _loaded(
         calibration=choice,
         folder=Path(folder) if folder is not None else None,
         origin=source,
+        warnings=bare_number_warnings(raw, source, overrides, choice),
     )
     check_inputs(loaded)
     return loaded

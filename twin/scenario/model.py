@@ -138,6 +138,8 @@ class LoadedScenario(BaseModel):
     """Where relative paths (a ride file) start when there is no ``path``; None: the working folder."""
     origin: str = "<scenario>"
     """How error messages name a scenario that has no ``path``."""
+    warnings: list[str] = []
+    """One line each about a value accepted but perhaps not meant (:func:`~.bare_numbers.bare_number_warnings`)."""
 
     @property
     def base_dir(self) -> Path:

@@ -1,0 +1,218 @@
+"""The run's pictures, its JUnit report, the verdict warnings, bare-number warnings and the run's provenance."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from junitparser import JUnitXml
+
+import twin
+from tests.test_cli import GOOD, _cli, _write
+from twin.provenance import git_commit
+from twin.report import cautions, run_plots
+from twin.units import GALLON
+
+ROOT = Path(__file__).resolve().parent.parent
+HITS_STOPS = ROOT / "scenarios/thesis/sine_1in_8.5rads_closed.toml"  # shipped: expects isolation >= 1, PASSES, hits the stops twice
+STEP = ROOT / "scenarios/thesis/step_0.2in_closed.toml"  # shipped: 5 s, one expectation, inside the stops, isolation 0.97
+FAILING = GOOD.replace(
+    'voltage = "6.5 V"\n', 'voltage = "6.5 V"\n[[expect]]\nmetric = "max_abs_xr_m"\nmax = "1 mm"\n[[expect]]\nmetric = "bumpstop_hits"\nmax = 0\n'
+)
+
+
+def _png(path: Path) -> tuple[int, int]:
+    """Width and height [px] of a PNG file, checking its signature and its last chunk."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and data[-8:-4] == b"IEND"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+# --------------------------------------------------------------------------- pictures
+def test_a_run_folder_holds_both_pictures_small_enough_for_a_ci_artifact_also_without_recordings(tmp_path):
+    run = twin.run_scenario(STEP, out=tmp_path / "run", record=False)
+    for name in run_plots.PLOT_FILES:
+        path = tmp_path / "run" / name
+        assert _png(path) == ((900, 765) if name == "summary.png" else (810, 675))
+        assert 20_000 < path.stat().st_size < 200_000, name  # drawn (not an empty canvas), and CI-artifact sized
+    assert run.notes == []
+
+
+def test_plots_false_and_no_plots_skip_the_pictures_and_nothing_else(tmp_path, capsys):
+    twin.run_scenario(GOOD, out=tmp_path / "api", plots=False, record=False)
+    assert not any((tmp_path / "api" / name).exists() for name in run_plots.PLOT_FILES) and (tmp_path / "api" / "metrics.json").exists()
+    code, _, _ = _cli(["run", _write(tmp_path, GOOD), "--out", tmp_path / "cli", "--no-plots", "--no-record", "--progress", "off"], capsys)
+    assert code == 0 and sorted(p.name for p in (tmp_path / "cli").iterdir()) == [
+        "metrics.json",
+        "scenario.resolved.json",
+        "scenario.toml",
+        "timeseries.npz",
+    ]
+
+
+def test_a_run_too_short_for_a_spectrum_gets_the_summary_and_a_note(tmp_path, capsys):
+    text = GOOD.replace('duration = "1 s"', 'duration = "1 s"\nsettle_time = "0.9 s"')  # 101 samples after the settle time (0.9 s to 1 s)
+    code, out, _ = _cli(["run", _write(tmp_path, text), "--out", tmp_path / "run", "--no-record", "--progress", "off"], capsys)
+    assert code == 0 and (tmp_path / "run" / "summary.png").exists() and not (tmp_path / "run" / "spectra.png").exists()
+    assert "  note: no spectra.png: 101 samples after the settle time, fewer than the 256 a spectrum needs" in out.splitlines()
+
+
+def test_a_figure_that_cannot_be_drawn_is_a_note_and_the_metrics_and_recordings_are_written(tmp_path, monkeypatch):
+    def broken(run, path):
+        raise RuntimeError("no font\nfound")
+
+    monkeypatch.setattr(run_plots, "summary", broken)
+    run = twin.run_scenario(GOOD, out=tmp_path)
+    assert run.notes == ["plots not written: RuntimeError: no font found"]
+    assert json.loads((tmp_path / "metrics.json").read_text())["passed"] is True and (tmp_path / "log.mcap").exists()
+
+
+def test_welch_matches_scipy_and_h1_of_a_known_filter():
+    from scipy import signal
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=40_000) + 2.0
+    y = 0.5 * x + 0.25 * np.roll(x, 1)  # H(f) = 0.5 + 0.25 exp(-j 2 pi f / fs)
+    f, pxx, pyy, pxy = run_plots.welch(x, y, 1000.0, 4096)
+    _, ref_xx = signal.welch(x, fs=1000.0, nperseg=4096)
+    _, ref_xy = signal.csd(x, y, fs=1000.0, nperseg=4096)
+    assert np.allclose(pxx, ref_xx, rtol=1e-10) and np.allclose(pxy, ref_xy, rtol=1e-10)
+    expected = np.abs(0.5 + 0.25 * np.exp(-2j * np.pi * f / 1000.0))
+    assert np.allclose(np.abs(pxy[1:-1]) / pxx[1:-1], expected[1:-1], rtol=0.02)
+
+
+def test_the_envelope_keeps_every_peak_of_a_long_channel_in_time_order():
+    t = np.arange(60_000) * 1e-3
+    y = np.sin(2 * np.pi * 2.0 * t) * (1 + t / 60)
+    y[12_345] = 9.0
+    tt, yy = run_plots.envelope(t, y, bins=1500)
+    assert tt.size == 3000 and np.all(np.diff(tt) > 0) and yy.max() == 9.0 and yy.min() == y.min()
+
+
+def test_log_ticks_are_1_2_5_steps_or_decades():
+    assert run_plots.log_ticks(0.3, 6.0) == [0.5, 1.0, 2.0, 5.0]
+    assert run_plots.log_ticks(1e-7, 1e3) == [1e-7, 1e-5, 1e-3, 0.1, 10.0, 1000.0]
+
+
+def test_verdict_in_the_title():
+    doc = {"status": "completed", "passed": True, "expectations": []}
+    assert run_plots.verdict(doc) == "no expectations"
+    doc["expectations"] = [{"passed": True}, {"passed": False}]
+    assert run_plots.verdict({**doc, "passed": False}) == "FAIL (1/2 expectations held)"
+    assert run_plots.verdict({**doc, "status": "interlock", "passed": False}) == "FAIL (interlock)"
+
+
+# --------------------------------------------------------------------------- JUnit
+def test_junit_report_has_one_case_per_scenario_and_the_expectations_as_assertions(tmp_path, capsys):
+    bad = _write(tmp_path, GOOD.replace('type = "fixed"', 'type = "nonsense"'), "bad.toml")
+    scenarios = [STEP, HITS_STOPS, _write(tmp_path, FAILING, "failing.toml"), bad]
+    report = tmp_path / "ci" / "junit.xml"
+    code, _, _ = _cli(["run", *scenarios, "--out", tmp_path / "runs", "--no-record", "--no-plots", "--progress", "off", "--junit", report], capsys)
+    assert code == 2  # the invalid file
+    xml = JUnitXml.fromfile(str(report))
+    (suite,) = list(xml)
+    cases = {case.name: case for case in suite}
+    assert suite.name == "twin run" and suite.tests == len(scenarios) == len(cases) and suite.failures == 1 and suite.errors == 1
+    assertions = {name: int(case._elem.get("assertions")) for name, case in cases.items()}
+    assert assertions == {"step_0.2in_closed": 1, "sine_1in_8.5rads_closed": 1, "failing": 2, "bad": 0}
+    assert cases["step_0.2in_closed"].is_passed and cases["sine_1in_8.5rads_closed"].is_passed
+    assert "bump stops 2 time(s)" in cases["sine_1in_8.5rads_closed"].system_err
+    (failure,) = cases["failing"].result
+    value = json.loads((tmp_path / "runs" / "failing" / "metrics.json").read_text())["max_abs_xr_m"]
+    assert failure.type == "expectation" and failure.message == f"1 of 2 expectation(s) failed: max_abs_xr_m = {value:.6g} (expected <= 0.001)"
+    (error,) = cases["bad"].result
+    assert error.type == "ScenarioError" and "controller.type" in error.message
+
+
+def test_junit_reports_a_run_stopped_by_an_interlock_as_a_failure(tmp_path, capsys):
+    text = GOOD + '[rig.spring]\nmax_pressure_gauge = "60 psi"\n'
+    report = tmp_path / "junit.xml"
+    code, _, _ = _cli(["run", _write(tmp_path, text), "--out", tmp_path / "run", "--no-record", "--progress", "off", "--junit", report], capsys)
+    (case,) = list(next(iter(JUnitXml.fromfile(str(report)))))
+    (failure,) = case.result
+    assert code == 1 and failure.type == "interlock" and failure.message.startswith("run stopped: spring_overpressure at ")
+
+
+def test_junit_into_a_folder_is_a_one_line_usage_error(tmp_path, capsys):
+    code, _, err = _cli(["run", _write(tmp_path, GOOD), "--junit", tmp_path], capsys)
+    assert code == 2 and err.splitlines() == [f"twin: error: --junit {tmp_path}: expected a file to write the JUnit XML report to, got a folder"]
+
+
+# --------------------------------------------------------------------------- warnings
+def test_a_shipped_scenario_that_passes_while_hitting_the_stops_warns(tmp_path, capsys):
+    code, out, err = _cli(["run", HITS_STOPS, "--out", tmp_path, "--no-record", "--no-plots", "--progress", "off"], capsys)
+    assert code == 0 and "=> PASSED" in out
+    assert err.splitlines() == [
+        "twin: warning: sine_1in_8.5rads_closed: PASSED its 1 expectation(s) while hitting the bump stops 2 time(s) "
+        "(max |Xr| 51.0 mm, stops at ±50.8 mm): its metrics include the impacts",
+        "twin: warning: sine_1in_8.5rads_closed: PASSED its 1 expectation(s) with isolation ratio 2.62 > 1: the carrier moved more than the base (RMS Xs/Xd)",
+    ]
+    assert json.loads((tmp_path / "metrics.json").read_text())["warnings"] == [line.removeprefix("twin: warning: ") for line in err.splitlines()]
+
+
+def test_a_run_inside_the_stops_that_isolates_has_no_warnings_nor_one_that_failed(tmp_path):
+    assert twin.run_scenario(STEP).warnings == []
+    failed = twin.run_scenario(FAILING)
+    assert not failed.passed and failed.metrics["isolation_ratio"] > 1 and failed.warnings == []
+
+
+def test_near_an_interlock_is_within_5_percent_of_the_rig_s_own_limits():
+    loaded = twin.load_scenario(GOOD)
+    pa = loaded.scenario.rig.gas.ambient_pressure
+    psi = 6894.757293168361
+    quiet = {"ps_max_pa": pa + 113 * psi, "pr_max_pa": pa + 50 * psi, "max_abs_xr_m": 0.0529}
+    assert cautions.near_interlocks(loaded, quiet) == []  # 113 < 0.95 x 120 psi (valve), 52.9 < 0.95 x 55.8 mm
+    near = {"ps_max_pa": pa + 119 * psi, "pr_max_pa": pa + 50 * psi, "max_abs_xr_m": 0.0531}
+    assert cautions.near_interlocks(loaded, near) == [
+        "Ps 119.0 psig of the spring's 125 psig rating (spring_overpressure)",
+        "119.0 psig at the valve of its 120 psig rating (valve_overpressure)",
+        "max |Xr| 53.1 mm of the 55.8 mm that trips stroke_overrun",
+    ]
+
+
+def test_a_bare_number_far_from_its_default_warns_naming_the_si_unit(tmp_path, capsys):
+    code, _, err = _cli(["check", _write(tmp_path, GOOD), "--set", "rig.accumulator.volume=10", "--set", "rig.carrier.mass=300"], capsys)
+    assert code == 0
+    assert err.splitlines() == [
+        f"twin: warning: {tmp_path / 'case.toml'}: rig.accumulator.volume: the bare number 10 is read as 10 m³ (≈ 2642 gal); default "
+        f"{5 * GALLON:.4g} m³ (≈ 5 gal) (528x larger); if another unit was meant, write it, e.g. '10 gal' (from --set rig.accumulator.volume=10)"
+    ]
+    small = twin.load_scenario(GOOD + "[rig.pipe]\ndiameter = 9e-5\n")  # a hundredth of 9.5 mm and less
+    assert small.warnings == [
+        "<scenario>: rig.pipe.diameter: the bare number 9e-05 is read as 9e-05 m (≈ 0.003543 in); default 0.0095 m (≈ 0.374 in) "
+        "(106x smaller); if another unit was meant, write it, e.g. '9e-05 in'"
+    ]
+    assert twin.load_scenario(GOOD, ["rig.accumulator.volume='10 gal'"]).warnings == []  # a quantity says what it means
+
+
+# --------------------------------------------------------------------------- provenance
+def test_overrides_calibration_and_commit_are_recorded(tmp_path):
+    twin.run_scenario(GOOD, overrides=["seed=4", "rig.carrier.mass='300 kg'"], out=tmp_path, calibration=True, record=False, plots=False)
+    for name in ("metrics.json", "scenario.resolved.json"):
+        doc = json.loads((tmp_path / name).read_text())
+        assert doc["overrides"] == ["seed=4", "rig.carrier.mass='300 kg'"]
+        prov = doc["provenance"]
+        assert prov["calibration"] == "on" and prov["calibration_file"].endswith("twin/data/calibrated.toml")
+        assert len(prov["calibration_sha256"]) == 64 and prov["git_commit"] == git_commit()
+    off = twin.run_scenario(GOOD, calibration=False).document["provenance"]
+    assert off["calibration"] == "off" and off["calibration_file"] is None and off["calibration_sha256"] is None
+
+
+def test_git_commit_is_read_from_the_checkout_without_git_and_none_elsewhere(tmp_path):
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    assert git_commit(ROOT) == head
+    assert git_commit(tmp_path) is None
+    (tmp_path / ".git").write_text("gitdir: elsewhere\n")  # a worktree's .git file naming a missing directory
+    assert git_commit(tmp_path) is None
+    sha = "0123456789abcdef0123456789abcdef01234567"
+    repo = tmp_path / "packed"
+    (repo / ".git").mkdir(parents=True)
+    (repo / ".git" / "HEAD").write_text("ref: refs/heads/main\n")
+    (repo / ".git" / "packed-refs").write_text(f"# pack-refs with: peeled\n{sha} refs/heads/main\n")
+    assert git_commit(repo) == sha
