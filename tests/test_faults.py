@@ -28,8 +28,8 @@ from tests.test_cli import GOOD, _cli, _write
 from tests.test_record import mcap_check, rrd_verify
 from twin.folder_lock import LOCK_NAME, RunFolderBusy, lock_run_folder
 from twin.output import RUN_FILES
-from twin.report.run_plots import PLOT_FILES
 from twin.record import MCAP_NAME, RRD_NAME
+from twin.report.run_plots import PLOT_FILES
 from twin.stop_signals import Terminated
 
 LONG = ["--set", "duration='600 s'"]  # a run that is stopped long before its end
