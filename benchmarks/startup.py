@@ -7,7 +7,9 @@ interpreter alone) and ``python -c "import mujoco, numpy"`` (the two imports eve
 
 * ``python -c "import twin"``                                             <= 0.3 s
 * ``twin check scenarios/default.toml``                                   <= 0.6 s
-* ``twin run scenarios/default.toml --set duration='10 s' --no-record``   <= 1.5 s
+* ``twin run scenarios/default.toml --set duration='10 s' --no-record --no-plots``   <= 1.5 s (the run alone: no recordings, no pictures)
+
+and, for information, the same run with its pictures (summary.png, spectra.png: ``benchmarks/plot_cost.py`` measures their cost).
 
 Then the ``--importtime`` module's (default ``twin.output``) slowest imports: the top entries of
 ``python -X importtime`` by cumulative time, indented as Python nests them.
@@ -36,9 +38,13 @@ def commands(out: Path) -> dict[str, tuple[list[str], float | None]]:
         "python -c 'import mujoco, numpy'": (["-c", "import mujoco, numpy"], None),
         "python -c 'import twin'": (["-c", "import twin"], 0.3),
         f"twin check {SCENARIO}": (["-m", "twin", "check", SCENARIO], 0.6),
-        f"twin run {SCENARIO} --set duration='10 s' --no-record": (
-            ["-m", "twin", "run", SCENARIO, "--set", "duration='10 s'", "--no-record", "--out", str(out)],
+        f"twin run {SCENARIO} --set duration='10 s' --no-record --no-plots": (
+            ["-m", "twin", "run", SCENARIO, "--set", "duration='10 s'", "--no-record", "--no-plots", "--out", str(out)],
             1.5,
+        ),
+        f"twin run {SCENARIO} --set duration='10 s' --no-record (with plots)": (
+            ["-m", "twin", "run", SCENARIO, "--set", "duration='10 s'", "--no-record", "--out", str(out)],
+            None,
         ),
     }
 

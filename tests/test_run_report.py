@@ -216,3 +216,35 @@ def test_git_commit_is_read_from_the_checkout_without_git_and_none_elsewhere(tmp
     (repo / ".git" / "HEAD").write_text("ref: refs/heads/main\n")
     (repo / ".git" / "packed-refs").write_text(f"# pack-refs with: peeled\n{sha} refs/heads/main\n")
     assert git_commit(repo) == sha
+
+
+def test_the_example_ci_workflow_runs_commands_that_parse_on_files_that_exist():
+    """examples/ci/github-actions.yml: each ``run:`` (folded ``>-`` blocks joined) that calls twin parses, its globs match files."""
+    import glob
+    import shlex
+
+    from twin.cli import build_parser
+
+    lines = (ROOT / "examples/ci/github-actions.yml").read_text().splitlines()
+    commands, k = [], 0
+    while k < len(lines):
+        text = lines[k].strip()
+        if text.startswith("run:"):
+            body = text.removeprefix("run:").strip()
+            if body == ">-":
+                indent = len(lines[k + 1]) - len(lines[k + 1].lstrip())
+                parts = []
+                while k + 1 < len(lines) and len(lines[k + 1]) - len(lines[k + 1].lstrip()) >= indent and lines[k + 1].strip():
+                    k += 1
+                    parts.append(lines[k].strip())
+                body = " ".join(parts)
+            if body.startswith("twin "):
+                commands.append(body)
+        k += 1
+    assert [c.split()[1] for c in commands] == ["check", "run"]
+    for command in commands:
+        argv = [match for arg in shlex.split(command)[1:] for match in (sorted(glob.glob(str(ROOT / arg))) if "*" in arg else [arg])]
+        assert len(argv) > 40  # the shipped scenarios, expanded
+        args = build_parser().parse_args(argv)
+        assert args.command in ("check", "run")
+    assert "--junit" in commands[1] and "runs/ci/*/summary.png" in "\n".join(lines)
