@@ -3,8 +3,9 @@
 Two measurements:
 
 * end to end: ``twin run scenarios/default.toml --no-record`` (60 s, with the pictures) against the same with
-  ``--no-plots``, each a fresh process, rounds interleaved, after one untimed round; the median difference is
-  what a user waits for the pictures (matplotlib's import included);
+  ``--no-plots``, each a fresh process, rounds interleaved, after one untimed round; the median difference in
+  wall time is what a user waits for the pictures (matplotlib's import included), the one in CPU time the same
+  cost as a machine shared with other work distorts it least (the load average is printed);
 * in process, after the run: importing matplotlib's Agg canvas, drawing and writing each picture (first draw
   and a repeat), and the files' sizes (budget: < 200 KB each, for a CI artifact).
 
@@ -14,6 +15,8 @@ Two measurements:
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -27,12 +30,16 @@ BUDGET_S = 0.5
 SIZE_BUDGET = 200_000
 
 
-def wall_time(args: list[str]) -> float:
+def wall_time(args: list[str]) -> tuple[float, float]:
+    """Wall and CPU (user + system) seconds of one ``twin ARGS`` process; CPU time is what a loaded machine distorts least."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "twin", *args], cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode not in (0, 1):
         sys.exit(f"twin {' '.join(args)} exited with {proc.returncode}:\n{proc.stdout}{proc.stderr}")
-    return time.perf_counter() - t0
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def in_process(folder: Path) -> None:
@@ -67,18 +74,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="twin-plot-cost-") as tmp:
         common = ["run", SCENARIO, "--no-record", "--progress", "off", "--out", str(Path(tmp) / "run")]
         cases = {"--no-record": common, "--no-record --no-plots": [*common, "--no-plots"]}
-        times: dict[str, list[float]] = {name: [] for name in cases}
+        times: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
         for round_ in range(args.repeats + 1):  # round 0: untimed warm-up
             for name, cmd in cases.items():
                 t = wall_time(cmd)
                 if round_:
                     times[name].append(t)
-        median = {name: statistics.median(ts) for name, ts in times.items()}
-        print(f"{sys.executable}: twin run {SCENARIO} (60 s), median of {args.repeats}, wall time in s")
-        for name, m in median.items():
-            print(f"  {name:24} {m:6.3f}  ({min(times[name]):.3f}-{max(times[name]):.3f})")
-        cost = median["--no-record"] - median["--no-record --no-plots"]
-        print(f"  pictures add              {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s)")
+        wall = {name: statistics.median(t[0] for t in ts) for name, ts in times.items()}
+        cpu = {name: statistics.median(t[1] for t in ts) for name, ts in times.items()}
+        print(
+            f"{sys.executable}: twin run {SCENARIO} (60 s), median of {args.repeats}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+        )
+        print(f"  {'':24} {'wall [s]':>9} {'CPU [s]':>9}")
+        for name in cases:
+            print(f"  {name:24} {wall[name]:9.3f} {cpu[name]:9.3f}")
+        for what, m in (("wall", wall), ("CPU", cpu)):
+            cost = m["--no-record"] - m["--no-record --no-plots"]
+            print(f"  pictures add ({what:4})       {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s)")
         print("in process:")
         in_process(Path(tmp))
 
