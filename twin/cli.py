@@ -90,7 +90,6 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None,
         f"{s.physics.rate:g} Hz physics) -> {folder}",
         flush=True,
     )
-    _warn(loaded.warnings)
     spawn = _spawn_viewer(args, folder, s.record.rerun)
     try:
         run = run_scenario(
@@ -110,7 +109,7 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None,
     print(summary, flush=True)
     for note in run.notes:  # what the folder leaves out on purpose (a spectrum of a run too short for one)
         print(f"  note: {note}", flush=True)
-    _warn([w for w in run.warnings if w not in loaded.warnings])
+    _warn(run.warnings)  # the scenario's own (bare numbers far from their defaults), then the verdict's; after a run that could be built
     if cases is not None:
         from .report import junit
 
@@ -244,8 +243,8 @@ def _check(args: argparse.Namespace) -> int:
     for path in args.scenarios:
         try:
             loaded = load(path, args.set, calibration=_calibration(args))
-            _warn(loaded.warnings)
             check_runnable(loaded)
+            _warn(loaded.warnings)
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             status = EXIT_INVALID
