@@ -19,6 +19,7 @@ from twin import run_scenario
 from twin.channels import CHANNEL_NAMES
 from twin.cli import main
 from twin.control.external import MAGIC, REPLY, REQUEST
+from twin.metrics import TIMING_METRICS
 from twin.scenario import ScenarioError, load_text
 
 from .test_record import assert_files_valid
@@ -26,7 +27,7 @@ from .test_record import assert_files_valid
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = short_sine('{controller}\nrate = "1 kHz"', name="external", duration="{duration}")
 SKYHOOK = "type = 'skyhook'\nmode = 'continuous'"
-VOLATILE = {"wall_time_s", "realtime_factor"}
+VOLATILE = {"wall_time_s", "realtime_factor", *TIMING_METRICS}  # the round trip is measured (the others NaN)
 
 SERVE = {
     "fixed": "from twin.client import serve\nserve(lambda t, xs, xd, ps: 6.5, ADDRESS)",
@@ -47,14 +48,22 @@ def _free_address() -> str:
 
 @pytest.fixture
 def peer():
-    """Start ``SERVE[kind]`` in another process at a free loopback port; returns the address."""
+    """Start ``SERVE[kind]`` in another process at a free loopback port; returns the address once the peer listens
+    there (on a loaded machine its start-up alone can take longer than a test's short timeout)."""
     started: list[subprocess.Popen] = []
 
     def start(kind: str) -> str:
         address = _free_address()
         code = f"import time\nADDRESS = {address!r}\n" + SERVE[kind]
         started.append(subprocess.Popen([sys.executable, "-c", code], cwd=ROOT))
-        return address
+        host, port = address.removeprefix("tcp://").split(":")
+        for _ in range(300):
+            try:
+                socket.create_connection((host, int(port)), timeout=1).close()
+                return address
+            except OSError:
+                time.sleep(0.05)
+        raise RuntimeError(f"the peer {kind!r} did not listen at {address} within 15 s")
 
     yield start
     for process in started:

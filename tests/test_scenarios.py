@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from twin import metrics as metrics_mod
-from twin.metrics import METRIC_NAMES
+from twin.metrics import METRIC_NAMES, TIMING_METRICS
 from twin.scenario import ScenarioError, load
 from twin.sim import Simulation
 from twin.units import GALLON, INCH, PSI
@@ -48,7 +48,7 @@ def test_scenario_validates_and_runs_shortened(path):
     result, metrics = _run(path, SHORT)
     assert result.status == "completed", [e.as_dict() for e in result.events if e.terminal]
     assert result.sim_time_s == pytest.approx(1.5)
-    assert set(METRIC_NAMES) <= set(metrics)
+    assert set(metrics) == set(METRIC_NAMES) - set(TIMING_METRICS)  # every metric; the timing ones are an external controller's
     for name, value in metrics.items():
         if name == "isolation_ratio" and metrics["rms_xd_m"] == 0:
             continue  # the table held still: the ratio is undefined

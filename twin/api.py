@@ -163,6 +163,15 @@ def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, ca
     raise TypeError(f"run_scenario: expected a scenario path, TOML text, a table or a LoadedScenario, got {type(scenario).__name__}")
 
 
+def in_real_time(loaded: LoadedScenario) -> LoadedScenario:
+    """``loaded`` with its external controller in real time (the override ``controller.realtime=true`` on record);
+    ScenarioError on ``controller.type`` when the controller is not external (only an external one is paced)."""
+    kind = loaded.scenario.controller.type
+    if kind != "external":
+        raise loaded.error("controller.type", f"expected type = 'external' for real time (--realtime paces an external controller), got {kind!r}")
+    return load_scenario(loaded, ["controller.realtime=true"])
+
+
 def available_memory() -> int | None:
     """Available physical memory [bytes] (Linux ``MemAvailable``), None if unknown."""
     try:
@@ -280,6 +289,7 @@ def run_scenario(
     calibration: bool | None = None,
     spawn: bool = False,
     on_writing: Callable[[], None] | None = None,
+    realtime: bool = False,
 ) -> Run:
     """Run one scenario end to end and return its :class:`Run`.
 
@@ -299,6 +309,8 @@ def run_scenario(
         calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise
     spawn : after writing, open the recording in a Rerun viewer (needs a display; see :func:`twin.record.can_spawn`)
     on_writing : called once if Ctrl-C (SIGTERM, SIGHUP) arrives while the files are written
+    realtime : run the scenario's external controller in real time whatever its ``controller.realtime`` says
+        (``twin run --realtime``); a ScenarioError on ``controller.type`` for any other controller
 
     Ctrl-C, SIGTERM and SIGHUP (where their handlers are Python's defaults, in the main thread; restored
     on return) are handled alike. Before and while stepping, they end the run at the next control sample
@@ -316,6 +328,8 @@ def run_scenario(
     stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
     with stop_signals.Handlers(stops.append):
         loaded = load_scenario(scenario, overrides, calibration=calibration)
+        if realtime:
+            loaded = in_real_time(loaded)
         with lock_run_folder(out) if out is not None else nullcontext():
             sim = build(loaded, controller)
             try:
@@ -376,6 +390,7 @@ __all__ = [
     "run_scenario",
     "write_folder",
     "load_scenario",
+    "in_real_time",
     "build",
     "check_steps",
     "check_memory",

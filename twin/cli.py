@@ -84,7 +84,14 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
         flush=True,
     )
     spawn = _spawn_viewer(args, folder, s.record.rerun)
-    run = run_scenario(loaded, out=folder, record=not args.no_record, progress=_PROGRESS[args.progress], spawn=spawn, on_writing=_notice_writing)
+    run = run_scenario(
+        loaded,
+        out=folder,
+        record=not args.no_record,
+        progress=_PROGRESS[args.progress],
+        spawn=spawn,
+        on_writing=_notice_writing,
+    )
     print(summary_table(run.document), flush=True)
     if run.status != "completed":
         terminal = [e for e in run.events if e.terminal]
@@ -93,15 +100,23 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None)
     return (EXIT_OK if run.passed else EXIT_FAILED), run.status
 
 
+def _load_run(args: argparse.Namespace, path: Path) -> LoadedScenario:
+    """The scenario ``path`` as ``twin run`` runs it: ``--set``, ``--calibration`` and ``--realtime`` applied."""
+    from .api import in_real_time
+
+    loaded = load(path, args.set, calibration=_calibration(args))
+    return in_real_time(loaded) if args.realtime else loaded
+
+
 def _run(args: argparse.Namespace) -> int:
     """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst."""
     if len(args.scenario) == 1:
-        return _run_one(args, load(args.scenario[0], args.set, calibration=_calibration(args)), args.out)[0]
+        return _run_one(args, _load_run(args, args.scenario[0]), args.out)[0]
     worst = EXIT_OK
     loaded_all = []
     for path in args.scenario:  # every file is checked before any runs
         try:
-            loaded_all.append(load(path, args.set, calibration=_calibration(args)))
+            loaded_all.append(_load_run(args, path))
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             worst = EXIT_INVALID
@@ -260,6 +275,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )
     run.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    run.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace an external controller to the wall clock (overrides the file's controller.realtime; other controllers refuse it)",
+    )
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")

@@ -11,6 +11,12 @@ RMS Xd below 1 um). A run that stopped before
 its settle time has no such samples: those metrics are NaN (null in
 ``metrics.json``) and any expectation on them fails, rather than being
 computed from the start-up transient.
+
+The timing metrics (:data:`TIMING_METRICS`) are an external controller's
+(:mod:`twin.control.external`) and only its runs have them: the round-trip
+latency in lock-step and in real time, the deadline misses and the lateness
+only in real time. Where a run has no such metric it is absent from
+``metrics.json``, and an expectation on it fails (its value null).
 """
 
 from __future__ import annotations
@@ -23,6 +29,14 @@ import numpy as np
 if TYPE_CHECKING:
     from .scenario import Expectation
     from .sim import RunResult
+
+TIMING_METRICS = {
+    "deadline_misses": "real time: control samples whose answer missed its deadline (the next sample's due time) and were held",
+    "latency_p50_s": "median round trip of the answers applied, request sent to reply received [s]",
+    "latency_p99_s": "99th percentile of that round trip [s]",
+    "max_lateness_s": "real time: the most a request left after its due time t0 + k / rate (the twin behind the wall clock) [s]",
+}
+"""The external controller's timing metrics and what they measure (absent from every other controller's run)."""
 
 METRIC_NAMES = (
     "rms_xd_m",
@@ -41,8 +55,10 @@ METRIC_NAMES = (
     "sim_time_s",
     "wall_time_s",
     "realtime_factor",
+    *TIMING_METRICS,
 )
-"""Every metric of a run, in the order of ``metrics.json``."""
+"""Every metric of a run, in the order of ``metrics.json`` (the :data:`TIMING_METRICS` only where they apply)."""
+
 
 METRIC_UNITS = {"_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
 """SI unit of a metric by its name's suffix (no suffix: a count or a ratio)."""
@@ -85,6 +101,7 @@ def compute(result: RunResult) -> dict[str, float | int]:
         "wall_time_s": float(result.wall_time_s),
         "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else math.nan,
     }
+    metrics.update((name, result.controller_timing[name]) for name in TIMING_METRICS if name in result.controller_timing)
     return metrics
 
 
@@ -92,11 +109,11 @@ def judge(metrics: dict, expectations: list[Expectation]) -> list[dict]:
     """One verdict per expectation: name, value, bound, passed."""
     out = []
     for e in expectations:
-        value = metrics[e.metric]
+        value = metrics.get(e.metric)  # None: a metric this run has not (a timing metric without its controller)
         ok = value is not None and not (isinstance(value, float) and math.isnan(value))
-        if ok and e.min is not None:
+        if value is not None and ok and e.min is not None:
             ok = value >= e.min
-        if ok and e.max is not None:
+        if value is not None and ok and e.max is not None:
             ok = value <= e.max
         bound = {k: v for k, v in (("min", e.min), ("max", e.max)) if v is not None}
         out.append({"name": e.metric, "value": value, "bound": bound, "passed": bool(ok)})

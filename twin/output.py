@@ -129,6 +129,11 @@ def summary_table(document: dict) -> str:
         ("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"),
         ("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"),
     ]
+    if "latency_p50_s" in d:  # an external controller's run
+        rows.append(("round trip p50 / p99", f"{_fmt(d['latency_p50_s'], 1e6, '.0f')} / {_fmt(d['latency_p99_s'], 1e6, '.0f')}", "us"))
+    if "deadline_misses" in d:  # ... in real time
+        rows.append(("deadline misses", str(d["deadline_misses"]), ""))
+        rows.append(("max lateness", _fmt(d["max_lateness_s"], 1e6, ".0f"), "us"))
     width = max(len(r[0]) for r in rows)
     lines = [f"  {name:<{width}}  {value} {unit}".rstrip() for name, value, unit in rows]
     for e in d["events"]:

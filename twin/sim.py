@@ -42,6 +42,7 @@ from .channels import CHANNEL_NAMES, COL
 from .control import build_controller
 from .control.base import Controller
 from .control.errors import ControllerDiverged, ControllerFault
+from .control.external import ExternalController
 from .pneumatics import make_model
 from .rig import Rig
 from .scenario import LoadedScenario, command_signal
@@ -82,6 +83,7 @@ class RunResult:
     max_abs_xr_m: float
     settle_time_s: float
     warnings: list[str] = field(default_factory=list)
+    controller_timing: dict[str, float] = field(default_factory=dict)  # an external controller's timing metrics (twin.metrics.TIMING_METRICS)
 
 
 class BadCommand(ValueError):
@@ -333,4 +335,5 @@ class Simulation:
             max_abs_xr_m=max_abs_xr,
             settle_time_s=self.scenario.settle_time,
             warnings=rig.warnings(),
+            controller_timing=ctrl_law.timing() if isinstance(ctrl_law, ExternalController) else {},
         )

@@ -14,7 +14,7 @@ scenario, discriminated by ``type``) and a class implementing
 ``skyhook``    skyhook, on/off or continuous                                  :mod:`.semiactive`
 ``groundhook`` groundhook, on/off or continuous                               :mod:`.semiactive`
 ``python``     a user's :class:`Controller` subclass (a file, a module, an entry point)  :mod:`.plugins`
-``external``   another process's answer at every sample (ZeroMQ, lock-step)   :mod:`.external`
+``external``   another process's answer at every sample (ZeroMQ, lock-step or real time)  :mod:`.external`
 =============  =============================================================  ==========================
 
 :class:`Controller` is the public, stable interface a user's law implements (docs/controllers-yours.md).
@@ -230,7 +230,12 @@ class ExternalConfig(_ControllerConfig):
     address: str = Field(
         "tcp://127.0.0.1:5555", description="ZeroMQ endpoint the controller binds (tcp://host:port or ipc://path); loopback unless you write another"
     )
-    timeout: Time = Field(2.0, gt=0, description="[s] how long to wait for each answer (and for the peer to appear, at the first sample)")
+    timeout: Time = Field(
+        2.0, gt=0, description="[s] how long to wait for each answer (and for the peer to appear, at the first sample); in real time: for any answer"
+    )
+    realtime: bool = Field(
+        False, description="pace the samples to the wall clock; an answer that misses the next sample's time is not applied (hold), and counted"
+    )
 
     @field_validator("address")
     @classmethod
@@ -243,7 +248,7 @@ class ExternalConfig(_ControllerConfig):
     def build(self) -> Controller:
         from .external import ExternalController
 
-        return ExternalController(self.rate, self.address, self.timeout)
+        return ExternalController(self.rate, self.address, self.timeout, self.realtime)
 
 
 ControllerConfig = Annotated[

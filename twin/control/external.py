@@ -1,7 +1,8 @@
-"""An external controller in the loop, lock-step: ``[controller] type = "external"``, over ZeroMQ.
+"""An external controller in the loop: ``[controller] type = "external"``, over ZeroMQ, lock-step or in real time.
 
 At every control sample the twin sends one request and waits for its reply (docs/controllers-yours.md, "An external
-controller"). The twin is a DEALER socket connected to ``address``; the controller binds a REP socket there
+controller"); in real time (``realtime = true``, ``twin run --realtime``) it paces the samples to the wall clock and
+waits for each reply only until the next sample is due (:meth:`ExternalController.update`, "Real time"). The twin is a DEALER socket connected to ``address``; the controller binds a REP socket there
 (:func:`twin.client.serve`). DEALER rather than REQ: a REQ socket that timed out cannot send again, so it could not
 tell the peer to stop, and it cannot skip a late reply; the DEALER sends the empty delimiter frame a REP expects and
 matches each reply to its request by the sample index it echoes.
@@ -18,13 +19,19 @@ The peer may start after the twin: the hello waits ``timeout`` for it, at the fi
 within ``timeout`` raises :class:`~.errors.ControllerTimeout` (event ``controller_timeout``); a reply of the wrong
 size, magic or index, a non-zero status, or the peer disconnecting raises :class:`~.errors.ControllerFault`
 (``controller_error``). Sockets have LINGER 0: closing never blocks.
+
+The round trip of every answer applied (request sent to reply received) and, in real time, the deadline misses and
+how late each request left (:meth:`ExternalController.timing`) become metrics of the run (:data:`twin.metrics.TIMING_METRICS`).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
+import select
 import struct
 import time
+from array import array
 from typing import Any
 
 from .base import Controller
@@ -43,20 +50,36 @@ _MONITORS = itertools.count()
 class ExternalController(Controller):
     """The valve voltage from another process, one request and reply per control sample (module docstring).
 
-    ``address``: a ZeroMQ endpoint (``tcp://host:port``, ``ipc://path``); ``timeout`` [s]: the wait for each answer.
+    ``address``: a ZeroMQ endpoint (``tcp://host:port``, ``ipc://path``); ``timeout`` [s]: the wait for each answer
+    (in real time: the longest time without any answer); ``realtime``: pace the samples to the wall clock.
+
+    **Real time.** The hello is answered lock-step (waiting ``timeout`` for the peer), and its answer starts the
+    clock: sample ``k`` is due at ``t0 + k / rate`` (wall clock). The request leaves when it is due (the twin sleeps
+    until then; if it is behind, at once) and its answer is awaited until the next sample is due, ``t0 + (k + 1) / rate``.
+    An answer that misses that deadline is a deadline miss: the sample gets the voltage applied before (zero-order
+    hold; 0 V before the first answer), and the late answer, recognised by its echoed index when it arrives, is
+    discarded. No answer at all for ``timeout`` ends the run with ``controller_timeout``; a bad answer, late or not,
+    with ``controller_error``.
     """
 
     name = "external"
 
-    def __init__(self, rate: float, address: str = DEFAULT_ADDRESS, timeout: float = 2.0) -> None:
+    def __init__(self, rate: float, address: str = DEFAULT_ADDRESS, timeout: float = 2.0, realtime: bool = False) -> None:
         super().__init__(rate)
         self.address = address
         self.timeout = timeout
+        self.realtime = realtime
         self._socket: Any = None
         self._monitor: Any = None
         self._volts = (0.0, 0.0, 0.0)
         self._index = 0
         self._faulted = False
+        self._t0 = 0.0  # wall clock [s, perf_counter] at which sample 0 is due (real time)
+        self._heard = 0.0  # wall clock of the last answer received, applied or not
+        self._held = 0.0  # the voltage applied last [V]
+        self.latencies = array("d")  # round trip [s] of every answer applied, by sample
+        self.lateness = array("d")  # real time: how late each request left after its due time [s]
+        self.misses = 0  # real time: samples whose answer missed its deadline
 
     def reset(self) -> None:
         """Connect (a fresh socket each run); the handshake is at the first sample, so the peer may start later."""
@@ -74,6 +97,8 @@ class ExternalController(Controller):
         self._socket = sock
         self._index = 0
         self._faulted = False
+        self._held = 0.0
+        self.latencies, self.lateness, self.misses = array("d"), array("d"), 0
 
     def sensor_volts(self, xs: float, xd: float, ps: float) -> None:
         """The transducers' outputs [V] of the coming sample (the simulator calls it before :meth:`update`)."""
@@ -82,17 +107,50 @@ class ExternalController(Controller):
     def update(self, t: float, xs: float, xd: float, ps_gauge: float) -> float:
         if self._socket is None:
             raise ControllerFault(f"the external controller at {self.address} was not connected (reset not called)")
+        index = self._index
+        what = f"sample {index}"
         try:
-            if self._index == 0:
+            if index == 0:
                 self._send(HELLO, 0, 1.0 / self.rate, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                self._receive(0, "the hello")
-            self._send(SAMPLE, self._index, t, xs, xd, ps_gauge, *self._volts)
-            volts = self._receive(self._index, f"sample {self._index}")
+                self._receive(0, "the hello", time.perf_counter() + self.timeout, self.timeout)
+                self._t0 = self._heard
+            if self.realtime:
+                due = self._t0 + index * self.dt
+                sent = time.perf_counter()
+                if sent < due:
+                    time.sleep(due - sent)
+                    sent = time.perf_counter()
+                self.lateness.append(sent - due)
+                self._send(SAMPLE, index, t, xs, xd, ps_gauge, *self._volts)
+                answer = self._receive(index, what, self._heard + self.timeout, self.timeout, due + self.dt)
+            else:
+                sent = time.perf_counter()
+                self._send(SAMPLE, index, t, xs, xd, ps_gauge, *self._volts)
+                answer = self._receive(index, what, sent + self.timeout, self.timeout)
         except ControllerFault:
             self._faulted = True
             raise
-        self._index += 1
-        return volts
+        self._index = index + 1
+        if answer is None:  # missed its deadline: hold
+            self.misses += 1
+            return self._held
+        self.latencies.append(self._heard - sent)
+        self._held = answer
+        return answer
+
+    def timing(self) -> dict[str, float]:
+        """The run's timing metrics (:data:`twin.metrics.TIMING_METRICS`): round trip p50/p99 [s] of the answers
+        applied (NaN without any); in real time also ``deadline_misses`` and ``max_lateness_s`` (the most a request
+        left after its due time; NaN without any)."""
+        out = {"latency_p50_s": math.nan, "latency_p99_s": math.nan}
+        if self.latencies:
+            import numpy as np
+
+            p50, p99 = np.percentile(np.frombuffer(self.latencies), (50, 99))
+            out.update(latency_p50_s=float(p50), latency_p99_s=float(p99))
+        if self.realtime:
+            out.update(deadline_misses=self.misses, max_lateness_s=max(self.lateness) if self.lateness else math.nan)
+        return out
 
     def close(self) -> None:
         """Tell the peer the run is over (:data:`STOP`, waiting for its answer at most ``timeout``) and close the socket."""
@@ -101,7 +159,8 @@ class ExternalController(Controller):
         try:
             if self._index > 0 or self._faulted:
                 self._send(STOP, self._index, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                self._receive(self._index, "the stop", min(self.timeout, STOP_WAIT_AFTER_FAULT) if self._faulted else self.timeout)
+                wait = min(self.timeout, STOP_WAIT_AFTER_FAULT) if self._faulted else self.timeout
+                self._receive(self._index, "the stop", time.perf_counter() + wait, wait)
         except ControllerFault:
             pass  # the run is over; a peer that does not acknowledge the stop changes nothing
         finally:
@@ -113,25 +172,30 @@ class ExternalController(Controller):
     def _send(self, kind: int, index: int, *values: float) -> None:
         self._socket.send_multipart((b"", REQUEST.pack(MAGIC, kind, index, *values)), copy=False)
 
-    def _receive(self, index: int, what: str, timeout: float | None = None) -> float:
+    def _receive(self, index: int, what: str, give_up: float, wait: float, deadline: float = math.inf) -> float | None:
+        """The voltage the answer to request ``index`` carries, or None when it arrives after ``deadline`` or not at all
+        by then (wall clock, perf_counter [s]).
+
+        Answers to earlier requests are discarded. Nothing received at all until ``give_up``: ControllerTimeout
+        (``wait`` [s] is the time it stands for, in the message); a bad answer or the peer gone: ControllerFault.
+        """
         import zmq
         from zmq.utils.monitor import recv_monitor_message
 
-        wait = self.timeout if timeout is None else timeout
-        deadline = time.monotonic() + wait
-        poller = zmq.Poller()
-        poller.register(self._socket, zmq.POLLIN)
-        poller.register(self._monitor, zmq.POLLIN)
         while True:
-            left = deadline - time.monotonic()
-            ready = dict(poller.poll(max(0, int(left * 1000)))) if left > 0 else {}
-            if not ready:
-                raise ControllerTimeout(f"no answer from the external controller at {self.address} (controller.address) to {what} within {wait:g} s")
-            if self._monitor in ready:
+            until = min(deadline, give_up)
+            if not self._wait(until):
+                if until == give_up:
+                    raise ControllerTimeout(
+                        f"no answer from the external controller at {self.address} (controller.address) to {what} within {wait:g} s"
+                    )
+                return None
+            if self._monitor.getsockopt(zmq.EVENTS) & zmq.POLLIN:
                 if recv_monitor_message(self._monitor)["event"] == zmq.EVENT_DISCONNECTED:
                     raise ControllerFault(f"the external controller at {self.address} disconnected before answering {what}")
-            if self._socket in ready:
+            if self._socket.getsockopt(zmq.EVENTS) & zmq.POLLIN:
                 frames = self._socket.recv_multipart()
+                self._heard = time.perf_counter()
                 payload = frames[-1]
                 if len(frames) != 2 or frames[0] or len(payload) != REPLY.size:
                     sizes = "+".join(str(len(f)) for f in frames)
@@ -143,10 +207,30 @@ class ExternalController(Controller):
                     raise ControllerFault(
                         f"the external controller at {self.address} answered {what} with magic {magic:#010x}, expected {MAGIC:#010x}"
                     )
+                if status != OK:
+                    late = f" (late, to sample {echoed})" if echoed < index else ""
+                    raise ControllerFault(f"the external controller at {self.address} answered {what} with status {status}{late}")
                 if echoed < index:
-                    continue  # a late answer to an earlier request
+                    continue  # a late answer to an earlier request: discarded
                 if echoed != index:
                     raise ControllerFault(f"the external controller at {self.address} answered {what} with sample index {echoed}")
-                if status != OK:
-                    raise ControllerFault(f"the external controller at {self.address} answered {what} with status {status}")
-                return volts
+                return volts if self._heard <= deadline else None
+
+    def _wait(self, until: float) -> bool:
+        """Whether the socket or its monitor has something to read before ``until`` (perf_counter [s]).
+
+        ``select`` on the sockets' notification descriptors rather than ``zmq_poll``: its timeout has microseconds,
+        not milliseconds, so a real-time deadline is kept to the scheduler's precision. The descriptors only say that
+        the sockets' state may have changed; their ``EVENTS`` say whether there is a message.
+        """
+        import zmq
+
+        sockets = (self._socket, self._monitor)
+        fds = [sock.getsockopt(zmq.FD) for sock in sockets]
+        while True:
+            if any(sock.getsockopt(zmq.EVENTS) & zmq.POLLIN for sock in sockets):
+                return True
+            left = until - time.perf_counter()
+            if left <= 0:
+                return False
+            select.select(fds, [], [], left)

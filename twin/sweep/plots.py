@@ -30,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..metrics import METRIC_NAMES
+from ..metrics import METRIC_NAMES, TIMING_METRICS
 
 STOPPED = ("interlock", "diverged")
 MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics
@@ -147,9 +147,10 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
     for r in rows:
         groups.setdefault(group_axis.text(r.get(group_key)) if group_axis else "", []).append(r)
     cols = 4
-    nrows = math.ceil(len(METRIC_NAMES) / cols)
+    shown = [m for m in METRIC_NAMES if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]  # timing: external controllers only
+    nrows = math.ceil(len(shown) / cols)
     fig = _figure(4.2 * cols, 3.0 * nrows + 0.6)
-    for k, metric in enumerate(METRIC_NAMES):
+    for k, metric in enumerate(shown):
         ax = fig.add_subplot(nrows, cols, k + 1)
         ylabel, scale = metric_axis(metric)
         stop_label: str | None = "stopped (interlock, diverged): value at the stop"
@@ -188,7 +189,7 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
         axis.dress(ax)
-        if k >= len(METRIC_NAMES) - cols:
+        if k >= len(shown) - cols:
             ax.set_xlabel(axis.label, fontsize=8)
     handles, labels = [], []
     for ax in fig.axes:

@@ -1,0 +1,164 @@
+"""Real time for the external controller (``realtime = true``, ``twin run --realtime``): the twin paces the samples to
+the wall clock, an answer that misses its deadline leaves the last voltage applied and is counted, a late answer is
+never applied to a later sample; the timing metrics. No timing flakiness: a fake peer is late *by design* (several
+sample periods at 50 Hz), so which samples miss does not depend on the machine's load; the answers in time are
+checked exactly, sample by sample. 50 Hz: a deadline of 20 ms, which a loaded machine's scheduler rarely misses."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import short_sine
+from twin import run_scenario
+from twin.cli import main
+from twin.metrics import TIMING_METRICS
+from twin.scenario import ScenarioError, load_text
+
+ROOT = Path(__file__).resolve().parent.parent
+RATE = 50.0  # Hz: a period of 20 ms, two orders of magnitude above a loopback round trip
+SCENARIO = short_sine("type = 'external'\naddress = '{address}'\ntimeout = '{timeout}'\nrate = '50 Hz'\n{extra}", name="rt", duration="{duration}")
+
+# A fake controller on a ROUTER socket (the twin's DEALER frames: [identity, b"", request]), so it can answer out of
+# order: sample k gets 5 + k / 64 V (unique, exact), immediately, except LATE(k): then SLOW periods later.
+# STATUS: a late answer's status; QUIET_AFTER: no answers at all from that sample on.
+FAKE = """
+import heapq, sys, time, zmq
+from twin.control.external import MAGIC, REPLY, REQUEST, SAMPLE, STOP
+address, slow, status, quiet_after = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+s = zmq.Context().socket(zmq.ROUTER)
+s.setsockopt(zmq.LINGER, 0)
+s.bind(address)
+print("ready", flush=True)
+pending = []
+while True:
+    wait = max(0.0, pending[0][0] - time.perf_counter()) if pending else 5.0
+    if s.poll(int(wait * 1000) + 1):
+        who, empty, request = s.recv_multipart()
+        magic, kind, index = REQUEST.unpack(request)[:3]
+        reply = [who, b"", REPLY.pack(MAGIC, 0, index, 5 + index / 64 if kind == SAMPLE else 0.0)]
+        if kind == SAMPLE and index >= quiet_after:
+            continue
+        if kind == SAMPLE and index % 3 == 0:
+            reply[2] = REPLY.pack(MAGIC, status, index, 5 + index / 64)
+            heapq.heappush(pending, (time.perf_counter() + slow, index, reply))
+        else:
+            s.send_multipart(reply)
+        if kind == STOP:
+            break
+    while pending and pending[0][0] <= time.perf_counter():
+        s.send_multipart(heapq.heappop(pending)[2])
+"""
+
+
+def _free_address() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@pytest.fixture
+def fake():
+    """Start :data:`FAKE` (late by ``slow`` [s] at every third sample) in another process; returns its address."""
+    started: list[subprocess.Popen] = []
+
+    def start(slow: float = 3 / RATE, status: int = 0, quiet_after: int = 1 << 62) -> str:
+        address = _free_address()
+        process = subprocess.Popen([sys.executable, "-c", FAKE, address, str(slow), str(status), str(quiet_after)], cwd=ROOT, stdout=subprocess.PIPE)
+        started.append(process)
+        assert process.stdout is not None and process.stdout.readline() == b"ready\n"  # bound: a short timeout is not spent on its start
+        return address
+
+    yield start
+    for process in started:
+        process.kill()
+        process.wait(10)
+
+
+def _scenario(tmp_path: Path, address: str, timeout: str = "5 s", duration: str = "0.5 s", extra: str = "realtime = true") -> Path:
+    path = tmp_path / "rt.toml"
+    path.write_text(SCENARIO.format(address=address, timeout=timeout, duration=duration, extra=extra))
+    return path
+
+
+def test_late_answers_are_held_counted_and_never_applied(fake, tmp_path):
+    run = run_scenario(_scenario(tmp_path, fake()))
+    assert run.status == "completed", run.events
+    applied = run.channels["valve_voltage_v"]
+    n = len(applied)
+    assert n == 26
+    answered = 5 + np.arange(n) / 64  # what the fake answers, sample by sample
+    before = np.concatenate(([0.0], applied[:-1]))  # the voltage applied before each sample (0 V before the first answer)
+    in_time = applied == answered
+    assert np.all(in_time | (applied == before)), "a sample got neither its own answer nor the held voltage"
+    late_by_design = np.arange(n) % 3 == 0
+    assert not np.any(in_time & late_by_design)  # 60 ms late for a 20 ms deadline: never applied
+    misses = run.metrics["deadline_misses"]
+    assert misses == np.count_nonzero(~in_time)  # every held sample is counted, and only those
+    assert np.count_nonzero(in_time) >= np.count_nonzero(~late_by_design) / 3  # the others in time, but for some on a loaded machine
+    assert run.metrics["wall_time_s"] >= 0.5  # paced: the last sample (t = 0.5 s) did not leave before 0.5 s of wall clock
+    assert 0 < run.metrics["latency_p50_s"] <= run.metrics["latency_p99_s"] < 1 / RATE
+    assert 0 <= run.metrics["max_lateness_s"]
+
+
+def test_a_peer_that_falls_silent_in_real_time_ends_with_controller_timeout(fake, tmp_path):
+    run = run_scenario(_scenario(tmp_path, fake(quiet_after=10), timeout="0.2 s", duration="2 s"))
+    (event,) = [e for e in run.events if e.terminal]
+    assert run.status == "controller_error" and event.name == "controller_timeout" and "within 0.2 s" in event.detail
+    # the last answer heard is sample 9's, late by design (at about 0.24 s), then 0.2 s without any: about 0.44 s;
+    # measured from the last answer, not from the start (0.2 s) nor per sample
+    assert 0.3 <= event.time_s <= 0.8
+    applied = run.channels["valve_voltage_v"]
+    assert np.all(applied[9:] == applied[8]) and applied[8] in 5 + np.arange(9) / 64  # the last answer in time, held from sample 9 on
+
+
+def test_a_bad_late_answer_is_a_controller_error(fake, tmp_path):
+    run = run_scenario(_scenario(tmp_path, fake(status=1)))
+    (event,) = [e for e in run.events if e.terminal]
+    assert run.status == "controller_error" and event.name == "controller_error"
+    assert "with status 1 (late, to sample 0)" in event.detail
+
+
+def test_realtime_on_the_command_line_overrides_the_file(fake, tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", str(_scenario(tmp_path, fake(), extra="")), "--realtime", "--out", str(out), "--no-record"]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["deadline_misses"] >= 9 and doc["max_lateness_s"] >= 0  # samples 0, 3, ... 24 late by design
+    assert json.loads((out / "scenario.resolved.json").read_text())["controller"]["realtime"] is True
+
+
+def test_lock_step_has_latencies_but_no_deadlines(fake, tmp_path):
+    run = run_scenario(_scenario(tmp_path, fake(slow=0.0), extra=""))
+    assert run.status == "completed"
+    n = len(run.channels["t_s"])
+    assert np.array_equal(run.channels["valve_voltage_v"], 5 + np.arange(n) / 64)  # every answer applied to its own sample
+    assert "deadline_misses" not in run.metrics and "max_lateness_s" not in run.metrics
+    assert 0 < run.metrics["latency_p50_s"] <= run.metrics["latency_p99_s"]
+
+
+def test_other_controllers_have_no_timing_metrics_and_expectations_on_them_fail(tmp_path):
+    text = short_sine("type = 'closed'\nrate = '100 Hz'\n[[expect]]\nmetric = 'deadline_misses'\nmax = 0", duration="0.2 s")
+    run = run_scenario(text, out=tmp_path, record=False)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert [name for name in TIMING_METRICS if name in run.metrics or name in doc] == []
+    assert run.status == "completed" and not run.passed and doc["expectations"][0]["value"] is None
+
+
+def test_realtime_for_a_builtin_controller_is_an_input_error(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(short_sine("type = 'closed'", duration="0.2 s"))
+    assert main(["run", str(path), "--realtime", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "controller.type" in err and "--realtime" in err
+    assert not (tmp_path / "out" / "metrics.json").exists()
+
+
+def test_realtime_must_be_a_boolean():
+    with pytest.raises(ScenarioError, match="controller.realtime"):
+        load_text(SCENARIO.format(address="tcp://127.0.0.1:5555", timeout="1 s", duration="0.5 s", extra="realtime = 'yes'"))
