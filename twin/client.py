@@ -10,18 +10,39 @@
     serve(law)  # binds tcp://127.0.0.1:5555; returns at the twin's stop message, or on Ctrl-C
 
 A :class:`~twin.control.Controller` instance works too (``serve(Skyhook(...))``): its :meth:`reset` runs at each run's
-hello, its :meth:`update` at every sample. The wire format is in :mod:`twin.control.external`.
+hello, its :meth:`update` at every sample. The wire format is in :mod:`twin.wire`.
+
+From the command line, without writing the loop (one-line errors, exit 2 on bad input)::
+
+    python -m twin.client fixed:6.5                                  # a built-in demo law: closed, fixed:VOLTS, skyhook
+    python -m twin.client my_law.py:law --address tcp://127.0.0.1:5556   # a function, or a Controller class built at --rate
+    python -m twin.client my_package.laws:MyLaw --rate "1 kHz" --runs 0  # serve run after run until Ctrl-C
+
+Importing this module loads only the standard library and pyzmq (when serving): no pydantic, no numpy.
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib
+import importlib.util
 import math
+import sys
 from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from .control.base import Controller
-from .control.external import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, STOP
+from .wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, STOP
+
+if TYPE_CHECKING:
+    from .control.base import Controller
 
 POLL_MS = 100  # a blocking wait this long at most, so Ctrl-C is seen
+DEMOS = {
+    "closed": "valve shut, 0 V",
+    "fixed:VOLTS": "the valve held at VOLTS (0-10 V)",
+    "skyhook": "the built-in continuous skyhook (c_sky 1500 N*s/m) at --rate",
+}
 
 
 def serve(fn: Callable[[float, float, float, float], float] | Controller, address: str = DEFAULT_ADDRESS, runs: int = 1) -> int:
@@ -30,7 +51,8 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
     Parameters
     ----------
     fn : callable or Controller
-        The law: the readings ``xs``, ``xd`` [m] and ``ps_gauge`` [Pa] at time ``t`` [s] -> valve voltage [V].
+        The law: the readings ``xs``, ``xd`` [m] and ``ps_gauge`` [Pa] at time ``t`` [s] -> valve voltage [V]; or an
+        object with that ``update`` method (a Controller), whose ``reset()`` runs at each hello.
         A law that raises or returns no finite number answers status 1: the twin's run ends with ``controller_error``.
     address : str
         ZeroMQ endpoint to bind (``tcp://127.0.0.1:5555``: loopback).
@@ -44,7 +66,8 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
     """
     import zmq
 
-    law = fn.update if isinstance(fn, Controller) else fn
+    stateful = not callable(fn)  # a Controller (or any object with update and reset)
+    law = fn if callable(fn) else fn.update
     sock: zmq.Socket = zmq.Context.instance().socket(zmq.REP)
     sock.setsockopt(zmq.LINGER, 0)
     answered = stops = 0
@@ -59,8 +82,8 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
                 continue
             magic, kind, index, t, xs, xd, ps_gauge, *_volts = REQUEST.unpack(message)
             status, volts = (OK, 0.0) if magic == MAGIC else (BAD_REQUEST, math.nan)
-            if status == OK and kind == HELLO and isinstance(fn, Controller):
-                fn.reset()
+            if status == OK and kind == HELLO and stateful:
+                fn.reset()  # type: ignore[union-attr]
             elif status == OK and kind not in (HELLO, STOP):
                 try:
                     volts = float(law(t, xs, xd, ps_gauge))
@@ -75,3 +98,125 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
                     return answered
     finally:
         sock.close()
+
+
+class ClientError(ValueError):
+    """Bad input to ``python -m twin.client``: one line."""
+
+
+def _demo(name: str, rate: float) -> Any:
+    if name == "closed":
+        return lambda t, xs, xd, ps_gauge: 0.0
+    if name.startswith("fixed:"):
+        try:
+            volts = float(name.removeprefix("fixed:"))
+        except ValueError:
+            volts = math.nan
+        if not 0 <= volts <= 10:
+            raise ClientError(f"expected fixed:VOLTS with VOLTS from 0 to 10, got {name!r}")
+        return lambda t, xs, xd, ps_gauge: volts
+    if name == "skyhook":
+        from .control import SkyhookConfig
+
+        return SkyhookConfig(type="skyhook", mode="continuous", rate=rate).build()
+    return None
+
+
+def _module(where: str) -> Any:
+    """The module ``where`` names: a Python file (``.py`` or a path) or an importable module."""
+    is_file = where.endswith(".py") or "/" in where or "\\" in where
+    if is_file and not Path(where).is_file():
+        raise ClientError(f"{where}: no such file")
+    loaded = importlib.util.spec_from_file_location(f"_twin_client_{Path(where).stem}", where) if is_file else None
+    try:
+        if loaded is None or loaded.loader is None:
+            return importlib.import_module(where)
+        module = importlib.util.module_from_spec(loaded)
+        sys.modules[loaded.name] = module  # dataclasses and pickle look classes up by module
+        loaded.loader.exec_module(module)
+        return module
+    except Exception as err:  # noqa: BLE001 - the user's file or module: its error in one line
+        raise ClientError(f"{where} raised {type(err).__name__} while loading: {' '.join(str(err).split())}") from None
+
+
+def _load(spec: str, rate: float) -> Any:
+    """The law ``spec`` names: a demo, or ``file.py:name`` / ``module:name`` (a function, a Controller class or instance)."""
+    law = _demo(spec, rate)
+    if law is not None:
+        return law
+    where, colon, name = spec.rpartition(":")
+    if not colon or not where or not name.isidentifier():
+        raise ClientError(f"expected a demo law ({', '.join(DEMOS)}), file.py:function or module:function, got {spec!r}")
+    module = _module(where)
+    if not hasattr(module, name):
+        raise ClientError(f"{where} has no {name!r}")
+    law = getattr(module, name)
+    if isinstance(law, type):
+        from .control.base import Controller
+
+        if not issubclass(law, Controller):
+            raise ClientError(f"{spec}: expected a function or a twin.control.Controller subclass, got the class {law.__name__}")
+        try:
+            return law(rate)
+        except Exception as err:  # noqa: BLE001
+            raise ClientError(f"{spec}({rate:g}) raised {type(err).__name__}: {' '.join(str(err).split())}") from None
+    if not callable(law) and not callable(getattr(law, "update", None)):
+        raise ClientError(f"{spec}: expected a function (t, xs, xd, ps_gauge) -> volts or a Controller, got {type(law).__name__}")
+    return law
+
+
+def _rate(text: str) -> float:
+    """``--rate``: Hz, a bare number or a quantity (``"1 kHz"``)."""
+    number, _, unit = text.strip().partition(" ")
+    scale = {"": 1.0, "Hz": 1.0, "kHz": 1e3}.get(unit.strip())
+    try:
+        rate = float(number) * scale if scale is not None else math.nan
+    except ValueError:
+        rate = math.nan
+    if not rate >= 1 or math.isinf(rate):
+        raise argparse.ArgumentTypeError(f"expected a rate of at least 1 Hz (e.g. 1000, '1 kHz'), got {text!r}")
+    return rate
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # noqa: D401 - argparse API: one line, exit 2
+        self.exit(2, f"twin.client: error: {message}\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m twin.client LAW [--address A] [--runs N] [--rate R]``: serve LAW; 0 when done, 2 on bad input."""
+    parser = _Parser(
+        prog="python -m twin.client",
+        description="Serve a control law as the twin's external controller ([controller] type = 'external').",
+        epilog="demo laws: " + "; ".join(f"{k}: {v}" for k, v in DEMOS.items()),
+    )
+    parser.add_argument("law", help="a demo law (closed, fixed:VOLTS, skyhook), file.py:function or module:function (or :ControllerClass)")
+    parser.add_argument("--address", default=DEFAULT_ADDRESS, help=f"ZeroMQ endpoint to bind (default {DEFAULT_ADDRESS}: loopback)")
+    parser.add_argument("--runs", type=int, default=1, help="return after this many runs (0: serve until Ctrl-C; default 1)")
+    parser.add_argument(
+        "--rate", type=_rate, default=1000.0, help="rate a Controller class is built at; the scenario's controller.rate (default 1 kHz)"
+    )
+    args = parser.parse_args(argv)
+    import zmq
+
+    try:
+        if args.runs < 0:
+            raise ClientError(f"--runs: expected 0 (until Ctrl-C) or more, got {args.runs}")
+        law = _load(args.law, args.rate)
+        print(f"twin.client: serving {args.law} at {args.address} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        answered = serve(law, args.address, args.runs)
+    except ClientError as err:
+        print(f"twin.client: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("twin.client: stopped", file=sys.stderr)
+        return 0
+    except zmq.ZMQError as err:  # an address that cannot be bound (in use, no such interface, not an endpoint)
+        print(f"twin.client: error: --address {args.address}: {' '.join(str(err).split())}", file=sys.stderr)
+        return 2
+    print(f"twin.client: answered {answered} samples", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -7,7 +7,7 @@ waits for each reply only until the next sample is due (:meth:`ExternalControlle
 tell the peer to stop, and it cannot skip a late reply; the DEALER sends the empty delimiter frame a REP expects and
 matches each reply to its request by the sample index it echoes.
 
-Messages are fixed little-endian structs, naturally aligned (no padding in C)::
+Messages are fixed little-endian structs, naturally aligned (no padding in C; :mod:`twin.wire`)::
 
     request  <IIQ7d  72 bytes  magic, kind, index, t [s], xs, xd [m], ps_gauge [Pa], sensor xs, xd, ps [V]
     reply    <IIQd   24 bytes  magic, status, index (echoed), volts [V]
@@ -29,20 +29,16 @@ from __future__ import annotations
 import itertools
 import math
 import select
-import struct
 import time
 from array import array
 from typing import Any
 
+from ..wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, SAMPLE, STOP
 from .base import Controller
 from .errors import ControllerFault, ControllerTimeout
 
-MAGIC = 0x314E5754  # the bytes b"TWN1" on the wire: the protocol and its version
-SAMPLE, HELLO, STOP = 0, 1, 2
-REQUEST = struct.Struct("<IIQ7d")
-REPLY = struct.Struct("<IIQd")
-OK, LAW_FAILED, BAD_REQUEST = 0, 1, 2  # reply status: what twin.client.serve answers
-DEFAULT_ADDRESS = "tcp://127.0.0.1:5555"
+__all__ = ["ExternalController", "BAD_REQUEST", "DEFAULT_ADDRESS", "HELLO", "LAW_FAILED", "MAGIC", "OK", "REPLY", "REQUEST", "SAMPLE", "STOP"]
+
 STOP_WAIT_AFTER_FAULT = 0.1  # s: how long the stop message may take after a fault
 _MONITORS = itertools.count()
 
