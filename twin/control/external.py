@@ -67,6 +67,7 @@ class ExternalController(Controller):
         self.realtime = realtime
         self._socket: Any = None
         self._monitor: Any = None
+        self._fds: list[int] = []  # the sockets' notification descriptors (:meth:`_wait`)
         self._volts = (0.0, 0.0, 0.0)
         self._index = 0
         self._faulted = False
@@ -91,6 +92,7 @@ class ExternalController(Controller):
         self._monitor.connect(endpoint)
         sock.connect(self.address)
         self._socket = sock
+        self._fds = [int(s.getsockopt(zmq.FD)) for s in (sock, self._monitor)]
         self._index = 0
         self._faulted = False
         self._held = 0.0
@@ -222,11 +224,10 @@ class ExternalController(Controller):
         import zmq
 
         sockets = (self._socket, self._monitor)
-        fds = [sock.getsockopt(zmq.FD) for sock in sockets]
         while True:
             if any(sock.getsockopt(zmq.EVENTS) & zmq.POLLIN for sock in sockets):
                 return True
             left = until - time.perf_counter()
             if left <= 0:
                 return False
-            select.select(fds, [], [], left)
+            select.select(self._fds, [], [], left)
