@@ -93,7 +93,7 @@ def main() -> None:
         "fixed 6.5 V plugin": HeldVoltage(1000.0),
     }
     calls: dict[str, float] = {}
-    for _ in range(max(5, args.repeats)):
+    for _ in range(max(20, args.repeats)):  # cheap (~20 ms a pass): many passes, so the best is a quiet one
         for name, law in laws.items():
             calls[name] = min(calls.get(name, float("inf")), update_ns(law, readings))
     best: dict[str, float] = {}
