@@ -133,6 +133,14 @@ def _add_error_case(cases: list, name: str, err: BaseException) -> None:
         cases.append(junit.error_case(name, " ".join(str(err).split()), type(err).__name__))
 
 
+def _load_run(args: argparse.Namespace, path: Path) -> LoadedScenario:
+    """The scenario ``path`` as ``twin run`` runs it: ``--set``, ``--calibration`` and ``--realtime`` applied."""
+    from .api import in_real_time
+
+    loaded = load(path, args.set, calibration=_calibration(args))
+    return in_real_time(loaded) if args.realtime else loaded
+
+
 def _run(args: argparse.Namespace) -> int:
     """``twin run A.toml [B.toml ...]``: one folder each (under ``--out`` when several); the exit code is the worst.
 
@@ -154,7 +162,7 @@ def _run(args: argparse.Namespace) -> int:
 def _run_all(args: argparse.Namespace, cases: list | None) -> int:
     if len(args.scenario) == 1:
         try:
-            loaded = load(args.scenario[0], args.set, calibration=_calibration(args))
+            loaded = _load_run(args, args.scenario[0])
         except ScenarioError as err:
             if cases is not None:
                 _add_error_case(cases, args.scenario[0].stem, err)
@@ -164,7 +172,7 @@ def _run_all(args: argparse.Namespace, cases: list | None) -> int:
     loaded_all = []
     for path in args.scenario:  # every file is checked before any runs
         try:
-            loaded_all.append(load(path, args.set, calibration=_calibration(args)))
+            loaded_all.append(_load_run(args, path))
         except ScenarioError as err:
             print(f"twin: error: {err}", file=sys.stderr)
             if cases is not None:
@@ -340,6 +348,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )
     run.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    run.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace an external controller to the wall clock (overrides the file's controller.realtime; other controllers refuse it)",
+    )
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
