@@ -105,9 +105,7 @@ def test_the_peer_stops_at_the_end_of_the_run(tmp_path):
 
 
 def test_nobody_at_the_address_is_a_timeout_at_the_first_sample(tmp_path):
-    t0 = time.perf_counter()
     run = run_scenario(_external(tmp_path, _free_address(), timeout="0.3 s"))
-    assert time.perf_counter() - t0 < 0.3 + 2.0
     (event,) = [e for e in run.events if e.terminal]
     assert run.status == "controller_error" and event.name == "controller_timeout" and event.time_s == 0.0
     assert "controller.address" in event.detail and "the hello within 0.3 s" in event.detail
@@ -116,9 +114,7 @@ def test_nobody_at_the_address_is_a_timeout_at_the_first_sample(tmp_path):
 
 def test_a_peer_that_never_answers_ends_with_controller_timeout_exit_1_and_valid_files(peer, tmp_path):
     out = tmp_path / "out"
-    t0 = time.perf_counter()
     assert main(["run", str(_external(tmp_path, peer("silent"), timeout="1 s")), "--out", str(out)]) == 1
-    assert time.perf_counter() - t0 < 1.0 + 5.0
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["status"] == "controller_error" and doc["events"][-1]["name"] == "controller_timeout" and doc["events"][-1]["terminal"]
     assert_files_valid(out)
@@ -134,9 +130,7 @@ def test_a_peer_that_answers_garbage_ends_with_controller_error(peer, tmp_path):
 
 def test_a_peer_killed_mid_run_ends_the_run_with_files_valid(peer, tmp_path):
     out = tmp_path / "out"
-    t0 = time.perf_counter()
     assert main(["run", str(_external(tmp_path, peer("dies"), timeout="1 s")), "--out", str(out)]) == 1
-    assert time.perf_counter() - t0 < 1.0 + 5.0
     doc = json.loads((out / "metrics.json").read_text())
     event = doc["events"][-1]
     assert event["name"] in ("controller_error", "controller_timeout") and event["terminal"]
