@@ -447,13 +447,13 @@ def test_ctrl_c_while_writing_waits_for_complete_files_then_exits_1(tmp_path, ca
     import twin.output
     from tests.test_record import assert_files_valid
 
-    write_run = twin.output.write_run
+    close = twin.output.FolderWriter.close
 
-    def write_run_pressing_ctrl_c(folder, loaded, result, document):
+    def close_pressing_ctrl_c(self, result, document):
         os.kill(os.getpid(), signal.SIGINT)
-        write_run(folder, loaded, result, document)
+        close(self, result, document)
 
-    monkeypatch.setattr(twin.output, "write_run", write_run_pressing_ctrl_c)
+    monkeypatch.setattr(twin.output.FolderWriter, "close", close_pressing_ctrl_c)
     out_dir = tmp_path / "run"
     code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", out_dir], capsys)
     assert code == 1 and "Traceback" not in err
@@ -468,7 +468,7 @@ def test_ctrl_c_during_set_up_still_writes_the_run_folder(tmp_path, capsys, monk
     """Ctrl-C before the first step: exit 1 and an ``interrupted`` run folder with no samples."""
     from twin.sim import Simulation
 
-    def interrupted(self, progress=None):
+    def interrupted(self, progress=None, sink=None):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(Simulation, "run", interrupted)

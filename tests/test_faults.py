@@ -68,13 +68,13 @@ signum, when = int(sys.argv[1]), sys.argv[2]
 send = lambda: os.kill(os.getpid(), signum)
 if when == "stepping":  # once 0.5 s is simulated, from the control sample loop's progress callback
     run = twin.sim.Simulation.run
-    twin.sim.Simulation.run = lambda self, progress=None: run(self, progress=lambda t, total: send() if t >= 0.5 else None)
+    twin.sim.Simulation.run = lambda self, progress=None, sink=None: run(self, progress=lambda t, total: send() if t >= 0.5 else None, sink=sink)
 elif when == "setting-up":  # while the simulation is built
     build = twin.api.build
     twin.api.build = lambda *args: (send(), build(*args))[1]
-else:  # when the run folder's files start being written
-    write_run = twin.output.write_run
-    twin.output.write_run = lambda *args: (send(), write_run(*args))[1]
+else:  # when the run folder's streamed files start being finished
+    close = twin.output.FolderWriter.close
+    twin.output.FolderWriter.close = lambda *args: (send(), close(*args))[1]
 sys.exit(twin.cli.main(sys.argv[3:]))
 """
 
@@ -168,12 +168,12 @@ def _stopping(signum: int, at_s: float):
 
     run = Simulation.run
 
-    def stopped(self, progress=None):
+    def stopped(self, progress=None, sink=None):
         def report(t, total):
             if t >= at_s:
                 raise stop_exception(signum)
 
-        return run(self, progress=report)
+        return run(self, progress=report, sink=sink)
 
     return stopped
 
@@ -232,6 +232,15 @@ def reference_sizes(tmp_path_factory) -> dict[str, int]:
     return {name: (folder / name).stat().st_size for name in RUN_FILES}
 
 
+STREAMED = ("timeseries.npz", RRD_NAME, MCAP_NAME)  # written while the run steps, renamed into place at its end
+
+
+def _valid_after_failing(name: str) -> list[str]:
+    """The run files left valid when writing ``name`` fails: the scenario's (written before stepping) when a streamed
+    file fails (the run stops, every streamed file is removed); every file before it otherwise (metrics.json last)."""
+    return list(RUN_FILES[:2]) if name in STREAMED else list(RUN_FILES[: RUN_FILES.index(name)])
+
+
 @pytest.mark.parametrize("fraction", [0.0, 0.5], ids=["at-its-start", "half-way"])
 @pytest.mark.parametrize("name", RUN_FILES)
 def test_disk_full_in_any_file_is_one_line_exit_1_and_the_files_before_it_stay_valid(name, fraction, reference_sizes, tmp_path, capsys, monkeypatch):
@@ -240,8 +249,7 @@ def test_disk_full_in_any_file_is_one_line_exit_1_and_the_files_before_it_stay_v
     code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", out, "--progress", "off"], capsys)
     assert code == 1
     assert err.splitlines() == [f"twin: error: {out / name}: no space left on device"]
-    before = list(RUN_FILES[: RUN_FILES.index(name)])
-    assert valid_files(out) == before
+    assert valid_files(out) == _valid_after_failing(name)
 
 
 def test_disk_full_replaces_an_earlier_run_without_mixing_the_two(reference_sizes, tmp_path, capsys, monkeypatch):
@@ -274,7 +282,7 @@ PAGE = 4096
 def test_real_full_disk_ends_the_run_with_one_line_and_no_hang(name, reference_sizes, tmp_path):
     """A real small file system (tmpfs) that fills up in ``name``: one line, exit 1, no hang (Rerun's own file sink hung here)."""
     pages = lambda n: -(-n // PAGE) * PAGE  # noqa: E731
-    before = RUN_FILES[: RUN_FILES.index(name)]
+    before = _valid_after_failing(name)
     size = sum(pages(reference_sizes[n]) for n in before) + PAGE + pages(reference_sizes[name] // 2)  # + the lock file
     disk = tmp_path / "disk"
     _mount_tmpfs(disk, f"size={size}")
@@ -312,7 +320,7 @@ def test_read_only_folder_is_refused_before_stepping_exit_2(inside, read_only_fo
     from twin.sim import Simulation
 
     folder, why = read_only_folder
-    monkeypatch.setattr(Simulation, "run", lambda self, progress=None: pytest.fail("stepped although the folder cannot hold the files"))
+    monkeypatch.setattr(Simulation, "run", lambda self, progress=None, sink=None: pytest.fail("stepped although the folder cannot hold the files"))
     out = folder / "run" if inside else folder
     code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", out], capsys)
     assert code == 2 and err.splitlines() == [f"twin: error: {out}: {why}"]

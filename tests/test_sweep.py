@@ -69,7 +69,7 @@ def raising_task(task: dict) -> dict:
 
     original = twin.sim.Simulation.run
 
-    def broken(self, progress=None):
+    def broken(self, progress=None, sink=None):
         return 1 / 0
 
     twin.sim.Simulation.run = broken

@@ -41,6 +41,8 @@ from .scenario import LoadedScenario, ScenarioError, load, load_dict, load_text
 
 if TYPE_CHECKING:
     from .control.base import Controller
+    from .metrics import MetricInputs
+    from .output import FolderWriter
     from .sim import Event, RunResult, Simulation
 
 ScenarioSource = str | Path | Mapping[str, Any] | LoadedScenario
@@ -318,29 +320,38 @@ def run_scenario(
         loaded = load_scenario(scenario, overrides, calibration=calibration)
         with lock_run_folder(out) if out is not None else nullcontext():
             sim = build(loaded, controller)
+            writer = None
+            if out is not None:
+                from .output import FolderWriter
+
+                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record)
             try:
                 if stops:  # before stepping: the run stops before its first step
                     signum = stops[0]
                     stops.clear()
                     raise stop_signals.stop_exception(signum)
-                result = sim.run(progress=progress)
+                result = sim.run(progress=progress, sink=writer.add if writer is not None else None)
             except KeyboardInterrupt as err:
                 result = _interrupted_before_stepping(sim, err)
+            except BaseException:
+                if writer is not None:
+                    writer.discard()
+                raise
             with files_before_interrupts(on_writing):
-                run = _measure(loaded, result)
-                if out is not None:
-                    _write_folder(run, Path(out), record=record, spawn=spawn)
+                run = _measure(loaded, result, writer.inputs if writer is not None else None)
+                if writer is not None:
+                    _close_folder(run, writer, record=record, spawn=spawn)
     if stops:  # between stepping and writing: now that the files are complete
         raise stop_signals.stop_exception(stops[0])
     return run
 
 
-def _measure(loaded: LoadedScenario, result: RunResult) -> Run:
-    """The :class:`Run` of ``result``: its metrics and the expectations' verdicts."""
+def _measure(loaded: LoadedScenario, result: RunResult, inputs: MetricInputs | None = None) -> Run:
+    """The :class:`Run` of ``result``: its metrics (from ``inputs`` for a run streamed to disk) and the expectations' verdicts."""
     from . import metrics as metrics_mod
     from .output import metrics_document
 
-    metrics = metrics_mod.compute(result)
+    metrics = metrics_mod.compute(result, inputs)
     verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
     return Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
 
@@ -360,15 +371,27 @@ def write_folder(run: Run, folder: str | Path, *, record: bool = True, spawn: bo
 
 def _write_folder(run: Run, folder: Path, *, record: bool, spawn: bool) -> None:
     """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
-    from .output import clear_run_files, write_run
+    from .output import write_run
 
-    clear_run_files(folder)
-    write_run(folder, run.loaded, run.result, run.document)
-    if record:
-        from .record import write_recordings
+    write_run(folder, run.loaded, run.result, run.document, record=record)
+    _opened(run, folder, record=record, spawn=spawn)
 
-        write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
+
+def _close_folder(run: Run, writer: FolderWriter, *, record: bool, spawn: bool) -> None:
+    """End the folder ``writer`` streamed ``run`` into; ``run.channels`` are then read from it when asked for."""
+    from .output import StoredChannels
+
+    writer.close(run.result, run.document)
+    run.result.channels = StoredChannels(writer.folder, writer.names)  # type: ignore[assignment]
+    _opened(run, writer.folder, record=record, spawn=spawn)
+
+
+def _opened(run: Run, folder: Path, *, record: bool, spawn: bool) -> None:
     run.folder = folder
+    if spawn and record and run.loaded.scenario.record.rerun:
+        from .record import RRD_NAME, open_in_viewer
+
+        open_in_viewer(folder / RRD_NAME)
 
 
 __all__ = [

@@ -48,6 +48,65 @@ def atomic_file(path: str | Path) -> Iterator[BinaryIO]:
         raise
 
 
+class PartFile:
+    """A file written over a long time (a run's streamed outputs): open as ``path.part``, :meth:`commit` renames it to ``path``.
+
+    :meth:`write` and :meth:`sync` raise :class:`OutputError` on ``path``; :meth:`discard` closes and removes the
+    ``.part`` (after a failure, or a run that is not kept). Killed before either, the ``.part`` stays: complete up to
+    its last :meth:`sync` (what ``twin check-run`` reads).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.part = self.path.with_name(self.path.name + ".part")
+        self.fh: BinaryIO | None = None
+        with self._errors():
+            self.fh = open_for_writing(self.part)
+
+    @contextmanager
+    def _errors(self) -> Iterator[None]:
+        try:
+            yield
+        except OutputError:
+            raise
+        except OSError as err:
+            raise OutputError(err.errno, err.strerror or str(err), str(self.path)) from err
+
+    def write(self, data) -> int:
+        assert self.fh is not None, f"{self.path}: written after commit or discard"
+        with self._errors():
+            return self.fh.write(data)
+
+    def sync(self) -> None:
+        """What was written so far onto the disk (a power cut keeps it)."""
+        assert self.fh is not None
+        with self._errors():
+            self.fh.flush()
+            os.fsync(self.fh.fileno())
+
+    def commit(self) -> Path:
+        """Close and rename into place."""
+        assert self.fh is not None, f"{self.path}: committed twice"
+        with self._errors():
+            fh, self.fh = self.fh, None
+            fh.close()
+            os.replace(self.part, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        """Close (errors ignored) and remove the ``.part``."""
+        fh, self.fh = self.fh, None
+        try:
+            if fh is not None:
+                fh.close()
+        except OSError:
+            pass
+        try:
+            self.part.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
 def write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (:func:`atomic_file`)."""
     with atomic_file(path) as fh:
@@ -55,4 +114,4 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
     return Path(path)
 
 
-__all__ = ["OutputError", "atomic_file", "write_bytes", "open_for_writing"]
+__all__ = ["OutputError", "PartFile", "atomic_file", "write_bytes", "open_for_writing"]

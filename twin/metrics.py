@@ -59,9 +59,109 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
 
 
-def compute(result: RunResult) -> dict[str, float | int]:
-    """Metrics of one run (SI units, names carry the unit)."""
-    ch = result.channels
+KEEP_SAMPLES = 2**18
+"""Control samples (4.4 min at 1 kHz) up to which a streamed run keeps its metrics' channels in memory (six float64:
+12.6 MB) and computes them from the whole arrays, exactly as a run held in memory; beyond, from running sums."""
+INPUTS = ("t_s", "xd_m", "xs_m", "xr_m", "xd_cmd_m", "valve_voltage_v")
+"""The channels the windowed metrics read (``ps_pa``, ``pr_pa`` only for their extremes)."""
+
+
+class MetricInputs:
+    """What :func:`compute` needs of a run handed over in chunks (:data:`twin.sim.Sink`), in bounded memory.
+
+    The channels of :data:`INPUTS` are kept while the run has at most :data:`KEEP_SAMPLES` samples (its metrics
+    are then bit for bit those of the run held in memory); past that they are dropped and the RMS values and the
+    mean come from per-chunk sums of the windowed samples added with :func:`math.fsum` (the same to about 1e-15
+    relative). The pressure extremes are exact either way.
+    """
+
+    def __init__(self, settle_time_s: float) -> None:
+        self.settle = settle_time_s
+        self.kept: dict[str, list[np.ndarray]] | None = {name: [] for name in INPUTS}
+        self.samples = 0
+        self.window = 0
+        self.sums: dict[str, list[float]] = {name: [] for name in ("xd2", "xs2", "xr2", "v", "v2", "track2")}
+        self.extremes: dict[str, list[float]] = {"ps_pa": [], "pr_pa": []}
+
+    def add(self, channels: dict[str, np.ndarray]) -> None:
+        """One chunk of the run's samples (copied where kept)."""
+        t = channels["t_s"]
+        if not t.size:
+            return
+        self.samples += t.size
+        for name, found in self.extremes.items():
+            found += [float(channels[name].min()), float(channels[name].max())]
+        w = t >= self.settle
+        xd, xs, xr, volts = (channels[k][w] for k in ("xd_m", "xs_m", "xr_m", "valve_voltage_v"))
+        self.window += int(w.sum())
+        for key, x in (("xd2", xd), ("xs2", xs), ("xr2", xr), ("v2", volts), ("track2", xd - channels["xd_cmd_m"][w])):
+            self.sums[key].append(float(np.sum(np.square(x))))
+        self.sums["v"].append(float(np.sum(volts)))
+        if self.kept is not None:
+            if self.samples > KEEP_SAMPLES:
+                self.kept = None
+            else:
+                for name in INPUTS:
+                    self.kept[name].append(channels[name].copy())
+
+    def channels(self) -> dict[str, np.ndarray] | None:
+        """The kept channels, whole (None past :data:`KEEP_SAMPLES`)."""
+        if self.kept is None:
+            return None
+        return {name: np.concatenate(parts) if parts else np.empty(0) for name, parts in self.kept.items()}
+
+    def _rms(self, key: str) -> float:
+        return math.sqrt(math.fsum(self.sums[key]) / self.window) if self.window else math.nan
+
+
+def compute(result: RunResult, inputs: MetricInputs | None = None) -> dict[str, float | int]:
+    """Metrics of one run (SI units, names carry the unit); ``inputs``: those of a run handed over in chunks."""
+    kept = inputs.channels() if inputs is not None else None
+    if inputs is not None and kept is None:
+        return _from_sums(result, inputs)
+    ch = result.channels if kept is None else kept
+    metrics = _from_channels(result, ch)
+    if inputs is not None:
+        metrics.update(_extremes(inputs))
+    return metrics
+
+
+def _extremes(inputs: MetricInputs) -> dict[str, float]:
+    out = {}
+    for name in ("ps", "pr"):
+        found = inputs.extremes[f"{name}_pa"]
+        out[f"{name}_min_pa"] = min(found) if found else math.nan
+        out[f"{name}_max_pa"] = max(found) if found else math.nan
+    return out
+
+
+def _from_sums(result: RunResult, inputs: MetricInputs) -> dict[str, float | int]:
+    rms_xd, rms_xs = inputs._rms("xd2"), inputs._rms("xs2")
+    extremes = _extremes(inputs)
+    return {
+        "rms_xd_m": rms_xd,
+        "rms_xs_m": rms_xs,
+        "rms_xr_m": inputs._rms("xr2"),
+        "isolation_ratio": rms_xs / rms_xd if rms_xd >= MIN_BASE_RMS else math.nan,
+        "max_abs_xr_m": float(result.max_abs_xr_m),
+        "bumpstop_hits": int(result.bumpstop_hits),
+        **extremes,
+        "valve_voltage_mean_v": math.fsum(inputs.sums["v"]) / inputs.window if inputs.window else math.nan,
+        "valve_voltage_rms_v": inputs._rms("v2"),
+        "shaker_tracking_rms_m": inputs._rms("track2"),
+        **_times(result),
+    }
+
+
+def _times(result: RunResult) -> dict[str, float]:
+    return {
+        "sim_time_s": float(result.sim_time_s),
+        "wall_time_s": float(result.wall_time_s),
+        "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else math.nan,
+    }
+
+
+def _from_channels(result: RunResult, ch) -> dict[str, float | int]:
     t = ch["t_s"]
     window = t >= result.settle_time_s  # empty when the run stopped before the settle time: those metrics are NaN
     xd, xs, xr = ch["xd_m"][window], ch["xs_m"][window], ch["xr_m"][window]
@@ -74,16 +174,14 @@ def compute(result: RunResult) -> dict[str, float | int]:
         "isolation_ratio": rms_xs / rms_xd if rms_xd >= MIN_BASE_RMS else math.nan,
         "max_abs_xr_m": float(result.max_abs_xr_m),
         "bumpstop_hits": int(result.bumpstop_hits),
-        "ps_min_pa": float(ch["ps_pa"].min()) if t.size else math.nan,
-        "ps_max_pa": float(ch["ps_pa"].max()) if t.size else math.nan,
-        "pr_min_pa": float(ch["pr_pa"].min()) if t.size else math.nan,
-        "pr_max_pa": float(ch["pr_pa"].max()) if t.size else math.nan,
+        "ps_min_pa": float(ch["ps_pa"].min()) if t.size and "ps_pa" in ch else math.nan,  # (a streamed run's from MetricInputs)
+        "ps_max_pa": float(ch["ps_pa"].max()) if t.size and "ps_pa" in ch else math.nan,
+        "pr_min_pa": float(ch["pr_pa"].min()) if t.size and "pr_pa" in ch else math.nan,
+        "pr_max_pa": float(ch["pr_pa"].max()) if t.size and "pr_pa" in ch else math.nan,
         "valve_voltage_mean_v": float(volts.mean()) if volts.size else math.nan,
         "valve_voltage_rms_v": _rms(volts),
         "shaker_tracking_rms_m": _rms(ch["xd_m"][window] - ch["xd_cmd_m"][window]),
-        "sim_time_s": float(result.sim_time_s),
-        "wall_time_s": float(result.wall_time_s),
-        "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else math.nan,
+        **_times(result),
     }
     return metrics
 

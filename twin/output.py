@@ -2,6 +2,10 @@
 
 Files are written to a temporary name and renamed into place (:mod:`twin.atomic`), so a run
 that is interrupted or fails while writing (a full disk) never leaves a truncated file behind.
+A run writes its folder as it goes (:class:`FolderWriter`): the scenario first, then the time
+series and the recordings chunk by chunk while it steps (``<name>.part``, synced after each
+chunk: what a killed run leaves, :mod:`twin.check_run` reads it), renamed into place at its end,
+and ``metrics.json`` last: its presence says the others are complete.
 """
 
 from __future__ import annotations
@@ -10,21 +14,22 @@ import json
 import math
 import re
 import time
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any, cast
 
 import numpy as np
 
-from .atomic import atomic_file, write_bytes
-from .channels import unit_of
+from .atomic import write_bytes
+from .metrics import MetricInputs
 from .metrics import passed as run_passed
-from .record import MCAP_NAME, RRD_NAME
+from .record import MCAP_NAME, RRD_NAME, Recorder, chunk_samples, feed
 from .scenario import LoadedScenario, dump_resolved
-from .sim import RunResult
+from .sim import Event, RunResult
+from .timeseries import NPZ_NAME, TMP_NAME, TimeseriesWriter, read_partial
 from .version import __version__
 
-RUN_FILES = ("scenario.toml", "scenario.resolved.json", "timeseries.npz", "metrics.json", RRD_NAME, MCAP_NAME)
-"""What a run writes into its folder."""
+RUN_FILES = ("scenario.toml", "scenario.resolved.json", NPZ_NAME, RRD_NAME, MCAP_NAME, "metrics.json")
+"""What a run writes into its folder, in the order the files are complete."""
 
 
 def safe_name(name: str) -> str:
@@ -50,7 +55,7 @@ def clear_run_files(folder: Path) -> None:
     mixes two runs (e.g. an older recording the new run does not write) and a run that fails
     before writing leaves the older files alone.
     """
-    for name in RUN_FILES:
+    for name in RUN_FILES + (TMP_NAME,):
         for stale in (folder / name, folder / (name + ".part")):
             if stale.is_file():
                 stale.unlink()
@@ -86,22 +91,105 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
     return json_safe(doc)
 
 
-def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict) -> None:
-    """Write every file of a run into ``folder``, ``metrics.json`` last (its presence says the others are complete).
+class FolderWriter:
+    """A run folder written as the run goes: ``add`` is the run's :data:`twin.sim.Sink`.
+
+    Opening clears what an earlier run wrote (:func:`clear_run_files`), writes ``scenario.toml`` and
+    ``scenario.resolved.json`` and opens the streamed files: the time series (:class:`twin.timeseries.TimeseriesWriter`)
+    and, with ``record``, the recordings of the scenario's ``[record]`` (:class:`twin.record.Recorder`).
+    :meth:`close` ends them in the order of :data:`RUN_FILES`, ``metrics.json`` last; :meth:`discard` removes the
+    streamed files (a failed write: the scenario files stay). A file that cannot be written raises
+    :class:`twin.atomic.OutputError`. ``inputs`` gathers the metrics' inputs (:class:`twin.metrics.MetricInputs`).
+    """
+
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool) -> None:
+        self.folder, self.names = Path(folder), list(names)
+        clear_run_files(self.folder)
+        write_bytes(self.folder / "scenario.toml", loaded.text.encode())
+        write_bytes(self.folder / "scenario.resolved.json", json.dumps(dump_resolved(loaded), indent=2, default=str).encode())
+        self.inputs = MetricInputs(loaded.scenario.settle_time)
+        self.series = TimeseriesWriter(self.folder, self.names)
+        self.recorder: Recorder | None = None
+        if record:
+            try:
+                self.recorder = Recorder(self.folder, loaded, self.names, loaded.scenario.record)
+            except BaseException:
+                self.series.discard()
+                raise
+
+    def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
+        self.series.add(channels)
+        self.inputs.add(channels)
+        if self.recorder is not None:
+            self.recorder.add(channels, events)
+
+    def close(self, result: RunResult, document: dict) -> None:
+        """End every file of the finished run ``result``; ``document``: the content of ``metrics.json``, written last."""
+        try:
+            self.series.finish()
+            if self.recorder is not None:
+                self.recorder.close(result)
+        except BaseException:
+            self.discard()
+            raise
+        write_bytes(self.folder / "metrics.json", json.dumps(document, indent=2).encode())
+
+    def discard(self) -> None:
+        self.series.discard()
+        if self.recorder is not None:
+            self.recorder.discard()
+
+
+def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> None:
+    """Write every file of a finished run (its channels in memory) into ``folder``, ``metrics.json`` last (its presence
+    says the others are complete), through :class:`FolderWriter` as a run does while it steps.
 
     A file that cannot be written raises :class:`twin.atomic.OutputError` and the files after it are not written.
     """
-    write_bytes(folder / "scenario.toml", loaded.text.encode())
-    write_bytes(folder / "scenario.resolved.json", json.dumps(dump_resolved(loaded), indent=2, default=str).encode())
-    units = json.dumps({name: unit_of(name) for name in result.channels})
-    with atomic_file(folder / "timeseries.npz") as fh:
-        np.savez_compressed(fh, **cast(dict[str, Any], result.channels), __units__=np.array(units))  # numpy types **kwds against allow_pickle
-    write_bytes(folder / "metrics.json", json.dumps(document, indent=2).encode())
+    writer = FolderWriter(folder, loaded, list(result.channels), record=record)
+    try:
+        feed(writer.add, dict(result.channels), result.events, chunk_samples(loaded))
+    except BaseException:
+        writer.discard()
+        raise
+    writer.close(result, document)
+
+
+class StoredChannels(Mapping):
+    """The channels of a run folder's time series, read from it at the first access (a streamed run's ``channels``)."""
+
+    def __init__(self, folder: Path, names: list[str]) -> None:
+        self.folder, self.names = Path(folder), list(names)
+        self._loaded: dict[str, np.ndarray] | None = None
+
+    def _channels(self) -> dict[str, np.ndarray]:
+        if self._loaded is None:
+            self._loaded = load_timeseries(self.folder)
+        return self._loaded
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(name)
+        return self._channels()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
 
 
 def load_timeseries(folder: str | Path) -> dict[str, np.ndarray]:
-    """Channels of a run folder's ``timeseries.npz`` (units under ``__units__`` as JSON)."""
-    with np.load(Path(folder) / "timeseries.npz") as npz:
+    """Channels of a run folder's ``timeseries.npz`` (units under ``__units__`` as JSON).
+
+    A folder whose run did not end (killed: no ``timeseries.npz``, its streamed ``timeseries.npz.part``) gives the
+    samples up to the last complete chunk (:func:`twin.timeseries.read_partial`).
+    """
+    folder = Path(folder)
+    if not (folder / NPZ_NAME).is_file() and (folder / (NPZ_NAME + ".part")).is_file():
+        return read_partial(folder / (NPZ_NAME + ".part"))[0]
+    with np.load(folder / NPZ_NAME) as npz:
         return {k: npz[k] for k in npz.files if k != "__units__"}
 
 

@@ -54,6 +54,8 @@ from .valve import Valve
 
 STROKE_OVERRUN_MARGIN = 0.005  # m beyond the bump stops that trips the interlock
 MAX_LOGGED_HITS = 200  # bump-stop hits logged individually as events (all are counted)
+CHUNK_S = 5.0
+"""Simulated time [s] of the chunks a :data:`Sink` is handed: a SIGKILLed run's streamed files hold all but at most this much."""
 
 
 @dataclass
@@ -82,6 +84,10 @@ class RunResult:
     max_abs_xr_m: float
     settle_time_s: float
     warnings: list[str] = field(default_factory=list)
+
+
+Sink = Callable[[dict[str, np.ndarray], list[Event]], None]
+"""What :meth:`Simulation.run` hands each chunk of samples to: ``sink(channels, events)`` (see there)."""
 
 
 class BadCommand(ValueError):
@@ -136,6 +142,17 @@ class Simulation:
                 raise ValueError(f"carrier_load must be {self.n_steps + 1} finite values [N] (one per physics step), got shape {load.shape}")
             self.carrier_load = load
 
+    def _chunk_channels(self, rows: np.ndarray, signals: bytearray, j: int) -> dict[str, np.ndarray]:
+        """The first ``j`` samples of ``rows`` and of the packed controller ``signals`` as ``{channel: view}``."""
+        channels = {name: rows[:j, i] for i, name in enumerate(CHANNEL_NAMES)}
+        n = len(self.controller.signals)
+        if n:
+            data = np.frombuffer(signals, dtype=float, count=j * n).reshape(j, n).copy()  # a copy: the buffer grows and is cleared
+            channels.update((f"ctrl_{name}", data[:, i]) for i, name in enumerate(self.controller.signals))
+        if j:
+            self._last_time = rows[j - 1, COL.t_s]
+        return channels
+
     def _interlock(self, why: int, row: np.ndarray) -> str:
         """Event detail of the interlock ``why`` a control sample tripped (a :data:`twin.stepping.WHY` code), from its ``row``."""
         p, pa = self.params, self.params.gas.ambient_pressure
@@ -184,12 +201,18 @@ class Simulation:
             **constants,
         )
 
-    def run(self, progress: bool | Callable[[float, float], None] | None = None) -> RunResult:
+    def run(self, progress: bool | Callable[[float, float], None] | None = None, sink: Sink | None = None) -> RunResult:
         """Step the whole scenario.
 
         ``progress``: a bar on stderr (None = only on a terminal, True, False), or a function
         called as ``progress(sim_time_s, duration_s)`` about every 0.1 s of simulated time
         (from the control sample loop: it may raise KeyboardInterrupt to stop the run as Ctrl-C does).
+
+        ``sink``: None keeps every sample in memory (``RunResult.channels``). A :data:`Sink` is handed the samples
+        in chunks of :data:`CHUNK_S` of simulated time as the run goes, and once more at its end (the samples since,
+        possibly none), each time with the events since the last call; the arrays are views of a buffer used again
+        for the next chunk (copy what you keep). ``RunResult.channels`` is then empty: the sink has the samples.
+        An exception of the sink (a full disk) ends the run and propagates.
 
         Ctrl-C, SIGTERM and SIGHUP (their default handlers, in the main thread) stop the run at the next
         control sample; the handlers are restored on return.
@@ -201,7 +224,9 @@ class Simulation:
         update, outputs = ctrl_law.update, ctrl_law.outputs
         sensor_volts = getattr(ctrl_law, "sensor_volts", None)  # a controller that also takes the transducer volts (the external one)
         inf = math.inf
-        rows = np.zeros((n_steps // ratio + 1, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample
+        n_samples = n_steps // ratio + 1
+        chunk = n_samples if sink is None else max(1, min(n_samples, int(round(CHUNK_S * self.scenario.controller.rate))))
+        rows = np.zeros((chunk, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample (of this chunk)
         row_values = cast("memoryview[float]", rows.reshape(-1).data)  # element access gives Python floats (typeshed types every memoryview as int)
         width = rows.shape[1]
         xs_col, xd_col, ps_col, volts_col = COL.sensor_xs_v, COL.sensor_xd_v, COL.sensor_ps_v, COL.valve_voltage_v
@@ -216,12 +241,23 @@ class Simulation:
         record = signals.extend if ctrl_law.signals else None
         status = "completed"
         k = 0
-        j = 0  # control samples recorded
+        j = 0  # control samples recorded in this chunk
+        j0 = 0  # control samples of the chunks handed to the sink
+        e0 = 0  # events handed to the sink
         next_control = 0
         report = progress if callable(progress) else None
         show = report is not None or (sys.stderr.isatty() if progress is None else bool(progress))
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
+
+        def hand_over(j: int) -> None:
+            """The chunk's ``j`` samples and the new events to the sink."""
+            nonlocal e0
+            assert sink is not None
+            sink(self._chunk_channels(rows, signals, j), events[e0:])
+            e0 = len(events)
+            del signals[:]
+
         wall0 = time.perf_counter()
         stop: list[int] = []  # a stop signal's number (Ctrl-C, SIGTERM, SIGHUP): stop at the next control sample, between compiled calls
         handlers = Handlers(stop.append).install()
@@ -229,8 +265,9 @@ class Simulation:
             rig.reset()
             model.reset()
             inputs = np.stack([shaker.servo_input(self.x_cmd, self.v_cmd), self.x_cmd])  # per step: shaker drive, commanded Xd [m]
-            # the compiled loop's arguments that never change during the run
+            # the compiled loop's arguments that never change during the run (but the noise and rows of each chunk)
             fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, sensors.noise, rows)
+
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
             jc = rig.dof_carrier
@@ -279,6 +316,11 @@ class Simulation:
                     if record is not None:
                         record(pack(*outputs()))
                     j += 1
+                    if j == chunk and sink is not None and k < n_steps:
+                        hand_over(j)
+                        j0 += j
+                        j = 0
+                        fixed = fixed[:9] + (sensors.noise[j0:], rows)  # the noise of the next chunk's first sample at row 0
                     if show and k % bar_every == 0:
                         if report is not None:
                             report(t, n_steps * dt)
@@ -319,15 +361,17 @@ class Simulation:
             events.append(Event(k * dt, "bumpstop_hits_truncated", f"{hits} hits in all; the first {MAX_LOGGED_HITS} are listed"))
         if ctrl_law.signals:  # an interrupt between a sample's signals and its count: the complete samples only
             j = min(j, len(signals) // (8 * len(ctrl_law.signals)))
-        channels = {name: rows[:j, i].copy() for i, name in enumerate(CHANNEL_NAMES)}
-        if ctrl_law.signals:
-            data = np.frombuffer(signals, dtype=float, count=j * len(ctrl_law.signals)).reshape(j, len(ctrl_law.signals))
-            channels.update((f"ctrl_{name}", data[:, i].copy()) for i, name in enumerate(ctrl_law.signals))
+        sim_time = float(rows[j - 1, COL.t_s]) if j else (float(self._last_time) if j0 else 0.0)
+        if sink is not None:
+            hand_over(j)
+            channels = {name: np.empty(0) for name in self.channel_names}
+        else:
+            channels = {name: values.copy() for name, values in self._chunk_channels(rows, signals, j).items()}
         return RunResult(
             channels=channels,
             events=events,
             status=status,
-            sim_time_s=float(channels["t_s"][-1]) if j else 0.0,
+            sim_time_s=sim_time,
             wall_time_s=wall,
             bumpstop_hits=hits,
             max_abs_xr_m=max_abs_xr,

@@ -1,8 +1,10 @@
 """Recordings of a run: Rerun (``recording.rrd``) for review, MCAP (``log.mcap``) for analysis.
 
-Logging is separate from physics: everything here works on a finished
-:class:`~twin.sim.RunResult` (which holds the samples up to a stop, so
-interlocked and interrupted runs record too). Modules, one job each:
+Logging is separate from physics: :class:`Recorder` takes the run's samples in
+chunks as the loop hands them over (:data:`twin.sim.Sink`), and
+:func:`write_recordings` feeds it a finished :class:`~twin.sim.RunResult` the
+same way (which holds the samples up to a stop, so interlocked and interrupted
+runs record too). Modules, one job each:
 
 * :mod:`.config`    the scenario's ``[record]`` section (:class:`RecordConfig`)
 * :mod:`.streams`   which channel goes to which group, topic and plot
@@ -20,11 +22,65 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .config import GROUPS, RecordConfig
 from .viewer import can_spawn, open_command, open_in_viewer, spawn_unavailable_reason, view
 
 RRD_NAME = "recording.rrd"
 MCAP_NAME = "log.mcap"
+
+
+class Recorder:
+    """The recordings ``config`` enables, written into ``folder`` as the run goes.
+
+    :meth:`add` each chunk of the run's samples (every control sample, ``{name: values}``; decimated to the
+    logging rate here, the sample count kept across chunks) with the events since the last chunk; :meth:`close`
+    with the finished run renames the files into place; :meth:`discard` removes them (a failed run's files).
+    """
+
+    def __init__(self, folder: str | Path, loaded, names: list[str], config: RecordConfig | None = None) -> None:
+        self.config = config = config or RecordConfig()
+        folder = Path(folder)
+        self.step = config.decimation(loaded.scenario.controller.rate)
+        self.samples = 0
+        self.streams: list = []
+        try:
+            if config.rerun:
+                from .rerun_log import RrdStream
+
+                self.streams.append(RrdStream(folder / RRD_NAME, loaded, config, names))
+            if config.mcap:
+                from .mcap_log import McapStream
+
+                self.streams.append(McapStream(folder / MCAP_NAME, loaded, config, names))
+        except BaseException:
+            self.discard()
+            raise
+
+    def add(self, channels: dict[str, np.ndarray], events) -> None:
+        n = len(channels["t_s"])
+        if self.step > 1:
+            first = -self.samples % self.step  # every step-th sample of the run, from t = 0
+            channels = {name: values[first :: self.step] for name, values in channels.items()}
+        self.samples += n
+        for stream in self.streams:
+            stream.add(channels, events)
+
+    def close(self, result) -> list[Path]:
+        """End every file (``result``: the finished run) and rename it into place; the paths written."""
+        written = []
+        try:
+            for stream in self.streams:
+                written.append(stream.close(result))
+        except BaseException:
+            self.discard()
+            raise
+        return written
+
+    def discard(self) -> None:
+        for stream in self.streams:
+            stream.discard()
 
 
 def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | None = None, *, spawn: bool = False) -> list[Path]:
@@ -41,25 +97,45 @@ def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | 
         :func:`can_spawn` first). A viewer that fails to start cannot touch
         the files, which are complete before it starts.
 
-    Returns the paths written. Each file is written under ``<name>.part`` and
-    renamed into place, so a crash mid-write leaves no truncated recording.
+    Returns the paths written. The files go through :class:`Recorder` in chunks of the run's samples, as a
+    run writes them while it steps; each is written under ``<name>.part`` and renamed into place, so a crash
+    mid-write leaves no truncated recording under the final name.
     """
     config = config or RecordConfig()
-    folder = Path(folder)
-    controller_rate = loaded.scenario.controller.rate
-    channels = config.select(result.channels, controller_rate)
-    written: list[Path] = []
-    if config.rerun:
-        from .rerun_log import write_rrd
-
-        written.append(write_rrd(folder / RRD_NAME, loaded, result, config, channels))
-    if config.mcap:
-        from .mcap_log import write_mcap
-
-        written.append(write_mcap(folder / MCAP_NAME, loaded, result, config, channels))
+    recorder = Recorder(folder, loaded, list(result.channels), config)
+    try:
+        feed(recorder.add, result.channels, result.events, chunk_samples(loaded))
+    except BaseException:
+        recorder.discard()
+        raise
+    written = recorder.close(result)
     if spawn and config.rerun:
-        open_in_viewer(folder / RRD_NAME)
+        open_in_viewer(Path(folder) / RRD_NAME)
     return written
+
+
+def chunk_samples(loaded) -> int:
+    """Samples per chunk of a run of ``loaded`` (:data:`twin.sim.CHUNK_S` at its controller rate)."""
+    from ..sim import CHUNK_S
+
+    return max(1, int(round(CHUNK_S * loaded.scenario.controller.rate)))
+
+
+def feed(add, channels: dict[str, np.ndarray], events, size: int) -> None:
+    """``add(chunk, events)`` for the samples of ``channels`` in chunks of ``size``, as a run hands them over; each
+    event goes with the first chunk whose last sample is at or after it (the rest with the last chunk)."""
+    t = channels["t_s"]
+    n = len(t)
+    bounds = list(range(0, n, size)) + [n] if n else [0, 0]
+    k = 0
+    for i in range(len(bounds) - 1):
+        lo, hi = bounds[i], bounds[i + 1]
+        last = i == len(bounds) - 2
+        end = len(events) if last else k
+        while not last and end < len(events) and events[end].time_s <= t[hi - 1]:
+            end += 1
+        add({name: values[lo:hi] for name, values in channels.items()}, events[k:end])
+        k = end
 
 
 def read_mcap_channels(path: str | Path):
@@ -73,6 +149,7 @@ __all__ = [
     "RecordConfig",
     "GROUPS",
     "write_recordings",
+    "Recorder",
     "read_mcap_channels",
     "can_spawn",
     "spawn_unavailable_reason",

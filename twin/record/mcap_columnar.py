@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -235,10 +236,10 @@ def _row_dtype(streams: list[_Stream]) -> tuple[np.dtype, np.ndarray, list[int]]
     return dtype, template, offsets
 
 
-def _sample_rows(streams: list[_Stream], template: np.ndarray, ns: np.ndarray, lo: int, hi: int) -> np.ndarray:
-    """Sample rows ``lo:hi`` as one structured array: the constants in one copy, then the columns."""
+def _sample_rows(streams: list[_Stream], template: np.ndarray, ns: np.ndarray, lo: int, hi: int, seq0: int = 0) -> np.ndarray:
+    """Sample rows ``lo:hi`` as one structured array: the constants in one copy, then the columns; sequence numbers from ``seq0 + lo``."""
     rows = np.repeat(template, hi - lo)
-    seq = np.arange(lo, hi, dtype=np.uint32)
+    seq = np.arange(seq0 + lo, seq0 + hi, dtype=np.uint32)
     for j, st in enumerate(streams):
         rows[f"{j}seq"], rows[f"{j}lt"], rows[f"{j}pt"] = seq, ns[lo:hi], ns[lo:hi]
         for name, column in st.columns.items():
@@ -252,12 +253,13 @@ def _compress(data) -> tuple[int, bytes]:
 
 
 class ColumnarMcapWriter:
-    """An MCAP file of per-sample streams (one message per sample row each) and sparse messages, written at once.
+    """An MCAP file of per-sample streams (one message per sample row each) and sparse messages.
 
     Parameters
     ----------
-    times_ns : (n,) array of uint64
-        Log (= publish) time of every sample row [ns], non-decreasing.
+    times_ns : (n,) array of uint64, or None
+        Log (= publish) time of every sample row [ns], non-decreasing, for :meth:`write` (the whole file at once).
+        None for a file written block by block (:meth:`open`).
     library, profile : str
         The header's ``library`` and ``profile``.
 
@@ -269,16 +271,22 @@ class ColumnarMcapWriter:
     sparse messages (:meth:`add_message`) and metadata records
     (:meth:`add_metadata`), then :meth:`write`. Ids are assigned 1, 2, ... in
     declaration order.
+
+    Streaming: declare the topics with ``columns`` of no rows (or ``add_fixed_width`` with a payload
+    taking the block's columns), :meth:`open` a file handle, then :meth:`write_block` each block of
+    sample rows as it comes (its chunks are complete in the file when it returns: a file cut after
+    it reads up to there with a streaming MCAP reader), :meth:`add_metadata` any time, :meth:`finish`.
     """
 
-    def __init__(self, times_ns: np.ndarray, library: str, profile: str = "") -> None:
-        self.ns = np.asarray(times_ns, dtype=np.uint64)
+    def __init__(self, times_ns: np.ndarray | None, library: str, profile: str = "") -> None:
+        self.ns = np.asarray(times_ns if times_ns is not None else [], dtype=np.uint64)
         self.library, self.profile = library, profile
         self.schemas: list[bytes] = []
         self.channels: list[bytes] = []
         self.streams: list[_Stream] = []
         self.sparse: list[tuple[int, int, bytes]] = []  # log time ns, channel id, payload
         self.metadata: list[tuple[str, dict[str, str]]] = []
+        self.out: _File | None = None
 
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
         sid = len(self.schemas) + 1
@@ -314,156 +322,211 @@ class ColumnarMcapWriter:
         self.sparse.append((int(log_time_ns), channel_id, payload))
 
     def add_metadata(self, name: str, items: dict[str, str]) -> None:
-        self.metadata.append((name, items))
+        """A metadata record: kept for :meth:`write`, written at once into a file :meth:`open` ed."""
+        if self.out is None:
+            self.metadata.append((name, items))
+            return
+        start = self.out.write(_record(OP_METADATA, _s(name) + _map(items)))
+        self.metadata_indexes.append(_record(OP_METADATA_INDEX, struct.pack("<QQ", start, self.out.offset - start) + _s(name)))
 
     def write(self, path: Path) -> Path:
         """Write ``path`` under a temporary name and rename it into place once complete (:func:`twin.atomic.atomic_file`:
         a failed write leaves no file and raises :class:`twin.atomic.OutputError`)."""
-        ns, streams, schemas, chans = self.ns, self.streams, self.schemas, self.channels
+        ns = self.ns
         n = len(ns)
         sparse = sorted(self.sparse, key=lambda m: m[0])
-        sparse_records = [_record(OP_MESSAGE, struct.pack("<HIQQ", cid, i, lt, lt) + payload) for i, (lt, cid, payload) in enumerate(sparse)]
         # a sparse message goes before the first sample row at or after its time
         sparse_pos = np.searchsorted(ns, np.array([m[0] for m in sparse], dtype=np.uint64), side="left")
-
-        if streams and n:
-            dtype, template, stream_offsets = _row_dtype(streams)
-            width = dtype.itemsize
-        else:
-            template, stream_offsets, width = np.zeros(0, dtype=np.uint8), [], 0  # (no sample rows: never used)
-        n_dense = n if width else 0
-        rows_per_chunk = max(1, CHUNK_BYTES // width) if width else 1
-        bounds = list(range(0, n_dense, rows_per_chunk)) + [n_dense] if n_dense else [0, 0]
-
-        counts: dict[int, int] = {cid: 0 for cid in range(1, len(chans) + 1)}
-        chunk_indexes: list[bytes] = []
-        chunk_times: list[int] = []
-        with atomic_file(path) as fh, ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
-            out = _File(fh)
-            out.write(MAGIC)
-            out.write(_record(OP_HEADER, _s(self.profile) + _s(self.library)))
-            for rec in schemas + chans:
-                out.write(rec)
-            metadata_indexes = []
-            for name, items in self.metadata:
-                start = out.write(_record(OP_METADATA, _s(name) + _map(items)))
-                metadata_indexes.append(_record(OP_METADATA_INDEX, struct.pack("<QQ", start, out.offset - start) + _s(name)))
-
-            # chunks of ~CHUNK_BYTES of sample rows, the sparse messages inserted at their time;
-            # built, compressed (in threads) and written a block of CHUNKS_PER_BLOCK chunks at a time
-            ranges = [(bounds[i], bounds[i + 1], i == len(bounds) - 2) for i in range(len(bounds) - 1)]
-            for block in range(0, len(ranges), CHUNKS_PER_BLOCK):
-                part = ranges[block : block + CHUNKS_PER_BLOCK]
-                lo, hi = part[0][0], part[-1][1]
-                flat = _sample_rows(streams, template, ns, lo, hi).view(np.uint8).reshape(-1).data if hi > lo else memoryview(b"")
-                chunks = []  # (data, {channel: [entries (m, 2)]}, t0, t1)
-                for a, b, last in part:
-                    take = [j for j in range(len(sparse)) if a <= sparse_pos[j] < b or (last and sparse_pos[j] >= b)]
-                    if b == a and not take:
-                        continue
-                    pieces: list[bytes | memoryview] = []
-                    cursor, extra = a, 0
-                    index: dict[int, list[np.ndarray]] = {}
-                    sp_rows, sp_extra = [], []
-                    for j in take:
-                        p = min(int(sparse_pos[j]), b)
-                        if p > cursor:
-                            pieces.append(flat[(cursor - lo) * width : (p - lo) * width])
-                            cursor = p
-                        lt, cid, _ = sparse[j]
-                        index.setdefault(cid, []).append(np.array([[lt, (p - a) * width + extra]], dtype="<u8"))
-                        pieces.append(sparse_records[j])
-                        extra += len(sparse_records[j])
-                        sp_rows.append(p)
-                        sp_extra.append(extra)
-                    if b > cursor:
-                        pieces.append(flat[(cursor - lo) * width : (b - lo) * width])
-                    data = pieces[0] if len(pieces) == 1 else b"".join(pieces)
-                    if b > a:
-                        r = np.arange(a, b)
-                        base = (r - a) * width
-                        if sp_rows:
-                            base = base + np.r_[0, np.array(sp_extra, dtype=np.int64)][np.searchsorted(np.array(sp_rows), r, side="right")]
-                        for k, st in enumerate(streams):
-                            entries = np.empty((b - a, 2), dtype="<u8")
-                            entries[:, 0] = ns[a:b]
-                            entries[:, 1] = base + stream_offsets[k]
-                            index.setdefault(st.channel_id, []).append(entries)
-                    times = ([int(ns[a]), int(ns[b - 1])] if b > a else []) + [sparse[j][0] for j in take]
-                    chunks.append((data, index, min(times), max(times)))
-                for (data, index, t0, t1), (crc, compressed) in zip(chunks, pool.map(_compress, [c[0] for c in chunks])):
-                    chunk_times += [t0, t1]
-                    head = struct.pack("<QQQI", t0, t1, len(data), crc) + _s("zstd") + struct.pack("<Q", len(compressed))
-                    chunk_start = out.write(struct.pack("<BQ", OP_CHUNK, len(head) + len(compressed)) + head)
-                    out.write(compressed)
-                    chunk_length = out.offset - chunk_start
-                    index_start = out.offset
-                    offsets = []
-                    for cid in sorted(index):
-                        entries = index[cid][0]
-                        if len(index[cid]) > 1:
-                            entries = np.concatenate(index[cid])
-                            entries = entries[np.argsort(entries[:, 1], kind="stable")]
-                        counts[cid] += len(entries)
-                        body = entries.tobytes()
-                        offsets.append(
-                            struct.pack("<HQ", cid, out.write(struct.pack("<BQHI", OP_MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body))
-                        )
-                    offsets_map = b"".join(offsets)
-                    chunk_indexes.append(
-                        _record(
-                            OP_CHUNK_INDEX,
-                            struct.pack("<QQQQI", t0, t1, chunk_start, chunk_length, len(offsets_map))
-                            + offsets_map
-                            + struct.pack("<Q", out.offset - index_start)
-                            + _s("zstd")
-                            + struct.pack("<QQ", len(compressed), len(data)),
-                        )
-                    )
-                del flat, chunks
-            out.write(_record(OP_DATA_END, struct.pack("<I", out.crc)))
-
-            # summary section: schemas, channels, statistics, metadata index, chunk indexes; then summary offsets
-            summary_start = out.offset
-            summary = bytearray()
-            group_offsets = []
-            all_times = chunk_times
-            counts_map = b"".join(struct.pack("<HQ", cid, c) for cid, c in counts.items())
-            statistics = _record(
-                OP_STATISTICS,
-                struct.pack(
-                    "<QHIIIIQQI",
-                    sum(counts.values()),
-                    len(schemas),
-                    len(chans),
-                    0,
-                    len(metadata_indexes),
-                    len(chunk_indexes),
-                    min(all_times, default=0),
-                    max(all_times, default=0),
-                    len(counts_map),
-                )
-                + counts_map,
-            )
-            for op, records in (
-                (OP_SCHEMA, schemas),
-                (OP_CHANNEL, chans),
-                (OP_STATISTICS, [statistics]),
-                (OP_METADATA_INDEX, metadata_indexes),
-                (OP_CHUNK_INDEX, chunk_indexes),
-            ):
-                if records:
-                    group_offsets.append((op, summary_start + len(summary), sum(map(len, records))))
-                    for rec in records:
-                        summary += rec
-            summary_offset_start = summary_start + len(summary)
-            for op, start, length in group_offsets:
-                summary += _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, start, length))
-            footer_head = struct.pack("<BQQQ", OP_FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
-            fh.write(bytes(summary))
-            fh.write(footer_head + struct.pack("<I", zlib.crc32(footer_head, zlib.crc32(summary))))
-            fh.write(MAGIC)
+        columns = [st.columns for st in self.streams]
+        width = _row_dtype(self.streams)[0].itemsize if self.streams and n else 0
+        block = CHUNKS_PER_BLOCK * max(1, CHUNK_BYTES // width) if width else max(n, 1)
+        metadata, self.metadata = self.metadata, []
+        with atomic_file(path) as fh:
+            self.open(fh)
+            for name, items in metadata:
+                self.add_metadata(name, items)
+            for lo in range(0, max(n, 1), block):
+                hi = min(n, lo + block)
+                last = hi >= n
+                take = [m for m, p in zip(sparse, sparse_pos) if lo <= p < hi or (last and p >= hi)]
+                blocks = [[_slice(c, lo) if callable(c) else c[lo:hi] for c in cols.values()] for cols in columns]
+                self.write_block(ns[lo:hi], blocks, take)
+            self.finish()
         return path
+
+    def open(self, fh) -> None:
+        """Start the file on the binary handle ``fh``: magic, header, schemas and channels."""
+        self.out = out = _File(fh)
+        out.write(MAGIC)
+        out.write(_record(OP_HEADER, _s(self.profile) + _s(self.library)))
+        for rec in self.schemas + self.channels:
+            out.write(rec)
+        self.metadata_indexes: list[bytes] = []
+        self.counts: dict[int, int] = {cid: 0 for cid in range(1, len(self.channels) + 1)}
+        self.chunk_indexes: list[bytes] = []
+        self.chunk_times: list[int] = []
+        self.rows_written = 0
+        self.sparse_written = 0
+        self.pool = ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1))
+        if self.streams:
+            self.row_dtype, self.template, self.stream_offsets = _row_dtype(self.streams)
+            self.width = self.row_dtype.itemsize
+        else:
+            self.template, self.stream_offsets, self.width = np.zeros(0, dtype=np.uint8), [], 0
+
+    def write_block(self, ns: np.ndarray, columns: list[list], sparse: Sequence[tuple[int, int, bytes]] = ()) -> None:
+        """Write the next sample rows (log times ``ns`` [ns]) and the sparse messages ``(log time ns, channel, payload)`` among them.
+
+        ``columns[j]``: the payload of the ``j``-th per-sample stream for these rows: its columns' values in the order
+        declared (a protobuf topic), or ``[payload]`` with ``payload(lo, hi)`` (a fixed-width one). A sparse message goes before the
+        first row at or after its time, after the last row when none is. Chunks of ~:data:`CHUNK_BYTES`, compressed
+        in threads, written with their message indexes.
+        """
+        out = self.out
+        assert out is not None, "write_block before open"
+        ns = np.asarray(ns, dtype=np.uint64)
+        n = len(ns) if self.width else 0
+        width, streams = self.width, self.streams
+        sparse = sorted(sparse, key=lambda m: m[0])
+        sparse_pos = np.searchsorted(ns, np.array([m[0] for m in sparse], dtype=np.uint64), side="left")
+        sparse_records = [
+            _record(OP_MESSAGE, struct.pack("<HIQQ", cid, self.sparse_written + i, lt, lt) + payload) for i, (lt, cid, payload) in enumerate(sparse)
+        ]
+        self.sparse_written += len(sparse)
+        for st, cols in zip(streams, columns):
+            st.columns = dict(zip([f[0] for f in st.payload_fields if f[0][0] in "vp"], cols))
+        rows_per_chunk = max(1, CHUNK_BYTES // width) if width else 1
+        bounds = list(range(0, n, rows_per_chunk)) + [n] if n else [0, 0]
+        flat = _sample_rows(streams, self.template, ns, 0, n, self.rows_written).view(np.uint8).reshape(-1).data if n else memoryview(b"")
+        chunks = []  # (data, {channel: [entries (m, 2)]}, t0, t1)
+        for i in range(len(bounds) - 1):
+            a, b, last = bounds[i], bounds[i + 1], i == len(bounds) - 2
+            take = [j for j in range(len(sparse)) if a <= sparse_pos[j] < b or (last and sparse_pos[j] >= b)]
+            if b == a and not take:
+                continue
+            pieces: list[bytes | memoryview] = []
+            cursor, extra = a, 0
+            index: dict[int, list[np.ndarray]] = {}
+            sp_rows, sp_extra = [], []
+            for j in take:
+                p = min(int(sparse_pos[j]), b)
+                if p > cursor:
+                    pieces.append(flat[cursor * width : p * width])
+                    cursor = p
+                lt, cid, _ = sparse[j]
+                index.setdefault(cid, []).append(np.array([[lt, (p - a) * width + extra]], dtype="<u8"))
+                pieces.append(sparse_records[j])
+                extra += len(sparse_records[j])
+                sp_rows.append(p)
+                sp_extra.append(extra)
+            if b > cursor:
+                pieces.append(flat[cursor * width : b * width])
+            data = pieces[0] if len(pieces) == 1 else b"".join(pieces)
+            if b > a:
+                r = np.arange(a, b)
+                base = (r - a) * width
+                if sp_rows:
+                    base = base + np.r_[0, np.array(sp_extra, dtype=np.int64)][np.searchsorted(np.array(sp_rows), r, side="right")]
+                for k, st in enumerate(streams):
+                    entries = np.empty((b - a, 2), dtype="<u8")
+                    entries[:, 0] = ns[a:b]
+                    entries[:, 1] = base + self.stream_offsets[k]
+                    index.setdefault(st.channel_id, []).append(entries)
+            times = ([int(ns[a]), int(ns[b - 1])] if b > a else []) + [sparse[j][0] for j in take]
+            chunks.append((data, index, min(times), max(times)))
+        for (data, index, t0, t1), (crc, compressed) in zip(chunks, self.pool.map(_compress, [c[0] for c in chunks])):
+            self._write_chunk(data, index, t0, t1, crc, compressed)
+        self.rows_written += n
+        for st in streams:
+            st.columns = {}
+
+    def _write_chunk(self, data, index: dict[int, list[np.ndarray]], t0: int, t1: int, crc: int, compressed: bytes) -> None:
+        out = self.out
+        assert out is not None
+        self.chunk_times += [t0, t1]
+        head = struct.pack("<QQQI", t0, t1, len(data), crc) + _s("zstd") + struct.pack("<Q", len(compressed))
+        chunk_start = out.write(struct.pack("<BQ", OP_CHUNK, len(head) + len(compressed)) + head)
+        out.write(compressed)
+        chunk_length = out.offset - chunk_start
+        index_start = out.offset
+        offsets = []
+        for cid in sorted(index):
+            entries = index[cid][0]
+            if len(index[cid]) > 1:
+                entries = np.concatenate(index[cid])
+                entries = entries[np.argsort(entries[:, 1], kind="stable")]
+            self.counts[cid] += len(entries)
+            body = entries.tobytes()
+            offsets.append(struct.pack("<HQ", cid, out.write(struct.pack("<BQHI", OP_MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body)))
+        offsets_map = b"".join(offsets)
+        self.chunk_indexes.append(
+            _record(
+                OP_CHUNK_INDEX,
+                struct.pack("<QQQQI", t0, t1, chunk_start, chunk_length, len(offsets_map))
+                + offsets_map
+                + struct.pack("<Q", out.offset - index_start)
+                + _s("zstd")
+                + struct.pack("<QQ", len(compressed), len(data)),
+            )
+        )
+
+    def finish(self) -> None:
+        """End the file: data end, the summary section (schemas, channels, statistics, metadata and chunk indexes), footer."""
+        out = self.out
+        assert out is not None, "finish before open"
+        self.pool.shutdown()
+        fh, schemas, chans, counts = out.fh, self.schemas, self.channels, self.counts
+        out.write(_record(OP_DATA_END, struct.pack("<I", out.crc)))
+        summary_start = out.offset
+        summary = bytearray()
+        group_offsets = []
+        counts_map = b"".join(struct.pack("<HQ", cid, c) for cid, c in counts.items())
+        statistics = _record(
+            OP_STATISTICS,
+            struct.pack(
+                "<QHIIIIQQI",
+                sum(counts.values()),
+                len(schemas),
+                len(chans),
+                0,
+                len(self.metadata_indexes),
+                len(self.chunk_indexes),
+                min(self.chunk_times, default=0),
+                max(self.chunk_times, default=0),
+                len(counts_map),
+            )
+            + counts_map,
+        )
+        for op, records in (
+            (OP_SCHEMA, schemas),
+            (OP_CHANNEL, chans),
+            (OP_STATISTICS, [statistics]),
+            (OP_METADATA_INDEX, self.metadata_indexes),
+            (OP_CHUNK_INDEX, self.chunk_indexes),
+        ):
+            if records:
+                group_offsets.append((op, summary_start + len(summary), sum(map(len, records))))
+                for rec in records:
+                    summary += rec
+        summary_offset_start = summary_start + len(summary)
+        for op, start, length in group_offsets:
+            summary += _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, start, length))
+        footer_head = struct.pack("<BQQQ", OP_FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
+        fh.write(bytes(summary))
+        fh.write(footer_head + struct.pack("<I", zlib.crc32(footer_head, zlib.crc32(summary))))
+        fh.write(MAGIC)
+        self.out = None
+
+    def abort(self) -> None:
+        """Stop a file :meth:`open` ed without ending it (the caller removes it)."""
+        if self.out is not None:
+            self.pool.shutdown()
+            self.out = None
+
+
+def _slice(payload, lo: int):
+    """The fixed-width ``payload(lo, hi)`` of a whole file as one of a block starting at row ``lo``."""
+    return lambda a, b: payload(lo + a, lo + b)
 
 
 __all__ = ["ColumnarMcapWriter", "PROTO_TYPES", "proto_schema", "int_digits", "fixed_point", "fixed_point_width", "text_column"]

@@ -20,7 +20,7 @@ topic: :data:`twin.record.streams.MCAP_TOPICS`.
 ``twin`` carries the scenario text (and its resolved form), the pneumatic
 model, the controller, the package and MuJoCo versions, the run status.
 
-The file is written by :class:`~twin.record.mcap_columnar.ColumnarMcapWriter`
+The file is written as the run goes (:class:`McapStream`), by :class:`~twin.record.mcap_columnar.ColumnarMcapWriter`
 (protobuf for the bulk topics: a message of doubles has a fixed layout, so
 every sample is encoded at once with numpy; exact and NaN-safe); this module is
 the twin's layout on it: which channels go to which topic, the units, the
@@ -38,6 +38,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..atomic import PartFile
 from ..version import __version__
 from .config import RecordConfig
 from .geometry import RigGeometry, load_geometry
@@ -147,10 +148,12 @@ class FrameTransformsJson:
     with 9 decimals.
     """
 
-    def __init__(self, child: str, xy: np.ndarray, z: np.ndarray, ns: np.ndarray) -> None:
+    def __init__(self, child: str, xy: np.ndarray, z: np.ndarray, ns: np.ndarray, sec_width: int | None = None, z_width: int | None = None) -> None:
+        """``sec_width``, ``z_width``: the widths of the seconds and of z's integer part, for a file written in blocks
+        (default: what ``ns`` and ``z`` need)."""
         self.z, self.ns = z, ns.astype(np.int64)
-        self.sec_width = len(str(int(self.ns.max(initial=0)) // 1_000_000_000))
-        self.z_width = fixed_point_width(z)
+        self.sec_width = sec_width or len(str(int(self.ns.max(initial=0)) // 1_000_000_000))
+        self.z_width = z_width or fixed_point_width(z)
         self.head = '{"timestamp":{"sec":'
         self.middle = f'}},"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":{float(xy[0])!r},"y":{float(xy[1])!r},"z":'
         self.tail = '},"rotation":{"x":0,"y":0,"z":0,"w":1}}'
@@ -217,36 +220,99 @@ def _scene_update(geometry: RigGeometry) -> dict:
 
 
 # --------------------------------------------------------------------------- the file
-def write_mcap(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
-    """Write ``path`` (an .mcap) from a finished run; ``channels`` at the logging rate.
+Z_LIMIT_M = 99.0  # |z| of a frame [m] the fixed-width transforms of a streamed log leave room for (z clipped to 98 m)
 
-    Written under a temporary name and renamed into place once complete.
+
+class McapStream:
+    """``path`` (an .mcap) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
+    events, :meth:`close` at the end (or :meth:`discard`).
+
+    Each :meth:`add` writes complete zstd chunks with their message indexes and syncs them: a run killed mid-way
+    leaves a file without summary that a streaming MCAP reader reads up to its last chunk
+    (:func:`twin.record.readback.read_mcap_channels` does). The ``twin`` metadata record (with the run's final
+    status) is written at :meth:`close`.
     """
-    groups = config.mcap_groups
-    ns = np.round(channels["t_s"] * 1e9).astype(np.uint64)
-    w = ColumnarMcapWriter(ns, library=LIBRARY)
-    for topic, names in topic_fields(list(channels), groups).items():
-        columns = {k: np.asarray(channels[k], dtype=float) for k in names}
-        w.add_columns(f"/rig/{topic}", f"twin.rig.{topic.title()}", columns, {"units": json.dumps({k: unit_of(k) for k in names})})
-    if "rig3d" in groups and all(k in channels for k in ("xd_m", "xs_m")):
-        geometry = load_geometry()
-        sid = w.add_schema("foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode())
-        cid = w.add_channel(sid, "/rig/tf", "json", {"frames": "world -> table, world -> carrier"})
-        for body in ("table", "carrier"):
-            payload = FrameTransformsJson(body, geometry.bodies[body][:2], geometry.body_z(body, channels), ns)
-            w.add_fixed_width(cid, payload.width, payload)
-        sid = w.add_schema("foxglove.SceneUpdate", "jsonschema", json.dumps(SCENE_UPDATE_SCHEMA).encode())
-        cid = w.add_channel(sid, "/rig/scene", "json", {})
-        w.add_message(0, cid, json.dumps(_scene_update(geometry), separators=(",", ":")).encode())
-    if "events" in groups:
-        sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())
-        cid = w.add_channel(sid, "/rig/events", "json", {})
-        for e in result.events:
-            w.add_message(
-                int(round(e.time_s * 1e9)), cid, json.dumps({"time_s": e.time_s, "name": e.name, "detail": e.detail, "terminal": e.terminal}).encode()
-            )
-    w.add_metadata("twin", _metadata(loaded, result, config))
-    return w.write(path)
+
+    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
+        self.path, self.loaded, self.config = Path(path), loaded, config
+        groups = config.mcap_groups
+        self.w = w = ColumnarMcapWriter(None, library=LIBRARY)
+        self.topics = topic_fields(names, groups)
+        for topic, fields in self.topics.items():
+            empty = {k: np.zeros(0) for k in fields}
+            w.add_columns(f"/rig/{topic}", f"twin.rig.{topic.title()}", empty, {"units": json.dumps({k: unit_of(k) for k in fields})})
+        self.frames: list[tuple[str, np.ndarray]] = []
+        self.scene: tuple[int, bytes] | None = None
+        if "rig3d" in groups and all(k in names for k in ("xd_m", "xs_m")):
+            self.geometry = geometry = load_geometry()
+            sid = w.add_schema("foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode())
+            cid = w.add_channel(sid, "/rig/tf", "json", {"frames": "world -> table, world -> carrier"})
+            probe = np.zeros(1)
+            self.sec_width = len(str(int(loaded.scenario.duration) + 1))
+            self.z_width = fixed_point_width(np.array([Z_LIMIT_M]))
+            for body in ("table", "carrier"):
+                xy = geometry.bodies[body][:2]
+                w.add_fixed_width(cid, FrameTransformsJson(body, xy, probe, probe, self.sec_width, self.z_width).width, None)
+                self.frames.append((body, xy))
+            sid = w.add_schema("foxglove.SceneUpdate", "jsonschema", json.dumps(SCENE_UPDATE_SCHEMA).encode())
+            self.scene = (w.add_channel(sid, "/rig/scene", "json", {}), json.dumps(_scene_update(geometry), separators=(",", ":")).encode())
+        self.events_channel = None
+        if "events" in groups:
+            sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())
+            self.events_channel = w.add_channel(sid, "/rig/events", "json", {})
+        self.file = PartFile(self.path)
+        try:
+            w.open(self.file)
+            self.file.sync()
+        except BaseException:
+            self.discard()
+            raise
+
+    def add(self, channels: dict[str, np.ndarray], events) -> None:
+        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
+        ns = np.round(channels["t_s"] * 1e9).astype(np.uint64)
+        columns: list[list] = [[np.asarray(channels[k], dtype=float) for k in fields] for fields in self.topics.values()]
+        for body, xy in self.frames:
+            z = np.clip(self.geometry.body_z(body, channels), 1 - Z_LIMIT_M, Z_LIMIT_M - 1)  # (a rig 98 m off is drawn there)
+            columns.append([FrameTransformsJson(body, xy, z, ns, self.sec_width, self.z_width)])
+        sparse = []
+        if self.scene is not None:
+            sparse.append((0, *self.scene))
+            self.scene = None
+        if self.events_channel is not None:
+            for e in events:
+                payload = json.dumps({"time_s": e.time_s, "name": e.name, "detail": e.detail, "terminal": e.terminal}).encode()
+                sparse.append((int(round(e.time_s * 1e9)), self.events_channel, payload))
+        self.w.write_block(ns, columns, sparse)
+        self.file.sync()
+
+    def close(self, result) -> Path:
+        """End the log (the ``twin`` metadata of ``result``, the finished run) and rename it into place."""
+        try:
+            if self.scene is not None:  # a run without samples: the scene all the same
+                self.w.write_block(np.zeros(0, dtype=np.uint64), [[] for _ in self.w.streams], [(0, *self.scene)])
+            self.w.add_metadata("twin", _metadata(self.loaded, result, self.config))
+            self.w.finish()
+            return self.file.commit()
+        except BaseException:
+            self.discard()
+            raise
+
+    def discard(self) -> None:
+        """Stop the log and remove its ``.part``."""
+        self.w.abort()
+        self.file.discard()
+
+
+def write_mcap(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
+    """Write ``path`` (an .mcap) from a finished run (``channels`` at the logging rate), through :class:`McapStream`."""
+    stream = McapStream(path, loaded, config, list(channels))
+    try:
+        stream.add(channels, result.events)
+    except BaseException:
+        stream.discard()
+        raise
+    return stream.close(result)
 
 
 def _metadata(loaded, result, config: RecordConfig) -> dict[str, str]:

@@ -13,14 +13,18 @@ Entity tree (one timeline, ``sim_time``, a duration from the start of the run)::
     plots/<quantity>_<unit>   Scalars, one instance per channel (see twin.record.streams)
     events                    TextLog: bump-stop hits, interlocks, Ctrl-C
 
-Every series goes out through ``send_columns`` (one call per entity), static
-data once. The blueprint (3D view beside pressure, voltage and displacement
+Every series goes out through ``send_columns`` (one call per entity and chunk
+of samples: :class:`RrdStream`), static data once. The blueprint (3D view beside pressure, voltage and displacement
 plots) is stored in the file as its default layout.
 """
 
 from __future__ import annotations
 
 import errno
+import os
+import shutil
+import tempfile
+import threading
 import uuid
 from pathlib import Path
 
@@ -28,7 +32,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..atomic import OutputError, write_bytes
+from ..atomic import OutputError, PartFile
 from ..version import __version__
 from .config import RecordConfig
 from .geometry import BAG_GEOM, VALVE_GEOM, RigGeometry, load_geometry, valve_colour
@@ -37,7 +41,7 @@ from .streams import Plot, plots_for
 TIMELINE = "sim_time"
 APPLICATION_ID = "twin"
 VALVE_COLOUR_STEPS = 50  # valve colour/label re-logged when the opening moves by 2 %
-ENCODE_TIMEOUT_S = 600.0  # the most the Rerun encoder may take to finish a recording held in memory
+ENCODE_TIMEOUT_S = 600.0  # the most the Rerun file sink may take to finish a recording once disconnected
 
 
 def _time_column(t_s) -> rr.TimeColumn:
@@ -97,25 +101,25 @@ def _send_rig_motion(rec: rr.RecordingStream, geometry: RigGeometry, channels: d
         bottom, top = spring.span(heights["table"], heights["carrier"])
         centres = np.empty((n, 3), dtype=np.float32)
         centres[:, 0], centres[:, 1], centres[:, 2] = spring.xy[0], spring.xy[1], 0.5 * (bottom + top)
+        rec.send_columns("rig/air_spring", indexes=times, columns=rr.Cylinders3D.columns(lengths=(top - bottom).astype(np.float32), centers=centres))
+
+
+def _log_air_spring(rec: rr.RecordingStream, geometry: RigGeometry) -> None:
+    spring = geometry.air_spring
+    if spring is not None:
         rec.log(
             "rig/air_spring",
             rr.Cylinders3D.from_fields(radii=[spring.radius], colors=[_u8(spring.rgba)], fill_mode=rr.components.FillMode.Solid),
             static=True,
         )
-        rec.send_columns("rig/air_spring", indexes=times, columns=rr.Cylinders3D.columns(lengths=(top - bottom).astype(np.float32), centers=centres))
 
 
-def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[str, np.ndarray]) -> None:
+def _log_valve(rec: rr.RecordingStream, geometry: RigGeometry) -> None:
     valve = next((g for g in geometry.geoms if g.name == VALVE_GEOM), None)
-    if valve is None or "valve_opening" not in channels or len(channels["t_s"]) == 0:
+    if valve is None:
         return
-    opening = channels["valve_opening"]
-    level = np.round(np.nan_to_num(opening) * VALVE_COLOUR_STEPS).astype(np.int64)
-    rows = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
-    shown = level[rows] / VALVE_COLOUR_STEPS
-    path = f"rig/{valve.body}/{valve.name}"
     rec.log(
-        path,
+        f"rig/{valve.body}/{valve.name}",
         rr.Boxes3D.from_fields(
             centers=[valve.pos],
             half_sizes=[valve.size],
@@ -125,14 +129,29 @@ def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[s
         ),
         static=True,
     )
-    rec.send_columns(
-        path,
-        indexes=[_time_column(channels["t_s"][rows])],
-        columns=rr.Boxes3D.columns(colors=valve_colour(shown), labels=[f"valve {100 * s:.0f} %" for s in shown]),
-    )
 
 
-def _send_plots(rec: rr.RecordingStream, plots: list[Plot], channels: dict[str, np.ndarray], times: list) -> None:
+def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[str, np.ndarray], previous: int | None) -> int | None:
+    """The valve's colour and label at the samples where its shown level changes (from ``previous``, the last one
+    shown, None at the start); returns the level shown last."""
+    valve = next((g for g in geometry.geoms if g.name == VALVE_GEOM), None)
+    if valve is None or "valve_opening" not in channels or len(channels["t_s"]) == 0:
+        return previous
+    opening = channels["valve_opening"]
+    level = np.round(np.nan_to_num(opening) * VALVE_COLOUR_STEPS).astype(np.int64)
+    before = np.r_[level[:1] + 1 if previous is None else previous, level[:-1]]
+    rows = np.flatnonzero(level != before)
+    if rows.size:
+        shown = level[rows] / VALVE_COLOUR_STEPS
+        rec.send_columns(
+            f"rig/{valve.body}/{valve.name}",
+            indexes=[_time_column(channels["t_s"][rows])],
+            columns=rr.Boxes3D.columns(colors=valve_colour(shown), labels=[f"valve {100 * s:.0f} %" for s in shown]),
+        )
+    return int(level[-1])
+
+
+def _log_plots(rec: rr.RecordingStream, plots: list[Plot]) -> None:
     for plot in plots:
         # the channel names and display scales make the recording self-describing (see readback)
         rec.log(
@@ -141,6 +160,10 @@ def _send_plots(rec: rr.RecordingStream, plots: list[Plot], channels: dict[str, 
             rr.AnyValues(twin_channels=[s.channel for s in plot.series], twin_scales=np.array([s.scale for s in plot.series])),
             static=True,
         )
+
+
+def _send_plots(rec: rr.RecordingStream, plots: list[Plot], channels: dict[str, np.ndarray], times: list) -> None:
+    for plot in plots:
         values = np.column_stack([channels[s.channel] * s.scale for s in plot.series])
         rec.send_columns(plot.entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
 
@@ -181,57 +204,148 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
 
 
-def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
-    """Write ``path`` (an .rrd) from a finished run.
+class RrdStream:
+    """``path`` (an .rrd) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
+    events, :meth:`close` at the end (or :meth:`discard`).
 
-    ``channels`` are the run's channels at the logging rate. The recording is encoded in memory
-    (a Rerun binary stream, read once: each flush of a stream ends it with its own footer) and
-    the file written by :func:`twin.atomic.write_bytes`, under a temporary name renamed into place
-    once complete. Not Rerun's file sink: on a full disk it logs the error and then hangs at its
-    next flush or disconnect (rerun-sdk 0.46); here a failed write raises
-    :class:`twin.atomic.OutputError` like every other file of the run.
+    Through Rerun's own file sink, pointed at a pipe that a thread of this process drains into ``path.part``
+    (:class:`twin.atomic.PartFile`): each :meth:`add` flushes the recording into the file, so a run killed
+    mid-way leaves the recording up to its last chunk (no footer: ``rerun rrd verify`` says so; Rerun reads it).
+    A write that fails (a full disk) is raised as :class:`twin.atomic.OutputError` at the next :meth:`add` or
+    :meth:`close`, and the thread keeps draining the pipe, so the sink never blocks (Rerun's file sink writing a
+    full disk itself hangs at its next flush, rerun-sdk 0.46). Without pipes (Windows) the sink writes the
+    ``.part`` itself.
     """
-    s = loaded.scenario
-    groups = config.rerun_groups
-    names = list(channels)
-    plots = plots_for(names, groups)
-    rig = "rig3d" in groups and all(k in channels for k in ("xd_m", "xs_m"))
-    events = "events" in groups
-    layout = blueprint(plots, rig=rig, events=events)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-    stream = rr.binary_stream(rec)
-    rec.send_blueprint(layout, make_active=False, make_default=True)  # what rr.save(default_blueprint=) sends
-    try:
-        rec.send_recording_name(f"{s.name} ({path.parent.name})")
-        rec.send_property(
+
+    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
+        self.path, self.loaded = Path(path), loaded
+        groups = config.rerun_groups
+        self.plots = plots_for(names, groups)
+        self.rig = "rig3d" in groups and all(k in names for k in ("xd_m", "xs_m"))
+        self.events = "events" in groups
+        self.started = False
+        self.valve_level: int | None = None
+        self.file = PartFile(self.path)
+        self.error: OutputError | None = None
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
+        self.connected = True
+        self.drain: threading.Thread | None = None
+        self.pipe_dir: str | None = None
+        if hasattr(os, "mkfifo"):
+            self.pipe_dir = tempfile.mkdtemp(prefix="twin-rrd-")
+            pipe = os.path.join(self.pipe_dir, "sink")
+            os.mkfifo(pipe)
+            self.drain = threading.Thread(target=self._drain, args=(pipe,), name="twin-rrd-drain", daemon=True)
+            self.drain.start()
+            self.rec.save(pipe, default_blueprint=blueprint(self.plots, rig=self.rig, events=self.events))
+        else:  # pragma: no cover - no named pipes
+            self.file.discard()
+            self.rec.save(str(self.file.part), default_blueprint=blueprint(self.plots, rig=self.rig, events=self.events))
+        s = loaded.scenario
+        self.rec.send_recording_name(f"{s.name} ({self.path.parent.name})")
+        self._send_property("running")
+
+    def _drain(self, pipe: str) -> None:
+        with open(pipe, "rb", buffering=0) as fh:
+            while data := fh.read(1 << 20):
+                if self.error is None:
+                    try:
+                        self.file.write(data)
+                    except OutputError as err:
+                        self.error = err
+
+    def _send_property(self, status: str) -> None:
+        s = self.loaded.scenario
+        self.rec.send_property(
             "twin",
             rr.AnyValues(
                 scenario=s.name,
                 model=s.physics.model,
                 controller=s.controller.type,
                 twin_version=__version__,
-                status=result.status,
-                scenario_toml=loaded.text,
+                status=status,
+                scenario_toml=self.loaded.text,
             ),
         )
-        times = [_time_column(channels["t_s"])]
-        if rig:
-            geometry = load_geometry()
+
+    def _start(self, samples: bool) -> None:
+        """The static parts: the rig's geoms (the air spring and valve drawn with their state when there are samples)."""
+        self.started = True
+        if self.rig:
+            geometry = self.geometry = load_geometry()
             dynamic = {BAG_GEOM} if geometry.air_spring is not None else set()
-            if len(channels["t_s"]) and "valve_opening" in channels:
+            if samples:
                 dynamic.add(VALVE_GEOM)
-            _log_geoms(rec, geometry, dynamic)
-            if len(channels["t_s"]):
-                _send_rig_motion(rec, geometry, channels, times)
-                _send_valve(rec, geometry, channels)
-        if len(channels["t_s"]):
-            _send_plots(rec, plots, channels, times)
-        if events:
-            _send_events(rec, result.events)
+            _log_geoms(self.rec, geometry, dynamic)
+            if samples:
+                _log_air_spring(self.rec, geometry)
+                _log_valve(self.rec, geometry)
+        if samples:
+            _log_plots(self.rec, self.plots)
+
+    def _check(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def add(self, channels: dict[str, np.ndarray], events) -> None:
+        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
+        self._check()
+        n = len(channels["t_s"])
+        if n and not self.started:
+            self._start(True)
+        if n:
+            times = [_time_column(channels["t_s"])]
+            if self.rig:
+                _send_rig_motion(self.rec, self.geometry, channels, times)
+                self.valve_level = _send_valve(self.rec, self.geometry, channels, self.valve_level)
+            _send_plots(self.rec, self.plots, channels, times)
+        if self.events:
+            _send_events(self.rec, events)
+        self.rec.flush()
+        self._check()
+        self.file.sync()
+
+    def close(self, result) -> Path:
+        """End the recording (``result``: the finished run, for its status) and rename it into place."""
         try:
-            data = stream.read(flush=True, flush_timeout_sec=ENCODE_TIMEOUT_S)
-        except RuntimeError as err:  # the flush timed out
-            raise OutputError(errno.ETIMEDOUT, f"the Rerun encoder did not finish in {ENCODE_TIMEOUT_S:g} s ({err})", str(path)) from None
-    finally:
-        rec.disconnect()
-    return write_bytes(path, data or b"")
+            if not self.started:
+                self._start(False)
+            self._send_property(result.status)
+            self._finish_sink()
+            self._check()
+            return self.file.commit()
+        except BaseException:
+            self.discard()
+            raise
+
+    def _finish_sink(self) -> None:
+        if self.connected:
+            self.connected = False
+            self.rec.flush()
+            self.rec.disconnect()
+        if self.drain is not None:
+            self.drain.join(ENCODE_TIMEOUT_S)
+            if self.drain.is_alive() and self.error is None:
+                self.error = OutputError(errno.ETIMEDOUT, f"the Rerun file sink did not finish in {ENCODE_TIMEOUT_S:g} s", str(self.path))
+            self.drain = None
+        if self.pipe_dir is not None:
+            shutil.rmtree(self.pipe_dir, ignore_errors=True)
+            self.pipe_dir = None
+
+    def discard(self) -> None:
+        """Stop the recording and remove its ``.part``."""
+        try:
+            self._finish_sink()
+        finally:
+            self.file.discard()
+
+
+def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
+    """Write ``path`` (an .rrd) from a finished run (``channels`` at the logging rate), through :class:`RrdStream`."""
+    stream = RrdStream(path, loaded, config, list(channels))
+    try:
+        stream.add(channels, result.events)
+    except BaseException:
+        stream.discard()
+        raise
+    return stream.close(result)
