@@ -97,3 +97,63 @@ def test_a_run_stopped_early_streams_the_samples_up_to_its_stop(small_chunks, tm
     assert streamed.status == memory.status == "interrupted"
     np.testing.assert_array_equal(load_timeseries(tmp_path)["xs_m"], memory.channels["xs_m"])
     np.testing.assert_array_equal(read_mcap_channels(tmp_path / MCAP_NAME)["xs_m"], memory.channels["xs_m"])
+
+
+@pytest.mark.slow  # ~12 s: a 600 s run started in a subprocess, killed after 10 s of simulated time
+def test_a_run_killed_mid_way_leaves_its_files_readable_up_to_a_chunk_and_says_it_is_incomplete(tmp_path):
+    """A real SIGKILL once the time series holds two chunks: the time series and the MCAP log read back up to a chunk
+    boundary (5 s = 5000 samples each) and agree; ``twin check-run`` says ``incomplete`` (exit 1) and reports
+    ``rerun rrd verify`` on the cut recording as it is."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from twin.timeseries import NPZ_NAME, read_partial
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "twin", "run", str(DEFAULT), "--out", str(out), "--set", "duration='600 s'", "--progress", "off"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    part = out / (NPZ_NAME + ".part")
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            if part.is_file() and len(read_partial(part)[0].get("t_s", [])) >= 10000:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not (out / "metrics.json").exists() and not (out / NPZ_NAME).exists()
+    series = load_timeseries(out)
+    n = len(series["t_s"])
+    assert n >= 10000 and n % 5000 == 0
+    np.testing.assert_array_equal(series["t_s"], np.arange(n) * 1e-3)
+    mcap = read_mcap_channels(out / (MCAP_NAME + ".part"))
+    m = len(mcap["t_s"])
+    assert m >= 5000 and m % 5000 == 0 and abs(m - n) <= 5000
+    k = min(m, n)
+    np.testing.assert_array_equal(mcap["xs_m"][:k], series["xs_m"][:k])
+    check = subprocess.run([sys.executable, "-m", "twin", "check-run", str(out)], capture_output=True, text=True, timeout=120)
+    assert check.returncode == 1, check.stderr
+    lines = check.stdout.splitlines()
+    assert lines[0].endswith("status incomplete")
+    assert f"timeseries.npz.part: readable, {n} samples" in check.stdout and f"log.mcap.part: readable, {m} samples" in check.stdout
+    assert "recording.rrd.part: rerun rrd verify: failed" in check.stdout and "footer" in check.stdout
+
+
+def test_check_run_of_a_complete_run_and_of_a_folder_that_is_none(tmp_path, capsys):
+    from twin.cli import main
+
+    twin.run_scenario(DEFAULT, overrides=SHORT, out=tmp_path / "run")
+    assert main(["check-run", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr().out
+    assert "status completed" in out and "timeseries.npz: complete" in out and "log.mcap: complete" in out
+    assert main(["check-run", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.splitlines() == [f"twin: error: {tmp_path}: not a run folder (no scenario.toml)"]

@@ -173,6 +173,21 @@ def _view(args: argparse.Namespace) -> int:
     return view(args.run)
 
 
+def _check_run(args: argparse.Namespace) -> int:
+    """``twin check-run RUN``: what a run folder holds; exit 0 for a run that ended, 1 for an incomplete one."""
+    from .check_run import check_run
+
+    try:
+        report = check_run(args.run)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"twin: error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    print(f"{report.folder}: status {report.status}")
+    for line in report.lines:
+        print(f"  {line}")
+    return EXIT_OK if report.complete else EXIT_FAILED
+
+
 def _check(args: argparse.Namespace) -> int:
     """``twin check A.toml [B.toml ...]``: refuse what ``twin run`` would refuse before stepping (:func:`twin.api.check_runnable`)."""
     from .api import check_runnable
@@ -289,6 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
     view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
     view.add_argument("run", type=Path, help="run folder (or a .rrd file)")
     view.set_defaults(func=_view)
+
+    check_run = sub.add_parser("check-run", help="say what a run folder holds (status incomplete: killed before its end)")
+    check_run.add_argument("run", help="run folder")
+    check_run.set_defaults(func=_check_run)
 
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")

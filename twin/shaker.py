@@ -41,3 +41,12 @@ class ShakerServo:
     def servo_input(self, x_cmd: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
         """Actuator input u [m] for commanded displacement x_cmd [m] and velocity v_cmd [m/s]."""
         return x_cmd + (self.ff / self.wb) * v_cmd + self.offset
+
+    def servo_inputs(self, x_cmd: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
+        """``(2, n)``: :meth:`servo_input` [m] and ``x_cmd`` [m], built in place (no temporaries: a long run's are large)."""
+        inputs = np.empty((2, len(x_cmd)))
+        np.multiply(v_cmd, self.ff / self.wb, out=inputs[0])
+        np.add(x_cmd, inputs[0], out=inputs[0])  # x_cmd + (ff / wb) v_cmd, then + offset: servo_input's order, bit for bit
+        inputs[0] += self.offset
+        inputs[1] = x_cmd
+        return inputs

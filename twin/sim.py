@@ -264,7 +264,7 @@ class Simulation:
         try:
             rig.reset()
             model.reset()
-            inputs = np.stack([shaker.servo_input(self.x_cmd, self.v_cmd), self.x_cmd])  # per step: shaker drive, commanded Xd [m]
+            inputs = shaker.servo_inputs(self.x_cmd, self.v_cmd)  # per step: shaker drive, commanded Xd [m]
             # the compiled loop's arguments that never change during the run (but the noise and rows of each chunk)
             fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, sensors.noise, rows)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, SeekingReader, make_reader
 from mcap.summary import Summary
 
 OP_MESSAGE, OP_CHUNK = 0x05, 0x06
@@ -136,21 +136,30 @@ def _messages_by_channel(path: Path) -> tuple[Summary, dict[int, list[int]], dic
 
     Walks the chunks named by the chunk index (fast path for indexed files);
     falls back to mcap's streaming reader for files without a summary or chunk index
-    (the summary's schemas and channels then completed from the records read).
+    (the summary's schemas and channels then completed from the records read), and for a file
+    cut short (no footer: a run killed while it streamed its log) reads it up to its last complete chunk.
     """
     times: dict[int, list[int]] = defaultdict(list)
     payloads: dict[int, list[bytes]] = defaultdict(list)
     with open(path, "rb") as fh:
         reader = make_reader(fh)
-        summary = reader.get_summary()
+        try:
+            summary = reader.get_summary()
+        except Exception:  # noqa: BLE001 - no footer: a file cut short (a run killed while it streamed its log)
+            summary, reader = None, NonSeekingReader(fh)
+            fh.seek(0)
         if summary is None or not summary.chunk_indexes:
             summary = summary or Summary()
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                if schema is not None:
-                    summary.schemas.setdefault(schema.id, schema)
-                summary.channels.setdefault(channel.id, channel)
-                times[channel.id].append(message.log_time)
-                payloads[channel.id].append(message.data)
+            try:
+                for schema, channel, message in reader.iter_messages(log_time_order=False):
+                    if schema is not None:
+                        summary.schemas.setdefault(schema.id, schema)
+                    summary.channels.setdefault(channel.id, channel)
+                    times[channel.id].append(message.log_time)
+                    payloads[channel.id].append(message.data)
+            except Exception:  # noqa: BLE001 - the cut: every complete chunk before it is read
+                if isinstance(reader, SeekingReader):
+                    raise
             return summary, times, payloads
         import lz4.frame
         import zstandard
