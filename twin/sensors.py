@@ -15,6 +15,8 @@ divides by the sensitivities for engineering units (m, m, Pa gauge).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from .compiled import kernel
@@ -31,8 +33,31 @@ class Transducers:
         self.sp = params.pressure_sensitivity  # V/Pa
         self.range = params.adc_range  # V, +-
         self.lsb = 2.0 * params.adc_range / 2**params.adc_bits if params.adc_bits else 0.0  # V, 0 = no quantization
-        self.noise = rng.normal(0.0, params.noise_rms, size=(n_samples, 3)) if params.noise_rms > 0 else np.zeros((n_samples, 3))
-        """Noise [V] of sample j (row) on each channel (column, :attr:`channels` order); at most ``n_samples`` samples a run."""
+        self.n_samples, self.noise_rms = n_samples, params.noise_rms
+        self._bit_generator, self._state = type(rng.bit_generator), rng.bit_generator.state  # the noise drawn from here on demand
+        self._noise: np.ndarray | None = None
+
+    def _generator(self) -> np.random.Generator:
+        bits = self._bit_generator()
+        bits.state = self._state
+        return np.random.Generator(bits)
+
+    def _draw(self, generator: np.random.Generator, n: int) -> np.ndarray:
+        return generator.normal(0.0, self.noise_rms, size=(n, 3)) if self.noise_rms > 0 else np.zeros((n, 3))
+
+    @property
+    def noise(self) -> np.ndarray:
+        """Noise [V] of sample j (row) on each channel (column, :attr:`channels` order); at most ``n_samples`` samples a run
+        (drawn at the first access; a run handing its samples over in chunks draws :meth:`noise_chunks` instead)."""
+        if self._noise is None:
+            self._noise = self._draw(self._generator(), self.n_samples)
+        return self._noise
+
+    def noise_chunks(self, size: int) -> Iterator[np.ndarray]:
+        """The rows of :attr:`noise`, ``size`` at a time (the same values: normal draws in pieces are the draws at once)."""
+        generator = self._generator()
+        while True:
+            yield self._draw(generator, size)
 
 
 @kernel

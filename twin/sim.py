@@ -266,7 +266,8 @@ class Simulation:
             model.reset()
             inputs = shaker.servo_inputs(self.x_cmd, self.v_cmd)  # per step: shaker drive, commanded Xd [m]
             # the compiled loop's arguments that never change during the run (but the noise and rows of each chunk)
-            fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, sensors.noise, rows)
+            noise = sensors.noise_chunks(chunk) if sink is not None else iter([sensors.noise])
+            fixed = (loop, d.qpos, d.qvel, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, next(noise), rows)
 
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
             qfrc = memoryview(d.qfrc_applied)
@@ -320,7 +321,7 @@ class Simulation:
                         hand_over(j)
                         j0 += j
                         j = 0
-                        fixed = fixed[:9] + (sensors.noise[j0:], rows)  # the noise of the next chunk's first sample at row 0
+                        fixed = fixed[:9] + (next(noise), rows)  # the noise of the next chunk, its first sample's at row 0
                     if show and k % bar_every == 0:
                         if report is not None:
                             report(t, n_steps * dt)
