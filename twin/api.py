@@ -41,6 +41,8 @@ from .scenario import LoadedScenario, ScenarioError, load, load_dict, load_text
 
 if TYPE_CHECKING:
     from .control.base import Controller
+    from .metrics import MetricInputs
+    from .output import FolderWriter
     from .sim import Event, RunResult, Simulation
 
 ScenarioSource = str | Path | Mapping[str, Any] | LoadedScenario
@@ -343,29 +345,38 @@ def run_scenario(
             loaded = in_real_time(loaded)
         with lock_run_folder(out) if out is not None else nullcontext():
             sim = build(loaded, controller)
+            writer = None
+            if out is not None:
+                from .output import FolderWriter
+
+                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record)
             try:
                 if stops:  # before stepping: the run stops before its first step
                     signum = stops[0]
                     stops.clear()
                     raise stop_signals.stop_exception(signum)
-                result = sim.run(progress=progress)
+                result = sim.run(progress=progress, sink=writer.add if writer is not None else None)
             except KeyboardInterrupt as err:
                 result = _interrupted_before_stepping(sim, err)
+            except BaseException:
+                if writer is not None:
+                    writer.discard()
+                raise
             with files_before_interrupts(on_writing):
-                run = _measure(loaded, result)
-                if out is not None:
-                    _write_folder(run, Path(out), record=record, plots=plots, spawn=spawn)
+                run = _measure(loaded, result, writer.inputs if writer is not None else None)
+                if writer is not None:
+                    _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
     if stops:  # between stepping and writing: now that the files are complete
         raise stop_signals.stop_exception(stops[0])
     return run
 
 
-def _measure(loaded: LoadedScenario, result: RunResult) -> Run:
-    """The :class:`Run` of ``result``: its metrics and the expectations' verdicts."""
+def _measure(loaded: LoadedScenario, result: RunResult, inputs: MetricInputs | None = None) -> Run:
+    """The :class:`Run` of ``result``: its metrics (from ``inputs`` for a run streamed to disk) and the expectations' verdicts."""
     from . import metrics as metrics_mod
     from .output import metrics_document
 
-    metrics = metrics_mod.compute(result)
+    metrics = metrics_mod.compute(result, inputs)
     verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
     return Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
 
@@ -386,15 +397,28 @@ def write_folder(
 
 
 def _write_folder(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool) -> None:
-    """:func:`write_folder` into a folder whose lock this process holds, stop signals held.
+    """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
+    from .output import write_run
 
-    The plots come after ``metrics.json``: a figure that cannot be drawn (a bug, not a full disk) is a note in
-    ``run.notes``, never a run folder without its metrics."""
-    from .output import clear_run_files, write_run
+    write_run(folder, run.loaded, run.result, run.document, record=record)
+    _finished(run, folder, record=record, plots=plots, spawn=spawn)
 
-    clear_run_files(folder)
+
+def _close_folder(run: Run, writer: FolderWriter, *, record: bool, plots: bool, spawn: bool) -> None:
+    """End the folder ``writer`` streamed ``run`` into; ``run.channels`` are then read from it when asked for."""
+    from .output import StoredChannels
+
+    writer.close(run.result, run.document)
+    run.result.channels = StoredChannels(writer.folder, writer.names)  # type: ignore[assignment]
+    _finished(run, writer.folder, record=record, plots=plots, spawn=spawn)
+
+
+def _finished(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool) -> None:
+    """After ``metrics.json``: the pictures (with ``plots``), ``run.folder``, the viewer (with ``spawn``).
+
+    A figure that cannot be drawn (a bug, not a full disk) is a note in ``run.notes``, never a run folder without
+    its metrics or recordings."""
     run.notes = []
-    write_run(folder, run.loaded, run.result, run.document)
     if plots:
         from .atomic import OutputError
         from .report.run_plots import write_plots
@@ -403,13 +427,13 @@ def _write_folder(run: Run, folder: Path, *, record: bool, plots: bool, spawn: b
             run.notes += write_plots(run, folder)[1]
         except OutputError:
             raise
-        except Exception as err:  # noqa: BLE001 - a figure must not cost the run its recordings
+        except Exception as err:  # noqa: BLE001 - a figure must not cost the run its folder
             run.notes.append(f"plots not written: {type(err).__name__}: {' '.join(str(err).split())}")
-    if record:
-        from .record import write_recordings
-
-        write_recordings(folder, run.loaded, run.result, run.loaded.scenario.record, spawn=spawn)
     run.folder = folder
+    if spawn and record and run.loaded.scenario.record.rerun:
+        from .record import RRD_NAME, open_in_viewer
+
+        open_in_viewer(folder / RRD_NAME)
 
 
 __all__ = [

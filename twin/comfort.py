@@ -132,3 +132,49 @@ def comfort_metrics(t: np.ndarray, a: np.ndarray, settle_time: float) -> dict[st
         "vdv_m_s1_75": float(np.sum(aw**4) / rate) ** 0.25,
         "crest_factor": float(np.max(np.abs(aw))) / rms_w if rms_w > 0 else math.nan,
     }
+
+
+class WeightedSums:
+    """:func:`comfort_metrics` of a record handed over in chunks, in bounded memory: the Wk filter's state carried
+    from chunk to chunk (the weighted samples are those of one pass over the whole record), the sums of a^2, a_w^2 and
+    a_w^4 over ``t >= settle_time`` added with :func:`math.fsum`, the peak |a_w| kept. The rate is the first chunk's."""
+
+    def __init__(self, settle_time: float) -> None:
+        self.settle = settle_time
+        self.rate = math.nan
+        self.sos: np.ndarray | None = None
+        self.zi: np.ndarray | None = None
+        self.n = 0
+        self.sums: dict[str, list[float]] = {"a2": [], "aw2": [], "aw4": []}
+        self.peak = 0.0
+
+    def add(self, t: np.ndarray, a: np.ndarray) -> None:
+        """One chunk: sample times ``t`` [s] (evenly spaced, following the last chunk's) and accelerations ``a`` [m/s^2]."""
+        if self.sos is None:
+            self.rate = sample_rate(t)
+            if not math.isfinite(self.rate):
+                return
+            self.sos = digital_sos(self.rate)
+            self.zi = np.zeros((self.sos.shape[0], 2))
+        aw, self.zi = signal.sosfilt(self.sos, np.asarray(a, dtype=float), zi=self.zi)
+        window = t >= self.settle
+        a, aw = np.asarray(a, dtype=float)[window], aw[window]
+        if not aw.size:
+            return
+        self.n += aw.size
+        self.sums["a2"].append(float(np.sum(np.square(a))))
+        self.sums["aw2"].append(float(np.sum(np.square(aw))))
+        self.sums["aw4"].append(float(np.sum(aw**4)))
+        self.peak = max(self.peak, float(np.max(np.abs(aw))))
+
+    def metrics(self) -> dict[str, float]:
+        """The four :data:`COMFORT_METRICS`, as :func:`comfort_metrics` gives them for the whole record (to rounding)."""
+        if not self.n:
+            return dict.fromkeys(COMFORT_METRICS, math.nan)
+        rms_w = math.sqrt(math.fsum(self.sums["aw2"]) / self.n)
+        return {
+            "rms_as_m_s2": math.sqrt(math.fsum(self.sums["a2"]) / self.n),
+            "rms_as_wk_m_s2": rms_w,
+            "vdv_m_s1_75": (math.fsum(self.sums["aw4"]) / self.rate) ** 0.25,
+            "crest_factor": self.peak / rms_w if rms_w > 0 else math.nan,
+        }
