@@ -322,7 +322,7 @@ def test_unusable_environment_variables_are_one_line_errors_before_anything_runs
     proc = subprocess.run([sys.executable, "-m", "twin", "check", str(_write(tmp_path, GOOD))], capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.splitlines() == [
-        "twin: error: TWIN_CALIBRATION: expected on or off, got 'bogus'",
+        "twin: error: TWIN_CALIBRATION: expected on, off or a parameter file (.toml), got 'bogus'",
         "twin: error: TWIN_WORKERS: expected a positive whole number of worker processes, got 'abc'",
     ]
 

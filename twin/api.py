@@ -37,6 +37,7 @@ import numpy as np
 
 from . import stop_signals
 from .folder_lock import lock_run_folder
+from .params import Calibration
 from .scenario import LoadedScenario, ScenarioError, load, load_dict, load_text
 
 if TYPE_CHECKING:
@@ -137,11 +138,12 @@ class Run:
         )
 
 
-def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, calibration: bool | None = None) -> LoadedScenario:
+def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, calibration: Calibration = None) -> LoadedScenario:
     """A validated scenario from a path, TOML text, a table or a loaded scenario, with ``overrides`` (``key=value``) applied.
 
-    ``calibration``: True / False force the calibrated or the built-in rig parameters; None (default) takes the
-    calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise, read now.
+    ``calibration``: True / False force the calibrated or the built-in rig parameters, a path (str or Path) the
+    parameter file there (``twin fit`` writes them); None (default) takes the calibration file's choice unless
+    ``TWIN_CALIBRATION`` says otherwise, read now.
     """
     overrides = list(overrides)
     if isinstance(scenario, LoadedScenario):
@@ -277,7 +279,7 @@ def run_scenario(
     record: bool = True,
     progress: ProgressSpec = False,
     controller: Controller | None = None,
-    calibration: bool | None = None,
+    calibration: Calibration = None,
     spawn: bool = False,
     on_writing: Callable[[], None] | None = None,
 ) -> Run:
@@ -295,7 +297,7 @@ def run_scenario(
         called about every 0.1 s of simulated time
     controller : a :class:`~twin.control.base.Controller` instance to run instead of the scenario's
         ``[controller]`` (its ``rate`` must equal the scenario's ``controller.rate``)
-    calibration : True / False force the calibrated or the built-in rig parameters; None = the
+    calibration : True / False force the calibrated or the built-in rig parameters, a path the parameter file there; None = the
         calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise
     spawn : after writing, open the recording in a Rerun viewer (needs a display; see :func:`twin.record.can_spawn`)
     on_writing : called once if Ctrl-C (SIGTERM, SIGHUP) arrives while the files are written

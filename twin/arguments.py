@@ -7,6 +7,7 @@ can use them without importing the command line itself.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 class UsageError(ValueError):
@@ -41,3 +42,26 @@ def worker_count(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
     return value
+
+
+CALIBRATION_CHOICES = ("default", "on", "off")
+CALIBRATION_HELP = (
+    "rig parameter set: on = calibrated (twin/data/calibrated.toml), off = built-in, FILE = a parameter file (twin fit writes them), "
+    "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag"
+)
+
+
+def calibration_value(text: str) -> str:
+    """argparse type of ``--calibration``: default, on, off, or a parameter file's path (checked when a scenario is loaded)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected default, on, off or a parameter file (.toml), got ''")
+    return text
+
+
+def calibration_of(text: str) -> bool | Path | None:
+    """The ``--calibration`` value as the ``calibration=`` keyword takes it; ``default``: ``TWIN_CALIBRATION`` (read here), else None."""
+    from . import environment
+
+    if text in CALIBRATION_CHOICES:
+        return {"on": True, "off": False}.get(text, environment.calibration_override())
+    return Path(text)

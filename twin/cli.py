@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from . import stop_signals
-from .arguments import UsageError, positive_float, relative_tolerance, worker_count
+from .arguments import CALIBRATION_HELP, UsageError, calibration_of, calibration_value, positive_float, relative_tolerance, worker_count
 from .atomic import OutputError
 from .folder_lock import RunFolderBusy
 from .scenario import LoadedScenario, ScenarioError, load
@@ -35,17 +35,11 @@ EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
-_CALIBRATION_HELP = (
-    "rig parameter set for tables without the value: on = calibrated (twin/data/calibrated.toml), off = built-in, "
-    "default = TWIN_CALIBRATION if set, else the calibration file's enabled flag"
-)
 
 
-def _calibration(args: argparse.Namespace) -> bool | None:
-    """The ``--calibration`` choice, else ``TWIN_CALIBRATION`` (read once, here at the entry point); None: the calibration file decides."""
-    from . import environment
-
-    return {"on": True, "off": False}.get(args.calibration, environment.calibration_override())
+def _calibration(args: argparse.Namespace) -> bool | Path | None:
+    """The ``--calibration`` choice (a parameter file's path too), else ``TWIN_CALIBRATION`` (read once, here at the entry point); None: the calibration file decides."""
+    return calibration_of(args.calibration)
 
 
 def _spawn_viewer(args: argparse.Namespace, folder: Path, rerun: bool) -> bool:
@@ -259,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )
-    run.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    run.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     run.set_defaults(func=_run)
 
     compare = sub.add_parser("compare", help="run a scenario under several controllers and compare their metrics")
@@ -275,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
     compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
-    compare.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    compare.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     compare.set_defaults(func=_compare)
 
     design = sub.add_parser("design", help="controller design tools")
@@ -293,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override applied to every file")
-    check.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    check.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     check.set_defaults(func=_check)
 
     swp = sub.add_parser("sweep", help="run a what-if sweep (SWEEP.toml): many variants in parallel, one results table")
@@ -311,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")
     swp.add_argument("--record", action="store_true", help="write each variant's run folder (and recordings) under OUT/variants/")
     swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
-    swp.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
+    swp.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     swp.set_defaults(func=_sweep)
 
     from .analysis.commands import add_subcommands  # characterize, calibrate, validate

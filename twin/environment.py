@@ -1,7 +1,8 @@
 """The environment variables ``twin`` reads, checked in one place.
 
 * ``TWIN_CALIBRATION``: ``on``/``off`` (also 1/0, true/false, yes/no) overrides
-  the calibration file's ``enabled`` flag for one process (:mod:`twin.params`);
+  the calibration file's ``enabled`` flag for one process (:mod:`twin.params`), or the path of a parameter
+  file (ending in ``.toml``, e.g. one ``twin fit`` wrote) chooses that file;
 * ``TWIN_WORKERS``: default number of local worker processes, a positive integer.
 
 This module imports nothing heavy, so the command line can check them before
@@ -11,21 +12,25 @@ anything reads them (:func:`problems`).
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 CALIBRATION_ON = ("on", "1", "true", "yes")
 CALIBRATION_OFF = ("off", "0", "false", "no")
 
 
-def calibration_override() -> bool | None:
-    """``TWIN_CALIBRATION`` as True/False, None when unset; ValueError when it is neither on nor off."""
-    env = os.environ.get("TWIN_CALIBRATION", "").strip().lower()
+def calibration_override() -> bool | Path | None:
+    """``TWIN_CALIBRATION`` as True/False or a parameter file's path, None when unset; ValueError when it is none of these."""
+    text = os.environ.get("TWIN_CALIBRATION", "").strip()
+    env = text.lower()
     if not env:
         return None
     if env in CALIBRATION_ON:
         return True
     if env in CALIBRATION_OFF:
         return False
-    raise ValueError(f"TWIN_CALIBRATION: expected on or off, got {env!r}")
+    if env.endswith(".toml"):
+        return Path(text)
+    raise ValueError(f"TWIN_CALIBRATION: expected on, off or a parameter file (.toml), got {text!r}")
 
 
 def workers() -> int | None:

@@ -23,12 +23,13 @@ leave it None to read the environment and the file at that moment.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
 from . import environment
 from .schema import STRICT, KeyedError
@@ -251,31 +252,127 @@ def calibrated_file(path: Path | None = None) -> dict[str, Any]:
         return {}
 
 
-def calibration_enabled(calibration: bool | None = None) -> bool:
-    """The parameter set in effect: ``calibration`` if given, else ``TWIN_CALIBRATION`` (on/off) if set, else the file's ``enabled`` flag."""
-    if calibration is not None:
+Calibration = bool | str | os.PathLike | None
+"""A parameter-set choice: True calibrated (:data:`CALIBRATED_FILE`), False built-in, a parameter file's path, None as configured."""
+BASES = ("built-in", "calibrated")
+"""What a parameter file's values sit on (its ``[meta] base``; default built-in): the built-in defaults or :data:`CALIBRATED_FILE`'s."""
+
+
+def calibration_choice(calibration: Calibration = None) -> bool | Path:
+    """The parameter set in effect: True (the calibrated set), False (the built-in one) or a parameter file (checked: :func:`parameter_file`).
+
+    ``calibration`` if given (a ``str`` or path: a parameter file), else ``TWIN_CALIBRATION`` (on, off or a file) if set,
+    else :data:`CALIBRATED_FILE`'s ``enabled`` flag. A file that cannot be used raises ScenarioError naming it and the key.
+    """
+    if calibration is None:
+        calibration = environment.calibration_override()
+    if calibration is None:
+        return bool(calibrated_file().get("enabled", False))
+    if isinstance(calibration, bool):
         return calibration
-    override = environment.calibration_override()
-    if override is not None:
-        return override
-    return bool(calibrated_file().get("enabled", False))
+    path = Path(calibration).expanduser().resolve()
+    parameter_file(path)
+    return path
 
 
-def calibrated_entries(calibration: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
-    """``{group: {name: {value, unit, target, date, cost, ...}}}`` of the calibration file when enabled (:func:`calibration_enabled`), else {}."""
-    if not calibration_enabled(calibration):
+def calibration_enabled(calibration: Calibration = None) -> bool:
+    """Whether the rig starts from fitted values (:func:`calibration_choice`: the calibrated set or a parameter file)."""
+    return calibration_choice(calibration) is not False
+
+
+def calibrated_entries(calibration: Calibration = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{group: {name: {value, unit, target, date, cost, ...}}}`` of the chosen set (:func:`calibration_choice`), {} for the built-in one.
+
+    A parameter file's entries sit on its base (``[meta] base``): the calibrated set's entries under them, or none.
+    """
+    choice = calibration_choice(calibration)
+    if choice is False:
         return {}
-    return calibrated_file().get("rig", {})
+    if choice is True:
+        return calibrated_file().get("rig", {})
+    data = parameter_file(choice)
+    merged = calibrated_entries(True) if data.get("meta", {}).get("base") == "calibrated" else {}
+    merged = {group: dict(entries) for group, entries in merged.items()}
+    for group, entries in data.get("rig", {}).items():
+        merged.setdefault(group, {}).update(entries)
+    return merged
 
 
-def calibration_state(calibration: bool | None = None) -> str:
-    """One line saying which parameter set is in effect (:func:`calibration_enabled`)."""
+def parameter_file(path: str | os.PathLike) -> dict[str, Any]:
+    """A parameter file (the format of :data:`CALIBRATED_FILE`; ``twin fit`` writes them), parsed and checked.
+
+    Every ``[rig.<group>.<name>]`` table must name a rig parameter and hold a ``value`` it accepts (its SI unit);
+    ``[meta] base`` one of :data:`BASES`. ScenarioError (one line naming the file and the key) otherwise.
+    """
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError as err:
+        raise _file_error(
+            path, "", "no such parameter file" if isinstance(err, FileNotFoundError) else f"cannot read it: {err.strerror or err}"
+        ) from None
+    if not path.is_file():
+        raise _file_error(path, "", "expected a parameter file (TOML), got a folder")
+    return _checked_parameter_file(str(path), stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=8)
+def _checked_parameter_file(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as err:
+        raise _file_error(path, "", f"cannot read it: {err.strerror or err}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise _file_error(path, "", f"not a TOML parameter file: {err}") from None
+    base = data.get("meta", {}).get("base", "built-in") if isinstance(data.get("meta", {}), dict) else None
+    if base not in BASES:
+        raise _file_error(path, "meta.base", f"expected one of {', '.join(BASES)}, got {base!r}")
+    rig = data.get("rig")
+    if not isinstance(rig, dict) or not rig:
+        raise _file_error(path, "rig", "expected [rig.<group>.<name>] tables with a value each (the format of twin/data/calibrated.toml)")
+    values: dict[str, dict[str, Any]] = {}
+    for group, entries in rig.items():
+        fields = RigParams.model_fields.get(group)
+        if fields is None or not isinstance(entries, dict):
+            raise _file_error(path, f"rig.{group}", f"expected one of the rig's groups {', '.join(RigParams.model_fields)}")
+        known = cast("type[Group]", fields.annotation).model_fields
+        for name, entry in entries.items():
+            if name not in known:
+                raise _file_error(path, f"rig.{group}.{name}", f"no such parameter; {group} has {', '.join(known)}")
+            value = entry.get("value") if isinstance(entry, dict) else None
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                unit = cast("dict[str, Any]", known[name].json_schema_extra or {}).get("unit", "its SI unit")
+                raise _file_error(path, f"rig.{group}.{name}.value", f"expected a finite number in {unit}, got {value!r}")
+            values.setdefault(group, {})[name] = float(value)
+    try:
+        RigParams.build(values, calibration=False)
+    except ValidationError as err:
+        from .scenario.errors import explain
+
+        complaint = explain(RigParams, values, err.errors(include_url=False)[0])
+        raise _file_error(path, f"rig.{complaint.key}.value" if "." in complaint.key else f"rig.{complaint.key}", complaint.message) from None
+    return data
+
+
+def _file_error(path: str | os.PathLike, key: str, message: str) -> ValueError:
+    from .scenario.errors import ScenarioError, line, shown_path
+
+    return ScenarioError(line(str(path), key, message, None) if key else " ".join(f"{shown_path(path)}: {message}".split()))
+
+
+def calibration_state(calibration: Calibration = None) -> str:
+    """One line saying which parameter set is in effect (:func:`calibration_choice`)."""
+    choice = calibration_choice(calibration)
+    if isinstance(choice, Path):
+        meta = parameter_file(choice).get("meta", {})
+        return f"parameter file {choice} ({meta.get('date', 'undated')}, cost {meta.get('cost', '?')}, on the {meta.get('base', 'built-in')} set)"
     data = calibrated_file()
     if not data:
         return "defaults (no calibration file)"
     meta = data.get("meta", {})
     what = f"twin/data/{CALIBRATED_FILE.name} ({meta.get('date', 'undated')}, cost {meta.get('cost', '?')})"
-    return f"calibrated: {what}" if calibration_enabled(calibration) else f"defaults (calibration {what} present but not enabled)"
+    return f"calibrated: {what}" if choice else f"defaults (calibration {what} present but not enabled)"
 
 
 class RigParams(Group):
@@ -292,8 +389,8 @@ class RigParams(Group):
     operating: OperatingParams = OperatingParams()
 
     @classmethod
-    def build(cls, data: dict[str, Any] | None = None, *, calibration: bool | None = None) -> RigParams:
-        """Validate ``data`` (a ``[rig]`` table) on top of the chosen set: calibrated (True), built-in (False) or as read now (None)."""
+    def build(cls, data: dict[str, Any] | None = None, *, calibration: Calibration = None) -> RigParams:
+        """Validate ``data`` (a ``[rig]`` table) on top of the chosen set: calibrated (True), built-in (False), a parameter file, or as read now (None)."""
         return cls.model_validate(data or {}, context={"calibration": calibration})
 
     @model_validator(mode="before")
@@ -350,13 +447,13 @@ class RigParams(Group):
         return math.pi / 4 * self.pipe.diameter**2 * self.pipe.length
 
 
-def parameter_table(params: RigParams | None = None, *, calibration: bool | None = None) -> str:
+def parameter_table(params: RigParams | None = None, *, calibration: Calibration = None) -> str:
     """Markdown table of every parameter: scenario key, value, SI unit, source.
 
     ``params``: default the set ``calibration`` chooses (:meth:`RigParams.build`); a value equal to the
     calibrated one is shown with its calibration provenance when ``calibration`` chooses the file.
     """
-    calibration = calibration_enabled(calibration)
+    calibration = calibration_choice(calibration)
     params = params or RigParams.build(calibration=calibration)
     calibrated = calibrated_entries(calibration)
     lines = ["| key | value | unit | source |", "| --- | --- | --- | --- |"]

@@ -52,12 +52,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares, minimize
+from scipy.optimize import minimize
 
 from ..params import CALIBRATED_FILE, RigParams
 from . import steps as steps_mod
 from . import targets as T
 from .common import merge_rig
+from .estimate import bounded_least_squares, rig_tables
 from .linearize import linearize
 from .stiffness import STATIC_PERIOD, analytic_stiffness, polytropic_index
 from .sysid import SweepCase, SweepDesign, rig_overrides, run_grid, trends
@@ -146,17 +147,17 @@ def geometry_residuals(rig: dict) -> dict[str, float]:
 def fit_geometry(base: dict, log: Callable[[str], None]) -> StageResult:
     keys = ("spring.volume0", "spring.aeff_slope")
     scale = np.array([1e-3, 0.01])
-    x0 = np.array([base.get("spring", {}).get("volume0", 1.33e-3), base.get("spring", {}).get("aeff_slope", -0.021)]) / scale
-    lb = np.array([PARAMS[k][2][0] for k in keys]) / scale
-    ub = np.array([PARAMS[k][2][1] for k in keys]) / scale
+    x0 = np.array([base.get("spring", {}).get("volume0", 1.33e-3), base.get("spring", {}).get("aeff_slope", -0.021)])
+    lb = np.array([PARAMS[k][2][0] for k in keys])
+    ub = np.array([PARAMS[k][2][1] for k in keys])
     count = [0]
 
     def res(x):
         count[0] += 1
-        return list(geometry_residuals(merge_rig(base, nest(dict(zip(keys, x * scale))))).values())
+        return list(geometry_residuals(merge_rig(base, nest(dict(zip(keys, x))))).values())
 
-    sol = least_squares(res, np.clip(x0, lb, ub), bounds=(lb, ub), diff_step=1e-4)
-    values = dict(zip(keys, (float(v) for v in sol.x * scale)))
+    sol = bounded_least_squares(res, x0, lb, ub, scale, diff_step=1e-4)
+    values = dict(zip(keys, (float(v) for v in sol.x)))
     r = geometry_residuals(merge_rig(base, nest(values)))
     out = StageResult("geometry", values, float(sum(v * v for v in r.values())), r, count[0])
     log(f"geometry: {_show(values)}; residuals {_show(r)}; cost {out.cost:.4g}")
@@ -313,23 +314,22 @@ def write_file(path: Path, result: CalibrationResult, enable: bool) -> Path:
     for s in result.stages:
         for k, v in s.residuals.items():
             lines.append(f'"{s.stage}.{k}" = {v:.4g}')
+    entries: dict[str, dict[str, object]] = {}
     for s in result.stages:
         for key, value in s.values.items():
             group, name = key.split(".", 1)
             unit, what, _ = PARAMS[key]
-            default = getattr(getattr(defaults, group), name)
-            lines += [
-                "",
-                f"[rig.{key}]",
-                f"value = {value:.6g}",
-                f'unit = "{unit}"',
-                f'what = "{what}"',
-                f'target = "{TARGETS[s.stage]}"',
-                f'stage = "{s.stage}"',
-                f'date = "{today}"',
-                f"cost = {s.cost:.4g}",
-                f"default = {default:.6g}",
-            ]
+            entries[key] = {
+                "value": float(value),
+                "unit": unit,
+                "what": what,
+                "target": TARGETS[s.stage],
+                "stage": s.stage,
+                "date": today,
+                "cost": float(f"{s.cost:.4g}"),
+                "default": float(getattr(getattr(defaults, group), name)),
+            }
+    lines += rig_tables(entries)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path

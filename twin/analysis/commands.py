@@ -11,7 +11,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..arguments import worker_count
+from ..arguments import CALIBRATION_CHOICES, CALIBRATION_HELP, calibration_value, worker_count
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 KINDS = ("static", "dynamic", "sysid", "step")
@@ -20,20 +20,20 @@ KINDS = ("static", "dynamic", "sysid", "step")
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes (default: the core count, or TWIN_WORKERS)")
     p.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bars on stderr: auto (on a terminal), on, off")
-    p.add_argument(
-        "--calibration",
-        choices=("default", "on", "off"),
-        default="default",
-        help="parameter set: default (as twin/data/calibrated.toml's 'enabled' says), on (calibrated values), off (the built-in defaults)",
-    )
+    p.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
 
 
 @contextmanager
 def _calibration(args: argparse.Namespace):
-    """Set TWIN_CALIBRATION for the command (read by every RigParams construction and by worker processes), then restore it."""
+    """Set TWIN_CALIBRATION for the command (read by every RigParams construction and by worker processes), then restore it.
+
+    A parameter file is checked here (ScenarioError naming it and the key) and passed on as its absolute path."""
+    from ..params import calibration_choice
+
     saved = os.environ.get("TWIN_CALIBRATION")
     if args.calibration != "default":
-        os.environ["TWIN_CALIBRATION"] = args.calibration
+        choice = args.calibration if args.calibration in CALIBRATION_CHOICES else str(calibration_choice(Path(args.calibration)))
+        os.environ["TWIN_CALIBRATION"] = choice
     try:
         yield
     finally:

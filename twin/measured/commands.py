@@ -1,4 +1,4 @@
-"""The record subcommands of ``twin``: ``replay``. Registered on the main parser by :func:`add_subcommands` (from :mod:`twin.cli`)."""
+"""The record subcommands of ``twin``: ``replay``, ``fit``. Registered on the main parser by :func:`add_subcommands` (from :mod:`twin.cli`)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import argparse
 import sys
 import time
 from pathlib import Path
+
+from ..arguments import CALIBRATION_HELP, calibration_of, calibration_value, worker_count
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
@@ -29,23 +31,46 @@ def add_subcommands(sub) -> None:
     )
     rp.add_argument("--record", dest="recordings", action="store_true", help="also write the run's Rerun recording and MCAP log")
     rp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
-    rp.add_argument(
-        "--calibration",
-        choices=("default", "on", "off"),
-        default="default",
-        help="rig parameter set: on = calibrated, off = built-in, default = as configured",
-    )
+    rp.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     rp.set_defaults(func=_replay)
+
+    ft = sub.add_parser(
+        "fit",
+        help="estimate rig parameters from measured records (output error, several starts), with standard errors",
+        description="Estimate rig.* parameters from one or several records jointly (scipy least_squares on the time-domain output error of "
+        "--channels, each replay through twin replay's path); report standard errors, correlations and what the records cannot identify; "
+        "write a parameter file for --calibration FILE (docs/records.md 'Fitting parameters').",
+    )
+    ft.add_argument("records", type=Path, nargs="+", metavar="RECORD", help="records (.csv, .parquet, .mf4, .tdms, .rsp ...), all read with --map")
+    ft.add_argument("--map", type=Path, required=True, metavar="MAP.toml", help="channel map: which recorded channel is which twin quantity")
+    ft.add_argument(
+        "--params",
+        required=True,
+        metavar="KEY[=LOW:HIGH],...",
+        help="rig parameters to estimate, e.g. rig.valve.discharge_coefficient,rig.accumulator.volume='2 gal:8 gal' "
+        "(default bounds: the current value /3 to x3)",
+    )
+    ft.add_argument("--channels", default=None, metavar="Q,...", help="quantities whose output error is fitted (default xs,ps; also pr, xr, as)")
+    ft.add_argument("--scenario", type=Path, default=None, help="scenario for the rig, model and rates (default: as twin replay)")
+    ft.add_argument("--controller", action="store_true", help="replay with the scenario's controller instead of the measured valve voltage")
+    ft.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
+    ft.add_argument("--starts", type=worker_count, default=1, metavar="N", help="optimizer starts: the current values, then seeded draws (default 1)")
+    ft.add_argument("--seed", type=int, default=1, help="seed of the start draws (default 1)")
+    ft.add_argument("--max-evaluations", type=worker_count, default=60, metavar="N", help="residual evaluations per start, at most (default 60)")
+    ft.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes for the starts (default: the core count)")
+    ft.add_argument("--out", type=Path, default=None, help="folder for parameters.toml and fit.json (default: fits/fit-<record>-<timestamp>)")
+    ft.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
+    ft.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    ft.set_defaults(func=_fit)
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from ..environment import calibration_override
     from ..output import safe_name
     from ..version import __version__
     from . import load_map
     from .replay import replay
 
-    calibration = {"on": True, "off": False}.get(args.calibration, calibration_override())
+    calibration = calibration_of(args.calibration)
     channel_map = load_map(args.map)
     out = args.out or Path("runs") / f"replay-{safe_name(args.record.stem)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
     mode = "closed loop" if args.controller else "open loop"
@@ -70,4 +95,69 @@ def _replay(args: argparse.Namespace) -> int:
     if result.run.status != "completed":
         print(f"twin: replay stopped early: {result.run.status}; outputs written to {out}", file=sys.stderr)
         return 1
+    return 0
+
+
+PARAMETERS_NAME = "parameters.toml"
+REPORT_NAME = "fit.json"
+
+
+def _fit(args: argparse.Namespace) -> int:
+    import json
+    import shlex
+
+    from ..atomic import write_bytes
+    from ..output import json_safe, safe_name
+    from ..version import __version__
+    from . import load_map
+    from .fit import fit, write_parameters
+    from .fit import report as fit_report
+
+    channel_map = load_map(args.map)
+    out = args.out or Path("fits") / f"fit-{safe_name(args.records[0].stem)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    print(f"twin {__version__}: fitting {args.params} to {len(args.records)} record(s), {args.starts} start(s) -> {out}", flush=True)
+    t0 = time.perf_counter()
+    result = fit(
+        args.records,
+        channel_map,
+        args.params,
+        scenario=args.scenario,
+        overrides=args.set,
+        channels=args.channels,
+        calibration=calibration_of(args.calibration),
+        controller=args.controller,
+        n_starts=args.starts,
+        seed=args.seed,
+        workers=args.workers,
+        progress=_PROGRESS[args.progress],
+        max_evaluations=args.max_evaluations,
+    )
+    if any(r.get("synthetic") for r in result.records):
+        print("  (synthetic records: made by the twin, not measured)")
+    unc = result.uncertainty
+    print(f"  {'parameter':<34} {'estimate':>12} {'std. error':>11} {'start':>12}  unit")
+    for p, v, se in zip(result.parameters, result.x, unc.standard_errors):
+        print(f"  {p.key:<34} {v:12.6g} {se:11.3g} {p.start:12.6g}  {p.unit}")
+    if len(result.parameters) > 1:
+        print(
+            "  correlation: "
+            + "; ".join(
+                f"{a.key.rsplit('.', 1)[1]}/{b.key.rsplit('.', 1)[1]} {unc.correlation[i, j]:+.3f}"
+                for i, a in enumerate(result.parameters)
+                for j, b in enumerate(result.parameters)
+                if j > i
+            )
+        )
+    print(
+        f"  cost {2 * result.cost:.6g} (sum of squared normalized residuals), condition number {unc.condition_number:.3g}, "
+        f"{sum(s.evaluations for s in result.starts)} evaluations in {time.perf_counter() - t0:.0f} s"
+    )
+    for finding in unc.findings:
+        print(f"  NOT IDENTIFIED: {finding}")
+    if unc.identifiable:
+        print("  identifiable: every parameter is determined by these records (no correlation above 0.95, well conditioned)")
+    command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, "--params", args.params])
+    write_parameters(out / PARAMETERS_NAME, result, command)
+    write_bytes(out / REPORT_NAME, (json.dumps(json_safe(fit_report(result)), indent=2) + "\n").encode())
+    print(f"wrote {out / PARAMETERS_NAME} (use it with --calibration {out / PARAMETERS_NAME}) and {out / REPORT_NAME}", flush=True)
     return 0

@@ -3,15 +3,16 @@
 :func:`replay` maps the record (:mod:`twin.measured.channel_map`) onto the scenario's control grid, then runs the
 scenario through :func:`twin.run_scenario` with
 
-* the measured *achieved* base motion ``xd`` as the shaker's command, written beside the run as ``replay_xd.csv``
-  and played by a ``ride_file`` excitation, with the shaker's velocity feed-forward set to 1 so that its position
+* the measured *achieved* base motion ``xd``, low-passed at 40 Hz (zero phase: :func:`drive`, the transducer's noise
+  is not motion), as the shaker's command, written beside the run as ``replay_xd.csv`` and played by a ``ride_file`` excitation, with the shaker's velocity feed-forward set to 1 so that its position
   loop tracks the command without the lag of a pure position loop (the achieved ``xd_m`` follows the measured
   one within micrometres; ``replay.json`` reports how close);
 * the measured valve voltage played sample by sample (:class:`VoltagePlayback`, open loop), or with
   ``controller=True`` the scenario's own controller (a closed-loop comparison).
 
 It writes the run folder (:func:`twin.run_scenario`'s files), ``measured.csv`` (the mapped record on the run's
-grid), ``replay.json`` (per channel: NRMSE, max error, correlation, RMS ratio; the record's provenance) and
+grid), ``replay.json`` (per channel: NRMSE, max error, correlation, RMS ratio; for Xs/Xd the FRF magnitude and
+phase error over the band where the measured coherence is at least 0.9, :func:`frf_errors`; the record's provenance) and
 ``replay.png`` (measured dashed over the twin).
 
 Metrics, per channel the record and the twin share, over the whole replay: ``nrmse`` = RMS(twin - measured) /
@@ -28,13 +29,16 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..control.base import Controller
 from .base import record_error
 from .channel_map import ChannelMap, Measured
+
+if TYPE_CHECKING:
+    from ..params import Calibration
 
 DEFAULT_SCENARIO: dict[str, Any] = {
     "name": "replay",
@@ -102,30 +106,13 @@ def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: f
     return out
 
 
-def replay(
-    record_path: str | Path,
-    channel_map: ChannelMap,
-    *,
-    scenario=None,
-    overrides: Sequence[str] = (),
-    out: str | Path | None = None,
-    controller: bool = False,
-    calibration: bool | None = None,
-    record: bool = False,
-    progress=False,
-) -> Replay:
-    """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
+def prepare(record_path: str | Path, channel_map: ChannelMap, rate: float, *, controller: bool = False) -> Measured:
+    """The record at ``record_path`` through ``channel_map`` on the control grid ``rate`` [Hz], checked for a replay.
 
-    ``out``: the run folder (None: nothing written). ``controller``: run the scenario's controller instead of the
-    measured valve voltage. ``record``: also the Rerun/MCAP recordings. Raises RecordError (one line) for a record
-    or map that cannot be used, ScenarioError for the scenario.
+    RecordError (one line) for a record or map that cannot be used, or one without the base motion (or, open loop, the valve voltage).
     """
-    from ..api import load_scenario, run_scenario
-    from ..scenario import load_dict
     from . import read_record
 
-    base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
-    rate = base.scenario.controller.rate
     rec = read_record(record_path, channel_map.time)
     measured = channel_map.apply(rec, rate=rate)
     if "xd_m" not in measured.channels:
@@ -136,6 +123,43 @@ def replay(
             "channels.valve_voltage",
             "an open-loop replay needs the valve voltage: map valve_voltage, or replay with the scenario's controller",
         )
+    return measured
+
+
+def replay(
+    record_path: str | Path,
+    channel_map: ChannelMap,
+    *,
+    scenario=None,
+    overrides: Sequence[str] = (),
+    out: str | Path | None = None,
+    controller: bool = False,
+    calibration: Calibration = None,
+    record: bool = False,
+    progress=False,
+) -> Replay:
+    """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
+
+    ``out``: the run folder (None: nothing written). ``controller``: run the scenario's controller instead of the
+    measured valve voltage. ``record``: also the Rerun/MCAP recordings. ``calibration``: the rig's parameter set
+    (True, False, a parameter file, None as configured). Raises RecordError (one line) for a record or map that
+    cannot be used, ScenarioError for the scenario.
+    """
+    from ..api import load_scenario
+
+    base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
+    measured = prepare(record_path, channel_map, base.scenario.controller.rate, controller=controller)
+    return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=Path(record_path).name)
+
+
+def replay_measured(
+    measured: Measured, base, *, out: str | Path | None = None, controller: bool = False, record: bool = False, progress=False, title: str = ""
+) -> Replay:
+    """Replay ``measured`` (from :func:`prepare`, on ``base``'s control grid) on the loaded scenario ``base``; see :func:`replay`."""
+    from ..api import run_scenario
+    from ..scenario import load_dict
+
+    rate = base.scenario.controller.rate
     duration = float(measured.t_s[-1])
     folder = Path(out) if out is not None else None
     raw = dict(base.raw)
@@ -150,7 +174,7 @@ def replay(
         raw["excitation"] = {"type": "ride_file", "path": str(ride)}
         if not controller:  # what scenario.toml shows; the playback runs
             raw["controller"] = {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
-        loaded = load_dict(raw, [], calibration=calibration, source=base.source, folder=base.base_dir)
+        loaded = load_dict(raw, [], calibration=base.calibration, source=base.source, folder=base.base_dir)
         playback = None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"])
         run = run_scenario(loaded, out=folder, record=record, controller=playback, progress=progress)
     table = scores(run.channels, measured.channels, rate)
@@ -163,6 +187,7 @@ def replay(
         "rate_hz": rate,
         "t0_record_s": measured.t0,
         "metrics": table,
+        "frf": frf_errors(run.channels, measured.channels, rate),
     }
     if folder is not None:
         from ..atomic import write_bytes
@@ -170,14 +195,50 @@ def replay(
 
         _write_measured(folder / MEASURED_NAME, measured)
         write_bytes(folder / REPLAY_NAME, (json.dumps(json_safe(document), indent=2) + "\n").encode())
-        plot(
-            run.channels,
-            measured,
-            table,
-            folder / PLOT_NAME,
-            title=f"{Path(record_path).name}{' (synthetic)' if measured.source.get('synthetic') else ''}",
-        )
+        plot(run.channels, measured, table, folder / PLOT_NAME, title=f"{title}{' (synthetic)' if measured.source.get('synthetic') else ''}")
     return Replay(run, measured, table, document, folder)
+
+
+COHERENCE_MIN = 0.9
+"""The FRF errors are taken over the frequencies where the measured Xd -> Xs coherence is at least this."""
+
+
+def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float) -> dict[str, Any]:
+    """Xs/Xd of the twin against the record's: magnitude and phase error over the band where the measured coherence >= :data:`COHERENCE_MIN`.
+
+    Both FRFs are Welch estimates H = P_xd,xs / P_xd,xd (Hann segments of up to 4 s, half overlap) of each side's own
+    Xd and Xs. Returns ``band_hz`` (the lowest and highest such frequency), ``bins``, ``magnitude_rms_db`` /
+    ``magnitude_max_db`` (20 log10 |H_twin / H_measured|) and ``phase_rms_deg`` / ``phase_max_deg`` (the wrapped
+    phase difference); ``{"bins": 0, "note": ...}`` when the record has no such band (no Xs, a base at rest).
+    """
+    from scipy.signal import coherence, csd, welch
+
+    n = min(twin["t_s"].size, measured["t_s"].size)
+    if "xs_m" not in measured or "xd_m" not in measured or n < 64:
+        return {"bins": 0, "note": "the record has no Xs and Xd to compare"}
+    nperseg = int(min(4 * rate, max(64, n // 4)))
+    xd_m, xs_m = measured["xd_m"][:n], measured["xs_m"][:n]
+    xd_t, xs_t = twin["xd_m"][:n], twin["xs_m"][:n]
+    f, coh = coherence(xd_m, xs_m, fs=rate, nperseg=nperseg)
+    _, pxy_m = csd(xd_m, xs_m, fs=rate, nperseg=nperseg)
+    _, pxx_m = welch(xd_m, fs=rate, nperseg=nperseg)
+    _, pxy_t = csd(xd_t, xs_t, fs=rate, nperseg=nperseg)
+    _, pxx_t = welch(xd_t, fs=rate, nperseg=nperseg)
+    keep = (f > 0) & (coh >= COHERENCE_MIN) & (pxx_m > 0) & (pxx_t > 0)
+    if not keep.any():
+        return {"bins": 0, "note": f"no frequency with a measured Xd -> Xs coherence >= {COHERENCE_MIN:g}"}
+    ratio = (pxy_t[keep] / pxx_t[keep]) / (pxy_m[keep] / pxx_m[keep])
+    mag_db = 20 * np.log10(np.abs(ratio))
+    phase = np.degrees(np.angle(ratio))
+    return {
+        "band_hz": [float(f[keep][0]), float(f[keep][-1])],
+        "bins": int(keep.sum()),
+        "resolution_hz": float(rate / nperseg),
+        "magnitude_rms_db": float(np.sqrt(np.mean(mag_db**2))),
+        "magnitude_max_db": float(np.max(np.abs(mag_db))),
+        "phase_rms_deg": float(np.sqrt(np.mean(phase**2))),
+        "phase_max_deg": float(np.max(np.abs(phase))),
+    }
 
 
 @contextmanager
@@ -191,10 +252,25 @@ def _ride_folder(folder: Path | None) -> Iterator[Path]:
             yield Path(tmp)
 
 
+DRIVE_LOWPASS = 40.0
+"""Hz: the measured Xd is low-passed (zero phase, 4th-order Butterworth) before it drives the shaker: above the rig's
+motion (a 20 Hz servo) a displacement transducer's record is its noise, and played as motion that noise, differentiated
+into the velocity feed-forward, would shake the table and dither the bag's dry friction as the rig's table never was."""
+
+
+def drive(measured: Measured) -> np.ndarray:
+    """The shaker's command [m]: the measured Xd low-passed at :data:`DRIVE_LOWPASS` (zero phase), unfiltered for a record too short to filter."""
+    from scipy.signal import butter, sosfiltfilt
+
+    xd = measured.channels["xd_m"]
+    sos = butter(4, DRIVE_LOWPASS, fs=measured.rate, output="sos")
+    return sosfiltfilt(sos, xd) if DRIVE_LOWPASS < measured.rate / 2 and xd.size > 60 else xd
+
+
 def _write_ride(path: Path, measured: Measured) -> None:
     from ..atomic import write_bytes
 
-    rows = "".join(f"{t!r},{x!r}\n" for t, x in zip(measured.t_s.tolist(), measured.channels["xd_m"].tolist()))
+    rows = "".join(f"{t!r},{x!r}\n" for t, x in zip(measured.t_s.tolist(), drive(measured).tolist()))
     write_bytes(
         path,
         (

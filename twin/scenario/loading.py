@@ -1,8 +1,9 @@
 """Loading a scenario from a file, a TOML text or a table: overrides, validation, the calibration choice.
 
 ``calibration`` chooses the rig's parameter set: True starts every rig value from
-twin/data/calibrated.toml, False from the built-in defaults, None reads the
-choice at the call (``TWIN_CALIBRATION``, else the file's ``enabled`` flag).
+twin/data/calibrated.toml, False from the built-in defaults, a path from that parameter
+file (``twin fit`` writes them), None reads the choice at the call (``TWIN_CALIBRATION``,
+else the file's ``enabled`` flag).
 A scenario's ``[rig]`` table and ``--set`` items win over either.
 """
 
@@ -13,7 +14,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..params import calibration_enabled
+from ..params import Calibration, calibration_choice
 from .command import check_inputs
 from .errors import ScenarioError, explain, line, shown_path
 from .files import MAX_DEPTH, parse_toml, read_toml, too_deep
@@ -21,21 +22,21 @@ from .model import LoadedScenario, Scenario
 from .overrides import apply_overrides, blame
 
 
-def validate(raw: dict[str, Any], source: str, overrides: list[str] | None = None, *, calibration: bool | None = None) -> Scenario:
+def validate(raw: dict[str, Any], source: str, overrides: list[str] | None = None, *, calibration: Calibration = None) -> Scenario:
     """Validate a raw scenario table; raise :class:`ScenarioError` on the first problem.
 
     ``overrides``: the ``--set`` items already applied to ``raw``, so a message
     can name the one that caused it. ``calibration``: the rig's parameter set
-    (True calibrated, False built-in, None as the environment and the calibration file say now).
+    (True calibrated, False built-in, a parameter file, None as the environment and the calibration file say now).
     """
     try:
-        return Scenario.model_validate(raw, context={"calibration": calibration_enabled(calibration)})
+        return Scenario.model_validate(raw, context={"calibration": calibration_choice(calibration)})
     except ValidationError as err:
         complaint = explain(Scenario, raw, err.errors(include_url=False)[0])
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides or [], complaint.keys, complaint.related))) from None
 
 
-def load(path: str | Path, overrides: list[str] | None = None, *, calibration: bool | None = None) -> LoadedScenario:
+def load(path: str | Path, overrides: list[str] | None = None, *, calibration: Calibration = None) -> LoadedScenario:
     """Read, override and validate a scenario file (its name defaults to the file's stem; relative paths start at its folder)."""
     path = Path(path)
     text, raw = read_toml(path, "scenario")
@@ -43,7 +44,7 @@ def load(path: str | Path, overrides: list[str] | None = None, *, calibration: b
 
 
 def load_text(
-    text: str, overrides: list[str] | None = None, *, calibration: bool | None = None, source: str = "<scenario>", folder: str | Path | None = None
+    text: str, overrides: list[str] | None = None, *, calibration: Calibration = None, source: str = "<scenario>", folder: str | Path | None = None
 ) -> LoadedScenario:
     """Override and validate a scenario given as TOML text.
 
@@ -56,7 +57,7 @@ def load_dict(
     raw: dict[str, Any],
     overrides: list[str] | None = None,
     *,
-    calibration: bool | None = None,
+    calibration: Calibration = None,
     source: str = "<scenario>",
     folder: str | Path | None = None,
 ) -> LoadedScenario:
@@ -83,7 +84,7 @@ def _loaded(
     raw: dict[str, Any],
     text: str,
     overrides: list[str] | None,
-    calibration: bool | None,
+    calibration: Calibration,
     *,
     path: Path | None = None,
     name: str | None = None,
@@ -102,7 +103,7 @@ def _loaded(
     raw = apply_overrides(raw, overrides)
     if name is not None:
         raw.setdefault("name", name)
-    choice = calibration_enabled(calibration)
+    choice = calibration_choice(calibration)
     scenario = validate(raw, source, overrides, calibration=choice)
     loaded = LoadedScenario(
         scenario=scenario,

@@ -132,8 +132,8 @@ class LoadedScenario(BaseModel):
     raw: dict[str, Any]
     text: str
     overrides: list[str] = []
-    calibration: bool | None = None
-    """The parameter set the rig was built from: True calibrated (twin/data/calibrated.toml), False built-in; None: not recorded."""
+    calibration: bool | Path | None = None
+    """The parameter set the rig was built from: True calibrated (twin/data/calibrated.toml), False built-in, a parameter file; None: not recorded."""
     folder: Path | None = None
     """Where relative paths (a ride file) start when there is no ``path``; None: the working folder."""
     origin: str = "<scenario>"

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..batch import BatchError
+from ..params import Calibration
 from ..scenario import LoadedScenario, ScenarioError, dump_resolved
 from ..scenario import load as load_scenario
 from ..version import __version__
@@ -117,7 +118,7 @@ def run(
     plots: bool = True,
     log: Callable[[str], None] | None = None,
     task_fn: TaskFn = run_variant,
-    calibration: bool | None = None,
+    calibration: Calibration = None,
 ) -> SweepRun:
     """Run ``spec``; return the rows (also written to ``out``).
 
@@ -131,7 +132,7 @@ def run(
     progress : progress bar on stderr; None = only on a terminal
     log : called with one-line messages (default: silent)
     task_fn : runs one task (tests inject failures here)
-    calibration : the rig parameter set of every variant: True calibrated, False built-in, None as
+    calibration : the rig parameter set of every variant: True calibrated, False built-in, a parameter file, None as
         ``TWIN_CALIBRATION`` or the calibration file say now (resolved here: workers run what was resolved)
     """
     say = log or (lambda _msg: None)

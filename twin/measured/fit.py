@@ -1,0 +1,421 @@
+"""``twin fit``: estimate rig parameters from measured records, with standard errors and an identifiability verdict.
+
+The estimate minimizes the time-domain output error of the chosen channels (default Xs and Ps) over one or
+several records jointly: residual = (twin - measured) / RMS(measured - its mean), per record and channel, every
+sample of the control grid. Each residual evaluation replays every record on the twin through
+:func:`twin.measured.replay.replay_measured` (so :func:`twin.run_scenario`) with the trial values as ``--set``
+items on the base scenario; the records are read and mapped once. The optimizer is scipy ``least_squares``
+(trust-region reflective, bounds) through :func:`twin.analysis.estimate.bounded_least_squares`, the plumbing
+``twin calibrate`` uses too, in variables scaled by each parameter's start value, from several starts (the
+current values, then log-uniform draws inside the bounds, seeded), run in parallel through
+:func:`twin.batch.map_items`. The best start's Jacobian gives the standard errors and correlations
+(:func:`twin.analysis.estimate.uncertainty`, J^T J scaled by the residual variance, inflated by the residuals'
+correlation time), and the findings in plain words (correlations above 0.95, a large condition number, a
+near-zero singular value and the combination it leaves undetermined, an estimate on its bound).
+
+The result is a parameter file in the format of twin/data/calibrated.toml (``[rig.<group>.<name>]`` with value,
+unit, standard error, the start value as ``default``, ...), with the provenance in ``[meta]``: the records and
+their SHA-256, the channels, the cost, the date, the twin version and the set the values sit on (``base``).
+Any command takes it with ``--calibration FILE``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.estimate import Uncertainty, bounded_least_squares, correlation_time, rig_tables, uncertainty
+from ..params import PLAUSIBLE_SPAN, RigParams, calibration_choice, parameter_file
+from ..scenario import ScenarioError
+from .channel_map import QUANTITIES, ChannelMap, Measured
+
+DEFAULT_CHANNELS = ("xs", "ps")
+DEFAULT_SPAN = 3.0
+"""Bounds when none are given: the start value divided and multiplied by this (inside the parameter's own limits)."""
+DIFF_STEP = 1e-3
+"""Finite-difference step of the Jacobian, relative to the scaled variables (a relative change of 0.1 %)."""
+INTERRUPTED = 10.0
+"""Residual of every sample after a replay that stopped early (an interlock: the trial values drive the rig to its stops)."""
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """A parameter to estimate: its scenario key (``rig.valve.discharge_coefficient``), SI unit, what it is, start and bounds [SI]."""
+
+    key: str
+    unit: str
+    what: str
+    start: float
+    lower: float
+    upper: float
+
+    @property
+    def scale(self) -> float:
+        return abs(self.start) if self.start != 0 else self.upper - self.lower
+
+
+@dataclass
+class StartResult:
+    """One start of the optimizer: where it began and ended."""
+
+    start: list[float]
+    x: list[float]
+    cost: float  # sum of squared residuals / 2 (scipy's)
+    evaluations: int
+    status: str
+    jac: np.ndarray | None = None
+    residuals: np.ndarray | None = None
+    error: str = ""
+
+
+@dataclass
+class FitResult:
+    """The best estimate over the starts, its uncertainty, and every start."""
+
+    parameters: list[FitParameter]
+    x: np.ndarray
+    cost: float
+    uncertainty: Uncertainty
+    starts: list[StartResult]
+    records: list[dict[str, Any]]
+    channels: list[str]
+    base: str  # built-in or calibrated
+    inherited: dict[str, dict[str, Any]] = field(default_factory=dict)  # entries of a parameter file the fit started from
+
+    @property
+    def standard_errors(self) -> np.ndarray:
+        return self.uncertainty.standard_errors
+
+
+def parse_parameters(text: str, loaded) -> list[FitParameter]:
+    """``--params``: comma-separated ``rig.<group>.<name>`` keys, each optionally ``=LOW:HIGH`` (quantities, e.g. ``2 gal:8 gal``).
+
+    Start values come from ``loaded`` (the base scenario); without bounds the span is the start value / and x
+    :data:`DEFAULT_SPAN`, inside the parameter's limits and its plausible span. ScenarioError (one line naming
+    ``--params`` and the key) for an unknown key, a bad bound, or a start of 0 without bounds.
+    """
+    from ..units import UnitError, to_si
+
+    out: list[FitParameter] = []
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    if not items:
+        raise _error("", "expected one or more rig.<group>.<name> keys, comma-separated")
+    for item in items:
+        key, _, bounds = (part.strip() for part in item.partition("="))
+        parts = key.split(".")
+        if len(parts) != 3 or parts[0] != "rig" or parts[1] not in RigParams.model_fields:
+            raise _error(key, f"expected rig.<group>.<name> with a group among {', '.join(RigParams.model_fields)}")
+        group_type = RigParams.model_fields[parts[1]].annotation
+        fields = group_type.model_fields if group_type is not None and hasattr(group_type, "model_fields") else {}
+        info = fields.get(parts[2])
+        if info is None:
+            raise _error(key, f"no such parameter; {parts[1]} has {', '.join(fields)}")
+        value = getattr(getattr(loaded.scenario.rig, parts[1]), parts[2])
+        if not isinstance(value, float) or not math.isfinite(value):
+            raise _error(key, f"expected a finite real parameter to estimate, got {value!r}")
+        if key in (p.key for p in out):
+            raise _error(key, "given twice")
+        extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+        unit = str(extra.get("unit", "1"))
+        low, high = _limits(info, unit)
+        if bounds:
+            text_low, sep, text_high = bounds.partition(":")
+            if not sep:
+                raise _error(key, f"expected bounds LOW:HIGH (e.g. {key}=0.5:2 or with units), got {bounds!r}")
+            try:
+                lower, upper = (to_si(v.strip(), unit.replace("^", "**")) for v in (text_low, text_high))
+            except (UnitError, ValueError) as err:
+                raise _error(key, f"bounds: {err}") from None
+            if not (lower < upper):
+                raise _error(key, f"expected LOW < HIGH, got {lower:.6g} and {upper:.6g} {unit}")
+            if lower < low or upper > high:
+                raise _error(key, f"bounds {lower:.6g}:{upper:.6g} {unit} leave the parameter's possible values {low:.6g} to {high:.6g} {unit}")
+        elif value == 0.0:
+            raise _error(key, f"its value is 0 {unit}: give bounds, {key}=LOW:HIGH")
+        else:
+            lower, upper = sorted((value / DEFAULT_SPAN, value * DEFAULT_SPAN))
+            lower, upper = max(lower, low), min(upper, high)
+        start = min(max(value, lower), upper)
+        out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper))
+    return out
+
+
+def _limits(info, unit: str) -> tuple[float, float]:
+    """The values a field accepts: its gt/ge/le/lt constraints inside the plausible span of its unit."""
+    low, high = PLAUSIBLE_SPAN.get(unit, (0.0, math.inf))
+    lower, upper = -high, high
+    for m in info.metadata:
+        if getattr(m, "gt", None) is not None:
+            lower = max(lower, float(m.gt) * (1 + 1e-9) if m.gt else low)
+        if getattr(m, "ge", None) is not None:
+            lower = max(lower, float(m.ge))
+        if getattr(m, "le", None) is not None:
+            upper = min(upper, float(m.le))
+        if getattr(m, "lt", None) is not None:
+            upper = min(upper, float(m.lt))
+    return lower, upper
+
+
+def _error(key: str, message: str) -> ScenarioError:
+    from ..scenario.errors import line
+
+    return ScenarioError(line("--params", key, message, None) if key else f"--params: {message}")
+
+
+def channel_names(text: str | Sequence[str] | None) -> list[str]:
+    """``--channels`` (quantities of the channel map: xs, ps, pr, xr, as) as twin channel names; ScenarioError for an unknown one."""
+    items = DEFAULT_CHANNELS if text is None else ([t.strip() for t in text.split(",") if t.strip()] if isinstance(text, str) else list(text))
+    names = []
+    for item in items:
+        if item not in QUANTITIES or item in ("xd", "valve_voltage"):
+            choices = ", ".join(q for q in QUANTITIES if q not in ("xd", "valve_voltage"))
+            raise ScenarioError(f"--channels: {item}: expected some of {choices} (xd and valve_voltage drive the replay)")
+        names.append(QUANTITIES[item][0])
+    if not names:
+        raise ScenarioError("--channels: expected one or more channels")
+    return names
+
+
+def residuals(x: Sequence[float], task: dict[str, Any]) -> np.ndarray:
+    """The normalized output error of every record and channel at the parameter values ``x`` (one replay per record)."""
+    from ..api import load_scenario
+    from .replay import replay_measured
+
+    overrides = [f"{p.key}={float(v)!r}" for p, v in zip(task["parameters"], x)]
+    base = load_scenario(task["scenario"], overrides, calibration=task["calibration"])
+    blocks = []
+    for measured, norms in zip(task["measured"], task["norms"]):
+        run = replay_measured(measured, base, controller=task["controller"]).run
+        for name in task["channels"]:
+            target = measured.channels[name]
+            twin = run.channels[name][: target.size]
+            error = np.full(target.size, INTERRUPTED)
+            error[: twin.size] = (twin - target[: twin.size]) / norms[name]
+            blocks.append(error)
+    return np.concatenate(blocks)
+
+
+def fit_start(task: dict[str, Any]) -> StartResult:
+    """One start (``task["start"]``, SI): least_squares from there (the function :func:`fit` maps over its starts)."""
+    params: list[FitParameter] = task["parameters"]
+    count = [0]
+
+    def fun(x):
+        count[0] += 1
+        return residuals(x, task)
+
+    try:
+        sol = bounded_least_squares(
+            fun,
+            np.array(task["start"]),
+            np.array([p.lower for p in params]),
+            np.array([p.upper for p in params]),
+            np.array([p.scale for p in params]),
+            diff_step=DIFF_STEP,
+            x_scale=1.0,
+            xtol=task["xtol"],
+            ftol=task["ftol"],
+            max_nfev=task["max_evaluations"],
+        )
+    except ScenarioError as err:  # trial values the rig refuses (a spring volume that turns negative over its stroke)
+        return StartResult(list(task["start"]), list(task["start"]), math.inf, count[0], "refused", error=str(err))
+    return StartResult(list(task["start"]), [float(v) for v in sol.x], float(sol.cost), count[0], str(sol.message), sol.jac, sol.fun)
+
+
+def starts(parameters: Sequence[FitParameter], n: int, seed: int) -> list[list[float]]:
+    """``n`` start points: the start values, then log-uniform (uniform for a span through 0) draws inside the bounds."""
+    rng = np.random.default_rng(seed)
+    out = [[p.start for p in parameters]]
+    for _ in range(n - 1):
+        point = []
+        for p in parameters:
+            if p.lower > 0:
+                point.append(float(math.exp(rng.uniform(math.log(p.lower), math.log(p.upper)))))
+            elif p.upper < 0:
+                point.append(float(-math.exp(rng.uniform(math.log(-p.upper), math.log(-p.lower)))))
+            else:
+                point.append(float(rng.uniform(p.lower, p.upper)))
+        out.append(point)
+    return out
+
+
+def fit(
+    records: Sequence[str | Path],
+    channel_map: ChannelMap,
+    params: str | Sequence[FitParameter],
+    *,
+    scenario=None,
+    overrides: Sequence[str] = (),
+    channels: str | Sequence[str] | None = None,
+    calibration=None,
+    controller: bool = False,
+    n_starts: int = 1,
+    seed: int = 1,
+    workers: int | None = None,
+    progress: bool | None = False,
+    max_evaluations: int = 60,
+    xtol: float = 1e-4,
+    ftol: float = 1e-6,
+) -> FitResult:
+    """Estimate ``params`` (``--params`` text or :class:`FitParameter`) from ``records`` jointly; see the module's description.
+
+    ``scenario``, ``overrides``, ``calibration``, ``controller``: as for :func:`twin.measured.replay.replay` (the
+    base the trial values are set on). ``n_starts`` starts (seeded by ``seed``) on ``workers`` processes.
+    RecordError / ScenarioError (one line) for records, a map, keys or channels that cannot be used.
+    """
+    from ..api import load_scenario
+    from ..batch import Failed, map_items
+    from .replay import DEFAULT_SCENARIO, prepare
+
+    base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
+    parameters = parse_parameters(params, base) if isinstance(params, str) else list(params)
+    names = channel_names(channels)
+    rate = base.scenario.controller.rate
+    measured: list[Measured] = []
+    norms: list[dict[str, float]] = []
+    for path in records:
+        m = prepare(path, channel_map, rate, controller=controller)
+        for name in names:
+            if name not in m.channels:
+                quantity = next(q for q, spec in QUANTITIES.items() if spec[0] == name)
+                raise ScenarioError(
+                    f"{channel_map.source}: channels.{quantity}: --channels fits {quantity}, but the map does not say which channel of {path} it is"
+                )
+        measured.append(m)
+        norms.append({name: _norm(m.channels[name], path, name) for name in names})
+    choice = calibration_choice(base.calibration)
+    task = {
+        "scenario": base,
+        "calibration": choice,
+        "parameters": parameters,
+        "measured": measured,
+        "norms": norms,
+        "channels": names,
+        "controller": controller,
+        "max_evaluations": max_evaluations,
+        "xtol": xtol,
+        "ftol": ftol,
+    }
+    points = starts(parameters, n_starts, seed)
+    outcomes = map_items(fit_start, [{**task, "start": p} for p in points], workers=workers, progress=progress, desc="twin fit starts")
+    results = [
+        o if not isinstance(o, Failed) else StartResult(list(p), list(p), math.inf, 0, "failed", error=o.error) for o, p in zip(outcomes, points)
+    ]
+    usable = [r for r in results if r.jac is not None and math.isfinite(r.cost)]
+    if not usable:
+        raise RuntimeError("twin fit: no start finished: " + "; ".join(r.error or r.status for r in results))
+    best = min(usable, key=lambda r: r.cost)
+    assert best.jac is not None and best.residuals is not None
+    x = np.array(best.x)
+    tau = float(np.mean([correlation_time(block) for block in np.split(best.residuals, len(measured) * len(names))]))
+    at_bound = [bool(np.isclose(v, p.lower, rtol=1e-6, atol=0) or np.isclose(v, p.upper, rtol=1e-6, atol=0)) for v, p in zip(x, parameters)]
+    unc = uncertainty(
+        best.jac, best.residuals, x, np.array([p.scale for p in parameters]), [p.key for p in parameters], correlation_time=tau, at_bound=at_bound
+    )
+    inherited: dict[str, dict[str, Any]] = {}
+    base_set = "calibrated" if choice is True else "built-in"
+    if isinstance(choice, Path):  # fitting on a parameter file: its other entries and its base go on
+        data = parameter_file(choice)
+        base_set = data.get("meta", {}).get("base", "built-in")
+        fitted = {p.key for p in parameters}
+        inherited = {f"{g}.{n}": dict(e) for g, es in data.get("rig", {}).items() for n, e in es.items() if f"rig.{g}.{n}" not in fitted}
+    return FitResult(parameters, x, best.cost, unc, results, [m.source for m in measured], names, base_set, inherited)
+
+
+def _norm(values: np.ndarray, path, name: str) -> float:
+    rms = float(np.std(values))
+    if not rms > 0:
+        raise ScenarioError(f"{path}: {name}: the channel is constant over the record; it cannot be fitted (drop it with --channels)")
+    return rms
+
+
+def write_parameters(path: Path, result: FitResult, command: str) -> Path:
+    """The parameter file of ``result`` (the format of twin/data/calibrated.toml, provenance in ``[meta]``) at ``path``."""
+    from ..atomic import write_bytes
+    from ..version import __version__
+
+    today = _dt.date.today().isoformat()
+    unc = result.uncertainty
+    names = [p.key for p in result.parameters]
+    short = [Path(str(r.get("record", ""))).name for r in result.records]
+    target = f"records {', '.join(short)}: time-domain output error of {', '.join(result.channels)} (each / its measured RMS)"
+    lines = [
+        "# Rig parameters fitted to measured records by `twin fit` (twin/measured/fit.py), in the format of twin/data/calibrated.toml.",
+        "# Use it with --calibration FILE (run, check, compare, sweep, characterize, validate, replay) or calibration=Path(...) in Python:",
+        "# the rig starts from the set named by meta.base, these values over it; scenario [rig] tables and --set still win.",
+        "",
+        "[meta]",
+        f"date = {_toml(today)}",
+        f"cost = {2 * result.cost:.6g}  # sum of squared normalized residuals",
+        f"command = {_toml(command)}",
+        f"twin_version = {_toml(__version__)}",
+        f"base = {_toml(result.base)}",
+        f"channels = {_toml(result.channels)}",
+        f"records = {_toml([str(r.get('record', '')) for r in result.records])}",
+        f"record_sha256 = {_toml([str(r.get('sha256', '')) for r in result.records])}",
+        f"synthetic = {'true' if any(r.get('synthetic') for r in result.records) else 'false'}",
+        f"parameters = {_toml(names)}",
+        f"correlation = [{', '.join(_toml([round(float(v), 4) for v in row]) for row in unc.correlation)}]",
+        f"condition_number = {unc.condition_number:.6g}",
+        f"residual_correlation_time = {unc.correlation_time:.4g}  # samples; the standard errors include it",
+        f"starts = {len(result.starts)}",
+        f"evaluations = {sum(s.evaluations for s in result.starts)}",
+        f"identifiable = {'true' if unc.identifiable else 'false'}",
+        f"findings = {_toml(unc.findings)}",
+    ]
+    entries: dict[str, dict[str, object]] = {key: dict(entry) for key, entry in result.inherited.items()}
+    for p, value, se in zip(result.parameters, result.x, unc.standard_errors):
+        entries[p.key.removeprefix("rig.")] = {
+            "value": float(value),
+            "unit": p.unit,
+            "what": p.what,
+            "target": target,
+            "stage": "fit",
+            "date": today,
+            "cost": float(f"{2 * result.cost:.4g}"),
+            "default": float(p.start),
+            "standard_error": float(se),
+            "lower": float(p.lower),
+            "upper": float(p.upper),
+        }
+    lines += rig_tables(entries, digits=9)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
+
+
+def _toml(value: object) -> str:
+    from ..analysis.estimate import toml_value
+
+    return toml_value(value, 9)
+
+
+def report(result: FitResult) -> dict[str, Any]:
+    """``fit.json``: the estimates, standard errors, correlation, findings and every start."""
+    unc = result.uncertainty
+    return {
+        "parameters": {
+            p.key: {"value": float(v), "standard_error": float(se), "unit": p.unit, "start": p.start, "lower": p.lower, "upper": p.upper}
+            for p, v, se in zip(result.parameters, result.x, unc.standard_errors)
+        },
+        "correlation": unc.correlation.tolist(),
+        "condition_number": unc.condition_number,
+        "singular_values": unc.singular_values.tolist(),
+        "residual_correlation_time": unc.correlation_time,
+        "identifiable": unc.identifiable,
+        "findings": unc.findings,
+        "cost": 2 * result.cost,
+        "channels": result.channels,
+        "records": result.records,
+        "base": result.base,
+        "starts": [
+            {"start": s.start, "x": s.x, "cost": 2 * s.cost, "evaluations": s.evaluations, "status": s.status, "error": s.error}
+            for s in result.starts
+        ],
+    }
