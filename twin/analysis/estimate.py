@@ -17,10 +17,9 @@ from scipy.optimize import OptimizeResult, least_squares
 
 CORRELATION_LIMIT = 0.95
 """|correlation| above this: the two estimates are not separately identified."""
-CONDITION_LIMIT = 1e3
-"""Condition number (of the Jacobian with unit-norm columns) above this: the estimate is ill-conditioned."""
-SINGULAR_LIMIT = 1e-3
-"""Singular values below this fraction of the largest (unit-norm columns): a combination the data do not determine."""
+COLLINEARITY_LIMIT = 15.0
+"""Collinearity index 1 / (smallest singular value of the Jacobian with unit-norm columns) above this: a combination of the
+parameters the data do not determine (Brun, Reichert and Kuensch 2001, Water Resources Research 37(4): 10 to 15 marks it)."""
 RELATIVE_ERROR_LIMIT = 0.5
 """A standard error above this fraction of its estimate: the data do not determine the parameter."""
 
@@ -53,6 +52,7 @@ class Uncertainty:
     standard_errors: np.ndarray  # in the parameters' units
     correlation: np.ndarray  # names x names
     condition_number: float  # of the Jacobian with unit-norm columns
+    collinearity_index: float  # 1 / its smallest singular value
     singular_values: np.ndarray  # of that Jacobian, divided by the largest
     residual_variance: float  # sum of squared residuals / (residuals - parameters), times the correlation time
     correlation_time: float  # samples: the residuals' integrated autocorrelation time (1 = white)
@@ -91,6 +91,7 @@ def uncertainty(
     u, s, vt = np.linalg.svd(unit, full_matrices=False)
     relative = s / s[0] if s.size and s[0] > 0 else np.zeros_like(s)
     condition = float(s[0] / s[-1]) if s.size and s[-1] > 0 else float("inf")
+    collinearity = float(1.0 / s[-1]) if s.size and s[-1] > 0 else float("inf")
     floor = np.maximum(s, 1e-12 * s[0]) if s.size and s[0] > 0 else np.ones_like(s)
     inverse = (vt.T / floor**2) @ vt  # (U^T U)^-1; a singular direction keeps an enormous (not a hidden) variance
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -120,16 +121,19 @@ def uncertainty(
                     f"these records determine a combination of the two ({'one rising as the other falls' if correlation[i, j] < 0 else 'both rising together'} "
                     "leaves the fit nearly unchanged), not each; fix one, or add a record that separates them"
                 )
-    if condition > CONDITION_LIMIT:
+    if collinearity > COLLINEARITY_LIMIT:
         combos = []
-        for k in np.flatnonzero(relative < SINGULAR_LIMIT):
-            v = vt[k] / np.max(np.abs(vt[k]))
+        for k in np.flatnonzero(1.0 / np.where(s > 0, s, 1e-300) > COLLINEARITY_LIMIT):
+            v = vt[k] / np.where(norms > 0, norms, np.inf)  # the direction in the scaled variables
+            v = v / np.max(np.abs(v))
             combos.append(" ".join(f"{v[i]:+.2f} d{names[i]}" for i in range(n) if abs(v[i]) > 0.05))
-        text = f"the fit is ill-conditioned (condition number {condition:.3g} > {CONDITION_LIMIT:g})"
-        if combos:
-            text += "; near-zero singular value(s): the records do not determine the relative change " + "; nor ".join(combos)
-        findings.append(text)
-    return Uncertainty(names, se, correlation, condition, relative, variance, correlation_time, findings)
+        findings.append(
+            f"near-zero singular value: collinearity index {collinearity:.3g} > {COLLINEARITY_LIMIT:g} (condition number {condition:.3g}); "
+            "the records do not determine the change "
+            + "; nor ".join(combos)
+            + " (changes in the scaled variables: for twin fit, relative to the start values)"
+        )
+    return Uncertainty(names, se, correlation, condition, collinearity, relative, variance, correlation_time, findings)
 
 
 def correlation_time(residuals: np.ndarray, max_lag: int = 2000) -> float:

@@ -149,13 +149,13 @@ def _fit(args: argparse.Namespace) -> int:
             )
         )
     print(
-        f"  cost {2 * result.cost:.6g} (sum of squared normalized residuals), condition number {unc.condition_number:.3g}, "
+        f"  cost {2 * result.cost:.6g} (sum of squared normalized residuals), condition number {unc.condition_number:.3g}, collinearity index {unc.collinearity_index:.3g}, "
         f"{sum(s.evaluations for s in result.starts)} evaluations in {time.perf_counter() - t0:.0f} s"
     )
     for finding in unc.findings:
         print(f"  NOT IDENTIFIED: {finding}")
     if unc.identifiable:
-        print("  identifiable: every parameter is determined by these records (no correlation above 0.95, well conditioned)")
+        print("  identifiable: every parameter is determined by these records (no correlation above 0.95, collinearity index <= 15)")
     command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, "--params", args.params])
     write_parameters(out / PARAMETERS_NAME, result, command)
     write_bytes(out / REPORT_NAME, (json.dumps(json_safe(fit_report(result)), indent=2) + "\n").encode())

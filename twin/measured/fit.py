@@ -10,7 +10,7 @@ items on the base scenario; the records are read and mapped once. The optimizer 
 current values, then log-uniform draws inside the bounds, seeded), run in parallel through
 :func:`twin.batch.map_items`. The best start's Jacobian gives the standard errors and correlations
 (:func:`twin.analysis.estimate.uncertainty`, J^T J scaled by the residual variance, inflated by the residuals'
-correlation time), and the findings in plain words (correlations above 0.95, a large condition number, a
+correlation time), and the findings in plain words (correlations above 0.95, a collinearity index above 15: a
 near-zero singular value and the combination it leaves undetermined, an estimate on its bound).
 
 The result is a parameter file in the format of twin/data/calibrated.toml (``[rig.<group>.<name>]`` with value,
@@ -38,8 +38,9 @@ from .channel_map import QUANTITIES, ChannelMap, Measured
 DEFAULT_CHANNELS = ("xs", "ps")
 DEFAULT_SPAN = 3.0
 """Bounds when none are given: the start value divided and multiplied by this (inside the parameter's own limits)."""
-DIFF_STEP = 1e-3
-"""Finite-difference step of the Jacobian, relative to the scaled variables (a relative change of 0.1 %)."""
+DIFF_STEP = 1e-2
+"""Finite-difference step of the Jacobian, relative to the scaled variables (a relative change of 1 %: smaller steps see the
+simulation's switching (dry friction, the valve's thresholds) more than the parameter)."""
 INTERRUPTED = 10.0
 """Residual of every sample after a replay that stopped early (an interlock: the trial values drive the rig to its stops)."""
 
@@ -100,7 +101,7 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
     :data:`DEFAULT_SPAN`, inside the parameter's limits and its plausible span. ScenarioError (one line naming
     ``--params`` and the key) for an unknown key, a bad bound, or a start of 0 without bounds.
     """
-    from ..units import UnitError, to_si
+    from ..units import UnitError
 
     out: list[FitParameter] = []
     items = [item.strip() for item in text.split(",") if item.strip()]
@@ -129,7 +130,7 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
             if not sep:
                 raise _error(key, f"expected bounds LOW:HIGH (e.g. {key}=0.5:2 or with units), got {bounds!r}")
             try:
-                lower, upper = (to_si(v.strip(), unit.replace("^", "**")) for v in (text_low, text_high))
+                lower, upper = (_bound(v.strip(), unit) for v in (text_low, text_high))
             except (UnitError, ValueError) as err:
                 raise _error(key, f"bounds: {err}") from None
             if not (lower < upper):
@@ -144,6 +145,16 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
         start = min(max(value, lower), upper)
         out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper))
     return out
+
+
+def _bound(text: str, unit: str) -> float:
+    """A bound: a bare number (SI) or a quantity with its unit."""
+    from ..units import to_si
+
+    try:
+        return float(text)
+    except ValueError:
+        return to_si(text, unit.replace("^", "**"))
 
 
 def _limits(info, unit: str) -> tuple[float, float]:
@@ -363,6 +374,7 @@ def write_parameters(path: Path, result: FitResult, command: str) -> Path:
         f"parameters = {_toml(names)}",
         f"correlation = [{', '.join(_toml([round(float(v), 4) for v in row]) for row in unc.correlation)}]",
         f"condition_number = {unc.condition_number:.6g}",
+        f"collinearity_index = {unc.collinearity_index:.6g}",
         f"residual_correlation_time = {unc.correlation_time:.4g}  # samples; the standard errors include it",
         f"starts = {len(result.starts)}",
         f"evaluations = {sum(s.evaluations for s in result.starts)}",
@@ -406,6 +418,7 @@ def report(result: FitResult) -> dict[str, Any]:
         },
         "correlation": unc.correlation.tolist(),
         "condition_number": unc.condition_number,
+        "collinearity_index": unc.collinearity_index,
         "singular_values": unc.singular_values.tolist(),
         "residual_correlation_time": unc.correlation_time,
         "identifiable": unc.identifiable,
