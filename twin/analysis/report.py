@@ -124,6 +124,17 @@ def write_report(out: Path, m: Measurements, rows: list[Row]) -> Path:
     return path
 
 
+AWAITING_DATA = (
+    "**Waits for measured data**: the thesis's printed numbers are spent (the calibration fits them), and the damping this row lacks "
+    "at 1 in shows in none of them. Records of the rig close it: swept sines at 0.7-1 in (0.5-6.5 Hz, the valve fixed at 5-8 V) and "
+    "1 in sines at 8.5-14.1 rad/s with the closed and hybrid controllers, channels xd, xs, ps, pr and valve_voltage (open-valve "
+    "force-deflection loops at 0.7-1 in would also do once a load-cell channel is mapped: not yet a channel-map quantity); then "
+    "`twin fit SWEEP_0.7in.mf4 SWEEP_1in.mf4 --map MAP.toml --params rig.spring.bag_damping,rig.valve.discharge_coefficient,"
+    "rig.valve.laminar_resistance --starts 4` (docs/records.md, 'Fitting parameters') and "
+    "`twin validate --calibration fits/<fit>/parameters.toml` with the file it writes."
+)
+"""What row 11 (§7.3.1 closed loop) waits for: the records and channels that would close it, and the command to run."""
+
 # Understood causes, shown under a failing row (the numbers beside them are measured each run).
 NOTES: dict[tuple[str, str], str] = {
     (
@@ -150,7 +161,7 @@ NOTES: dict[tuple[str, str], str] = {
         "no valve opening can add much with these stiffnesses: the missing damping would have to come from losses that Table 5.2's "
         "closed-valve C, which calibrates the bag, does not show. Isolating at 14.1 rad/s needs an effective wn below "
         "14.1/sqrt(2) = 10 rad/s at 1 in; the twin's swept-sine fits at 7-8 V lie at or a few per cent below that, so the margin is a few "
-        "per cent, and the air spring's hardening at +-2 in (+-24 % of its volume) uses it up."
+        "per cent, and the air spring's hardening at +-2 in (+-24 % of its volume) uses it up. " + AWAITING_DATA
     ),
     ("step_c", "physical"): (
         "The settling-time reading (Eq. 5.23) of a decay with dry friction jumps by half periods as the carrier stops one swing earlier or later."

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from os import PathLike
 from pathlib import Path
 from typing import Literal
@@ -27,7 +28,26 @@ class RideFileError(ValueError):
 
 
 def _read_ride_file(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Parse a ride CSV into (time [s], displacement [m]); see :func:`ride_file`."""
+    """Parse a ride CSV into (time [s], displacement [m]), read-only; see :func:`ride_file`.
+
+    The parse is kept for the file as it is (its size and modification time): a scenario's inputs are checked
+    when it is loaded and the file is read again when the run is built.
+    """
+    try:
+        stat = Path(path).stat()
+    except OSError as exc:
+        raise RideFileError(f"{path}: cannot read ride file: {exc}") from exc
+    return _parsed(str(path), stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=4)
+def _parsed(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+    times, disps = _parse(path)
+    times.flags.writeable = disps.flags.writeable = False
+    return times, disps
+
+
+def _parse(path: str) -> tuple[np.ndarray, np.ndarray]:
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:

@@ -91,6 +91,12 @@ def _replay(args: argparse.Namespace) -> int:
     print(f"  {'channel':<16} {'NRMSE':>8} {'max error':>12} {'corr.':>8} {'RMS ratio':>9}")
     for name, s in result.scores.items():
         print(f"  {name:<16} {100 * s['nrmse']:7.2f}% {s['max_error']:12.4g} {s['correlation']:8.4f} {s['rms_ratio']:9.4f}")
+    frf = result.document["frf"]
+    if frf.get("bins"):
+        print(
+            f"  Xs/Xd over {frf['band_hz'][0]:g}-{frf['band_hz'][1]:g} Hz (coherence >= 0.9): magnitude error {frf['magnitude_rms_db']:.2f} dB RMS "
+            f"({frf['magnitude_max_db']:.2f} max), phase error {frf['phase_rms_deg']:.1f} deg RMS ({frf['phase_max_deg']:.1f} max)"
+        )
     print(f"wrote {out / 'replay.json'}, {out / 'replay.png'}, {out / 'measured.csv'}", flush=True)
     if result.run.status != "completed":
         print(f"twin: replay stopped early: {result.run.status}; outputs written to {out}", file=sys.stderr)

@@ -201,13 +201,16 @@ def replay_measured(
 
 COHERENCE_MIN = 0.9
 """The FRF errors are taken over the frequencies where the measured Xd -> Xs coherence is at least this."""
+EXCITED = 1e-3
+"""... and the measured Xd's power is at least this fraction of its peak (and below half :data:`DRIVE_LOWPASS`)."""
 
 
 def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float) -> dict[str, Any]:
     """Xs/Xd of the twin against the record's: magnitude and phase error over the band where the measured coherence >= :data:`COHERENCE_MIN`.
 
     Both FRFs are Welch estimates H = P_xd,xs / P_xd,xd (Hann segments of up to 4 s, half overlap) of each side's own
-    Xd and Xs. Returns ``band_hz`` (the lowest and highest such frequency), ``bins``, ``magnitude_rms_db`` /
+    Xd and Xs, compared where the base motion is excited (its power at least :data:`EXCITED` of its peak, below half
+    :data:`DRIVE_LOWPASS`). Returns ``band_hz`` (the lowest and highest such frequency), ``bins``, ``magnitude_rms_db`` /
     ``magnitude_max_db`` (20 log10 |H_twin / H_measured|) and ``phase_rms_deg`` / ``phase_max_deg`` (the wrapped
     phase difference); ``{"bins": 0, "note": ...}`` when the record has no such band (no Xs, a base at rest).
     """
@@ -224,7 +227,8 @@ def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rat
     _, pxx_m = welch(xd_m, fs=rate, nperseg=nperseg)
     _, pxy_t = csd(xd_t, xs_t, fs=rate, nperseg=nperseg)
     _, pxx_t = welch(xd_t, fs=rate, nperseg=nperseg)
-    keep = (f > 0) & (coh >= COHERENCE_MIN) & (pxx_m > 0) & (pxx_t > 0)
+    excited = pxx_m >= EXCITED * np.max(pxx_m)  # where the base motion has power: elsewhere a high coherence of few segments is chance
+    keep = (f > 0) & (f <= DRIVE_LOWPASS / 2) & excited & (coh >= COHERENCE_MIN) & (pxx_t > 0)
     if not keep.any():
         return {"bins": 0, "note": f"no frequency with a measured Xd -> Xs coherence >= {COHERENCE_MIN:g}"}
     ratio = (pxy_t[keep] / pxx_t[keep]) / (pxy_m[keep] / pxx_m[keep])
