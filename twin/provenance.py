@@ -14,7 +14,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from .params import CALIBRATED_FILE
+from .params import CALIBRATED_FILE, Calibration, calibration_choice
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 HEX40 = re.compile(r"^[0-9a-f]{40}$")
@@ -79,13 +79,17 @@ def _sha256(path: Path) -> str | None:
         return None
 
 
-def provenance(calibration: bool | None) -> dict[str, Any]:
-    """``calibration`` (on / off), ``calibration_file`` and its ``calibration_sha256`` (None when off or absent), ``git_commit``."""
-    used = bool(calibration) and CALIBRATED_FILE.is_file()
+def provenance(calibration: Calibration) -> dict[str, Any]:
+    """``calibration`` (on / off / file: the set in effect, :func:`twin.params.calibration_choice`), ``calibration_file``
+    and its ``calibration_sha256`` (None when off or absent: the calibrated set's file, or the parameter file chosen),
+    ``git_commit``."""
+    choice = calibration_choice(calibration)
+    path = choice if isinstance(choice, Path) else CALIBRATED_FILE
+    used = choice is not False and path.is_file()
     return {
-        "calibration": "on" if calibration else "off",
-        "calibration_file": str(CALIBRATED_FILE) if used else None,
-        "calibration_sha256": _sha256(CALIBRATED_FILE) if used else None,
+        "calibration": "file" if isinstance(choice, Path) else "on" if choice else "off",
+        "calibration_file": str(path) if used else None,
+        "calibration_sha256": _sha256(path) if used else None,
         "git_commit": git_commit(),
     }
 

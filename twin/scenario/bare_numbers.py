@@ -9,6 +9,7 @@ say what they mean and are never flagged.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from ..params import RigParams
@@ -39,7 +40,7 @@ def _shown(value: float, unit: str) -> str:
     return text
 
 
-def bare_number_warnings(raw: dict[str, Any], source: str, overrides: list[str], calibration: bool) -> list[str]:
+def bare_number_warnings(raw: dict[str, Any], source: str, overrides: list[str], calibration: bool | Path) -> list[str]:
     """One line per bare number in ``raw["rig"]`` more than :data:`FACTOR` times from its default (``calibration``: the set in effect)."""
     rig = raw.get("rig")
     if not isinstance(rig, dict):
