@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..control.base import Controller
+from ..scenario import LoadedScenario
 from .base import record_error
 from .channel_map import ChannelMap, Measured
 
@@ -120,8 +121,7 @@ def replay(
     measured valve voltage. ``record``: also the Rerun/MCAP recordings. Raises RecordError (one line) for a record
     or map that cannot be used, ScenarioError for the scenario.
     """
-    from ..api import load_scenario, run_scenario
-    from ..scenario import load_dict
+    from ..api import load_scenario
     from . import read_record
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
@@ -138,21 +138,26 @@ def replay(
         )
     duration = float(measured.t_s[-1])
     folder = Path(out) if out is not None else None
-    raw = dict(base.raw)
-    raw["duration"] = duration
-    raw["settle_time"] = 0.0
-    rig = dict(raw.get("rig", {}))
-    rig["shaker"] = {**dict(rig.get("shaker", {})), "velocity_feedforward": 1.0}
-    raw["rig"] = rig
-    with _ride_folder(folder) as where:
-        ride = (where / RIDE_NAME).resolve()
-        _write_ride(ride, measured)
-        raw["excitation"] = {"type": "ride_file", "path": str(ride)}
-        if not controller:  # what scenario.toml shows; the playback runs
-            raw["controller"] = {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
-        loaded = load_dict(raw, [], calibration=calibration, source=base.source, folder=base.base_dir)
-        playback = None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"])
-        run = run_scenario(loaded, out=folder, record=record, controller=playback, progress=progress)
+    with ride_folder(folder) as where:
+        # what scenario.toml shows for an open-loop replay; the playback runs
+        shown = (
+            None if controller else {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
+        )
+        run = play_command(
+            base,
+            measured.t_s,
+            measured.channels["xd_m"],
+            (where / RIDE_NAME).resolve(),
+            comment="measured achieved base motion of " + str(measured.source.get("record", "")),
+            velocity_feedforward=1.0,
+            controller_table=shown,
+            controller=None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"]),
+            out=folder,
+            record=record,
+            progress=progress,
+            calibration=calibration,
+        )
+    loaded = run.loaded
     table = scores(run.channels, measured.channels, rate)
     document = {
         "record": measured.source,
@@ -180,9 +185,50 @@ def replay(
     return Replay(run, measured, table, document, folder)
 
 
+def play_command(
+    base: LoadedScenario,
+    t_s: np.ndarray,
+    command_m: np.ndarray,
+    ride: Path,
+    *,
+    comment: str,
+    velocity_feedforward: float | None = None,
+    controller_table: dict[str, Any] | None = None,
+    controller: Controller | None = None,
+    out: Path | None = None,
+    record: bool = False,
+    progress=False,
+    calibration: bool | None = None,
+) -> Any:
+    """Play the displacement ``command_m`` [m] at times ``t_s`` [s] (from 0) as the shaker's command on ``base``'s rig.
+
+    The command is written to the ride file ``ride`` (``time_s,displacement_m``, ``comment`` as its first line) and
+    played by a ``ride_file`` excitation over ``t_s[-1]`` seconds without settling, through :func:`twin.run_scenario`
+    (returns its Run). ``velocity_feedforward``: the shaker's (None: the scenario's); ``controller_table``: the
+    scenario's ``[controller]`` replaced (what ``scenario.toml`` shows); ``controller``: an instance that runs instead.
+    A command beyond the shaker's stroke is refused by the run (ScenarioError on ``excitation``).
+    """
+    from ..api import run_scenario
+    from ..scenario import load_dict
+
+    raw = dict(base.raw)
+    raw["duration"] = float(t_s[-1])
+    raw["settle_time"] = 0.0
+    if velocity_feedforward is not None:
+        rig = dict(raw.get("rig", {}))
+        rig["shaker"] = {**dict(rig.get("shaker", {})), "velocity_feedforward": velocity_feedforward}
+        raw["rig"] = rig
+    write_ride(ride, t_s, command_m, comment)
+    raw["excitation"] = {"type": "ride_file", "path": str(ride)}
+    if controller_table is not None:
+        raw["controller"] = controller_table
+    loaded = load_dict(raw, [], calibration=calibration, source=base.source, folder=base.base_dir)
+    return run_scenario(loaded, out=out, record=record, controller=controller, progress=progress)
+
+
 @contextmanager
-def _ride_folder(folder: Path | None) -> Iterator[Path]:
-    """Where the base-motion file goes: the run folder (created), or a temporary folder for a run kept in memory."""
+def ride_folder(folder: Path | None) -> Iterator[Path]:
+    """Where a ride file goes: ``folder`` (created), or a temporary folder (removed afterwards) for a run kept in memory."""
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
         yield folder
@@ -191,16 +237,12 @@ def _ride_folder(folder: Path | None) -> Iterator[Path]:
             yield Path(tmp)
 
 
-def _write_ride(path: Path, measured: Measured) -> None:
+def write_ride(path: Path, t_s: np.ndarray, x_m: np.ndarray, comment: str) -> None:
+    """A ride file (what a ``ride_file`` excitation plays): ``# comment``, the header ``time_s,displacement_m``, one row per sample."""
     from ..atomic import write_bytes
 
-    rows = "".join(f"{t!r},{x!r}\n" for t, x in zip(measured.t_s.tolist(), measured.channels["xd_m"].tolist()))
-    write_bytes(
-        path,
-        (
-            "# measured achieved base motion of " + str(measured.source.get("record", "")).replace("\n", " ") + "\ntime_s,displacement_m\n" + rows
-        ).encode(),
-    )
+    rows = "".join(f"{t!r},{x!r}\n" for t, x in zip(np.asarray(t_s).tolist(), np.asarray(x_m).tolist()))
+    write_bytes(path, ("# " + comment.replace("\n", " ") + "\ntime_s,displacement_m\n" + rows).encode())
 
 
 def _write_measured(path: Path, measured: Measured) -> None:
