@@ -320,6 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .measured.commands import add_subcommands as add_record_subcommands  # replay
 
     add_record_subcommands(sub)
+    from .iterate.commands import add_subcommands as add_iterate_subcommands  # iterate
+
+    add_iterate_subcommands(sub)
     return parser
 
 
