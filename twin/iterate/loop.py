@@ -10,7 +10,8 @@ until ``||target - achieved|| / ||target||`` (RMS over the whole target) is at m
 playbacks. Every playback is one run of the scenario through :func:`twin.measured.replay.play_command` (the drive
 played as a ride file through :func:`twin.run_scenario`); the scenario's controller runs on the carrier side (the
 valve policy is part of the rig while iterating), the shaker as the scenario sets it. The first drive and every
-correction are faded in over ``ramp`` (the rig starts at rest). A drive beyond the shaker's stroke is never played:
+correction are faded in over ``ramp`` (the rig starts at rest), the corrections also out (the end of a record,
+which no later drive can lead, keeps the first drive's instead of growing at every iteration). A drive beyond the shaker's stroke is never played:
 the first one is refused (:class:`Unreachable`), a later one ends the iteration (verdict ``unreachable``). Runs that
 reach the shaker's force limit are reported. The result is the drive of the playback with the smallest error.
 """
@@ -210,8 +211,8 @@ def iterate(
             inverse = frf_mod.inverse(frf, band, settings.regularization, settings.min_coherence)
         except ValueError as err:
             raise ScenarioError(f"{Path(target_path)}: cannot invert the rig's FRF: {err}") from None
-        ramp = frf_mod.fade(t.size, rate, settings.ramp)
-        drive = inverse.apply(target, rate) * ramp
+        drive = inverse.apply(target, rate) * frf_mod.fade(t.size, rate, settings.ramp)
+        ramp = frf_mod.fade(t.size, rate, settings.ramp, end=True)  # corrections: the drive's end stays the first one's
         if np.max(np.abs(drive)) > shaker.stroke:
             raise Unreachable(f"{Path(target_path)}: {unreachable(drive, shaker.stroke, 'the first drive (the inverse of the target)')}")
         history: list[dict[str, Any]] = []
