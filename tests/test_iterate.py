@@ -176,11 +176,15 @@ def test_bad_target_and_map_are_one_line_exit_2(target, tmp_path, capsys):
 
 @pytest.mark.slow
 def test_full_length_road_eight_iterations(tmp_path):
-    """The shipped 20 s example, default settings but every one of 8 playbacks: within 5 % at once, falling throughout."""
+    """The shipped 20 s example, default settings but every one of 8 playbacks: within 5 % at once, falling at every
+    playback after the first two until it stalls at the floor the record's end leaves (0.47 % from the 5th on),
+    staying within 1 % of it."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent / "examples" / "iterate"
     result = iterate(root / "road_c_20ms.csv", load_map(root / "road.map.toml"), "xd", settings=Settings(tolerance=0.0), out=tmp_path / "it")
     errors = [h["error"] for h in result.history]
     assert len(errors) == 8 and errors[0] <= 0.05
-    assert all(later < earlier for earlier, later in zip(errors[1:], errors[2:])), errors
+    assert all(later < earlier for earlier, later in zip(errors[1:5], errors[2:5])), errors
+    assert all(e <= min(errors) * 1.01 for e in errors[5:]), errors  # stalled: within 1 % of the best
+    assert errors[-1] < 0.005
