@@ -28,6 +28,7 @@ import numpy as np
 from ..scenario import ScenarioError
 from ..units import INCH
 from . import frf as frf_mod
+from .output import DRIVE_NAME, write
 
 DEFAULT_SCENARIO: dict[str, Any] = {
     "name": "iterate",
@@ -42,8 +43,6 @@ DEFAULT_SCENARIO: dict[str, Any] = {
 
 RESPONSES = {"xd": "xd_m", "xs": "xs_m", "as": "as_m_s2"}
 """Response quantity (a channel-map quantity) -> the run channel it is compared with."""
-UNITS = {"xd": ("mm", 1e3), "xs": ("mm", 1e3), "as": ("m/s²", 1.0)}
-"""How a response is shown: its unit and the factor from SI."""
 
 ITERATIONS = 8
 TOLERANCE = 0.05
@@ -55,7 +54,6 @@ RAMP = 0.5  # s
 IDENTIFY_DURATION = 40.0  # s
 IDENTIFY_PEAK = 0.5
 """The identification drive's peak is at most this fraction of the shaker's stroke."""
-DRIVE_NAME = "drive.csv"
 IDENTIFY_NAME = "identify_drive.csv"
 
 
@@ -169,7 +167,6 @@ def iterate(
     from ..measured import read_record
     from ..measured.base import record_error
     from ..measured.replay import play_command, ride_folder
-    from .output import write
 
     say = log or (lambda line: None)
     settings = settings.checked()

@@ -5,15 +5,20 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .loop import DRIVE_NAME, UNITS, Iteration
+if TYPE_CHECKING:
+    from .loop import Iteration
 
+DRIVE_NAME = "drive.csv"
 DRV_NAME = "drive.drv"
 JSON_NAME = "iterate.json"
 PLOT_NAME = "iterate.png"
 PLAYBACK = "playback"
+UNITS = {"xd": ("mm", 1e3), "xs": ("mm", 1e3), "as": ("m/s²", 1.0)}
+"""How a response is shown: its unit and the factor from SI."""
 
 
 def write(result: Iteration, folder: Path, base, *, record: bool = False) -> list[Path]:
