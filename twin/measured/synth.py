@@ -127,8 +127,6 @@ def measure(channels: dict[str, np.ndarray], rate: float, logger_rate: float, ti
     rng = np.random.default_rng(seed)
     hold = int(round(time_shift * rate))
     truth = dict(channels)
-    xs = truth["xs_m"]
-    truth["as_m_s2"] = np.gradient(np.gradient(xs, 1 / rate), 1 / rate)  # carrier acceleration from its displacement
     out: dict[str, np.ndarray] = {}
     for sensor in SENSORS:
         fs = logger_rate / 2 if sensor.slow else logger_rate
