@@ -204,15 +204,15 @@ def batch_folders(names: list[str], out: Path | None) -> list[Path]:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    import time
 
     from . import compare
+    from .output import stamped_folder
 
     loaded = load(args.scenario, args.set, calibration=_calibration(args))
     controllers = compare.split_specs(args.controllers)
     if not controllers:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
-    out = args.out or Path("runs") / f"compare-{loaded.scenario.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out = args.out or stamped_folder(f"compare-{loaded.scenario.name}")
     what = "the §7.3.1 1-inch sines" if args.frequencies else loaded.scenario.name
     print(f"twin {__version__}: comparing {', '.join(controllers)} on {what} -> {out}", flush=True)
     results = compare.run(loaded, controllers, args.frequencies, args.workers)

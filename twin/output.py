@@ -40,12 +40,14 @@ def safe_name(name: str) -> str:
     return cleaned or "run"
 
 
+def stamped_folder(name: str, parent: str = "runs") -> Path:
+    """``parent/<name>-<UTC timestamp>`` (``name`` made a folder name: :func:`safe_name`), the default of every output folder."""
+    return Path(parent) / f"{safe_name(name)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+
+
 def run_folder(loaded: LoadedScenario, out: str | Path | None) -> Path:
     """``out`` if given, else ``runs/<scenario name>-<UTC timestamp>``; created."""
-    if out is None:
-        stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
-        out = Path("runs") / f"{safe_name(loaded.scenario.name)}-{stamp}"
-    out = Path(out)
+    out = Path(out) if out is not None else stamped_folder(loaded.scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     return out
 

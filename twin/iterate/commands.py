@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from ..arguments import positive_float
@@ -104,7 +103,7 @@ def add_subcommands(sub) -> None:
 def _iterate(args: argparse.Namespace) -> int:
     from ..environment import calibration_override
     from ..measured import load_map
-    from ..output import safe_name
+    from ..output import stamped_folder
     from ..units import INCH
     from ..version import __version__
     from .loop import Settings, iterate
@@ -120,7 +119,7 @@ def _iterate(args: argparse.Namespace) -> int:
         identify_duration=args.identify,
     ).checked()
     channel_map = load_map(args.map)
-    out = args.out or Path("runs") / f"iterate-{safe_name(args.target.stem)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out = args.out or stamped_folder(f"iterate-{args.target.stem}")
     print(f"twin {__version__}: iterating a drive for {args.target} ({args.response}) -> {out}", flush=True)
     result = iterate(
         args.target,

@@ -65,14 +65,14 @@ def add_subcommands(sub) -> None:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from ..output import safe_name
+    from ..output import stamped_folder
     from ..version import __version__
     from . import load_map
     from .replay import replay
 
     calibration = calibration_of(args.calibration)
     channel_map = load_map(args.map)
-    out = args.out or Path("runs") / f"replay-{safe_name(args.record.stem)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out = args.out or stamped_folder(f"replay-{args.record.stem}")
     mode = "closed loop" if args.controller else "open loop"
     print(f"twin {__version__}: replaying {args.record} ({mode}) -> {out}", flush=True)
     result = replay(
@@ -113,14 +113,14 @@ def _fit(args: argparse.Namespace) -> int:
     import shlex
 
     from ..atomic import write_bytes
-    from ..output import json_safe, safe_name
+    from ..output import json_safe, stamped_folder
     from ..version import __version__
     from . import load_map
     from .fit import fit, write_parameters
     from .fit import report as fit_report
 
     channel_map = load_map(args.map)
-    out = args.out or Path("fits") / f"fit-{safe_name(args.records[0].stem)}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out = args.out or stamped_folder(f"fit-{args.records[0].stem}", "fits")
     print(f"twin {__version__}: fitting {args.params} to {len(args.records)} record(s), {args.starts} start(s) -> {out}", flush=True)
     t0 = time.perf_counter()
     result = fit(
