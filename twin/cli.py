@@ -268,6 +268,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from . import sweep
+    from .sweep import best as sweep_best
 
     spec = sweep.load(args.sweep)
     spec.set = spec.set + list(args.set)
@@ -279,6 +280,7 @@ def _sweep(args: argparse.Namespace) -> int:
         fresh=args.fresh,
         calibration=_calibration(args),
         record=True if args.record else None,
+        plot_timing=True if args.plot_timing else None,
         progress=_PROGRESS[args.progress],
         log=lambda line: print(line, flush=True),
     )
@@ -291,6 +293,9 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"  variant {row['variant']} ({row['label']}): {row['status']}: {row['error']}", flush=True)
     if len(not_ok) > 20:
         print(f"  ... and {len(not_ok) - 20} more not ok (see {run.out / 'results.csv'})", flush=True)
+    ranking = sweep_best.table(run.rows)
+    if ranking:
+        print(ranking, flush=True)
     if run.interrupted:
         print("twin: sweep interrupted; finished variants are kept, run it again to resume", file=sys.stderr)
     return EXIT_FAILED if run.interrupted or run.failed else EXIT_OK
@@ -403,6 +408,11 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--scheduler", default=None, metavar="URL", help="run on a Dask cluster, e.g. tcp://HOST:8786 (needs the 'dask' extra)")
     swp.add_argument("--fresh", action="store_true", help="ignore cached results and run every variant")
     swp.add_argument("--record", action="store_true", help="write each variant's run folder (and recordings) under OUT/variants/")
+    swp.add_argument(
+        "--plot-timing",
+        action="store_true",
+        help="also plot the timing metrics in metrics_vs_*.png: wall time, real-time factor, simulated time, latencies (the sweep file's plot_timing)",
+    )
     swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
     swp.add_argument("--calibration", choices=("default", "on", "off"), default="default", help=_CALIBRATION_HELP)
     swp.set_defaults(func=_sweep)

@@ -2,18 +2,28 @@
 
 * ``metrics_vs_<key>.png`` for every swept key: each metric against that key
   (one line per value of the other key when the sweep is a two-key grid);
-  completed variants as dots, stopped ones (interlock, diverged) as red
-  crosses at the value they reached before the stop;
+  completed variants as dots, those that hit the bump stops as triangles,
+  stopped ones (interlock, diverged) as red crosses at the value they reached
+  before the stop. The timing metrics (wall time, real-time factor, simulated
+  time, an external controller's latencies) are left out unless asked for
+  (``timing``: the sweep file's ``plot_timing``, ``twin sweep --plot-timing``);
+  a panel whose values are all equal says "constant" and gets a small margin
+  around the value instead of a scale blown up from rounding noise;
 * ``heatmap.png`` for a grid over exactly two keys: isolation ratio, peak
   stroke, RMS carrier motion and bump-stop hits over the grid, with stopped
   cells greyed and named;
-* ``pareto.png``: isolation ratio against peak stroke used for the completed
-  variants, the Pareto front (no other variant is better in both) marked;
-* ``comfort_vs_stroke.png``: ride comfort (ISO 2631-1 Wk-weighted RMS carrier
-  acceleration) against peak stroke used, the Pareto front among the variants
-  that completed without touching the stops (:func:`comfort_front`); variants
-  that hit the stops or stopped on an interlock are drawn, marked, and kept off
-  the front.
+* ``pareto.png``: isolation ratio against peak stroke used, and
+  ``comfort_vs_stroke.png``: ride comfort (ISO 2631-1 Wk-weighted RMS carrier
+  acceleration) against peak stroke used. Both draw every variant with
+  metrics, mark those that hit the stops (triangles) or stopped on an
+  interlock or diverged (red crosses), and keep them off the Pareto front
+  (:func:`twin.sweep.pareto.clear_front`).
+
+Stroke axes (peak stroke, stroke needed) show the bump stops at the rig's
+``rig.spring.stroke`` when the data reach 30 % of it (else the legend says
+"off scale"), as the run plots do. Axes are labelled in words and units
+(:mod:`.labels`): parameters in the unit the sweep file wrote them in, else
+the usual unit of the key; metrics in mm, kPa, V, s and m/s².
 
 A variant with no value to draw (invalid: no resolved parameters; error,
 crashed, pending: no metrics; a metric that is NaN, e.g. the isolation ratio
@@ -21,9 +31,6 @@ of a run stopped before its settle time) is left out of a plot, never the
 plot: each figure counts what it leaves out, by status, and
 :func:`plot_all` logs one line with the count (or, when no variant has
 anything to draw, why there are no plots).
-
-Parameters are shown in the unit the sweep file wrote them in; metrics in mm,
-kPa, V and s.
 """
 
 from __future__ import annotations
@@ -36,29 +43,29 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_NAMES, TIMING_METRICS
-from .pareto import pareto_front
+from ..units import INCH
+from .labels import STROKE_METRICS, metric_label, parameter_label
+from .pareto import STOPPED, clear_front, clear_of_stops, hit_stops
 
-STOPPED = ("interlock", "diverged")
 MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics
 GROUP_COLOURS = tuple(f"C{i}" for i in range(10) if i != 3)  # the default cycle without its red: red marks the stopped variants
 HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
+RUN_TIMING = ("sim_time_s", "wall_time_s", "realtime_factor")
+"""How long the runs took, not what the rig did: off the metric plots unless asked for (with :data:`TIMING_METRICS`)."""
+STOPS_SHOWN = 0.3  # the stop line is drawn when the data reach this fraction of the stroke (else it would squash them), as in the run plots
+STOPPED_LABEL = "stopped: interlock, diverged"
+HIT_LABEL = "hit the bump stops"
 
 
 def metric_axis(name: str) -> tuple[str, float]:
-    """Axis label and factor from SI for a metric."""
-    if name.endswith("_m_s2"):
-        return f"{name[:-5]} [m/s²]", 1.0
-    if name.endswith("_m_s1_75"):
-        return f"{name[:-8]} [m/s^1.75]", 1.0
-    if name.endswith("_m"):
-        return f"{name[:-2]} [mm]", 1e3
-    if name.endswith("_pa"):
-        return f"{name[:-3]} [kPa]", 1e-3
-    if name.endswith("_v"):
-        return f"{name[:-2]} [V]", 1.0
-    if name.endswith("_s"):
-        return f"{name[:-2]} [s]", 1.0
-    return name, 1.0
+    """Axis label (words and unit) and factor from SI for a metric."""
+    label = metric_label(name)
+    return label.text, label.per_si
+
+
+def stop_text(stroke_m: float) -> str:
+    """``bump stops 50.8 mm (2 in)``."""
+    return f"bump stops {stroke_m * 1e3:.1f} mm ({stroke_m / INCH:.3g} in)"
 
 
 def _num(v: Any) -> bool:
@@ -110,14 +117,15 @@ def _save(fig, path: Path) -> Path:
 
 
 class _Axis:
-    """How one swept key maps to a plot axis: numeric (in the written unit) or categorical."""
+    """How one swept key maps to a plot axis: numeric (in its display unit, :mod:`.labels`) or categorical."""
 
     def __init__(self, key: str, rows: list[dict], units: dict[str, tuple[str, float]]) -> None:
         self.key = key
         values = [r.get(key) for r in rows]
         self.numeric = all(_num(v) for v in values if v is not None) and any(v is not None for v in values)
-        unit, self.factor = units.get(key, ("", 1.0))
-        self.label = f"{key} [{unit}]" if unit else key
+        label = parameter_label(key, units.get(key))
+        self.factor = label.per_si if self.numeric else 1.0
+        self.label = label.text if self.numeric else label.words
         self.categories = list(dict.fromkeys(str(v) for v in values if v is not None))
 
     def x(self, value: Any) -> float | None:
@@ -142,7 +150,41 @@ class _Axis:
                 ax.set_yticks(list(ticks), self.categories, fontsize=7)
 
 
-def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units) -> Path:
+def plotted_metrics(rows: list[dict], timing: bool = False) -> list[str]:
+    """The metrics ``metrics_vs_*`` draws: all but the timing ones (:data:`RUN_TIMING`, :data:`TIMING_METRICS`) unless ``timing``,
+    and of those only the ones some variant has (an external controller's)."""
+    if not timing:
+        return [m for m in METRIC_NAMES if m not in RUN_TIMING and m not in TIMING_METRICS]
+    return [m for m in METRIC_NAMES if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]
+
+
+def constant_limits(values: list[float]) -> tuple[float, float] | None:
+    """Axis limits for values that are all equal (to rounding, 1e-9 relative): the value +-5 % (+-1 for zero); None otherwise."""
+    if not values:
+        return None
+    low, high = min(values), max(values)
+    size = max(abs(low), abs(high))
+    if high - low > 1e-9 * size:
+        return None
+    centre = (low + high) / 2
+    margin = 0.05 * abs(centre) if centre else 1.0
+    return centre - margin, centre + margin
+
+
+def _stop_line(ax, stroke_m: float | None, peak_mm: float, vertical: bool = False) -> None:
+    """The bump stops on a stroke axis [mm] when the data reach :data:`STOPS_SHOWN` of them; else a legend entry saying off scale."""
+    if not stroke_m:
+        return
+    at = stroke_m * 1e3
+    if peak_mm >= STOPS_SHOWN * at:
+        (ax.axvline if vertical else ax.axhline)(at, color="red", ls="--", lw=1.0, zorder=1, label=stop_text(stroke_m))
+        lim = ax.get_xlim() if vertical else ax.get_ylim()
+        (ax.set_xlim if vertical else ax.set_ylim)(lim[0], max(lim[1], at * 1.04))
+    else:
+        ax.plot([], [], color="red", ls="--", lw=1.0, label=stop_text(stroke_m) + ": off scale")
+
+
+def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, timing: bool = False) -> Path:
     """Every metric against ``key``: the variants with metrics (completed or stopped); the others counted in the title."""
     axis = _Axis(key, [r for r in rows if _placed(r, dims)], units)  # a failed variant keeps its place on the axis, empty
     rows, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims))
@@ -157,46 +199,54 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
     for r in rows:
         groups.setdefault(group_axis.text(r.get(group_key)) if group_axis else "", []).append(r)
     cols = 4
-    shown = [m for m in METRIC_NAMES if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]  # timing: external controllers only
+    shown = plotted_metrics(rows, timing)
     nrows = math.ceil(len(shown) / cols)
-    fig = _figure(4.2 * cols, 3.0 * nrows + 0.6)
+    fig = _figure(4.2 * cols, 3.0 * nrows + 0.7)
+    n_hit = sum(1 for r in rows if hit_stops(r))
     for k, metric in enumerate(shown):
         ax = fig.add_subplot(nrows, cols, k + 1)
         ylabel, scale = metric_axis(metric)
-        stop_label: str | None = "stopped (interlock, diverged): value at the stop"
+        drawn: list[float] = []
         for g, (name, members) in enumerate(groups.items()):
+            colour = GROUP_COLOURS[g % len(GROUP_COLOURS)]
             ok = sorted(
                 (
-                    (at, r[metric] * scale)
+                    (at, r[metric] * scale, hit_stops(r))
                     for r in members
                     if r.get("status") == "ok" and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
                 ),
                 key=lambda p: p[0],
             )
-            label = f"{group_key} = {name}" if group_axis else None
+            label = f"{group_axis.label} = {name}" if group_axis else None
             connect = axis.numeric and (group_axis is not None or len(others) == 0)  # no lines between categories
             if ok:
-                ax.plot(
-                    [p[0] for p in ok],
-                    [p[1] for p in ok],
-                    "o-" if connect else "o",
-                    ms=3.5,
-                    lw=1.0,
-                    color=GROUP_COLOURS[g % len(GROUP_COLOURS)],
-                    label=label,
-                )
+                if connect:
+                    ax.plot([p[0] for p in ok], [p[1] for p in ok], "-", lw=1.0, color=colour)
+                clear = [p for p in ok if not p[2]]
+                ax.plot([p[0] for p in clear], [p[1] for p in clear], "o", ms=3.5, color=colour)
+                ax.plot([], [], "o-" if connect else "o", ms=3.5, lw=1.0, color=colour, label=label)
+                hit = [p for p in ok if p[2]]
+                if hit:
+                    ax.plot([p[0] for p in hit], [p[1] for p in hit], "^", ms=6, color=colour, mec="black", mew=0.6)
             stopped = [
                 (at, r[metric] * scale)
                 for r in members
                 if r.get("status") in STOPPED and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
             ]
             if stopped:
-                ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red", label=stop_label)
-                stop_label = None
+                ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red")
+            drawn += [p[1] for p in ok] + [p[1] for p in stopped]
         missing = sum(1 for r in rows if not _num(r.get(metric)))
-        ax.set_title(ylabel + (f"  ({missing} without a value)" if missing else ""), fontsize=9)
-        ax.tick_params(labelsize=7)
+        title = ylabel + (f"  ({missing} without a value)" if missing else "")
         ax.ticklabel_format(axis="y", useOffset=False)
+        flat = constant_limits(drawn)
+        if flat is not None:
+            ax.set_ylim(*flat)
+            title += f"  — constant {drawn[0]:.4g}"
+        if metric in STROKE_METRICS and drawn:
+            _stop_line(ax, stroke_m, max(drawn))
+        ax.set_title(title, fontsize=9)
+        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
         axis.dress(ax)
         if k >= len(shown) - cols:
@@ -207,15 +257,24 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units)
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
+    if n_hit:  # one entry for the triangles, whatever their group colour
+        (h,) = fig.axes[0].plot([], [], "^", ms=6, color="0.6", mec="black", mew=0.6)
+        handles.append(h)
+        labels.append(f"{HIT_LABEL} (completed; {n_hit})")
+    n_stopped = sum(1 for r in rows if r.get("status") in STOPPED)
+    if n_stopped:
+        (h,) = fig.axes[0].plot([], [], "x", ms=6, mew=1.5, color="red")
+        handles.append(h)
+        labels.append(f"{STOPPED_LABEL} ({n_stopped}; value at the stop)")
     if handles:
-        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.972), ncol=min(len(labels), 6), fontsize=8, frameon=False)
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.975), ncol=min(len(labels), 5), fontsize=8, frameon=False)
     note = f"; not shown (no metrics): {tally(left)}" if left else ""
-    fig.suptitle(f"metrics against {axis.label}{note}", y=0.995, fontsize=11)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=0.9, wspace=0.22, hspace=0.38)  # tight_layout costs ~1 s here
+    fig.suptitle(f"metrics against {axis.label}{note}", y=0.997, fontsize=11)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=0.9, wspace=0.22, hspace=0.42)  # tight_layout costs ~1 s here
     return _save(fig, folder / f"metrics_vs_{_safe(key)}.png")
 
 
-def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str = "") -> Path:
+def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str = "", stroke_m: float | None = None) -> Path:
     """Key metrics over a two-key grid (rows: the first key, columns: the second).
 
     A variant without metrics is a grey cell named by its status; one without values of the keys (invalid) has no cell and is counted in the title.
@@ -241,8 +300,14 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
                 grid[i, j] = r[metric] * scale
         ax.set_facecolor("0.85")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        fig.colorbar(im, ax=ax, shrink=0.9)
+        bar = fig.colorbar(im, ax=ax, shrink=0.9)
         finite = grid[np.isfinite(grid)]
+        if metric in STROKE_METRICS and stroke_m and finite.size:
+            low, high = bar.ax.get_ylim()
+            at = stroke_m * 1e3
+            if low <= at <= high:
+                bar.ax.axhline(at, color="red", lw=2)
+            label += f"  ({stop_text(stroke_m)}{'' if low <= at <= high else ': beyond the scale'})"
         mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
         for i in range(len(yv)):
             for j in range(len(xv)):
@@ -264,85 +329,9 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
     return _save(fig, folder / "heatmap.png")
 
 
-def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
-    """Isolation ratio against peak stroke used, the Pareto front marked."""
-    fig = _figure(8.0, 6.0)
-    ax = fig.add_subplot(1, 1, 1)
-    ok, left = _partition(
-        rows, lambda r: r.get("status") == "ok" and _placed(r, dims) and _num(r.get("isolation_ratio")) and _num(r.get("max_abs_xr_m"))
-    )
-    colour_key = next((d for d in dims if _Axis(d, ok, units).numeric and len({r.get(d) for r in ok}) > 1), None)  # a colour scale needs 2 values
-    if ok:
-        xs = [r["max_abs_xr_m"] * 1e3 for r in ok]
-        ys = [r["isolation_ratio"] for r in ok]
-        if colour_key:
-            cax = _Axis(colour_key, ok, units)
-            sc = ax.scatter(xs, ys, c=[cax.x(r.get(colour_key)) for r in ok], cmap="viridis", s=28, zorder=2)
-            fig.colorbar(sc, ax=ax).set_label(cax.label, fontsize=8)
-        else:
-            ax.scatter(xs, ys, s=28, color="C0", zorder=2)
-        front = sorted((r for r in ok if r.get("pareto")), key=lambda r: r["max_abs_xr_m"])
-        if front:
-            ax.plot([r["max_abs_xr_m"] * 1e3 for r in front], [r["isolation_ratio"] for r in front], "-", color="red", lw=1.2, zorder=1)
-            ax.scatter(
-                [r["max_abs_xr_m"] * 1e3 for r in front],
-                [r["isolation_ratio"] for r in front],
-                s=80,
-                facecolors="none",
-                edgecolors="red",
-                lw=1.5,
-                zorder=3,
-                label=f"Pareto front ({len(front)} variant{'s' if len(front) != 1 else ''})",
-            )
-            axes = [_Axis(d, ok, units) for d in dims]
-            span_x = (max(xs) - min(xs)) or 1.0
-            span_y = (max(ys) - min(ys)) or 1.0
-            placed: list[tuple[float, float]] = []
-            ends = {id(front[0]), id(front[-1])}
-            for r in front:  # label the ends of the front and any point not crowded by a labelled one
-                x, y = r["max_abs_xr_m"] * 1e3, r["isolation_ratio"]
-                crowded = any(abs(x - px) / span_x < 0.08 and abs(y - py) / span_y < 0.05 for px, py in placed)
-                if (crowded and id(r) not in ends) or len(placed) >= 12:
-                    continue
-                placed.append((x, y))
-                short = ", ".join(a.text(r.get(a.key)) for a in axes)
-                ax.annotate(
-                    short,
-                    (x, y),
-                    fontsize=7,
-                    xytext=(6, 6 + 9 * (len(placed) % 2)),
-                    textcoords="offset points",
-                    color="darkred",
-                    arrowprops={"arrowstyle": "-", "color": "darkred", "lw": 0.5},
-                )
-    xlim, ylim = ax.get_xlim(), ax.get_ylim()
-    if stroke_m and xlim[0] <= stroke_m * 1e3 <= xlim[1] * 1.25:
-        ax.axvline(stroke_m * 1e3, color="0.4", ls="--", lw=1, label=f"bump stops ({stroke_m * 1e3:.1f} mm)")
-        xlim = (xlim[0], max(xlim[1], stroke_m * 1e3 * 1.03))
-    if ylim[0] * 0.8 <= 1.0 <= ylim[1] * 1.25:
-        ax.axhline(1.0, color="0.6", ls=":", lw=1, label="isolation ratio 1 (no isolation)")
-        ylim = (min(ylim[0], 0.97), max(ylim[1], 1.03))
-    ax.set_xlim(*xlim)
-    ax.set_ylim(*ylim)
-    ax.set_xlabel("peak stroke used max |Xr| [mm]")
-    ax.set_ylabel("isolation ratio RMS(Xs)/RMS(Xd)")
-    legend = "front labels: " + ", ".join(dims) if dims else ""
-    ax.set_title(
-        (title or "isolation versus stroke use")
-        + f"\n{len(ok)} completed variant{'s' if len(ok) != 1 else ''} shown"
-        + (f"; not shown: {tally(left)}" if left else "")
-        + (f"\n{legend}" if legend else ""),
-        fontsize=9,
-    )
-    ax.grid(alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    return _save(fig, folder / "pareto.png")
-
-
 COMFORT = "rms_as_wk_m_s2"
 STROKE = "max_abs_xr_m"
+ISOLATION = "isolation_ratio"
 
 
 def _comfort_point(r: dict) -> bool:
@@ -351,25 +340,30 @@ def _comfort_point(r: dict) -> bool:
 
 def comfort_front(rows: list[dict]) -> list[dict]:
     """The rows on the comfort-versus-stroke Pareto front (both minimized): completed, no bump-stop hit, both values finite."""
-    candidates = [r for r in rows if r.get("status") == "ok" and r.get("bumpstop_hits") == 0 and _comfort_point(r)]
-    flags = pareto_front([(r[STROKE], r[COMFORT]) for r in candidates])
-    return [r for r, on in zip(candidates, flags) if on]
+    return clear_front(rows, STROKE, COMFORT)
 
 
-def comfort_vs_stroke(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
-    """Wk-weighted RMS carrier acceleration against peak stroke used; the front among the variants clear of the stops."""
+def isolation_front(rows: list[dict]) -> list[dict]:
+    """The rows on the isolation-versus-stroke Pareto front (both minimized): completed, no bump-stop hit, both values finite."""
+    return clear_front(rows, STROKE, ISOLATION)
+
+
+def _front_plot(folder: Path, name: str, metric: str, dims: list[str], rows: list[dict], units, stroke_m: float | None, title: str) -> Path:
+    """``metric`` against peak stroke used: every variant with both values, marked by how it ended; the front among those clear of the stops."""
     fig = _figure(8.0, 6.0)
     ax = fig.add_subplot(1, 1, 1)
-    shown, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and _comfort_point(r))
-    clear = [r for r in shown if r.get("status") == "ok" and r.get("bumpstop_hits") == 0]
-    hit = [r for r in shown if r.get("status") == "ok" and r.get("bumpstop_hits") != 0]
+    shown, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and _num(r.get(metric)) and _num(r.get(STROKE)))
+    clear = [r for r in shown if clear_of_stops(r)]
+    hit = [r for r in shown if r.get("status") == "ok" and not clear_of_stops(r)]
     stopped = [r for r in shown if r.get("status") in STOPPED]
-    front = sorted(comfort_front(shown), key=lambda r: r[STROKE])
+    front = sorted(clear_front(shown, STROKE, metric), key=lambda r: r[STROKE])
 
     def xy(group: list[dict]) -> tuple[list[float], list[float]]:
-        return [r[STROKE] * 1e3 for r in group], [r[COMFORT] for r in group]
+        return [r[STROKE] * 1e3 for r in group], [r[metric] for r in group]
 
-    colour_key = next((d for d in dims if _Axis(d, clear, units).numeric and len({r.get(d) for r in clear}) > 1), None)
+    colour_key = next(
+        (d for d in dims if _Axis(d, clear, units).numeric and len({r.get(d) for r in clear}) > 1), None
+    )  # a colour scale needs 2 values
     if clear and colour_key:
         cax = _Axis(colour_key, clear, units)
         sc = ax.scatter(
@@ -384,48 +378,93 @@ def comfort_vs_stroke(folder: Path, dims: list[str], rows: list[dict], units, st
     elif clear:
         ax.scatter(*xy(clear), s=28, color="C0", zorder=2, label=f"completed inside the stops ({len(clear)})")
     if hit:
-        ax.scatter(*xy(hit), s=40, marker="^", color="orange", zorder=2, label=f"hit the bump stops ({len(hit)}; not on the front)")
+        ax.scatter(
+            *xy(hit),
+            s=46,
+            marker="^",
+            color="orange",
+            edgecolors="black",
+            linewidths=0.6,
+            zorder=2,
+            label=f"{HIT_LABEL} ({len(hit)}; not on the front)",
+        )
     if stopped:
-        ax.scatter(*xy(stopped), s=46, marker="x", color="red", zorder=2, label=f"stopped: interlock, diverged ({len(stopped)}; at the stop)")
+        ax.scatter(
+            *xy(stopped), s=50, marker="x", color="red", zorder=2, label=f"{STOPPED_LABEL} ({len(stopped)}; value at the stop, not on the front)"
+        )
     if front:
         ax.plot(*xy(front), "-", color="darkred", lw=1.2, zorder=1)
-        ax.scatter(*xy(front), s=90, facecolors="none", edgecolors="darkred", lw=1.5, zorder=3, label=f"Pareto front ({len(front)})")
+        ax.scatter(
+            *xy(front), s=90, facecolors="none", edgecolors="darkred", lw=1.5, zorder=3, label=f"Pareto front ({len(front)}, clear of the stops)"
+        )
         axes = [_Axis(d, shown, units) for d in dims]
-        for n, r in enumerate(front[:12]):
+        xs, ys = xy(shown)
+        span_x, span_y = (max(xs) - min(xs)) or 1.0, (max(ys) - min(ys)) or 1.0
+        placed: list[tuple[float, float]] = []
+        ends = {id(front[0]), id(front[-1])}
+        for r in front:  # label the ends of the front and any point not crowded by a labelled one
+            x, y = r[STROKE] * 1e3, r[metric]
+            crowded = any(abs(x - px) / span_x < 0.08 and abs(y - py) / span_y < 0.05 for px, py in placed)
+            if (crowded and id(r) not in ends) or len(placed) >= 12:
+                continue
+            placed.append((x, y))
             ax.annotate(
                 ", ".join(a.text(r.get(a.key)) for a in axes),
-                (r[STROKE] * 1e3, r[COMFORT]),
+                (x, y),
                 fontsize=7,
-                xytext=(6, 6 + 9 * (n % 2)),
+                xytext=(6, 6 + 9 * (len(placed) % 2)),
                 textcoords="offset points",
                 color="darkred",
+                arrowprops={"arrowstyle": "-", "color": "darkred", "lw": 0.5},
             )
-    xlim = ax.get_xlim()
-    if stroke_m and xlim[0] <= stroke_m * 1e3 <= xlim[1] * 1.25:
-        ax.axvline(stroke_m * 1e3, color="0.4", ls="--", lw=1, label=f"bump stops ({stroke_m * 1e3:.1f} mm)")
-        ax.set_xlim(xlim[0], max(xlim[1], stroke_m * 1e3 * 1.03))
-    ax.set_xlabel("peak stroke used max |Xr| [mm]")
-    ax.set_ylabel("Wk-weighted RMS carrier acceleration [m/s²] (ISO 2631-1)")
+    if shown:
+        _stop_line(ax, stroke_m, max(xy(shown)[0]), vertical=True)
+    if metric == ISOLATION:
+        ylim = ax.get_ylim()
+        if ylim[0] * 0.8 <= 1.0 <= ylim[1] * 1.25:
+            ax.axhline(1.0, color="0.6", ls=":", lw=1, label="isolation ratio 1 (no isolation)")
+            ax.set_ylim(min(ylim[0], 0.97), max(ylim[1], 1.03))
+    ax.set_xlabel(metric_label(STROKE).text)
+    ax.set_ylabel(metric_label(metric).text + (" (ISO 2631-1)" if metric == COMFORT else ""))
     ax.set_title(
-        (title or "ride comfort versus stroke use")
+        title
         + f"\n{len(shown)} variant{'s' if len(shown) != 1 else ''} shown"
         + (f"; not shown: {tally(left)}" if left else "")
-        + (f"\nfront labels: {', '.join(dims)}" if dims and front else ""),
+        + (f"\nfront labels: {', '.join(_Axis(d, shown, units).label for d in dims)}" if dims and front else ""),
         fontsize=9,
     )
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    return _save(fig, folder / "comfort_vs_stroke.png")
+    return _save(fig, folder / name)
+
+
+def pareto(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
+    """Isolation ratio against peak stroke used; the Pareto front among the variants clear of the stops (:func:`isolation_front`)."""
+    return _front_plot(folder, "pareto.png", ISOLATION, dims, rows, units, stroke_m, title or "isolation versus stroke use")
+
+
+def comfort_vs_stroke(folder: Path, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, title: str = "") -> Path:
+    """Wk-weighted RMS carrier acceleration against peak stroke used; the front among the variants clear of the stops (:func:`comfort_front`)."""
+    return _front_plot(folder, "comfort_vs_stroke.png", COMFORT, dims, rows, units, stroke_m, title or "ride comfort versus stroke use")
 
 
 def plot_all(
-    folder: Path, spec, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, log: Callable[[str], None] | None = None
+    folder: Path,
+    spec,
+    dims: list[str],
+    rows: list[dict],
+    units,
+    stroke_m: float | None = None,
+    log: Callable[[str], None] | None = None,
+    timing: bool = False,
 ) -> list[Path]:
     """Every plot the sweep calls for; returns the paths written.
 
+    ``stroke_m``: the rig's stroke to the bump stops (drawn on the stroke axes; None when the variants differ in it).
     ``log`` gets one line when variants are left out (how many, by status) or when nothing can be plotted (why).
+    ``timing``: also draw the timing metrics in ``metrics_vs_*`` (:func:`plotted_metrics`).
     """
     say = log or (lambda _msg: None)
     drawable, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and any(_num(r.get(m)) for m in METRIC_NAMES))
@@ -434,10 +473,10 @@ def plot_all(
         return []
     if left:
         say(f"plots: {sum(left.values())} of {len(rows)} variants not shown, having no metrics ({tally(left)}; see results.csv)")
-    paths = [metrics_vs(folder, key, dims, rows, units) for key in dims]
+    paths = [metrics_vs(folder, key, dims, rows, units, stroke_m=stroke_m, timing=timing) for key in dims]
     varying = [d for d in dims if len({str(r.get(d)) for r in rows if _placed(r, dims)}) > 1]
     if spec.mode == "grid" and len(varying) == 2:
-        paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}"))
+        paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}", stroke_m=stroke_m))
     paths.append(pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use"))
     if any(_comfort_point(r) for r in drawable):
         paths.append(comfort_vs_stroke(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: ride comfort versus stroke use"))

@@ -30,7 +30,7 @@ from . import table
 from .backends import TaskFn
 from .backends import backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
-from .pareto import pareto_front
+from .pareto import clear_front
 from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
 from .worker import make_task, run_variant
@@ -116,6 +116,7 @@ def run(
     record: bool | None = None,
     progress: bool | None = None,
     plots: bool = True,
+    plot_timing: bool | None = None,
     log: Callable[[str], None] | None = None,
     task_fn: TaskFn = run_variant,
     calibration: bool | None = None,
@@ -130,6 +131,7 @@ def run(
     fresh : ignore (and overwrite) cached results
     record : write each variant's run folder (and recordings); default the sweep file's ``record``
     progress : progress bar on stderr; None = only on a terminal
+    plot_timing : also plot the timing metrics in ``metrics_vs_*`` (wall time, real-time factor, ...); default the sweep file's ``plot_timing``
     log : called with one-line messages (default: silent)
     task_fn : runs one task (tests inject failures here)
     calibration : the rig parameter set of every variant: True calibrated, False built-in, None as
@@ -293,7 +295,16 @@ def run(
 
         strokes = {ls.scenario.rig.spring.stroke for ls in loaded if ls is not None}
         try:
-            result.files += plots_mod.plot_all(out / "plots", spec, dims, rows, units, stroke_m=strokes.pop() if len(strokes) == 1 else None, log=say)
+            result.files += plots_mod.plot_all(
+                out / "plots",
+                spec,
+                dims,
+                rows,
+                units,
+                stroke_m=strokes.pop() if len(strokes) == 1 else None,
+                log=say,
+                timing=spec.plot_timing if plot_timing is None else plot_timing,
+            )
         except Exception as err:  # noqa: BLE001 - a plot problem must not lose the table
             result.warnings.append(f"plots not written: {type(err).__name__}: {err}")
     return result
@@ -320,15 +331,9 @@ def _fill(row: dict, outcome: dict, loaded: LoadedScenario | None, cached: bool)
         row["passed"] = None
 
 
-def _finite(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _mark_pareto(rows: list[dict]) -> None:
-    """``pareto``: on the front of isolation ratio versus peak stroke among completed variants."""
-    candidates = [r for r in rows if r.get("status") == "ok" and _finite(r.get("isolation_ratio")) and _finite(r.get("max_abs_xr_m"))]
-    flags = pareto_front([(r["max_abs_xr_m"], r["isolation_ratio"]) for r in candidates])
+    """``pareto``: on the front of isolation ratio versus peak stroke among the variants completed clear of the stops
+    (:func:`.pareto.clear_front`); None for a variant that did not complete."""
+    front = {id(r) for r in clear_front(rows, "max_abs_xr_m", "isolation_ratio")}
     for r in rows:
-        r["pareto"] = None if r.get("status") != "ok" else False
-    for r, f in zip(candidates, flags):
-        r["pareto"] = f
+        r["pareto"] = None if r.get("status") != "ok" else id(r) in front

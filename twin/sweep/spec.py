@@ -12,6 +12,7 @@ parameters to vary, each over any scenario key (the dotted keys and units of
     # seed = 1                        # random / lhs: sampler seed
     # controllers = [{type = "closed"}, {type = "fixed", voltage = "6.5 V"}]
     # record = false                  # each variant's run folder (also: twin sweep --record)
+    # plot_timing = false             # wall time, real-time factor, ... in metrics_vs_* (also: --plot-timing)
 
     [[parameter]]
     key = "rig.accumulator.volume"
@@ -50,7 +51,7 @@ from ..scenario import ScenarioError, parse_override, read_toml
 from ..units import NUMBER_UNIT, registry
 
 MODES = ("grid", "zip", "random", "lhs")
-TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record")
+TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing")
 PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
@@ -137,6 +138,7 @@ class SweepSpec:
     controllers: list[Any] | None = None
     parameters: list[Parameter] = field(default_factory=list)
     record: bool = False
+    plot_timing: bool = False  # metrics_vs_* also draws the timing metrics (wall time, real-time factor, simulated time, latencies)
     text: str = ""
 
     @property
@@ -294,6 +296,9 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     record = raw.get("record", False)
     if not isinstance(record, bool):
         raise _fail(source, "record", f"expected true or false, got {record!r}")
+    plot_timing = raw.get("plot_timing", False)
+    if not isinstance(plot_timing, bool):
+        raise _fail(source, "plot_timing", f"expected true or false, got {plot_timing!r}")
     controllers = raw.get("controllers")
     if controllers is not None:
         if not isinstance(controllers, list) or not controllers:
@@ -345,6 +350,7 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         controllers=controllers,
         parameters=parameters,
         record=record,
+        plot_timing=plot_timing,
     )
     n = count(spec)
     if n > MAX_VARIANTS:
