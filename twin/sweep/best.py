@@ -52,6 +52,6 @@ def table(rows: list[dict]) -> str:
         cells = ""
         for m in HEADLINE:
             value, width = row.get(m), max(7, len(COLUMNS[m]))
-            cells += f"  {float(value) * metric_label(m).per_si:>{width}.4g}" if finite(value) else f"  {'-':>{width}}"
+            cells += f"  {row[m] * metric_label(m).per_si:>{width}.4g}" if finite(value) else f"  {'-':>{width}}"
         lines.append(f"  {ROWS[metric]:<{words}}  {row.get('variant', '?'):>7}{cells}  {row.get('label', '')}")
     return "\n".join(lines)
