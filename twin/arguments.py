@@ -41,3 +41,14 @@ def worker_count(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number of worker processes >= 1, got {text!r}")
     return value
+
+
+def point_count(text: str) -> int:
+    """argparse type: a whole number >= 0 (0: none), at most 20."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 20, got {text!r}") from None
+    if not 0 <= value <= 20:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 20, got {text!r}")
+    return value

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from . import stop_signals
-from .arguments import UsageError, positive_float, relative_tolerance, worker_count
+from .arguments import UsageError, point_count, positive_float, relative_tolerance, worker_count
 from .atomic import OutputError
 from .folder_lock import RunFolderBusy
 from .scenario import LoadedScenario, ScenarioError, load
@@ -218,12 +218,25 @@ def _compare(args: argparse.Namespace) -> int:
     controllers = compare.split_specs(args.controllers)
     if not controllers:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
+    frequencies = None if args.frequencies is None else compare.parse_frequencies(args.frequencies) if args.frequencies else compare.FREQUENCIES_RAD_S
     out = args.out or Path("runs") / f"compare-{loaded.scenario.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
-    what = "the §7.3.1 1-inch sines" if args.frequencies else loaded.scenario.name
+    if frequencies == compare.FREQUENCIES_RAD_S:
+        what = "the §7.3.1 1-inch sines"
+    else:
+        what = f"1-inch sines at {', '.join(f'{w:g}' for w in frequencies)} rad/s" if frequencies else loaded.scenario.name
     print(f"twin {__version__}: comparing {', '.join(controllers)} on {what} -> {out}", flush=True)
-    results = compare.run(loaded, controllers, args.frequencies, args.workers)
+    results = compare.run(
+        loaded,
+        controllers,
+        frequencies or False,
+        args.workers,
+        crossover_points=args.crossover_points,
+        record=out / "runs" if args.record else None,
+    )
     files = compare.write(results, out)
-    if args.frequencies:
+    if args.record:
+        files.append(out / "runs")
+    if frequencies:
         plot = out / "rms_vs_frequency.png"
         compare.plot_frequencies(results, plot)
         files.append(plot)
@@ -368,8 +381,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated specs TYPE[:VALUE|:key=value+key=value], e.g. closed,fixed:7V,hybrid:1,skyhook:continuous; a plugin: python:file.py:Class+key=value (a relative file from the current directory); another process: external:ADDRESS (default: %(default)s)",
     )
     compare.add_argument(
-        "--frequencies", action="store_true", help="run the thesis §7.3.1 1-inch sines (5-30 rad/s) instead and plot RMS Xs vs frequency (Fig. 7.23)"
+        "--frequencies",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="LIST",
+        help="run 1-inch sines instead and plot RMS Xs vs frequency (Fig. 7.23): the thesis §7.3.1 set 5,8.5,11,14.1,25,30 rad/s, "
+        "or LIST, comma-separated, bare numbers in rad/s or with units ('5,11,2 Hz')",
     )
+    compare.add_argument(
+        "--crossover-points",
+        type=point_count,
+        default=3,
+        metavar="N",
+        help="with --frequencies: N more frequencies between the two where a controller's RMS Xs/Xd crosses 1, "
+        "run for every controller in a second round (default %(default)s; 0: none)",
+    )
+    compare.add_argument("--record", action="store_true", help="keep each variant's run folder (and recordings) under OUT/runs/")
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
     compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")

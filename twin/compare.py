@@ -2,10 +2,17 @@
 
 ``twin compare SCENARIO --controllers closed,fixed:7V,hybrid,skyhook`` runs the
 scenario once per controller (in parallel processes) and prints one table of
-metrics side by side. ``--frequencies`` instead runs the thesis §7.3.1 set —
-1-inch sines at 5, 8.5, 11, 14.1, 25 and 30 rad/s on the scenario's rig — and
-draws RMS(Xs) against frequency per controller with RMS(Xd) for reference, as
-the thesis's Fig. 7.23.
+metrics side by side. ``--frequencies`` instead runs 1-inch sines on the
+scenario's rig — the thesis §7.3.1 set, 5, 8.5, 11, 14.1, 25 and 30 rad/s, or a
+list of its own (:func:`parse_frequencies`: ``"5,11,2 Hz"``, bare numbers in
+rad/s) — and draws RMS(Xs) against frequency per controller with RMS(Xd) for
+reference, as the thesis's Fig. 7.23. Where a controller's isolation ratio
+RMS(Xs)/RMS(Xd) crosses 1 between two neighbouring frequencies (the crossover,
+where isolation starts), :func:`run` adds ``crossover_points`` evenly spaced
+frequencies between them in a second round, for every controller
+(:func:`crossover_frequencies`), so the plot resolves the crossing. With
+``record`` each variant keeps its run folder (the files of ``twin run``) under
+``OUT/runs/`` (:func:`record_folders`).
 
 Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
 ``VALUE`` is the voltage for ``fixed`` (``fixed:7V``), the mode for
@@ -30,15 +37,20 @@ import csv
 import json
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .metrics import METRIC_NAMES
 from .output import json_safe
 from .scenario import LoadedScenario, ScenarioError, load_dict
 
 FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
+MAX_FREQUENCIES = 60  # a longer --frequencies list is a typing error, not a study
+CROSSOVER_POINTS = 3  # frequencies added between the two around each crossing of RMS Xs/Xd = 1 (twin compare's default)
 SINE_AMPLITUDE = "1 in"
 SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping", "external": "address"}
 SPEC_START = re.compile(r"\s*[A-Za-z_][\w-]*\s*(?::|$)")  # where a spec can start: TYPE, then ":" or the end
@@ -138,28 +150,77 @@ class Variant:
     label: str  # controller spec as given
     frequency: float | None  # rad/s for --frequencies, else None
     loaded: LoadedScenario  # the scenario with this controller (and excitation), validated
+    refined: bool = False  # a frequency added around a crossover (:func:`crossover_frequencies`)
+
+
+def parse_frequencies(text: str) -> tuple[float, ...]:
+    """``"5, 8.5, 2 Hz"`` -> excitation frequencies [rad/s], sorted, each once; bare numbers are rad/s.
+
+    Raises :class:`ScenarioError` (one line, naming ``--frequencies``) for an empty list, an item that is not a
+    frequency, a value that is not finite and positive, or more than :data:`MAX_FREQUENCIES` items.
+    """
+    from .units import UnitError, to_si
+
+    items = [item.strip() for item in text.split(",")]
+    if not any(items) or not all(items):
+        raise ScenarioError(f"--frequencies {text!r}: expected a comma-separated list of frequencies, e.g. 5,8.5,11 (rad/s) or '1 Hz,2 Hz'")
+    if len(items) > MAX_FREQUENCIES:
+        raise ScenarioError(f"--frequencies: expected at most {MAX_FREQUENCIES} frequencies, got {len(items)}")
+    values = []
+    for item in items:
+        try:
+            w = to_si(float(item), "rad/s") if _is_number(item) else to_si(item, "rad/s")
+        except UnitError as err:
+            raise ScenarioError(f"--frequencies {item!r}: {err}") from None
+        if not w > 0:
+            raise ScenarioError(f"--frequencies {item!r}: expected a frequency above 0, got {w:g} rad/s")
+        values.append(w)
+    return tuple(sorted(set(values)))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def run_variant(loaded: LoadedScenario) -> dict:
     """Worker: run and measure one variant through the run API (returns plain data)."""
+    return run_recorded((loaded, None))
+
+
+def run_recorded(task: tuple[LoadedScenario, str | None]) -> dict:
+    """Worker: run one variant through the run API, writing its run folder (with recordings) when a folder is given."""
     from .api import run_scenario
 
-    run = run_scenario(loaded, progress=False)
-    return {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
+    loaded, folder = task
+    run = run_scenario(loaded, progress=False, out=folder)
+    row = {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
+    return {**row, "run_folder": folder} if folder is not None else row
 
 
-def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) -> list[Variant]:
-    """One variant per controller (and per §7.3.1 frequency with ``frequencies``), each validated here before any runs,
-    with the base scenario's calibration choice and folder (ride files)."""
+def _frequency_list(frequencies: bool | Sequence[float]) -> tuple[float, ...]:
+    """``True`` -> the §7.3.1 set; a sequence -> itself; ``False`` -> none (one run per controller on the scenario's excitation)."""
+    if frequencies is True:
+        return FREQUENCIES_RAD_S
+    return tuple(frequencies) if frequencies else ()
+
+
+def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool | Sequence[float]) -> list[Variant]:
+    """One variant per controller (and per frequency with ``frequencies``: True for the §7.3.1 set, or a list [rad/s]),
+    each validated here before any runs, with the base scenario's calibration choice and folder (ride files)."""
     tables: list[tuple[str, float | None, dict[str, Any]]] = []
     base = dict(loaded.raw)
+    ws = _frequency_list(frequencies)
     for spec in controllers:
         raw = {**base, "controller": from_current_directory(parse_controller(spec), Path.cwd())}
-        if not frequencies:
+        if not ws:
             tables.append((spec, None, raw))
             continue
         ramp = 2.0
-        for w in FREQUENCIES_RAD_S:
+        for w in ws:
             sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
             tables.append((spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
     return [
@@ -168,17 +229,91 @@ def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool) 
     ]
 
 
-def run(loaded: LoadedScenario, controllers: list[str], frequencies: bool = False, workers: int | None = None) -> list[tuple[Variant, dict]]:
-    """Run every variant on the batch runner (:func:`twin.batch.map_items`); results in variant order.
+def run(
+    loaded: LoadedScenario,
+    controllers: list[str],
+    frequencies: bool | Sequence[float] = False,
+    workers: int | None = None,
+    *,
+    crossover_points: int = 0,
+    record: Path | None = None,
+) -> list[tuple[Variant, dict]]:
+    """Run every variant on the batch runner (:func:`twin.batch.map_items`); results by controller, then frequency.
+
+    Parameters
+    ----------
+    frequencies : False: the scenario's own excitation; True: the §7.3.1 1 in sines; a list: 1 in sines at those [rad/s]
+    crossover_points : with frequencies, this many more between the neighbours where a controller's isolation ratio crosses 1
+        (:func:`crossover_frequencies`), run for every controller in a second round; 0: none
+    record : a folder: each variant writes its run folder (and recordings) there (:func:`record_folders`); its path is the row's ``run_folder``
 
     A variant whose run raised is a row with ``status`` ``error`` and the message in ``error``; the others still finish.
     """
+    todo = variants(loaded, controllers, frequencies)
+    results = _run_all(todo, workers, record)
+    ws = _frequency_list(frequencies)
+    extra = crossover_frequencies(results, crossover_points) if ws and crossover_points > 0 else ()
+    if extra:
+        more = [Variant(v.label, v.frequency, v.loaded, refined=True) for v in variants(loaded, controllers, extra)]
+        results += _run_all(more, workers, record, taken={str(p) for _, r in results if (p := r.get("run_folder"))})
+        order = {label: i for i, label in enumerate(dict.fromkeys(controllers))}
+        results.sort(key=lambda vr: (order.get(vr[0].label, len(order)), vr[0].frequency or 0.0))
+    return results
+
+
+def _run_all(todo: list[Variant], workers: int | None, record: Path | None, taken: set[str] | None = None) -> list[tuple[Variant, dict]]:
     from .batch import Failed, map_items
 
-    todo = variants(loaded, controllers, frequencies)
-    results = map_items(run_variant, [v.loaded for v in todo], workers=workers, desc="compare")
+    folders: list[str | None] = [str(f) for f in record_folders(todo, record, taken)] if record is not None else [None] * len(todo)
+    results = map_items(run_recorded, list(zip([v.loaded for v in todo], folders)), workers=workers, desc="compare")
     failed = {name: math.nan for name in METRIC_NAMES}
     return [(v, {**failed, "status": "error", "events": [], "error": r.error} if isinstance(r, Failed) else r) for v, r in zip(todo, results)]
+
+
+def record_folders(todo: list[Variant], root: Path, taken: set[str] | None = None) -> list[Path]:
+    """Run folder of each variant: ``root/<controller>`` or ``root/<controller>-<w>rad_s`` (safe names; ``-2`` ... for repeats)."""
+    from .output import safe_name
+
+    seen = set(taken or ())
+    out = []
+    for v in todo:
+        base = safe_name(v.label + (f"-{v.frequency:g}rad_s" if v.frequency is not None else ""))
+        name, n = base, 1
+        while str(root / name) in seen:
+            n += 1
+            name = f"{base}-{n}"
+        seen.add(str(root / name))
+        out.append(root / name)
+    return out
+
+
+def crossover_frequencies(results: list[tuple[Variant, dict]], points: int) -> tuple[float, ...]:
+    """Frequencies [rad/s] to add: ``points`` evenly spaced (3 significant digits) between each two neighbouring frequencies of a
+    controller where its isolation ratio RMS(Xs)/RMS(Xd) goes from one side of 1 to the other; not already run, sorted."""
+    done = {v.frequency for v, _ in results}
+    added: set[float] = set()
+    for label in dict.fromkeys(v.label for v, _ in results):
+        pts = _ratios(results, label)
+        for (w1, q1), (w2, q2) in zip(pts, pts[1:]):
+            if (q1 - 1.0) * (q2 - 1.0) < 0:
+                added.update(float(f"{w1 + (w2 - w1) * k / (points + 1):.3g}") for k in range(1, points + 1))
+    return tuple(sorted(added - done))
+
+
+def _ratios(results: list[tuple[Variant, dict]], label: str) -> list[tuple[float, float]]:
+    """(frequency [rad/s], finite isolation ratio) of controller ``label``'s variants, by frequency."""
+    out = []
+    for w, r in _by_frequency(results, label):
+        q = r.get("isolation_ratio")
+        if isinstance(q, (int, float)) and math.isfinite(q):
+            out.append((w, float(q)))
+    return out
+
+
+def crossovers(results: list[tuple[Variant, dict]], label: str) -> list[float]:
+    """Where controller ``label``'s isolation ratio crosses 1 [rad/s], linearly interpolated between neighbouring frequencies."""
+    pts = _ratios(results, label)
+    return [w1 + (w2 - w1) * (q1 - 1.0) / (q1 - q2) for (w1, q1), (w2, q2) in zip(pts, pts[1:]) if (q1 - 1.0) * (q2 - 1.0) < 0]
 
 
 def _fmt(value, scale: float) -> str:
@@ -202,20 +337,32 @@ def table(results: list[tuple[Variant, dict]]) -> str:
 
 
 def frequency_table(results: list[tuple[Variant, dict]]) -> str:
-    """RMS Xs [mm] per controller (rows) and frequency (columns), RMS Xd for reference; '*' marks bump-stop hits."""
+    """RMS Xs [mm] per controller (rows) and frequency (columns), RMS Xd for reference; '*' marks bump-stop hits, '!' a stopped run;
+    then where each controller's isolation ratio crosses 1."""
     labels = list(dict.fromkeys(v.label for v, _ in results))
+    ws = sorted({v.frequency for v, _ in results if v.frequency is not None})
     colw = 9
     width = max(14, *(len("RMS Xs " + label) for label in labels))  # whole labels: hybrid:1 and hybrid:2 must stay apart
-    head = f"  {'rad/s':<{width}}" + "".join(f"{w:>{colw}g}" for w in FREQUENCIES_RAD_S)
+    head = f"  {'rad/s':<{width}}" + "".join(f"{w:>{colw}g}" for w in ws)
     lines = [head]
     xd = {v.frequency: r["rms_xd_m"] for v, r in results if v.label == labels[0]}
-    lines.append(f"  {'RMS Xd':<{width}}" + "".join(f"{xd[w] * 1e3:>{colw}.2f}" for w in FREQUENCIES_RAD_S))
+    lines.append(f"  {'RMS Xd':<{width}}" + "".join(f"{_fmt(xd.get(w), 1e3):>{colw}}" for w in ws))
     for label in labels:
         row = {v.frequency: r for v, r in results if v.label == label}
-        cells = "".join(f"{row[w]['rms_xs_m'] * 1e3:>{colw - 1}.2f}{'*' if row[w]['bumpstop_hits'] else ' '}" for w in FREQUENCIES_RAD_S)
+        cells = "".join(f"{_fmt(row[w]['rms_xs_m'], 1e3):>{colw - 1}}{_flag(row[w])}" if w in row else f"{'-':>{colw}}" for w in ws)
         lines.append(f"  {'RMS Xs ' + label:<{width}}" + cells)
-    lines.append("  (mm; * = the run hit the bump stops)")
+    lines.append("  (mm; * = the run hit the bump stops, ! = it stopped early: interlock, diverged, error)")
+    for label in labels:
+        found = crossovers(results, label)
+        where = ", ".join(f"{w:.3g}" for w in found) + " rad/s" if found else "none in the range"
+        lines.append(f"  {label}: RMS Xs = RMS Xd (isolation starts or ends) at {where}")
     return "\n".join(lines)
+
+
+def _flag(row: dict) -> str:
+    if row.get("status") != "completed":
+        return "!"
+    return "*" if row.get("bumpstop_hits") else " "
 
 
 def _by_frequency(results: list[tuple[Variant, dict]], label: str) -> list[tuple[float, dict]]:
@@ -230,26 +377,51 @@ def _by_frequency(results: list[tuple[Variant, dict]], label: str) -> list[tuple
 
 
 def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
-    """RMS(Xs) vs excitation frequency per controller, RMS(Xd) dashed (thesis Fig. 7.23)."""
+    """RMS(Xs) vs excitation frequency per controller, RMS(Xd) dashed (thesis Fig. 7.23); bump-stop hits and stopped runs marked,
+    the points added around a crossover smaller, each crossover (RMS Xs = RMS Xd) a diamond on the RMS Xd line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(8, 5))
     labels = list(dict.fromkeys(v.label for v, _ in results))
-    for label in labels:
-        pts = _by_frequency(results, label)
-        ws = [w for w, _ in pts]
-        ax.plot(ws, [r["rms_xs_m"] * 1e3 for _, r in pts], marker="o", label=f"RMS Xs, {label}")
-        hit = [(w, r["rms_xs_m"] * 1e3) for w, r in pts if r["bumpstop_hits"]]
-        if hit:
-            ax.scatter(*zip(*hit), marker="x", color="k", zorder=5)
-    pts = _by_frequency(results, labels[0])
-    ax.plot([w for w, _ in pts], [r["rms_xd_m"] * 1e3 for _, r in pts], "k--", label="RMS Xd (base)")
-    ax.set_xlabel("excitation frequency [rad/s] (1 in sine)")
+    hits: list[tuple[float, float]] = []
+    stopped: list[tuple[float, float]] = []
+    ref = _by_frequency(results, labels[0])
+    xd_w, xd_mm = [w for w, _ in ref], [r["rms_xd_m"] * 1e3 for _, r in ref]
+    crossed = False
+    for k, label in enumerate(labels):
+        colour = f"C{k % 10}"
+        pts = [(v.frequency, v.refined, r) for v, r in results if v.label == label and v.frequency is not None]
+        pts.sort(key=lambda p: p[0])
+        ws, xs = [w for w, _, _ in pts], [r["rms_xs_m"] * 1e3 for _, _, r in pts]
+        ax.plot(ws, xs, "-", color=colour, label=f"RMS Xs, {label}")
+        ax.plot([w for w, refined, _ in pts if not refined], [r["rms_xs_m"] * 1e3 for _, refined, r in pts if not refined], "o", color=colour)
+        ax.plot(
+            [w for w, refined, _ in pts if refined], [r["rms_xs_m"] * 1e3 for _, refined, r in pts if refined], "o", ms=4.5, mfc="white", color=colour
+        )
+        hits += [(w, r["rms_xs_m"] * 1e3) for w, _, r in pts if r.get("bumpstop_hits") and r.get("status") == "completed"]
+        stopped += [(w, r["rms_xs_m"] * 1e3) for w, _, r in pts if r.get("status") != "completed"]
+        for wc in crossovers(results, label):
+            ax.plot([wc], [float(np.interp(wc, xd_w, xd_mm))], "D", ms=6, color=colour, mec="black", zorder=5)
+            crossed = True
+    ax.plot(xd_w, xd_mm, "k--", label="RMS Xd (base)")
+    if any(v.refined for v, _ in results):
+        ax.plot([], [], "o", ms=4.5, mfc="white", color="0.4", label="open: points added around the crossover")
+    if crossed:
+        ax.plot([], [], "D", ms=6, color="0.7", mec="black", label="crossover RMS Xs = RMS Xd (interpolated)")
+    if hits:
+        ax.scatter(
+            [w for w, _ in hits], [x for _, x in hits], s=110, facecolors="none", edgecolors="black", lw=1.2, zorder=6, label="hit the bump stops"
+        )
+    if stopped:
+        ax.scatter(
+            [w for w, _ in stopped], [x for _, x in stopped], marker="x", s=60, color="red", zorder=6, label="stopped early (value at the stop)"
+        )
+    ax.set_xlabel("excitation frequency [rad/s] (1 in sines)")
     ax.set_ylabel("RMS displacement [mm]")
-    ax.set_title("Vibration isolation vs frequency (cf. thesis Fig. 7.23); x = bump-stop hits")
+    ax.set_title("Vibration isolation against frequency (cf. thesis Fig. 7.23)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -260,10 +432,13 @@ def plot_frequencies(results: list[tuple[Variant, dict]], path: Path) -> None:
 def write(results: list[tuple[Variant, dict]], folder: Path) -> list[Path]:
     """compare.csv and compare.json (one row per variant) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
-    rows = [{"controller": v.label, "frequency_rad_s": v.frequency, **r} for v, r in results]  # events: the terminal events' names
+    rows = [  # events: the terminal events' names
+        {"controller": v.label, "frequency_rad_s": v.frequency, **({"added_near_crossover": v.refined} if v.frequency is not None else {}), **r}
+        for v, r in results
+    ]
     csv_path, json_path = folder / "compare.csv", folder / "compare.json"
     with open(csv_path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for row in rows for k in row)), restval="")
         writer.writeheader()
         writer.writerows({**row, "events": ";".join(row["events"])} for row in rows)
     json_path.write_text(json.dumps(json_safe(rows), indent=2, default=str))  # NaN (a run stopped early) as null
