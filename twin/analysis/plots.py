@@ -197,21 +197,33 @@ def steps(results, path: Path) -> Path:
 
 
 def closed_loop(rows, path: Path) -> Path:
-    """RMS Xs against frequency for the 1 in sines, closed valve vs hybrid (thesis Fig. 7.23)."""
+    """RMS Xs [mm] against frequency for the 1 in sines, closed valve, 7 V and hybrid, RMS Xd dotted (thesis Fig. 7.23);
+    the runs that hit the bump stops circled, those that stopped early crossed."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    for ctrl, marker in (("closed", "o-"), ("fixed7v", "^-"), ("hybrid", "s-")):
-        pts = sorted((r["frequency"], r["rms_xs_in"], r["bumpstop_hits"]) for r in rows if r["controller"] == ctrl and math.isfinite(r["rms_xs_in"]))
+    mm = INCH * 1e3  # the rows hold inches
+    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    hits: list[tuple[float, float]] = []
+    stopped: list[tuple[float, float]] = []
+    for ctrl, marker, name in (("closed", "o-", "closed valve"), ("fixed7v", "^-", "fixed 7 V"), ("hybrid", "s-", "hybrid")):
+        pts = sorted(
+            (r["frequency"], r["rms_xs_in"] * mm, r["bumpstop_hits"], r["status"])
+            for r in rows
+            if r["controller"] == ctrl and math.isfinite(r["rms_xs_in"])
+        )
         if pts:
-            w, x, hits = zip(*pts)
-            ax.plot(w, x, marker, label=ctrl)
-            for wi, xi, hi in pts:
-                if hi:
-                    ax.annotate("stops", (wi, xi), fontsize=6)
-    xd_pts = sorted((r["frequency"], r["rms_xd_in"]) for r in rows if r["controller"] == "closed")
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker, ms=5, label=f"RMS Xs, {name}")
+            hits += [(w, x) for w, x, h, status in pts if h and status == "completed"]
+            stopped += [(w, x) for w, x, _, status in pts if status != "completed"]
+    xd_pts = sorted((r["frequency"], r["rms_xd_in"] * mm) for r in rows if r["controller"] == "closed")
     if xd_pts:
-        ax.plot(*zip(*xd_pts), "k:", label="RMS Xd")
-    ax.set(xlabel="excitation frequency [rad/s]", ylabel="RMS [in]", title="1 in sines: vibration isolation (thesis Fig. 7.23)")
+        ax.plot(*zip(*xd_pts), "k:", label="RMS Xd (base)")
+    if hits:
+        ax.scatter(
+            [w for w, _ in hits], [x for _, x in hits], s=150, facecolors="none", edgecolors="red", lw=1.4, zorder=5, label="hit the bump stops"
+        )
+    if stopped:
+        ax.scatter([w for w, _ in stopped], [x for _, x in stopped], s=70, marker="x", color="red", zorder=5, label="stopped early")
+    ax.set(xlabel="excitation frequency [rad/s] (1 in sines)", ylabel="RMS Xs [mm]", title="1 in sines: vibration isolation (thesis Fig. 7.23)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)

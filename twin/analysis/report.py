@@ -357,7 +357,7 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
             for r in m.closed_loop
         ],
     )
-    out += [""] + img("closed_loop", "closed loop RMS")
+    out += [""] + img("closed_loop", "RMS Xs (mm) of the 1 in sines, bump-stop hits circled")
     if m.stroke_demand:
         by = {(r["voltage"], r["frequency"]): r for r in m.stroke_demand}
         freqs = sorted({r["frequency"] for r in m.stroke_demand})
