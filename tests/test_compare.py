@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import csv
+import json
+import math
+from pathlib import Path
+
 import pytest
 
 from tests.conftest import make_scenario
 from twin import compare
+from twin.cli import main
 from twin.scenario import ScenarioError
 
 BASE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.2 in", "frequency": "11 rad/s"}}
@@ -73,3 +79,68 @@ def test_variants_keep_the_base_scenario_s_calibration_choice():
         for v in compare.variants(base, ["closed", "fixed:7V"], True):
             assert v.loaded.calibration is choice and v.loaded.scenario.rig.valve.discharge_coefficient == expected
     assert RigParams.build({}, calibration=False).valve.discharge_coefficient != RigParams.build({}, calibration=True).valve.discharge_coefficient
+
+
+# --------------------------------------------------------------------------- --frequencies LIST, the crossover, --record
+def test_a_frequency_list_in_rad_s_or_with_units():
+    assert compare.parse_frequencies("14.1, 5,2 Hz") == pytest.approx((5.0, 4 * math.pi, 14.1))
+    assert compare.parse_frequencies("11,11 rad/s") == (11.0,)
+    for bad in ("", "5,,8", "abc", "-3", "0", "2 V", "inf", ",".join(["5"] * 61)):
+        with pytest.raises(ScenarioError, match="--frequencies"):
+            compare.parse_frequencies(bad)
+
+
+@pytest.mark.parametrize("argv", [["--frequencies", "5,abc"], ["--frequencies", "2 V"], ["--frequencies", "--crossover-points", "-1"]])
+def test_bad_frequency_options_are_one_line_exit_2(argv, tmp_path, capsys):
+    (tmp_path / "s.toml").write_text(COMPARE_BASE)
+    try:
+        code = main(["compare", str(tmp_path / "s.toml"), *argv, "--out", str(tmp_path / "out")])
+    except SystemExit as stop:  # argparse's own errors (a bad --crossover-points) exit from parse_args
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def _fake(frequencies: list[float], ratios: dict[str, list[float]]) -> list:
+    todo = compare.variants(make_scenario(BASE), list(ratios), frequencies)
+    return [(v, {"isolation_ratio": ratios[v.label][frequencies.index(v.frequency)], "rms_xs_m": 0.01, "rms_xd_m": 0.018}) for v in todo]
+
+
+def test_points_are_added_where_the_isolation_ratio_crosses_1():
+    results = _fake([5.0, 11.0, 14.1, 25.0], {"closed": [1.3, 2.8, 2.6, 0.3], "fixed:7V": [1.3, 2.4, 0.8, 0.4]})
+    added = compare.crossover_frequencies(results, 3)
+    # closed crosses between 14.1 and 25, fixed:7V between 11 and 14.1: three points in each gap, 3 significant digits
+    assert len(added) == 6 and all(11.0 < w < 14.1 for w in added[:3]) and all(14.1 < w < 25.0 for w in added[3:])
+    assert added[3:] == (16.8, 19.6, 22.3)
+    assert compare.crossovers(results, "closed") == pytest.approx([14.1 + 10.9 * 1.6 / 2.3])
+    assert compare.crossover_frequencies(results, 0) == () and compare.crossover_frequencies(_fake([5.0], {"closed": [2.0]}), 3) == ()
+
+
+# 1 in sines of a closed valve, 20 s each, recorded at 100 Hz: 14.1 rad/s above RMS Xd, 25 rad/s below it
+COMPARE_BASE = (
+    'name = "cmp"\nduration = "1 s"\nseed = 1\n[excitation]\ntype = "sine"\namplitude = "0.3 in"\nfrequency = "11 rad/s"\n'
+    '[controller]\ntype = "closed"\n[record]\nrate = "100 Hz"\ngroups = ["displacements"]\n'
+)
+
+
+def test_cli_compare_custom_frequencies_densified_and_recorded(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text(COMPARE_BASE)
+    out = tmp_path / "out"
+    argv = ["compare", str(tmp_path / "s.toml"), "--controllers", "closed", "--frequencies", "14.1,3.98 Hz", "--crossover-points", "1"]
+    code = main([*argv, "--record", "--workers", "1", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    rows = list(csv.DictReader((out / "compare.csv").open()))
+    ws = [float(r["frequency_rad_s"]) for r in rows]
+    assert ws == pytest.approx([14.1, 19.6, 3.98 * 2 * math.pi]) and [r["added_near_crossover"] for r in rows] == ["False", "True", "False"]
+    assert float(rows[0]["isolation_ratio"]) > 1 > float(rows[2]["isolation_ratio"])
+    assert "closed: RMS Xs = RMS Xd (isolation starts or ends) at" in printed and "19.6" in printed.splitlines()[1]
+    assert (out / "rms_vs_frequency.png").stat().st_size > 30_000
+    folders = sorted(p.name for p in (out / "runs").iterdir())
+    assert folders == ["closed-14.1rad_s", "closed-19.6rad_s", "closed-25.0071rad_s"]
+    for r in rows:
+        run = Path(r["run_folder"])
+        assert run.parent == out / "runs" and (run / "metrics.json").is_file() and (run / "recording.rrd").stat().st_size > 10_000
+        assert (run / "summary.png").stat().st_size > 10_000 and (run / "log.mcap").is_file()
+        assert json.loads((run / "metrics.json").read_text())["rms_xs_m"] == pytest.approx(float(r["rms_xs_m"]))

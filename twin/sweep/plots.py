@@ -280,6 +280,7 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
     A variant without metrics is a grey cell named by its status; one without values of the keys (invalid) has no cell and is counted in the title.
     """
     import numpy as np
+    from matplotlib.patches import Rectangle
 
     rows, left = _partition(rows, lambda r: _placed(r, dims))
     ya, xa = _Axis(dims[0], rows, units), _Axis(dims[1], rows, units)
@@ -291,11 +292,13 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         label, scale = metric_axis(metric)
         grid = np.full((len(yv), len(xv)), np.nan)
         status = [["" for _ in xv] for _ in yv]
+        on_stops = np.zeros((len(yv), len(xv)), dtype=bool)
         for r in rows:
             if r.get(dims[0]) not in yv or r.get(dims[1]) not in xv:
                 continue
             i, j = yv.index(r.get(dims[0])), xv.index(r.get(dims[1]))
             status[i][j] = r.get("status", "")
+            on_stops[i, j] = hit_stops(r)
             if r.get("status") == "ok" and _num(r.get(metric)):
                 grid[i, j] = r[metric] * scale
         ax.set_facecolor("0.85")
@@ -313,6 +316,9 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
             for j in range(len(xv)):
                 if status[i][j] == "ok" and np.isfinite(grid[i, j]):
                     text, color = f"{grid[i, j]:.3g}", ("white" if grid[i, j] < mid else "black")
+                    if on_stops[i, j]:
+                        text += "\nhit the stops"
+                        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="orange", lw=2.5))
                 else:
                     text, color = status[i][j] or "-", "black"
                 ax.text(j, i, text, ha="center", va="center", fontsize=7 if len(xv) <= 8 else 5, color=color)
@@ -323,6 +329,8 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         ax.set_title(label, fontsize=10)
     stopped = sum(1 for r in rows if r.get("status") != "ok")
     note = f" (grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell)" if stopped else ""
+    hits = sum(1 for r in rows if hit_stops(r))
+    note += f" (orange frame: {hits} hit the bump stops)" if hits and not stopped else f"; orange frame: {hits} hit the bump stops" if hits else ""
     note += f"; no cell: {tally(left)}" if left else ""
     fig.suptitle((title or "sweep heat map") + note, fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
