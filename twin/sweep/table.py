@@ -9,7 +9,8 @@ Columns, in order:
 * ``status`` (``ok``, ``interlock``, ``diverged``, ``error``, ``invalid``,
   ``crashed``, ``pending``), ``error`` (one line, empty if none), ``passed``
   (every expectation of the scenario held; empty unless ``ok``), ``pareto``
-  (on the isolation-versus-stroke Pareto front);
+  (on the isolation-versus-stroke Pareto front among the variants that completed
+  clear of the bump stops; false for one that hit them, empty unless ``ok``);
 * every metric of ``metrics.json`` (:data:`twin.metrics.METRIC_NAMES`; the
   name carries the unit), over the samples up to a stop for interlocked runs;
 * ``stop_time_s`` (time of the stopping event), ``elapsed_s`` (the variant's
