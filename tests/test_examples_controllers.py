@@ -17,6 +17,7 @@ import pytest
 from twin import compare, run_scenario
 from twin.channels import CHANNEL_NAMES
 from twin.cli import main
+from twin.metrics import TIMING_METRICS
 from twin.scenario import load
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,7 +25,7 @@ EXAMPLES = ROOT / "examples" / "controllers"
 LQR = EXAMPLES / "clipped_lqr.toml"
 SHORT = ["duration='8 s'"]  # 3 s measured after the 5 s settle time
 LQR_SPEC = "python:examples/controllers/clipped_lqr.py:ClippedLQR"
-VOLATILE = {"wall_time_s", "realtime_factor"}
+VOLATILE = {"wall_time_s", "realtime_factor", *TIMING_METRICS}  # the external run measures its round trips too
 
 
 def test_the_lqr_plugin_loads_from_its_scenario_with_its_params_in_si():

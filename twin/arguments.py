@@ -65,3 +65,14 @@ def calibration_of(text: str) -> bool | Path | None:
     if text in CALIBRATION_CHOICES:
         return {"on": True, "off": False}.get(text, environment.calibration_override())
     return Path(text)
+
+
+def point_count(text: str) -> int:
+    """argparse type: a whole number >= 0 (0: none), at most 20."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 20, got {text!r}") from None
+    if not 0 <= value <= 20:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 20, got {text!r}")
+    return value
