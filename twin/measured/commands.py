@@ -29,7 +29,12 @@ def add_subcommands(sub) -> None:
     rp.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. rig.accumulator.volume='4 gal' (repeatable)"
     )
-    rp.add_argument("--record", dest="recordings", action="store_true", help="also write the run's Rerun recording and MCAP log")
+    rp.add_argument(
+        "--record",
+        dest="recordings",
+        action="store_true",
+        help="also write the run's Rerun recording and MCAP log, and replay.rrd / replay.mcap (twin and measured side by side)",
+    )
     rp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
     rp.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
     rp.set_defaults(func=_replay)
@@ -68,6 +73,7 @@ def _replay(args: argparse.Namespace) -> int:
     from ..output import safe_name
     from ..version import __version__
     from . import load_map
+    from .overlay import MCAP_NAME, RRD_NAME
     from .replay import replay
 
     calibration = calibration_of(args.calibration)
@@ -98,6 +104,8 @@ def _replay(args: argparse.Namespace) -> int:
             f"({frf['magnitude_max_db']:.2f} max), phase error {frf['phase_rms_deg']:.1f} deg RMS ({frf['phase_max_deg']:.1f} max)"
         )
     print(f"wrote {out / 'replay.json'}, {out / 'replay.png'}, {out / 'measured.csv'}", flush=True)
+    if args.recordings:
+        print(f"wrote {out / RRD_NAME} and {out / MCAP_NAME}: twin and measured series side by side (open with: rerun {out / RRD_NAME})", flush=True)
     if result.run.status != "completed":
         print(f"twin: replay stopped early: {result.run.status}; outputs written to {out}", file=sys.stderr)
         return 1

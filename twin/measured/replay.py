@@ -13,7 +13,8 @@ scenario through :func:`twin.run_scenario` with
 It writes the run folder (:func:`twin.run_scenario`'s files), ``measured.csv`` (the mapped record on the run's
 grid), ``replay.json`` (per channel: NRMSE, max error, correlation, RMS ratio; for Xs/Xd the FRF magnitude and
 phase error over the band where the measured coherence is at least 0.9, :func:`frf_errors`; the record's provenance) and
-``replay.png`` (measured dashed over the twin).
+``replay.png`` (measured dashed over the twin); with ``record=True`` also the run's recordings and the overlay
+recordings ``replay.rrd`` and ``replay.mcap`` (the twin's and the measured series side by side: :mod:`twin.measured.overlay`).
 
 Metrics, per channel the record and the twin share, over the whole replay: ``nrmse`` = RMS(twin - measured) /
 (max - min of measured); ``max_error`` [SI] = max |twin - measured|; ``correlation`` = Pearson's r; ``rms_ratio``
@@ -139,7 +140,7 @@ def replay(
     """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
 
     ``out``: the run folder (None: nothing written). ``controller``: run the scenario's controller instead of the
-    measured valve voltage. ``record``: also the Rerun/MCAP recordings. ``calibration``: the rig's parameter set
+    measured valve voltage. ``record``: also the run's Rerun/MCAP recordings and the overlay ``replay.rrd`` / ``replay.mcap``. ``calibration``: the rig's parameter set
     (True, False, a parameter file, None as configured). Raises RecordError (one line) for a record or map that
     cannot be used, ScenarioError for the scenario.
     """
@@ -197,6 +198,10 @@ def replay_measured(
         _write_measured(folder / MEASURED_NAME, measured)
         write_bytes(folder / REPLAY_NAME, (json.dumps(json_safe(document), indent=2) + "\n").encode())
         plot(run.channels, measured, table, folder / PLOT_NAME, title=f"{title}{' (synthetic)' if measured.source.get('synthetic') else ''}")
+        if record:
+            from .overlay import write_overlay
+
+            write_overlay(folder, run.channels, measured, document)
     return Replay(run, measured, table, document, folder)
 
 
