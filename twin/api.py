@@ -302,6 +302,7 @@ def run_scenario(
     spawn: bool = False,
     on_writing: Callable[[], None] | None = None,
     realtime: bool = False,
+    live: bool | str | None = None,
 ) -> Run:
     """Run one scenario end to end and return its :class:`Run`.
 
@@ -324,6 +325,11 @@ def run_scenario(
     on_writing : called once if Ctrl-C (SIGTERM, SIGHUP) arrives while the files are written
     realtime : run the scenario's external controller in real time whatever its ``controller.realtime`` says
         (``twin run --realtime``); a ScenarioError on ``controller.type`` for any other controller
+    live : also stream the Rerun recording to a viewer while the run goes (``twin run --live``, :mod:`twin.record.live`):
+        True for the local viewer (``rerun+http://127.0.0.1:9876/proxy``), an address (``HOST:PORT`` or a
+        ``rerun+http://HOST:PORT/proxy`` URL), or ``"serve"`` for a web viewer on this machine (its URL printed on
+        stderr). Needs ``out``, ``record`` and the scenario's ``record.rerun``; the saved recording is the same.
+        ``metrics.json`` (and ``Run.metrics``) then holds ``live_dropped``: the samples the viewer did not get.
 
     Ctrl-C, SIGTERM and SIGHUP (where their handlers are Python's defaults, in the main thread; restored
     on return) are handled alike. Before and while stepping, they end the run at the next control sample
@@ -343,19 +349,20 @@ def run_scenario(
         loaded = load_scenario(scenario, overrides, calibration=calibration)
         if realtime:
             loaded = in_real_time(loaded)
+        target = _live_target(loaded, live, out=out, record=record)
         with lock_run_folder(out) if out is not None else nullcontext():
             sim = build(loaded, controller)
             writer = None
             if out is not None:
                 from .output import FolderWriter
 
-                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record)
+                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target)
             try:
                 if stops:  # before stepping: the run stops before its first step
                     signum = stops[0]
                     stops.clear()
                     raise stop_signals.stop_exception(signum)
-                result = sim.run(progress=progress, sink=writer.add if writer is not None else None)
+                result = sim.run(progress=progress, sink=writer.add if writer is not None else None, chunk_s=_live_chunk(target))
             except KeyboardInterrupt as err:
                 result = _interrupted_before_stepping(sim, err)
             except BaseException:
@@ -363,7 +370,8 @@ def run_scenario(
                     writer.discard()
                 raise
             with files_before_interrupts(on_writing):
-                run = _measure(loaded, result, writer.inputs if writer is not None else None)
+                dropped = writer.recorder.finish_live(result.status) if writer is not None and writer.recorder is not None else None
+                run = _measure(loaded, result, writer.inputs if writer is not None else None, live_dropped=dropped)
                 if writer is not None:
                     _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
     if stops:  # between stepping and writing: now that the files are complete
@@ -371,12 +379,39 @@ def run_scenario(
     return run
 
 
-def _measure(loaded: LoadedScenario, result: RunResult, inputs: MetricInputs | None = None) -> Run:
-    """The :class:`Run` of ``result``: its metrics (from ``inputs`` for a run streamed to disk) and the expectations' verdicts."""
+def _live_target(loaded: LoadedScenario, live: bool | str | None, *, out, record: bool):
+    """The :class:`twin.record.live.LiveTarget` of ``run_scenario(live=...)``, None without one; ValueError for an address
+    that is none or a run without the recording it streams, ScenarioError on ``record.rerun`` when the scenario writes none."""
+    if live is None or live is False:
+        return None
+    from .record.live import parse_address
+
+    target = parse_address(None if live is True else live)
+    if out is None or not record:
+        raise ValueError("live: streams the run's Rerun recording as it is written: give out (a run folder) and record=True")
+    if not loaded.scenario.record.rerun:
+        raise loaded.error("record.rerun", "expected true for a live view (it streams the Rerun recording), got false")
+    return target
+
+
+def _live_chunk(target) -> float | None:
+    """The chunk length [s of simulated time] of a live run (:data:`twin.record.live.LIVE_CHUNK_S`), None otherwise."""
+    if target is None:
+        return None
+    from .record.live import LIVE_CHUNK_S
+
+    return LIVE_CHUNK_S
+
+
+def _measure(loaded: LoadedScenario, result: RunResult, inputs: MetricInputs | None = None, live_dropped: int | None = None) -> Run:
+    """The :class:`Run` of ``result``: its metrics (from ``inputs`` for a run streamed to disk; with a live view its
+    ``live_dropped``) and the expectations' verdicts."""
     from . import metrics as metrics_mod
     from .output import metrics_document
 
     metrics = metrics_mod.compute(result, inputs)
+    if live_dropped is not None:
+        metrics["live_dropped"] = live_dropped
     verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
     return Run(loaded=loaded, result=result, metrics=metrics, document=metrics_document(loaded, result, metrics, verdicts))
 

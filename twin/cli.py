@@ -102,6 +102,7 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None,
             progress=_PROGRESS[args.progress],
             spawn=spawn,
             on_writing=_notice_writing,
+            live=args.live,
         )
     except (ScenarioError, RunFolderBusy, OSError, KeyboardInterrupt) as err:
         if cases is not None:
@@ -149,6 +150,8 @@ def _run(args: argparse.Namespace) -> int:
         args.set = [*args.set, FREE_STROKE_OVERRIDE]
     if args.junit is not None and args.junit.is_dir():
         raise UsageError(f"--junit {args.junit}: expected a file to write the JUnit XML report to, got a folder")
+    if args.live is not None and args.no_record:
+        raise UsageError("--live streams the run's Rerun recording as it is written: drop --no-record")
     cases: list | None = [] if args.junit is not None else None
     try:
         return _run_all(args, cases)
@@ -311,6 +314,19 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_FAILED if run.interrupted or run.failed else EXIT_OK
 
 
+def _live_address(text: str) -> str:
+    """``--live ADDRESS`` checked (:func:`twin.record.live.parse_address`; a web viewer's ports are chosen when the run starts)."""
+    if text == "serve":
+        return text
+    from .record.live import parse_address
+
+    try:
+        parse_address(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix(f"--live {text!r}: ") + " (put --live after the scenario files)") from None
+    return text
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors exit with the invalid-input code in one line."""
 
@@ -319,6 +335,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .record.live import DEFAULT_ADDRESS as LIVE_DEFAULT  # (Rerun itself loads only when a run streams)
+
     parser = _Parser(prog="twin", description="Digital twin of a semi-active pneumatic-suspension test rig.")
     parser.add_argument("--version", action="version", version=f"twin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -367,6 +385,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--realtime",
         action="store_true",
         help="pace an external controller to the wall clock (overrides the file's controller.realtime; other controllers refuse it)",
+    )
+    run.add_argument(
+        "--live",
+        nargs="?",
+        const=LIVE_DEFAULT,
+        default=None,
+        type=_live_address,
+        metavar="ADDRESS",
+        help="stream the run to a Rerun viewer while it runs: ADDRESS HOST:PORT or rerun+http://HOST:PORT/proxy "
+        f"(default {LIVE_DEFAULT}, a local `rerun`), or 'serve' for a web viewer on 127.0.0.1 (its URL printed); "
+        "the saved recording is the same; metrics.json counts live_dropped. Put it after the scenario file(s)",
     )
     run.set_defaults(func=_run)
 

@@ -116,9 +116,10 @@ class FolderWriter:
     :meth:`close` ends them in the order of :data:`RUN_FILES`, ``metrics.json`` last; :meth:`discard` removes the
     streamed files (a failed write: the scenario files stay). A file that cannot be written raises
     :class:`twin.atomic.OutputError`. ``inputs`` gathers the metrics' inputs (:class:`twin.metrics.MetricInputs`).
+    ``live``: with ``record``, the Recorder also streams the Rerun recording to a viewer (:mod:`twin.record.live`).
     """
 
-    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool) -> None:
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
@@ -129,7 +130,7 @@ class FolderWriter:
         self.recorder: Recorder | None = None
         if record:
             try:
-                self.recorder = Recorder(self.folder, loaded, self.names, loaded.scenario.record)
+                self.recorder = Recorder(self.folder, loaded, self.names, loaded.scenario.record, live=live)
             except BaseException:
                 self.series.discard()
                 raise

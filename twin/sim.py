@@ -204,7 +204,7 @@ class Simulation:
             **constants,
         )
 
-    def run(self, progress: bool | Callable[[float, float], None] | None = None, sink: Sink | None = None) -> RunResult:
+    def run(self, progress: bool | Callable[[float, float], None] | None = None, sink: Sink | None = None, chunk_s: float | None = None) -> RunResult:
         """Step the whole scenario.
 
         ``progress``: a bar on stderr (None = only on a terminal, True, False), or a function
@@ -215,7 +215,8 @@ class Simulation:
         in chunks of :data:`CHUNK_S` of simulated time as the run goes, and once more at its end (the samples since,
         possibly none), each time with the events since the last call; the arrays are views of a buffer used again
         for the next chunk (copy what you keep). ``RunResult.channels`` is then empty: the sink has the samples.
-        An exception of the sink (a full disk) ends the run and propagates.
+        An exception of the sink (a full disk) ends the run and propagates. ``chunk_s``: the chunks' simulated time [s]
+        instead of :data:`CHUNK_S` (a live run's smaller chunks: :data:`twin.record.live.LIVE_CHUNK_S`; the samples are the same).
 
         Ctrl-C, SIGTERM and SIGHUP (their default handlers, in the main thread) stop the run at the next
         control sample; the handlers are restored on return.
@@ -228,7 +229,11 @@ class Simulation:
         sensor_volts = getattr(ctrl_law, "sensor_volts", None)  # a controller that also takes the transducer volts (the external one)
         inf = math.inf
         n_samples = n_steps // ratio + 1
-        chunk = n_samples if sink is None else max(1, min(n_samples, int(round(CHUNK_S * self.scenario.controller.rate))))
+        chunk = (
+            n_samples
+            if sink is None
+            else max(1, min(n_samples, int(round((CHUNK_S if chunk_s is None else chunk_s) * self.scenario.controller.rate))))
+        )
         rows = np.zeros((chunk, len(CHANNEL_NAMES)))  # the physical channels, one row per control sample (of this chunk)
         row_values = cast("memoryview[float]", rows.reshape(-1).data)  # element access gives Python floats (typeshed types every memoryview as int)
         width = rows.shape[1]

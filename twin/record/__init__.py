@@ -37,14 +37,17 @@ class Recorder:
     :meth:`add` each chunk of the run's samples (every control sample, ``{name: values}``; decimated to the
     logging rate here, the sample count kept across chunks) with the events since the last chunk; :meth:`close`
     with the finished run renames the files into place; :meth:`discard` removes them (a failed run's files).
+    ``live``: also stream the Rerun recording to a viewer (:mod:`.live`), the same chunks as the saved one;
+    :meth:`finish_live` ends that stream and says how many samples it dropped.
     """
 
-    def __init__(self, folder: str | Path, loaded, names: list[str], config: RecordConfig | None = None) -> None:
+    def __init__(self, folder: str | Path, loaded, names: list[str], config: RecordConfig | None = None, live=None) -> None:
         self.config = config = config or RecordConfig()
         folder = Path(folder)
         self.step = config.decimation(loaded.scenario.controller.rate)
         self.samples = 0
         self.streams: list = []
+        self.live = None
         try:
             if config.rerun:
                 from .rerun_log import RrdStream
@@ -54,6 +57,10 @@ class Recorder:
                 from .mcap_log import McapStream
 
                 self.streams.append(McapStream(folder / MCAP_NAME, loaded, config, names))
+            if live is not None:
+                from .live import LiveStream
+
+                self.live = LiveStream(live, loaded, config, names, f"{loaded.scenario.name} ({folder.name})")
         except BaseException:
             self.discard()
             raise
@@ -66,11 +73,18 @@ class Recorder:
         self.samples += n
         for stream in self.streams:
             stream.add(channels, events)
+        if self.live is not None:
+            self.live.add(channels, events)
+
+    def finish_live(self, status: str | None) -> int | None:
+        """End the live stream (``status``: the run's; None: it did not finish) and return ``live_dropped``; None without one."""
+        return self.live.close(status) if self.live is not None else None
 
     def close(self, result) -> list[Path]:
         """End every file (``result``: the finished run) and rename it into place; the paths written."""
         written = []
         try:
+            self.finish_live(result.status)
             for stream in self.streams:
                 written.append(stream.close(result))
         except BaseException:
@@ -79,6 +93,7 @@ class Recorder:
         return written
 
     def discard(self) -> None:
+        self.finish_live(None)
         for stream in self.streams:
             stream.discard()
 

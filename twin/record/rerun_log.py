@@ -204,55 +204,27 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
 
 
-class RrdStream:
-    """``path`` (an .rrd) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
-    events, :meth:`close` at the end (or :meth:`discard`).
-
-    Through Rerun's own file sink, pointed at a pipe that a thread of this process drains into ``path.part``
-    (:class:`twin.atomic.PartFile`): each :meth:`add` flushes the recording into the file, so a run killed
-    mid-way leaves the recording up to its last chunk (no footer: ``rerun rrd verify`` says so; Rerun reads it).
-    A write that fails (a full disk) is raised as :class:`twin.atomic.OutputError` at the next :meth:`add` or
-    :meth:`close`, and the thread keeps draining the pipe, so the sink never blocks (Rerun's file sink writing a
-    full disk itself hangs at its next flush, rerun-sdk 0.46). Without pipes (Windows) the sink writes the
-    ``.part`` itself.
+class RerunLog:
+    """A twin recording's content logged into the Rerun stream ``rec`` chunk by chunk: the recording name and the
+    ``twin`` property (:meth:`begin`, :meth:`end`), the static rig and plot entities before the first samples, and each
+    chunk's samples and events (:meth:`add`). The saved recording (:class:`RrdStream`) and the live stream
+    (:mod:`twin.record.live`) log the same calls; ``layout`` is the blueprint their sink is given.
     """
 
-    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
-        self.path, self.loaded = Path(path), loaded
+    def __init__(self, rec: rr.RecordingStream, loaded, config: RecordConfig, names: list[str], title: str) -> None:
+        self.rec, self.loaded, self.title = rec, loaded, title
         groups = config.rerun_groups
         self.plots = plots_for(names, groups)
         self.rig = "rig3d" in groups and all(k in names for k in ("xd_m", "xs_m"))
         self.events = "events" in groups
+        self.layout = blueprint(self.plots, rig=self.rig, events=self.events)
         self.started = False
         self.valve_level: int | None = None
-        self.file = PartFile(self.path)
-        self.error: OutputError | None = None
-        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        self.connected = True
-        self.drain: threading.Thread | None = None
-        self.pipe_dir: str | None = None
-        if hasattr(os, "mkfifo"):
-            self.pipe_dir = tempfile.mkdtemp(prefix="twin-rrd-")
-            pipe = os.path.join(self.pipe_dir, "sink")
-            os.mkfifo(pipe)
-            self.drain = threading.Thread(target=self._drain, args=(pipe,), name="twin-rrd-drain", daemon=True)
-            self.drain.start()
-            self.rec.save(pipe, default_blueprint=blueprint(self.plots, rig=self.rig, events=self.events))
-        else:  # pragma: no cover - no named pipes
-            self.file.discard()
-            self.rec.save(str(self.file.part), default_blueprint=blueprint(self.plots, rig=self.rig, events=self.events))
-        s = loaded.scenario
-        self.rec.send_recording_name(f"{s.name} ({self.path.parent.name})")
-        self._send_property("running")
 
-    def _drain(self, pipe: str) -> None:
-        with open(pipe, "rb", buffering=0) as fh:
-            while data := fh.read(1 << 20):
-                if self.error is None:
-                    try:
-                        self.file.write(data)
-                    except OutputError as err:
-                        self.error = err
+    def begin(self) -> None:
+        """The recording's name and the ``twin`` property of a run still going."""
+        self.rec.send_recording_name(self.title)
+        self._send_property("running")
 
     def _send_property(self, status: str) -> None:
         s = self.loaded.scenario
@@ -283,13 +255,8 @@ class RrdStream:
         if samples:
             _log_plots(self.rec, self.plots)
 
-    def _check(self) -> None:
-        if self.error is not None:
-            raise self.error
-
     def add(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
-        self._check()
+        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last."""
         n = len(channels["t_s"])
         if n and not self.started:
             self._start(True)
@@ -301,6 +268,65 @@ class RrdStream:
             _send_plots(self.rec, self.plots, channels, times)
         if self.events:
             _send_events(self.rec, events)
+
+    def end(self, status: str) -> None:
+        """The static parts if no samples came, and the ``twin`` property with the run's final ``status``."""
+        if not self.started:
+            self._start(False)
+        self._send_property(status)
+
+
+class RrdStream:
+    """``path`` (an .rrd) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
+    events, :meth:`close` at the end (or :meth:`discard`).
+
+    Through Rerun's own file sink, pointed at a pipe that a thread of this process drains into ``path.part``
+    (:class:`twin.atomic.PartFile`): each :meth:`add` flushes the recording into the file, so a run killed
+    mid-way leaves the recording up to its last chunk (no footer: ``rerun rrd verify`` says so; Rerun reads it).
+    A write that fails (a full disk) is raised as :class:`twin.atomic.OutputError` at the next :meth:`add` or
+    :meth:`close`, and the thread keeps draining the pipe, so the sink never blocks (Rerun's file sink writing a
+    full disk itself hangs at its next flush, rerun-sdk 0.46). Without pipes (Windows) the sink writes the
+    ``.part`` itself. The content is :class:`RerunLog`'s.
+    """
+
+    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
+        self.path = Path(path)
+        self.file = PartFile(self.path)
+        self.error: OutputError | None = None
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
+        self.log = RerunLog(self.rec, loaded, config, names, f"{loaded.scenario.name} ({self.path.parent.name})")
+        self.connected = True
+        self.drain: threading.Thread | None = None
+        self.pipe_dir: str | None = None
+        if hasattr(os, "mkfifo"):
+            self.pipe_dir = tempfile.mkdtemp(prefix="twin-rrd-")
+            pipe = os.path.join(self.pipe_dir, "sink")
+            os.mkfifo(pipe)
+            self.drain = threading.Thread(target=self._drain, args=(pipe,), name="twin-rrd-drain", daemon=True)
+            self.drain.start()
+            self.rec.save(pipe, default_blueprint=self.log.layout)
+        else:  # pragma: no cover - no named pipes
+            self.file.discard()
+            self.rec.save(str(self.file.part), default_blueprint=self.log.layout)
+        self.log.begin()
+
+    def _drain(self, pipe: str) -> None:
+        with open(pipe, "rb", buffering=0) as fh:
+            while data := fh.read(1 << 20):
+                if self.error is None:
+                    try:
+                        self.file.write(data)
+                    except OutputError as err:
+                        self.error = err
+
+    def _check(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def add(self, channels: dict[str, np.ndarray], events) -> None:
+        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
+        self._check()
+        self.log.add(channels, events)
         self.rec.flush()
         self._check()
         self.file.sync()
@@ -308,9 +334,7 @@ class RrdStream:
     def close(self, result) -> Path:
         """End the recording (``result``: the finished run, for its status) and rename it into place."""
         try:
-            if not self.started:
-                self._start(False)
-            self._send_property(result.status)
+            self.log.end(result.status)
             self._finish_sink()
             self._check()
             return self.file.commit()
