@@ -370,7 +370,7 @@ def run_scenario(
                     writer.discard()
                 raise
             with files_before_interrupts(on_writing):
-                dropped = writer.recorder.finish_live(result.status) if writer is not None and writer.recorder is not None else None
+                dropped = writer.finish_live(result.status) if writer is not None else None
                 run = _measure(loaded, result, writer.inputs if writer is not None else None, live_dropped=dropped)
                 if writer is not None:
                     _close_folder(run, writer, record=record, plots=plots, spawn=spawn)

@@ -116,7 +116,10 @@ class FolderWriter:
     :meth:`close` ends them in the order of :data:`RUN_FILES`, ``metrics.json`` last; :meth:`discard` removes the
     streamed files (a failed write: the scenario files stay). A file that cannot be written raises
     :class:`twin.atomic.OutputError`. ``inputs`` gathers the metrics' inputs (:class:`twin.metrics.MetricInputs`).
-    ``live``: with ``record``, the Recorder also streams the Rerun recording to a viewer (:mod:`twin.record.live`).
+    ``live``: with ``record``, the Recorder also streams the Rerun recording to a viewer (:mod:`twin.record.live`):
+    each chunk the run hands over (a live run's small ones) goes to it at once, and to the files in batches of
+    :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
+    :meth:`finish_live` writes the last batch and ends the stream.
     """
 
     def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None) -> None:
@@ -134,9 +137,32 @@ class FolderWriter:
             except BaseException:
                 self.series.discard()
                 raise
+        self.batch = None
+        if live is not None and self.recorder is not None:
+            from .record.live import Batch
+
+            self.batch = Batch(chunk_samples(loaded))
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
+        if self.batch is not None and self.recorder is not None:
+            self.recorder.add_live(channels, events)
+            batch = self.batch.add(channels, events)
+            if batch is None:
+                return
+            channels, events = batch
+        self._write(channels, events)
+
+    def finish_live(self, status: str | None) -> int | None:
+        """The last batch into the files, and the live stream ended (``status``: the run's); ``live_dropped``, None without one."""
+        if self.batch is None or self.recorder is None:
+            return None
+        rest = self.batch.take()
+        if rest is not None:
+            self._write(*rest)
+        return self.recorder.finish_live(status)
+
+    def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         self.series.add(channels)
         self.inputs.add(channels)
         if self.recorder is not None:
@@ -145,6 +171,7 @@ class FolderWriter:
     def close(self, result: RunResult, document: dict) -> None:
         """End every file of the finished run ``result``; ``document``: the content of ``metrics.json``, written last."""
         try:
+            self.finish_live(result.status)
             self.series.finish()
             if self.recorder is not None:
                 self.recorder.close(result)

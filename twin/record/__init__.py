@@ -37,8 +37,8 @@ class Recorder:
     :meth:`add` each chunk of the run's samples (every control sample, ``{name: values}``; decimated to the
     logging rate here, the sample count kept across chunks) with the events since the last chunk; :meth:`close`
     with the finished run renames the files into place; :meth:`discard` removes them (a failed run's files).
-    ``live``: also stream the Rerun recording to a viewer (:mod:`.live`), the same chunks as the saved one;
-    :meth:`finish_live` ends that stream and says how many samples it dropped.
+    ``live``: also stream the Rerun recording to a viewer (:mod:`.live`): :meth:`add_live` each (smaller) chunk, the
+    same samples as the saved one; :meth:`finish_live` ends that stream and says how many samples it dropped.
     """
 
     def __init__(self, folder: str | Path, loaded, names: list[str], config: RecordConfig | None = None, live=None) -> None:
@@ -46,6 +46,7 @@ class Recorder:
         folder = Path(folder)
         self.step = config.decimation(loaded.scenario.controller.rate)
         self.samples = 0
+        self.live_samples = 0
         self.streams: list = []
         self.live = None
         try:
@@ -67,14 +68,16 @@ class Recorder:
 
     def add(self, channels: dict[str, np.ndarray], events) -> None:
         n = len(channels["t_s"])
-        if self.step > 1:
-            first = -self.samples % self.step  # every step-th sample of the run, from t = 0
-            channels = {name: values[first :: self.step] for name, values in channels.items()}
+        channels = decimated(channels, self.step, self.samples)
         self.samples += n
         for stream in self.streams:
             stream.add(channels, events)
+
+    def add_live(self, channels: dict[str, np.ndarray], events) -> None:
+        """One chunk of the run's samples (every control sample) and its events to the live stream, decimated as the files."""
         if self.live is not None:
-            self.live.add(channels, events)
+            self.live.add(decimated(channels, self.step, self.live_samples), events)
+            self.live_samples += len(channels["t_s"])
 
     def finish_live(self, status: str | None) -> int | None:
         """End the live stream (``status``: the run's; None: it did not finish) and return ``live_dropped``; None without one."""
@@ -96,6 +99,14 @@ class Recorder:
         self.finish_live(None)
         for stream in self.streams:
             stream.discard()
+
+
+def decimated(channels: dict[str, np.ndarray], step: int, before: int) -> dict[str, np.ndarray]:
+    """The samples of a chunk that follows ``before`` samples of the run that a recording keeps: every ``step``-th of the run, from t = 0."""
+    if step <= 1:
+        return channels
+    first = -before % step
+    return {name: values[first::step] for name, values in channels.items()}
 
 
 def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | None = None, *, spawn: bool = False) -> list[Path]:

@@ -7,6 +7,8 @@ saved recording does not depend on it: it is written through its own stream, com
 
 A viewer that is absent, slow or closed never stalls or fails the run:
 
+* a live run hands its samples over every :data:`LIVE_CHUNK_S` of simulated time; the stream takes each such
+  chunk, the files take them in batches of :data:`twin.sim.CHUNK_S` as in any run (:class:`Batch`).
 * the gRPC stream lives in a **sender process** of its own (``python -m twin.record.live``), fed through a
   bounded queue of :data:`QUEUE_CHUNKS` chunks (a thread of the run writes them to its stdin). The run only
   copies a chunk into the queue, or drops it when the queue is full (the sender behind). At the end the run
@@ -230,6 +232,32 @@ class LiveStream:
             self.server = None
         self.dropped = max(0, self.samples - self.sent)
         return self.dropped
+
+
+class Batch:
+    """The small chunks of a live run gathered into batches of at least ``size`` samples for the files (their
+    :data:`twin.sim.CHUNK_S` chunks: each file chunk costs a flush and an fsync, too much every 0.2 s in real time)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.parts: list[dict[str, np.ndarray]] = []
+        self.events: list = []
+        self.samples = 0
+
+    def add(self, channels: dict[str, np.ndarray], events) -> tuple[dict[str, np.ndarray], list] | None:
+        """Keep a copy of the chunk (views of the run's buffer) and its events; the batch once it holds ``size`` samples."""
+        self.parts.append({name: np.array(values) for name, values in channels.items()})
+        self.events += events
+        self.samples += len(channels["t_s"])
+        return self.take() if self.samples >= self.size else None
+
+    def take(self) -> tuple[dict[str, np.ndarray], list] | None:
+        """What is kept, as one chunk with its events (None when nothing came since the last batch); then empty."""
+        if not self.parts:
+            return None
+        parts, events = self.parts, self.events
+        self.parts, self.events, self.samples = [], [], 0
+        return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, events
 
 
 def _serve(target: LiveTarget) -> subprocess.Popen:
