@@ -362,7 +362,7 @@ def run_scenario(
                     signum = stops[0]
                     stops.clear()
                     raise stop_signals.stop_exception(signum)
-                result = sim.run(progress=progress, sink=writer.add if writer is not None else None, chunk_s=_live_chunk(target))
+                result = sim.run(progress=progress, sink=writer.add if writer is not None else None, **_live_chunk(target))
             except KeyboardInterrupt as err:
                 result = _interrupted_before_stepping(sim, err)
             except BaseException:
@@ -394,13 +394,13 @@ def _live_target(loaded: LoadedScenario, live: bool | str | None, *, out, record
     return target
 
 
-def _live_chunk(target) -> float | None:
-    """The chunk length [s of simulated time] of a live run (:data:`twin.record.live.LIVE_CHUNK_S`), None otherwise."""
+def _live_chunk(target) -> dict[str, float]:
+    """``Simulation.run``'s ``chunk_s`` for a live run (:data:`twin.record.live.LIVE_CHUNK_S`); none otherwise."""
     if target is None:
-        return None
+        return {}
     from .record.live import LIVE_CHUNK_S
 
-    return LIVE_CHUNK_S
+    return {"chunk_s": LIVE_CHUNK_S}
 
 
 def _measure(loaded: LoadedScenario, result: RunResult, inputs: MetricInputs | None = None, live_dropped: int | None = None) -> Run:
