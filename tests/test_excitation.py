@@ -340,3 +340,53 @@ def test_iso8608_rejects_bad_parameters(kwargs, match):
     args = {"road_class": "C", "speed": 20.0, "seed": 0} | kwargs
     with pytest.raises(ValueError, match=match):
         iso8608_road(np.linspace(0, 1, 3), **args)
+
+
+# --- the command of a run, block by block ---------------------------------------
+BLOCKED = {
+    "sine": {"type": "sine", "amplitude": "0.5 in", "frequency": "11 rad/s", "phase": "0.3 rad", "ramp_time": "1 s"},
+    "sum_of_sines": {"type": "sum_of_sines", "table": "7.3", "row": 2, "ramp_time": "2 s"},
+    "swept_sine": {"type": "swept_sine", "amplitude": "0.3 in", "f_start": "0.5 Hz", "f_stop": "6.5 Hz", "sweep_time": "7 s"},
+    "step": {"type": "step", "amplitude": "0.3 in", "time": "0.5 s", "rise_time": "0.05 s"},
+    "iso8608": {"type": "iso8608", "road_class": "C", "speed": "15 m/s", "ramp_time": "1 s"},
+}
+
+
+@pytest.mark.parametrize("kind", list(BLOCKED))
+def test_a_runs_command_generated_block_by_block_is_the_whole_one_bit_for_bit(kind):
+    """Blocks of the run's grid from multiples of BLOCK (as the loop takes them, the last one ragged) against the
+    whole grid at once, for every excitation that is a function of time (a ride file is kept whole)."""
+    from tests.conftest import make_scenario
+    from twin.excitation.base import BLOCK
+    from twin.scenario import Command
+
+    loaded = make_scenario({"duration": "9 s", "excitation": BLOCKED[kind]})
+    s = loaded.scenario
+    n = int(round(s.duration / s.dt))
+    command = Command(loaded, n)
+    assert command.kept is None and command.block_steps(2) == 9 * BLOCK
+    x, v = s.excitation.generate(np.arange(n + 1) * s.dt, s.seed, loaded.base_dir)
+    assert np.ptp(x) > 1e-3  # something moves
+    for size in (BLOCK, 3 * BLOCK, command.block_steps(2)):
+        pieces = [command.block(k0, min(k0 + size, n + 1)) for k0 in range(0, n + 1, size)]
+        np.testing.assert_array_equal(np.concatenate([p[0] for p in pieces]), x)
+        np.testing.assert_array_equal(np.concatenate([p[1] for p in pieces]), v)
+
+
+def test_the_commands_check_block_by_block_says_what_the_whole_one_would(tmp_path):
+    """The stroke refusal names the largest excursion of the whole run (its first sample), not the first block's."""
+    from tests.conftest import make_scenario
+    from twin.scenario import Command, ScenarioError, command_signal
+
+    raw = {
+        "duration": "40 s",
+        "excitation": {"type": "swept_sine", "amplitude": "5 in", "f_start": "0.1 Hz", "f_stop": "0.2 Hz", "sweep_time": "40 s"},
+    }
+    loaded = make_scenario(raw, ["rig.shaker.stroke='4 in'"])
+    s = loaded.scenario
+    n = int(round(s.duration / s.dt))
+    with pytest.raises(ScenarioError) as whole:
+        command_signal(loaded, np.arange(n + 1) * s.dt)
+    with pytest.raises(ScenarioError) as blocked:
+        Command(loaded, n).check()
+    assert str(blocked.value) == str(whole.value) and "the command reaches" in str(whole.value)

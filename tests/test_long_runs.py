@@ -14,11 +14,10 @@ import pytest
 import twin
 import twin.metrics
 import twin.sim
-from twin.record.streams import group_of
 from twin.output import load_timeseries
 from twin.record import MCAP_NAME, RRD_NAME, read_mcap_channels
 from twin.record.readback import read_mcap_json, read_rrd_channels
-from twin.record.streams import plots_for
+from twin.record.streams import group_of, plots_for
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT = REPO / "scenarios" / "default.toml"

@@ -50,9 +50,14 @@ def _loop_args(
     return args, loop[0], rows
 
 
+def _drive(sim: Simulation) -> np.ndarray:
+    """The shaker's servo input [m] of every step of ``sim``'s run."""
+    return sim.shaker.servo_input(*sim.command.block(0, sim.n_steps + 1))
+
+
 def _compiled(sim: Simulation, steps: int) -> np.ndarray:
     d = sim.rig.data
-    args, _, _ = _loop_args(sim, sim.shaker.servo_input(sim.x_cmd, sim.v_cmd))
+    args, _, _ = _loop_args(sim, _drive(sim))
     k, why = advance_physics(0, steps, steps + 1, 0, *args)  # no sample due at the end
     assert (k, why) == (steps, WHY.reached)
     return np.concatenate([d.qpos, d.qvel, sim.model.state, sim.valve.state])
@@ -61,7 +66,7 @@ def _compiled(sim: Simulation, steps: int) -> np.ndarray:
 def _interpreted(sim: Simulation, steps: int) -> np.ndarray:
     """The same per-step sequence written out in Python with the models' own methods."""
     rig, m, d = sim.rig, sim.rig.model, sim.rig.data
-    drive = sim.shaker.servo_input(sim.x_cmd, sim.v_cmd)
+    drive = _drive(sim)
     for k in range(steps):
         xr = d.qpos[rig.qpos_carrier] - d.qpos[rig.qpos_table]
         opening = sim.valve.step()
@@ -100,14 +105,14 @@ def test_the_control_sample_records_the_state_the_transducers_and_trips_the_inte
     sim = _fresh("physical")
     rig, d, model, sensors = sim.rig, sim.rig.data, sim.model, sim.sensors
     sensors.noise[:] = np.random.default_rng(3).normal(0.0, 0.002, sensors.noise.shape)
-    args, _, rows = _loop_args(sim, sim.shaker.servo_input(sim.x_cmd, sim.v_cmd))
+    args, _, rows = _loop_args(sim, _drive(sim))
     k, why = advance_physics(0, 300, 300, 2, *args)  # 300 steps, then sample number 2
     assert (k, why) == (300, WHY.sampled)
     row = dict(zip(CHANNEL_NAMES, rows[2]))
     xs, xd = d.qpos[rig.qpos_carrier], d.qpos[rig.qpos_table]
     expected = {
         "t_s": 300 * sim.dt,
-        "xd_cmd_m": 300 / (len(sim.x_cmd) - 1),
+        "xd_cmd_m": 300 / sim.n_steps,
         "xd_m": xd,
         "xs_m": xs,
         "xr_m": xs - xd,

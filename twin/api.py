@@ -52,7 +52,7 @@ ProgressSpec = bool | Callable[[float, float], None] | None
 """A progress bar on stderr (None: only on a terminal; True; False) or a function ``progress(sim_time_s, duration_s)``."""
 
 # Bytes a run holds per recorded control sample (~25 float64 channels) and per physics step (command arrays and
-# their temporaries); used to refuse runs that cannot fit in memory before spending time on them.
+# their temporaries, for a command kept whole: a ride file); used to refuse runs that cannot fit in memory before spending time on them.
 BYTES_PER_SAMPLE = 200
 BYTES_PER_STEP = 80
 MAX_STEPS = 1e9
@@ -211,21 +211,21 @@ def check_runnable(loaded: LoadedScenario) -> None:
     """Everything a run of ``loaded`` refuses before stepping, without building it (what ``twin check`` adds to loading).
 
     The step count (:func:`check_steps`), the memory (:func:`check_memory`) and the commanded base motion (finite,
-    within the shaker's stroke: :func:`twin.scenario.command_signal`, generated on the run's time grid).
+    within the shaker's stroke: :meth:`twin.scenario.Command.check`, on the run's time grid a block at a time).
     ScenarioError naming the key, as the run would raise it.
     """
-    from .scenario import command_signal
+    from .scenario import Command
 
     check_steps(loaded)
     check_memory(loaded)
     s = loaded.scenario
-    command_signal(loaded, np.arange(int(round(s.duration / s.dt)) + 1) * s.dt)
+    Command(loaded, int(round(s.duration / s.dt))).check()
 
 
 def check_memory(loaded: LoadedScenario) -> None:
     """Refuse (ScenarioError on ``duration``) a run whose arrays would not fit in the available memory."""
     s = loaded.scenario
-    steps = s.duration * s.physics.rate
+    steps = s.duration * s.physics.rate if s.excitation.whole else 0.0  # other commands are generated block by block
     need = steps * BYTES_PER_STEP + s.duration * s.controller.rate * BYTES_PER_SAMPLE
     available = available_memory()
     if available is not None and need > available:

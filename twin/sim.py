@@ -43,9 +43,10 @@ from .control import build_controller
 from .control.base import Controller
 from .control.errors import ControllerDiverged, ControllerFault
 from .control.external import ExternalController
+from .excitation.base import BLOCK
 from .pneumatics import make_model
 from .rig import Rig
-from .scenario import LoadedScenario, command_signal
+from .scenario import Command, LoadedScenario
 from .sensors import Transducers
 from .shaker import ShakerServo
 from .stepping import REASONS, WHY, advance_physics, loop_record, probe_step, warm_up
@@ -133,8 +134,8 @@ class Simulation:
         n_control = self.n_steps // self.ratio + 2
         rng = np.random.default_rng(s.seed)
         self.sensors = Transducers(s.rig.sensors, n_control, rng)
-        t = np.arange(self.n_steps + 1) * self.dt
-        self.x_cmd, self.v_cmd = command_signal(loaded, t)
+        self.command = Command(loaded, self.n_steps)  # generated block by block as the run goes (a ride file's: whole)
+        self.command.check()
         self.channel_names = CHANNEL_NAMES + tuple(f"ctrl_{n}" for n in self.controller.signals)
         warm_up()  # load (or compile) the stepping kernel now, not inside run()'s wall time
         self.carrier_load = None
@@ -253,6 +254,16 @@ class Simulation:
         bar = None
         bar_every = max(1, int(round(0.1 / dt)))
 
+        command, block_steps = self.command, self.command.block_steps(ratio)
+
+        def inputs_from(k: int) -> tuple[int, np.ndarray]:
+            """The shaker's inputs (drive, commanded Xd [m]) of the command's block holding steps ``k`` .. ``k + ratio``,
+            from the multiple of BLOCK at or below ``k`` (the loop told where they start); the step after the block."""
+            k0 = 0 if command.kept is not None else k - k % BLOCK
+            k1 = min(k0 + block_steps, n_steps + 1)
+            track["input_step"] = k0
+            return k1, shaker.servo_inputs(*command.block(k0, k1))
+
         def hand_over(j: int) -> None:
             """The chunk's ``j`` samples and the new events to the sink."""
             nonlocal e0
@@ -267,8 +278,8 @@ class Simulation:
         try:
             rig.reset()
             model.reset()
-            inputs = shaker.servo_inputs(self.x_cmd, self.v_cmd)  # per step: shaker drive, commanded Xd [m]
-            # the compiled loop's arguments that never change during the run (but the noise and rows of each chunk)
+            k_next, inputs = inputs_from(0)
+            # the compiled loop's arguments that never change during the run (but the command's block, the noise and rows of each chunk)
             noise = sensors.noise_chunks(chunk) if sink is not None else iter([sensors.noise])
             fixed = (loop, d.qpos, d.qvel, d.qacc, d.ctrl, d.actuator_force, model.state, model.constants(dt), valve.state, inputs, next(noise), rows)
             loads = self.carrier_load.tolist() if self.carrier_load is not None else None
@@ -291,6 +302,9 @@ class Simulation:
                     if stop:
                         raise stop_exception(stop[0])
                     next_control += ratio
+                    if next_control >= k_next and k_next <= n_steps:  # the command's next block, from the one of step k
+                        k_next, inputs = inputs_from(k)
+                        fixed = fixed[:9] + (inputs,) + fixed[10:]
                     t = k * dt
                     b = j * width
                     try:

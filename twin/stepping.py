@@ -101,12 +101,13 @@ RUN_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("act_spring", "i8", "actuator of the air-spring force"),
     ("act_shaker", "i8", "actuator of the shaker"),
 )
-# ... and the bookkeeping the loop updates in place (zero at the start of a run).
+# ... and the bookkeeping the loop updates in place (zero at the start of a run), with where the inputs start.
 TRACK_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("at_stop", "?", "the stroke is beyond the bump stops now"),
     ("hits", "i8", "bump-stop hits so far, one per excursion"),
     ("max_abs_xr", "f8", "largest |Xr| so far [m]"),
     ("event_xr", "f8", "Xr [m] of the step that returned new_hit or overrun"),
+    ("input_step", "i8", "physics step of inputs[:, 0] (set by the caller: the command comes in blocks of steps)"),
 )
 LOOP = np.dtype([(name, dtype) for name, dtype, _ in RUN_FIELDS + TRACK_FIELDS], align=True)
 """The ``loop`` record's type; compiled code reads its fields by name (``lp.stroke``), Python as ``loop["hits"]``."""
@@ -179,13 +180,13 @@ def _build_loop(stamp: int):
         stop); the valve lag (``valve``, :func:`twin.valve.valve_step`); the gas
         step of model ``kind`` (``gas_state`` advanced in place with
         ``gas_constants``, force [N] into ``ctrl[act_spring]``); shaker drive
-        ``inputs[0, k]`` into ``ctrl[act_shaker]``; ``mj_step``. On new_hit and
+        ``inputs[0, k - input_step]`` into ``ctrl[act_shaker]``; ``mj_step``. On new_hit and
         overrun step ``k`` is not taken and ``loop["event_xr"]`` holds its Xr;
         calling again continues (the hit is not counted twice).
 
         The control sample at step ``sample_at`` fills row ``j`` of ``rows``
         (every physical channel of :mod:`twin.channels` except the valve voltage
-        the controller is about to choose; commanded base motion ``inputs[1, k]``;
+        the controller is about to choose; commanded base motion ``inputs[1, k - input_step]``;
         transducer volts with ``noise[j]``, :func:`twin.sensors.adc_sample`) and
         checks the interlocks: sampled, or the interlock that trips (the row
         then holds the state that tripped it).
@@ -196,6 +197,7 @@ def _build_loop(stamp: int):
         stroke, overrun, kind = lp.stroke, lp.overrun, lp.kind
         i_carrier, i_table, a_spring, a_shaker = lp.qpos_carrier, lp.qpos_table, lp.act_spring, lp.act_shaker
         model_address, data_address = lp.model_address, lp.data_address
+        k_in = lp.input_step  # inputs[:, 0] is step k_in's
         while k < k_end:
             xr = qpos[i_carrier] - qpos[i_table]
             axr = xr if xr > 0.0 else -xr
@@ -219,7 +221,7 @@ def _build_loop(stamp: int):
                 ctrl[a_spring] = thesis_gas_step(gas_state, gas_constants, xr, opening)
             else:
                 raise ValueError("advance_physics: unknown pneumatic model kind")
-            ctrl[a_shaker] = inputs[0, k]
+            ctrl[a_shaker] = inputs[0, k - k_in]
             mj_step(model_address, data_address)
             k += 1
         if k != sample_at:
@@ -232,7 +234,7 @@ def _build_loop(stamp: int):
         v_xs, v_xd, v_ps = adc_sample(noise, j, xs, xd, ps - lp.ambient_pressure, lp.sx, lp.sp, lp.lsb, lp.adc_range)
         row = rows[j]
         row[COL.t_s] = k * lp.dt
-        row[COL.xd_cmd_m] = inputs[1, k]
+        row[COL.xd_cmd_m] = inputs[1, k - k_in]
         row[COL.xd_m] = xd
         row[COL.xs_m] = xs
         row[COL.xr_m] = xs - xd

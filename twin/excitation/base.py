@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -13,6 +14,10 @@ from ..schema import Strict
 
 Signal = tuple[np.ndarray, np.ndarray]
 """``(x, v)``: commanded base displacement [m] and velocity [m/s], each the shape of ``t``."""
+
+BLOCK = 2048
+"""Time samples a generator evaluates at once (the road's sums of cosines): a command generated in pieces that start at
+multiples of it, all but the last a multiple of it long, equals the command generated at once, bit for bit."""
 
 
 def raised_cosine(t: np.ndarray, duration: float) -> Signal:
@@ -81,14 +86,26 @@ class Excitation(Strict):
     """Base of every ``[excitation]`` table: the fade-in, and :meth:`generate` on top of each type's ``_generate``."""
 
     ramp_time: Time = Field(0.0, ge=0, description="[s] cosine fade-in of the command")
+    whole: ClassVar[bool] = False
+    """The command at a time depends on the whole time grid (a ride file's ``np.gradient``): generate it for the whole
+    run at once. Otherwise it is a function of time, generated block by block (:class:`twin.scenario.command.Command`)."""
 
     def generate(self, t: np.ndarray, seed: int, base_dir: Path) -> Signal:
         """The tapered command (x [m], v [m/s]) at times ``t`` [s]; ``base_dir`` resolves relative file paths."""
-        x, v = self._generate(t, seed, base_dir)
-        return apply_taper(t, x, v, self.ramp_time)
+        return self.signal(seed, base_dir)(t)
+
+    def signal(self, seed: int, base_dir: Path) -> Callable[[np.ndarray], Signal]:
+        """The tapered command as a function of time, ``t`` [s] -> (x [m], v [m/s]), elementwise in ``t`` (but for a
+        :attr:`whole` one); what does not depend on the time (a road's spectrum) is prepared once, here."""
+        untapered, ramp_time = self._signal(seed, base_dir), self.ramp_time
+        return lambda t: apply_taper(t, *untapered(t), ramp_time)
+
+    def _signal(self, seed: int, base_dir: Path) -> Callable[[np.ndarray], Signal]:
+        """The untapered command as a function of time; by default :meth:`_generate` at each call."""
+        return lambda t: self._generate(t, seed, base_dir)
 
     def _generate(self, t, seed, base_dir):
-        """(x [m], v [m/s]) at times t [s]; every excitation type defines it (pydantic models cannot be ABCs)."""
+        """(x [m], v [m/s]) at times t [s]; every excitation type defines it or :meth:`_signal` (pydantic models cannot be ABCs)."""
         raise TypeError(f"{type(self).__name__} does not define _generate")
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from os import PathLike
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -135,6 +135,7 @@ class RideFileExcitation(Excitation):
     path: str = Field(..., description="CSV time,displacement; relative to the scenario file")
     scale: float = Field(1.0, description="[1] multiplies the file's displacement")
     time_offset: Time = Field(0.0, description="[s] file time played at t = 0")
+    whole: ClassVar[bool] = True  # the velocity is np.gradient over the whole grid, and the file is in memory anyway
 
     def _generate(self, t, seed, base_dir):
         path = Path(self.path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Literal
 
 import numpy as np
@@ -9,7 +10,7 @@ from pydantic import Field, model_validator
 
 from ..params import in_si
 from ..schema import KeyedError
-from .base import Excitation, Signal
+from .base import BLOCK, Excitation, Signal
 
 Speed = Annotated[float, in_si("m/s")]
 SpatialFrequency = Annotated[float, in_si("1/m")]
@@ -27,7 +28,6 @@ ISO8608_GD_N0: dict[str, float] = {
     "H": 262144e-6,
 }
 _ISO8608_DEFAULT_COMPONENTS = 2000
-_CHUNK = 2048  # time samples per block in _equispaced_cosines
 
 
 def iso8608_road(
@@ -79,6 +79,20 @@ def iso8608_road(
         On an unknown class (message lists the valid ones), ``speed <= 0``,
         ``n_min <= 0``, ``n_min >= n_max`` or ``n_components < 1``.
     """
+    return iso8608_signal(road_class, speed, seed, n_min, n_max, waviness, n_components)(np.asarray(t, dtype=float))
+
+
+def iso8608_signal(
+    road_class: str,
+    speed: float,
+    seed,
+    n_min: float = 0.011,
+    n_max: float = 2.83,
+    waviness: float = 2.0,
+    n_components: int | None = None,
+) -> Callable[[np.ndarray], Signal]:
+    """:func:`iso8608_road` as a function of time ``t`` [s] -> (x [m], v [m/s]), its spectrum and phases drawn once
+    (so a long run's road is generated block by block, the same values). Parameters and errors as there."""
     key = str(road_class).upper()
     if key not in ISO8608_GD_N0:
         raise ValueError(f"unknown ISO 8608 road class {road_class!r}; valid classes: {', '.join(ISO8608_GD_N0)}")
@@ -93,8 +107,7 @@ def iso8608_road(
     n_i = n_min + dn * (np.arange(n) + 0.5)
     gd = ISO8608_GD_N0[key] * (n_i / ISO8608_N0) ** (-waviness)
     phases = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, n)
-    return _equispaced_cosines(
-        np.asarray(t, dtype=float),
+    return EquispacedCosines(
         omega0=2.0 * np.pi * n_i[0] * speed,
         d_omega=2.0 * np.pi * dn * speed,
         amplitude=np.sqrt(2.0 * gd * dn),
@@ -102,35 +115,42 @@ def iso8608_road(
     )
 
 
-def _equispaced_cosines(t: np.ndarray, omega0: float, d_omega: float, amplitude: np.ndarray, phase: np.ndarray) -> Signal:
-    """``x = sum_i a_i cos(w_i t + phi_i)`` with ``w_i = omega0 + i d_omega``, and dx/dt.
+class EquispacedCosines:
+    """``x = sum_i a_i cos(w_i t + phi_i)`` with ``w_i = omega0 + i d_omega``, and dx/dt, at times ``t``: call it.
 
     Splitting the index as i = p K + q (K ~ sqrt(N)) factors
     ``exp(j w_i t) = exp(j (omega0 + p K d_omega) t) * exp(j q d_omega t)``, so
     each time sample needs only about 2 sqrt(N) complex powers (``np.vander``)
-    and the O(N) remainder is a matrix product, instead of N cosines.
+    and the O(N) remainder is a matrix product, instead of N cosines. The
+    coefficients are set up once; the times are taken :data:`~.base.BLOCK` at a time.
     """
-    n = amplitude.size
-    k = int(np.ceil(np.sqrt(n)))
-    p = -(-n // k)
-    c = np.zeros(p * k, dtype=complex)
-    c[:n] = amplitude * np.exp(1j * phase)
-    omega = omega0 + d_omega * np.arange(p * k)
-    # Columns: p blocks of displacement coefficients, then p blocks for the
-    # velocity (d/dt multiplies each term by j w_i); Re(...) gives x and v.
-    coef = np.concatenate([c, 1j * omega * c]).reshape(2 * p, k).T  # (k, 2p)
-    flat = t.ravel()
-    x = np.empty_like(flat)
-    v = np.empty_like(flat)
-    for start in range(0, flat.size, _CHUNK):
-        tc = flat[start : start + _CHUNK]
-        inner = np.vander(np.exp(1j * d_omega * tc), k, increasing=True)  # (L, k)
-        outer = np.exp(1j * omega0 * tc)[:, None] * np.vander(np.exp(1j * k * d_omega * tc), p, increasing=True)  # (L, p)
-        blocks = (inner @ coef).reshape(tc.size, 2, p)
-        xv = np.einsum("lsp,lp->sl", blocks, outer).real
-        x[start : start + _CHUNK] = xv[0]
-        v[start : start + _CHUNK] = xv[1]
-    return x.reshape(t.shape), v.reshape(t.shape)
+
+    def __init__(self, omega0: float, d_omega: float, amplitude: np.ndarray, phase: np.ndarray) -> None:
+        n = amplitude.size
+        self.omega0, self.d_omega = omega0, d_omega
+        self.k = k = int(np.ceil(np.sqrt(n)))
+        self.p = p = -(-n // k)
+        c = np.zeros(p * k, dtype=complex)
+        c[:n] = amplitude * np.exp(1j * phase)
+        omega = omega0 + d_omega * np.arange(p * k)
+        # Columns: p blocks of displacement coefficients, then p blocks for the
+        # velocity (d/dt multiplies each term by j w_i); Re(...) gives x and v.
+        self.coef = np.concatenate([c, 1j * omega * c]).reshape(2 * p, k).T  # (k, 2p)
+
+    def __call__(self, t: np.ndarray) -> Signal:
+        k, p, d_omega, omega0, coef = self.k, self.p, self.d_omega, self.omega0, self.coef
+        flat = np.asarray(t, dtype=float).ravel()
+        x = np.empty_like(flat)
+        v = np.empty_like(flat)
+        for start in range(0, flat.size, BLOCK):
+            tc = flat[start : start + BLOCK]
+            inner = np.vander(np.exp(1j * d_omega * tc), k, increasing=True)  # (L, k)
+            outer = np.exp(1j * omega0 * tc)[:, None] * np.vander(np.exp(1j * k * d_omega * tc), p, increasing=True)  # (L, p)
+            blocks = (inner @ coef).reshape(tc.size, 2, p)
+            xv = np.einsum("lsp,lp->sl", blocks, outer).real
+            x[start : start + BLOCK] = xv[0]
+            v[start : start + BLOCK] = xv[1]
+        return x.reshape(np.shape(t)), v.reshape(np.shape(t))
 
 
 class RoadExcitation(Excitation):
@@ -149,5 +169,5 @@ class RoadExcitation(Excitation):
             raise KeyedError("n_max", f"expected a spatial frequency above n_min ({self.n_min:g} cycles/m), got {self.n_max:g} cycles/m")
         return self
 
-    def _generate(self, t, seed, base_dir):
-        return iso8608_road(t, self.road_class, self.speed, seed, self.n_min, self.n_max, self.waviness)
+    def _signal(self, seed, base_dir):
+        return iso8608_signal(self.road_class, self.speed, seed, self.n_min, self.n_max, self.waviness)

@@ -15,7 +15,7 @@ caused by a ``--set`` item names that item too. Entries of arrays are shown
 * :mod:`.overrides`: ``--set`` items (:func:`parse_override`, :func:`apply_overrides`);
 * :mod:`.errors`: the wording of the one-line errors;
 * :mod:`.files`: TOML reading (:func:`read_toml`, shared with sweep files);
-* :mod:`.command`: the commanded base motion (:func:`command_signal`) and the ride-file check.
+* :mod:`.command`: the commanded base motion (:class:`Command` block by block, :func:`command_signal`) and the ride-file check.
 
 The excitation tables are :mod:`twin.excitation`'s, the controller tables
 :mod:`twin.control`'s, the rig table :class:`twin.params.RigParams`, the metric
@@ -24,7 +24,7 @@ catalogue :data:`twin.metrics.METRIC_NAMES`.
 
 from __future__ import annotations
 
-from .command import check_inputs, command_signal
+from .command import Command, check_inputs, command_signal
 from .errors import ScenarioError
 from .files import read_toml
 from .loading import load, load_dict, load_text, validate
@@ -47,6 +47,7 @@ __all__ = [
     "parse_override",
     "read_toml",
     "check_inputs",
+    "Command",
     "command_signal",
     "dump_resolved",
 ]

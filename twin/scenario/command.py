@@ -1,4 +1,4 @@
-"""The commanded base motion of a loaded scenario, and the load-time check that its inputs exist.
+"""The commanded base motion of a loaded scenario (:class:`Command`, block by block), and the load-time check that its inputs exist.
 
 The command is generated with NumPy's floating-point warnings silenced: a command that overflows is refused in
 one line (:func:`command_signal`), never announced by a screenful of ``RuntimeWarning``.
@@ -6,6 +6,7 @@ one line (:func:`command_signal`), never announced by a screenful of ``RuntimeWa
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import numpy as np
 from ..control import PythonConfig
 from ..control.plugins import PluginError
 from ..excitation import RideFileError, RideFileExcitation
+from ..excitation.base import BLOCK
 from ..units import INCH
 from .model import LoadedScenario
 
@@ -53,23 +55,102 @@ def command_signal(loaded: LoadedScenario, t: np.ndarray) -> tuple[np.ndarray, n
     shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke).
     """
     s = loaded.scenario
+    with _generation_errors(loaded):
+        x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
+    scan = _Scan(loaded)
+    scan.add(t, x, v)
+    scan.verdict()
+    return x, v
+
+
+@contextmanager
+def _generation_errors(loaded: LoadedScenario):
+    """NumPy's floating-point warnings silenced; an excitation's refusal as a ScenarioError naming its key."""
     try:
         with np.errstate(all="ignore"):
-            x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
+            yield
     except RideFileError as err:
         raise loaded.error("excitation.path", str(err)) from None
     except ValueError as err:
         raise loaded.error("excitation", f"expected a valid excitation: {err}") from None
-    if not np.all(np.isfinite(x)):
-        raise loaded.error("excitation", "expected a finite command; this one overflows (check the amplitudes, the scale, the ride file's values)")
-    stroke = s.rig.shaker.stroke
-    if x.size and np.max(np.abs(x)) > stroke:
-        i = int(np.argmax(np.abs(x)))
-        raise loaded.error(
-            "excitation",
-            f"expected a base motion within the shaker's stroke (rig.shaker.stroke = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
-            f"the command reaches {x[i] * 1000:.6g} mm ({x[i] / INCH:.4g} in) at t = {t[i]:g} s",
-        )
-    if not np.all(np.isfinite(v)):
-        raise loaded.error("excitation", "expected a finite command; its velocity is not finite")
-    return x, v
+
+
+class _Scan:
+    """What is wrong with a command seen piece by piece, said as for the whole: a non-finite displacement first, then
+    the largest excursion beyond the stroke (its first sample), then a non-finite velocity."""
+
+    def __init__(self, loaded: LoadedScenario) -> None:
+        self.loaded, self.stroke = loaded, loaded.scenario.rig.shaker.stroke
+        self.peak, self.peak_x, self.peak_t = -1.0, 0.0, 0.0
+        self.finite_v = True
+
+    def add(self, t: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
+        if not np.all(np.isfinite(x)):
+            raise self.loaded.error(
+                "excitation", "expected a finite command; this one overflows (check the amplitudes, the scale, the ride file's values)"
+            )
+        if x.size:
+            i = int(np.argmax(np.abs(x)))
+            if abs(x[i]) > self.peak:
+                self.peak, self.peak_x, self.peak_t = abs(x[i]), float(x[i]), float(t[i])
+        self.finite_v = self.finite_v and bool(np.all(np.isfinite(v)))
+
+    def verdict(self) -> None:
+        stroke, x = self.stroke, self.peak_x
+        if self.peak > stroke:
+            raise self.loaded.error(
+                "excitation",
+                f"expected a base motion within the shaker's stroke (rig.shaker.stroke = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
+                f"the command reaches {x * 1000:.6g} mm ({x / INCH:.4g} in) at t = {self.peak_t:g} s",
+            )
+        if not self.finite_v:
+            raise self.loaded.error("excitation", "expected a finite command; its velocity is not finite")
+
+
+COMMAND_BLOCKS = 8
+"""Blocks of :data:`twin.excitation.base.BLOCK` physics steps a run's command is generated in at a time (16384 steps, 8 s at 2 kHz)."""
+
+
+class Command:
+    """The commanded base motion of a run on its physics-step grid ``t = k dt``, ``k = 0 .. n_steps``, step by step.
+
+    A command that is a function of time (every excitation but a ride file) is generated for the steps asked for
+    only (:meth:`block`), so a long run holds a few seconds of it, never the whole; the values are those of the
+    whole run's grid, bit for bit (blocks start at multiples of :data:`twin.excitation.base.BLOCK`). A ride file's
+    (:attr:`~twin.excitation.base.Excitation.whole`) is generated once and kept.
+    """
+
+    def __init__(self, loaded: LoadedScenario, n_steps: int) -> None:
+        s = loaded.scenario
+        self.loaded, self.dt, self.size = loaded, s.dt, n_steps + 1
+        with _generation_errors(loaded):
+            self._at = s.excitation.signal(s.seed, loaded.base_dir)
+        self.kept: tuple[np.ndarray, np.ndarray] | None = self._generate(0, self.size) if s.excitation.whole else None
+
+    def _generate(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        with _generation_errors(self.loaded):
+            return self._at(np.arange(k0, k1) * self.dt)
+
+    def block(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        """Commanded displacement [m] and velocity [m/s] at steps ``k0 .. k1 - 1`` (``k0`` a multiple of
+        :data:`~twin.excitation.base.BLOCK` for bit-for-bit values; not checked: :meth:`check` the run first)."""
+        if self.kept is not None:
+            return self.kept[0][k0:k1], self.kept[1][k0:k1]
+        return self._generate(k0, k1)
+
+    def block_steps(self, ratio: int) -> int:
+        """Steps per :meth:`block` for a run sampled every ``ratio`` steps: a block started at the multiple of
+        :data:`~twin.excitation.base.BLOCK` at or below a control sample covers the next one; the whole run for a kept command."""
+        if self.kept is not None:
+            return self.size
+        return BLOCK * (COMMAND_BLOCKS + -(-ratio // BLOCK))
+
+    def check(self) -> None:
+        """Refuse (ScenarioError on ``excitation``) a command that is not finite or leaves the shaker's stroke, as
+        :func:`command_signal` on the whole grid would, holding one block at a time."""
+        scan = _Scan(self.loaded)
+        step = BLOCK * COMMAND_BLOCKS
+        for k0 in range(0, self.size, step):
+            k1 = min(self.size, k0 + step)
+            scan.add(np.arange(k0, k1) * self.dt, *self.block(k0, k1))
+        scan.verdict()
