@@ -285,7 +285,10 @@ PAGE = 4096
 
 @pytest.mark.parametrize("name", [RRD_NAME, pytest.param("timeseries.npz", marks=pytest.mark.slow), pytest.param(MCAP_NAME, marks=pytest.mark.slow)])
 def test_real_full_disk_ends_the_run_with_one_line_and_no_hang(name, reference_sizes, tmp_path):
-    """A real small file system (tmpfs) that fills up in ``name``: one line, exit 1, no hang (Rerun's own file sink hung here)."""
+    """A real small file system (tmpfs) that fills up about when ``name`` is half written: one line, exit 1, no hang (Rerun's
+    own file sink hung here). The streamed files grow together while the run steps (and the time series is finished
+    beside its ``.part``), so the file that meets the full disk first is whichever of them asks for the next block: the
+    line names it, and the files left are those :func:`_valid_after_failing` it says."""
     pages = lambda n: -(-n // PAGE) * PAGE  # noqa: E731
     before = _valid_after_failing(name)
     size = sum(pages(reference_sizes[n]) for n in before) + PAGE + pages(reference_sizes[name] // 2)  # + the lock file
@@ -298,8 +301,10 @@ def test_real_full_disk_ends_the_run_with_one_line_and_no_hang(name, reference_s
             [sys.executable, "-m", "twin", "run", str(scenario), "--out", str(out), "--progress", "off"], capture_output=True, text=True, timeout=120
         )
         assert proc.returncode == 1 and "Traceback" not in proc.stderr
-        assert proc.stderr.splitlines() == [f"twin: error: {out / name}: no space left on device"]
-        assert valid_files(out) == list(before)
+        (line,) = proc.stderr.splitlines()
+        failed = [n for n in RUN_FILES if line == f"twin: error: {out / n}: no space left on device"]
+        assert failed and (failed[0] in STREAMED) == (name in STREAMED), line
+        assert valid_files(out) == _valid_after_failing(failed[0])
     finally:
         _unmount(disk)
 
@@ -428,7 +433,7 @@ def test_two_real_runs_started_together_on_one_folder(tmp_path):
         second = subprocess.run(cmd(2), capture_output=True, text=True, timeout=300)
     finally:
         _, first_err = first.communicate(timeout=300)
-    assert first.returncode == 0 and first_err == ""
+    assert first.returncode == 0 and all(line.startswith("twin: warning: ") for line in first_err.splitlines()), first_err  # (the verdict's cautions)
     assert second.returncode == 2 and second.stderr.splitlines() == [f"twin: error: run folder {out} is in use by another twin run (pid {first.pid})"]
     assert valid_files(out) == list(RUN_FILES)
     assert json.loads((out / "scenario.resolved.json").read_text())["seed"] == 1
