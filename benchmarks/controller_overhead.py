@@ -9,7 +9,9 @@
    the plugin route's own cost (target: within 1 us).
 2. The external route, lock-step, over loopback: ``python -m twin.client fixed:6.5`` in another process, the
    round trip p50 / p99 the twin measures itself (``latency_p50_s``, ``latency_p99_s``; target p50 <= 50 us), and
-   the cost per sample beside the built-in one.
+   the cost per sample beside the built-in one; over TCP on loopback and over a Unix socket (``ipc://``), each beside
+   bare ZeroMQ's round trip on the same transport in the same run (a DEALER and a REP echo peer process, the same
+   message sizes): the floor any ZeroMQ controller stands on, so the twin's own share is the difference.
 
 Prints, never asserts (the machine may be busy: the load average is printed with the numbers).
 
@@ -23,6 +25,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -31,6 +34,7 @@ import numpy as np
 from twin import run_scenario
 from twin.control import Controller, FixedConfig, SkyhookConfig
 from twin.control.plugins import build_plugin
+from twin.wire import REPLY, REQUEST
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "default.toml"
@@ -116,26 +120,74 @@ def main() -> None:
             f"  {law:<12} built-in {builtin:8.0f} ns   plugin {plugin_ns:8.0f} ns   difference {plugin_ns - builtin:+7.0f} ns (target within 1000 ns)"
         )
 
-    address = free_address()
+    print("the external route, lock-step (the twin's round trip against bare ZeroMQ's on the same transport, same sizes):")
+    with tempfile.TemporaryDirectory(prefix="twin-overhead-") as tmp:
+        for transport, address in (("tcp loopback", free_address()), ("ipc (Unix socket)", f"ipc://{tmp}/twin.sock")):
+            bare = bare_round_trip(address, samples=int(args.seconds * 1000))
+            twin_trip = external_round_trip(address, common, args.repeats)
+            p50, p99 = twin_trip["latency_p50_s"] * 1e6, twin_trip["latency_p99_s"] * 1e6
+            print(
+                f"  {transport:<18} twin p50 {p50:6.1f} us (target <= 50), p99 {p99:6.1f} us   bare ZeroMQ p50 {bare[0]:6.1f} us, "
+                f"p99 {bare[1]:6.1f} us   twin / bare at p50 {p50 / bare[0]:.2f}; {ns_per_sample(twin_trip):.0f} ns per sample "
+                f"(+{ns_per_sample(twin_trip) - best['fixed 6.5 V built-in']:.0f} ns against the built-in fixed voltage)"
+            )
+
+
+ECHO_PEER = """
+import sys, zmq
+sock = zmq.Context.instance().socket(zmq.REP)
+sock.bind(sys.argv[1])
+reply = bytes(REPLY_SIZE)
+while sock.recv() != b"stop":
+    sock.send(reply)
+sock.send(reply)
+"""
+
+
+def bare_round_trip(address: str, samples: int) -> tuple[float, float]:
+    """p50 and p99 [us] of a bare ZeroMQ round trip at ``address``: a DEALER sending the twin's request size to a REP
+    peer process answering the reply size at once, blocking receive (the floor the external route stands on)."""
+    import zmq
+
+    code = ECHO_PEER.replace("REPLY_SIZE", str(REPLY.size))
+    peer = subprocess.Popen([sys.executable, "-c", code, address])
+    sock = zmq.Context.instance().socket(zmq.DEALER)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(address)
+    request = bytes(REQUEST.size)
+    trips = np.empty(samples)
+    try:
+        for i in range(-200, samples):  # the first 200: the connection settling, not timed
+            t0 = time.perf_counter()
+            sock.send_multipart((b"", request))
+            sock.recv_multipart()
+            if i >= 0:
+                trips[i] = time.perf_counter() - t0
+        sock.send_multipart((b"", b"stop"))
+        sock.recv_multipart()
+    finally:
+        sock.close()
+        peer.wait(10)
+    p50, p99 = np.percentile(trips, (50, 99)) * 1e6
+    return float(p50), float(p99)
+
+
+def external_round_trip(address: str, common: list[str], repeats: int) -> dict:
+    """The metrics of the lock-step external run with the fastest p50 of ``repeats``, against ``python -m twin.client fixed:6.5``."""
     peer = subprocess.Popen(
         [sys.executable, "-m", "twin.client", "fixed:6.5", "--address", address, "--runs", "0"], cwd=ROOT, stderr=subprocess.DEVNULL
     )
     try:
         external = f"controller={{type='external', address='{address}', timeout=20.0}}"
         rows = []
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             run = run_scenario(SCENARIO, overrides=common + [external])
             assert run.status == "completed", run.events
             rows.append(run.metrics)
     finally:
         peer.terminate()
         peer.wait(10)
-    fastest = min(rows, key=lambda m: m["latency_p50_s"])
-    print(
-        f"  external lock-step, loopback: round trip p50 {fastest['latency_p50_s'] * 1e6:.1f} us (target <= 50), "
-        f"p99 {fastest['latency_p99_s'] * 1e6:.1f} us; {ns_per_sample(fastest):.0f} ns per sample "
-        f"(+{ns_per_sample(fastest) - best['fixed 6.5 V built-in']:.0f} ns against the built-in fixed voltage)"
-    )
+    return min(rows, key=lambda m: m["latency_p50_s"])
 
 
 if __name__ == "__main__":

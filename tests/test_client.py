@@ -41,6 +41,14 @@ def test_a_demo_law(tmp_path):
     assert f"answered {len(run.channels['t_s'])} samples" in err
 
 
+def test_serving_at_real_time_priority_answers_the_same(tmp_path):
+    """``--realtime-priority``: the same answers; where the priority is not permitted, a one-line note and normal priority."""
+    run, err = _serve_and_run(tmp_path, "fixed:6.5", "--realtime-priority", "10")
+    assert run.status == "completed" and np.all(run.channels["valve_voltage_v"] == 6.5)
+    notes = [line for line in err.splitlines() if "note:" in line]
+    assert notes == [] or (len(notes) == 1 and "SCHED_FIFO priority 10 not permitted" in notes[0])
+
+
 def test_a_function_in_a_file(tmp_path):
     (tmp_path / "law.py").write_text("def law(t, xs, xd, ps_gauge):\n    return 4.0 + t\n")
     run, _ = _serve_and_run(tmp_path, "law.py:law")
@@ -67,6 +75,7 @@ def test_a_controller_class_is_built_at_the_rate(tmp_path):
         (["pathlib:Path"], "expected a function or a twin.control.Controller subclass, got the class Path"),
         (["fixed:6", "--runs", "-1"], "--runs: expected 0 (until Ctrl-C) or more"),
         (["fixed:6", "--rate", "0"], "expected a rate of at least 1 Hz"),
+        (["fixed:6", "--realtime-priority", "100"], "--realtime-priority: expected 0 (normal) to 99, got 100"),
         (["fixed:6", "--address", "nowhere"], "--address nowhere:"),
     ],
 )

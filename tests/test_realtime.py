@@ -7,6 +7,7 @@ checked exactly, sample by sample. 50 Hz: a deadline of 20 ms, which a loaded ma
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -162,3 +163,55 @@ def test_realtime_for_a_builtin_controller_is_an_input_error(tmp_path, capsys):
 def test_realtime_must_be_a_boolean():
     with pytest.raises(ScenarioError, match="controller.realtime"):
         load_text(SCENARIO.format(address="tcp://127.0.0.1:5555", timeout="1 s", duration="0.5 s", extra="realtime = 'yes'"))
+
+
+def test_real_time_runs_at_fifo_priority_where_granted_and_gives_it_back(fake, tmp_path):
+    """Asked for by default (40); granted where the process may (root, CAP_SYS_NICE, an rtprio limit), else a warning."""
+    before = os.sched_getscheduler(0)
+    run = run_scenario(_scenario(tmp_path, fake()), out=tmp_path / "out", record=False)
+    assert os.sched_getscheduler(0) == before  # the run gave real-time scheduling back
+    granted = run.metrics["realtime_priority"]
+    refused = [w for w in run.warnings if "SCHED_FIFO 40 not granted" in w]
+    assert (granted, len(refused)) in ((40, 0), (0, 1))
+
+
+def test_refused_real_time_priority_is_a_warning_and_the_run_goes_on(fake, tmp_path, monkeypatch):
+    def refuse(*_args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    run = run_scenario(_scenario(tmp_path, fake()), out=tmp_path / "out", record=False)
+    assert run.status == "completed" and run.metrics["realtime_priority"] == 0
+    (warning,) = [w for w in run.warnings if "SCHED_FIFO" in w]
+    assert "normal scheduling priority" in warning and "ulimit -r" in warning and f"{run.metrics['deadline_misses']} deadline misses" in warning
+
+
+def test_real_time_priority_zero_asks_for_nothing(fake, tmp_path, monkeypatch):
+    asked = []
+    monkeypatch.setattr(os, "sched_setscheduler", lambda *args: asked.append(args))
+    run = run_scenario(_scenario(tmp_path, fake(), extra="realtime = true\nrealtime_priority = 0"), out=tmp_path / "out", record=False)
+    assert run.status == "completed" and run.metrics["realtime_priority"] == 0
+    assert asked == [] and not [w for w in run.warnings if "SCHED_FIFO" in w]
+
+
+@pytest.mark.parametrize("value", ["100", "-1", "'high'"])
+def test_real_time_priority_out_of_range_names_the_key(value):
+    with pytest.raises(ScenarioError, match="controller.realtime_priority"):
+        load_text(
+            SCENARIO.format(address="tcp://127.0.0.1:5555", timeout="1 s", duration="0.5 s", extra=f"realtime = true\nrealtime_priority = {value}")
+        )
+
+
+def test_raised_priority_is_restored_or_refused_in_words():
+    from twin.realtime_priority import Raised
+
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+    raised = Raised(10)
+    if raised.granted:
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO and os.sched_getparam(0).sched_priority == 10 and raised.refused is None
+    else:
+        assert raised.refused is not None and "SCHED_FIFO priority 10" in raised.refused
+    raised.restore()
+    raised.restore()  # idempotent
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+    assert Raised(0).granted == 0 and Raised(0).refused is None

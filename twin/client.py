@@ -17,6 +17,7 @@ From the command line, without writing the loop (one-line errors, exit 2 on bad 
     python -m twin.client fixed:6.5                                  # a built-in demo law: closed, fixed:VOLTS, skyhook
     python -m twin.client my_law.py:law --address tcp://127.0.0.1:5556   # a function, or a Controller class built at --rate
     python -m twin.client my_package.laws:MyLaw --rate "1 kHz" --runs 0  # serve run after run until Ctrl-C
+    python -m twin.client fixed:6.5 --realtime-priority 40              # answer a real-time run at SCHED_FIFO priority 40
 
 Importing this module loads only the standard library and pyzmq (when serving): no pydantic, no numpy.
 """
@@ -32,7 +33,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, STOP
+from .realtime_priority import HIGHEST, Raised
+from .wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, STOP, zmq_context
 
 if TYPE_CHECKING:
     from .control.base import Controller
@@ -45,7 +47,9 @@ DEMOS = {
 }
 
 
-def serve(fn: Callable[[float, float, float, float], float] | Controller, address: str = DEFAULT_ADDRESS, runs: int = 1) -> int:
+def serve(
+    fn: Callable[[float, float, float, float], float] | Controller, address: str = DEFAULT_ADDRESS, runs: int = 1, realtime_priority: int = 0
+) -> int:
     """Answer the twin's requests at ``address`` (a REP socket bound there) with ``fn(t, xs, xd, ps_gauge)`` [V].
 
     Parameters
@@ -58,6 +62,9 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
         ZeroMQ endpoint to bind (``tcp://127.0.0.1:5555``: loopback).
     runs : int
         Return after this many runs' stop messages (0: serve until Ctrl-C, which raises KeyboardInterrupt).
+    realtime_priority : int
+        SCHED_FIFO priority (1-99) for the serving thread while it serves (:mod:`twin.realtime_priority`; Linux, needs
+        root, CAP_SYS_NICE or an rtprio limit); refused, a one-line note on stderr and normal priority. 0: normal.
 
     Returns
     -------
@@ -68,7 +75,11 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
 
     stateful = not callable(fn)  # a Controller (or any object with update and reset)
     law = fn if callable(fn) else fn.update
-    sock: zmq.Socket = zmq.Context.instance().socket(zmq.REP)
+    priority = Raised(realtime_priority)
+    if priority.refused:
+        print(f"twin.client: note: {priority.refused}; serving at normal priority", file=sys.stderr, flush=True)
+    context, own = zmq_context(priority.granted)
+    sock: zmq.Socket = context.socket(zmq.REP)
     sock.setsockopt(zmq.LINGER, 0)
     answered = stops = 0
     try:
@@ -98,6 +109,9 @@ def serve(fn: Callable[[float, float, float, float], float] | Controller, addres
                     return answered
     finally:
         sock.close()
+        if own:
+            context.term()
+        priority.restore()
 
 
 class ClientError(ValueError):
@@ -196,15 +210,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--rate", type=_rate, default=1000.0, help="rate a Controller class is built at; the scenario's controller.rate (default 1 kHz)"
     )
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        metavar="N",
+        help=f"serve at SCHED_FIFO priority N (1-{HIGHEST}; Linux, needs root, CAP_SYS_NICE or an rtprio limit) for a real-time run (default 0: normal)",
+    )
     args = parser.parse_args(argv)
     import zmq
 
     try:
         if args.runs < 0:
             raise ClientError(f"--runs: expected 0 (until Ctrl-C) or more, got {args.runs}")
+        if not 0 <= args.realtime_priority <= HIGHEST:
+            raise ClientError(f"--realtime-priority: expected 0 (normal) to {HIGHEST}, got {args.realtime_priority}")
         law = _load(args.law, args.rate)
         print(f"twin.client: serving {args.law} at {args.address} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-        answered = serve(law, args.address, args.runs)
+        answered = serve(law, args.address, args.runs, args.realtime_priority)
     except ClientError as err:
         print(f"twin.client: error: {err}", file=sys.stderr)
         return 2

@@ -45,6 +45,7 @@ TIMING_METRICS = {
     "latency_p50_s": "median round trip of the answers applied, request sent to reply received [s]",
     "latency_p99_s": "99th percentile of that round trip [s]",
     "max_lateness_s": "real time: the most a request left after its due time t0 + k / rate (the twin behind the wall clock) [s]",
+    "realtime_priority": "real time: the SCHED_FIFO priority the twin's pacing thread ran at (0: normal scheduling, not asked for or not granted)",
 }
 """The external controller's timing metrics and what they measure (absent from every other controller's run)."""
 

@@ -87,7 +87,7 @@ def run_provenance(loaded: LoadedScenario) -> dict[str, Any]:
 def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, verdicts: list[dict]) -> dict:
     """The content of ``metrics.json``; its ``warnings`` (:func:`twin.report.cautions.verdict_warnings`, after the
     scenario's own: bare numbers far from their defaults) say what a PASSED verdict does not."""
-    from .report.cautions import verdict_warnings
+    from .report.cautions import realtime_warnings, verdict_warnings
 
     s = loaded.scenario
     passed = run_passed(result.status, verdicts)
@@ -105,7 +105,7 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
         **run_provenance(loaded),
     }
     doc = json_safe(doc)
-    doc["warnings"] = list(loaded.warnings) + verdict_warnings(loaded, doc)
+    doc["warnings"] = list(loaded.warnings) + verdict_warnings(loaded, doc) + realtime_warnings(loaded, doc)
     return doc
 
 

@@ -31,6 +31,7 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from ..params import Damping, Force, Frequency, Length, Mass, PerSecond, Time, Voltage, in_si
+from ..realtime_priority import DEFAULT_PRIORITY, HIGHEST
 from ..schema import NO_BOOL, STRICT, Strict
 from ..units import INCH
 from .base import Controller
@@ -236,6 +237,13 @@ class ExternalConfig(_ControllerConfig):
     realtime: bool = Field(
         False, description="pace the samples to the wall clock; an answer that misses the next sample's time is not applied (hold), and counted"
     )
+    realtime_priority: int = Field(
+        DEFAULT_PRIORITY,
+        ge=0,
+        le=HIGHEST,
+        description="real time: SCHED_FIFO priority (1-99) the twin's pacing thread asks for while the run goes (Linux; needs root, CAP_SYS_NICE "
+        "or an rtprio limit, else the run goes on at normal priority with a warning); 0: normal scheduling",
+    )
 
     @field_validator("address")
     @classmethod
@@ -248,7 +256,7 @@ class ExternalConfig(_ControllerConfig):
     def build(self) -> Controller:
         from .external import ExternalController
 
-        return ExternalController(self.rate, self.address, self.timeout, self.realtime)
+        return ExternalController(self.rate, self.address, self.timeout, self.realtime, self.realtime_priority)
 
 
 ControllerConfig = Annotated[

@@ -33,7 +33,8 @@ import time
 from array import array
 from typing import Any
 
-from ..wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, SAMPLE, STOP
+from ..realtime_priority import DEFAULT_PRIORITY, Raised
+from ..wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, SAMPLE, STOP, zmq_context
 from .base import Controller
 from .errors import ControllerFault, ControllerTimeout
 
@@ -55,16 +56,24 @@ class ExternalController(Controller):
     An answer that misses that deadline is a deadline miss: the sample gets the voltage applied before (zero-order
     hold; 0 V before the first answer), and the late answer, recognised by its echoed index when it arrives, is
     discarded. No answer at all for ``timeout`` ends the run with ``controller_timeout``; a bad answer, late or not,
-    with ``controller_error``.
+    with ``controller_error``. The thread that paces the samples asks for ``SCHED_FIFO`` at ``realtime_priority``
+    from :meth:`reset` to :meth:`close` (:mod:`twin.realtime_priority`; 0: normal scheduling); refused, the run goes
+    on at normal priority and ``realtime_priority`` in its metrics is 0.
     """
 
     name = "external"
 
-    def __init__(self, rate: float, address: str = DEFAULT_ADDRESS, timeout: float = 2.0, realtime: bool = False) -> None:
+    def __init__(
+        self, rate: float, address: str = DEFAULT_ADDRESS, timeout: float = 2.0, realtime: bool = False, realtime_priority: int = DEFAULT_PRIORITY
+    ) -> None:
         super().__init__(rate)
         self.address = address
         self.timeout = timeout
         self.realtime = realtime
+        self.realtime_priority = realtime_priority
+        self.priority: Raised | None = None  # real time: the pacing thread's scheduling while the run goes (reset to close)
+        self._context: Any = None
+        self._own_context = False  # a context of this controller's (real-time priority), terminated at close
         self._socket: Any = None
         self._monitor: Any = None
         self._fds: list[int] = []  # the sockets' notification descriptors (:meth:`_wait`)
@@ -83,11 +92,15 @@ class ExternalController(Controller):
         import zmq
 
         self.close()
-        sock: zmq.Socket = zmq.Context.instance().socket(zmq.DEALER)
+        if self.realtime:
+            self.priority = Raised(self.realtime_priority)
+        context, self._own_context = zmq_context(self.priority.granted if self.priority is not None else 0)
+        self._context = context
+        sock: zmq.Socket = context.socket(zmq.DEALER)
         sock.setsockopt(zmq.LINGER, 0)
         endpoint = f"inproc://twin-external-monitor-{next(_MONITORS)}"  # unique: pyzmq's default names reuse file descriptors
         sock.monitor(endpoint, zmq.EVENT_DISCONNECTED)
-        self._monitor = zmq.Context.instance().socket(zmq.PAIR)
+        self._monitor = context.socket(zmq.PAIR)
         self._monitor.setsockopt(zmq.LINGER, 0)
         self._monitor.connect(endpoint)
         sock.connect(self.address)
@@ -138,8 +151,8 @@ class ExternalController(Controller):
 
     def timing(self) -> dict[str, float]:
         """The run's timing metrics (:data:`twin.metrics.TIMING_METRICS`): round trip p50/p99 [s] of the answers
-        applied (NaN without any); in real time also ``deadline_misses`` and ``max_lateness_s`` (the most a request
-        left after its due time; NaN without any)."""
+        applied (NaN without any); in real time also ``deadline_misses``, ``max_lateness_s`` (the most a request
+        left after its due time; NaN without any) and ``realtime_priority`` (the SCHED_FIFO priority granted, 0: none)."""
         out = {"latency_p50_s": math.nan, "latency_p99_s": math.nan}
         if self.latencies:
             import numpy as np
@@ -148,10 +161,12 @@ class ExternalController(Controller):
             out.update(latency_p50_s=float(p50), latency_p99_s=float(p99))
         if self.realtime:
             out.update(deadline_misses=self.misses, max_lateness_s=max(self.lateness) if self.lateness else math.nan)
+            out.update(realtime_priority=self.priority.granted if self.priority is not None else 0)
         return out
 
     def close(self) -> None:
-        """Tell the peer the run is over (:data:`STOP`, waiting for its answer at most ``timeout``) and close the socket."""
+        """Tell the peer the run is over (:data:`STOP`, waiting for its answer at most ``timeout``), close the socket and
+        give up real-time priority."""
         if self._socket is None:
             return
         try:
@@ -165,7 +180,11 @@ class ExternalController(Controller):
             self._socket.disable_monitor()
             self._socket.close()
             self._monitor.close()
-            self._socket = self._monitor = None
+            if self._own_context:
+                self._context.term()
+            self._socket = self._monitor = self._context = None
+            if self.priority is not None:
+                self.priority.restore()
 
     def _send(self, kind: int, index: int, *values: float) -> None:
         self._socket.send_multipart((b"", REQUEST.pack(MAGIC, kind, index, *values)), copy=False)

@@ -8,6 +8,9 @@ A run that PASSED (it completed and every expectation held, or it had none) is s
   (``spring_overpressure``), the valve's (``valve_overpressure``, spring or accumulator pressure),
   or the stroke that trips ``stroke_overrun`` (the bump stops plus :data:`twin.sim.STROKE_OVERRUN_MARGIN`).
 
+Any real-time run, passed or not, is flagged when it asked for real-time scheduling and was refused it
+(:func:`realtime_warnings`).
+
 The limits are the rig's own (the scenario's ``rig`` parameters), as the simulator's interlocks read them.
 """
 
@@ -41,6 +44,18 @@ def near_interlocks(loaded: LoadedScenario, document: dict[str, Any]) -> list[st
     return found
 
 
+def realtime_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[str]:
+    """A real-time run that asked for real-time scheduling and ran without it: its deadline misses measure the machine's
+    scheduler as much as the controller (:mod:`twin.realtime_priority`)."""
+    asked = getattr(loaded.scenario.controller, "realtime_priority", 0)
+    if "deadline_misses" not in document or document.get("realtime_priority", 0) or not asked:
+        return []
+    return [
+        f"{loaded.scenario.name}: ran in real time at normal scheduling priority (SCHED_FIFO {asked} not granted: it needs root, CAP_SYS_NICE "
+        f"or an rtprio limit, ulimit -r): its {document['deadline_misses']} deadline misses include the time-sharing scheduler's delays"
+    ]
+
+
 def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[str]:
     """One line per reason not to trust ``document``'s PASSED at face value (none for a run that did not pass)."""
     if not document["passed"]:
@@ -63,4 +78,4 @@ def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[s
     return out
 
 
-__all__ = ["NEAR", "near_interlocks", "verdict_warnings"]
+__all__ = ["NEAR", "near_interlocks", "realtime_warnings", "verdict_warnings"]
