@@ -149,6 +149,7 @@ def test_the_force_limit_is_reported(target, capsys, tmp_path):
         (["--response", "xd", "--iterations", "0"], "whole number >= 1"),
         (["--response", "xd", "--tolerance", "1.5"], "from 0 to 1"),
         (["--response", "xd", "--gain", "3"], "gain: expected a number in (0, 2]"),
+        (["--response", "xd", "--calibration", "no_such_parameters.toml"], "no_such_parameters.toml"),  # a parameter file, as on run
     ],
 )
 def test_bad_options_are_one_line_exit_2(target, argv, message, capsys):

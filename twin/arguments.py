@@ -58,6 +58,11 @@ def calibration_value(text: str) -> str:
     return text
 
 
+def add_calibration(parser: argparse.ArgumentParser) -> None:
+    """The ``--calibration on|off|default|FILE`` option, the same on every command that builds the rig."""
+    parser.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+
+
 def calibration_of(text: str) -> bool | Path | None:
     """The ``--calibration`` value as the ``calibration=`` keyword takes it; ``default``: ``TWIN_CALIBRATION`` (read here), else None."""
     from . import environment

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from . import stop_signals
-from .arguments import CALIBRATION_HELP, UsageError, calibration_of, calibration_value, point_count, positive_float, relative_tolerance, worker_count
+from .arguments import UsageError, add_calibration, calibration_of, point_count, positive_float, relative_tolerance, worker_count
 from .atomic import OutputError
 from .folder_lock import RunFolderBusy
 from .scenario import LoadedScenario, ScenarioError, load
@@ -391,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--spawn", action="store_true", help="then open the saved Rerun recording in a viewer (needs a display; without one, says so and only saves)"
     )
-    run.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(run)
     run.add_argument(
         "--realtime",
         action="store_true",
@@ -438,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", type=Path, default=None, help="folder for compare.csv/json and the plot (default: runs/compare-<name>-<timestamp>)")
     compare.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: the core count)")
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
-    compare.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(compare)
     compare.set_defaults(func=_compare)
 
     design = sub.add_parser("design", help="controller design tools")
@@ -460,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate scenario files without running them")
     check.add_argument("scenarios", type=Path, nargs="+")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override applied to every file")
-    check.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(check)
     check.set_defaults(func=_check)
 
     swp = sub.add_parser("sweep", help="run a what-if sweep (SWEEP.toml): many variants in parallel, one results table")
@@ -483,7 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also plot the timing metrics in metrics_vs_*.png: wall time, real-time factor, simulated time, latencies (the sweep file's plot_timing)",
     )
     swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
-    swp.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(swp)
     swp.set_defaults(func=_sweep)
 
     from .analysis.commands import add_subcommands  # characterize, calibrate, validate

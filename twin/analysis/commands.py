@@ -11,7 +11,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..arguments import CALIBRATION_CHOICES, CALIBRATION_HELP, calibration_value, worker_count
+from ..arguments import CALIBRATION_CHOICES, add_calibration, worker_count
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 KINDS = ("static", "dynamic", "sysid", "step")
@@ -20,7 +20,7 @@ KINDS = ("static", "dynamic", "sysid", "step")
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes (default: the core count, or TWIN_WORKERS)")
     p.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bars on stderr: auto (on a terminal), on, off")
-    p.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(p)
 
 
 @contextmanager

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..arguments import positive_float
+from ..arguments import add_calibration, calibration_of, positive_float
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
@@ -91,24 +91,17 @@ def add_subcommands(sub) -> None:
     it.add_argument(
         "--progress", choices=tuple(_PROGRESS), default="off", help="progress bar of each playback on stderr: auto (on a terminal), on, off (default)"
     )
-    it.add_argument(
-        "--calibration",
-        choices=("default", "on", "off"),
-        default="default",
-        help="rig parameter set: on = calibrated, off = built-in, default = as configured",
-    )
+    add_calibration(it)
     it.set_defaults(func=_iterate)
 
 
 def _iterate(args: argparse.Namespace) -> int:
-    from ..environment import calibration_override
     from ..measured import load_map
     from ..output import stamped_folder
     from ..units import INCH
     from ..version import __version__
     from .loop import Settings, iterate
 
-    calibration = {"on": True, "off": False}.get(args.calibration, calibration_override())
     settings = Settings(
         iterations=args.iterations,
         tolerance=args.tolerance,
@@ -129,7 +122,7 @@ def _iterate(args: argparse.Namespace) -> int:
         overrides=args.set,
         settings=settings,
         out=out,
-        calibration=calibration,
+        calibration=calibration_of(args.calibration),
         record=args.recordings,
         progress=_PROGRESS[args.progress],
         log=lambda line: print("  " + line, flush=True),

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..arguments import CALIBRATION_HELP, calibration_of, calibration_value, worker_count
+from ..arguments import add_calibration, calibration_of, worker_count
 
 _PROGRESS = {"auto": None, "on": True, "off": False}
 
@@ -36,7 +36,7 @@ def add_subcommands(sub) -> None:
         help="also write the run's Rerun recording and MCAP log, and replay.rrd / replay.mcap (twin and measured side by side)",
     )
     rp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
-    rp.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(rp)
     rp.set_defaults(func=_replay)
 
     ft = sub.add_parser(
@@ -65,7 +65,7 @@ def add_subcommands(sub) -> None:
     ft.add_argument("--workers", type=worker_count, default=None, metavar="N", help="parallel processes for the starts (default: the core count)")
     ft.add_argument("--out", type=Path, default=None, help="folder for parameters.toml and fit.json (default: fits/fit-<record>-<timestamp>)")
     ft.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
-    ft.add_argument("--calibration", type=calibration_value, default="default", metavar="on|off|default|FILE", help=CALIBRATION_HELP)
+    add_calibration(ft)
     ft.set_defaults(func=_fit)
 
 
