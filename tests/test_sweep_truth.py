@@ -149,7 +149,7 @@ def test_stroke_panels_show_the_stops_and_timing_waits_to_be_asked(monkeypatch, 
     fig = _figure_of(monkeypatch, lambda: plots.metrics_vs(tmp_path, "controller.voltage", ["controller.voltage"], rows, {}, stroke_m=0.0508))
     titles = [a.get_title() for a in fig.axes if a.get_title()]
     assert not any(t.startswith(("wall time", "real-time factor", "simulated time", "latency")) for t in titles)
-    assert len(titles) == len(plots.plotted_metrics(rows)) == len(METRIC_NAMES) - 7
+    assert len(titles) == len(plots.plotted_metrics(rows)) == len(METRIC_NAMES) - len(plots.RUN_TIMING) - len(TIMING_METRICS)
     stroke = next(a for a in fig.axes if a.get_title().startswith("peak stroke"))
     assert any(list(line.get_ydata()) == [STOPS_MM, STOPS_MM] for line in stroke.get_lines())
     assert "wall_time_s" in plots.plotted_metrics(rows, timing=True) and "latency_p50_s" not in plots.plotted_metrics(rows, timing=True)

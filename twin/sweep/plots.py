@@ -11,7 +11,8 @@
   around the value instead of a scale blown up from rounding noise;
 * ``heatmap.png`` for a grid over exactly two keys: isolation ratio, peak
   stroke, RMS carrier motion and bump-stop hits over the grid, with stopped
-  cells greyed and named;
+  cells greyed and named; a panel with one value in every cell says so in its
+  title and has no colour bar;
 * ``pareto.png``: isolation ratio against peak stroke used, and
   ``comfort_vs_stroke.png``: ride comfort (ISO 2631-1 Wk-weighted RMS carrier
   acceleration) against peak stroke used. Both draw every variant with
@@ -303,9 +304,14 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
                 grid[i, j] = r[metric] * scale
         ax.set_facecolor("0.85")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        bar = fig.colorbar(im, ax=ax, shrink=0.9)
         finite = grid[np.isfinite(grid)]
-        if metric in STROKE_METRICS and stroke_m and finite.size:
+        flat = constant_limits(finite.tolist())
+        if flat is not None:  # one colour, no colour bar: a scale around a single value would only show rounding
+            im.set_clim(*flat)
+            label += f"  — {finite[0]:.4g} in every variant"
+        else:
+            bar = fig.colorbar(im, ax=ax, shrink=0.9)
+        if metric in STROKE_METRICS and stroke_m and finite.size and flat is None:
             low, high = bar.ax.get_ylim()
             at = stroke_m * 1e3
             if low <= at <= high:
