@@ -191,13 +191,13 @@ def test_mcap_transforms_and_scene(default_run):
     folder, _, result, _ = default_run
     geometry = load_geometry()
     tf = read_mcap_json(folder / MCAP_NAME, "/rig/tf")
-    assert len(tf) == 2 * len(result.channels["t_s"])
+    assert len(tf) == 2 * 301  # the 3D rig at 100 Hz by default: every 10th of the 3001 samples
     for body, channel in (("table", "xd_m"), ("carrier", "xs_m")):
         msgs = [(t, m) for t, m in tf if m["child_frame_id"] == body]
         z = np.array([m["translation"]["z"] for _, m in msgs])
-        np.testing.assert_allclose(z, geometry.bodies[body][2] + result.channels[channel], atol=1e-9)
+        np.testing.assert_allclose(z, geometry.bodies[body][2] + result.channels[channel][::10], atol=1e-9)
         t = np.array([m["timestamp"]["sec"] + m["timestamp"]["nsec"] * 1e-9 for _, m in msgs])
-        np.testing.assert_allclose(t, result.channels["t_s"], atol=1e-9)
+        np.testing.assert_allclose(t, result.channels["t_s"][::10], atol=1e-9)
         assert all(m["parent_frame_id"] == "world" and m["rotation"]["w"] == 1 for _, m in msgs)
     ((t0, scene),) = read_mcap_json(folder / MCAP_NAME, "/rig/scene")
     assert t0 == 0.0 and {e["frame_id"] for e in scene["entities"]} == {"world", "table", "carrier"}
@@ -229,11 +229,12 @@ def test_rrd_round_trip(default_run):
         np.testing.assert_allclose(back[name], result.channels[name], rtol=1e-12, atol=1e-300, err_msg=name)
     ents = read_rrd_entities(folder / RRD_NAME)
     geometry = load_geometry()
-    for body, channel in (("table", "xd_m"), ("carrier", "xs_m")):
+    for body, channel in (("table", "xd_m"), ("carrier", "xs_m")):  # the 3D rig at 100 Hz by default
+        np.testing.assert_allclose(ents[f"/rig/{body}"]["sim_time"], result.channels["t_s"][::10], rtol=0, atol=1e-9)
         z = ents[f"/rig/{body}"]["Transform3D:translation"][:, 2]  # float32
-        np.testing.assert_allclose(z, geometry.bodies[body][2] + result.channels[channel], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(z, geometry.bodies[body][2] + result.channels[channel][::10], rtol=0, atol=1e-6)
     length = ents["/rig/air_spring"]["Cylinders3D:lengths"][:, 0]
-    np.testing.assert_allclose(length, 4 * INCH + result.channels["xr_m"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(length, 4 * INCH + result.channels["xr_m"][::10], rtol=0, atol=1e-6)
     valve = ents["/rig/frame/valve"]
     assert "Boxes3D:colors" not in valve["static"]  # a static colour would hide the temporal one
     assert len(valve["Boxes3D:colors"]) >= 2

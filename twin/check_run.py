@@ -65,10 +65,11 @@ def check_run(folder: str | Path) -> FolderReport:
             report.lines.append(f"{part.name}: unreadable: {err}")
     part = folder / (MCAP_NAME + ".part")
     if part.is_file():
-        from .record.readback import read_mcap_channels
+        from .record.readback import read_mcap_series
 
         try:
-            report.lines.append(f"{part.name}: readable, {_span(read_mcap_channels(part).get('t_s', []))}")
+            times = [t for t, _ in read_mcap_series(part).values()]
+            report.lines.append(f"{part.name}: readable, {_span(max(times, key=len, default=[]))}")
         except Exception as err:  # noqa: BLE001 - whatever the reader says about a cut file is the report
             report.lines.append(f"{part.name}: unreadable: {type(err).__name__}: {err}")
     part = folder / (RRD_NAME + ".part")

@@ -8,6 +8,7 @@ runs record too). Modules, one job each:
 
 * :mod:`.config`    the scenario's ``[record]`` section (:class:`RecordConfig`)
 * :mod:`.streams`   which channel goes to which group, topic and plot
+* :mod:`.budget`    what each file keeps: each group's rate, a long run's envelope in the Rerun recording
 * :mod:`.geometry`  the rig's visual geoms from the MJCF
 * :mod:`.rerun_log` the Rerun recording and its blueprint
 * :mod:`.mcap_log`  the MCAP log's layout (topics, units, Foxglove transforms, events, metadata)
@@ -34,8 +35,8 @@ MCAP_NAME = "log.mcap"
 class Recorder:
     """The recordings ``config`` enables, written into ``folder`` as the run goes.
 
-    :meth:`add` each chunk of the run's samples (every control sample, ``{name: values}``; decimated to the
-    logging rate here, the sample count kept across chunks) with the events since the last chunk; :meth:`close`
+    :meth:`add` each chunk of the run's samples (every control sample, ``{name: values}``; each file keeps each group at
+    its rate, counted from t = 0 across chunks, :mod:`.budget`) with the events since the last chunk; :meth:`close`
     with the finished run renames the files into place; :meth:`discard` removes them (a failed run's files).
     ``live``: also stream the Rerun recording to a viewer (:mod:`.live`): :meth:`add_live` each (smaller) chunk, the
     same samples as the saved one; :meth:`finish_live` ends that stream and says how many samples it dropped.
@@ -44,7 +45,6 @@ class Recorder:
     def __init__(self, folder: str | Path, loaded, names: list[str], config: RecordConfig | None = None, live=None) -> None:
         self.config = config = config or RecordConfig()
         folder = Path(folder)
-        self.step = config.decimation(loaded.scenario.controller.rate)
         self.samples = 0
         self.live_samples = 0
         self.streams: list = []
@@ -67,16 +67,14 @@ class Recorder:
             raise
 
     def add(self, channels: dict[str, np.ndarray], events) -> None:
-        n = len(channels["t_s"])
-        channels = decimated(channels, self.step, self.samples)
-        self.samples += n
         for stream in self.streams:
-            stream.add(channels, events)
+            stream.add(channels, events, self.samples)
+        self.samples += len(channels["t_s"])
 
     def add_live(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk of the run's samples (every control sample) and its events to the live stream, decimated as the files."""
+        """One chunk of the run's samples (every control sample) and its events to the live stream, kept as in the files."""
         if self.live is not None:
-            self.live.add(decimated(channels, self.step, self.live_samples), events)
+            self.live.add(channels, events, self.live_samples)
             self.live_samples += len(channels["t_s"])
 
     def finish_live(self, status: str | None) -> int | None:
@@ -99,14 +97,6 @@ class Recorder:
         self.finish_live(None)
         for stream in self.streams:
             stream.discard()
-
-
-def decimated(channels: dict[str, np.ndarray], step: int, before: int) -> dict[str, np.ndarray]:
-    """The samples of a chunk that follows ``before`` samples of the run that a recording keeps: every ``step``-th of the run, from t = 0."""
-    if step <= 1:
-        return channels
-    first = -before % step
-    return {name: values[first::step] for name, values in channels.items()}
 
 
 def write_recordings(folder: str | Path, loaded, result, config: RecordConfig | None = None, *, spawn: bool = False) -> list[Path]:

@@ -1,8 +1,8 @@
 """Watching a run live: its Rerun recording streamed to a viewer while it runs (``twin run --live [ADDRESS]``).
 
 The live stream logs what the saved ``recording.rrd`` logs (:class:`twin.record.rerun_log.RerunLog`: the same
-entities, blueprint and ``sim_time`` timeline), chunk by chunk as the :class:`twin.record.Recorder` hands the
-chunks over at the logging rate, into a second Rerun recording whose sink is a gRPC connection to a viewer. The
+entities, blueprint and ``sim_time`` timeline, each group at its rate, a long run's middle as envelopes), chunk by
+chunk as the :class:`twin.record.Recorder` hands the chunks over (every control sample), into a second Rerun recording whose sink is a gRPC connection to a viewer. The
 saved recording does not depend on it: it is written through its own stream, complete whatever the viewer does.
 
 A viewer that is absent, slow or closed never stalls or fails the run:
@@ -21,7 +21,7 @@ A viewer that is absent, slow or closed never stalls or fails the run:
   :data:`FLUSH_TIMEOUT_S`), it drops the chunks it is given and sends nothing more, so Rerun's buffer holds at
   most one chunk the viewer has not taken.
 
-``live_dropped`` (``metrics.json``) counts the run's samples at the logging rate that were not handed to a
+``live_dropped`` (``metrics.json``) counts the run's control samples that were not handed to a
 connected viewer: dropped by the run (queue full), by the sender (no viewer yet, connection behind), or sent
 but not flushed by the end. What Rerun reports flushed is counted as delivered: a viewer killed mid-run loses
 what its connection had accepted until the gRPC client notices, and the SDK does not say how much.
@@ -126,8 +126,8 @@ def listening(host: str, port: int, timeout: float = PROBE_TIMEOUT_S) -> bool:
 
 
 class LiveStream:
-    """The run's Rerun recording streamed to ``target`` as it goes (see the module): :meth:`add` each chunk at the
-    logging rate, :meth:`close` with the run's final status gives ``live_dropped``.
+    """The run's Rerun recording streamed to ``target`` as it goes (see the module): :meth:`add` each chunk (every
+    control sample), :meth:`close` with the run's final status gives ``live_dropped``.
 
     ``title``: the recording's name (the saved recording's). ``serve`` targets: the web viewer is started here,
     its URL printed on ``out`` (stderr) once. The sender is ``python -m twin.record.live``: the chunks go to its
@@ -186,10 +186,11 @@ class LiveStream:
             elif key == "sent":
                 self.sent = int(value)
 
-    def add(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk (views of the run's buffer: copied here) and its events; dropped when the sender is behind."""
+    def add(self, channels: dict[str, np.ndarray], events, before: int) -> None:
+        """One chunk (views of the run's buffer: copied here; ``before``: the run's samples before it) and its events;
+        dropped when the sender is behind."""
         self.samples += len(channels["t_s"])
-        chunk = ({name: np.array(values) for name, values in channels.items()}, self.carried + list(events))
+        chunk = ({name: np.array(values) for name, values in channels.items()}, self.carried + list(events), before)
         try:
             self.inbox.put_nowait(chunk)
             self.carried = []
@@ -210,7 +211,7 @@ class LiveStream:
         while self.state == STARTING and self.sender.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         if self.state == CONNECTED:
-            for item in ((None, (status, self.carried)), None):  # the end of the recording, then the end of the pipe
+            for item in ((None, (status, self.carried), 0), None):  # the end of the recording, then the end of the pipe
                 try:
                     self.inbox.put(item, timeout=max(0.0, deadline - time.monotonic()))
                 except queue.Full:
@@ -323,7 +324,7 @@ def _send(inbox, report) -> None:
 
     while True:
         try:
-            channels, events = pickle.load(inbox)
+            channels, events, before = pickle.load(inbox)
         except EOFError:  # the run ended this stream without a status
             return
         now = time.monotonic()
@@ -334,7 +335,7 @@ def _send(inbox, report) -> None:
             if behind and flushed():  # caught up meanwhile
                 sent, unconfirmed, behind = sent + unconfirmed, 0, False
             if not behind:
-                log.add({"t_s": np.empty(0)}, carried + last)
+                log.add({"t_s": np.empty(0)}, carried + last, 0)
                 if status is not None:  # (None: the run's files were discarded)
                     log.end(status)
                 if flushed():
@@ -360,7 +361,7 @@ def _send(inbox, report) -> None:
                 carried += events
                 continue
             sent, unconfirmed, behind = sent + unconfirmed, 0, False
-        log.add(channels, carried + events)
+        log.add(channels, carried + events, before)
         carried = []
         unconfirmed += len(channels["t_s"])
         if flushed():

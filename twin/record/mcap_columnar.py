@@ -365,28 +365,36 @@ class ColumnarMcapWriter:
         self.counts: dict[int, int] = {cid: 0 for cid in range(1, len(self.channels) + 1)}
         self.chunk_indexes: list[bytes] = []
         self.chunk_times: list[int] = []
-        self.rows_written = 0
+        self.lanes: dict[tuple[int, ...], tuple] = {}  # stream indexes -> (row dtype, template, stream offsets, streams)
+        self.rows_written: dict[tuple[int, ...], int] = {}
         self.sparse_written = 0
         self.pool = ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1))
-        if self.streams:
-            self.row_dtype, self.template, self.stream_offsets = _row_dtype(self.streams)
-            self.width = self.row_dtype.itemsize
-        else:
-            self.template, self.stream_offsets, self.width = np.zeros(0, dtype=np.uint8), [], 0
 
-    def write_block(self, ns: np.ndarray, columns: list[list], sparse: Sequence[tuple[int, int, bytes]] = ()) -> None:
+    def write_block(
+        self, ns: np.ndarray, columns: list[list], sparse: Sequence[tuple[int, int, bytes]] = (), subset: Sequence[int] | None = None
+    ) -> None:
         """Write the next sample rows (log times ``ns`` [ns]) and the sparse messages ``(log time ns, channel, payload)`` among them.
 
         ``columns[j]``: the payload of the ``j``-th per-sample stream for these rows: its columns' values in the order
         declared (a protobuf topic), or ``[payload]`` with ``payload(lo, hi)`` (a fixed-width one). A sparse message goes before the
         first row at or after its time, after the last row when none is. Chunks of ~:data:`CHUNK_BYTES`, compressed
         in threads, written with their message indexes.
+
+        ``subset``: the indexes (in declaration order) of the per-sample streams these rows carry, ``columns`` theirs
+        (default: every stream). Streams at different rates are written as separate calls, each set with rows (and
+        chunks) of its own: chunks of different sets overlap in time, which MCAP allows (readers order by log time).
         """
         out = self.out
         assert out is not None, "write_block before open"
         ns = np.asarray(ns, dtype=np.uint64)
-        n = len(ns) if self.width else 0
-        width, streams = self.width, self.streams
+        lane = tuple(range(len(self.streams))) if subset is None else tuple(subset)
+        if lane not in self.lanes:
+            chosen = [self.streams[j] for j in lane]
+            self.lanes[lane] = (*_row_dtype(chosen), chosen) if chosen else (None, np.zeros(0, dtype=np.uint8), [], chosen)
+            self.rows_written[lane] = 0
+        row_dtype, template, stream_offsets, streams = self.lanes[lane]
+        width = row_dtype.itemsize if row_dtype is not None else 0
+        n = len(ns) if width else 0
         sparse = sorted(sparse, key=lambda m: m[0])
         sparse_pos = np.searchsorted(ns, np.array([m[0] for m in sparse], dtype=np.uint64), side="left")
         sparse_records = [
@@ -397,7 +405,7 @@ class ColumnarMcapWriter:
             st.columns = dict(zip([f[0] for f in st.payload_fields if f[0][0] in "vp"], cols))
         rows_per_chunk = max(1, CHUNK_BYTES // width) if width else 1
         bounds = list(range(0, n, rows_per_chunk)) + [n] if n else [0, 0]
-        flat = _sample_rows(streams, self.template, ns, 0, n, self.rows_written).view(np.uint8).reshape(-1).data if n else memoryview(b"")
+        flat = _sample_rows(streams, template, ns, 0, n, self.rows_written[lane]).view(np.uint8).reshape(-1).data if n else memoryview(b"")
         chunks = []  # (data, {channel: [entries (m, 2)]}, t0, t1)
         for i in range(len(bounds) - 1):
             a, b, last = bounds[i], bounds[i + 1], i == len(bounds) - 2
@@ -430,13 +438,13 @@ class ColumnarMcapWriter:
                 for k, st in enumerate(streams):
                     entries = np.empty((b - a, 2), dtype="<u8")
                     entries[:, 0] = ns[a:b]
-                    entries[:, 1] = base + self.stream_offsets[k]
+                    entries[:, 1] = base + stream_offsets[k]
                     index.setdefault(st.channel_id, []).append(entries)
             times = ([int(ns[a]), int(ns[b - 1])] if b > a else []) + [sparse[j][0] for j in take]
             chunks.append((data, index, min(times), max(times)))
         for (data, index, t0, t1), (crc, compressed) in zip(chunks, self.pool.map(_compress, [c[0] for c in chunks])):
             self._write_chunk(data, index, t0, t1, crc, compressed)
-        self.rows_written += n
+        self.rows_written[lane] += n
         for st in streams:
             st.columns = {}
 

@@ -40,10 +40,11 @@ import numpy as np
 
 from ..atomic import PartFile
 from ..version import __version__
+from .budget import decimated
 from .config import RecordConfig
 from .geometry import RigGeometry, load_geometry
 from .mcap_columnar import ColumnarMcapWriter, fixed_point, fixed_point_width, int_digits, text_column
-from .streams import topic_fields, unit_of
+from .streams import group_of, topic_fields, unit_of
 
 LIBRARY = f"twin/{__version__} (twin.record.mcap_log)"
 
@@ -224,8 +225,12 @@ Z_LIMIT_M = 99.0  # |z| of a frame [m] the fixed-width transforms of a streamed 
 
 
 class McapStream:
-    """``path`` (an .mcap) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
+    """``path`` (an .mcap) written as the run goes: :meth:`add` each chunk of samples (every control sample) with its
     events, :meth:`close` at the end (or :meth:`discard`).
+
+    Each group at its rate (:meth:`RecordConfig.steps <twin.record.config.RecordConfig.steps>`; no envelope: this is
+    the analysis file): a topic whose groups have different rates is split, its fastest groups on ``/rig/<topic>``,
+    each slower rate on ``/rig/<topic>_<rate>hz``; each channel's metadata has its ``rate_hz``.
 
     Each :meth:`add` writes complete zstd chunks with their message indexes and syncs them: a run killed mid-way
     leaves a file without summary that a streaming MCAP reader reads up to its last chunk
@@ -236,23 +241,35 @@ class McapStream:
     def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
         self.path, self.loaded, self.config = Path(path), loaded, config
         groups = config.mcap_groups
+        rate = loaded.scenario.controller.rate
+        self.steps = steps = config.steps(rate)
         self.w = w = ColumnarMcapWriter(None, library=LIBRARY)
-        self.topics = topic_fields(names, groups)
-        for topic, fields in self.topics.items():
-            empty = {k: np.zeros(0) for k in fields}
-            w.add_columns(f"/rig/{topic}", f"twin.rig.{topic.title()}", empty, {"units": json.dumps({k: unit_of(k) for k in fields})})
+        self.fields: list[list[str]] = []  # the channels of each protobuf stream, in declaration order
+        self.lanes: dict[int, list[int]] = {}  # step -> the streams at it
+        for topic, fields in topic_fields(names, groups).items():
+            by_step: dict[int, list[str]] = {}
+            for k in fields:
+                by_step.setdefault(steps[group_of(k)], []).append(k)
+            for step, part in sorted(by_step.items()):
+                suffix = "" if step == min(by_step) else f"_{rate / step:g}hz".replace(".", "_")
+                empty = {k: np.zeros(0) for k in part}
+                units = {"units": json.dumps({k: unit_of(k) for k in part}), "rate_hz": f"{rate / step:g}"}
+                w.add_columns(f"/rig/{topic}{suffix}", f"twin.rig.{topic.title()}{suffix}", empty, units)
+                self.lanes.setdefault(step, []).append(len(self.fields))
+                self.fields.append(part)
         self.frames: list[tuple[str, np.ndarray]] = []
         self.scene: tuple[int, bytes] | None = None
         if "rig3d" in groups and all(k in names for k in ("xd_m", "xs_m")):
             self.geometry = geometry = load_geometry()
             sid = w.add_schema("foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode())
-            cid = w.add_channel(sid, "/rig/tf", "json", {"frames": "world -> table, world -> carrier"})
+            cid = w.add_channel(sid, "/rig/tf", "json", {"frames": "world -> table, world -> carrier", "rate_hz": f"{rate / steps['rig3d']:g}"})
             probe = np.zeros(1)
             self.sec_width = len(str(int(loaded.scenario.duration) + 1))
             self.z_width = fixed_point_width(np.array([Z_LIMIT_M]))
             for body in ("table", "carrier"):
                 xy = geometry.bodies[body][:2]
                 w.add_fixed_width(cid, FrameTransformsJson(body, xy, probe, probe, self.sec_width, self.z_width).width, None)
+                self.lanes.setdefault(steps["rig3d"], []).append(len(self.fields) + len(self.frames))
                 self.frames.append((body, xy))
             sid = w.add_schema("foxglove.SceneUpdate", "jsonschema", json.dumps(SCENE_UPDATE_SCHEMA).encode())
             self.scene = (w.add_channel(sid, "/rig/scene", "json", {}), json.dumps(_scene_update(geometry), separators=(",", ":")).encode())
@@ -268,13 +285,9 @@ class McapStream:
             self.discard()
             raise
 
-    def add(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
-        ns = np.round(channels["t_s"] * 1e9).astype(np.uint64)
-        columns: list[list] = [[np.asarray(channels[k], dtype=float) for k in fields] for fields in self.topics.values()]
-        for body, xy in self.frames:
-            z = np.clip(self.geometry.body_z(body, channels), 1 - Z_LIMIT_M, Z_LIMIT_M - 1)  # (a rig 98 m off is drawn there)
-            columns.append([FrameTransformsJson(body, xy, z, ns, self.sec_width, self.z_width)])
+    def add(self, channels: dict[str, np.ndarray], events, before: int) -> None:
+        """One chunk of samples (``{name: values}``, every control sample; ``before``: the run's samples before it) and
+        the events since the last, into the file: each set of streams at one rate as rows of its own."""
         sparse = []
         if self.scene is not None:
             sparse.append((0, *self.scene))
@@ -283,7 +296,19 @@ class McapStream:
             for e in events:
                 payload = json.dumps({"time_s": e.time_s, "name": e.name, "detail": e.detail, "terminal": e.terminal}).encode()
                 sparse.append((int(round(e.time_s * 1e9)), self.events_channel, payload))
-        self.w.write_block(ns, columns, sparse)
+        for step, streams in sorted(self.lanes.items()) or [(1, [])]:
+            kept = decimated(channels, step, before)
+            ns = np.round(kept["t_s"] * 1e9).astype(np.uint64)
+            columns: list[list] = []
+            for j in streams:
+                if j < len(self.fields):
+                    columns.append([np.asarray(kept[k], dtype=float) for k in self.fields[j]])
+                else:
+                    body, xy = self.frames[j - len(self.fields)]
+                    z = np.clip(self.geometry.body_z(body, kept), 1 - Z_LIMIT_M, Z_LIMIT_M - 1)  # (a rig 98 m off is drawn there)
+                    columns.append([FrameTransformsJson(body, xy, z, ns, self.sec_width, self.z_width)])
+            self.w.write_block(ns, columns, sparse, subset=streams)
+            sparse = []
         self.file.sync()
 
     def close(self, result) -> Path:
@@ -304,17 +329,6 @@ class McapStream:
         self.file.discard()
 
 
-def write_mcap(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
-    """Write ``path`` (an .mcap) from a finished run (``channels`` at the logging rate), through :class:`McapStream`."""
-    stream = McapStream(path, loaded, config, list(channels))
-    try:
-        stream.add(channels, result.events)
-    except BaseException:
-        stream.discard()
-        raise
-    return stream.close(result)
-
-
 def _metadata(loaded, result, config: RecordConfig) -> dict[str, str]:
     s = loaded.scenario
     from ..scenario import dump_resolved
@@ -330,5 +344,7 @@ def _metadata(loaded, result, config: RecordConfig) -> dict[str, str]:
         "status": result.status,
         "sim_time_s": repr(float(result.sim_time_s)),
         "logging_rate_hz": repr(s.controller.rate / config.decimation(s.controller.rate)),
+        "rates_hz": json.dumps({g: s.controller.rate / step for g, step in config.steps(s.controller.rate).items() if g in config.mcap_groups}),
+        "envelope": "none: every sample at its group's rate (recording.rrd may log a long run's middle as min/max envelopes)",
         "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }

@@ -196,33 +196,47 @@ def _messages_by_channel(path: Path) -> tuple[Summary, dict[int, list[int]], dic
     return summary, times, payloads
 
 
+def read_mcap_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every channel of a run's MCAP log with its own sample times: ``{name: (t_s, values)}`` (SI, same names as
+    the run's time series). Each protobuf topic contributes its fields at the messages' ``log_time`` [s]: groups
+    logged at different rates (``[record] rates``) are on topics of their own."""
+    path = Path(path)
+    summary, times, payloads = _messages_by_channel(path)
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for cid, channel in sorted(summary.channels.items()):
+        schema = summary.schemas.get(channel.schema_id)
+        if channel.message_encoding != "protobuf" or schema is None or schema.encoding != "protobuf":
+            continue
+        t = np.array(times.get(cid, []), dtype=np.uint64).astype(float) / 1e9
+        for name, values in _decode_protobuf(payloads.get(cid, []), message_fields(schema.data, schema.name)).items():
+            out[name] = (t, values)
+    return out
+
+
 def read_mcap_channels(path: str | Path) -> dict[str, np.ndarray]:
     """The channels of a run's MCAP log as arrays, keyed like the run's time series.
 
     Every protobuf topic contributes its fields (channel names with SI units);
     ``t_s`` is the messages' ``log_time`` in seconds. All protobuf topics must
-    share the same sample times (twin's logs do).
+    share the same sample times (twin's logs do unless ``[record] rates`` gives
+    groups rates of their own: :func:`read_mcap_series` reads those).
 
     Raises ``ValueError`` if topics disagree on their sample times.
     """
-    path = Path(path)
-    summary, times, payloads = _messages_by_channel(path)
-    out: dict[str, np.ndarray] = {}
+    return _one_time_base(read_mcap_series(path), path)
+
+
+def _one_time_base(series: dict[str, tuple[np.ndarray, np.ndarray]], path) -> dict[str, np.ndarray]:
+    """``{"t_s": times, name: values}`` of series sharing their times; ValueError naming the first that does not."""
     t_ref = None
-    for cid, channel in sorted(summary.channels.items()):
-        schema = summary.schemas.get(channel.schema_id)
-        if channel.message_encoding != "protobuf" or schema is None or schema.encoding != "protobuf":
-            continue
-        fields = message_fields(schema.data, schema.name)
-        t = np.array(times.get(cid, []), dtype=np.uint64)
+    out: dict[str, np.ndarray] = {}
+    for name, (t, values) in series.items():
         if t_ref is None:
             t_ref = t
         elif not np.array_equal(t, t_ref):
-            raise ValueError(f"{path}: topic {channel.topic} has other sample times than the first protobuf topic")
-        out.update(_decode_protobuf(payloads.get(cid, []), fields))
-    if t_ref is None:
-        t_ref = np.zeros(0, dtype=np.uint64)
-    return {"t_s": t_ref.astype(float) / 1e9, **out}
+            raise ValueError(f"{path}: {name} has other sample times than the first channel (groups at other rates: read them as series)")
+        out[name] = values
+    return {"t_s": np.zeros(0) if t_ref is None else t_ref, **out}
 
 
 def read_mcap_json(path: str | Path, topic: str) -> list[tuple[float, dict]]:
@@ -296,21 +310,38 @@ def read_rrd_entities(path: str | Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def read_rrd_channels(path: str | Path) -> dict[str, np.ndarray]:
-    """The plotted channels of a twin recording, back in SI units, keyed by channel name, plus ``t_s``.
+def read_rrd_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every plotted channel of a twin recording with its own sample times: ``{name: (t_s, values)}``, in SI.
 
-    Each plot entity carries its channel names and display scales (static
-    ``twin_channels`` / ``twin_scales``), so any group selection reads back.
-    Values are float64 (Rerun ``Scalars``), so they match the run exactly up to
-    the display scaling.
+    Each plot entity carries its channel names and display scales (static ``twin_channels`` / ``twin_scales``), so
+    any group selection reads back. Values are float64 (Rerun ``Scalars``), so they match the run exactly up to the
+    display scaling. The rows are as logged: each group at its rate and, in a long run's envelope spans (the
+    ``run/recording`` entity's ``twin_budget``), a min and a max row per bin (:func:`twin.record.budget.envelope`).
     """
-    out: dict[str, np.ndarray] = {}
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for comps in read_rrd_entities(path).values():
         meta = comps.get("static", {})
         if "twin_channels" not in meta or "Scalars:scalars" not in comps:
             continue
         values = comps["Scalars:scalars"]
-        out.setdefault("t_s", comps["sim_time"])
         for k, (name, scale) in enumerate(zip(meta["twin_channels"], meta["twin_scales"])):
-            out[name] = values[:, k] / scale
+            out[name] = (comps["sim_time"], values[:, k] / scale)
     return out
+
+
+def read_rrd_channels(path: str | Path) -> dict[str, np.ndarray]:
+    """The plotted channels of a twin recording, back in SI units, keyed by channel name, plus ``t_s``
+    (:func:`read_rrd_series` with one time base: ValueError when the channels were logged at different times)."""
+    return _one_time_base(read_rrd_series(path), path)
+
+
+def read_rrd_budget(path: str | Path) -> dict[str, Any]:
+    """What a twin recording states it holds (its ``run/recording`` entity): ``controller_rate_hz``, ``rates_hz``
+    (group -> Hz), ``envelope_rate_hz`` (None without an envelope) and ``envelope_spans_s`` ([start, end] pairs)."""
+    from .rerun_log import STATEMENT_ENTITY
+
+    static = read_rrd_entities(path).get(f"/{STATEMENT_ENTITY}", {}).get("static", {})
+    if "twin_budget" not in static:
+        raise KeyError(f"{path}: no {STATEMENT_ENTITY} entity")
+    value = static["twin_budget"]
+    return json.loads(value[0] if isinstance(value, list) else value)

@@ -11,11 +11,15 @@ Entity tree (one timeline, ``sim_time``, a duration from the start of the run)::
       carrier/<geom>          static primitives in the carrier frame
       air_spring              Cylinders3D per sample: length 4 in + Xr, between platen and bead plate
     plots/<quantity>_<unit>   Scalars, one instance per channel (see twin.record.streams)
+    plots/<...>/<rate>Hz      the series of a plot whose groups are logged at a lower rate than its others
     events                    TextLog: bump-stop hits, interlocks, Ctrl-C
+    run/recording             TextDocument (static): each group's rate, the envelope spans (twin.record.budget)
 
 Every series goes out through ``send_columns`` (one call per entity and chunk
-of samples: :class:`RrdStream`), static data once. The blueprint (3D view beside pressure, voltage and displacement
-plots) is stored in the file as its default layout.
+of samples: :class:`RrdStream`), static data once. Each group at its rate; in a long run's middle, each plot as its
+min/max envelope and the rig at the envelope rate (:mod:`twin.record.budget`; the plots then aggregate zoomed-out
+pixels by min/max, so peaks stay in view). The blueprint (3D view beside pressure, voltage and displacement plots,
+the events and the recording's statement) is stored in the file as its default layout.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import shutil
 import tempfile
 import threading
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,14 +39,16 @@ import rerun.blueprint as rrb
 
 from ..atomic import OutputError, PartFile
 from ..version import __version__
+from .budget import Plan, Windows, decimated, envelope, statement
 from .config import RecordConfig
 from .geometry import BAG_GEOM, VALVE_GEOM, RigGeometry, load_geometry, valve_colour
-from .streams import Plot, plots_for
+from .streams import Plot, Series, group_of, plots_for
 
 TIMELINE = "sim_time"
 APPLICATION_ID = "twin"
 VALVE_COLOUR_STEPS = 50  # valve colour/label re-logged when the opening moves by 2 %
 ENCODE_TIMEOUT_S = 600.0  # the most the Rerun file sink may take to finish a recording once disconnected
+STATEMENT_ENTITY = "run/recording"
 
 
 def _time_column(t_s) -> rr.TimeColumn:
@@ -151,21 +158,52 @@ def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[s
     return int(level[-1])
 
 
-def _log_plots(rec: rr.RecordingStream, plots: list[Plot]) -> None:
+@dataclass(frozen=True)
+class Lane:
+    """The series of a plot logged at one step (control samples per logged sample) on one entity."""
+
+    entity: str
+    series: tuple[Series, ...]
+    step: int
+
+
+def lanes(plots: list[Plot], steps: dict[str, int], rate: float) -> list[Lane]:
+    """Each plot's series by their group's step: the fastest on the plot's entity, each slower step on a child
+    ``<entity>/<rate>Hz`` (the plot's view shows its children)."""
+    out = []
     for plot in plots:
+        by_step: dict[int, list[Series]] = {}
+        for ser in plot.series:
+            by_step.setdefault(steps[group_of(ser.channel)], []).append(ser)
+        fastest = min(by_step)
+        for step, series in sorted(by_step.items()):
+            entity = plot.entity if step == fastest else f"{plot.entity}/{rate / step:g}Hz".replace(".", "_")
+            out.append(Lane(entity, tuple(series), step))
+    return out
+
+
+def _log_plots(rec: rr.RecordingStream, lanes: list[Lane], min_max: bool) -> None:
+    for lane in lanes:
         # the channel names and display scales make the recording self-describing (see readback)
+        policy = rr.components.AggregationPolicy.MinMax if min_max else None
         rec.log(
-            plot.entity,
-            rr.SeriesLines(names=[s.label for s in plot.series]),
-            rr.AnyValues(twin_channels=[s.channel for s in plot.series], twin_scales=np.array([s.scale for s in plot.series])),
+            lane.entity,
+            rr.SeriesLines(names=[s.label for s in lane.series], aggregation_policy=policy),
+            rr.AnyValues(twin_channels=[s.channel for s in lane.series], twin_scales=np.array([s.scale for s in lane.series])),
             static=True,
         )
 
 
-def _send_plots(rec: rr.RecordingStream, plots: list[Plot], channels: dict[str, np.ndarray], times: list) -> None:
-    for plot in plots:
-        values = np.column_stack([channels[s.channel] * s.scale for s in plot.series])
-        rec.send_columns(plot.entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
+def _send_lane(rec: rr.RecordingStream, lane: Lane, channels: dict[str, np.ndarray], start: int, bin_size: int | None) -> None:
+    """One lane's samples of a piece of the run (every control sample, the first the run's ``start``-th): at its
+    step, or with ``bin_size`` as min/max envelope rows."""
+    if bin_size is None:
+        channels = decimated(channels, lane.step, start)
+        t, values = channels["t_s"], np.column_stack([channels[s.channel] * s.scale for s in lane.series])
+    else:
+        t, values = envelope(channels["t_s"], np.column_stack([channels[s.channel] * s.scale for s in lane.series]), start, bin_size)
+    if len(t):
+        rec.send_columns(lane.entity, indexes=[_time_column(t)], columns=rr.Scalars.columns(scalars=values))
 
 
 def _send_events(rec: rr.RecordingStream, events) -> None:
@@ -180,7 +218,7 @@ def _send_events(rec: rr.RecordingStream, events) -> None:
 
 
 def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
-    """Default layout: the 3D rig (and the event log) beside pressure, voltage and displacement plots."""
+    """Default layout: the 3D rig (and the event log, the recording's statement) beside pressure, voltage and displacement plots."""
     by_entity = {p.entity: p for p in plots}
     view = lambda p: rrb.TimeSeriesView(origin=p.entity, name=p.title)  # noqa: E731
     main = [view(by_entity[e]) for e in ("plots/pressure_kPa", "plots/voltage_V", "plots/displacement_mm") if e in by_entity]
@@ -188,43 +226,47 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
     right: list = list(main)
     if rest:
         right.append(rrb.Tabs(*rest, name="More plots"))
-    left: list = []
-    if rig:
-        left.append(rrb.Spatial3DView(origin="rig", name="Rig"))
-    if events:
-        left.append(rrb.TextLogView(origin="events", name="Events"))
-    columns = []
-    if left:
-        columns.append(rrb.Vertical(*left, row_shares=[4, 1][: len(left)]) if len(left) > 1 else left[0])
+    notes = [rrb.TextLogView(origin="events", name="Events")] if events else []
+    notes.append(rrb.TextDocumentView(origin=STATEMENT_ENTITY, name="Recording"))
+    left: list = [rrb.Spatial3DView(origin="rig", name="Rig")] if rig else []
+    left.append(rrb.Tabs(*notes) if len(notes) > 1 else notes[0])
+    columns = [rrb.Vertical(*left, row_shares=[4, 1]) if len(left) > 1 else left[0]]
     if right:
         columns.append(rrb.Vertical(*right))
-    if not columns:
-        return rrb.Blueprint(rrb.TimePanel(timeline=TIMELINE))
-    layout = rrb.Horizontal(*columns, column_shares=[1, 1][: len(columns)]) if len(columns) > 1 else columns[0]
+    layout = rrb.Horizontal(*columns, column_shares=[1, 1]) if len(columns) > 1 else columns[0]
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
 
 
 class RerunLog:
     """A twin recording's content logged into the Rerun stream ``rec`` chunk by chunk: the recording name and the
-    ``twin`` property (:meth:`begin`, :meth:`end`), the static rig and plot entities before the first samples, and each
-    chunk's samples and events (:meth:`add`). The saved recording (:class:`RrdStream`) and the live stream
-    (:mod:`twin.record.live`) log the same calls; ``layout`` is the blueprint their sink is given.
+    ``twin`` property (:meth:`begin`, :meth:`end`), the static rig and plot entities before the first samples, each
+    chunk's samples (every control sample: each group at its rate, a long run's middle as envelopes; see
+    :mod:`twin.record.budget`) and events (:meth:`add`), and the recording's statement (``run/recording``). The saved
+    recording (:class:`RrdStream`) and the live stream (:mod:`twin.record.live`) log the same calls; ``layout`` is the
+    blueprint their sink is given.
     """
 
     def __init__(self, rec: rr.RecordingStream, loaded, config: RecordConfig, names: list[str], title: str) -> None:
         self.rec, self.loaded, self.title = rec, loaded, title
         groups = config.rerun_groups
+        self.plan = Plan.of(loaded, config)
+        self.windows = Windows(self.plan)
         self.plots = plots_for(names, groups)
+        self.lanes = lanes(self.plots, self.plan.steps, self.plan.rate)
         self.rig = "rig3d" in groups and all(k in names for k in ("xd_m", "xs_m"))
         self.events = "events" in groups
+        recorded = {group_of(s.channel) for p in self.plots for s in p.series} | ({"rig3d"} if self.rig else set())
+        self.groups = [g for g in groups if g in recorded or g == "events"]
+        self.mcap = config.mcap
         self.layout = blueprint(self.plots, rig=self.rig, events=self.events)
         self.started = False
         self.valve_level: int | None = None
 
     def begin(self) -> None:
-        """The recording's name and the ``twin`` property of a run still going."""
+        """The recording's name, the ``twin`` property of a run still going, the statement of the planned budget."""
         self.rec.send_recording_name(self.title)
         self._send_property("running")
+        self._send_statement(None)
 
     def _send_property(self, status: str) -> None:
         s = self.loaded.scenario
@@ -240,6 +282,10 @@ class RerunLog:
             ),
         )
 
+    def _send_statement(self, enveloped: list[int] | None) -> None:
+        text, doc = statement(self.plan, self.groups, enveloped, mcap=self.mcap)
+        self.rec.log(STATEMENT_ENTITY, rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), rr.AnyValues(twin_budget=doc), static=True)
+
     def _start(self, samples: bool) -> None:
         """The static parts: the rig's geoms (the air spring and valve drawn with their state when there are samples)."""
         self.started = True
@@ -253,36 +299,46 @@ class RerunLog:
                 _log_air_spring(self.rec, geometry)
                 _log_valve(self.rec, geometry)
         if samples:
-            _log_plots(self.rec, self.plots)
+            _log_plots(self.rec, self.lanes, min_max=self.plan.bin is not None)
 
-    def add(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last."""
-        n = len(channels["t_s"])
-        if n and not self.started:
+    def add(self, channels: dict[str, np.ndarray], events, before: int) -> None:
+        """One chunk of samples (``{name: values}``, every control sample; ``before``: the run's samples before it) and
+        the events since the last."""
+        if len(channels["t_s"]) and not self.started:
             self._start(True)
-        if n:
-            times = [_time_column(channels["t_s"])]
-            if self.rig:
-                _send_rig_motion(self.rec, self.geometry, channels, times)
-                self.valve_level = _send_valve(self.rec, self.geometry, channels, self.valve_level)
-            _send_plots(self.rec, self.plots, channels, times)
+        for piece, start, enveloped in self.windows.add(channels, events, before):
+            self._send(piece, start, enveloped)
         if self.events:
             _send_events(self.rec, events)
 
+    def _send(self, channels: dict[str, np.ndarray], start: int, enveloped: bool) -> None:
+        if self.rig:
+            rig = decimated(channels, self.plan.rig_step(enveloped), start)
+            if len(rig["t_s"]):
+                _send_rig_motion(self.rec, self.geometry, rig, [_time_column(rig["t_s"])])
+                self.valve_level = _send_valve(self.rec, self.geometry, rig, self.valve_level)
+        for lane in self.lanes:
+            _send_lane(self.rec, lane, channels, start, self.plan.bin_for(lane.step) if enveloped else None)
+
     def end(self, status: str) -> None:
-        """The static parts if no samples came, and the ``twin`` property with the run's final ``status``."""
+        """The window held back, the static parts if no samples came, the statement of what was logged, and the
+        ``twin`` property with the run's final ``status``."""
+        for piece, start, enveloped in self.windows.finish():
+            self._send(piece, start, enveloped)
         if not self.started:
             self._start(False)
+        self._send_statement(self.windows.enveloped)
         self._send_property(status)
 
 
 class RrdStream:
-    """``path`` (an .rrd) written as the run goes: :meth:`add` each chunk of samples (at the logging rate) with its
+    """``path`` (an .rrd) written as the run goes: :meth:`add` each chunk of samples (every control sample) with its
     events, :meth:`close` at the end (or :meth:`discard`).
 
     Through Rerun's own file sink, pointed at a pipe that a thread of this process drains into ``path.part``
     (:class:`twin.atomic.PartFile`): each :meth:`add` flushes the recording into the file, so a run killed
-    mid-way leaves the recording up to its last chunk (no footer: ``rerun rrd verify`` says so; Rerun reads it).
+    mid-way leaves the recording up to its last chunk (no footer: ``rerun rrd verify`` says so; Rerun reads it;
+    a long run's middle window held back for its envelope decision is not in it).
     A write that fails (a full disk) is raised as :class:`twin.atomic.OutputError` at the next :meth:`add` or
     :meth:`close`, and the thread keeps draining the pipe, so the sink never blocks (Rerun's file sink writing a
     full disk itself hangs at its next flush, rerun-sdk 0.46). Without pipes (Windows) the sink writes the
@@ -323,10 +379,11 @@ class RrdStream:
         if self.error is not None:
             raise self.error
 
-    def add(self, channels: dict[str, np.ndarray], events) -> None:
-        """One chunk of samples (``{name: values}`` at the logging rate) and the events since the last, into the file."""
+    def add(self, channels: dict[str, np.ndarray], events, before: int) -> None:
+        """One chunk of samples (``{name: values}``, every control sample; ``before``: the run's samples before it) and
+        the events since the last, into the file."""
         self._check()
-        self.log.add(channels, events)
+        self.log.add(channels, events, before)
         self.rec.flush()
         self._check()
         self.file.sync()
@@ -362,14 +419,3 @@ class RrdStream:
             self._finish_sink()
         finally:
             self.file.discard()
-
-
-def write_rrd(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
-    """Write ``path`` (an .rrd) from a finished run (``channels`` at the logging rate), through :class:`RrdStream`."""
-    stream = RrdStream(path, loaded, config, list(channels))
-    try:
-        stream.add(channels, result.events)
-    except BaseException:
-        stream.discard()
-        raise
-    return stream.close(result)

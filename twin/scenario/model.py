@@ -114,7 +114,7 @@ class Scenario(Strict):
                 raise KeyedError(f"rig.operating.{name}", f"expected an absolute pressure > 0 Pa (e.g. '71.2 psi'), got {value:g} Pa")
         problem = self.record.rate_problem(self.controller.rate)
         if problem:
-            raise KeyedError("record.rate", problem, related=("controller.rate",))
+            raise KeyedError(*problem, related=("controller.rate",))
         return self
 
     @property
