@@ -226,7 +226,7 @@ def blueprint(plots: list[Plot], *, rig: bool, events: bool) -> rrb.Blueprint:
     right: list = list(main)
     if rest:
         right.append(rrb.Tabs(*rest, name="More plots"))
-    notes = [rrb.TextLogView(origin="events", name="Events")] if events else []
+    notes: list = [rrb.TextLogView(origin="events", name="Events")] if events else []
     notes.append(rrb.TextDocumentView(origin=STATEMENT_ENTITY, name="Recording"))
     left: list = [rrb.Spatial3DView(origin="rig", name="Rig")] if rig else []
     left.append(rrb.Tabs(*notes) if len(notes) > 1 else notes[0])
