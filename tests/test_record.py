@@ -152,7 +152,7 @@ def sine_file(tmp_path_factory) -> Path:
 def test_record_config_defaults_and_validation():
     c = RecordConfig()
     assert c.rerun and c.mcap and c.rate is None and c.decimation(1000.0) == 1
-    assert set(c.mcap_groups) == set(GROUPS) - {"acceleration"} and not {"gas", "acceleration"} & set(c.rerun_groups)
+    assert c.mcap_groups == list(GROUPS) and set(c.rerun_groups) == set(GROUPS) - {"gas"}
     assert RecordConfig(rate="250 Hz").decimation(1000.0) == 4
     assert RecordConfig(rate="1 kHz").rate == 1000.0
     assert RecordConfig(groups=["pressures", "pressures", "rig3d"]).groups == ["pressures", "rig3d"]
@@ -176,10 +176,10 @@ def test_files_written_and_valid(default_run):
 def test_mcap_round_trip(default_run):
     folder, loaded, result, _ = default_run
     back = read_mcap_channels(folder / MCAP_NAME)
-    assert set(back) == set(result.channels) - {"as_m_s2"}  # the acceleration only when its group is asked for
+    assert set(back) == set(result.channels)  # every channel, the carrier acceleration included
     np.testing.assert_allclose(back["t_s"], result.channels["t_s"], rtol=0, atol=1e-9)
     for name, values in result.channels.items():
-        if name not in ("t_s", "as_m_s2"):
+        if name != "t_s":
             np.testing.assert_array_equal(back[name], values, err_msg=name)  # doubles: exact
     meta = read_mcap_metadata(folder / MCAP_NAME)
     assert meta["scenario_toml"] == loaded.text
@@ -221,9 +221,10 @@ def test_rrd_round_trip(default_run):
         "spring_force_n",
         "shaker_force_n",
         "xr_dot_m_s",
+        "as_m_s2",
     }
     assert expected <= set(back)
-    assert not {"ts_k", "ms_kg", "mdot_kg_s", "as_m_s2"} & set(back)  # gas states: MCAP only by default; acceleration when asked
+    assert not {"ts_k", "ms_kg", "mdot_kg_s"} & set(back)  # gas states: MCAP only by default
     np.testing.assert_allclose(back["t_s"], result.channels["t_s"], rtol=0, atol=1e-9)
     for name in expected:  # Scalars are float64: exact up to the display scaling
         np.testing.assert_allclose(back[name], result.channels[name], rtol=1e-12, atol=1e-300, err_msg=name)
@@ -263,8 +264,8 @@ def test_logging_rate_and_groups(tmp_path):
     assert_files_valid(tmp_path)
 
 
-def test_acceleration_group_when_asked(tmp_path):
-    """The carrier acceleration: in neither recording by default (the 20 MB budget), in both, exact, when its group is listed."""
+def test_acceleration_group_alone(tmp_path):
+    """The carrier acceleration (in both recordings by default): exact in both when its group is the only one listed."""
     _, result, _ = run_and_record(tmp_path, DEFAULT, short("0.5 s"), RecordConfig(groups=["acceleration"]))
     for back in (read_mcap_channels(tmp_path / MCAP_NAME), read_rrd_channels(tmp_path / RRD_NAME)):
         assert set(back) == {"t_s", "as_m_s2"}

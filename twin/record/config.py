@@ -1,12 +1,8 @@
 """The scenario's ``[record]`` section: what a run records, at what rate, to which files.
 
-Groups (any subset). Default (``groups`` not given): every group but
-``acceleration`` in the MCAP log, and every group but ``acceleration`` and ``gas``
-in the Rerun recording, which keeps a 60 s run at 1 kHz under 20 MB per file (the
-gas states are analysis data, not review data; the carrier acceleration, 0.3 MB
-in the ``.rrd`` and 0.5 MB in the ``.mcap`` per minute, would take both files past
-the budget: it is always in ``timeseries.npz``, and in the recordings when asked
-for). Given explicitly, ``groups`` applies to both files.
+Groups (any subset). Default (``groups`` not given): every group in the MCAP log, and every group but ``gas`` in
+the Rerun recording (the gas states are analysis data, not review data), which keeps a 60 s default run under
+20 MB per file (about 16 and 18 MB, with the 3D rig at 100 Hz). Given explicitly, ``groups`` applies to both files.
 
 ============= =============================================================== =================
 group         content                                                         MCAP topic
@@ -15,7 +11,7 @@ rig3d         the 3D rig: transforms of ``table`` and ``carrier``, the air     `
               spring at its current height, the valve coloured by its         ``/rig/scene``
               opening (Rerun); Foxglove FrameTransform + SceneUpdate (MCAP)
 displacements commanded and achieved base Xd, carrier Xs, stroke Xr, dXr/dt   ``/rig/motion``
-acceleration  carrier acceleration As (not recorded unless listed)            ``/rig/motion``
+acceleration  carrier acceleration As                                         ``/rig/motion``
 forces        air-spring force, shaker cylinder force                         ``/rig/motion``
 pressures     spring Ps and accumulator Pr (absolute)                         ``/rig/pneumatics``
 gas           gas temperatures, air masses, mass flow spring -> accumulator   ``/rig/pneumatics``
@@ -61,8 +57,8 @@ GroupName = Literal["rig3d", "displacements", "acceleration", "pressures", "gas"
 GROUPS: tuple[str, ...] = GroupName.__args__  # type: ignore[attr-defined]
 SAMPLED: tuple[str, ...] = tuple(g for g in GROUPS if g != "events")
 """The groups logged per sample (events are logged as they happen, at no rate)."""
-MCAP_DEFAULT_SKIP = ("acceleration",)
-RERUN_DEFAULT_SKIP = ("gas", "acceleration")
+MCAP_DEFAULT_SKIP: tuple[str, ...] = ()
+RERUN_DEFAULT_SKIP = ("gas",)
 RIG3D_RATE = 100.0
 """[Hz] the 3D rig's default rate (at most; the controller rate divided by a whole number): a 3D view needs no
 more, and at 1 kHz its transforms were a third of a 60 s run's ``.rrd``."""
@@ -91,8 +87,7 @@ class RecordConfig(Strict):
     )
     groups: list[GroupName] | None = Field(
         None,
-        description="channel groups to record in both files; default: all but 'acceleration' in the MCAP log, all but 'acceleration' and 'gas' "
-        "in the Rerun recording",
+        description="channel groups to record in both files; default: all in the MCAP log, all but 'gas' in the Rerun recording",
     )
     rerun: bool = Field(True, description="write RUN/recording.rrd (Rerun)")
     mcap: bool = Field(True, description="write RUN/log.mcap (MCAP)")
