@@ -208,3 +208,20 @@ def test_envelope_off_keeps_every_sample(tmp_path):
     assert len(read_rrd_entities(tmp_path / RRD_NAME)["/rig/carrier"]["sim_time"]) == len(result.channels["t_s"])
     budget = read_rrd_budget(tmp_path / RRD_NAME)
     assert budget["envelope_spans_s"] == [] and budget["rates_hz"]["rig3d"] == 1000
+
+
+def test_streamed_envelope_is_the_same_whatever_the_chunks(monkeypatch, tmp_path):
+    """A run streaming its files in chunks of 0.25 s (not windows: the middle window is held across chunks, copied
+    from the run's buffer) records the same envelope as one in 5 s chunks."""
+    import twin
+
+    overrides = short("12 s") + ["record.full_rate_up_to='5 s'", "record.full_rate_ends='1 s'"]
+    twin.run_scenario(DEFAULT, overrides=overrides, out=tmp_path / "a", plots=False)
+    monkeypatch.setattr(twin.sim, "CHUNK_S", 0.25)
+    twin.run_scenario(DEFAULT, overrides=overrides, out=tmp_path / "b", plots=False)
+    a, b = (read_rrd_series(tmp_path / name / RRD_NAME) for name in "ab")
+    assert read_rrd_budget(tmp_path / "b" / RRD_NAME)["envelope_spans_s"] == [[5.0, 10.0]]
+    assert set(a) == set(b) and len(a["xs_m"][0]) == 5000 + 2 * 50 + 2001
+    for name in a:
+        np.testing.assert_array_equal(a[name][0], b[name][0], err_msg=name)
+        np.testing.assert_array_equal(a[name][1], b[name][1], err_msg=name)

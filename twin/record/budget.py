@@ -131,8 +131,10 @@ class Windows:
     def add(self, channels: dict[str, np.ndarray], events, before: int) -> list[tuple[dict[str, np.ndarray], int, bool]]:
         """The pieces to log now, ``(channels, index of the first sample, envelope?)``, in time order, for a chunk of
         samples that follows ``before`` samples of the run and the events since the last chunk."""
-        self.with_events.update(self.plan.window_of(e.time_s) for e in events)
         n = len(channels["t_s"])
+        if self.plan.bin is None:  # no envelope: every window at full rate
+            return [(channels, before, False)] if n else []
+        self.with_events.update(self.plan.window_of(e.time_s) for e in events)
         out = []
         size = self.plan.window
         lo = 0
@@ -146,7 +148,7 @@ class Windows:
                 out += self.finish()
                 out.append((piece, before + lo, False))
             else:
-                self.held.append((piece, before + lo))
+                self.held.append(({name: np.array(values) for name, values in piece.items()}, before + lo))  # (views of the run's buffer)
                 self.held_window = w
                 if before + hi == (w + 1) * size:
                     out += self.finish()

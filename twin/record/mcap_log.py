@@ -14,11 +14,15 @@ Topics
 Protobuf topics carry one message per sample with one ``double`` per channel,
 named as the channel with its SI unit (``ps_pa``, ``xr_m``, ...); the units
 are also in the channel metadata (``units``, JSON). Which groups fill which
-topic: :data:`twin.record.streams.MCAP_TOPICS`.
+topic: :data:`twin.record.streams.MCAP_TOPICS`. Each group at its rate (``[record] rates``; ``/rig/tf`` at the
+3D rig's, 100 Hz by default), the rate in each channel's metadata (``rate_hz``); a topic whose groups have
+different rates is split, its fastest on ``/rig/<topic>``, each slower rate on ``/rig/<topic>_<rate>hz``. No
+envelopes here: this is the analysis file (the Rerun recording may log a long run's middle as envelopes).
 
 ``log_time`` = ``publish_time`` = simulation time in ns. A metadata record
 ``twin`` carries the scenario text (and its resolved form), the pneumatic
-model, the controller, the package and MuJoCo versions, the run status.
+model, the controller, the package and MuJoCo versions, the run status, and
+the groups' rates (``rates_hz``, JSON: group -> Hz).
 
 The file is written as the run goes (:class:`McapStream`), by :class:`~twin.record.mcap_columnar.ColumnarMcapWriter`
 (protobuf for the bulk topics: a message of doubles has a fixed layout, so
@@ -327,6 +331,17 @@ class McapStream:
         """Stop the log and remove its ``.part``."""
         self.w.abort()
         self.file.discard()
+
+
+def write_mcap(path: Path, loaded, result, config: RecordConfig, channels: dict[str, np.ndarray]) -> Path:
+    """Write ``path`` (an .mcap) from a finished run (``channels``: every control sample), through :class:`McapStream`."""
+    stream = McapStream(path, loaded, config, list(channels))
+    try:
+        stream.add(channels, result.events, 0)
+    except BaseException:
+        stream.discard()
+        raise
+    return stream.close(result)
 
 
 def _metadata(loaded, result, config: RecordConfig) -> dict[str, str]:
