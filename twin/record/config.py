@@ -2,7 +2,7 @@
 
 Groups (any subset). Default (``groups`` not given): every group in the MCAP log, and every group but ``gas`` in
 the Rerun recording (the gas states are analysis data, not review data), which keeps a 60 s default run under
-20 MB per file (about 16 and 18 MB, with the 3D rig at 100 Hz). Given explicitly, ``groups`` applies to both files.
+20 MB per file (about 17 MB each, with the 3D rig at 100 Hz). Given explicitly, ``groups`` applies to both files.
 
 ============= =============================================================== =================
 group         content                                                         MCAP topic
@@ -61,10 +61,10 @@ MCAP_DEFAULT_SKIP: tuple[str, ...] = ()
 RERUN_DEFAULT_SKIP = ("gas",)
 RIG3D_RATE = 100.0
 """[Hz] the 3D rig's default rate (at most; the controller rate divided by a whole number): a 3D view needs no
-more, and at 1 kHz its transforms were a third of a 60 s run's ``.rrd``."""
+more, and at 1 kHz it was a fifth of a 60 s run's ``.rrd`` (3.5 of 19 MB) and an eighth of its ``.mcap``."""
 FULL_RATE_UP_TO = 600.0
 """[s] runs scheduled up to this long are recorded at their rates throughout: a 10 min default run's ``.rrd`` is
-about 0.1 GB, which the viewer loads in seconds; an hour's at full rate would be 0.7 GB."""
+about 0.17 GB, which the viewer still loads whole; an hour's at full rate would be 1 GB (enveloped: 65 MB)."""
 FULL_RATE_ENDS = 60.0
 """[s] a longer run keeps its first and last minute at full rate: start-up and settling, and the final state, each
 the length of the default run."""
