@@ -46,8 +46,12 @@ def in_process(folder: Path) -> None:
     """Draw the pictures of one 60 s run in this process, timing each step."""
     import twin
     from twin.report import run_plots
+    from twin.report.plot_digest import digest_of
 
     run = twin.run_scenario(ROOT / SCENARIO, progress=False)
+    t0 = time.perf_counter()
+    digest = digest_of(run.channels, run.events, run.result.settle_time_s)
+    print(f"  digest of the whole channels     {time.perf_counter() - t0:6.3f} s (a run with a folder gathers it chunk by chunk)")
     t0 = time.perf_counter()
     import matplotlib.backends.backend_agg  # noqa: F401 - what the first picture imports
     import matplotlib.figure  # noqa: F401
@@ -55,9 +59,9 @@ def in_process(folder: Path) -> None:
     print(f"  import matplotlib (Agg canvas)   {time.perf_counter() - t0:6.3f} s")
     for attempt in ("first", "again"):
         t0 = time.perf_counter()
-        run_plots.summary(run, folder / run_plots.SUMMARY_NAME)
+        run_plots.summary(run, folder / run_plots.SUMMARY_NAME, digest)
         t1 = time.perf_counter()
-        data = run_plots.spectra_data(run)
+        data = digest.spectra()
         assert not isinstance(data, str), data
         run_plots.spectra(run, folder / run_plots.SPECTRA_NAME, data)
         t2 = time.perf_counter()

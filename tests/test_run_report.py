@@ -13,7 +13,7 @@ from junitparser import JUnitXml
 import twin
 from tests.test_cli import GOOD, _cli, _write
 from twin.provenance import git_commit
-from twin.report import cautions, run_plots
+from twin.report import cautions, plot_digest, run_plots
 from twin.units import GALLON
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,7 +61,7 @@ def test_a_run_too_short_for_a_spectrum_gets_the_summary_and_a_note(tmp_path, ca
 
 
 def test_a_figure_that_cannot_be_drawn_is_a_note_and_the_metrics_and_recordings_are_written(tmp_path, monkeypatch):
-    def broken(run, path):
+    def broken(run, path, digest):
         raise RuntimeError("no font\nfound")
 
     monkeypatch.setattr(run_plots, "summary", broken)
@@ -76,7 +76,7 @@ def test_welch_matches_scipy_and_h1_of_a_known_filter():
     rng = np.random.default_rng(3)
     x = rng.normal(size=40_000) + 2.0
     y = 0.5 * x + 0.25 * np.roll(x, 1)  # H(f) = 0.5 + 0.25 exp(-j 2 pi f / fs)
-    f, pxx, pyy, pxy = run_plots.welch(x, y, 1000.0, 4096)
+    f, pxx, pyy, pxy = plot_digest.welch(x, y, 1000.0, 4096)
     _, ref_xx = signal.welch(x, fs=1000.0, nperseg=4096)
     _, ref_xy = signal.csd(x, y, fs=1000.0, nperseg=4096)
     assert np.allclose(pxx, ref_xx, rtol=1e-10) and np.allclose(pxy, ref_xy, rtol=1e-10)
@@ -88,7 +88,7 @@ def test_the_envelope_keeps_every_peak_of_a_long_channel_in_time_order():
     t = np.arange(60_000) * 1e-3
     y = np.sin(2 * np.pi * 2.0 * t) * (1 + t / 60)
     y[12_345] = 9.0
-    tt, yy = run_plots.envelope(t, y, bins=1500)
+    tt, yy = plot_digest.envelope(t, y, bins=1500)
     assert tt.size == 3000 and np.all(np.diff(tt) > 0) and yy.max() == 9.0 and yy.min() == y.min()
 
 

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from .control.base import Controller
     from .metrics import MetricInputs
     from .output import FolderWriter
+    from .report.plot_digest import PlotDigest
     from .sim import Event, RunResult, Simulation
 
 ScenarioSource = str | Path | Mapping[str, Any] | LoadedScenario
@@ -437,8 +438,8 @@ def _write_folder(run: Run, folder: Path, *, record: bool, plots: bool, spawn: b
     """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
     from .output import write_run
 
-    write_run(folder, run.loaded, run.result, run.document, record=record)
-    _finished(run, folder, record=record, plots=plots, spawn=spawn)
+    digest = write_run(folder, run.loaded, run.result, run.document, record=record)
+    _finished(run, folder, record=record, plots=plots, spawn=spawn, digest=digest)
 
 
 def _close_folder(run: Run, writer: FolderWriter, *, record: bool, plots: bool, spawn: bool) -> None:
@@ -447,11 +448,12 @@ def _close_folder(run: Run, writer: FolderWriter, *, record: bool, plots: bool, 
 
     writer.close(run.result, run.document)
     run.result.channels = StoredChannels(writer.folder, writer.names)  # type: ignore[assignment]
-    _finished(run, writer.folder, record=record, plots=plots, spawn=spawn)
+    _finished(run, writer.folder, record=record, plots=plots, spawn=spawn, digest=writer.digest)
 
 
-def _finished(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool) -> None:
-    """After ``metrics.json``: the pictures (with ``plots``), ``run.folder``, the viewer (with ``spawn``).
+def _finished(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool, digest: PlotDigest) -> None:
+    """After ``metrics.json``: the pictures (with ``plots``, drawn from ``digest``: gathered as the folder was written),
+    ``run.folder``, the viewer (with ``spawn``).
 
     A figure that cannot be drawn (a bug, not a full disk) is a note in ``run.notes``, never a run folder without
     its metrics or recordings."""
@@ -461,7 +463,7 @@ def _finished(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool)
         from .report.run_plots import write_plots
 
         try:
-            run.notes += write_plots(run, folder)[1]
+            run.notes += write_plots(run, folder, digest)[1]
         except OutputError:
             raise
         except Exception as err:  # noqa: BLE001 - a figure must not cost the run its folder

@@ -24,6 +24,7 @@ from .atomic import write_bytes
 from .metrics import MetricInputs
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME, Recorder, chunk_samples, feed
+from .report.plot_digest import PlotDigest
 from .report.run_plots import PLOT_FILES
 from .scenario import LoadedScenario, dump_resolved
 from .sim import Event, RunResult
@@ -121,7 +122,8 @@ class FolderWriter:
     ``live``: with ``record``, the Recorder also streams the Rerun recording to a viewer (:mod:`twin.record.live`):
     each chunk the run hands over (a live run's small ones) goes to it at once, and to the files in batches of
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
-    :meth:`finish_live` writes the last batch and ends the stream.
+    :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
+    (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back.
     """
 
     def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None) -> None:
@@ -131,6 +133,8 @@ class FolderWriter:
         resolved = {**dump_resolved(loaded), **run_provenance(loaded)}
         write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
         self.inputs = MetricInputs(loaded.scenario.settle_time)
+        s = loaded.scenario
+        self.digest = PlotDigest(int(round(s.duration * s.controller.rate)) + 1, s.settle_time)
         self.series = TimeseriesWriter(self.folder, self.names)
         self.recorder: Recorder | None = None
         if record:
@@ -167,6 +171,7 @@ class FolderWriter:
     def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         self.series.add(channels)
         self.inputs.add(channels)
+        self.digest.add(channels, events)
         if self.recorder is not None:
             self.recorder.add(channels, events)
 
@@ -188,9 +193,9 @@ class FolderWriter:
             self.recorder.discard()
 
 
-def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> None:
+def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> PlotDigest:
     """Write every file of a finished run (its channels in memory) into ``folder``, ``metrics.json`` last (its presence
-    says the others are complete), through :class:`FolderWriter` as a run does while it steps.
+    says the others are complete), through :class:`FolderWriter` as a run does while it steps; what its pictures draw.
 
     A file that cannot be written raises :class:`twin.atomic.OutputError` and the files after it are not written.
     """
@@ -201,6 +206,7 @@ def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document:
         writer.discard()
         raise
     writer.close(result, document)
+    return writer.digest
 
 
 class StoredChannels(Mapping):

@@ -12,8 +12,10 @@ kPa absolute, as the console summary and the Rerun plots show them.
 * ``spectra.png``: Welch PSDs of Xd and Xs [mm²/Hz], the H1 estimate |Xs/Xd| = |P_xd,xs| / P_xd,xd and the
   coherence, after the settle time, with the §4.2 test band (0.5-6.5 Hz) shaded.
 
-Long runs are drawn through a min/max envelope per pixel column (every peak kept), so a 60 s run at 1 kHz costs
-about what a 5 s one does. A run with too few samples gets no picture, and :func:`write_plots` says why.
+Both are drawn from a :class:`twin.report.plot_digest.PlotDigest` of the run, gathered chunk by chunk while it ran
+(the lines as min/max envelopes of about two values per pixel column, every peak kept; the Welch sums), so drawing
+costs the same for a run of a minute or of an hour and reads nothing back. A run with too few samples gets no picture,
+and :func:`write_plots` says why.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 
 from ..atomic import atomic_file
 from ..units import INCH
+from .plot_digest import PlotDigest, digest_of
 
 if TYPE_CHECKING:
     from ..api import Run
@@ -40,9 +43,6 @@ TEST_BAND_HZ = (0.5, 6.5)
 FREQUENCY_TICKS = (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50)
 EXCITED = 1e-6  # H1 is drawn solid where the base PSD is within 60 dB of its peak (and the coherence at least 0.5)
 
-ENVELOPE_BINS = 1500  # min/max pairs per line: about two per pixel column of the summary's panels
-MIN_SPECTRUM_SAMPLES = 256  # fewer samples after the settle time give no useful Welch estimate
-MAX_SEGMENT = 2**14  # Welch segment cap [samples]: 0.06 Hz resolution at 1 kHz
 STOPS_SHOWN = 0.3  # the stop lines are drawn when max |Xr| reaches this fraction of the stroke (else they would squash the data)
 DPI = 90
 
@@ -60,19 +60,6 @@ def _save(fig, path: Path) -> Path:
     with atomic_file(path) as fh:
         fig.savefig(fh, format="png", dpi=DPI)
     return path
-
-
-def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, y)`` thinned to the minimum and maximum sample of each of ``bins`` equal bins, in time order (every peak kept)."""
-    n = y.size
-    if n <= 2 * bins:
-        return t, y
-    k = n // bins
-    body = y[: bins * k].reshape(bins, k)
-    base = np.arange(bins) * k
-    pairs = np.sort(np.stack([base + body.argmin(axis=1), base + body.argmax(axis=1)], axis=1), axis=1).ravel()
-    idx = np.concatenate([pairs, np.arange(bins * k, n)])
-    return t[idx], y[idx]
 
 
 def verdict(document: dict[str, Any]) -> str:
@@ -133,19 +120,17 @@ def _mark_run(ax, settle_s: float, t_end: float, stops: list[tuple[float, str]],
         ax.axvline(time_s, color="red", lw=1.2, ls="-", zorder=5, label=f"{name} at {time_s:.3f} s" if first else None)
 
 
-def summary(run: Run, path: Path) -> Path:
-    """``summary.png``: displacements, stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
-    ch, doc, s = run.channels, run.document, run.loaded.scenario
-    t = ch["t_s"]
+def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
+    """``summary.png`` from ``digest``: displacements, stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
+    doc, s = run.document, run.loaded.scenario
     stroke_mm = s.rig.spring.stroke * 1e3
     stops = [(e.time_s, e.name) for e in run.events if e.terminal]
-    hits = [e.time_s for e in run.events if e.name == "bumpstop_hit"]
     fig = _figure(10.0, 8.5)
     axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [1.2, 1.2, 1.0, 0.9]})
 
     def line(ax, name: str, scale: float, **style):
-        tt, yy = envelope(t, ch[name] * scale)
-        return ax.plot(tt, yy, lw=0.8, antialiased=False, **style)  # aliased: a third of the file size and of the encoding time
+        tt, yy = digest.line(name)
+        return ax.plot(tt, yy * scale, lw=0.8, antialiased=False, **style)  # aliased: a third of the file size and of the encoding time
 
     ax = axes[0]
     line(ax, "xd_cmd_m", 1e3, color="0.45", ls="--", label="Xd commanded (base)")
@@ -154,9 +139,8 @@ def summary(run: Run, path: Path) -> Path:
     ax.set_ylabel("displacement [mm]")
 
     ax = axes[1]
-    xr_mm = ch["xr_m"] * 1e3
     line(ax, "xr_m", 1e3, color="C2", label="Xr = Xs - Xd (stroke)")
-    peak = float(np.max(np.abs(xr_mm))) if xr_mm.size else 0.0
+    peak = float(np.max(np.abs(digest.line("xr_m")[1]))) * 1e3
     stop_label = f"bump stops ±{stroke_mm:.1f} mm ({stroke_mm / (INCH * 1e3):.3g} in)"
     if peak >= STOPS_SHOWN * stroke_mm:
         for sign in (1, -1):
@@ -165,9 +149,9 @@ def summary(run: Run, path: Path) -> Path:
         ax.set_ylim(-reach, reach)
     else:
         ax.plot([], [], color="red", ls="--", lw=1.0, label=stop_label + ": off scale")
-    if hits:
-        at = np.clip(np.searchsorted(t, hits), 0, t.size - 1)
-        ax.plot(t[at], xr_mm[at], "v", color="red", ms=5, label=f"bump-stop hits ({doc['bumpstop_hits']})")
+    hit_t, hit_xr = digest.hit_marks()
+    if hit_t.size:
+        ax.plot(hit_t, hit_xr * 1e3, "v", color="red", ms=5, label=f"bump-stop hits ({doc['bumpstop_hits']})")
     ax.set_ylabel("stroke Xr [mm]")
 
     ax = axes[2]
@@ -178,18 +162,17 @@ def summary(run: Run, path: Path) -> Path:
 
     ax = axes[3]
     line(ax, "valve_voltage_v", 1.0, color="C5", label="valve voltage command [V]")
-    volts = ch["valve_voltage_v"]
-    top = max(s.rig.valve.full_voltage, float(volts.max()) if volts.size else 0.0)
+    top = max(s.rig.valve.full_voltage, float(np.max(digest.line("valve_voltage_v")[1])))
     ax.set_ylim(-0.04 * top, 1.04 * top)  # the valve's whole range, so a constant command reads as what it is
     ax.set_ylabel("valve command [V]")
     opening = ax.twinx()
-    tt, yy = envelope(t, ch["valve_opening"] * 100)
-    opening.plot(tt, yy, lw=0.8, antialiased=False, color="C9", label="valve opening [%]")
+    tt, yy = digest.line("valve_opening")
+    opening.plot(tt, yy * 100, lw=0.8, antialiased=False, color="C9", label="valve opening [%]")
     opening.set_ylabel("valve opening [%]")
     opening.set_ylim(-4, 104)  # the same fractions of the panel as the voltage's range
     ax.set_xlabel("time [s]")
 
-    t_end = float(t[-1]) if t.size else 0.0
+    t_end = digest.t_end
     for k, ax in enumerate(axes):
         _mark_run(ax, s.settle_time, t_end, stops, first=k == 0)
         handles, labels = ax.get_legend_handles_labels()
@@ -204,45 +187,8 @@ def summary(run: Run, path: Path) -> Path:
     return _save(fig, path)
 
 
-def welch(x: np.ndarray, y: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Frequencies [Hz] and the one-sided Welch densities Pxx, Pyy [unit²/Hz] and Pxy (Hann window, 50 % overlap, each segment's
-    mean removed), as ``scipy.signal.welch`` / ``csd`` give them with their defaults (NumPy only: scipy.signal costs ~0.3 s to import)."""
-    step = nperseg // 2
-    starts = np.arange(0, x.size - nperseg + 1, step)
-    window = np.hanning(nperseg + 1)[:-1]  # periodic Hann, as scipy's default
-    index = starts[:, None] + np.arange(nperseg)
-    segments_x, segments_y = x[index], y[index]
-    fx = np.fft.rfft((segments_x - segments_x.mean(axis=1, keepdims=True)) * window, axis=1)
-    fy = np.fft.rfft((segments_y - segments_y.mean(axis=1, keepdims=True)) * window, axis=1)
-    scale = np.full(fx.shape[1], 2.0 / (fs * np.sum(window**2)))
-    scale[0] /= 2
-    if nperseg % 2 == 0:
-        scale[-1] /= 2
-    pxx = np.mean(np.abs(fx) ** 2, axis=0) * scale
-    pyy = np.mean(np.abs(fy) ** 2, axis=0) * scale
-    pxy = np.mean(np.conj(fx) * fy, axis=0) * scale
-    return np.fft.rfftfreq(nperseg, 1.0 / fs), pxx, pyy, pxy
-
-
-def spectra_data(run: Run) -> dict[str, np.ndarray] | str:
-    """Welch PSDs of Xd and Xs [m²/Hz], H1 |Xs/Xd| and coherence after the settle time; a reason (str) when too few samples."""
-    ch = run.channels
-    t = ch["t_s"]
-    window = t >= run.result.settle_time_s
-    xd, xs = ch["xd_m"][window], ch["xs_m"][window]
-    if xd.size < MIN_SPECTRUM_SAMPLES:
-        return f"{xd.size} samples after the settle time, fewer than the {MIN_SPECTRUM_SAMPLES} a spectrum needs"
-    fs = 1.0 / float(t[1] - t[0])
-    nperseg = min(MAX_SEGMENT, 2 ** int(math.log2(xd.size // 4)))
-    f, pxx, pyy, pxy = welch(xd, xs, fs, nperseg)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h1 = np.abs(pxy) / pxx
-        coherence = np.abs(pxy) ** 2 / (pxx * pyy)
-    return {"f_hz": f, "pxx": pxx, "pyy": pyy, "h1": h1, "coherence": coherence, "fs_hz": np.array(fs), "nperseg": np.array(nperseg)}
-
-
 def spectra(run: Run, path: Path, data: dict[str, np.ndarray]) -> Path:
-    """``spectra.png`` from :func:`spectra_data`'s ``data``: PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
+    """``spectra.png`` from :meth:`PlotDigest.spectra`'s ``data``: PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
     s, doc = run.loaded.scenario, run.document
     f = data["f_hz"]
     fs, nperseg = float(data["fs_hz"]), int(data["nperseg"])
@@ -309,18 +255,21 @@ def spectra(run: Run, path: Path, data: dict[str, np.ndarray]) -> Path:
     return _save(fig, path)
 
 
-def write_plots(run: Run, folder: Path) -> tuple[list[Path], list[str]]:
-    """Draw ``summary.png`` and ``spectra.png`` of ``run`` into ``folder``; the files written and why any was not.
+def write_plots(run: Run, folder: Path, digest: PlotDigest | None = None) -> tuple[list[Path], list[str]]:
+    """Draw ``summary.png`` and ``spectra.png`` of ``run`` into ``folder`` from ``digest`` (gathered as the run went; None:
+    from the run's channels, whole); the files written and why any was not.
 
     A run without samples (stopped before its first control sample) gets neither, one too short for a spectrum
     only the summary. A file that cannot be written raises :class:`twin.atomic.OutputError`.
     """
+    if digest is None:
+        digest = digest_of(run.channels, run.events, run.result.settle_time_s)
     written: list[Path] = []
     skipped: list[str] = []
-    if run.channels["t_s"].size < 2:
-        return written, [f"no plots: the run recorded {run.channels['t_s'].size} samples"]
-    written.append(summary(run, folder / SUMMARY_NAME))
-    data = spectra_data(run)
+    if digest.samples < 2:
+        return written, [f"no plots: the run recorded {digest.samples} samples"]
+    written.append(summary(run, folder / SUMMARY_NAME, digest))
+    data = digest.spectra()
     if isinstance(data, str):
         skipped.append(f"no {SPECTRA_NAME}: {data}")
     else:
@@ -328,4 +277,4 @@ def write_plots(run: Run, folder: Path) -> tuple[list[Path], list[str]]:
     return written, skipped
 
 
-__all__ = ["PLOT_FILES", "SUMMARY_NAME", "SPECTRA_NAME", "TEST_BAND_HZ", "envelope", "verdict", "headline", "summary", "spectra", "write_plots"]
+__all__ = ["PLOT_FILES", "SUMMARY_NAME", "SPECTRA_NAME", "TEST_BAND_HZ", "verdict", "headline", "summary", "spectra", "write_plots"]
