@@ -92,6 +92,76 @@ def test_the_envelope_keeps_every_peak_of_a_long_channel_in_time_order():
     assert tt.size == 3000 and np.all(np.diff(tt) > 0) and yy.max() == 9.0 and yy.min() == y.min()
 
 
+@pytest.mark.parametrize("n", [7, 2999, 60_001, 123_457])
+def test_the_streamed_envelope_is_the_whole_array_s_whatever_the_chunks_and_keeps_every_peak(n):
+    """Blocks fixed before the run (here for a run scheduled at 60 001 samples: a shorter one stopped early, a longer one
+    going on): chunked in 777s or whole, the same bins, the same minima and maxima."""
+    rng = np.random.default_rng(n)
+    t, y = np.arange(n) * 1e-3, rng.normal(size=n)
+    block = plot_digest.block_size(60_001)
+    whole = plot_digest.envelope(t, y, block=block)
+    env = plot_digest.Envelope(["y"], block)
+    for lo in range(0, n, 777):
+        env.add(t[lo : lo + 777], {"y": y[lo : lo + 777]})
+    tt, yy = env.line("y")
+    np.testing.assert_array_equal(tt, whole[0])
+    np.testing.assert_array_equal(yy, whole[1])
+    assert np.all(np.diff(tt) > 0) and yy.max() == y.max() and yy.min() == y.min() and tt.size <= 2 * (2 * 1500 + 2)
+    assert set(zip(tt.tolist(), yy.tolist())) <= set(zip(t.tolist(), y.tolist()))  # samples of the run, nothing made up
+
+
+@pytest.mark.parametrize("n", [300, 60_000, 65_536, 200_001])
+def test_the_streamed_welch_estimate_is_the_whole_array_s(n):
+    """Below 4 x 16384 samples kept and estimated whole; past that summed segment by segment: the same segments, window
+    and overlap as the whole-array estimate, equal to rounding."""
+    rng = np.random.default_rng(n)
+    x = rng.normal(size=n) + 0.1
+    y = 0.5 * x + 0.2 * rng.normal(size=n)
+    nperseg = plot_digest.segment_length(n)
+    assert nperseg == min(2**14, 2 ** int(np.log2(n // 4)))
+    expected = plot_digest.welch(x, y, 1000.0, nperseg)
+    sums = plot_digest.WelchSums()
+    for lo in range(0, n, 5000):
+        sums.add(x[lo : lo + 5000], y[lo : lo + 5000])
+    *got, got_nperseg = sums.estimate(1000.0)
+    assert got_nperseg == nperseg
+    for a, b in zip(got, expected):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15 * np.max(np.abs(b)))
+
+
+def test_a_streamed_run_s_digest_equals_the_whole_run_s(monkeypatch, tmp_path):
+    """The digest a run folder gathers chunk by chunk (0.5 s chunks, bump-stop hits among them) draws what the whole
+    arrays of the same run in memory give: the lines, the hit marks and the spectra."""
+    import twin.sim
+    from twin.report.plot_digest import LINES, digest_of
+
+    monkeypatch.setattr(twin.sim, "CHUNK_S", 0.5)
+    memory = twin.run_scenario(HITS_STOPS)
+    whole = digest_of(memory.channels, memory.events, memory.result.settle_time_s)
+    seen = []
+
+    def summary(run, path, digest):
+        seen.append(digest)
+        return path
+
+    monkeypatch.setattr(run_plots, "summary", summary)
+    twin.run_scenario(HITS_STOPS, out=tmp_path, record=False)
+    (streamed,) = seen
+    assert streamed.samples == whole.samples == memory.channels["t_s"].size and streamed.t_end == whole.t_end
+    for name in LINES:
+        for a, b in zip(streamed.line(name), whole.line(name)):
+            np.testing.assert_array_equal(a, b, err_msg=name)
+    hits = [e.time_s for e in memory.events if e.name == "bumpstop_hit"]
+    at = np.clip(np.searchsorted(memory.channels["t_s"], hits), 0, memory.channels["t_s"].size - 1)
+    assert len(hits) == 2
+    for a, b in zip(streamed.hit_marks(), (memory.channels["t_s"][at], memory.channels["xr_m"][at])):
+        np.testing.assert_array_equal(a, b)
+    got, expected = streamed.spectra(), whole.spectra()
+    assert not isinstance(got, str) and not isinstance(expected, str)
+    for key, values in expected.items():
+        np.testing.assert_allclose(got[key], values, rtol=1e-12, err_msg=key)
+
+
 def test_log_ticks_are_1_2_5_steps_or_decades():
     assert run_plots.log_ticks(0.3, 6.0) == [0.5, 1.0, 2.0, 5.0]
     assert run_plots.log_ticks(1e-7, 1e3) == [1e-7, 1e-5, 1e-3, 0.1, 10.0, 1000.0]

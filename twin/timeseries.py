@@ -6,8 +6,12 @@ length and that many bytes of JSON: ``names``, ``units``), then per chunk ``TSCK
 samples ``n``, the chunk's values as float64 little-endian column after column (``n`` values of each channel in
 the header's order) and the ``uint32`` CRC-32 of those values. A run killed (SIGKILL, a power cut) leaves it
 readable up to its last complete chunk (:func:`read_partial`). A run that ends (completed, stopped, interrupted)
-turns it into ``timeseries.npz`` (NumPy's ``savez_compressed`` layout: one ``.npy`` per channel, ``__units__``),
-one channel at a time, so memory stays one chunk whatever the duration, and removes it.
+turns it into ``timeseries.npz`` (NumPy's ``savez`` layout: one ``.npy`` per channel, ``__units__``), one channel
+at a time, so memory stays one chunk whatever the duration, and removes it.
+
+The npz members are stored, not deflated: float64 samples deflate to only ~73 % of their size, at ~0.7 s of CPU per
+simulated minute (40 s per hour, all of it at the end of the run); stored, the end is a copy (~3 s per hour here) and
+``numpy.load`` reads a channel without inflating it.
 """
 
 from __future__ import annotations
@@ -60,13 +64,13 @@ class TimeseriesWriter:
         self.file.sync()
 
     def finish(self) -> Path:
-        """Write ``timeseries.npz`` from the chunks (one channel in memory at a time) and remove the streamed file."""
+        """Write ``timeseries.npz`` from the chunks (stored members, one chunk in memory at a time) and remove the streamed file."""
         self.file.sync()
         total = sum(n for _, n in self.chunks)
         path, tmp = self.folder / NPZ_NAME, self.folder / TMP_NAME
         try:
             with open(self.file.part, "rb") as src, atomic_file(tmp) as fh:
-                with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+                with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
                     for i, name in enumerate(self.names):
                         with zf.open(name + ".npy", "w", force_zip64=True) as member:
                             np.lib.format.write_array_header_1_0(member, {"descr": "<f8", "fortran_order": False, "shape": (total,)})
