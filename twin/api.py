@@ -359,7 +359,7 @@ def run_scenario(
             if out is not None:
                 from .output import FolderWriter
 
-                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target)
+                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target, plots=plots)
             try:
                 if stops:  # before stepping: the run stops before its first step
                     signum = stops[0]

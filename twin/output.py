@@ -123,10 +123,11 @@ class FolderWriter:
     each chunk the run hands over (a live run's small ones) goes to it at once, and to the files in batches of
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
     :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
-    (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back.
+    (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back; with
+    ``plots`` (a run that will draw them) matplotlib is imported meanwhile (:func:`twin.report.run_plots.prepare`).
     """
 
-    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None) -> None:
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, plots: bool = False) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
@@ -148,6 +149,10 @@ class FolderWriter:
             from .record.live import Batch
 
             self.batch = Batch(chunk_samples(loaded))
+        if plots:
+            from .report.run_plots import prepare
+
+            prepare()
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""

@@ -21,6 +21,8 @@ and :func:`write_plots` says why.
 from __future__ import annotations
 
 import math
+import sys
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -47,7 +49,29 @@ STOPS_SHOWN = 0.3  # the stop lines are drawn when max |Xr| reaches this fractio
 DPI = 90
 
 
+_importing: threading.Thread | None = None
+
+
+def prepare() -> None:
+    """Start importing matplotlib's Agg canvas in a background thread, once per process: a run that will draw its
+    pictures calls this as it starts, so the import (~0.4 s) overlaps the stepping; the first figure waits for it."""
+    global _importing
+    if _importing is None and "matplotlib.backends.backend_agg" not in sys.modules:
+        _importing = threading.Thread(target=_import, name="twin-plots-import", daemon=True)
+        _importing.start()
+
+
+def _import() -> None:
+    try:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    except Exception:  # noqa: BLE001, S110 - the first figure imports them again, and raises there
+        pass
+
+
 def _figure(w: float, h: float):
+    if _importing is not None:
+        _importing.join()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
