@@ -2,7 +2,8 @@
 
 Each run is a fresh process doing what ``twin run`` does (:func:`twin.run_scenario` writing a run folder,
 recordings on unless ``--no-record``); its peak resident memory is ``resource.getrusage(RUSAGE_SELF).ru_maxrss``
-at the end (imports included). Targets (issue 16): peak RSS <= 450 MB at every duration, flat in the duration
+at the end (imports included); ``load`` is the machine's 1-minute load average when the run ended (2 cores: above 2,
+other work shares them and the times grow). Targets (issue 16): peak RSS <= 450 MB at every duration, flat in the duration
 (600 s within 15 % of 60 s); a 3600 s run in <= 3 minutes.
 
     python benchmarks/long_run.py [--durations 60 600] [--hour] [--no-record]
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -57,7 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     durations = args.durations + ([3600.0] if args.hour and 3600.0 not in args.durations else [])
     print(f"default scenario, recording {'off' if args.no_record else 'on'}")
-    print(f"{'sim s':>7} {'wall s':>7} {'loop s':>7} {'peak MB':>8}  files [MB]")
+    print(f"{'sim s':>7} {'wall s':>7} {'loop s':>7} {'peak MB':>8} {'load':>5}  files [MB]")
     first = None
     for seconds in durations:
         m = measure(seconds, not args.no_record)
@@ -65,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
         files = ", ".join(f"{name} {size / 1e6:.1f}" for name, size in m["sizes"].items() if size > 100_000)
         total = sum(m["sizes"].values()) / 1e6
         print(
-            f"{seconds:7.0f} {m['wall_s']:7.1f} {m['sim_wall_s']:7.1f} {m['peak_rss_mb']:8.0f}  {files} (total {total:.0f})"
+            f"{seconds:7.0f} {m['wall_s']:7.1f} {m['sim_wall_s']:7.1f} {m['peak_rss_mb']:8.0f} {os.getloadavg()[0]:5.1f}  {files} (total {total:.0f})"
             f"{'' if m['status'] == 'completed' else '  status ' + m['status']}"
         )
     if len(durations) > 1:

@@ -8,8 +8,8 @@ end reads nothing back and holds no whole channel, whatever the run's duration.
   maximum in time order, with the samples of the last, incomplete block as one more bin. Every peak is kept, and the
   result does not depend on how the samples were chunked (:func:`envelope` is the same reduction of a whole array).
 * The **Welch averages** of Xd and Xs after the settle time (:class:`WelchSums`): the samples are kept while
-  there are fewer than ``4 * MAX_SEGMENT`` (then the segment length depends on their count, as
-  :func:`twin.report.run_plots.spectra_data` chooses it); past that the segment length is :data:`MAX_SEGMENT`
+  there are fewer than ``4 * MAX_SEGMENT`` (then the segment length depends on their count:
+  :func:`segment_length`); past that the segment length is :data:`MAX_SEGMENT`
   for good, and each complete segment's periodogram is added to running sums, the samples dropped. The result is
   :func:`welch`'s estimate of the whole window (same segments, window, overlap) to floating-point rounding.
 * The **bump-stop hits**: the time and Xr [m] of the first sample at or after each ``bumpstop_hit`` event.
