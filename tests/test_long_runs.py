@@ -158,3 +158,19 @@ def test_check_run_of_a_complete_run_and_of_a_folder_that_is_none(tmp_path, caps
     assert "status completed" in out and "timeseries.npz: complete" in out and "log.mcap: complete" in out
     assert main(["check-run", str(tmp_path)]) == 2
     assert capsys.readouterr().err.splitlines() == [f"twin: error: {tmp_path}: not a run folder (no scenario.toml)"]
+
+
+def test_the_finished_time_series_is_a_plain_npz_of_stored_members(small_chunks, tmp_path):
+    """``timeseries.npz`` is assembled from the streamed chunks without deflating: a zip whose CRCs check, one stored
+    ``.npy`` per channel and ``__units__``, that ``numpy.load`` reads as the run's channels."""
+    import json
+    import zipfile
+
+    from twin.timeseries import NPZ_NAME
+
+    run = twin.run_scenario(DEFAULT, overrides=SHORT, out=tmp_path, record=False, plots=False)
+    with zipfile.ZipFile(tmp_path / NPZ_NAME) as zf:
+        assert zf.testzip() is None and {info.compress_type for info in zf.infolist()} == {zipfile.ZIP_STORED}
+        assert sorted(zf.namelist()) == sorted([f"{name}.npy" for name in run.channels] + ["__units__.npy"])
+    with np.load(tmp_path / NPZ_NAME) as npz:
+        assert json.loads(str(npz["__units__"])) == run.units and npz["t_s"].shape == (1301,)
