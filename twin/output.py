@@ -24,6 +24,7 @@ from .atomic import write_bytes
 from .metrics import MetricInputs
 from .metrics import passed as run_passed
 from .record import MCAP_NAME, RRD_NAME, Recorder, chunk_samples, feed
+from .report.plot_digest import PlotDigest
 from .report.run_plots import PLOT_FILES
 from .scenario import LoadedScenario, dump_resolved
 from .sim import Event, RunResult
@@ -121,16 +122,20 @@ class FolderWriter:
     ``live``: with ``record``, the Recorder also streams the Rerun recording to a viewer (:mod:`twin.record.live`):
     each chunk the run hands over (a live run's small ones) goes to it at once, and to the files in batches of
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
-    :meth:`finish_live` writes the last batch and ends the stream.
+    :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
+    (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back; with
+    ``plots`` (a run that will draw them) matplotlib is imported meanwhile (:func:`twin.report.run_plots.prepare`).
     """
 
-    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None) -> None:
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, plots: bool = False) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
         resolved = {**dump_resolved(loaded), **run_provenance(loaded)}
         write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
         self.inputs = MetricInputs(loaded.scenario.settle_time)
+        s = loaded.scenario
+        self.digest = PlotDigest(int(round(s.duration * s.controller.rate)) + 1, s.settle_time)
         self.series = TimeseriesWriter(self.folder, self.names)
         self.recorder: Recorder | None = None
         if record:
@@ -144,6 +149,10 @@ class FolderWriter:
             from .record.live import Batch
 
             self.batch = Batch(chunk_samples(loaded))
+        if plots:
+            from .report.run_plots import prepare
+
+            prepare()
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
@@ -167,6 +176,7 @@ class FolderWriter:
     def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         self.series.add(channels)
         self.inputs.add(channels)
+        self.digest.add(channels, events)
         if self.recorder is not None:
             self.recorder.add(channels, events)
 
@@ -188,9 +198,9 @@ class FolderWriter:
             self.recorder.discard()
 
 
-def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> None:
+def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> PlotDigest:
     """Write every file of a finished run (its channels in memory) into ``folder``, ``metrics.json`` last (its presence
-    says the others are complete), through :class:`FolderWriter` as a run does while it steps.
+    says the others are complete), through :class:`FolderWriter` as a run does while it steps; what its pictures draw.
 
     A file that cannot be written raises :class:`twin.atomic.OutputError` and the files after it are not written.
     """
@@ -201,6 +211,7 @@ def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document:
         writer.discard()
         raise
     writer.close(result, document)
+    return writer.digest
 
 
 class StoredChannels(Mapping):
