@@ -1,13 +1,14 @@
 """Real-time scheduling for the thread that paces a run to the wall clock (Linux ``SCHED_FIFO``).
 
 A 1 kHz loop at the default time-sharing priority misses whole periods whenever the scheduler runs something
-else first: measured here (2-core VM, otherwise idle), a bare Python loop sleeping to 1 kHz deadlines woke a period
-or more late on ~1 % of them; at ``SCHED_FIFO`` priority 50, on none of 10 000 (``benchmarks/realtime.py`` measures
-both every time). Asking for it needs root, ``CAP_SYS_NICE`` or an rtprio limit (``ulimit -r``; ``rtprio`` in
+else first: measured here (a 2-core virtual machine, otherwise idle), a bare Python loop sleeping to 1 kHz
+deadlines woke a period or more late on 0.5-2 % of them, at ``SCHED_FIFO`` on 0-0.2 % (``benchmarks/realtime.py``
+measures both every time). Asking for it needs root, ``CAP_SYS_NICE`` or an rtprio limit (``ulimit -r``; ``rtprio`` in
 ``/etc/security/limits.conf``); where it is not granted the run goes on at normal priority and says so.
 
 Standard library only (:mod:`twin.client` uses it too). Linux's ``sched_setscheduler(0, ...)`` acts on the calling
-thread alone, so the threads ZeroMQ or the recorders start keep their normal priority. The kernel's real-time
+thread alone, so the threads the recorders start keep their normal priority; the external controller's ZeroMQ
+I/O thread gets the same priority through its own context (:func:`twin.wire.zmq_context`). The kernel's real-time
 throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by default) keeps a runaway real-time thread from
 freezing the machine.
 """
