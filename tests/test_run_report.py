@@ -13,7 +13,7 @@ from junitparser import JUnitXml
 import twin
 from tests.test_cli import GOOD, _cli, _write
 from twin.provenance import git_commit
-from twin.report import cautions, plot_digest, run_plots
+from twin.report import cautions, painter, plot_digest, run_plots
 from twin.units import GALLON
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,10 +61,11 @@ def test_a_run_too_short_for_a_spectrum_gets_the_summary_and_a_note(tmp_path, ca
 
 
 def test_a_figure_that_cannot_be_drawn_is_a_note_and_the_metrics_and_recordings_are_written(tmp_path, monkeypatch):
-    def broken(run, path, digest):
+    def broken(picture):
         raise RuntimeError("no font\nfound")
 
-    monkeypatch.setattr(run_plots, "summary", broken)
+    monkeypatch.setattr(painter, "start", lambda: None)  # no painter: drawn in this process, by the broken function
+    monkeypatch.setitem(run_plots.DRAW, run_plots.SUMMARY_NAME, broken)
     run = twin.run_scenario(GOOD, out=tmp_path)
     assert run.notes == ["plots not written: RuntimeError: no font found"]
     assert json.loads((tmp_path / "metrics.json").read_text())["passed"] is True and (tmp_path / "log.mcap").exists()
@@ -139,12 +140,13 @@ def test_a_streamed_run_s_digest_equals_the_whole_run_s(monkeypatch, tmp_path):
     memory = twin.run_scenario(HITS_STOPS)
     whole = digest_of(memory.channels, memory.events, memory.result.settle_time_s)
     seen = []
+    picture_of = run_plots.picture_of
 
-    def summary(run, path, digest):
+    def seen_picture_of(run, digest=None):
         seen.append(digest)
-        return path
+        return picture_of(run, digest)
 
-    monkeypatch.setattr(run_plots, "summary", summary)
+    monkeypatch.setattr(run_plots, "picture_of", seen_picture_of)
     twin.run_scenario(HITS_STOPS, out=tmp_path, record=False)
     (streamed,) = seen
     assert streamed.samples == whole.samples == memory.channels["t_s"].size and streamed.t_end == whole.t_end

@@ -44,7 +44,9 @@ if TYPE_CHECKING:
     from .control.base import Controller
     from .metrics import MetricInputs
     from .output import FolderWriter
+    from .report.painter import Painter
     from .report.plot_digest import PlotDigest
+    from .report.run_plots import Picture
     from .sim import Event, RunResult, Simulation
 
 ScenarioSource = str | Path | Mapping[str, Any] | LoadedScenario
@@ -372,11 +374,15 @@ def run_scenario(
                 if writer is not None:
                     writer.discard()
                 raise
-            with files_before_interrupts(on_writing):
-                dropped = writer.finish_live(result.status) if writer is not None else None
-                run = _measure(loaded, result, writer.inputs if writer is not None else None, live_dropped=dropped)
+            try:
+                with files_before_interrupts(on_writing):
+                    dropped = writer.finish_live(result.status) if writer is not None else None
+                    run = _measure(loaded, result, writer.inputs if writer is not None else None, live_dropped=dropped)
+                    if writer is not None:
+                        _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
+            finally:
                 if writer is not None:
-                    _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
+                    writer.stop_painter()  # none outlives its run
     if stops:  # between stepping and writing: now that the files are complete
         raise stop_signals.stop_exception(stops[0])
     return run
@@ -435,35 +441,50 @@ def write_folder(
 
 
 def _write_folder(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool) -> None:
-    """:func:`write_folder` into a folder whose lock this process holds, stop signals held."""
+    """:func:`write_folder` into a folder whose lock this process holds, stop signals held (the pictures drawn here)."""
     from .output import write_run
 
     digest = write_run(folder, run.loaded, run.result, run.document, record=record)
-    _finished(run, folder, record=record, plots=plots, spawn=spawn, digest=digest)
+    _finished(run, folder, record=record, spawn=spawn, picture=_picture(run, digest) if plots else None)
 
 
 def _close_folder(run: Run, writer: FolderWriter, *, record: bool, plots: bool, spawn: bool) -> None:
-    """End the folder ``writer`` streamed ``run`` into; ``run.channels`` are then read from it when asked for."""
+    """End the folder ``writer`` streamed ``run`` into; ``run.channels`` are then read from it when asked for.
+
+    With ``plots`` the writer's painter gets its job first and draws while the streamed files (the recordings) are
+    finished and ``metrics.json`` written; the pictures are written after it."""
     from .output import StoredChannels
 
+    picture = _picture(run, writer.digest) if plots else None
+    if picture is not None and writer.painter is not None:
+        from .report.run_plots import drawable
+
+        writer.painter.paint(picture, drawable(picture)[0])
     writer.close(run.result, run.document)
     run.result.channels = StoredChannels(writer.folder, writer.names)  # type: ignore[assignment]
-    _finished(run, writer.folder, record=record, plots=plots, spawn=spawn, digest=writer.digest)
+    _finished(run, writer.folder, record=record, spawn=spawn, picture=picture, painter=writer.painter)
 
 
-def _finished(run: Run, folder: Path, *, record: bool, plots: bool, spawn: bool, digest: PlotDigest) -> None:
-    """After ``metrics.json``: the pictures (with ``plots``, drawn from ``digest``: gathered as the folder was written),
+def _picture(run: Run, digest: PlotDigest):
+    """What ``run``'s pictures draw (:class:`twin.report.run_plots.Picture`), from ``digest``."""
+    from .report.run_plots import picture_of
+
+    return picture_of(run, digest)
+
+
+def _finished(run: Run, folder: Path, *, record: bool, spawn: bool, picture: Picture | None, painter: Painter | None = None) -> None:
+    """After ``metrics.json``: the pictures (given ``picture``: those ``painter`` drew, the others drawn here),
     ``run.folder``, the viewer (with ``spawn``).
 
     A figure that cannot be drawn (a bug, not a full disk) is a note in ``run.notes``, never a run folder without
     its metrics or recordings."""
     run.notes = []
-    if plots:
+    if picture is not None:
         from .atomic import OutputError
         from .report.run_plots import write_plots
 
         try:
-            run.notes += write_plots(run, folder, digest)[1]
+            run.notes += write_plots(picture, folder, painter)[1]
         except OutputError:
             raise
         except Exception as err:  # noqa: BLE001 - a figure must not cost the run its folder

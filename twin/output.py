@@ -16,7 +16,7 @@ import re
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from .scenario import LoadedScenario, dump_resolved
 from .sim import Event, RunResult
 from .timeseries import NPZ_NAME, TMP_NAME, TimeseriesWriter, read_partial
 from .version import __version__
+
+if TYPE_CHECKING:
+    from .report.painter import Painter
 
 RUN_FILES = ("scenario.toml", "scenario.resolved.json", NPZ_NAME, RRD_NAME, MCAP_NAME, "metrics.json", *PLOT_FILES)
 """What a run writes into its folder, in the order the files are complete (the pictures after ``metrics.json``: drawn from the finished files)."""
@@ -124,7 +127,9 @@ class FolderWriter:
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
     :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
     (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back; with
-    ``plots`` (a run that will draw them) matplotlib is imported meanwhile (:func:`twin.report.run_plots.prepare`).
+    ``plots`` (a run that will draw them) a ``painter`` is started (:class:`twin.report.painter.Painter`: a process that
+    gets ready to draw them meanwhile; None without plots, or when it cannot start), which :meth:`discard` and
+    :meth:`stop_painter` end.
     """
 
     def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, plots: bool = False) -> None:
@@ -149,10 +154,11 @@ class FolderWriter:
             from .record.live import Batch
 
             self.batch = Batch(chunk_samples(loaded))
+        self.painter: Painter | None = None
         if plots:
-            from .report.run_plots import prepare
+            from .report.painter import start
 
-            prepare()
+            self.painter = start()
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
@@ -193,9 +199,15 @@ class FolderWriter:
         write_bytes(self.folder / "metrics.json", json.dumps(document, indent=2).encode())
 
     def discard(self) -> None:
+        self.stop_painter()
         self.series.discard()
         if self.recorder is not None:
             self.recorder.discard()
+
+    def stop_painter(self) -> None:
+        """End the painter (done once the pictures are written; killed if it still runs)."""
+        if self.painter is not None:
+            self.painter.stop()
 
 
 def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> PlotDigest:

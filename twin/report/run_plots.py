@@ -1,7 +1,7 @@
 """The pictures of a run folder: ``summary.png`` (time series) and ``spectra.png`` (Welch spectra, H1 and coherence).
 
-Drawn from a finished run's channels (SI) on matplotlib's Agg canvas without pyplot (no global backend is
-changed; matplotlib is imported when the first figure is drawn). Displacements are shown in mm, pressures in
+Drawn on matplotlib's Agg canvas without pyplot (no global backend is changed; matplotlib is imported when the
+first figure is drawn). Displacements are shown in mm, pressures in
 kPa absolute, as the console summary and the Rerun plots show them.
 
 * ``summary.png``: commanded and achieved base motion Xd and the carrier Xs; the stroke Xr with the bump
@@ -12,17 +12,19 @@ kPa absolute, as the console summary and the Rerun plots show them.
 * ``spectra.png``: Welch PSDs of Xd and Xs [mm²/Hz], the H1 estimate |Xs/Xd| = |P_xd,xs| / P_xd,xd and the
   coherence, after the settle time, with the §4.2 test band (0.5-6.5 Hz) shaded.
 
-Both are drawn from a :class:`twin.report.plot_digest.PlotDigest` of the run, gathered chunk by chunk while it ran
-(the lines as min/max envelopes of about two values per pixel column, every peak kept; the Welch sums), so drawing
-costs the same for a run of a minute or of an hour and reads nothing back. A run with too few samples gets no picture,
-and :func:`write_plots` says why.
+Both are drawn from a :class:`Picture` of the run (:func:`picture_of`): plain values and the arrays of its
+:class:`twin.report.plot_digest.PlotDigest`, gathered chunk by chunk while it ran (the lines as min/max envelopes of
+about two values per pixel column, every peak kept; the Welch sums), so drawing costs the same for a run of a minute
+or of an hour and reads nothing back. :func:`summary` and :func:`spectra` turn a Picture into PNG bytes, here or in a
+painter process (:mod:`twin.report.painter`: a run draws them there, in parallel, while it finishes its files);
+:func:`write_plots` writes them. A run with too few samples gets no picture, and :func:`write_plots` says why.
 """
 
 from __future__ import annotations
 
+import io
 import math
-import sys
-import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -30,10 +32,11 @@ import numpy as np
 
 from ..atomic import atomic_file
 from ..units import INCH
-from .plot_digest import PlotDigest, digest_of
+from .plot_digest import LINES, PlotDigest, digest_of
 
 if TYPE_CHECKING:
     from ..api import Run
+    from .painter import Painter
 
 SUMMARY_NAME = "summary.png"
 SPECTRA_NAME = "spectra.png"
@@ -49,29 +52,57 @@ STOPS_SHOWN = 0.3  # the stop lines are drawn when max |Xr| reaches this fractio
 DPI = 90
 
 
-_importing: threading.Thread | None = None
+@dataclass(frozen=True)
+class Picture:
+    """What the pictures of one run draw, as plain values and arrays (picklable: a painter process draws from it,
+    :mod:`twin.report.painter`). Units SI (the figures scale them for display).
+
+    document : the content of ``metrics.json`` (verdict, headline metrics, bump-stop hit count)
+    scenario, controller, model : the scenario's name, ``controller.type`` and ``physics.model``
+    settle_s : the settle time [s]; stroke_m : the air spring's stroke to the bump stops [m]; full_voltage_v : the valve's full command [V]
+    stops : (time [s], name) of each terminal event; hits : times [s] and Xr [m] of the bump-stop hit marks
+    lines : each of :data:`twin.report.plot_digest.LINES` as (times [s], values) of its min/max envelope; t_end : the last sample's time [s]
+    samples : the run's sample count; spectra : :meth:`PlotDigest.spectra`'s arrays, or why there is no spectrum (str)
+    """
+
+    document: dict[str, Any]
+    scenario: str
+    controller: str
+    model: str
+    settle_s: float
+    stroke_m: float
+    full_voltage_v: float
+    stops: tuple[tuple[float, str], ...]
+    hits: tuple[np.ndarray, np.ndarray]
+    lines: dict[str, tuple[np.ndarray, np.ndarray]]
+    t_end: float
+    samples: int
+    spectra: dict[str, np.ndarray] | str
 
 
-def prepare() -> None:
-    """Start importing matplotlib's Agg canvas in a background thread, once per process: a run that will draw its
-    pictures calls this as it starts, so the import (~0.4 s) overlaps the stepping; the first figure waits for it."""
-    global _importing
-    if _importing is None and "matplotlib.backends.backend_agg" not in sys.modules:
-        _importing = threading.Thread(target=_import, name="twin-plots-import", daemon=True)
-        _importing.start()
-
-
-def _import() -> None:
-    try:
-        import matplotlib.backends.backend_agg  # noqa: F401
-        import matplotlib.figure  # noqa: F401
-    except Exception:  # noqa: BLE001, S110 - the first figure imports them again, and raises there
-        pass
+def picture_of(run: Run, digest: PlotDigest | None = None) -> Picture:
+    """The :class:`Picture` of ``run`` from ``digest`` (gathered as the run went; None: from the run's channels, whole)."""
+    if digest is None:
+        digest = digest_of(run.channels, run.events, run.result.settle_time_s)
+    s = run.loaded.scenario
+    return Picture(
+        document=run.document,
+        scenario=s.name,
+        controller=s.controller.type,
+        model=s.physics.model,
+        settle_s=s.settle_time,
+        stroke_m=s.rig.spring.stroke,
+        full_voltage_v=s.rig.valve.full_voltage,
+        stops=tuple((e.time_s, e.name) for e in run.events if e.terminal),
+        hits=digest.hit_marks(),
+        lines={name: digest.line(name) for name in LINES},
+        t_end=digest.t_end,
+        samples=digest.samples,
+        spectra=digest.spectra(),
+    )
 
 
 def _figure(w: float, h: float):
-    if _importing is not None:
-        _importing.join()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -80,10 +111,10 @@ def _figure(w: float, h: float):
     return fig
 
 
-def _save(fig, path: Path) -> Path:
-    with atomic_file(path) as fh:
-        fig.savefig(fh, format="png", dpi=DPI)
-    return path
+def _png(fig) -> bytes:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI)
+    return buffer.getvalue()
 
 
 def verdict(document: dict[str, Any]) -> str:
@@ -144,16 +175,15 @@ def _mark_run(ax, settle_s: float, t_end: float, stops: list[tuple[float, str]],
         ax.axvline(time_s, color="red", lw=1.2, ls="-", zorder=5, label=f"{name} at {time_s:.3f} s" if first else None)
 
 
-def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
-    """``summary.png`` from ``digest``: displacements, stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
-    doc, s = run.document, run.loaded.scenario
-    stroke_mm = s.rig.spring.stroke * 1e3
-    stops = [(e.time_s, e.name) for e in run.events if e.terminal]
+def summary(p: Picture) -> bytes:
+    """``summary.png`` of ``p`` (PNG bytes): displacements, stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
+    doc = p.document
+    stroke_mm = p.stroke_m * 1e3
     fig = _figure(10.0, 8.5)
     axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [1.2, 1.2, 1.0, 0.9]})
 
     def line(ax, name: str, scale: float, **style):
-        tt, yy = digest.line(name)
+        tt, yy = p.lines[name]
         return ax.plot(tt, yy * scale, lw=0.8, antialiased=False, **style)  # aliased: a third of the file size and of the encoding time
 
     ax = axes[0]
@@ -164,7 +194,7 @@ def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
 
     ax = axes[1]
     line(ax, "xr_m", 1e3, color="C2", label="Xr = Xs - Xd (stroke)")
-    peak = float(np.max(np.abs(digest.line("xr_m")[1]))) * 1e3
+    peak = float(np.max(np.abs(p.lines["xr_m"][1]))) * 1e3
     stop_label = f"bump stops ±{stroke_mm:.1f} mm ({stroke_mm / (INCH * 1e3):.3g} in)"
     if peak >= STOPS_SHOWN * stroke_mm:
         for sign in (1, -1):
@@ -173,7 +203,7 @@ def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
         ax.set_ylim(-reach, reach)
     else:
         ax.plot([], [], color="red", ls="--", lw=1.0, label=stop_label + ": off scale")
-    hit_t, hit_xr = digest.hit_marks()
+    hit_t, hit_xr = p.hits
     if hit_t.size:
         ax.plot(hit_t, hit_xr * 1e3, "v", color="red", ms=5, label=f"bump-stop hits ({doc['bumpstop_hits']})")
     ax.set_ylabel("stroke Xr [mm]")
@@ -186,19 +216,19 @@ def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
 
     ax = axes[3]
     line(ax, "valve_voltage_v", 1.0, color="C5", label="valve voltage command [V]")
-    top = max(s.rig.valve.full_voltage, float(np.max(digest.line("valve_voltage_v")[1])))
+    top = max(p.full_voltage_v, float(np.max(p.lines["valve_voltage_v"][1])))
     ax.set_ylim(-0.04 * top, 1.04 * top)  # the valve's whole range, so a constant command reads as what it is
     ax.set_ylabel("valve command [V]")
     opening = ax.twinx()
-    tt, yy = digest.line("valve_opening")
+    tt, yy = p.lines["valve_opening"]
     opening.plot(tt, yy * 100, lw=0.8, antialiased=False, color="C9", label="valve opening [%]")
     opening.set_ylabel("valve opening [%]")
     opening.set_ylim(-4, 104)  # the same fractions of the panel as the voltage's range
     ax.set_xlabel("time [s]")
 
-    t_end = digest.t_end
+    t_end = p.t_end
     for k, ax in enumerate(axes):
-        _mark_run(ax, s.settle_time, t_end, stops, first=k == 0)
+        _mark_run(ax, p.settle_s, t_end, list(p.stops), first=k == 0)
         handles, labels = ax.get_legend_handles_labels()
         if k == 3:
             more = opening.get_legend_handles_labels()
@@ -206,14 +236,15 @@ def summary(run: Run, path: Path, digest: PlotDigest) -> Path:
         _dress(ax, handles, labels)
     opening.tick_params(labelsize=8)
     axes[0].set_xlim(0.0, t_end or 1.0)
-    fig.suptitle(f"{s.name}: {s.controller.type} controller, {s.physics.model} model   {verdict(doc)}\n{headline(doc)}", fontsize=10)
+    fig.suptitle(f"{p.scenario}: {p.controller} controller, {p.model} model   {verdict(doc)}\n{headline(doc)}", fontsize=10)
     fig.subplots_adjust(left=0.08, right=0.92, bottom=0.06, top=0.9, hspace=0.32)
-    return _save(fig, path)
+    return _png(fig)
 
 
-def spectra(run: Run, path: Path, data: dict[str, np.ndarray]) -> Path:
-    """``spectra.png`` from :meth:`PlotDigest.spectra`'s ``data``: PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
-    s, doc = run.loaded.scenario, run.document
+def spectra(p: Picture) -> bytes:
+    """``spectra.png`` of ``p`` (PNG bytes; ``p.spectra`` holds the arrays): PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
+    data = p.spectra
+    assert not isinstance(data, str), data
     f = data["f_hz"]
     fs, nperseg = float(data["fs_hz"]), int(data["nperseg"])
     top = min(50.0, fs / 2)
@@ -271,34 +302,57 @@ def spectra(run: Run, path: Path, data: dict[str, np.ndarray]) -> Path:
         _dress(ax, *ax.get_legend_handles_labels())
     axes[0].set_xlim(max(f[0] if f.size else 0.1, 0.1), top)
     fig.suptitle(
-        f"{s.name}: spectra after the settle time ({s.settle_time:g} s)   {verdict(doc)}\n"
+        f"{p.scenario}: spectra after the settle time ({p.settle_s:g} s)   {verdict(p.document)}\n"
         f"Welch, {nperseg} samples per segment ({fs / nperseg:.3g} Hz resolution), Hann window, 50 % overlap",
         fontsize=10,
     )
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.07, top=0.89, hspace=0.36)
-    return _save(fig, path)
+    return _png(fig)
 
 
-def write_plots(run: Run, folder: Path, digest: PlotDigest | None = None) -> tuple[list[Path], list[str]]:
-    """Draw ``summary.png`` and ``spectra.png`` of ``run`` into ``folder`` from ``digest`` (gathered as the run went; None:
-    from the run's channels, whole); the files written and why any was not.
+DRAW = {SUMMARY_NAME: summary, SPECTRA_NAME: spectra}
+"""How each picture is drawn: a :class:`Picture` to PNG bytes."""
 
-    A run without samples (stopped before its first control sample) gets neither, one too short for a spectrum
-    only the summary. A file that cannot be written raises :class:`twin.atomic.OutputError`.
+
+def drawable(p: Picture) -> tuple[list[str], list[str]]:
+    """The pictures ``p`` has enough samples for, in the order of :data:`PLOT_FILES`, and why any other is left out:
+    a run without samples (stopped before its first control sample) gets neither, one too short for a spectrum only the summary."""
+    if p.samples < 2:
+        return [], [f"no plots: the run recorded {p.samples} samples"]
+    if isinstance(p.spectra, str):
+        return [SUMMARY_NAME], [f"no {SPECTRA_NAME}: {p.spectra}"]
+    return [SUMMARY_NAME, SPECTRA_NAME], []
+
+
+def write_plots(p: Picture, folder: Path, painter: Painter | None = None) -> tuple[list[Path], list[str]]:
+    """Write ``summary.png`` and ``spectra.png`` of ``p`` into ``folder``: the PNGs ``painter`` drew (given its job
+    already: :meth:`twin.report.painter.Painter.paint`), drawing here those it did not; the files written and why any was not.
+
+    A file that cannot be written raises :class:`twin.atomic.OutputError` (the files after it are not written).
     """
-    if digest is None:
-        digest = digest_of(run.channels, run.events, run.result.settle_time_s)
+    names, skipped = drawable(p)
     written: list[Path] = []
-    skipped: list[str] = []
-    if digest.samples < 2:
-        return written, [f"no plots: the run recorded {digest.samples} samples"]
-    written.append(summary(run, folder / SUMMARY_NAME, digest))
-    data = digest.spectra()
-    if isinstance(data, str):
-        skipped.append(f"no {SPECTRA_NAME}: {data}")
-    else:
-        written.append(spectra(run, folder / SPECTRA_NAME, data))
+    for name in names:
+        png = painter.take(name) if painter is not None else None
+        if png is None:
+            png = DRAW[name](p)
+        with atomic_file(folder / name) as fh:
+            fh.write(png)
+        written.append(folder / name)
     return written, skipped
 
 
-__all__ = ["PLOT_FILES", "SUMMARY_NAME", "SPECTRA_NAME", "TEST_BAND_HZ", "verdict", "headline", "summary", "spectra", "write_plots"]
+__all__ = [
+    "PLOT_FILES",
+    "SUMMARY_NAME",
+    "SPECTRA_NAME",
+    "TEST_BAND_HZ",
+    "Picture",
+    "picture_of",
+    "verdict",
+    "headline",
+    "summary",
+    "spectra",
+    "drawable",
+    "write_plots",
+]
