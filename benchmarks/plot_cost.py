@@ -2,12 +2,13 @@
 
 Two measurements:
 
-* end to end: ``twin run scenarios/default.toml --no-record`` (60 s, with the pictures) against the same with
-  ``--no-plots``, each a fresh process, rounds interleaved, after one untimed round; the median difference in
-  wall time is what a user waits for the pictures (matplotlib's import included), the one in CPU time the same
-  cost as a machine shared with other work distorts it least (the load average is printed);
-* in process, after the run: importing matplotlib's Agg canvas, drawing and writing each picture (first draw
-  and a repeat), and the files' sizes (budget: < 200 KB each, for a CI artifact).
+* end to end: ``twin run scenarios/default.toml --no-record`` (60 s, with the pictures: drawn by the run's painter
+  process, :mod:`twin.report.painter`) against the same with ``--no-plots``, each a fresh process, rounds interleaved,
+  after one untimed round; the median difference in wall time is what a user waits for the pictures, the one in CPU
+  time (the run's process and its painter) what they cost the machine. Other work on the machine distorts both (the
+  painter imports on the core the run leaves free): the load average is printed before and after;
+* in process, after the run: importing matplotlib's Agg canvas, drawing each picture (first draw and a repeat), and
+  the files' sizes (budget: < 200 KB each, for a CI artifact): what a run whose painter failed waits for.
 
     python benchmarks/plot_cost.py [--repeats 3]
 """
@@ -51,6 +52,7 @@ def in_process(folder: Path) -> None:
     run = twin.run_scenario(ROOT / SCENARIO, progress=False)
     t0 = time.perf_counter()
     digest = digest_of(run.channels, run.events, run.result.settle_time_s)
+    picture = run_plots.picture_of(run, digest)
     print(f"  digest of the whole channels     {time.perf_counter() - t0:6.3f} s (a run with a folder gathers it chunk by chunk)")
     t0 = time.perf_counter()
     import matplotlib.backends.backend_agg  # noqa: F401 - what the first picture imports
@@ -58,14 +60,12 @@ def in_process(folder: Path) -> None:
 
     print(f"  import matplotlib (Agg canvas)   {time.perf_counter() - t0:6.3f} s")
     for attempt in ("first", "again"):
-        t0 = time.perf_counter()
-        run_plots.summary(run, folder / run_plots.SUMMARY_NAME, digest)
-        t1 = time.perf_counter()
-        data = digest.spectra()
-        assert not isinstance(data, str), data
-        run_plots.spectra(run, folder / run_plots.SPECTRA_NAME, data)
-        t2 = time.perf_counter()
-        print(f"  {attempt:5}: summary.png {t1 - t0:6.3f} s, spectra.png {t2 - t1:6.3f} s (Welch {len(data['f_hz'])} bins)")
+        times = []
+        for name in run_plots.PLOT_FILES:
+            t0 = time.perf_counter()
+            (folder / name).write_bytes(run_plots.DRAW[name](picture))
+            times.append(time.perf_counter() - t0)
+        print(f"  {attempt:5}: summary.png {times[0]:6.3f} s, spectra.png {times[1]:6.3f} s (Welch {len(picture.spectra['f_hz'])} bins)")
     for name in run_plots.PLOT_FILES:
         size = (folder / name).stat().st_size
         print(f"  {name:12} {size / 1e3:6.1f} KB  {'ok' if size < SIZE_BUDGET else 'OVER'} (budget {SIZE_BUDGET / 1e3:.0f} KB)")
@@ -79,6 +79,7 @@ def main() -> None:
         common = ["run", SCENARIO, "--no-record", "--progress", "off", "--out", str(Path(tmp) / "run")]
         cases = {"--no-record": common, "--no-record --no-plots": [*common, "--no-plots"]}
         times: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
+        load = os.getloadavg()[0]
         for round_ in range(args.repeats + 1):  # round 0: untimed warm-up
             for name, cmd in cases.items():
                 t = wall_time(cmd)
@@ -87,14 +88,17 @@ def main() -> None:
         wall = {name: statistics.median(t[0] for t in ts) for name, ts in times.items()}
         cpu = {name: statistics.median(t[1] for t in ts) for name, ts in times.items()}
         print(
-            f"{sys.executable}: twin run {SCENARIO} (60 s), median of {args.repeats}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+            f"{sys.executable}: twin run {SCENARIO} (60 s), median of {args.repeats}; "
+            f"load average {load:.2f} before, {os.getloadavg()[0]:.2f} after, on {os.cpu_count()} cores"
         )
         print(f"  {'':24} {'wall [s]':>9} {'CPU [s]':>9}")
         for name in cases:
             print(f"  {name:24} {wall[name]:9.3f} {cpu[name]:9.3f}")
         for what, m in (("wall", wall), ("CPU", cpu)):
             cost = m["--no-record"] - m["--no-record --no-plots"]
-            print(f"  pictures add ({what:4})       {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s)")
+            print(
+                f"  pictures add ({what:4})       {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s{' of wall time' if what == 'wall' else ''})"
+            )
         print("in process:")
         in_process(Path(tmp))
 

@@ -349,43 +349,51 @@ def run_scenario(
     another run holds it; nothing has run then. A file that cannot be written after the run raises
     :class:`twin.atomic.OutputError` (e.g. no space left on device).
     """
-    stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
-    with stop_signals.Handlers(stops.append):
-        loaded = load_scenario(scenario, overrides, calibration=calibration)
-        if realtime:
-            loaded = in_real_time(loaded)
-        target = _live_target(loaded, live, out=out, record=record)
-        with lock_run_folder(out) if out is not None else nullcontext():
-            sim = build(loaded, controller)
-            writer = None
-            if out is not None:
-                from .output import FolderWriter
+    painter = _painter() if out is not None and plots else None  # first: it imports while the scenario loads and the run steps
+    try:
+        stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
+        with stop_signals.Handlers(stops.append):
+            loaded = load_scenario(scenario, overrides, calibration=calibration)
+            if realtime:
+                loaded = in_real_time(loaded)
+            target = _live_target(loaded, live, out=out, record=record)
+            with lock_run_folder(out) if out is not None else nullcontext():
+                sim = build(loaded, controller)
+                writer = None
+                if out is not None:
+                    from .output import FolderWriter
 
-                writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target, plots=plots)
-            try:
-                if stops:  # before stepping: the run stops before its first step
-                    signum = stops[0]
-                    stops.clear()
-                    raise stop_signals.stop_exception(signum)
-                result = sim.run(progress=progress, sink=writer.add if writer is not None else None, **_live_chunk(target))
-            except KeyboardInterrupt as err:
-                result = _interrupted_before_stepping(sim, err)
-            except BaseException:
-                if writer is not None:
-                    writer.discard()
-                raise
-            try:
+                    writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target, painter=painter)
+                try:
+                    if stops:  # before stepping: the run stops before its first step
+                        signum = stops[0]
+                        stops.clear()
+                        raise stop_signals.stop_exception(signum)
+                    result = sim.run(progress=progress, sink=writer.add if writer is not None else None, **_live_chunk(target))
+                except KeyboardInterrupt as err:
+                    result = _interrupted_before_stepping(sim, err)
+                except BaseException:
+                    if writer is not None:
+                        writer.discard()
+                    raise
                 with files_before_interrupts(on_writing):
                     dropped = writer.finish_live(result.status) if writer is not None else None
                     run = _measure(loaded, result, writer.inputs if writer is not None else None, live_dropped=dropped)
                     if writer is not None:
                         _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
-            finally:
-                if writer is not None:
-                    writer.stop_painter()  # none outlives its run
-    if stops:  # between stepping and writing: now that the files are complete
-        raise stop_signals.stop_exception(stops[0])
-    return run
+        if stops:  # between stepping and writing: now that the files are complete
+            raise stop_signals.stop_exception(stops[0])
+        return run
+    finally:
+        if painter is not None:
+            painter.stop()  # none outlives its run
+
+
+def _painter() -> Painter | None:
+    """A painter process for the pictures of a run starting now (:func:`twin.report.painter.start`)."""
+    from .report.painter import start
+
+    return start()
 
 
 def _live_target(loaded: LoadedScenario, live: bool | str | None, *, out, record: bool):

@@ -127,12 +127,11 @@ class FolderWriter:
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
     :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
     (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back; with
-    ``plots`` (a run that will draw them) a ``painter`` is started (:class:`twin.report.painter.Painter`: a process that
-    gets ready to draw them meanwhile; None without plots, or when it cannot start), which :meth:`discard` and
-    :meth:`stop_painter` end.
+    ``painter``: the run's :class:`twin.report.painter.Painter` (a process getting ready to draw its pictures meanwhile;
+    None: a run without pictures, or drawing them itself; the caller ends it).
     """
 
-    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, plots: bool = False) -> None:
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, painter: Painter | None = None) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
@@ -154,11 +153,7 @@ class FolderWriter:
             from .record.live import Batch
 
             self.batch = Batch(chunk_samples(loaded))
-        self.painter: Painter | None = None
-        if plots:
-            from .report.painter import start
-
-            self.painter = start()
+        self.painter = painter
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
@@ -199,15 +194,9 @@ class FolderWriter:
         write_bytes(self.folder / "metrics.json", json.dumps(document, indent=2).encode())
 
     def discard(self) -> None:
-        self.stop_painter()
         self.series.discard()
         if self.recorder is not None:
             self.recorder.discard()
-
-    def stop_painter(self) -> None:
-        """End the painter (done once the pictures are written; killed if it still runs)."""
-        if self.painter is not None:
-            self.painter.stop()
 
 
 def write_run(folder: Path, loaded: LoadedScenario, result: RunResult, document: dict, *, record: bool = False) -> PlotDigest:
