@@ -94,11 +94,10 @@ def main() -> None:
         print(f"  {'':24} {'wall [s]':>9} {'CPU [s]':>9}")
         for name in cases:
             print(f"  {name:24} {wall[name]:9.3f} {cpu[name]:9.3f}")
-        for what, m in (("wall", wall), ("CPU", cpu)):
-            cost = m["--no-record"] - m["--no-record --no-plots"]
-            print(
-                f"  pictures add ({what:4})       {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s{' of wall time' if what == 'wall' else ''})"
-            )
+        cost = wall["--no-record"] - wall["--no-record --no-plots"]
+        print(f"  pictures add (wall)       {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s)")
+        cost = cpu["--no-record"] - cpu["--no-record --no-plots"]
+        print(f"  pictures add (CPU)        {cost:+6.3f} s  (the painter's imports and drawing, on the core the run leaves free)")
         print("in process:")
         in_process(Path(tmp))
 
