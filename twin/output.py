@@ -16,7 +16,7 @@ import re
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from .scenario import LoadedScenario, dump_resolved
 from .sim import Event, RunResult
 from .timeseries import NPZ_NAME, TMP_NAME, TimeseriesWriter, read_partial
 from .version import __version__
+
+if TYPE_CHECKING:
+    from .report.painter import Painter
 
 RUN_FILES = ("scenario.toml", "scenario.resolved.json", NPZ_NAME, RRD_NAME, MCAP_NAME, "metrics.json", *PLOT_FILES)
 """What a run writes into its folder, in the order the files are complete (the pictures after ``metrics.json``: drawn from the finished files)."""
@@ -124,10 +127,11 @@ class FolderWriter:
     :data:`twin.sim.CHUNK_S` (:class:`twin.record.live.Batch`: the files' cost and content as without it);
     :meth:`finish_live` writes the last batch and ends the stream. ``digest`` gathers what the run's pictures draw
     (:class:`twin.report.plot_digest.PlotDigest`), so they are drawn at the end without reading the files back; with
-    ``plots`` (a run that will draw them) matplotlib is imported meanwhile (:func:`twin.report.run_plots.prepare`).
+    ``painter``: the run's :class:`twin.report.painter.Painter` (a process getting ready to draw its pictures meanwhile;
+    None: a run without pictures, or drawing them itself; the caller ends it).
     """
 
-    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, plots: bool = False) -> None:
+    def __init__(self, folder: Path, loaded: LoadedScenario, names: list[str], *, record: bool, live=None, painter: Painter | None = None) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
@@ -149,10 +153,7 @@ class FolderWriter:
             from .record.live import Batch
 
             self.batch = Batch(chunk_samples(loaded))
-        if plots:
-            from .report.run_plots import prepare
-
-            prepare()
+        self.painter = painter
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's :data:`twin.sim.Sink`)."""
