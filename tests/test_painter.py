@@ -15,6 +15,7 @@ import pytest
 import twin
 from tests.test_cli import GOOD, _write
 from twin.report import painter, run_plots
+from twin.timeseries import read_partial
 
 ROOT = Path(__file__).resolve().parent.parent
 HITS_STOPS = ROOT / "scenarios/thesis/sine_1in_8.5rads_closed.toml"  # bump-stop hits: every mark of the summary
@@ -88,6 +89,14 @@ def _gone(pid: int, within_s: float) -> bool:
     return True
 
 
+def _streamed(path: Path) -> bool:
+    """Whether the run's streamed time series holds its first complete chunk (5 s: pictures of both kinds to draw)."""
+    try:
+        return len(read_partial(path)[0].get("t_s", ())) > 0
+    except (OSError, ValueError):  # not there yet, or its header still being written
+        return False
+
+
 @pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_no_painter_outlives_a_run_killed_or_stopped_midway(signum, tmp_path):
     out = tmp_path / "run"
@@ -95,7 +104,7 @@ def test_no_painter_outlives_a_run_killed_or_stopped_midway(signum, tmp_path):
     proc = subprocess.Popen([*args, "--set", "duration='600 s'"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
     try:
         deadline = time.monotonic() + 60
-        while not painters_of(proc.pid) or not (out / "timeseries.npz.part").exists():  # stepping, its painter started
+        while not painters_of(proc.pid) or not _streamed(out / "timeseries.npz.part"):  # a chunk stepped, its painter started
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.1)
         os.kill(proc.pid, signum)
