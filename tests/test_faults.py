@@ -267,6 +267,51 @@ def test_disk_full_replaces_an_earlier_run_without_mixing_the_two(reference_size
     assert valid_files(out) == ["scenario.toml", "scenario.resolved.json"]
 
 
+@pytest.mark.parametrize("name", STREAMED)
+def test_a_failed_fsync_of_a_streamed_file_ends_the_run_with_one_line(name, tmp_path, capsys, monkeypatch):
+    """The disk reports an I/O error for one streamed file's sync (done in a thread, beside the stepping): the next
+    chunk raises it, and the run ends as for a full disk: one line naming the file, exit 1, no ``.part`` left."""
+    real = os.fsync
+    calls = []
+
+    def fsync(fd: int) -> None:
+        if Path(os.readlink(f"/proc/self/fd/{fd}")).name == name + ".part":
+            calls.append(threading.current_thread().name)
+            raise OSError(errno.EIO, os.strerror(errno.EIO))
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    out = tmp_path / "run"
+    code, _, err = _cli(["run", _write(tmp_path, GOOD), "--out", out, "--progress", "off", "--set", "duration='12 s'"], capsys)  # 3 chunks
+    assert code == 1
+    assert err.splitlines() == [f"twin: error: {out / name}: input/output error"]
+    assert calls and calls[0] != threading.main_thread().name  # the stepping did not wait for the disk
+    assert valid_files(out) == _valid_after_failing(name)
+
+
+def test_a_part_file_s_sync_runs_beside_the_writer_and_its_failure_is_raised_by_the_next_call(tmp_path, monkeypatch):
+    real, started, release = os.fsync, threading.Event(), threading.Event()
+
+    def slow_then_failing(fd: int) -> None:
+        started.set()
+        release.wait(10)
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    f = twin.atomic.PartFile(tmp_path / "x.bin")
+    f.write(b"chunk 1")
+    monkeypatch.setattr(os, "fsync", slow_then_failing)
+    f.sync()  # returns while the disk is busy
+    assert started.wait(10) and f.syncing is not None and f.syncing.is_alive()
+    f.write(b"chunk 2")  # writing goes on meanwhile
+    release.set()
+    with pytest.raises(twin.atomic.OutputError) as err:
+        f.sync()  # waits for the one before, and raises its failure
+    assert err.value.filename == str(tmp_path / "x.bin") and err.value.errno == errno.EIO
+    monkeypatch.setattr(os, "fsync", real)
+    f.sync()
+    assert f.commit().read_bytes() == b"chunk 1chunk 2" and not (tmp_path / "x.bin.part").exists()
+
+
 def _mount_tmpfs(folder: Path, options: str) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     if os.geteuid() != 0:

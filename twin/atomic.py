@@ -10,6 +10,7 @@ written" (the run happened: ``twin run`` exits 1) from a folder refused before t
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -51,15 +52,22 @@ def atomic_file(path: str | Path) -> Iterator[BinaryIO]:
 class PartFile:
     """A file written over a long time (a run's streamed outputs): open as ``path.part``, :meth:`commit` renames it to ``path``.
 
-    :meth:`write` and :meth:`sync` raise :class:`OutputError` on ``path``; :meth:`discard` closes and removes the
-    ``.part`` (after a failure, or a run that is not kept). Killed before either, the ``.part`` stays: complete up to
-    its last :meth:`sync` (what ``twin check-run`` reads).
+    :meth:`write`, :meth:`sync` and :meth:`commit` raise :class:`OutputError` on ``path``; :meth:`discard` closes and
+    removes the ``.part`` (after a failure, or a run that is not kept). Killed before either, the ``.part`` stays: with
+    SIGKILL complete up to its last :meth:`sync` (the data is in the kernel's page cache, which outlives the process),
+    after a power cut up to the sync before it (what ``twin check-run`` reads).
+
+    A sync hands its ``fsync`` to a thread of its own and returns: the disk's latency (10-20 ms a call here, three
+    files every chunk) is not spent in the stepping loop. The next :meth:`sync` (and :meth:`commit`, :meth:`discard`)
+    first waits for the one before, so at most one is under way per file and its failure is raised by the next call.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.part = self.path.with_name(self.path.name + ".part")
         self.fh: BinaryIO | None = None
+        self.syncing: threading.Thread | None = None
+        self.sync_error: OSError | None = None
         with self._errors():
             self.fh = open_for_writing(self.part)
 
@@ -78,23 +86,48 @@ class PartFile:
             return self.fh.write(data)
 
     def sync(self) -> None:
-        """What was written so far onto the disk (a power cut keeps it)."""
+        """What was written so far to the kernel (a killed process keeps it), and on its way to the disk (a power cut
+        keeps it once the fsync, under way in a thread, is done: by the next call)."""
         assert self.fh is not None
         with self._errors():
+            self._synced()
             self.fh.flush()
-            os.fsync(self.fh.fileno())
+            self.syncing = threading.Thread(target=self._fsync, args=(self.fh.fileno(),), name=f"fsync {self.path.name}", daemon=True)
+            self.syncing.start()
+
+    def _fsync(self, fd: int) -> None:
+        try:
+            os.fsync(fd)
+        except OSError as err:
+            self.sync_error = err
+
+    def _synced(self) -> None:
+        """Wait for the sync under way; raise its error (once)."""
+        if self.syncing is not None:
+            self.syncing.join()
+            self.syncing = None
+        err, self.sync_error = self.sync_error, None
+        if err is not None:
+            raise err
 
     def commit(self) -> Path:
-        """Close and rename into place."""
+        """Close and rename into place (after the sync under way)."""
         assert self.fh is not None, f"{self.path}: committed twice"
         with self._errors():
             fh, self.fh = self.fh, None
-            fh.close()
+            try:
+                self._synced()
+            finally:
+                fh.close()
             os.replace(self.part, self.path)
         return self.path
 
     def discard(self) -> None:
         """Close (errors ignored) and remove the ``.part``."""
+        try:
+            self._synced()  # its file descriptor must not be closed (and reused) under it
+        except OSError:
+            pass
         fh, self.fh = self.fh, None
         try:
             if fh is not None:

@@ -2,11 +2,12 @@
 
 A run that draws its pictures starts a painter as it starts (:class:`Painter`): a child Python (``twin.report.painter
 PARENT_PID`` on its command line) that lowers its priority (``nice`` +10: it never competes with the stepping loop for
-a core) and imports numpy, matplotlib's Agg canvas and :mod:`twin.report.run_plots` while the run steps (about 1 s of
-CPU), then waits on its stdin for one job. At the end of the run :meth:`Painter.paint` sends it the run's
+a core) and, while the run steps, imports numpy, matplotlib's Agg canvas and :mod:`twin.report.run_plots` and makes
+the empty figure of each picture (:data:`twin.report.run_plots.BLANKS`, their ticks made ahead: about 1.3 s of CPU in
+all), then waits on its stdin for one job. At the end of the run :meth:`Painter.paint` sends it the run's
 :class:`twin.report.run_plots.Picture` and the pictures to draw (pickled, ~0.7 MB). The painter forks a copy of itself
-for each picture after the first (everything imported already, shared copy-on-write: the second picture costs no
-second import), draws the first, and answers with every picture's PNG bytes on its stdout; both draw at once, on two
+for each picture after the first (everything imported and each blank figure made already, shared copy-on-write: the
+second picture costs no second import), draws the first, and answers with every picture's PNG bytes on its stdout; both draw at once, on two
 cores. :meth:`Painter.take` waits for the answer (at most :data:`TIMEOUT_S` after the job was sent). The run's process
 writes the files (:func:`twin.atomic.atomic_file`: a full disk is an OutputError there, as for every file of the
 folder); a painter writes no file.
@@ -32,7 +33,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .run_plots import DRAW, Picture
+from .run_plots import BLANKS, DRAW, Blank, Picture
 
 TIMEOUT_S = 60.0
 """How long the end of a run waits for its painter's answer [s] (it takes about half a second) before drawing itself."""
@@ -114,21 +115,26 @@ def start() -> Painter | None:
         return None
 
 
-def _draw(name: str, picture: Picture) -> bytes | None:
+TICKS_AHEAD = 9
+"""Ticks made ahead on each axis of a blank figure: as many as a time axis or a :class:`matplotlib.ticker.MaxNLocator`
+(6 intervals) of the pictures shows, so that drawing makes none."""
+
+
+def _draw(name: str, picture: Picture, blank: Blank | None) -> bytes | None:
     try:
-        return DRAW[name](picture)
+        return DRAW[name](picture, blank)
     except Exception:  # noqa: BLE001 - the run's process draws it again, and reports why it cannot
         return None
 
 
-def _forked(name: str, picture: Picture, answer: int) -> tuple[int, int]:
+def _forked(name: str, picture: Picture, blank: Blank | None, answer: int) -> tuple[int, int]:
     """Fork a copy of this painter that draws ``name`` into a pipe; its pid and the pipe's reading end."""
     read, write = os.pipe()
     pid = os.fork()
     if pid == 0:  # the copy: draws, writes, exits (no interpreter teardown)
         os.close(read)
         os.close(answer)  # the run reads the painter's answer to its end: this copy must not hold it open
-        png = _draw(name, picture)
+        png = _draw(name, picture, blank)
         try:
             with os.fdopen(write, "wb") as fh:
                 fh.write(png or b"")
@@ -136,6 +142,17 @@ def _forked(name: str, picture: Picture, answer: int) -> tuple[int, int]:
             os._exit(0)
     os.close(write)
     return pid, read
+
+
+def _blanks() -> dict[str, Blank]:
+    """Each picture's blank figure (matplotlib imported on the way); none of one that cannot be made (drawn without)."""
+    blanks = {}
+    for name, make in BLANKS.items():
+        try:
+            blanks[name] = make(TICKS_AHEAD)
+        except Exception:  # noqa: BLE001 - drawing it makes its own, and reports why it cannot
+            pass
+    return blanks
 
 
 def main() -> None:
@@ -147,16 +164,14 @@ def main() -> None:
         pass
     answer = os.dup(1)
     os.dup2(2, 1)  # anything else printed goes where stderr goes (nowhere), not into the answer
-    from matplotlib import figure  # noqa: F401 - what drawing imports, imported while the run steps
-    from matplotlib.backends import backend_agg  # noqa: F401
-
+    blanks = _blanks()  # while the run steps
     job = sys.stdin.buffer.read()
     if not job:  # the run ended without a job for it
         os._exit(0)
     try:
         picture, names = pickle.loads(job)  # noqa: S301 - from the run's process, through a pipe only it holds
-        forks = {name: _forked(name, picture, answer) for name in names[1:]}
-        pngs = {names[0]: _draw(names[0], picture)}
+        forks = {name: _forked(name, picture, blanks.get(name), answer) for name in names[1:]}
+        pngs = {names[0]: _draw(names[0], picture, blanks.get(names[0]))}
         for name, (pid, read) in forks.items():
             with os.fdopen(read, "rb") as fh:
                 pngs[name] = fh.read() or None

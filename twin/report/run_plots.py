@@ -102,13 +102,50 @@ def picture_of(run: Run, digest: PlotDigest | None = None) -> Picture:
     )
 
 
-def _figure(w: float, h: float):
+@dataclass(frozen=True)
+class Blank:
+    """An empty figure of one picture, its panels laid out (what :data:`BLANKS` make): drawn into once, by its picture's
+    :data:`DRAW` function. ``axes``: the panels, top to bottom (the summary's last is the valve opening's twin axis)."""
+
+    figure: Any
+    axes: tuple[Any, ...]
+
+
+def _figure(w: float, h: float, panels: int, height_ratios: list[float]):
+    """A figure ``w`` x ``h`` [in] on an Agg canvas with ``panels`` panels, one above the other, over one shared axis."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(w, h), dpi=DPI)
     FigureCanvasAgg(fig)
-    return fig
+    axes = fig.subplots(panels, 1, sharex=True, gridspec_kw={"height_ratios": height_ratios})
+    return fig, list(axes)
+
+
+def _ticks_ahead(panels, twins, ticks: int) -> None:
+    """The tick labels' size and the panels' grid, then ``ticks`` ticks of each axis made ahead (else made as drawing
+    needs them: the same picture either way; made after the size and grid, nothing is applied to them tick by tick)."""
+    for ax in panels:
+        ax.grid(alpha=0.3)
+    for ax in [*panels, *twins]:
+        ax.tick_params(labelsize=8)
+        ax.xaxis.get_major_ticks(ticks)
+        ax.yaxis.get_major_ticks(ticks)
+
+
+def summary_blank(ticks: int = 0) -> Blank:
+    """The empty figure of ``summary.png``: four panels and the valve opening's axis (``ticks``: :func:`_ticks_ahead`)."""
+    fig, axes = _figure(10.0, 8.5, 4, [1.2, 1.2, 1.0, 0.9])
+    opening = axes[3].twinx()
+    _ticks_ahead(axes, [opening], ticks)
+    return Blank(fig, (*axes, opening))
+
+
+def spectra_blank(ticks: int = 0) -> Blank:
+    """The empty figure of ``spectra.png``: three panels (``ticks``: :func:`_ticks_ahead`)."""
+    fig, axes = _figure(9.0, 7.5, 3, [1.3, 1.1, 0.8])
+    _ticks_ahead(axes, [], ticks)
+    return Blank(fig, tuple(axes))
 
 
 def _png(fig) -> bytes:
@@ -156,11 +193,9 @@ def log_ticks(lo: float, hi: float, most: int = 7) -> list[float]:
 
 
 def _dress(ax, handles: list, labels: list[str]) -> None:
-    """Grid, tick labels and the panel's legend in a row above it (never over the data)."""
+    """The y ticks of a linear axis and the panel's legend in a row above it (never over the data)."""
     from matplotlib.ticker import MaxNLocator
 
-    ax.grid(alpha=0.3)
-    ax.tick_params(labelsize=8)
     if ax.get_yscale() == "linear":
         ax.yaxis.set_major_locator(MaxNLocator(6))
     ncol = min(len(labels), 4) if sum(map(len, labels)) < 120 else 2  # long labels: two columns, two rows
@@ -175,12 +210,13 @@ def _mark_run(ax, settle_s: float, t_end: float, stops: list[tuple[float, str]],
         ax.axvline(time_s, color="red", lw=1.2, ls="-", zorder=5, label=f"{name} at {time_s:.3f} s" if first else None)
 
 
-def summary(p: Picture) -> bytes:
-    """``summary.png`` of ``p`` (PNG bytes): displacements, stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
+def summary(p: Picture, blank: Blank | None = None) -> bytes:
+    """``summary.png`` of ``p`` (PNG bytes), drawn into ``blank`` (default a new :func:`summary_blank`): displacements,
+    stroke with stops and hits, pressures, valve; title with verdict and headline metrics."""
     doc = p.document
     stroke_mm = p.stroke_m * 1e3
-    fig = _figure(10.0, 8.5)
-    axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [1.2, 1.2, 1.0, 0.9]})
+    blank = blank or summary_blank()
+    fig, (*axes, opening) = blank.figure, blank.axes
 
     def line(ax, name: str, scale: float, **style):
         tt, yy = p.lines[name]
@@ -219,7 +255,6 @@ def summary(p: Picture) -> bytes:
     top = max(p.full_voltage_v, float(np.max(p.lines["valve_voltage_v"][1])))
     ax.set_ylim(-0.04 * top, 1.04 * top)  # the valve's whole range, so a constant command reads as what it is
     ax.set_ylabel("valve command [V]")
-    opening = ax.twinx()
     tt, yy = p.lines["valve_opening"]
     opening.plot(tt, yy * 100, lw=0.8, antialiased=False, color="C9", label="valve opening [%]")
     opening.set_ylabel("valve opening [%]")
@@ -234,15 +269,15 @@ def summary(p: Picture) -> bytes:
             more = opening.get_legend_handles_labels()
             handles, labels = handles + more[0], labels + more[1]
         _dress(ax, handles, labels)
-    opening.tick_params(labelsize=8)
     axes[0].set_xlim(0.0, t_end or 1.0)
     fig.suptitle(f"{p.scenario}: {p.controller} controller, {p.model} model   {verdict(doc)}\n{headline(doc)}", fontsize=10)
     fig.subplots_adjust(left=0.08, right=0.92, bottom=0.06, top=0.9, hspace=0.32)
     return _png(fig)
 
 
-def spectra(p: Picture) -> bytes:
-    """``spectra.png`` of ``p`` (PNG bytes; ``p.spectra`` holds the arrays): PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
+def spectra(p: Picture, blank: Blank | None = None) -> bytes:
+    """``spectra.png`` of ``p`` (PNG bytes; ``p.spectra`` holds the arrays), drawn into ``blank`` (default a new
+    :func:`spectra_blank`): PSDs, |H1| (solid where the coherence is at least 0.5), coherence."""
     data = p.spectra
     assert not isinstance(data, str), data
     f = data["f_hz"]
@@ -250,8 +285,8 @@ def spectra(p: Picture) -> bytes:
     top = min(50.0, fs / 2)
     shown = (f > 0) & (f <= top)
     f = f[shown]
-    fig = _figure(9.0, 7.5)
-    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [1.3, 1.1, 0.8]})
+    blank = blank or spectra_blank()
+    fig, axes = blank.figure, blank.axes
     band = f"§4.2 test band {TEST_BAND_HZ[0]:g}-{TEST_BAND_HZ[1]:g} Hz"
 
     ax = axes[0]
@@ -311,7 +346,10 @@ def spectra(p: Picture) -> bytes:
 
 
 DRAW = {SUMMARY_NAME: summary, SPECTRA_NAME: spectra}
-"""How each picture is drawn: a :class:`Picture` to PNG bytes."""
+"""How each picture is drawn: a :class:`Picture` (and optionally its :class:`Blank`) to PNG bytes."""
+BLANKS = {SUMMARY_NAME: summary_blank, SPECTRA_NAME: spectra_blank}
+"""Each picture's empty figure (a painter makes them while its run steps: the panels and their ticks cost about a
+fifth of a picture's drawing)."""
 
 
 def drawable(p: Picture) -> tuple[list[str], list[str]]:
@@ -348,6 +386,8 @@ __all__ = [
     "SPECTRA_NAME",
     "TEST_BAND_HZ",
     "Picture",
+    "Blank",
+    "BLANKS",
     "picture_of",
     "verdict",
     "headline",
