@@ -4,13 +4,14 @@ Two measurements:
 
 * end to end: ``twin run scenarios/default.toml --no-record`` (60 s, with the pictures: drawn by the run's painter
   process, :mod:`twin.report.painter`) against the same with ``--no-plots``, each a fresh process, in pairs whose order
-  alternates, after one untimed pair. Each run's wall time is split into its stepping (``wall_time_s`` of its
-  ``metrics.json``) and the rest (imports, set-up, the end of the run, the interpreter's exit): the pictures' cost is
-  what they add outside the stepping (the wait for them at the end) plus what they add to the stepping (the painter
-  importing on the core the run leaves free), each the median of the pairs' differences, with the quartiles: this
-  VM's speed swings by tens of percent within seconds, and most of a pair's difference in total wall time is that.
-  The CPU time (the run's process and its painter) is what the pictures cost the machine. The load average is
-  printed before and after;
+  alternates, after one untimed pair. Each process times its own phases (:data:`CHILD`: ``twin.cli.main`` with
+  ``Simulation.run`` timed): the set-up (arguments, scenario, simulation, folder, painter started), the stepping,
+  the end (metrics, files, the pictures) and, outside, the imports and the interpreter's start and exit. The
+  pictures can change the set-up, the stepping (the painter imports and prepares on the core the run leaves free)
+  and the end (the wait for their drawing); what they add is the sum of those three phases' medians of the pairs'
+  differences, each printed with its quartiles. This VM's speed swings by tens of percent within seconds: a
+  pair's difference in total wall time is mostly that (printed too, with its quartiles). The CPU time (the run's
+  process and its painter) is what the pictures cost the machine. The load average is printed before and after;
 * in process, after the run: importing matplotlib's Agg canvas, drawing each picture (first draw and a repeat), and
   the files' sizes (budget: < 200 KB each, for a CI artifact): what a run whose painter failed waits for.
 
@@ -36,17 +37,44 @@ BUDGET_S = 0.5
 SIZE_BUDGET = 200_000
 
 
-def timed_run(args: list[str], folder: Path) -> tuple[float, float, float]:
-    """Wall, stepping and CPU (user + system) seconds of one ``twin ARGS`` process writing ``folder``."""
+CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import twin.cli, twin.sim
+marks = {}
+run = twin.sim.Simulation.run
+def timed(self, *args, **kwargs):
+    marks["from"] = time.perf_counter()
+    try:
+        return run(self, *args, **kwargs)
+    finally:
+        marks["to"] = time.perf_counter()
+twin.sim.Simulation.run = timed
+t1 = time.perf_counter()
+code = twin.cli.main(sys.argv[2:])
+t2 = time.perf_counter()
+with open(sys.argv[1], "w") as fh:
+    json.dump({"in": t2 - t0, "setup": marks["from"] - t1, "stepping": marks["to"] - marks["from"], "end": t2 - marks["to"]}, fh)
+sys.exit(code)
+"""
+"""A ``twin run`` (``twin.cli.main``) timing its phases [s] into the file its first argument names."""
+PHASES = ("setup", "stepping", "end")
+"""The phases of a run the pictures can change."""
+
+
+def timed_run(args: list[str], folder: Path) -> dict[str, float]:
+    """Wall, phase and CPU (user + system) seconds of one ``twin ARGS`` process writing ``folder``."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    phases = folder.with_name("phases.json")
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "twin", *args], cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(phases), *args], cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode not in (0, 1):
         sys.exit(f"twin {' '.join(args)} exited with {proc.returncode}:\n{proc.stdout}{proc.stderr}")
-    stepping = json.loads((folder / "metrics.json").read_text())["wall_time_s"]
-    return wall, stepping, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    times = json.loads(phases.read_text())
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall": wall, **{k: times[k] for k in PHASES}, "rest": wall - sum(times[k] for k in PHASES), "cpu": cpu}
 
 
 def spread(values: list[float]) -> str:
@@ -91,7 +119,7 @@ def main() -> None:
         folder = Path(tmp) / "run"
         common = ["run", SCENARIO, "--no-record", "--progress", "off", "--out", str(folder)]
         cases = {"--no-record": common, "--no-record --no-plots": [*common, "--no-plots"]}
-        times: dict[str, list[tuple[float, float, float]]] = {name: [] for name in cases}
+        times: dict[str, list[dict[str, float]]] = {name: [] for name in cases}
         load = os.getloadavg()[0]
         for round_ in range(args.repeats + 1):  # round 0: untimed warm-up
             for name in list(cases) if round_ % 2 else list(cases)[::-1]:
@@ -102,21 +130,20 @@ def main() -> None:
             f"{sys.executable}: twin run {SCENARIO} (60 s), {args.repeats} pairs; "
             f"load average {load:.2f} before, {os.getloadavg()[0]:.2f} after, on {os.cpu_count()} cores"
         )
-        print(f"  {'medians':24} {'wall [s]':>9} {'stepping':>9} {'the rest':>9} {'CPU [s]':>9}")
+        columns = ("wall", *PHASES, "rest", "cpu")
+        print(f"  {'medians [s]':24}" + "".join(f"{c:>9}" for c in columns) + "   (rest: imports, interpreter start and exit)")
         for name, ts in times.items():
-            wall, stepping, cpu = (statistics.median(t[k] for t in ts) for k in range(3))
-            print(f"  {name:24} {wall:9.3f} {stepping:9.3f} {statistics.median(t[0] - t[1] for t in ts):9.3f} {cpu:9.3f}")
+            print(f"  {name:24}" + "".join(f"{statistics.median(t[c] for t in ts):9.3f}" for c in columns))
         plots, bare = times["--no-record"], times["--no-record --no-plots"]
-        rest = [(a[0] - a[1]) - (b[0] - b[1]) for a, b in zip(plots, bare)]
-        stepping = [a[1] - b[1] for a, b in zip(plots, bare)]
-        total = [a[0] - b[0] for a, b in zip(plots, bare)]
-        cost = statistics.median(rest) + statistics.median(stepping)
-        print("  the pictures add, per pair (with minus without):")
-        print(f"    outside the stepping     {spread(rest)}  the wait for them at the end of the run")
-        print(f"    to the stepping          {spread(stepping)}  the painter importing beside it")
-        print(f"    in all                   {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s; the two medians' sum)")
-        print(f"    total wall, unsplit      {spread(total)}  (mostly the VM's swings)")
-        print(f"    CPU                      {spread([a[2] - b[2] for a, b in zip(plots, bare)])}  the painter's imports and drawing")
+        diff = {c: [a[c] - b[c] for a, b in zip(plots, bare)] for c in columns}
+        cost = sum(statistics.median(diff[c]) for c in PHASES)
+        print("  the pictures add, per pair (with minus without), median and quartiles:")
+        print(f"    set-up                   {spread(diff['setup'])}  the painter started")
+        print(f"    stepping                 {spread(diff['stepping'])}  the painter importing and preparing beside it")
+        print(f"    end of the run           {spread(diff['end'])}  the wait for the drawing")
+        print(f"    in all                   {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s; the three medians' sum)")
+        print(f"    total wall, unsplit      {spread(diff['wall'])}  (mostly the VM's swings)")
+        print(f"    CPU                      {spread(diff['cpu'])}  the painter's imports and drawing")
         print("in process:")
         in_process(Path(tmp))
 
