@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 import twin
+import twin.api
 from tests.test_cli import GOOD, _write
 from twin.report import painter, run_plots
 from twin.timeseries import read_partial
@@ -46,6 +47,17 @@ def test_a_run_s_pictures_are_its_painter_s_and_equal_those_drawn_in_process(tmp
     twin.run_scenario(HITS_STOPS, out=tmp_path / "here", record=False)
     for name in run_plots.PLOT_FILES:
         assert (tmp_path / "run" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("duration, after_set_up", [("1 s", False), ("30 s", True)])
+def test_a_long_run_starts_its_painter_with_its_stepping_a_short_one_before_its_set_up(duration, after_set_up, tmp_path, monkeypatch):
+    order = []
+    build, start = twin.api.build, painter.start
+    monkeypatch.setattr(twin.api, "build", lambda *args: (order.append("set-up"), build(*args))[1])
+    monkeypatch.setattr(painter, "start", lambda: (order.append("painter"), start())[1])
+    run = twin.run_scenario(GOOD.replace('duration = "1 s"', f'duration = "{duration}"'), out=tmp_path, record=False)
+    assert order == (["set-up", "painter"] if after_set_up else ["painter", "set-up"])
+    assert run.notes == [] and all((tmp_path / name).exists() for name in run_plots.PLOT_FILES)
 
 
 @pytest.mark.parametrize("fault", ["died", "late", "cannot-start"])

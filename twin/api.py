@@ -349,7 +349,7 @@ def run_scenario(
     another run holds it; nothing has run then. A file that cannot be written after the run raises
     :class:`twin.atomic.OutputError` (e.g. no space left on device).
     """
-    painter = _painter() if out is not None and plots else None  # first: it imports while the scenario loads and the run steps
+    painter: Painter | None = None  # draws the pictures: started before the set-up of a short run, with the stepping of a long one
     try:
         stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
         with stop_signals.Handlers(stops.append):
@@ -357,12 +357,17 @@ def run_scenario(
             if realtime:
                 loaded = in_real_time(loaded)
             target = _live_target(loaded, live, out=out, record=record)
+            painting = out is not None and plots
+            if painting and not _paints_while_stepping(loaded):
+                painter = _painter()
             with lock_run_folder(out) if out is not None else nullcontext():
                 sim = build(loaded, controller)
                 writer = None
                 if out is not None:
                     from .output import FolderWriter
 
+                    if painting and painter is None:
+                        painter = _painter()
                     writer = FolderWriter(Path(out), loaded, list(sim.channel_names), record=record, live=target, painter=painter)
                 try:
                     if stops:  # before stepping: the run stops before its first step
@@ -394,6 +399,14 @@ def _painter() -> Painter | None:
     from .report.painter import start
 
     return start()
+
+
+def _paints_while_stepping(loaded: LoadedScenario) -> bool:
+    """Whether the run's painter starts with its stepping (a run lasting at least :data:`twin.report.painter.LATE_FROM_S`)
+    rather than before its set-up."""
+    from .report.painter import LATE_FROM_S
+
+    return loaded.scenario.duration >= LATE_FROM_S
 
 
 def _live_target(loaded: LoadedScenario, live: bool | str | None, *, out, record: bool):

@@ -1,6 +1,7 @@
 """A painter process: a run's pictures drawn beside it, in parallel, so that the end of the run waits little for them.
 
-A run that draws its pictures starts a painter as it starts (:class:`Painter`): a child Python (``twin.report.painter
+A run that draws its pictures starts a painter (:class:`Painter`; a run of :data:`LATE_FROM_S` or more as it
+begins to step, a shorter one before its set-up): a child Python (``twin.report.painter
 PARENT_PID`` on its command line) that lowers its priority (``nice`` +10: it never competes with the stepping loop for
 a core) and, while the run steps, imports numpy, matplotlib's Agg canvas and :mod:`twin.report.run_plots` and makes
 the empty figure of each picture (:data:`twin.report.run_plots.BLANKS`, their ticks made ahead: about 1.3 s of CPU in
@@ -39,6 +40,12 @@ TIMEOUT_S = 60.0
 """How long the end of a run waits for its painter's answer [s] (it takes about half a second) before drawing itself."""
 NICE = 10
 """How much a painter lowers its priority (``os.nice``)."""
+LATE_FROM_S = 30.0
+"""A run scheduled to last at least this long [s of simulated time] starts its painter with its stepping, a shorter
+one before its set-up. A painter needs about 1.2 s of CPU to get ready; started with the set-up it shares the
+machine with it and makes it ~0.1 s slower (measured: ``benchmarks/plot_cost.py``; the stepping shows no such
+cost), while a run that steps 30 s (over a second at the default scenario's pace, longer at any slower one)
+gives it that time. A short run's painter needs the head start, else the end of the run waits for its imports."""
 PNG_END = b"IEND\xaeB`\x82"
 """The last 8 bytes of every PNG file (the IEND chunk): an answer that ends otherwise is not used."""
 ROOT = Path(__file__).resolve().parents[2]
