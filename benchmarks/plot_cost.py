@@ -9,7 +9,7 @@ Two measurements:
   the end (metrics, files, the pictures) and, outside, the imports and the interpreter's start and exit. The
   pictures can change the set-up, the stepping (the painter imports and prepares on the core the run leaves free)
   and the end (the wait for their drawing); what they add is the sum of those three phases' medians of the pairs'
-  differences, each printed with its quartiles. This VM's speed swings by tens of percent within seconds: a
+  differences (a negative median, which the pictures cannot cause, counted as 0), each printed with its quartiles. This VM's speed swings by tens of percent within seconds: a
   pair's difference in total wall time is mostly that (printed too, with its quartiles). The CPU time (the run's
   process and its painter) is what the pictures cost the machine. The load average is printed before and after;
 * in process, after the run: importing matplotlib's Agg canvas, drawing each picture (first draw and a repeat), and
@@ -136,12 +136,14 @@ def main() -> None:
             print(f"  {name:24}" + "".join(f"{statistics.median(t[c] for t in ts):9.3f}" for c in columns))
         plots, bare = times["--no-record"], times["--no-record --no-plots"]
         diff = {c: [a[c] - b[c] for a, b in zip(plots, bare)] for c in columns}
-        cost = sum(statistics.median(diff[c]) for c in PHASES)
+        cost = sum(max(0.0, statistics.median(diff[c])) for c in PHASES)  # a phase the pictures seem to shorten: noise, counted 0
         print("  the pictures add, per pair (with minus without), median and quartiles:")
         print(f"    set-up                   {spread(diff['setup'])}  the painter started")
         print(f"    stepping                 {spread(diff['stepping'])}  the painter importing and preparing beside it")
         print(f"    end of the run           {spread(diff['end'])}  the wait for the drawing")
-        print(f"    in all                   {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s; the three medians' sum)")
+        print(
+            f"    in all                   {cost:+6.3f} s  {'ok' if cost <= BUDGET_S else 'OVER'} (budget {BUDGET_S} s; the three medians' sum, a negative one as 0)"
+        )
         print(f"    total wall, unsplit      {spread(diff['wall'])}  (mostly the VM's swings)")
         print(f"    CPU                      {spread(diff['cpu'])}  the painter's imports and drawing")
         print("in process:")
