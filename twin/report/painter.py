@@ -4,8 +4,8 @@ A run that draws its pictures starts a painter (:class:`Painter`; a run of :data
 begins to step, a shorter one before its set-up): a child Python (``twin.report.painter
 PARENT_PID`` on its command line) that lowers its priority (``nice`` +10: it never competes with the stepping loop for
 a core) and, while the run steps, imports numpy, matplotlib's Agg canvas and :mod:`twin.report.run_plots` and makes
-the empty figure of each picture (:data:`twin.report.run_plots.BLANKS`, their ticks made ahead: about 1.3 s of CPU in
-all), then waits on its stdin for one job. At the end of the run :meth:`Painter.paint` sends it the run's
+the empty figure of each picture (:data:`twin.report.run_plots.BLANKS`, their ticks made ahead: about 1-1.2 s of CPU in
+all, measured), then waits on its stdin for one job. At the end of the run :meth:`Painter.paint` sends it the run's
 :class:`twin.report.run_plots.Picture` and the pictures to draw (pickled, ~0.7 MB). The painter forks a copy of itself
 for each picture after the first (everything imported and each blank figure made already, shared copy-on-write: the
 second picture costs no second import), draws the first, and answers with every picture's PNG bytes on its stdout; both draw at once, on two
@@ -42,7 +42,7 @@ NICE = 10
 """How much a painter lowers its priority (``os.nice``)."""
 LATE_FROM_S = 30.0
 """A run scheduled to last at least this long [s of simulated time] starts its painter with its stepping, a shorter
-one before its set-up. A painter needs about 1.2 s of CPU to get ready; started with the set-up it shares the
+one before its set-up. A painter needs about 1-1.2 s of CPU to get ready; started with the set-up it shares the
 machine with it and makes it ~0.1 s slower (measured: ``benchmarks/plot_cost.py``; the stepping shows no such
 cost), while a run that steps 30 s (over a second at the default scenario's pace, longer at any slower one)
 gives it that time. A short run's painter needs the head start, else the end of the run waits for its imports."""
