@@ -283,6 +283,20 @@ def _design_hinf(args: argparse.Namespace) -> int:
     return design_hinf(args.out, rate=args.rate, gamma_tol=args.gamma_tol)
 
 
+def _rig_show(args: argparse.Namespace) -> int:
+    """``twin rig show RIG``: the element table, the trim and the schematic (:mod:`twin.rig_show`)."""
+    from .rig_show import show
+
+    try:
+        sheet, folder = show(args.rig, args.out, args.set)
+    except ScenarioError as err:
+        print(f"twin: error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    print(sheet)
+    print(f"wrote {folder / 'schematic.png'}, {folder / 'rig.json'} and {folder / 'rig.xml'} (its MJCF)")
+    return EXIT_OK
+
+
 def _view(args: argparse.Namespace) -> int:
     from .files.record import view
 
@@ -307,11 +321,15 @@ def _check_run(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     """``twin check A.toml [B.toml ...]``: refuse what ``twin run`` would refuse before stepping (:func:`twin.api.check_runnable`)."""
     from .api import check_runnable
+    from .rig_show import checked_description, looks_like_description
     from .util.errors import shown_path
 
     status = EXIT_OK
     for path in args.scenarios:
         try:
+            if looks_like_description(path):
+                print(f"{shown_path(path)}: ok ({checked_description(str(path.resolve()), args.set)})")
+                continue
             loaded = load(path, args.set, calibration=_calibration(args))
             check_runnable(loaded)
             _warn(loaded.warnings)
@@ -493,6 +511,16 @@ def build_parser() -> argparse.ArgumentParser:
     hinf.add_argument("--rate", type=positive_float, default=1000.0, help="controller rate for the Tustin discretization [Hz] (default 1000)")
     hinf.add_argument("--gamma-tol", type=relative_tolerance, default=1e-3, help="relative tolerance of the gamma bisection, 0-0.5 (default 1e-3)")
     hinf.set_defaults(func=_design_hinf)
+
+    rig = sub.add_parser("rig", help="rig descriptions: their elements, trim and schematic")
+    rig_sub = rig.add_subparsers(dest="rig_command", required=True)
+    rig_show = rig_sub.add_parser("show", help="print a rig's elements with units and its trim; draw its schematic (PNG)")
+    rig_show.add_argument("rig", help="a shipped rig's name (wang2012, beam_two_springs, four_post_body) or a description file (.toml)")
+    rig_show.add_argument("--out", type=Path, default=None, help="folder for schematic.png, rig.json and rig.xml (default: runs/rig-<name>)")
+    rig_show.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="change a key of the description (springs.front.volume0='1.2 L')"
+    )
+    rig_show.set_defaults(func=_rig_show)
 
     view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
     view.add_argument("run", type=Path, help="run folder (or a .rrd file)")

@@ -350,9 +350,23 @@ def starting_values(calibration: Calibration = None) -> dict[str, dict[str, Any]
     return values
 
 
-def on_parameter_set(rig: dict[str, Any], calibration: Calibration = None) -> dict[str, Any]:
-    """A ``[rig]`` table over the chosen parameter set (:func:`starting_values`): the table's values win."""
-    merged: dict[str, Any] = {group: dict(values) for group, values in starting_values(calibration).items()}
+def on_parameter_set(rig: dict[str, Any], calibration: Calibration = None, described: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """A ``[rig]`` table over the chosen parameter set (:func:`starting_values`): the table's values win.
+
+    ``described``: the values a rig description sets (as groups, :func:`twin.rig.description.single.parameter_groups`).
+    They sit over the built-in and shipped values (a description states its own rig) and under a parameter file's
+    (an explicit fit of that rig) and the table's.
+    """
+    choice = calibration_choice(calibration)
+    layers = [starting_values(choice), described or {}]
+    if isinstance(choice, Path):
+        layers.append(
+            {group: {name: entry["value"] for name, entry in entries.items()} for group, entries in parameter_file(choice).get("rig", {}).items()}
+        )
+    merged: dict[str, Any] = {}
+    for layer in layers:
+        for group, values in layer.items():
+            merged[group] = {**merged.get(group, {}), **values}
     for key, value in rig.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict):
             merged[key] = {**merged[key], **value}

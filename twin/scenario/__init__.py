@@ -14,7 +14,6 @@ caused by a ``--set`` item names that item too. Entries of arrays are shown
 * :mod:`.loading`: :func:`load` (a file), :func:`load_text`, :func:`load_dict`, :func:`validate`, the calibration choice;
 * :mod:`.overrides`: ``--set`` items (:func:`parse_override`, :func:`apply_overrides`);
 * :mod:`.errors`: the wording of the one-line errors;
-* :mod:`.files`: TOML reading (:func:`read_toml`, shared with sweep files);
 * :mod:`.command`: the commanded base motion (:class:`Command` block by block, :func:`command_signal`) and the ride-file check.
 
 The excitation tables are :mod:`twin.excitation`'s, the controller tables
@@ -28,8 +27,8 @@ it (docs/architecture.md); the simulation, the files and the apps import it.
 from __future__ import annotations
 
 from ..util.errors import ScenarioError
+from ..util.toml_files import read_toml
 from .command import Command, check_inputs, command_signal
-from .files import read_toml
 from .loading import load, load_dict, load_text, validate
 from .model import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, Expectation, LoadedScenario, PhysicsConfig, Scenario, dump_resolved
 from .overrides import apply_overrides, parse_override

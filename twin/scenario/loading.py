@@ -14,30 +14,85 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ..rig.description import DEFAULT_RIG, Described, load_description
+from ..rig.description.single import ELEMENT_GROUPS, element_keys_as_groups, is_single_circuit, parameter_groups
 from ..rig.params import Calibration, calibration_choice, on_parameter_set
 from ..util.errors import ScenarioError, explain, line, shown_path
+from ..util.schema import KeyedError
+from ..util.toml_files import MAX_DEPTH, parse_toml, read_toml, too_deep
 from .bare_numbers import bare_number_warnings
 from .command import check_inputs
-from .files import MAX_DEPTH, parse_toml, read_toml, too_deep
 from .model import LoadedScenario, Scenario
 from .overrides import apply_overrides, blame
 
 
-def validate(raw: dict[str, Any], source: str, overrides: list[str] | None = None, *, calibration: Calibration = None) -> Scenario:
+def validate(
+    raw: dict[str, Any], source: str, overrides: list[str] | None = None, *, calibration: Calibration = None, base_dir: Path | None = None
+) -> Scenario:
     """Validate a raw scenario table; raise :class:`ScenarioError` on the first problem.
 
     ``overrides``: the ``--set`` items already applied to ``raw``, so a message
     can name the one that caused it. ``calibration``: the rig's parameter set
     (True calibrated, False built-in, a parameter file, None as the environment and the calibration file say now).
+    ``base_dir``: where a rig description's relative path starts (default the working folder).
     """
+    return _validated(raw, source, overrides or [], calibration, base_dir)[0]
+
+
+def _validated(
+    raw: dict[str, Any], source: str, overrides: list[str], calibration: Calibration, base_dir: Path | None
+) -> tuple[Scenario, Described | None]:
     rig = raw.get("rig", {})
-    if isinstance(rig, dict):  # the rig on its parameter set (anything else is refused by the model, naming the key)
-        raw = {**raw, "rig": on_parameter_set(rig, calibration_choice(calibration))}
+    described = None
+    if isinstance(rig, str):  # rig = "name": the description alone
+        rig = {"description": rig}
+    if isinstance(rig, dict):  # the rig on its description and parameter set (anything else is refused by the model, naming the key)
+        described = _described(rig, source, overrides, base_dir)
+        try:
+            table = element_keys_as_groups(described, {key: value for key, value in rig.items() if key != "description"})
+        except KeyedError as err:
+            raise ScenarioError(line(source, f"rig.{err.key}", err.message, blame(overrides, ["rig", *err.key.split(".")], ()))) from None
+        raw = {**raw, "rig": on_parameter_set(table, calibration_choice(calibration), parameter_groups(described))}
     try:
-        return Scenario.model_validate(raw)
+        return Scenario.model_validate(raw), described
     except ValidationError as err:
         complaint = explain(Scenario, raw, err.errors(include_url=False)[0])
-        raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides or [], complaint.keys, complaint.related))) from None
+        related = complaint.related + _element_names(described, complaint.keys)
+        raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
+
+
+def _element_names(described: Described | None, keys: list[str]) -> tuple[str, ...]:
+    """``rig.<group>.<key>`` of a single-circuit rig's element also as ``rig.<elements>.<its name>.<key>`` (how a ``--set`` may have named it)."""
+    if described is None or len(keys) < 2 or keys[0] != "rig":
+        return ()
+    plural = next((p for p, group in ELEMENT_GROUPS.items() if group == keys[1]), None)
+    if plural is None:
+        return ()
+    return (".".join(["rig", plural, next(iter(getattr(described.description, plural))), *keys[2:]]),)
+
+
+def _described(rig: dict[str, Any], source: str, overrides: list[str], base_dir: Path | None) -> Described:
+    """The scenario's rig description (``rig.description``, default the thesis rig), checked; it must be a single-circuit rig to run."""
+    ref = rig.get("description", DEFAULT_RIG)
+    where = blame(overrides, ["rig", "description"], ())
+    if not isinstance(ref, str) or not ref.strip():
+        raise ScenarioError(line(source, "rig.description", f"expected a shipped rig's name or a description file's path, got {ref!r}", where))
+    try:
+        described = load_description(ref, base_dir)
+    except KeyedError as err:
+        raise ScenarioError(line(source, f"rig.{err.key}", err.message, where)) from None
+    if not is_single_circuit(described):
+        d = described.description
+        raise ScenarioError(
+            line(
+                source,
+                "rig.description",
+                f"rig {described.name!r} ({len(d.springs)} spring(s), {len(d.posts)} post(s), {d.carrier.dof}) is a network this twin "
+                "checks and draws (twin rig show) but cannot step yet: it runs one post, one spring, one pipe with its valve and one volume",
+                where,
+            )
+        )
+    return described
 
 
 def load(path: str | Path, overrides: list[str] | None = None, *, calibration: Calibration = None) -> LoadedScenario:
@@ -115,9 +170,11 @@ def _loaded(
     if name is not None:
         raw.setdefault("name", name)
     choice = calibration_choice(calibration)
-    scenario = validate(raw, source, overrides, calibration=choice)
+    base_dir = path.parent if path is not None else (Path(folder) if folder is not None else None)
+    scenario, described = _validated(raw, source, overrides, choice, base_dir)
     loaded = LoadedScenario(
         scenario=scenario,
+        rig_description=described,
         path=path,
         raw=raw,
         text=text,

@@ -145,6 +145,8 @@ class LoadedScenario(BaseModel):
     """Where relative paths (a ride file) start when there is no ``path``; None: the working folder."""
     origin: str = "<scenario>"
     """How error messages name a scenario that has no ``path``."""
+    rig_description: Any = None
+    """The rig's description (:class:`twin.rig.description.Described`) the rig's values were read from; None: not recorded."""
     warnings: list[str] = []
     """One line each about a value accepted but perhaps not meant (:func:`~.bare_numbers.bare_number_warnings`)."""
 

@@ -8,7 +8,7 @@ import tomllib
 from typing import Any
 
 from ..util.errors import ScenarioError, brief, show
-from .files import MAX_DEPTH, too_deep
+from ..util.toml_files import MAX_DEPTH, too_deep
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:

@@ -1,4 +1,4 @@
-"""Reading TOML files (scenarios, sweeps) with one-line errors.
+"""Reading TOML files (scenarios, sweeps, rig descriptions) with one-line errors.
 
 A UTF-8 byte-order mark at the start is accepted (editors on Windows write one). Every problem is one line naming
 the file: invalid TOML (with its line and column), an integer longer than Python reads (4300 digits), and values nested
@@ -14,7 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from ..util.errors import ScenarioError, line, shown_path
+from .errors import ScenarioError, line, shown_path
 
 NEWLINE = "\n"
 MAX_DEPTH = 32

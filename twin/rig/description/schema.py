@@ -1,0 +1,128 @@
+"""The rig description's tables: the carrier, the shaker posts, the pneumatic elements and the shared gas/sensor groups.
+
+Every element is a named table (``[springs.front]``, ``[volumes.tank]``) whose keys are the parameters of the
+thesis rig's part of that kind (:mod:`twin.rig.params`), plus where it sits and what it joins. A key an element
+leaves unset is the thesis rig's value of that part (the shipped calibration's where it is calibrated), so a
+description states only what differs from Wang's rig, and ``twin rig show`` prints every value in effect.
+
+Positions are on the carrier's footprint, ``[x, y]`` in metres from its centre of mass: x forward (pitch: the
+front goes down for positive pitch), y to the left (roll: the left goes up for positive roll).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, field_validator
+
+from ...util.schema import KeyedError, Strict
+from ..params import (
+    AbsolutePressure,
+    AccumulatorParams,
+    CarrierParams,
+    GasParams,
+    Group,
+    Length,
+    PipeParams,
+    SensorParams,
+    ShakerParams,
+    SpringParams,
+    ThermalParams,
+    ThesisModelParams,
+    ValveParams,
+    in_si,
+    param,
+)
+
+Inertia = Annotated[float, in_si("kg*m**2")]
+Position = Annotated[list[Length], Field(min_length=2, max_length=2)]
+DOFS = ("heave", "heave_pitch", "heave_pitch_roll")
+"""The carrier's degrees of freedom: heave only (between vertical guides), heave + pitch (a beam), heave + pitch + roll (a body)."""
+MAX_POSTS = 4
+ATMOSPHERE = "atmosphere"
+"""The name of the ambient air, a chamber of fixed pressure (``rig.gas.ambient_pressure``) every description has."""
+
+
+class Meta(Strict):
+    title: str = ""
+    source: str = ""
+    notes: str = ""
+
+
+class CarrierSpec(CarrierParams):
+    """The sprung body: its mass and guide friction (the thesis carrier's unless set), its freedoms and inertia."""
+
+    dof: Literal["heave", "heave_pitch", "heave_pitch_roll"] = Field("heave", description="degrees of freedom of the carrier")
+    inertia: Annotated[list[Inertia], Field(min_length=3, max_length=3)] = param(
+        [5.98, 8.08, 11.67],
+        "kg*m^2",
+        "principal moments about the centre of mass (roll x, pitch y, yaw z); the thesis carrier's: plates 0.56 x 0.40 m",
+    )
+    size: Annotated[list[Length], Field(min_length=3, max_length=3)] = param(
+        [0.8, 0.44, 0.2], "m", "drawn size (x length, y width, z height) of the carrier's frame and plates"
+    )
+
+
+class PostSpec(ShakerParams):
+    """A shaker post (servo-hydraulic cylinder and table) under one or more springs."""
+
+    position: Position = param([0.0, 0.0], "m", "x, y of the post's axis on the footprint")
+
+
+class SpringSpec(SpringParams):
+    """An air spring between a post's table and the carrier (the thesis's parametric sleeve unless set)."""
+
+    post: str = Field("", description="the post the spring stands on ('' when the rig has one post)")
+    position: Position = param([0.0, 0.0], "m", "x, y of the spring's axis on the footprint")
+    pressure: AbsolutePressure | None = param(None, "Pa", "absolute gas pressure at the start; None: trimmed to carry the load at nominal height")
+
+
+class VolumeSpec(AccumulatorParams):
+    """A fixed volume: an accumulator, a tank, a reservoir."""
+
+    pressure: AbsolutePressure | None = param(None, "Pa", "absolute pressure at the start; None: that of the spring it is joined to")
+
+
+class PipeSpec(PipeParams):
+    """A pipe between two chambers, with an optional valve inline (at ``valve_position`` of its volume from ``between[0]``)."""
+
+    between: Annotated[list[str], Field(min_length=2, max_length=2)] = Field(..., description="the two chambers the pipe joins")
+    valve: str = Field("", description="a valve sitting in the pipe ('' for none)")
+
+
+class ValveSpec(ValveParams):
+    """A valve: the thesis's proportional solenoid valve unless set. Inline in a pipe (the pipe names it), or ``between`` two chambers."""
+
+    kind: Literal["proportional"] = "proportional"
+    between: Annotated[list[str], Field(min_length=2, max_length=2)] | None = Field(None, description="the two chambers a valve not in a pipe joins")
+
+
+class SupplySpec(Group):
+    """A supply of air at a fixed pressure (a compressor and regulator)."""
+
+    pressure: AbsolutePressure = param(..., "Pa", "absolute supply pressure", gt=0)
+
+
+class RigDescription(Strict):
+    """A whole rig: ``[meta]``, ``[carrier]``, ``[posts.*]``, ``[springs.*]``, ``[volumes.*]``, ``[pipes.*]``, ``[valves.*]``,
+    ``[supplies.*]`` and the shared ``[gas]``, ``[thermal]``, ``[sensors]``, ``[thesis]`` groups of :mod:`twin.rig.params`."""
+
+    meta: Meta = Meta()
+    carrier: CarrierSpec = Field(default_factory=CarrierSpec)
+    posts: dict[str, PostSpec] = Field(..., min_length=1)
+    springs: dict[str, SpringSpec] = Field(..., min_length=1)
+    volumes: dict[str, VolumeSpec] = {}
+    pipes: dict[str, PipeSpec] = {}
+    valves: dict[str, ValveSpec] = {}
+    supplies: dict[str, SupplySpec] = {}
+    gas: GasParams = Field(default_factory=GasParams)
+    thermal: ThermalParams = Field(default_factory=ThermalParams)
+    sensors: SensorParams = Field(default_factory=SensorParams)
+    thesis: ThesisModelParams = Field(default_factory=ThesisModelParams)
+
+    @field_validator("posts")
+    @classmethod
+    def _at_most_four_posts(cls, posts: dict[str, PostSpec]) -> dict[str, PostSpec]:
+        if len(posts) > MAX_POSTS:
+            raise KeyedError(list(posts)[MAX_POSTS], f"expected at most {MAX_POSTS} shaker posts, got {len(posts)}: {', '.join(posts)}")
+        return posts
