@@ -61,6 +61,9 @@ def orifice_mass_flow(p_up: float, t_up: float, p_down: float, area: float, gamm
     return area * p_up * math.sqrt(2.0 * g / ((g - 1.0) * gas_constant * t_up) * psi)
 
 
+NO_VALVE_AREA = 1e12
+"""The orifice area [m^2] of a path without a valve: ``1/A^2 = 1/a^2 + K/Ap^2`` is then ``K/Ap^2`` to rounding."""
+
 # Layout of FlowPath.constants, the flat array the compiled kernels read.
 FULL_AREA, PIPE_LOSS_PER_AREA2, LAMINAR_RT, VALVE_LAMINAR_RT, CRITICAL_RATIO, CHOKED, SUBSONIC, INV_GAMMA = range(8)
 N_FLOW_CONSTANTS = 8
@@ -115,17 +118,33 @@ class FlowPath:
 
     @classmethod
     def from_params(cls, params) -> FlowPath:
-        """Build from a :class:`twin.rig.params.RigParams`."""
-        v, p, gas = params.valve, params.pipe, params.gas
-        pipe_area = math.pi / 4 * p.diameter**2
+        """Build from a :class:`twin.rig.params.RigParams` (its one pipe and valve)."""
+        return cls.from_parts(params.pipe, params.valve, params.gas)
+
+    @classmethod
+    def from_parts(cls, pipe, valve, gas) -> FlowPath:
+        """Build from a pipe (:class:`~twin.rig.params.PipeParams`, or None: no pipe, the valve alone), a valve
+        (:class:`~twin.rig.params.ValveParams`, or None: the pipe alone, always open) and the gas (``GasParams``).
+
+        Without a valve the path's orifice area is :data:`NO_VALVE_AREA`, so large that the series area is the
+        pipe's own to rounding; without a pipe there is neither pipe loss nor laminar resistance (the orifice alone).
+        """
+        if valve is not None:
+            valve_area = valve.discharge_coefficient * math.pi / 4 * valve.orifice_diameter**2
+            valve_laminar = valve.laminar_resistance
+        else:
+            valve_area, valve_laminar = NO_VALVE_AREA, 0.0
+        if pipe is None:
+            return cls(valve_area, 1.0, 0.0, 0.0, gas.gamma, gas.gas_constant, valve_laminar)
+        pipe_area = math.pi / 4 * pipe.diameter**2
         return cls(
-            valve_area_full=v.discharge_coefficient * math.pi / 4 * v.orifice_diameter**2,
+            valve_area_full=valve_area,
             pipe_area=pipe_area,
-            pipe_loss=p.friction_factor * p.length / p.diameter + p.minor_loss,
-            laminar_resistance_mu=32.0 * gas.viscosity * p.length / (p.diameter**2 * pipe_area),
+            pipe_loss=pipe.friction_factor * pipe.length / pipe.diameter + pipe.minor_loss,
+            laminar_resistance_mu=32.0 * gas.viscosity * pipe.length / (pipe.diameter**2 * pipe_area),
             gamma=gas.gamma,
             gas_constant=gas.gas_constant,
-            valve_laminar_resistance=v.laminar_resistance,
+            valve_laminar_resistance=valve_laminar,
         )
 
     def equivalent_area(self, opening: float) -> float:

@@ -1,0 +1,98 @@
+"""A description's pneumatic network as the compiled model's tables (:class:`twin.rig.pneumatics.network.NetworkGas`).
+
+Volumes: a spring's is its own at nominal height plus its share of the pipes at it, a volume's likewise; a pipe's
+volume is shared between its two ends, ``valve_position`` of it at ``between[0]`` (where its valve sits; half
+each without a valve); a share at a supply or the atmosphere is lost in its fixed pressure. Every gas chamber
+starts at its trim pressure (:mod:`.trim`) and the gas temperature; the walls stay at the gas temperature.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..pneumatics.flow import FlowPath
+from ..pneumatics.network import (
+    C_FIXED_PRESSURE,
+    C_MASS,
+    C_TEMPERATURE,
+    C_VOLUME,
+    K_DECAY,
+    K_DT,
+    K_GAMMA,
+    K_GAMMA_M1,
+    K_PA,
+    K_R,
+    K_TW,
+    N_CHAMBER,
+    N_CONSTANTS,
+    N_PATH,
+    N_SPRING,
+    P_A,
+    P_B,
+    P_FLOW,
+    P_VALVE,
+    S_AEFF0,
+    S_CHAMBER,
+    S_DVDX,
+    S_HALF_SLOPE,
+    S_SLOPE,
+    S_V0,
+    NetworkGas,
+)
+from .catalogue import Described
+from .trim import Trim, trim
+
+
+def network_gas(described: Described, dt: float, t: Trim | None = None) -> NetworkGas:
+    """The network of ``described`` at its trim (module docstring), for physics step ``dt`` [s]."""
+    d, net = described.description, described.network
+    t = t or trim(described)
+    gas = d.gas
+    chambers = tuple(net.chambers)
+    index = {name: i for i, name in enumerate(chambers)}
+    share = dict.fromkeys(chambers, 0.0)
+    for path in net.paths:
+        if path.pipe is None:
+            continue
+        pipe = d.pipes[path.pipe]
+        volume = math.pi / 4 * pipe.diameter**2 * pipe.length  # RigParams.pipe_volume
+        share[path.ends[0]] += pipe.valve_position * volume
+        share[path.ends[1]] += (1.0 - pipe.valve_position) * volume
+    r, t0 = gas.gas_constant, gas.temperature
+    ch = np.zeros((len(chambers), N_CHAMBER))
+    for name, i in index.items():
+        kind = net.chambers[name]
+        ch[i, C_TEMPERATURE] = t0
+        if kind == "springs":
+            v = d.springs[name].volume0 + share[name]
+            ch[i, C_VOLUME], ch[i, C_MASS] = v, t.springs[name].pressure * v / (r * t0)
+        elif kind == "volumes":
+            v = d.volumes[name].volume + share[name]
+            ch[i, C_VOLUME], ch[i, C_MASS] = v, t.volumes[name] * v / (r * t0)
+        else:
+            ch[i, C_VOLUME] = 1.0
+            ch[i, C_FIXED_PRESSURE] = d.supplies[name].pressure if kind == "supplies" else gas.ambient_pressure
+    springs = tuple(d.springs)
+    sp = np.zeros((len(springs), N_SPRING))
+    for j, name in enumerate(springs):
+        s = d.springs[name]
+        sp[j, S_CHAMBER] = index[name]
+        sp[j, S_V0], sp[j, S_DVDX], sp[j, S_HALF_SLOPE] = s.volume0 + share[name], s.dvdx, 0.5 * s.aeff_slope
+        sp[j, S_AEFF0], sp[j, S_SLOPE] = s.aeff0, s.aeff_slope
+    valves = tuple(d.valves)
+    paths = np.zeros((len(net.paths), N_PATH))
+    for k, path in enumerate(net.paths):
+        paths[k, P_A], paths[k, P_B] = index[path.ends[0]], index[path.ends[1]]
+        paths[k, P_VALVE] = valves.index(path.valve) if path.valve else -1
+        pipe = d.pipes[path.pipe] if path.pipe else None
+        valve = d.valves[path.valve] if path.valve else None
+        paths[k, P_FLOW:] = FlowPath.from_parts(pipe, valve, gas).constants
+    c = np.zeros(N_CONSTANTS)
+    tau = d.thermal.time_constant
+    c[K_R], c[K_GAMMA], c[K_GAMMA_M1], c[K_PA] = r, gas.gamma, gas.gamma - 1.0, gas.ambient_pressure
+    c[K_DECAY] = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
+    c[K_TW], c[K_DT] = t0, dt
+    names = {"chambers": chambers, "springs": springs, "paths": tuple(p.name for p in net.paths), "valves": valves}
+    return NetworkGas(ch, sp, paths, c, names)
