@@ -86,9 +86,7 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
     for k, path in enumerate(net.paths):
         paths[k, P_A], paths[k, P_B] = index[path.ends[0]], index[path.ends[1]]
         paths[k, P_VALVE] = valves.index(path.valve) if path.valve else -1
-        pipe = d.pipes[path.pipe] if path.pipe else None
-        valve = d.valves[path.valve] if path.valve else None
-        paths[k, P_FLOW:] = FlowPath.from_parts(pipe, valve, gas).constants
+        paths[k, P_FLOW:] = FlowPath.from_parts(d.pipes.get(path.pipe or ""), d.valves.get(path.valve or ""), gas).constants
     c = np.zeros(N_CONSTANTS)
     tau = d.thermal.time_constant
     c[K_R], c[K_GAMMA], c[K_GAMMA_M1], c[K_PA] = r, gas.gamma, gas.gamma - 1.0, gas.ambient_pressure

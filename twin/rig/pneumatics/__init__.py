@@ -7,6 +7,9 @@ Two models share one interface (:class:`~twin.rig.pneumatics.base.PneumaticModel
 * ``thesis``: the thesis's Eq. 3.25 family (laminar pipe conductance scaled by
   Kcr = g(V)), implemented as published, with its unit reading documented.
 
+:mod:`.network` is the ``physical`` model of a whole described network (chambers joined by flow paths), with
+the single circuit's step for every element (bit for bit the ``physical`` model on the thesis's layout).
+
 Part of :mod:`twin.rig`: it may import the rig's parameters, the compiled-kernel settings and :mod:`twin.util`;
 neither the stepping loop nor the MuJoCo model (an import contract).
 """

@@ -91,7 +91,9 @@ def _build_network_step(stamp: int):
     """The compiled step, its cache keyed to ``stamp`` (this module, :mod:`.flow` and :mod:`.physical`)."""
 
     @kernel
-    def network_gas_step(ch: np.ndarray, sp: np.ndarray, paths: np.ndarray, openings: np.ndarray, c: np.ndarray, xr: np.ndarray, force: np.ndarray) -> None:
+    def network_gas_step(
+        ch: np.ndarray, sp: np.ndarray, paths: np.ndarray, openings: np.ndarray, c: np.ndarray, xr: np.ndarray, force: np.ndarray
+    ) -> None:
         """One physics step of the network (module docstring, steps 1-4).
 
         ``ch``, ``sp``, ``paths``: the chamber, spring and path tables (column layouts above), updated in place;

@@ -1,0 +1,167 @@
+"""The pneumatic network and the described rig's loop (issue 25, items 1, 5 and 6): physics checks with numbers.
+
+* the network's gas step with one spring, one path and one volume is the single circuit's step bit for bit;
+* a closed rigid network conserves gas mass and energy (1e-12) while its pressures equalize; a supply fills a
+  spring towards its pressure and never past it, the atmosphere empties one towards ambient and never below;
+* N identical units in parallel under N times the mass move like one unit (1e-9);
+* each shipped rig's linearized modes match the linear calculation from its description (mass and stiffness
+  matrices: closed-valve adiabatic spring rates on the spring positions) within 3 %, and a cross-link between
+  two springs lowers the pitch stiffness by the pneumatic term the linear formula gives.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+
+import numpy as np
+import pytest
+import tomli_w
+
+from twin.analysis.network_modes import network_modes
+from twin.rig.description import load_description
+from twin.rig.description.catalogue import RIGS
+from twin.rig.description.gas import network_gas
+from twin.rig.description.trim import trim
+from twin.rig.params import RigParams
+from twin.rig.pneumatics.network import S_V0
+from twin.rig.pneumatics.physical import PhysicalModel
+from twin.run.network import NetworkRun
+
+DT = 5e-4
+
+
+def raw_of(name: str) -> dict:
+    return copy.deepcopy(tomllib.loads((RIGS / f"{name}.toml").read_text()))
+
+
+def described(tmp_path, raw: dict, name: str = "rig.toml"):
+    path = tmp_path / name
+    path.write_text(tomli_w.dumps(raw))
+    return load_description(str(path))
+
+
+def test_one_circuit_of_the_network_is_the_single_circuit_model_bit_for_bit():
+    net = network_gas(load_description("wang2012"), DT)
+    single = PhysicalModel(RigParams())
+    rng = np.random.default_rng(3)
+    for k in range(6000):  # 3 s: the valve closing, opening, the flow reversing
+        xr = 0.02 * math.sin(2 * math.pi * 1.7 * k * DT) + 1e-4 * rng.standard_normal()
+        opening = min(1.0, max(0.0, 0.5 + 0.6 * math.sin(2 * math.pi * 0.7 * k * DT)))
+        force = single.advance(xr, opening, DT)
+        assert net.advance(np.array([xr]), np.array([opening]))[0] == force, k
+        assert (net.pressure("spring"), net.pressure("accumulator")) == (single.ps, single.pr)
+        assert net.mass_flow("pipe") == single.mdot
+
+
+def test_a_closed_rigid_network_conserves_mass_and_energy_while_its_pressures_equalize(tmp_path):
+    raw = raw_of("beam_two_springs")
+    raw["springs"]["front"]["pressure"] = "80 psi"  # absolute, against the rear's 71 psi: air moves through the three valves
+    raw["thermal"] = {"time_constant": math.inf}  # adiabatic walls: the gas's internal energy is all its energy
+    gas = network_gas(described(tmp_path, raw), DT)
+    mass, energy = gas.gas_mass(), gas.internal_energy()
+    for _ in range(40000):  # 20 s with every valve wide open, the springs held at nominal height
+        gas.advance(np.zeros(2), np.ones(3))
+    assert gas.gas_mass() == pytest.approx(mass, rel=1e-12)
+    assert gas.internal_energy() == pytest.approx(energy, rel=1e-12)
+    pressures = [gas.pressure(c) for c in ("front", "rear", "front_accumulator", "rear_accumulator")]
+    assert max(pressures) - min(pressures) < 1e-3 * max(pressures)
+
+
+def test_a_supply_fills_a_spring_towards_its_pressure_and_the_atmosphere_empties_it_towards_ambient(tmp_path):
+    raw = raw_of("wang2012")
+    raw["supplies"] = {"feed": {"pressure": "120 psi"}}
+    raw["valves"]["fill"] = {"between": ["feed", "spring"]}
+    raw["valves"]["vent"] = {"between": ["spring", "atmosphere"]}
+    gas = network_gas(described(tmp_path, raw), DT)
+    supply = gas.pressure("feed")
+    filling = []
+    for _ in range(20000):
+        gas.advance(np.zeros(1), np.array([0.0, 1.0, 0.0]))  # the main valve shut, the fill valve open
+        filling.append(gas.pressure("spring"))
+    assert all(b >= a for a, b in zip(filling, filling[1:], strict=False)) and filling[-1] <= supply
+    assert filling[-1] > 0.99 * supply
+    ambient = raw_of("wang2012").get("gas", {}).get("ambient_pressure", 101325.0)
+    for _ in range(40000):
+        gas.advance(np.zeros(1), np.array([0.0, 0.0, 1.0]))  # vented
+        assert gas.pressure("spring") >= ambient
+    assert gas.pressure("spring") < ambient * 1.01
+
+
+def test_n_identical_units_in_parallel_under_n_times_the_mass_move_like_one(tmp_path):
+    """Below the bump stops and without dry friction: MuJoCo regularizes a soft constraint (a friction row, a stop)
+    by the inverse mass that row sees, which is not the same for one unit and for N units under a heavier carrier
+    (with the friction of the thesis rig scaled N times the difference is 8e-8, measured)."""
+    n = 3
+    one = raw_of("wang2012")
+    one["carrier"]["guide_friction"] = 0.0
+    one["springs"]["spring"]["bag_friction"] = 0.0
+    many = copy.deepcopy(one)
+    many["carrier"]["mass"] = n * one["carrier"]["mass"]
+    for table in ("posts", "springs", "pipes", "valves", "volumes"):
+        many[table] = {}
+    for i in range(n):
+        many["posts"][f"post{i}"] = dict(one["posts"]["table"], position=[0.3 * i, 0.0])
+        many["springs"][f"bag{i}"] = dict(one["springs"]["spring"], post=f"post{i}", position=[0.3 * i, 0.0])
+        many["pipes"][f"line{i}"] = dict(one["pipes"]["pipe"], between=[f"bag{i}", f"tank{i}"], valve=f"valve{i}")
+        many["valves"][f"valve{i}"] = dict(one["valves"]["valve"])
+        many["volumes"][f"tank{i}"] = dict(one["volumes"]["accumulator"])
+    t = np.arange(8001) * DT  # 4 s of a 0.2 in sine at 11 rad/s, the valves at 6 V
+    base = 0.2 * 0.0254 * np.sin(11 * t)
+    single = NetworkRun(described(tmp_path, one, "one.toml"), voltages={"valve": 6.0}).run(base[None])
+    parallel = NetworkRun(described(tmp_path, many, "many.toml"), voltages={f"valve{i}": 6.0 for i in range(n)}).run(np.tile(base, (n, 1)))
+    assert single.hits == {"spring": 0}
+    for a, b in (("xs_m", "xs_m"), ("xr_spring_m", "xr_bag1_m"), ("p_spring_pa", "p_bag2_pa"), ("p_accumulator_pa", "p_tank0_pa")):
+        x, y = single.channels[a], parallel.channels[b]
+        assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), a
+
+
+def linear_frequencies(d) -> list[float]:
+    """The undamped natural frequencies [Hz] of M^-1 K: M the carrier's mass and inertias, K the closed-valve adiabatic
+    spring rates ``gamma p A dV/dx / V - dA/dx (p - pa)`` placed at the springs (heave 1, pitch -x, roll +y)."""
+    spec, t = d.description, trim(d)
+    gas = network_gas(d, DT, t)
+    n = {"heave": 1, "heave_pitch": 2, "heave_pitch_roll": 3}[spec.carrier.dof]
+    k_matrix = np.zeros((n, n))
+    for j, (name, s) in enumerate(spec.springs.items()):
+        p = t.springs[name].pressure
+        k = spec.gas.gamma * p * s.aeff0 * s.dvdx / gas.sp[j, S_V0] - s.aeff_slope * (p - spec.gas.ambient_pressure)
+        lever = np.array([1.0, -s.position[0], s.position[1]])[:n]
+        k_matrix += k * np.outer(lever, lever)
+    mass = np.diag([spec.carrier.mass, spec.carrier.inertia[1], spec.carrier.inertia[0]][:n])
+    return sorted(float(w) / (2 * math.pi) for w in np.sqrt(np.linalg.eigvals(np.linalg.solve(mass, k_matrix)).real))
+
+
+@pytest.mark.parametrize("name", ["wang2012", "beam_two_springs", "four_post_body"])
+def test_the_linearized_modes_match_the_linear_calculation_from_the_description(name):
+    d = load_description(name)
+    modes = network_modes(d)
+    expected = linear_frequencies(d)
+    assert len(modes) == len(expected)
+    for mode, frequency in zip(modes, expected, strict=True):
+        assert mode.frequency_hz == pytest.approx(frequency, rel=0.03), mode
+
+
+def test_a_cross_link_lowers_the_pitch_stiffness_by_the_pneumatic_term(tmp_path):
+    """Linked by a short wide pipe, front and rear share one pressure: in pitch their volume changes cancel and only
+    the area-slope term ``-dA/dx (p - pa)`` stiffens the beam; heave keeps its closed-valve stiffness."""
+    raw = raw_of("beam_two_springs")
+    raw["pipes"]["cross"] = {"between": ["front", "rear"], "length": "0.3 m", "diameter": "25 mm"}
+    d = described(tmp_path, raw)
+    spec, t = d.description, trim(d)
+    pitch = {m.dominant: m for m in network_modes(d)}["pitch"]
+    inertia = spec.carrier.inertia[1]
+    pa = spec.gas.ambient_pressure
+    linked = sum(-s.aeff_slope * (t.springs[n].pressure - pa) * s.position[0] ** 2 for n, s in spec.springs.items())
+    assert inertia * (2 * math.pi * pitch.frequency_hz) ** 2 == pytest.approx(linked, rel=0.03)
+    alone = load_description("beam_two_springs")
+    closed = inertia * (2 * math.pi * {m.dominant: m for m in network_modes(alone)}["pitch"].frequency_hz) ** 2
+    gas = network_gas(alone, DT)
+    pneumatic = sum(
+        spec.gas.gamma * t.springs[n].pressure * s.aeff0 * s.dvdx / gas.sp[j, S_V0] * s.position[0] ** 2
+        for j, (n, s) in enumerate(spec.springs.items())
+    )
+    measured = inertia * (2 * math.pi * pitch.frequency_hz) ** 2
+    assert closed - measured == pytest.approx(pneumatic, rel=0.03)
+    assert pneumatic > linked  # the larger part of the beam's closed-valve pitch stiffness

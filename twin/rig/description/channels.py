@@ -1,0 +1,79 @@
+"""The channels a described rig records, named after its elements, and where each sits in a sample row.
+
+Names carry the element and the SI unit (as :mod:`twin.rig.channels` does for the single circuit):
+
+* ``t_s``; per post ``xd_cmd_<post>_m``, ``xd_<post>_m``, ``shaker_force_<post>_n``;
+* the carrier: ``xs_m`` (heave of its centre of mass, up), ``as_m_s2`` (its acceleration, gravity excluded),
+  ``pitch_rad`` and ``pitch_rate_rad_s`` (front down positive), ``roll_rad`` and ``roll_rate_rad_s`` (left up
+  positive) for the freedoms it has;
+* per spring ``xs_<spring>_m`` (the carrier above it), ``xr_<spring>_m`` (its stroke, extension positive),
+  ``xr_dot_<spring>_m_s``, ``spring_force_<spring>_n``;
+* per gas chamber (spring or volume) ``p_<name>_pa`` (absolute), ``t_<name>_k``, ``m_<name>_kg``;
+* per path ``mdot_<path>_kg_s`` (from its ``between[0]`` to ``between[1]`` positive);
+* per valve ``valve_voltage_<valve>_v``, ``valve_opening_<valve>`` (0..1);
+* the transducers: ``sensor_xs_<spring>_v`` (a position transducer on the carrier above each spring),
+  ``sensor_xd_<post>_v`` (one on each post), ``sensor_p_<spring>_v`` (gauge pressure of each spring), with the
+  ``[sensors]`` sensitivities, noise and A/D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .catalogue import Described
+
+CARRIER_CHANNELS = ("xs_m", "as_m_s2", "pitch_rad", "pitch_rate_rad_s", "roll_rad", "roll_rate_rad_s")
+"""The carrier's channels, in the order of :attr:`Columns.carrier`."""
+
+
+@dataclass(frozen=True)
+class Columns:
+    """Column of each channel in a sample row (-1: the rig has no such quantity), per element in the description's order."""
+
+    names: tuple[str, ...]
+    posts: np.ndarray  # (posts, 3): xd_cmd, xd, shaker_force
+    carrier: np.ndarray  # (6,): CARRIER_CHANNELS
+    springs: np.ndarray  # (springs, 4): xs above it, xr, xr_dot, force
+    chambers: np.ndarray  # (chambers, 3): p, t, m (-1 for a fixed pressure)
+    paths: np.ndarray  # (paths,): mdot
+    valves: np.ndarray  # (valves, 2): voltage, opening
+    sensors: np.ndarray  # (springs + posts + springs,): sensor_xs per spring, sensor_xd per post, sensor_p per spring
+
+    def unit(self, name: str) -> str:
+        """The SI unit of channel ``name`` (from its suffix)."""
+        for suffix, unit in (("_m_s2", "m/s^2"), ("_rad_s", "rad/s"), ("_kg_s", "kg/s"), ("_m_s", "m/s"), ("_rad", "rad"), ("_kg", "kg"),
+                             ("_pa", "Pa"), ("_m", "m"), ("_n", "N"), ("_v", "V"), ("_k", "K"), ("_s", "s")):  # fmt: skip
+            if name.endswith(suffix):
+                return unit
+        return "1"
+
+
+def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, ...]) -> Columns:
+    """The row layout of ``described`` (``chambers``, ``paths``: the network model's order of its rows)."""
+    d = described.description
+    names: list[str] = []
+
+    def add(name: str) -> int:
+        names.append(name)
+        return len(names) - 1
+
+    add("t_s")
+    posts = np.array([[add(f"xd_cmd_{p}_m"), add(f"xd_{p}_m"), add(f"shaker_force_{p}_n")] for p in d.posts], dtype=np.int64).reshape(-1, 3)
+    has = {"xs_m": True, "as_m_s2": True, "pitch_rad": d.carrier.dof != "heave", "pitch_rate_rad_s": d.carrier.dof != "heave"}
+    has["roll_rad"] = has["roll_rate_rad_s"] = d.carrier.dof == "heave_pitch_roll"
+    carrier = np.array([add(name) if has[name] else -1 for name in CARRIER_CHANNELS], dtype=np.int64)
+    springs = np.array(
+        [[add(f"xs_{s}_m"), add(f"xr_{s}_m"), add(f"xr_dot_{s}_m_s"), add(f"spring_force_{s}_n")] for s in d.springs], dtype=np.int64
+    ).reshape(-1, 4)
+    kinds = described.network.chambers
+    table = [[add(f"p_{c}_pa"), add(f"t_{c}_k"), add(f"m_{c}_kg")] if kinds[c] in ("springs", "volumes") else [-1, -1, -1] for c in chambers]
+    chamber_cols = np.array(table, dtype=np.int64).reshape(-1, 3)
+    path_cols = np.array([add(f"mdot_{p}_kg_s") for p in paths], dtype=np.int64)
+    valves = np.array([[add(f"valve_voltage_{v}_v"), add(f"valve_opening_{v}")] for v in d.valves], dtype=np.int64).reshape(-1, 2)
+    sensors = np.array(
+        [add(f"sensor_xs_{s}_v") for s in d.springs] + [add(f"sensor_xd_{p}_v") for p in d.posts] + [add(f"sensor_p_{s}_v") for s in d.springs],
+        dtype=np.int64,
+    )
+    return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valves, sensors)

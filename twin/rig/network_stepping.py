@@ -1,0 +1,161 @@
+"""The compiled physics loop of a described rig: every spring, valve, post and chamber between control samples.
+
+The single circuit's loop (:mod:`twin.rig.stepping`) for any network: per physics step each spring's stroke from
+``qpos`` (its tendon's coefficients), the bump-stop check per spring, every valve's lag, the network's gas step
+(:func:`twin.rig.pneumatics.network.network_gas_step`), each spring's force into its actuator, each post's servo
+input, ``mj_step``; at a control sample, a row of every channel (:mod:`twin.rig.description.channels`) with the
+transducers' A/D, and the interlocks. It returns early, as the single loop does, on a spring's new bump-stop hit
+(``EVENT[0]`` says which spring) and on an overrun past the stops.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+
+from . import layout as layout_module
+from . import sensors as sensors_module
+from . import valve as valve_module
+from .compiled import kernel, source_stamp
+from .layout import positions
+from .pneumatics import flow as flow_module
+from .pneumatics import network as network_module
+from .pneumatics import physical as physical_module
+from .pneumatics.network import C_FIXED_PRESSURE, C_MASS, C_TEMPERATURE, K_R, P_DM, chamber_pressure, network_gas_step
+from .stepping import mj_step
+from .valve import OPENING, valve_step
+
+WHY_NETWORK = positions("WhyNetwork", ("reached", "new_hit", "overrun", "sampled", "non_finite", "overpressure", "non_positive_pressure"))
+"""The codes :func:`advance_network` returns."""
+# The float constants (``lp``): physics step [s], ambient pressure [Pa], position and pressure sensitivities [V/m,
+# V/Pa], A/D step and range [V], overrun margin beyond the stops [m]; the whole-number ones (``li``): the mjModel and
+# mjData addresses, the step of inputs[:, 0]; the event record (``ev``): spring (or chamber) of the last event, its Xr [m].
+L_DT, L_PA, L_SX, L_SP, L_LSB, L_RANGE, L_MARGIN = range(7)
+I_MODEL, I_DATA, I_INPUT_STEP = range(3)
+E_WHICH, E_XR = range(2)
+
+
+def _build(stamp: int):
+    @kernel(nogil=True)
+    def advance_network(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
+                        xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
+                        chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
+                        col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
+        """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``."""
+        if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
+            return k, WHY_NETWORK.reached
+        n_springs, n_posts, n_valves = xr.shape[0], post_qpos.shape[0], valves.shape[0]
+        k_in = li[I_INPUT_STEP]
+        while k < k_end:
+            for s in range(n_springs):
+                x = 0.0
+                for w in range(stroke_qpos.shape[1]):
+                    q = stroke_qpos[s, w]
+                    if q >= 0:
+                        x += stroke_coef[s, w] * qpos[q]
+                xr[s] = x
+                ax = x if x > 0.0 else -x
+                if ax > max_abs[s]:
+                    max_abs[s] = ax
+                if ax <= stroke_limit[s]:
+                    at_stop[s] = False
+                else:
+                    if not at_stop[s]:
+                        at_stop[s] = True
+                        hits[s] += 1
+                        ev[E_WHICH], ev[E_XR] = s, x
+                        return k, WHY_NETWORK.new_hit
+                    if ax > stroke_limit[s] + lp[L_MARGIN]:
+                        ev[E_WHICH], ev[E_XR] = s, x
+                        return k, WHY_NETWORK.overrun
+            for v in range(n_valves):
+                openings[v] = valve_step(valves[v])
+            network_gas_step(ch, sp, paths, openings, gas_c, xr, force)
+            for s in range(n_springs):
+                ctrl[spring_act[s]] = force[s]
+            for p in range(n_posts):
+                ctrl[post_act[p]] = inputs[2 * p, k - k_in]
+            mj_step(li[I_MODEL], li[I_DATA])
+            k += 1
+        if k != sample_at:
+            return k, WHY_NETWORK.reached
+        row = rows[j]
+        r, pa, dt = gas_c[K_R], lp[L_PA], lp[L_DT]
+        row[0] = k * dt
+        finite = 0.0
+        for p in range(n_posts):
+            row[col_posts[p, 0]] = inputs[2 * p + 1, k - k_in]
+            row[col_posts[p, 1]] = qpos[post_qpos[p]]
+            row[col_posts[p, 2]] = actuator_force[post_act[p]]
+            finite += qpos[post_qpos[p]]
+        for c in range(3):  # heave, pitch, roll: the position, then (heave) the acceleration or (pitch, roll) the rate
+            q = carrier_qpos[c]
+            if q >= 0:
+                row[col_carrier[2 * c]] = qpos[q]
+                row[col_carrier[2 * c + 1]] = qacc[carrier_dof[c]] if c == 0 else qvel[carrier_dof[c]]
+                finite += qpos[q]
+        lsb, lim = lp[L_LSB], lp[L_RANGE]
+        n_sensors = 0
+        for s in range(n_springs):
+            x = rate = 0.0  # Xr and dXr/dt: the tendon's coefficients on qpos and on qvel
+            for w in range(stroke_qpos.shape[1]):
+                q = stroke_qpos[s, w]
+                if q >= 0:
+                    x += stroke_coef[s, w] * qpos[q]
+                    rate += stroke_coef[s, w] * qvel[stroke_dof[s, w]]
+            xs_point = x + qpos[post_qpos[spring_post[s]]]
+            row[col_springs[s, 0]] = xs_point
+            row[col_springs[s, 1]] = x
+            row[col_springs[s, 3]] = force[s]
+            volts = lp[L_SX] * xs_point + noise[j, n_sensors]
+            volts = lim if volts > lim else (-lim if volts < -lim else volts)
+            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
+            n_sensors += 1
+            row[col_springs[s, 2]] = rate
+        for p in range(n_posts):
+            volts = lp[L_SX] * qpos[post_qpos[p]] + noise[j, n_sensors]
+            volts = lim if volts > lim else (-lim if volts < -lim else volts)
+            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
+            n_sensors += 1
+        for s in range(n_springs):
+            gauge = chamber_pressure(ch, spring_chamber[s], r) - pa
+            volts = lp[L_SP] * gauge + noise[j, n_sensors]
+            volts = lim if volts > lim else (-lim if volts < -lim else volts)
+            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
+            n_sensors += 1
+        for i in range(ch.shape[0]):
+            if ch[i, C_FIXED_PRESSURE] > 0.0:
+                continue
+            p = chamber_pressure(ch, i, r)
+            row[col_chambers[i, 0]] = p
+            row[col_chambers[i, 1]] = ch[i, C_TEMPERATURE]
+            row[col_chambers[i, 2]] = ch[i, C_MASS]
+            finite += p
+        for q in range(paths.shape[0]):
+            row[col_paths[q]] = paths[q, P_DM] / dt
+        for v in range(n_valves):
+            row[col_valves[v, 1]] = valves[v, OPENING]
+        if not np.isfinite(finite):
+            return k, WHY_NETWORK.non_finite
+        for i in range(ch.shape[0]):
+            if ch[i, C_FIXED_PRESSURE] > 0.0:
+                continue
+            p = chamber_pressure(ch, i, r)
+            if p > chamber_limit[i]:
+                ev[E_WHICH] = i
+                return k, WHY_NETWORK.overpressure
+            if p <= 0.0:
+                ev[E_WHICH] = i
+                return k, WHY_NETWORK.non_positive_pressure
+        return k, WHY_NETWORK.sampled
+
+    return advance_network
+
+
+advance_network = _build(
+    source_stamp(
+        __file__,
+        *(inspect.getfile(m) for m in (network_module, flow_module, physical_module, valve_module, sensors_module, layout_module)),
+    )
+)
