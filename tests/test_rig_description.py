@@ -85,10 +85,11 @@ def test_a_parameter_file_wins_over_the_description(tmp_path):
     assert loaded.scenario.rig.spring.volume0 == pytest.approx(0.9e-3)
 
 
-def test_a_network_rig_is_checked_and_drawn_but_refused_for_a_run_in_one_line():
-    with pytest.raises(ScenarioError, match=r"rig\.description: rig 'four_post_body' \(4 spring\(s\), 4 post\(s\), heave_pitch_roll\)") as err:
-        load_text('rig = "four_post_body"\n' + SCENARIO)
-    assert "\n" not in str(err.value)
+def test_a_network_rig_is_named_as_a_string_too_and_its_expectations_are_its_metrics():
+    loaded = load_text('rig = "four_post_body"\n' + SCENARIO + '[[expect]]\nmetric = "bumpstop_hits_rear_left"\nmax = 0\n')
+    assert loaded.rig_description.name == "four_post_body" and not is_single_circuit(loaded.rig_description)
+    with pytest.raises(ScenarioError, match=r"expect\[1\]\.metric: expected one of rms_xd_front_left_m, .* got 'rms_xr_m'"):
+        load_text('rig = "four_post_body"\n' + SCENARIO + '[[expect]]\nmetric = "rms_xr_m"\nmax = 0\n')
 
 
 def _broken(change):

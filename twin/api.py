@@ -272,6 +272,15 @@ def run_scenario(
     stops: list[int] = []  # stop signals outside stepping (while stepping, the simulation takes them)
     with stop_signals.Handlers(stops.append):
         loaded = load_scenario(scenario, overrides, calibration=calibration)
+        if is_network(loaded):
+            unsupported = {
+                "controller": controller,
+                "realtime": realtime or None,
+                "live": live or None,
+                "baseline": baseline,
+                "carrier_load": carrier_load,
+            }
+            return _run_network(loaded, out=out, plots=plots, record=record, progress=progress, unsupported=unsupported)
         if realtime:
             loaded = in_real_time(loaded)
         target = _live_target(loaded, live, out=out, record=record)
@@ -305,6 +314,53 @@ def run_scenario(
                     _close_folder(run, writer, record=record, plots=plots, spawn=spawn)
     if stops:  # between stepping and writing: now that the files are complete
         raise stop_signals.stop_exception(stops[0])
+    return run
+
+
+def is_network(loaded: LoadedScenario) -> bool:
+    """Whether ``loaded`` runs on a described network rig (not the single circuit's layout)."""
+    from .rig.description.single import is_single_circuit
+
+    return loaded.rig_description is not None and not is_single_circuit(loaded.rig_description)
+
+
+def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, unsupported: dict) -> Run:
+    """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, then its folder (:mod:`twin.files.network_folder`)."""
+    from .files.folder import metrics_document
+    from .run import metrics as metrics_mod
+    from .run.network import from_scenario
+    from .run.network_metrics import compute_network
+    from .run.simulation import RunResult
+
+    given = [name for name, value in unsupported.items() if value is not None]
+    if given:
+        raise loaded.error("rig.description", f"a network rig's run takes no {', '.join(given)} yet (the single circuit's does)")
+    check_steps(loaded)
+    network, base, velocity = from_scenario(loaded)
+    with lock_run_folder(out) if out is not None else nullcontext():
+        result = network.run(base, velocity, progress=progress if callable(progress) else None)
+        metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time)
+        verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
+        run_result = RunResult(
+            channels=result.channels,
+            events=result.events,
+            status=result.status,
+            sim_time_s=result.sim_time_s,
+            wall_time_s=result.wall_time_s,
+            bumpstop_hits=int(metrics["bumpstop_hits"]),
+            max_abs_xr_m=float(metrics["max_abs_xr_m"]),
+            settle_time_s=loaded.scenario.settle_time,
+            warnings=result.warnings,
+        )
+        document = {"rig": loaded.rig_description.name, **metrics_document(loaded, run_result, metrics, verdicts)}
+        run = Run(loaded=loaded, result=run_result, metrics=metrics, document=document)
+        if out is not None:
+            from .files.network_folder import write_network_folder
+
+            with files_before_interrupts():
+                write_network_folder(run, Path(out), network.rig.xml, plots=plots)
+            if record and (loaded.scenario.record.rerun or loaded.scenario.record.mcap):
+                run.notes.append("no recording.rrd or log.mcap: a network rig's recordings are not written yet (timeseries.npz holds every channel)")
     return run
 
 

@@ -258,26 +258,63 @@ def _fmt(value, scale: float = 1.0, digits: str = ".3f") -> str:
     return format(value * scale, digits)
 
 
+def _network_rows(d: dict) -> list[tuple[str, str, str]]:
+    """The summary rows of a network rig's run (its ``metrics.json`` names its ``rig``): per element, in the metrics' order."""
+    rows = [("status", d["status"], ""), ("rig", d["rig"], "")]
+    for name, value in d.items():
+        if name.startswith("rms_xd_") and name.endswith("_m"):
+            rows.append((f"RMS Xd post {name[7:-2]}", _fmt(value, 1000), "mm"))
+    rows.append(("RMS heave (centre of mass)", _fmt(d["rms_xs_m"], 1000), "mm"))
+    for angle in ("pitch", "roll"):
+        if f"rms_{angle}_rad" in d:
+            rows.append(
+                (f"RMS {angle} / its rate", f"{_fmt(d[f'rms_{angle}_rad'], 1000)} mrad / {_fmt(d[f'rms_{angle}_rate_rad_s'], 1000)}", "mrad/s")
+            )
+    rows.append(("RMS As / Wk-weighted", f"{_fmt(d['rms_as_m_s2'])} / {_fmt(d['rms_as_wk_m_s2'])}", "m/s^2"))
+    rows.append(("VDV (Wk) / crest factor", f"{_fmt(d['vdv_m_s1_75'])} m/s^1.75 / {_fmt(d['crest_factor'], 1, '.2f')}", ""))
+    for name, value in d.items():
+        if name.startswith("rms_xr_") and name.endswith("_m"):
+            spring = name[7:-2]
+            rows.append(
+                (
+                    f"spring {spring}: RMS Xr / max |Xr| / hits",
+                    f"{_fmt(value, 1000)} / {_fmt(d[f'max_abs_xr_{spring}_m'], 1000, '.2f')} mm / {d[f'bumpstop_hits_{spring}']}",
+                    "",
+                )
+            )
+    for name, value in d.items():
+        if name.startswith("p_min_") and name.endswith("_pa"):
+            chamber = name[6:-3]
+            rows.append((f"{chamber} p min / max", f"{_fmt(value, 1e-3, '.1f')} / {_fmt(d[f'p_max_{chamber}_pa'], 1e-3, '.1f')}", "kPa abs"))
+    rows.append(("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"))
+    rows.append(("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"))
+    return rows
+
+
 def summary_table(document: dict) -> str:
     """Human-readable summary of a run's metrics and verdicts."""
     d = document
-    rows = [
-        ("status", d["status"], ""),
-        ("RMS Xd (base)", _fmt(d["rms_xd_m"], 1000), "mm"),
-        ("RMS Xs (carrier)", _fmt(d["rms_xs_m"], 1000), "mm"),
-        ("RMS Xr (stroke)", _fmt(d["rms_xr_m"], 1000), "mm"),
-        ("isolation RMS Xs/Xd", _fmt(d["isolation_ratio"]), ""),
-        ("max |Xr|", _fmt(d["max_abs_xr_m"], 1000, ".2f"), "mm"),
-        ("bump-stop hits", str(d["bumpstop_hits"]), ""),
-        ("stroke needed", _fmt(d["stroke_needed_m"], 1000, ".2f"), "mm" if d["stroke_needed_m"] is not None else "(stops hit: --free-stroke)"),
-        ("RMS As / Wk-weighted", f"{_fmt(d['rms_as_m_s2'])} / {_fmt(d['rms_as_wk_m_s2'])}", "m/s^2"),
-        ("VDV (Wk) / crest factor", f"{_fmt(d['vdv_m_s1_75'])} m/s^1.75 / {_fmt(d['crest_factor'], 1, '.2f')}", ""),
-        ("Ps min / max", f"{_fmt(d['ps_min_pa'], 1e-3, '.1f')} / {_fmt(d['ps_max_pa'], 1e-3, '.1f')}", "kPa abs"),
-        ("Pr min / max", f"{_fmt(d['pr_min_pa'], 1e-3, '.1f')} / {_fmt(d['pr_max_pa'], 1e-3, '.1f')}", "kPa abs"),
-        ("valve voltage mean", _fmt(d["valve_voltage_mean_v"], 1, ".2f"), "V"),
-        ("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"),
-        ("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"),
-    ]
+    rows = (
+        _network_rows(d)
+        if "rig" in d
+        else [
+            ("status", d["status"], ""),
+            ("RMS Xd (base)", _fmt(d["rms_xd_m"], 1000), "mm"),
+            ("RMS Xs (carrier)", _fmt(d["rms_xs_m"], 1000), "mm"),
+            ("RMS Xr (stroke)", _fmt(d["rms_xr_m"], 1000), "mm"),
+            ("isolation RMS Xs/Xd", _fmt(d["isolation_ratio"]), ""),
+            ("max |Xr|", _fmt(d["max_abs_xr_m"], 1000, ".2f"), "mm"),
+            ("bump-stop hits", str(d["bumpstop_hits"]), ""),
+            ("stroke needed", _fmt(d["stroke_needed_m"], 1000, ".2f"), "mm" if d["stroke_needed_m"] is not None else "(stops hit: --free-stroke)"),
+            ("RMS As / Wk-weighted", f"{_fmt(d['rms_as_m_s2'])} / {_fmt(d['rms_as_wk_m_s2'])}", "m/s^2"),
+            ("VDV (Wk) / crest factor", f"{_fmt(d['vdv_m_s1_75'])} m/s^1.75 / {_fmt(d['crest_factor'], 1, '.2f')}", ""),
+            ("Ps min / max", f"{_fmt(d['ps_min_pa'], 1e-3, '.1f')} / {_fmt(d['ps_max_pa'], 1e-3, '.1f')}", "kPa abs"),
+            ("Pr min / max", f"{_fmt(d['pr_min_pa'], 1e-3, '.1f')} / {_fmt(d['pr_max_pa'], 1e-3, '.1f')}", "kPa abs"),
+            ("valve voltage mean", _fmt(d["valve_voltage_mean_v"], 1, ".2f"), "V"),
+            ("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"),
+            ("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"),
+        ]
+    )
     if "latency_p50_s" in d:  # an external controller's run
         rows.append(("round trip p50 / p99", f"{_fmt(d['latency_p50_s'], 1e6, '.0f')} / {_fmt(d['latency_p99_s'], 1e6, '.0f')}", "us"))
     if "deadline_misses" in d:  # ... in real time

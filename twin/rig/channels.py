@@ -62,6 +62,8 @@ _UNITS = {c.name: c.unit for c in CHANNELS}
 # SI unit by name suffix, longest first: controllers name their signals this way (``f_adj_n``, ``c_n_s_m``).
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_n_s_m", "N*s/m"),
+    ("_rad_s", "rad/s"),
+    ("_rad", "rad"),
     ("_m_s2", "m/s^2"),
     ("_kg_s", "kg/s"),
     ("_m_s", "m/s"),

@@ -55,6 +55,10 @@ class NetworkRig:
         self.data = mujoco.MjData(m)
         self.reset()
 
+    def warnings(self) -> list[str]:
+        """MuJoCo warnings raised so far in this rig's data, as text (counts of each kind)."""
+        return [f"{mujoco.mjtWarning(i).name}: {w.number} time(s)" for i, w in enumerate(self.data.warning) if w.number]
+
     def reset(self) -> None:
         """Put the rig at the ``home`` keyframe (the trim)."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)

@@ -38,10 +38,10 @@ E_WHICH, E_XR = range(2)
 
 def _build(stamp: int):
     @kernel(nogil=True)
-    def advance_network(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
-                        xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
-                        chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                        col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
+    def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
+                   xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
+                   chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
+                   col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``."""
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
             return k, WHY_NETWORK.reached
@@ -149,6 +149,33 @@ def _build(stamp: int):
                 ev[E_WHICH] = i
                 return k, WHY_NETWORK.non_positive_pressure
         return k, WHY_NETWORK.sampled
+
+    @kernel(nogil=True)
+    def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
+                        xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
+                        chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
+                        col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
+        """Control samples ``j`` .. ``j_end - 1`` (sample ``j`` at physics step ``j * ratio``) and the steps between, up to
+        step ``k_end`` at most; returns ``(k, j, why)``: the step reached, the samples taken, why it returned (``sampled``:
+        sample ``j_end - 1`` taken or ``k_end`` reached at a sample; ``reached``: ``k_end`` between samples; a hit, an
+        overrun or an interlock: at once, the tripping sample counted). One call covers many samples: nothing in
+        Python runs between them (the valves hold their voltages), so the call's cost is spread over them all."""
+        while True:
+            sample_at = j * ratio
+            k, why = advance_to(
+                k, min(sample_at, k_end), sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c,
+                valves, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
+                spring_chamber, chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
+                col_springs, col_chambers, col_paths, col_valves, col_sensors,
+            )  # fmt: skip
+            if why == WHY_NETWORK.sampled:
+                j += 1
+                if j < j_end and k < k_end:
+                    continue
+                return k, j, why
+            if why == WHY_NETWORK.new_hit or why == WHY_NETWORK.overrun or why == WHY_NETWORK.reached:
+                return k, j, why
+            return k, j + 1, why  # an interlock at a sample: its row is filled
 
     return advance_network
 

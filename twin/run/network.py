@@ -3,11 +3,16 @@
 The compiled loop (:func:`twin.rig.network_stepping.advance_network`) steps the mechanics, every valve and the
 whole pneumatic network; this object builds its arrays from the description and its trim, runs it control sample
 by control sample and returns every channel of :mod:`twin.rig.description.channels` with the run's events.
+:func:`from_scenario` builds it from a loaded scenario: each post plays the scenario's excitation ``delay`` later
+(a road's wheelbase over the speed), every valve holds the voltage of the scenario's ``closed`` (0 V) or
+``fixed`` controller. Ctrl-C, SIGTERM and SIGHUP stop it at the next control sample (status ``interrupted``).
 """
 
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +42,8 @@ from ..rig.params import STANDARD_GRAVITY
 from ..rig.shaker import ShakerServo
 from ..rig.stepping import probe_step
 from ..rig.valve import Valve
+from ..util.stop_signals import Handlers, stop_event
+from ..util.units import PSI
 from .simulation import MAX_LOGGED_HITS, STROKE_OVERRUN_MARGIN, Event
 
 
@@ -45,10 +52,13 @@ class NetworkResult:
     channels: dict[str, np.ndarray]
     units: dict[str, str]
     events: list[Event]
-    status: str  # "completed" or "interlock"
+    status: str  # "completed", "interlock" or "interrupted"
     hits: dict[str, int]
     """Bump-stop hits per spring."""
     max_abs_xr_m: dict[str, float]
+    sim_time_s: float
+    wall_time_s: float
+    warnings: list[str]
 
 
 class NetworkRun:
@@ -102,64 +112,47 @@ class NetworkRun:
         self.lp = np.array([self.dt, pa, sensors.position_sensitivity, sensors.pressure_sensitivity,
                             2.0 * sensors.adc_range / 2**sensors.adc_bits if sensors.adc_bits else 0.0, sensors.adc_range, STROKE_OVERRUN_MARGIN])  # fmt: skip
         assert (L_DT, L_PA, L_SX, L_SP, L_LSB, L_RANGE, L_MARGIN) == tuple(range(7))
-        self.rng = np.random.default_rng(seed)
-        self.noise_rms = sensors.noise_rms
+        self.seed, self.noise_rms = seed, sensors.noise_rms
 
-    def run(self, base: np.ndarray) -> NetworkResult:
-        """Step the rig with post ``p`` commanded to ``base[p, k]`` [m] at physics step ``k`` (``base``: (posts, steps + 1))."""
+    def run(self, base: np.ndarray, velocity: np.ndarray | None = None, progress: Callable[[float, float], None] | None = None) -> NetworkResult:
+        """Step the rig with post ``p`` commanded to ``base[p, k]`` [m] at physics step ``k`` (``base``: (posts, steps + 1)),
+        at velocity ``velocity[p, k]`` [m/s] (default: the gradient of ``base``); ``progress(sim_time_s, duration_s)`` about every 0.1 s."""
+        wall0 = time.perf_counter()
         d = self.described.description
         base = np.asarray(base, dtype=float)
         n_posts, n_springs = len(d.posts), len(d.springs)
         if base.ndim != 2 or base.shape[0] != n_posts or base.shape[1] < 2:
             raise ValueError(f"base: expected ({n_posts}, steps + 1) commanded displacements [m], got shape {base.shape}")
         n_steps = base.shape[1] - 1
-        velocity = np.gradient(base, self.dt, axis=1)
+        velocity = np.gradient(base, self.dt, axis=1) if velocity is None else np.asarray(velocity, dtype=float)
         inputs = np.empty((2 * n_posts, n_steps + 1))
         for p, servo in enumerate(self.servos):
             inputs[2 * p : 2 * p + 2] = servo.servo_inputs(base[p], velocity[p])
         rig = self.rig
         probe_step(rig.model)
         rig.reset()
+        self.gas = network_gas(self.described, self.dt, self.trim)  # every run from the trim
+        for valve, volts in zip(self.valves, self.voltages, strict=True):
+            valve.settle(float(volts))
         n_samples = n_steps // self.ratio + 1
         cols = self.columns
         rows = np.zeros((n_samples, len(cols.names)))
         n_sensors = len(cols.sensors)
-        noise = self.rng.normal(0.0, self.noise_rms, size=(n_samples, n_sensors)) if self.noise_rms > 0 else np.zeros((n_samples, n_sensors))
+        rng = np.random.default_rng(self.seed)
+        noise = rng.normal(0.0, self.noise_rms, size=(n_samples, n_sensors)) if self.noise_rms > 0 else np.zeros((n_samples, n_sensors))
         li = np.array([rig.model._address, rig.data._address, 0], dtype=np.int64)
         assert (I_MODEL, I_DATA, I_INPUT_STEP) == (0, 1, 2)
         ev = np.zeros(2)
         xr, force = np.zeros(n_springs), np.zeros(n_springs)
         at_stop, hits, max_abs = np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs)
         valves = np.array([v.state for v in self.valves]).reshape(-1, 4)
-        g, data = self.gas, rig.data
         events: list[Event] = []
-        status = "completed"
-        k = j = 0
-        while True:
-            k, why = advance_network(
-                k, min(j * self.ratio, n_steps), j * self.ratio, j, self.lp, li, ev, data.qpos, data.qvel, data.qacc, data.ctrl,
-                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, valves, xr, force, at_stop, hits, max_abs,
-                rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator, self.spring_post,
-                self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos, rig.carrier_dof, inputs,
-                noise, rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths, cols.valves, cols.sensors,
-            )  # fmt: skip
-            if why == WHY_NETWORK.sampled:
-                for v, column in enumerate(cols.valves[:, 0]):
-                    rows[j, column] = self.voltages[v]
-                j += 1
-                if k >= n_steps or j >= n_samples:
-                    break
-            elif why == WHY_NETWORK.new_hit:
-                spring = list(d.springs)[int(ev[E_WHICH])]
-                if hits.sum() <= MAX_LOGGED_HITS:
-                    events.append(Event(k * self.dt, "bumpstop_hit", f"springs.{spring}: Xr = {ev[E_XR] * 1000:+.1f} mm"))
-            elif why == WHY_NETWORK.reached:
-                break
-            else:
-                which = list(d.springs)[int(ev[E_WHICH])] if why == WHY_NETWORK.overrun else self.gas.chambers[int(ev[E_WHICH])]
-                events.append(Event(k * self.dt, WHY_NETWORK._fields[why], which, True))
-                status = "interlock"
-                break
+        stops: list[int] = []
+        report_every = max(1, int(round(0.1 / (self.dt * self.ratio))))
+        with Handlers(stops.append):
+            k, j, status = self._loop(
+                n_steps, n_samples, inputs, noise, rows, li, ev, xr, force, at_stop, hits, max_abs, valves, events, stops, progress, report_every
+            )
         channels = {name: rows[:j, i].copy() for i, name in enumerate(cols.names)}
         return NetworkResult(
             channels,
@@ -168,4 +161,87 @@ class NetworkRun:
             status,
             dict(zip(d.springs, (int(h) for h in hits), strict=True)),
             dict(zip(d.springs, (float(m) for m in max_abs), strict=True)),
+            float(rows[j - 1, 0]) if j else 0.0,
+            time.perf_counter() - wall0,
+            self.rig.warnings(),
         )
+
+    def _loop(
+        self, n_steps, n_samples, inputs, noise, rows, li, ev, xr, force, at_stop, hits, max_abs, valves, events, stops, progress, report_every
+    ):
+        """The control samples of :meth:`run`, ``report_every`` at a time (stop signals and progress between): ``(k, j, status)``."""
+        d, rig, cols, g = self.described.description, self.rig, self.columns, self.gas
+        data = rig.data
+        status = "completed"
+        k = j = 0
+        while True:
+            k, j, why = advance_network(
+                k, n_steps, self.ratio, j, min(j + report_every, n_samples), self.lp, li, ev, data.qpos, data.qvel, data.qacc, data.ctrl,
+                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, valves, xr, force, at_stop, hits, max_abs,
+                rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator, self.spring_post,
+                self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos, rig.carrier_dof, inputs,
+                noise, rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths, cols.valves, cols.sensors,
+            )  # fmt: skip
+            if why == WHY_NETWORK.sampled:
+                if k >= n_steps or j >= n_samples:
+                    break
+                if stops:
+                    events.append(Event(k * self.dt, *stop_event(stops[0]), True))
+                    status = "interrupted"
+                    break
+                if progress is not None:
+                    progress(k * self.dt, n_steps * self.dt)
+            elif why == WHY_NETWORK.new_hit:
+                spring = list(d.springs)[int(ev[E_WHICH])]
+                if hits.sum() <= MAX_LOGGED_HITS:
+                    events.append(Event(k * self.dt, "bumpstop_hit", f"springs.{spring}: Xr = {ev[E_XR] * 1000:+.1f} mm"))
+            elif why == WHY_NETWORK.reached:
+                break
+            else:
+                which = list(d.springs)[int(ev[E_WHICH])] if why == WHY_NETWORK.overrun else self.gas.chambers[int(ev[E_WHICH])]
+                events.append(Event(k * self.dt, *self._interlock(why, which, rows[max(j - 1, 0)]), True))
+                status = "interlock"
+                break
+        rows[:j, cols.valves[:, 0]] = self.voltages  # every valve held its voltage
+        return k, j, status
+
+    def _interlock(self, why: int, which: str, row: np.ndarray) -> tuple[str, str]:
+        """The event name and detail of interlock ``why`` on element ``which`` (the row that tripped it)."""
+        d, pa = self.described.description, self.described.description.gas.ambient_pressure
+        if why == WHY_NETWORK.overrun:
+            return "stroke_overrun", f"springs.{which}: beyond its stops by more than {STROKE_OVERRUN_MARGIN * 1000:.0f} mm"
+        if why == WHY_NETWORK.overpressure:
+            limit = self.chamber_limit[self.gas.chambers.index(which)]
+            name = "spring_overpressure" if which in d.springs else "valve_overpressure"
+            return (
+                name,
+                f"{which}: {(row[self.columns.chambers[self.gas.chambers.index(which), 0]] - pa) / PSI:.1f} psi gauge > its {(limit - pa) / PSI:.0f} psi rating",
+            )
+        if why == WHY_NETWORK.non_positive_pressure:
+            return "non_positive_pressure", f"{which}: pressure at or below zero absolute"
+        return "non_finite_state", "a position or pressure is NaN or infinite"
+
+
+def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
+    """The run of a loaded scenario on a network rig, and each post's commanded displacement [m] and velocity [m/s]
+    per physics step (module docstring); ScenarioError on ``excitation`` for a command beyond a post's stroke."""
+    from ..scenario.command import command_signal
+
+    s, described = loaded.scenario, loaded.rig_description
+    spec = described.description
+    volts = s.controller.voltage if s.controller.type == "fixed" else 0.0
+    run = NetworkRun(
+        described,
+        rate=s.physics.rate,
+        control_rate=s.controller.rate,
+        voltages=dict.fromkeys(spec.valves, volts),
+        seed=s.seed,
+        free_stroke=s.physics.free_stroke,
+    )
+    n_steps = int(round(s.duration / run.dt))
+    t = np.arange(n_steps + 1) * run.dt
+    base, velocity = np.zeros((len(spec.posts), n_steps + 1)), np.zeros((len(spec.posts), n_steps + 1))
+    for p, (name, post) in enumerate(spec.posts.items()):
+        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"))
+        base[p], velocity[p] = x, np.where(t >= post.delay, v, 0.0)
+    return run, base, velocity

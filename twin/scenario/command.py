@@ -48,16 +48,16 @@ def check_inputs(loaded: LoadedScenario) -> None:
             raise loaded.error("excitation.path", str(err)) from None
 
 
-def command_signal(loaded: LoadedScenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def command_signal(loaded: LoadedScenario, t: np.ndarray, stroke: tuple[float, str] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s].
 
     Raises :class:`~.errors.ScenarioError` on ``excitation`` when the command is not finite or leaves the
-    shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke).
+    shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke; ``stroke``: another one [m] and how to name it).
     """
     s = loaded.scenario
     with _generation_errors(loaded):
         x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
-    scan = _Scan(loaded)
+    scan = _Scan(loaded, stroke)
     scan.add(t, x, v)
     scan.verdict()
     return x, v
@@ -79,8 +79,9 @@ class _Scan:
     """What is wrong with a command seen piece by piece, said as for the whole: a non-finite displacement first, then
     the largest excursion beyond the stroke (its first sample), then a non-finite velocity."""
 
-    def __init__(self, loaded: LoadedScenario) -> None:
-        self.loaded, self.stroke = loaded, loaded.scenario.rig.shaker.stroke
+    def __init__(self, loaded: LoadedScenario, stroke: tuple[float, str] | None = None) -> None:
+        self.loaded = loaded
+        self.stroke, self.stroke_name = stroke or (loaded.scenario.rig.shaker.stroke, "rig.shaker.stroke")
         self.peak, self.peak_x, self.peak_t = -1.0, 0.0, 0.0
         self.finite_v = True
 
@@ -100,7 +101,7 @@ class _Scan:
         if self.peak > stroke:
             raise self.loaded.error(
                 "excitation",
-                f"expected a base motion within the shaker's stroke (rig.shaker.stroke = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
+                f"expected a base motion within the shaker's stroke ({self.stroke_name} = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
                 f"the command reaches {x * 1000:.6g} mm ({x / INCH:.4g} in) at t = {self.peak_t:g} s",
             )
         if not self.finite_v:

@@ -15,7 +15,9 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..rig.description import DEFAULT_RIG, Described, load_description
-from ..rig.description.single import ELEMENT_GROUPS, element_keys_as_groups, is_single_circuit, parameter_groups
+from ..rig.description.catalogue import DescriptionError
+from ..rig.description.channels import metric_names
+from ..rig.description.single import ELEMENT_GROUPS, element_keys_as_groups, is_single_circuit, parameter_groups, shared_groups
 from ..rig.params import Calibration, calibration_choice, on_parameter_set
 from ..util.errors import ScenarioError, explain, line, shown_path
 from ..util.schema import KeyedError
@@ -44,21 +46,63 @@ def _validated(
 ) -> tuple[Scenario, Described | None]:
     rig = raw.get("rig", {})
     described = None
-    if isinstance(rig, str):  # rig = "name": the description alone
-        rig = {"description": rig}
+    context: dict[str, Any] = {}
     if isinstance(rig, dict):  # the rig on its description and parameter set (anything else is refused by the model, naming the key)
         described = _described(rig, source, overrides, base_dir)
-        try:
-            table = element_keys_as_groups(described, {key: value for key, value in rig.items() if key != "description"})
-        except KeyedError as err:
-            raise ScenarioError(line(source, f"rig.{err.key}", err.message, blame(overrides, ["rig", *err.key.split(".")], ()))) from None
-        raw = {**raw, "rig": on_parameter_set(table, calibration_choice(calibration), parameter_groups(described))}
+        table = {key: value for key, value in rig.items() if key != "description"}
+        if is_single_circuit(described):
+            try:
+                table = element_keys_as_groups(described, table)
+            except KeyedError as err:
+                raise ScenarioError(line(source, f"rig.{err.key}", err.message, blame(overrides, ["rig", *err.key.split(".")], ()))) from None
+            raw = {**raw, "rig": on_parameter_set(table, calibration_choice(calibration), parameter_groups(described))}
+        else:
+            described = _network_rig(rig, table, source, overrides, base_dir)
+            raw = {**raw, "rig": on_parameter_set({}, calibration_choice(calibration), shared_groups(described))}
+            context["metric_names"] = metric_names(described)
     try:
-        return Scenario.model_validate(raw), described
+        scenario = Scenario.model_validate(raw, context=context)
     except ValidationError as err:
         complaint = explain(Scenario, raw, err.errors(include_url=False)[0])
         related = complaint.related + _element_names(described, complaint.keys)
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
+    if context:
+        _runs_on_a_network(scenario, source, overrides)
+    return scenario, described
+
+
+def _network_rig(rig: dict[str, Any], table: dict[str, Any], source: str, overrides: list[str], base_dir: Path | None) -> Described:
+    """A network rig's description with the scenario's ``[rig]`` keys over its own (a problem in one of those names the scenario's key)."""
+    try:
+        return load_description(str(rig.get("description", DEFAULT_RIG)), base_dir, changes=table)
+    except DescriptionError as err:
+        if err.key.split(".")[0] not in table:
+            raise
+        keys = ["rig", *err.key.split(".")]
+        raise ScenarioError(line(source, ".".join(keys), err.message, blame(overrides, keys, ()))) from None
+
+
+def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str]) -> None:
+    """What a network rig's run takes: the physical model, and every valve at one voltage (the closed or fixed controller)."""
+    if scenario.physics.model != "physical":
+        raise ScenarioError(
+            line(
+                source,
+                "physics.model",
+                "expected 'physical' on a network rig (the thesis model is the single circuit's)",
+                blame(overrides, ["physics", "model"], ()),
+            )
+        )
+    if scenario.controller.type not in ("closed", "fixed"):
+        raise ScenarioError(
+            line(
+                source,
+                "controller.type",
+                f"expected 'closed' or 'fixed' on a network rig (every valve at one voltage), got {scenario.controller.type!r}: "
+                "control laws of several valves come with the multi-valve controller interface",
+                blame(overrides, ["controller"], ()),
+            )
+        )
 
 
 def _element_names(described: Described | None, keys: list[str]) -> tuple[str, ...]:
@@ -72,27 +116,15 @@ def _element_names(described: Described | None, keys: list[str]) -> tuple[str, .
 
 
 def _described(rig: dict[str, Any], source: str, overrides: list[str], base_dir: Path | None) -> Described:
-    """The scenario's rig description (``rig.description``, default the thesis rig), checked; it must be a single-circuit rig to run."""
+    """The scenario's rig description (``rig.description``, default the thesis rig), checked."""
     ref = rig.get("description", DEFAULT_RIG)
     where = blame(overrides, ["rig", "description"], ())
     if not isinstance(ref, str) or not ref.strip():
         raise ScenarioError(line(source, "rig.description", f"expected a shipped rig's name or a description file's path, got {ref!r}", where))
     try:
-        described = load_description(ref, base_dir)
+        return load_description(ref, base_dir)
     except KeyedError as err:
         raise ScenarioError(line(source, f"rig.{err.key}", err.message, where)) from None
-    if not is_single_circuit(described):
-        d = described.description
-        raise ScenarioError(
-            line(
-                source,
-                "rig.description",
-                f"rig {described.name!r} ({len(d.springs)} spring(s), {len(d.posts)} post(s), {d.carrier.dof}) is a network this twin "
-                "checks and draws (twin rig show) but cannot step yet: it runs one post, one spring, one pipe with its valve and one volume",
-                where,
-            )
-        )
-    return described
 
 
 def load(path: str | Path, overrides: list[str] | None = None, *, calibration: Calibration = None) -> LoadedScenario:
@@ -166,6 +198,8 @@ def _loaded(
     if deep is not None:  # a table given from Python (a file's is checked as it is read)
         raise ScenarioError(line(source, deep, f"expected values nested at most {MAX_DEPTH} deep (arrays, tables)", None))
     overrides = list(overrides or [])
+    if isinstance(raw.get("rig"), str):  # rig = "name": the description alone, a table --set can add keys to
+        raw = {**raw, "rig": {"description": raw["rig"]}}
     raw = apply_overrides(raw, overrides)
     if name is not None:
         raw.setdefault("name", name)

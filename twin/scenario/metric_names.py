@@ -43,7 +43,7 @@ METRIC_NAMES = (
 """Every metric of a run, in the order of ``metrics.json`` (the :data:`TIMING_METRICS` only where they apply)."""
 
 
-METRIC_UNITS = {"_m_s2": "m/s^2", "_m_s1_75": "m/s^1.75", "_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
+METRIC_UNITS = {"_rad_s": "rad/s", "_rad": "rad", "_m_s2": "m/s^2", "_m_s1_75": "m/s^1.75", "_m": "m", "_pa": "Pa", "_v": "V", "_s": "s"}
 """SI unit of a metric by its name's suffix (no suffix: a count or a ratio)."""
 
 

@@ -6,7 +6,7 @@ import difflib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from ..control import ClosedConfig, ControllerConfig
 from ..excitation import ExcitationConfig
@@ -44,7 +44,10 @@ class PhysicsConfig(Strict):
 
 
 class Expectation(Strict):
-    """A bound on one metric: ``min <= metric <= max``; bounds in the metric's SI unit or as quantities (``"5 mm"``)."""
+    """A bound on one metric: ``min <= metric <= max``; bounds in the metric's SI unit or as quantities (``"5 mm"``).
+
+    The metric is one of :data:`METRIC_NAMES`, or of the names the validation's context gives (``context={"metric_names":
+    ...}``: the metrics of a described network rig, :func:`twin.rig.description.channels.metric_names`)."""
 
     metric: str
     min: float | None = None
@@ -66,11 +69,12 @@ class Expectation(Strict):
         return out
 
     @model_validator(mode="after")
-    def _check(self):
-        if self.metric not in METRIC_NAMES:
-            close = difflib.get_close_matches(self.metric, METRIC_NAMES, n=1)
+    def _check(self, info: ValidationInfo):
+        names = tuple((info.context or {}).get("metric_names", METRIC_NAMES))
+        if self.metric not in names:
+            close = difflib.get_close_matches(self.metric, names, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise KeyedError("metric", f"expected one of {', '.join(METRIC_NAMES)}; got {self.metric!r}{hint}")
+            raise KeyedError("metric", f"expected one of {', '.join(names)}; got {self.metric!r}{hint}")
         if self.min is None and self.max is None:
             raise KeyedError("max", "expected a bound: 'min', 'max' or both")
         if self.min is not None and self.max is not None and self.min > self.max:

@@ -96,13 +96,22 @@ def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+class DescriptionError(ScenarioError):
+    """A description that is not a rig: one line ``<file>: <key>: <message>``, with the ``key`` and ``message`` apart
+    (a scenario that changed the key names itself instead)."""
+
+    def __init__(self, source: str, key: str, message: str) -> None:
+        super().__init__(line(source, key, message, None))
+        self.key, self.message = key, message
+
+
 def _checked(raw: dict[str, Any], source: str) -> tuple[RigDescription, Network]:
     try:
         description = RigDescription.model_validate(raw)
     except ValidationError as err:
         complaint = explain(RigDescription, raw, err.errors(include_url=False)[0])
-        raise ScenarioError(line(source, complaint.key, complaint.message, None)) from None
+        raise DescriptionError(source, complaint.key, complaint.message) from None
     try:
         return description, network(description)
     except KeyedError as err:
-        raise ScenarioError(line(source, err.key, err.message, None)) from None
+        raise DescriptionError(source, err.key, err.message) from None

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..channels import unit_of
 from .catalogue import Described
 
 CARRIER_CHANNELS = ("xs_m", "as_m_s2", "pitch_rad", "pitch_rate_rad_s", "roll_rad", "roll_rate_rad_s")
@@ -42,12 +43,8 @@ class Columns:
     sensors: np.ndarray  # (springs + posts + springs,): sensor_xs per spring, sensor_xd per post, sensor_p per spring
 
     def unit(self, name: str) -> str:
-        """The SI unit of channel ``name`` (from its suffix)."""
-        for suffix, unit in (("_m_s2", "m/s^2"), ("_rad_s", "rad/s"), ("_kg_s", "kg/s"), ("_m_s", "m/s"), ("_rad", "rad"), ("_kg", "kg"),
-                             ("_pa", "Pa"), ("_m", "m"), ("_n", "N"), ("_v", "V"), ("_k", "K"), ("_s", "s")):  # fmt: skip
-            if name.endswith(suffix):
-                return unit
-        return "1"
+        """The SI unit of channel ``name`` (:func:`twin.rig.channels.unit_of`, by its suffix; ``1`` for a valve opening)."""
+        return unit_of(name) or "1"
 
 
 def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, ...]) -> Columns:
@@ -77,3 +74,25 @@ def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, .
         dtype=np.int64,
     )
     return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valves, sensors)
+
+
+def metric_names(described: Described) -> tuple[str, ...]:
+    """The metrics of a run of ``described``, in the order of ``metrics.json`` (:mod:`twin.run.network_metrics` computes them).
+
+    Per post ``rms_xd_<post>_m``, ``shaker_tracking_rms_<post>_m``; the carrier's ``rms_xs_m``, the comfort metrics
+    of its heave acceleration (``rms_as_m_s2``, ``rms_as_wk_m_s2``, ``vdv_m_s1_75``, ``crest_factor``) and the RMS of
+    its pitch and roll and their rates; per spring ``rms_xs_<spring>_m``, ``rms_xr_<spring>_m``,
+    ``max_abs_xr_<spring>_m``, ``bumpstop_hits_<spring>``; per gas chamber ``p_min_<name>_pa``, ``p_max_<name>_pa``;
+    the totals ``bumpstop_hits`` and ``max_abs_xr_m``; ``sim_time_s``, ``wall_time_s``, ``realtime_factor``.
+    """
+    d = described.description
+    names = [m for p in d.posts for m in (f"rms_xd_{p}_m", f"shaker_tracking_rms_{p}_m")]
+    names += ["rms_xs_m", "rms_as_m_s2", "rms_as_wk_m_s2", "vdv_m_s1_75", "crest_factor"]
+    if d.carrier.dof != "heave":
+        names += ["rms_pitch_rad", "rms_pitch_rate_rad_s"]
+    if d.carrier.dof == "heave_pitch_roll":
+        names += ["rms_roll_rad", "rms_roll_rate_rad_s"]
+    names += [m for s in d.springs for m in (f"rms_xs_{s}_m", f"rms_xr_{s}_m", f"max_abs_xr_{s}_m", f"bumpstop_hits_{s}")]
+    gas = [c for c, kind in described.network.chambers.items() if kind in ("springs", "volumes")]
+    names += [m for c in gas for m in (f"p_min_{c}_pa", f"p_max_{c}_pa")]
+    return (*names, "bumpstop_hits", "max_abs_xr_m", "sim_time_s", "wall_time_s", "realtime_factor")

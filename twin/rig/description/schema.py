@@ -29,6 +29,7 @@ from ..params import (
     SpringParams,
     ThermalParams,
     ThesisModelParams,
+    Time,
     ValveParams,
     in_si,
     param,
@@ -67,6 +68,7 @@ class PostSpec(ShakerParams):
     """A shaker post (servo-hydraulic cylinder and table) under one or more springs."""
 
     position: Position = param([0.0, 0.0], "m", "x, y of the post's axis on the footprint")
+    delay: Time = param(0.0, "s", "the post plays the scenario's excitation this much later (a road: the wheelbase over the speed)", ge=0)
 
 
 class SpringSpec(SpringParams):

@@ -93,3 +93,10 @@ def element_keys_as_groups(described: Described, table: dict[str, Any]) -> dict[
                 raise KeyedError(f"{plural}.{name}", f"expected a table of the element's keys, got {values!r}")
             out[group] = {**out.get(group, {}), **values}
     return out
+
+
+def shared_groups(described: Described) -> dict[str, dict[str, Any]]:
+    """The values a network description sets in the groups it shares with the single circuit (gas, thermal, sensors)."""
+    d = described.description
+    groups = {"gas": _set_values(d.gas, GasParams), "thermal": _set_values(d.thermal, ThermalParams), "sensors": _set_values(d.sensors, SensorParams)}
+    return {group: values for group, values in groups.items() if values}

@@ -1,0 +1,100 @@
+"""Runs of described network rigs through the commands a user types (issue 25): ``twin run`` on the shipped example
+scenarios, the run folder's files by the rig's elements, the refusals, and a stop signal while stepping."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import twin
+from tests.test_rig_description import _cli
+from twin.rig.description import load_description
+from twin.rig.description.channels import metric_names
+
+ROOT = Path(__file__).resolve().parent.parent
+BEAM = ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"
+ROAD = ROOT / "scenarios" / "rigs" / "four_post_body_road.toml"
+SHORT = ["--set", "duration='4 s'", "--set", "settle_time='1 s'"]
+
+
+def test_twin_run_on_the_beam_writes_its_folder_by_the_rigs_elements(tmp_path):
+    out = tmp_path / "beam"
+    code, stdout, stderr = _cli("run", str(BEAM), "--out", str(out), "--junit", str(tmp_path / "junit.xml"), *SHORT)
+    assert code == 0, stderr
+    assert "spring rear: RMS Xr" in stdout and "=> PASSED" in stdout
+    names = {p.name for p in out.iterdir()}
+    assert {"scenario.toml", "scenario.resolved.json", "rig.xml", "timeseries.npz", "metrics.json", "summary.png"} <= names
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["rig"] == "beam_two_springs" and doc["status"] == "completed" and doc["passed"] is True
+    assert set(metric_names(load_description("beam_two_springs"))) <= set(doc)
+    assert doc["rms_pitch_rad"] > 1e-3  # the rear post 0.1 s behind: the beam pitches
+    resolved = json.loads((out / "scenario.resolved.json").read_text())
+    assert resolved["rig_description"]["name"] == "beam_two_springs" and resolved["rig_description"]["posts"]["rear"]["delay"] == 0.1
+    with np.load(out / "timeseries.npz") as npz:
+        units = json.loads(str(npz["__units__"]))
+        assert units["p_front_accumulator_pa"] == "Pa" and units["pitch_rad"] == "rad" and units["xr_rear_m"] == "m"
+        assert len(npz["t_s"]) == 4001 and npz["t_s"][-1] == pytest.approx(4.0)
+    model = mujoco.MjModel.from_xml_path(str(out / "rig.xml"))  # plain MuJoCo
+    assert model.nq == 4 and model.ntendon == 2
+    assert "beam_two_springs_pitch" in (tmp_path / "junit.xml").read_text()
+
+
+def test_in_phase_posts_leave_a_symmetric_body_without_pitch_and_roll(tmp_path):
+    run = twin.run_scenario(ROAD, overrides=[*SHORT[1::2], "rig.posts.rear_left.delay='0 s'", "rig.posts.rear_right.delay='0 s'"])
+    assert run.status == "completed" and run.metrics["rms_xs_m"] > 1e-3
+    assert run.metrics["rms_pitch_rad"] < 1e-9 and run.metrics["rms_roll_rad"] < 1e-9
+    delayed = twin.run_scenario(ROAD, overrides=list(SHORT[1::2]))
+    assert delayed.metrics["rms_pitch_rad"] > 1e-4 and delayed.metrics["rms_roll_rad"] < 1e-9  # one road for left and right: no roll
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--set", "controller={type='skyhook'}"], "controller.type: expected 'closed' or 'fixed' on a network rig"),
+        (["--set", "physics.model='thesis'"], "physics.model: expected 'physical' on a network rig"),
+        (["--baseline", "validation/baselines"], "a network rig's run takes no baseline yet"),
+        (["--set", "rig.springs.rear.volume0='-1 L'"], "rig.springs.rear.volume0: expected a value > 0"),
+    ],
+)
+def test_what_a_network_run_cannot_take_is_refused_in_one_line(tmp_path, extra, message):
+    code, _, stderr = _cli("run", str(BEAM), "--out", str(tmp_path / "run"), *SHORT, *extra)
+    assert code == 2 and stderr.count("\n") == 1 and message in stderr, stderr
+    assert not (tmp_path / "run").exists()
+
+
+SENDER = """
+import os, sys
+import twin.cli, twin.run.network
+run = twin.run.network.NetworkRun.run
+twin.run.network.NetworkRun.run = lambda self, base, velocity=None, progress=None: run(
+    self, base, velocity, progress=lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= 0.5 else None)
+import signal
+sys.exit(twin.cli.main(sys.argv[1:]))
+"""
+
+
+def test_sigterm_while_a_network_rig_steps_stops_it_and_leaves_valid_files(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-c", SENDER, "run", str(BEAM), "--out", str(out), "--set", "duration='600 s'", "--progress", "off"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["status"] == "interrupted" and doc["events"][-1]["name"] == "terminated"
+    assert 0.5 <= doc["sim_time_s"] < 0.8
+    assert not list(out.glob("*.part"))
+    with np.load(out / "timeseries.npz") as npz:
+        assert len(npz["t_s"]) == len(npz["xs_m"]) > 500
+    tomllib.loads((out / "scenario.toml").read_text())
+    assert signal.SIGTERM.name in doc["events"][-1]["detail"]

@@ -1,0 +1,103 @@
+"""``summary.png`` of a described network rig's run: one panel per part, not every spring on one.
+
+Rows, top to bottom: the posts' commanded and achieved motion; the carrier (heave at its centre of mass, and its
+pitch and roll where it has them, on a second axis in mrad); one panel per spring (its stroke with the bump stops
+drawn, and the carrier above it); every gas chamber's gauge pressure; the valves' openings. Time in seconds, the
+settle time shaded (the metrics ignore it), the verdict and the main metrics in the title.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...util.atomic import save_figure
+from ...util.units import PSI
+from ..run_record import Run
+
+
+def draw_summary(run: Run, path: Path) -> list[str]:
+    """Draw ``run``'s ``summary.png`` into ``path``; returns notes (why it was not drawn), [] when it was."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ch = run.result.channels
+    t = ch["t_s"]
+    if len(t) < 2:
+        return [f"no summary.png: {len(t)} sample(s), too few to draw"]
+    described = run.loaded.rig_description
+    d = described.description
+    springs = list(d.springs)
+    chambers = [c for c, kind in described.network.chambers.items() if kind in ("springs", "volumes")]
+    rows = 2 + len(springs) + 1 + (1 if d.valves else 0)
+    fig, axes = plt.subplots(rows, 1, figsize=(11, 2.0 * rows + 0.8), sharex=True)
+    settle = run.loaded.scenario.settle_time
+    ax = axes[0]
+    for p in d.posts:
+        (line,) = ax.plot(t, ch[f"xd_{p}_m"] * 1e3, lw=1.0, label=f"{p} achieved")
+        ax.plot(t, ch[f"xd_cmd_{p}_m"] * 1e3, lw=0.8, ls="--", color=line.get_color(), label=f"{p} commanded")
+    ax.set_ylabel("post [mm]")
+    ax.legend(fontsize=7, ncol=min(4, 2 * len(d.posts)), loc="upper right")
+    ax = axes[1]
+    ax.plot(t, ch["xs_m"] * 1e3, color="black", lw=1.0, label="heave (centre of mass)")
+    ax.set_ylabel("carrier heave [mm]")
+    angles = [name for name in ("pitch_rad", "roll_rad") if name in ch]
+    if angles:
+        twin_ax = ax.twinx()
+        for name, colour in zip(angles, ("tab:red", "tab:purple"), strict=False):
+            twin_ax.plot(t, ch[name] * 1e3, lw=0.9, color=colour, label=name.split("_")[0])
+        low, high = twin_ax.get_ylim()
+        if high - low < 0.1:  # an angle that stays at rounding noise: a scale of 0.1 mrad, not of 1e-11
+            middle = 0.5 * (low + high)
+            twin_ax.set_ylim(middle - 0.05, middle + 0.05)
+        twin_ax.set_ylabel("angle [mrad]")
+        twin_ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper right")
+    for i, s in enumerate(springs):
+        ax = axes[2 + i]
+        stroke = d.springs[s].stroke * 1e3
+        ax.plot(t, ch[f"xr_{s}_m"] * 1e3, lw=1.0, color="tab:orange", label="stroke Xr")
+        ax.plot(t, ch[f"xs_{s}_m"] * 1e3, lw=0.8, color="gray", label="carrier above it")
+        for level in (-stroke, stroke):
+            ax.axhline(level, color="tab:red", lw=0.8, ls=":")
+        hits = run.metrics.get(f"bumpstop_hits_{s}", 0)
+        ax.set_ylabel(f"{s} [mm]")
+        ax.text(0.01, 0.9, f"spring {s}: bump stops +-{stroke:.1f} mm (dotted), {hits} hit(s)", transform=ax.transAxes, fontsize=7, va="top")
+        ax.legend(fontsize=7, loc="upper right")
+    ax = axes[2 + len(springs)]
+    pa = d.gas.ambient_pressure
+    for c in chambers:
+        ax.plot(t, (ch[f"p_{c}_pa"] - pa) / PSI, lw=0.9, label=c)
+    ax.set_ylabel("pressure [psig]")
+    ax.legend(fontsize=7, ncol=min(4, len(chambers)), loc="upper right")
+    if d.valves:
+        ax = axes[-1]
+        for v in d.valves:
+            ax.plot(t, ch[f"valve_opening_{v}"] * 100, lw=0.9, label=v)
+        ax.set_ylabel("valve opening [%]")
+        ax.set_ylim(-5, 105)
+        ax.legend(fontsize=7, ncol=min(4, len(d.valves)), loc="upper right")
+    for ax in axes:
+        if settle > 0:
+            ax.axvspan(t[0], min(settle, t[-1]), color="0.9", zorder=0)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    m = run.metrics
+    verdict = "PASSED" if run.passed else "FAILED"
+    title = (
+        f"{run.loaded.scenario.name} on rig {described.name} ({d.carrier.dof}), {run.loaded.scenario.controller.type}: {verdict}, "
+        f"status {run.status}\nRMS heave {m['rms_xs_m'] * 1e3:.2f} mm, Wk-weighted acceleration {m['rms_as_wk_m_s2']:.3f} m/s^2, "
+        f"{m['bumpstop_hits']} bump-stop hit(s)"
+    )
+    if settle > 0:
+        title += f"; grey: settle time {settle:g} s (not in the metrics)"
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+    plt.close(fig)
+    if not np.isfinite(m["rms_xs_m"]):
+        return ["summary.png: no sample after the settle time, the metrics are NaN"]
+    return []
