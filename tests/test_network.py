@@ -14,11 +14,13 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 import tomli_w
 
+import twin
 from twin.analysis.network_modes import network_modes
 from twin.rig.description import load_description
 from twin.rig.description.catalogue import RIGS
@@ -30,6 +32,7 @@ from twin.rig.pneumatics.physical import PhysicalModel
 from twin.run.network import NetworkRun
 
 DT = 5e-4
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def raw_of(name: str) -> dict:
@@ -165,3 +168,45 @@ def test_a_cross_link_lowers_the_pitch_stiffness_by_the_pneumatic_term(tmp_path)
     measured = inertia * (2 * math.pi * pitch.frequency_hz) ** 2
     assert closed - measured == pytest.approx(pneumatic, rel=0.03)
     assert pneumatic > linked  # the larger part of the beam's closed-valve pitch stiffness
+
+
+def test_a_levelling_valve_returns_the_height_into_its_dead_band_after_a_load_step():
+    run = twin.run_scenario(
+        ROOT / "scenarios" / "rigs" / "levelled_spring_load_step.toml", overrides=["duration='30 s'", "events=[{time='5 s', add_mass='50 kg'}]"]
+    )
+    m, ch = run.metrics, run.result.channels
+    spec = load_description("levelled_spring").description.valves["levelling"]
+    assert m["peak_height_error_levelling_m"] > spec.dead_band  # the load sank it well outside the band ...
+    assert 0.0 < m["relevel_time_levelling_s"] < 10.0  # ... and the valve brought it back
+    after = ch["t_s"] >= 5.0 + m["relevel_time_levelling_s"]
+    assert np.all(np.abs(ch["xr_spring_m"][after]) <= spec.dead_band / 2)
+    # the air it filled in carries the load: about dP V / (R T) with dP = 50 kg g / Aeff (less, as it stops inside the band)
+    s = load_description("levelled_spring").description.springs["spring"]
+    needed = 50 * 9.80665 / s.aeff0 * s.volume0 / (287.058 * 293.15)
+    assert 0.5 * needed < m["air_used_levelling_kg"] < 1.2 * needed
+    assert m["air_used_levelling_nl"] == pytest.approx(m["air_used_levelling_kg"] / 1.2922 * 1000, rel=1e-3)
+    assert ch["p_tank_pa"][-1] < ch["p_tank_pa"][0]  # the tank gave it
+
+
+def test_a_check_valve_passes_air_one_way_above_its_cracking_pressure_and_an_on_off_valve_is_open_or_shut(tmp_path):
+    raw = raw_of("wang2012")
+    raw["volumes"]["tank"] = {"volume": "10 L", "pressure": "90 psi"}
+    raw["valves"]["nonreturn"] = {"kind": "check", "between": ["tank", "spring"], "cracking_pressure": "2 psi", "full_open_pressure": "5 psi"}
+    gas = network_gas(described(tmp_path, raw), DT)
+    for _ in range(20000):
+        gas.advance(np.zeros(1), np.zeros(1))  # the main valve shut: only the check valve can pass air
+    crack = 2 * 6894.757293168361
+    assert gas.pressure("tank") - gas.pressure("spring") == pytest.approx(crack, rel=0.05)  # it shuts at its cracking pressure
+    spring = gas.pressure("spring")
+    raw["volumes"]["tank"]["pressure"] = "20 psi"  # now the spring is the higher: nothing flows back
+    gas = network_gas(described(tmp_path, raw, "back.toml"), DT)
+    before = gas.pressure("spring")
+    for _ in range(2000):
+        gas.advance(np.zeros(1), np.zeros(1))
+    assert gas.pressure("spring") == before and spring > before
+    raw = raw_of("wang2012")
+    raw["valves"]["valve"]["kind"] = "on_off"
+    on_off = described(tmp_path, raw, "onoff.toml")
+    for volts, opening in ((3.9, 0.0), (4.0, 1.0)):
+        run = NetworkRun(on_off, voltages={"valve": volts}).run(np.zeros((1, 201)))
+        assert run.channels["valve_opening_valve"][-1] == opening

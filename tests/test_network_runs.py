@@ -74,8 +74,8 @@ SENDER = """
 import os, sys
 import twin.cli, twin.run.network
 run = twin.run.network.NetworkRun.run
-twin.run.network.NetworkRun.run = lambda self, base, velocity=None, progress=None: run(
-    self, base, velocity, progress=lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= 0.5 else None)
+twin.run.network.NetworkRun.run = lambda self, base, velocity=None, progress=None, loads=(): run(
+    self, base, velocity, progress=lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= 0.5 else None, loads=loads)
 import signal
 sys.exit(twin.cli.main(sys.argv[1:]))
 """

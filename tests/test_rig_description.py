@@ -176,14 +176,15 @@ def test_twin_check_validates_a_description(tmp_path):
 
 KEYS = ["carrier.mass", "carrier.dof", "carrier.inertia", "posts.front.position", "springs.front.post", "springs.rear.position",
         "springs.front.volume0", "pipes.link.between", "pipes.front_line.valve", "valves.link_valve.between", "volumes.front_accumulator.volume",
-        "gas.gamma", "springs.front.pressure", "supplies.feed"]  # fmt: skip
+        "gas.gamma", "springs.front.pressure", "supplies.feed", "valves.link_valve.kind", "valves.front_valve.spring",
+        "valves.lev", "valves.lev.kind", "valves.lev.supply", "valves.rear_valve.cracking_pressure"]  # fmt: skip
 VALUES = st.one_of(
     st.none(),
     st.booleans(),
     st.integers(-(10**6), 10**6),
     st.floats(allow_nan=True, allow_infinity=True),
     st.text(max_size=12),
-    st.sampled_from(["front", "rear", "atmosphere", "front_valve", "1 L", "-3 psi", "2 kg", "heave_pitch_roll"]),
+    st.sampled_from(["front", "rear", "atmosphere", "front_valve", "1 L", "-3 psi", "2 kg", "heave_pitch_roll", "levelling", "check", "on_off"]),
     st.lists(st.one_of(st.floats(-2, 2), st.text(max_size=4)), max_size=4),
     st.dictionaries(st.sampled_from(["pressure", "volume", "x"]), st.floats(-1e6, 1e6), max_size=2),
 )

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from twin.api import is_network, run_scenario
+from twin.rig.description.channels import metric_names
 from twin.run import metrics as metrics_mod
 from twin.run.simulation import Simulation
 from twin.scenario import ScenarioError, load
@@ -25,8 +27,19 @@ def _id(path: Path) -> str:
 
 
 def _run(path: Path, overrides: list[str]):
-    result = Simulation(load(path, overrides)).run(progress=False)
+    """The shortened run's result and metrics: a network rig's through the run API (its own metrics), the single
+    circuit's through the simulation. Load changes past the shortened end are dropped (tests/test_network.py runs them)."""
+    loaded = load(path, overrides + (["events=[]"] if load(path).scenario.events else []))
+    if is_network(loaded):
+        run = run_scenario(loaded)
+        return run.result, run.metrics
+    result = Simulation(loaded).run(progress=False)
     return result, metrics_mod.compute(result)
+
+
+def _metric_names(path: Path) -> set[str]:
+    loaded = load(path)
+    return set(metric_names(loaded.rig_description)) if is_network(loaded) else set(METRIC_NAMES) - set(TIMING_METRICS)
 
 
 def test_the_thesis_experiments_are_shipped():
@@ -48,10 +61,12 @@ def test_scenario_validates_and_runs_shortened(path):
     result, metrics = _run(path, SHORT)
     assert result.status == "completed", [e.as_dict() for e in result.events if e.terminal]
     assert result.sim_time_s == pytest.approx(1.5)
-    assert set(metrics) == set(METRIC_NAMES) - set(TIMING_METRICS)  # every metric; the timing ones are an external controller's
+    assert set(metrics) == _metric_names(path)  # every metric; the timing ones are an external controller's
     for name, value in metrics.items():
         if name == "isolation_ratio" and metrics["rms_xd_m"] == 0:
             continue  # the table held still: the ratio is undefined
+        if name.startswith("relevel_time_"):
+            continue  # never left its band in 1.5 s without a load change: 0; NaN if it drifted out (both honest)
         if name == "stroke_needed_m" and metrics["bumpstop_hits"] > 0:
             assert math.isnan(value)  # the stops cut the stroke short: what it needs is unknown (physics.free_stroke tells)
             continue

@@ -328,7 +328,7 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, then its folder (:mod:`twin.files.network_folder`)."""
     from .files.folder import metrics_document
     from .run import metrics as metrics_mod
-    from .run.network import from_scenario
+    from .run.network import from_scenario, loads_of
     from .run.network_metrics import compute_network
     from .run.simulation import RunResult
 
@@ -338,7 +338,7 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     check_steps(loaded)
     network, base, velocity = from_scenario(loaded)
     with lock_run_folder(out) if out is not None else nullcontext():
-        result = network.run(base, velocity, progress=progress if callable(progress) else None)
+        result = network.run(base, velocity, progress=progress if callable(progress) else None, loads=loads_of(loaded))
         metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time)
         verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
         run_result = RunResult(

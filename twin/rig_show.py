@@ -162,7 +162,8 @@ def draw(described: Described, t: Trim, path: Path) -> Path:
         if p.valve:
             ax.plot([mx], [my], marker=(3, 0, 90), ms=11, color="#c07a10", zorder=3)
             ax.plot([mx], [my], marker=(3, 0, -90), ms=11, color="#c07a10", zorder=3)
-            text = f"{text}\n{p.valve} ({d.valves[p.valve].kind})" if text else f"{p.valve} ({d.valves[p.valve].kind})"
+            label = f"{p.name if p.role in ('fill', 'exhaust') else p.valve} ({d.valves[p.valve].kind})"
+            text = f"{text}\n{label}" if text else label
         ax.annotate(text, (mx, my), xytext=(8, 0), textcoords="offset points", ha="left", va="center", fontsize=6.5, color="#333333")
     shown = [places[name] for name in used]
     ax.set_xlim(min(-2.6, min(x for x, _ in shown) - 0.9), max(2.6, max(x for x, _ in shown) + 0.9))

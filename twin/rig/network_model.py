@@ -34,6 +34,8 @@ class NetworkRig:
         self.post_dof = np.array([m.jnt_dofadr[i] for i in posts], dtype=np.int64)
         self.post_actuator = np.array([ident(actuator, n["posts"][p]) for p in d.posts], dtype=np.int64)
         self.spring_actuator = np.array([ident(actuator, n["springs"][s]) for s in d.springs], dtype=np.int64)
+        self.carrier_body = ident(mujoco.mjtObj.mjOBJ_BODY, "carrier")
+        self.carrier_mass, self.carrier_inertia = float(m.body_mass[self.carrier_body]), m.body_inertia[self.carrier_body].copy()
         carrier = [ident(joint, name) for name in ("carrier", "carrier_pitch", "carrier_roll")]
         self.carrier_qpos = np.array([m.jnt_qposadr[i] if i >= 0 else -1 for i in carrier], dtype=np.int64)
         self.carrier_dof = np.array([m.jnt_dofadr[i] if i >= 0 else -1 for i in carrier], dtype=np.int64)
@@ -54,6 +56,16 @@ class NetworkRig:
         self.home = ident(mujoco.mjtObj.mjOBJ_KEY, "home")
         self.data = mujoco.MjData(m)
         self.reset()
+
+    def add_mass(self, mass: float) -> None:
+        """Lay ``mass`` [kg] on the carrier at its centre of mass (negative: take it off): its mass and, in proportion, its
+        inertia change; MuJoCo takes both from the model at every step. ValueError if the carrier would weigh nothing."""
+        m = self.model
+        new = m.body_mass[self.carrier_body] + mass
+        if new <= 0.0:
+            raise ValueError(f"taking {-mass:g} kg off a {m.body_mass[self.carrier_body]:g} kg carrier leaves nothing")
+        m.body_inertia[self.carrier_body] *= new / m.body_mass[self.carrier_body]
+        m.body_mass[self.carrier_body] = new
 
     def warnings(self) -> list[str]:
         """MuJoCo warnings raised so far in this rig's data, as text (counts of each kind)."""

@@ -22,7 +22,7 @@ from .layout import positions
 from .pneumatics import flow as flow_module
 from .pneumatics import network as network_module
 from .pneumatics import physical as physical_module
-from .pneumatics.network import C_FIXED_PRESSURE, C_MASS, C_TEMPERATURE, K_R, P_DM, chamber_pressure, network_gas_step
+from .pneumatics.network import C_FIXED_PRESSURE, C_MASS, C_TEMPERATURE, K_R, L_AVERAGE, P_DM, automatic_openings, chamber_pressure, network_gas_step
 from .stepping import mj_step
 from .valve import OPENING, valve_step
 
@@ -38,10 +38,10 @@ E_WHICH, E_XR = range(2)
 
 def _build(stamp: int):
     @kernel(nogil=True)
-    def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
+    def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved,
                    xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
                    chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                   col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
+                   col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``."""
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
             return k, WHY_NETWORK.reached
@@ -71,7 +71,14 @@ def _build(stamp: int):
                         return k, WHY_NETWORK.overrun
             for v in range(n_valves):
                 openings[v] = valve_step(valves[v])
+            automatic_openings(ch, paths, openings, lev, chk, xr, gas_c[K_R])
             network_gas_step(ch, sp, paths, openings, gas_c, xr, force)
+            for q in range(paths.shape[0]):  # the mass each path moved, either way, over the run [kg]
+                dm = paths[q, P_DM]
+                if dm > 0.0:
+                    moved[q, 0] += dm
+                elif dm < 0.0:
+                    moved[q, 1] -= dm
             for s in range(n_springs):
                 ctrl[spring_act[s]] = force[s]
             for p in range(n_posts):
@@ -136,6 +143,10 @@ def _build(stamp: int):
             row[col_paths[q]] = paths[q, P_DM] / dt
         for v in range(n_valves):
             row[col_valves[v, 1]] = valves[v, OPENING]
+        for a in range(col_automatic.shape[0]):
+            row[col_automatic[a]] = openings[n_valves + a]
+        for i in range(col_levelling.shape[0]):
+            row[col_levelling[i]] = lev[i, L_AVERAGE]
         if not np.isfinite(finite):
             return k, WHY_NETWORK.non_finite
         for i in range(ch.shape[0]):
@@ -151,10 +162,10 @@ def _build(stamp: int):
         return k, WHY_NETWORK.sampled
 
     @kernel(nogil=True)
-    def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves,
+    def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved,
                         xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
                         chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                        col_springs, col_chambers, col_paths, col_valves, col_sensors):  # fmt: skip
+                        col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
         """Control samples ``j`` .. ``j_end - 1`` (sample ``j`` at physics step ``j * ratio``) and the steps between, up to
         step ``k_end`` at most; returns ``(k, j, why)``: the step reached, the samples taken, why it returned (``sampled``:
         sample ``j_end - 1`` taken or ``k_end`` reached at a sample; ``reached``: ``k_end`` between samples; a hit, an
@@ -164,9 +175,9 @@ def _build(stamp: int):
             sample_at = j * ratio
             k, why = advance_to(
                 k, min(sample_at, k_end), sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c,
-                valves, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
+                valves, lev, chk, moved, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                 spring_chamber, chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                col_springs, col_chambers, col_paths, col_valves, col_sensors,
+                col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling,
             )  # fmt: skip
             if why == WHY_NETWORK.sampled:
                 j += 1

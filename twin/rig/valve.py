@@ -61,6 +61,10 @@ class Valve:
         self.command(voltage)
         self.state[OPENING] = self.state[TARGET]
 
+    def settle_opening(self, opening: float) -> None:
+        """Put the target and the opening at ``opening`` (0..1) at once (an on/off valve switched before the run)."""
+        self.state[TARGET] = self.state[OPENING] = opening
+
     def step(self) -> float:
         """Advance the opening by one physics step; return it."""
         return valve_step(self.state)

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..rig.description import Described
 from ..rig.description.channels import Columns, columns
-from ..rig.description.gas import network_gas
+from ..rig.description.gas import COMMANDED, network_gas
 from ..rig.description.trim import trim
 from ..rig.network_model import NetworkRig
 from ..rig.network_stepping import (
@@ -59,6 +59,8 @@ class NetworkResult:
     sim_time_s: float
     wall_time_s: float
     warnings: list[str]
+    moved_kg: dict[str, tuple[float, float]]
+    """The gas mass each path moved over the run [kg]: from its first end to its second, and back."""
 
 
 class NetworkRun:
@@ -81,16 +83,12 @@ class NetworkRun:
         self.trim = t = trim(d)
         self.rig = NetworkRig(d, t, self.dt, free_stroke)
         self.gas = network_gas(d, self.dt, t)
-        self.columns: Columns = columns(d, self.gas.chambers, self.gas.path_names)
-        unknown = set(voltages or {}) - set(spec.valves)
+        self.columns: Columns = columns(d, self.gas.chambers, self.gas.path_names, self.gas.valves, self.gas.automatic)
+        unknown = set(voltages or {}) - set(self.gas.valves)
         if unknown:
-            raise ValueError(f"no valve named {', '.join(sorted(unknown))}; the rig's valves: {', '.join(spec.valves) or 'none'}")
-        self.valves = []
-        for name, valve_spec in spec.valves.items():
-            valve = Valve(valve_spec, self.dt)
-            valve.settle((voltages or {}).get(name, 0.0))
-            self.valves.append(valve)
-        self.voltages = np.array([(voltages or {}).get(name, 0.0) for name in spec.valves])
+            raise ValueError(f"no commanded valve named {', '.join(sorted(unknown))}; the rig's: {', '.join(self.gas.valves) or 'none'}")
+        self.valves = [Valve(spec.valves[name], self.dt) for name in self.gas.valves]
+        self.voltages = np.array([(voltages or {}).get(name, 0.0) for name in self.gas.valves])
         posts_of = d.network.posts_of
         self.servos = [
             ShakerServo(post, post.table_mass * STANDARD_GRAVITY + sum(t.springs[s].load for s, p in posts_of.items() if p == name))
@@ -114,95 +112,104 @@ class NetworkRun:
         assert (L_DT, L_PA, L_SX, L_SP, L_LSB, L_RANGE, L_MARGIN) == tuple(range(7))
         self.seed, self.noise_rms = seed, sensors.noise_rms
 
-    def run(self, base: np.ndarray, velocity: np.ndarray | None = None, progress: Callable[[float, float], None] | None = None) -> NetworkResult:
+    def run(
+        self,
+        base: np.ndarray,
+        velocity: np.ndarray | None = None,
+        progress: Callable[[float, float], None] | None = None,
+        loads: Sequence[tuple[float, float]] = (),
+    ) -> NetworkResult:
         """Step the rig with post ``p`` commanded to ``base[p, k]`` [m] at physics step ``k`` (``base``: (posts, steps + 1)),
-        at velocity ``velocity[p, k]`` [m/s] (default: the gradient of ``base``); ``progress(sim_time_s, duration_s)`` about every 0.1 s."""
+        at velocity ``velocity[p, k]`` [m/s] (default: the gradient of ``base``); ``progress(sim_time_s, duration_s)`` about
+        every 0.1 s; ``loads``: ``(time [s], mass [kg])`` laid on the carrier at its centre of mass at that time (negative:
+        taken off), its weight and its inertia both (the carrier body's mass changes)."""
         wall0 = time.perf_counter()
         d = self.described.description
         base = np.asarray(base, dtype=float)
-        n_posts, n_springs = len(d.posts), len(d.springs)
+        n_posts = len(d.posts)
         if base.ndim != 2 or base.shape[0] != n_posts or base.shape[1] < 2:
             raise ValueError(f"base: expected ({n_posts}, steps + 1) commanded displacements [m], got shape {base.shape}")
         n_steps = base.shape[1] - 1
         velocity = np.gradient(base, self.dt, axis=1) if velocity is None else np.asarray(velocity, dtype=float)
-        inputs = np.empty((2 * n_posts, n_steps + 1))
-        for p, servo in enumerate(self.servos):
-            inputs[2 * p : 2 * p + 2] = servo.servo_inputs(base[p], velocity[p])
         rig = self.rig
         probe_step(rig.model)
+        rig.model.body_mass[rig.carrier_body], rig.model.body_inertia[rig.carrier_body] = rig.carrier_mass, rig.carrier_inertia
         rig.reset()
         self.gas = network_gas(self.described, self.dt, self.trim)  # every run from the trim
-        for valve, volts in zip(self.valves, self.voltages, strict=True):
-            valve.settle(float(volts))
-        n_samples = n_steps // self.ratio + 1
-        cols = self.columns
-        rows = np.zeros((n_samples, len(cols.names)))
-        n_sensors = len(cols.sensors)
-        rng = np.random.default_rng(self.seed)
-        noise = rng.normal(0.0, self.noise_rms, size=(n_samples, n_sensors)) if self.noise_rms > 0 else np.zeros((n_samples, n_sensors))
-        li = np.array([rig.model._address, rig.data._address, 0], dtype=np.int64)
-        assert (I_MODEL, I_DATA, I_INPUT_STEP) == (0, 1, 2)
-        ev = np.zeros(2)
-        xr, force = np.zeros(n_springs), np.zeros(n_springs)
-        at_stop, hits, max_abs = np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs)
-        valves = np.array([v.state for v in self.valves]).reshape(-1, 4)
-        events: list[Event] = []
+        for name, valve, volts in zip(self.gas.valves, self.valves, self.voltages, strict=True):
+            if d.valves[name].kind == "on_off":  # fully open at or above the crack voltage, else shut
+                valve.settle_opening(1.0 if volts >= d.valves[name].crack_voltage else 0.0)
+            else:
+                valve.settle(float(volts))
+        a = _Arrays.for_run(self, base, velocity, n_steps)
         stops: list[int] = []
-        report_every = max(1, int(round(0.1 / (self.dt * self.ratio))))
+        events: list[Event] = []
         with Handlers(stops.append):
-            k, j, status = self._loop(
-                n_steps, n_samples, inputs, noise, rows, li, ev, xr, force, at_stop, hits, max_abs, valves, events, stops, progress, report_every
-            )
-        channels = {name: rows[:j, i].copy() for i, name in enumerate(cols.names)}
+            k, j, status = self._loop(a, n_steps, sorted((int(round(t / self.dt)), m) for t, m in loads), events, stops, progress)
+        cols = self.columns
+        channels = {name: a.rows[:j, i].copy() for i, name in enumerate(cols.names)}
         return NetworkResult(
             channels,
             {name: cols.unit(name) for name in cols.names},
             events,
             status,
-            dict(zip(d.springs, (int(h) for h in hits), strict=True)),
-            dict(zip(d.springs, (float(m) for m in max_abs), strict=True)),
-            float(rows[j - 1, 0]) if j else 0.0,
+            dict(zip(d.springs, (int(h) for h in a.hits), strict=True)),
+            dict(zip(d.springs, (float(m) for m in a.max_abs), strict=True)),
+            float(a.rows[j - 1, 0]) if j else 0.0,
             time.perf_counter() - wall0,
-            self.rig.warnings(),
+            rig.warnings(),
+            {name: (float(f), float(b)) for name, (f, b) in zip(self.gas.path_names, a.moved, strict=True)},
         )
 
     def _loop(
-        self, n_steps, n_samples, inputs, noise, rows, li, ev, xr, force, at_stop, hits, max_abs, valves, events, stops, progress, report_every
-    ):
-        """The control samples of :meth:`run`, ``report_every`` at a time (stop signals and progress between): ``(k, j, status)``."""
+        self, a: _Arrays, n_steps: int, loads: list[tuple[int, float]], events: list[Event], stops: list[int], progress
+    ) -> tuple[int, int, str]:
+        """The control samples of :meth:`run`, 0.1 s of them a call (stop signals, progress and load changes between): ``(k, j, status)``."""
         d, rig, cols, g = self.described.description, self.rig, self.columns, self.gas
         data = rig.data
+        n_samples = a.rows.shape[0]
+        every = max(1, int(round(0.1 / (self.dt * self.ratio))))
         status = "completed"
         k = j = 0
+        for step, mass in loads:
+            if step == 0:
+                rig.add_mass(mass)
+                events.append(Event(0.0, "load_change", f"{mass:+g} kg on the carrier (now {rig.model.body_mass[rig.carrier_body]:g} kg)"))
         while True:
+            k_end = min([n_steps] + [step for step, _ in loads if step > k])
             k, j, why = advance_network(
-                k, n_steps, self.ratio, j, min(j + report_every, n_samples), self.lp, li, ev, data.qpos, data.qvel, data.qacc, data.ctrl,
-                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, valves, xr, force, at_stop, hits, max_abs,
-                rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator, self.spring_post,
-                self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos, rig.carrier_dof, inputs,
-                noise, rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths, cols.valves, cols.sensors,
+                k, k_end, self.ratio, j, min(j + every, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
+                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, a.xr, a.force,
+                a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
+                self.spring_post, self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
+                rig.carrier_dof, a.inputs, a.noise, a.rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths,
+                cols.valves, cols.sensors, cols.automatic, cols.levelling,
             )  # fmt: skip
-            if why == WHY_NETWORK.sampled:
+            if why in (WHY_NETWORK.sampled, WHY_NETWORK.reached):
+                for step, mass in loads:
+                    if step == k and k > 0:
+                        rig.add_mass(mass)
+                        events.append(
+                            Event(k * self.dt, "load_change", f"{mass:+g} kg on the carrier (now {rig.model.body_mass[rig.carrier_body]:g} kg)")
+                        )
                 if k >= n_steps or j >= n_samples:
                     break
                 if stops:
                     events.append(Event(k * self.dt, *stop_event(stops[0]), True))
                     status = "interrupted"
                     break
-                if progress is not None:
+                if progress is not None and why == WHY_NETWORK.sampled:
                     progress(k * self.dt, n_steps * self.dt)
             elif why == WHY_NETWORK.new_hit:
-                spring = list(d.springs)[int(ev[E_WHICH])]
-                if hits.sum() <= MAX_LOGGED_HITS:
-                    events.append(Event(k * self.dt, "bumpstop_hit", f"springs.{spring}: Xr = {ev[E_XR] * 1000:+.1f} mm"))
-            elif why == WHY_NETWORK.reached:
-                break
+                spring = list(d.springs)[int(a.ev[E_WHICH])]
+                if a.hits.sum() <= MAX_LOGGED_HITS:
+                    events.append(Event(k * self.dt, "bumpstop_hit", f"springs.{spring}: Xr = {a.ev[E_XR] * 1000:+.1f} mm"))
             else:
-                which = list(d.springs)[int(ev[E_WHICH])] if why == WHY_NETWORK.overrun else self.gas.chambers[int(ev[E_WHICH])]
-                events.append(Event(k * self.dt, *self._interlock(why, which, rows[max(j - 1, 0)]), True))
+                which = list(d.springs)[int(a.ev[E_WHICH])] if why == WHY_NETWORK.overrun else self.gas.chambers[int(a.ev[E_WHICH])]
+                events.append(Event(k * self.dt, *self._interlock(why, which, a.rows[max(j - 1, 0)]), True))
                 status = "interlock"
                 break
-        rows[:j, cols.valves[:, 0]] = self.voltages  # every valve held its voltage
+        a.rows[:j, cols.valves[:, 0]] = self.voltages  # every commanded valve held its voltage
         return k, j, status
 
     def _interlock(self, why: int, which: str, row: np.ndarray) -> tuple[str, str]:
@@ -222,6 +229,44 @@ class NetworkRun:
         return "non_finite_state", "a position or pressure is NaN or infinite"
 
 
+@dataclass
+class _Arrays:
+    """The arrays one :meth:`NetworkRun.run` hands the compiled loop: the posts' servo inputs, the transducer noise, the
+    sample rows, the loop's addresses and event record, the springs' strokes, forces and stop bookkeeping, the valves'
+    states, the mass each path moved."""
+
+    inputs: np.ndarray
+    noise: np.ndarray
+    rows: np.ndarray
+    li: np.ndarray
+    ev: np.ndarray
+    xr: np.ndarray
+    force: np.ndarray
+    at_stop: np.ndarray
+    hits: np.ndarray
+    max_abs: np.ndarray
+    valves: np.ndarray
+    moved: np.ndarray
+
+    @classmethod
+    def for_run(cls, run: NetworkRun, base: np.ndarray, velocity: np.ndarray, n_steps: int) -> _Arrays:
+        n_posts, n_springs = base.shape[0], len(run.described.description.springs)
+        inputs = np.empty((2 * n_posts, n_steps + 1))
+        for p, servo in enumerate(run.servos):
+            inputs[2 * p : 2 * p + 2] = servo.servo_inputs(base[p], velocity[p])
+        n_samples = n_steps // run.ratio + 1
+        n_sensors = len(run.columns.sensors)
+        rng = np.random.default_rng(run.seed)
+        noise = rng.normal(0.0, run.noise_rms, size=(n_samples, n_sensors)) if run.noise_rms > 0 else np.zeros((n_samples, n_sensors))
+        assert (I_MODEL, I_DATA, I_INPUT_STEP) == (0, 1, 2)
+        li = np.array([run.rig.model._address, run.rig.data._address, 0], dtype=np.int64)
+        return cls(
+            inputs, noise, np.zeros((n_samples, len(run.columns.names))), li, np.zeros(2), np.zeros(n_springs), np.zeros(n_springs),
+            np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs),
+            np.array([v.state for v in run.valves]).reshape(-1, 4), np.zeros((len(run.gas.path_names), 2)),
+        )  # fmt: skip
+
+
 def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
     """The run of a loaded scenario on a network rig, and each post's commanded displacement [m] and velocity [m/s]
     per physics step (module docstring); ScenarioError on ``excitation`` for a command beyond a post's stroke."""
@@ -234,7 +279,7 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
         described,
         rate=s.physics.rate,
         control_rate=s.controller.rate,
-        voltages=dict.fromkeys(spec.valves, volts),
+        voltages={name: volts for name, valve in spec.valves.items() if valve.kind in COMMANDED},
         seed=s.seed,
         free_stroke=s.physics.free_stroke,
     )
@@ -245,3 +290,8 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
         x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"))
         base[p], velocity[p] = x, np.where(t >= post.delay, v, 0.0)
     return run, base, velocity
+
+
+def loads_of(loaded) -> list[tuple[float, float]]:
+    """The scenario's ``[[events]]`` as ``(time [s], mass [kg])`` for :meth:`NetworkRun.run`."""
+    return [(e.time, e.add_mass) for e in loaded.scenario.events]

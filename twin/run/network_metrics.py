@@ -22,6 +22,32 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
 
 
+def _levelling(valve: str, xr: np.ndarray, t: np.ndarray, half_band: float, loads: list[float], moved, gas_constant: float) -> dict[str, float]:
+    """:func:`~twin.rig.description.channels.LEVELLING_METRICS` of ``valve`` from its spring's stroke ``xr`` [m] at times ``t``."""
+    last = loads[-1] if loads else 0.0
+    after = t >= last
+    outside = np.flatnonzero(after & (np.abs(xr) > half_band))
+    if not after.any():
+        relevel = math.nan
+    elif outside.size == 0:
+        relevel = 0.0
+    elif outside[-1] == len(t) - 1:
+        relevel = math.nan  # still outside the band at the end
+    else:
+        relevel = float(t[outside[-1] + 1] - last)
+    since = t >= (loads[0] if loads else 0.0)
+    filled = moved[f"{valve}_fill"][0] - moved[f"{valve}_fill"][1]
+    vented = moved[f"{valve}_exhaust"][0] - moved[f"{valve}_exhaust"][1]
+    density = 101325.0 / (gas_constant * 273.15)
+    return {
+        f"relevel_time_{valve}_s": relevel,
+        f"peak_height_error_{valve}_m": float(np.max(np.abs(xr[since]))) if since.any() else math.nan,
+        f"air_used_{valve}_kg": filled,
+        f"air_used_{valve}_nl": filled / density * 1000.0,
+        f"air_vented_{valve}_kg": vented,
+    }
+
+
 def compute_network(described: Described, result: NetworkResult, settle_time: float) -> dict[str, float | int]:
     """Every metric of :func:`~twin.rig.description.channels.metric_names` for ``result``; NaN where undefined."""
     d, ch = described.description, result.channels
@@ -46,6 +72,10 @@ def compute_network(described: Described, result: NetworkResult, settle_time: fl
             p = ch[f"p_{c}_pa"]
             out[f"p_min_{c}_pa"] = float(p.min()) if p.size else math.nan
             out[f"p_max_{c}_pa"] = float(p.max()) if p.size else math.nan
+    loads = [e.time_s for e in result.events if e.name == "load_change"]
+    for v, spec in d.valves.items():
+        if spec.kind == "levelling":
+            out.update(_levelling(v, ch[f"xr_{spec.spring}_m"], t, 0.5 * spec.dead_band, loads, result.moved_kg, d.gas.gas_constant))
     out["bumpstop_hits"] = sum(result.hits.values())
     out["max_abs_xr_m"] = max(result.max_abs_xr_m.values())
     out["sim_time_s"] = result.sim_time_s

@@ -44,6 +44,7 @@ from ..control.errors import ControllerDiverged, ControllerFault
 from ..control.external import ExternalController
 from ..excitation.base import BLOCK
 from ..rig.channels import CHANNEL_NAMES, COL
+from ..rig.description.single import is_single_circuit
 from ..rig.model import Rig
 from ..rig.pneumatics import make_model
 from ..rig.sensors import Transducers
@@ -121,6 +122,11 @@ class Simulation:
         ``controller``: a :class:`~twin.control.base.Controller` to run instead of the one the
         scenario's ``[controller]`` table builds; it is called at the scenario's
         ``controller.rate``, so its own ``rate`` must equal it (:func:`twin.api.build` checks)."""
+        described = loaded.rig_description
+        if described is not None and not is_single_circuit(described):
+            raise ValueError(
+                f"rig {described.name!r} is a network rig: twin.run.network runs it (twin.run_scenario does), not the single circuit's Simulation"
+            )
         self.loaded = loaded
         s = loaded.scenario
         self.scenario = s

@@ -68,6 +68,15 @@ def _validated(
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
     if context:
         _runs_on_a_network(scenario, source, overrides)
+    elif scenario.events:
+        raise ScenarioError(
+            line(
+                source,
+                "events",
+                "a load change during the run needs a network rig in this release (rig.description), not the single circuit",
+                blame(overrides, ["events"], ()),
+            )
+        )
     return scenario, described
 
 

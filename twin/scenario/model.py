@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import difflib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from ..control import ClosedConfig, ControllerConfig
 from ..excitation import ExcitationConfig
-from ..rig.params import Frequency, RigParams, Time
+from ..rig.params import Frequency, RigParams, Time, in_si
 from ..util.errors import ScenarioError, line, shown_path
 from ..util.schema import KeyedError, Strict
 from ..util.units import UnitError, to_si
@@ -82,6 +82,20 @@ class Expectation(Strict):
         return self
 
 
+class LoadEvent(Strict):
+    """``[[events]]``: at ``time``, ``add_mass`` laid on the carrier at its centre of mass (negative: taken off)."""
+
+    time: Time = Field(..., ge=0, description="[s] when, from the start of the run")
+    add_mass: Annotated[float, in_si("kg")] = Field(..., description="[kg] mass laid on the carrier (negative: taken off)")
+
+    @field_validator("add_mass")
+    @classmethod
+    def _not_zero(cls, value: float) -> float:
+        if value == 0.0 or abs(value) > 1e6:
+            raise ValueError(f"expected a mass change from -1e6 to 1e6 kg other than 0, got {value:g} kg")
+        return value
+
+
 class Scenario(Strict):
     name: str = ""
     description: str = ""
@@ -93,6 +107,7 @@ class Scenario(Strict):
     controller: ControllerConfig = ClosedConfig()
     rig: RigParams = Field(default_factory=RigParams)  # the loader puts the table on the chosen parameter set (scenario/loading.py)
     expect: list[Expectation] = []
+    events: list[LoadEvent] = []
     record: RecordConfig = RecordConfig()
     baseline: BaselineConfig = BaselineConfig()
 
@@ -118,6 +133,13 @@ class Scenario(Strict):
             value = getattr(self.rig.operating, name)
             if value is not None and not value > 0:
                 raise KeyedError(f"rig.operating.{name}", f"expected an absolute pressure > 0 Pa (e.g. '71.2 psi'), got {value:g} Pa")
+        for i, event in enumerate(self.events):
+            if event.time >= self.duration:
+                raise KeyedError(
+                    f"events[{i + 1}].time",
+                    f"expected a time before the end of the run ({self.duration:g} s), got {event.time:g} s",
+                    related=("duration",),
+                )
         problem = self.record.rate_problem(self.controller.rate)
         if problem:
             raise KeyedError(*problem, related=("controller.rate",))

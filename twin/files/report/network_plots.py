@@ -2,8 +2,9 @@
 
 Rows, top to bottom: the posts' commanded and achieved motion; the carrier (heave at its centre of mass, and its
 pitch and roll where it has them, on a second axis in mrad); one panel per spring (its stroke with the bump stops
-drawn, and the carrier above it); every gas chamber's gauge pressure; the valves' openings. Time in seconds, the
-settle time shaded (the metrics ignore it), the verdict and the main metrics in the title.
+drawn, a levelling valve's dead band and the averaged height error it acts on, and the carrier above it); every gas
+chamber's gauge pressure; every valve's opening. Time in seconds, the settle time shaded (the metrics ignore it),
+load changes as dash-dotted lines, the verdict and the main metrics in the title.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ def draw_summary(run: Run, path: Path) -> list[str]:
     d = described.description
     springs = list(d.springs)
     chambers = [c for c, kind in described.network.chambers.items() if kind in ("springs", "volumes")]
-    rows = 2 + len(springs) + 1 + (1 if d.valves else 0)
+    openings = [name for name in ch if name.startswith("valve_opening_")]
+    rows = 2 + len(springs) + 1 + (1 if openings else 0)
     fig, axes = plt.subplots(rows, 1, figsize=(11, 2.0 * rows + 0.8), sharex=True)
     settle = run.loaded.scenario.settle_time
     ax = axes[0]
@@ -63,6 +65,11 @@ def draw_summary(run: Run, path: Path) -> list[str]:
         ax.plot(t, ch[f"xs_{s}_m"] * 1e3, lw=0.8, color="gray", label="carrier above it")
         for level in (-stroke, stroke):
             ax.axhline(level, color="tab:red", lw=0.8, ls=":")
+        for v, spec in d.valves.items():
+            if spec.kind == "levelling" and spec.spring == s:
+                for level in (-spec.dead_band / 2 * 1e3, spec.dead_band / 2 * 1e3):
+                    ax.axhline(level, color="tab:green", lw=0.8, ls="--")
+                ax.plot(t, ch[f"levelling_error_{v}_m"] * 1e3, lw=0.8, color="tab:green", label=f"{v}: averaged error")
         hits = run.metrics.get(f"bumpstop_hits_{s}", 0)
         ax.set_ylabel(f"{s} [mm]")
         ax.text(0.01, 0.9, f"spring {s}: bump stops +-{stroke:.1f} mm (dotted), {hits} hit(s)", transform=ax.transAxes, fontsize=7, va="top")
@@ -73,17 +80,24 @@ def draw_summary(run: Run, path: Path) -> list[str]:
         ax.plot(t, (ch[f"p_{c}_pa"] - pa) / PSI, lw=0.9, label=c)
     ax.set_ylabel("pressure [psig]")
     ax.legend(fontsize=7, ncol=min(4, len(chambers)), loc="upper right")
-    if d.valves:
+    if openings:
         ax = axes[-1]
-        for v in d.valves:
-            ax.plot(t, ch[f"valve_opening_{v}"] * 100, lw=0.9, label=v)
+        for channel in openings:
+            ax.plot(t, ch[channel] * 100, lw=0.9, label=channel.removeprefix("valve_opening_"))
         ax.set_ylabel("valve opening [%]")
         ax.set_ylim(-5, 105)
-        ax.legend(fontsize=7, ncol=min(4, len(d.valves)), loc="upper right")
+        ax.legend(fontsize=7, ncol=min(4, len(openings)), loc="upper right")
+    loads = [e for e in run.result.events if e.name == "load_change"]
     for ax in axes:
         if settle > 0:
             ax.axvspan(t[0], min(settle, t[-1]), color="0.9", zorder=0)
+        for event in loads:
+            ax.axvline(event.time_s, color="tab:brown", lw=0.8, ls="-.")
         ax.grid(alpha=0.3)
+    for event in loads:
+        axes[1].annotate(
+            event.detail.split(" on ")[0], (event.time_s, 1.0), xycoords=("data", "axes fraction"), fontsize=7, color="tab:brown", va="top"
+        )
     axes[-1].set_xlabel("time [s]")
     m = run.metrics
     verdict = "PASSED" if run.passed else "FAILED"

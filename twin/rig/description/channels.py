@@ -10,7 +10,9 @@ Names carry the element and the SI unit (as :mod:`twin.rig.channels` does for th
   ``xr_dot_<spring>_m_s``, ``spring_force_<spring>_n``;
 * per gas chamber (spring or volume) ``p_<name>_pa`` (absolute), ``t_<name>_k``, ``m_<name>_kg``;
 * per path ``mdot_<path>_kg_s`` (from its ``between[0]`` to ``between[1]`` positive);
-* per valve ``valve_voltage_<valve>_v``, ``valve_opening_<valve>`` (0..1);
+* per commanded valve (proportional, on/off) ``valve_voltage_<valve>_v``, ``valve_opening_<valve>`` (0..1); per
+  levelling valve ``valve_opening_<valve>_fill``, ``valve_opening_<valve>_exhaust`` and ``levelling_error_<valve>_m``
+  (the averaged height error it acts on, above trim positive); per check valve ``valve_opening_<valve>``;
 * the transducers: ``sensor_xs_<spring>_v`` (a position transducer on the carrier above each spring),
   ``sensor_xd_<post>_v`` (one on each post), ``sensor_p_<spring>_v`` (gauge pressure of each spring), with the
   ``[sensors]`` sensitivities, noise and A/D.
@@ -39,16 +41,18 @@ class Columns:
     springs: np.ndarray  # (springs, 4): xs above it, xr, xr_dot, force
     chambers: np.ndarray  # (chambers, 3): p, t, m (-1 for a fixed pressure)
     paths: np.ndarray  # (paths,): mdot
-    valves: np.ndarray  # (valves, 2): voltage, opening
+    valves: np.ndarray  # (commanded valves, 2): voltage, opening
     sensors: np.ndarray  # (springs + posts + springs,): sensor_xs per spring, sensor_xd per post, sensor_p per spring
+    automatic: np.ndarray  # (automatic openings,): valve_opening_<name> of each levelling valve's two ways and each check valve
+    levelling: np.ndarray  # (levelling valves,): levelling_error_<valve>_m, the averaged height error it acts on
 
     def unit(self, name: str) -> str:
         """The SI unit of channel ``name`` (:func:`twin.rig.channels.unit_of`, by its suffix; ``1`` for a valve opening)."""
         return unit_of(name) or "1"
 
 
-def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, ...]) -> Columns:
-    """The row layout of ``described`` (``chambers``, ``paths``: the network model's order of its rows)."""
+def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, ...], valves: tuple[str, ...], automatic: tuple[str, ...]) -> Columns:
+    """The row layout of ``described`` (``chambers``, ``paths``, ``valves`` (commanded), ``automatic``: the network model's orders)."""
     d = described.description
     names: list[str] = []
 
@@ -68,12 +72,22 @@ def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, .
     table = [[add(f"p_{c}_pa"), add(f"t_{c}_k"), add(f"m_{c}_kg")] if kinds[c] in ("springs", "volumes") else [-1, -1, -1] for c in chambers]
     chamber_cols = np.array(table, dtype=np.int64).reshape(-1, 3)
     path_cols = np.array([add(f"mdot_{p}_kg_s") for p in paths], dtype=np.int64)
-    valves = np.array([[add(f"valve_voltage_{v}_v"), add(f"valve_opening_{v}")] for v in d.valves], dtype=np.int64).reshape(-1, 2)
+    valve_cols = np.array([[add(f"valve_voltage_{v}_v"), add(f"valve_opening_{v}")] for v in valves], dtype=np.int64).reshape(-1, 2)
+    automatic_cols = np.array([add(f"valve_opening_{a}") for a in automatic], dtype=np.int64)
+    levelling = np.array([add(f"levelling_error_{v}_m") for v, spec in d.valves.items() if spec.kind == "levelling"], dtype=np.int64)
     sensors = np.array(
         [add(f"sensor_xs_{s}_v") for s in d.springs] + [add(f"sensor_xd_{p}_v") for p in d.posts] + [add(f"sensor_p_{s}_v") for s in d.springs],
         dtype=np.int64,
     )
-    return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valves, sensors)
+    return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valve_cols, sensors, automatic_cols, levelling)
+
+
+def LEVELLING_METRICS(valve: str) -> tuple[str, ...]:  # noqa: N802 - a table by valve name
+    """A levelling valve's metrics: ``relevel_time_<valve>_s`` (from the last load change until its spring's height error
+    stays inside the dead band; NaN if it is outside at the end), ``peak_height_error_<valve>_m`` (the largest |Xr|
+    after the first load change, over the whole run without one), ``air_used_<valve>_kg`` and ``air_used_<valve>_nl``
+    (the air it filled in, in normal litres at 0 degC and 1013.25 hPa, DIN 1343), ``air_vented_<valve>_kg``."""
+    return (f"relevel_time_{valve}_s", f"peak_height_error_{valve}_m", f"air_used_{valve}_kg", f"air_used_{valve}_nl", f"air_vented_{valve}_kg")
 
 
 def metric_names(described: Described) -> tuple[str, ...]:
@@ -83,7 +97,8 @@ def metric_names(described: Described) -> tuple[str, ...]:
     of its heave acceleration (``rms_as_m_s2``, ``rms_as_wk_m_s2``, ``vdv_m_s1_75``, ``crest_factor``) and the RMS of
     its pitch and roll and their rates; per spring ``rms_xs_<spring>_m``, ``rms_xr_<spring>_m``,
     ``max_abs_xr_<spring>_m``, ``bumpstop_hits_<spring>``; per gas chamber ``p_min_<name>_pa``, ``p_max_<name>_pa``;
-    the totals ``bumpstop_hits`` and ``max_abs_xr_m``; ``sim_time_s``, ``wall_time_s``, ``realtime_factor``.
+    per levelling valve (:data:`LEVELLING_METRICS`) the time to re-level, the peak height error and the air used; the
+    totals ``bumpstop_hits`` and ``max_abs_xr_m``; ``sim_time_s``, ``wall_time_s``, ``realtime_factor``.
     """
     d = described.description
     names = [m for p in d.posts for m in (f"rms_xd_{p}_m", f"shaker_tracking_rms_{p}_m")]
@@ -95,4 +110,6 @@ def metric_names(described: Described) -> tuple[str, ...]:
     names += [m for s in d.springs for m in (f"rms_xs_{s}_m", f"rms_xr_{s}_m", f"max_abs_xr_{s}_m", f"bumpstop_hits_{s}")]
     gas = [c for c, kind in described.network.chambers.items() if kind in ("springs", "volumes")]
     names += [m for c in gas for m in (f"p_min_{c}_pa", f"p_max_{c}_pa")]
+    levelling = [v for v, spec in d.valves.items() if spec.kind == "levelling"]
+    names += [m for v in levelling for m in LEVELLING_METRICS(v)]
     return (*names, "bumpstop_hits", "max_abs_xr_m", "sim_time_s", "wall_time_s", "realtime_factor")

@@ -26,7 +26,9 @@ from ..pneumatics.network import (
     K_R,
     K_TW,
     N_CHAMBER,
+    N_CHECK,
     N_CONSTANTS,
+    N_LEVELLING,
     N_PATH,
     N_SPRING,
     P_A,
@@ -81,16 +83,43 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
         sp[j, S_CHAMBER] = index[name]
         sp[j, S_V0], sp[j, S_DVDX], sp[j, S_HALF_SLOPE] = s.volume0 + share[name], s.dvdx, 0.5 * s.aeff_slope
         sp[j, S_AEFF0], sp[j, S_SLOPE] = s.aeff0, s.aeff_slope
-    valves = tuple(d.valves)
+    valves = tuple(name for name, v in d.valves.items() if v.kind in COMMANDED)
+    automatic = tuple(automatic_names(described))
     paths = np.zeros((len(net.paths), N_PATH))
+    lev, chk = [], []
     for k, path in enumerate(net.paths):
         paths[k, P_A], paths[k, P_B] = index[path.ends[0]], index[path.ends[1]]
-        paths[k, P_VALVE] = valves.index(path.valve) if path.valve else -1
+        if path.valve is None:
+            paths[k, P_VALVE] = -1
+        elif path.role == "valve":
+            paths[k, P_VALVE] = valves.index(path.valve)
+        else:
+            paths[k, P_VALVE] = len(valves) + automatic.index(path.valve if path.role == "check" else f"{path.valve}_{path.role}")
         paths[k, P_FLOW:] = FlowPath.from_parts(d.pipes.get(path.pipe or ""), d.valves.get(path.valve or ""), gas).constants
+        if path.role == "check":
+            check = d.valves[path.valve or ""]
+            chk.append([k, paths[k, P_VALVE], check.cracking_pressure, check.full_open_pressure - check.cracking_pressure])
+    for name, level in d.valves.items():
+        if level.kind == "levelling":
+            decay = 0.0 if level.delay == 0.0 else math.exp(-dt / level.delay)
+            fill, exhaust = (len(valves) + automatic.index(f"{name}_{way}") for way in ("fill", "exhaust"))
+            lev.append([springs.index(level.spring), fill, exhaust, 0.5 * level.dead_band, level.full_flow_error, decay, 0.0])
     c = np.zeros(N_CONSTANTS)
     tau = d.thermal.time_constant
     c[K_R], c[K_GAMMA], c[K_GAMMA_M1], c[K_PA] = r, gas.gamma, gas.gamma - 1.0, gas.ambient_pressure
     c[K_DECAY] = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
     c[K_TW], c[K_DT] = t0, dt
-    names = {"chambers": chambers, "springs": springs, "paths": tuple(p.name for p in net.paths), "valves": valves}
-    return NetworkGas(ch, sp, paths, c, names)
+    names = {"chambers": chambers, "springs": springs, "paths": tuple(p.name for p in net.paths), "valves": valves, "automatic": automatic}
+    return NetworkGas(ch, sp, paths, c, names, np.array(lev, dtype=float).reshape(-1, N_LEVELLING), np.array(chk, dtype=float).reshape(-1, N_CHECK))
+
+
+COMMANDED = ("proportional", "on_off")
+"""The valve kinds a command (a voltage) opens; the others open by their own laws."""
+
+
+def automatic_names(described: Described) -> list[str]:
+    """The openings no command sets, in the network's order: ``<valve>_fill`` and ``<valve>_exhaust`` of each levelling
+    valve, then each check valve's name."""
+    d = described.description
+    out = [f"{name}_{way}" for name, v in d.valves.items() if v.kind == "levelling" for way in ("fill", "exhaust")]
+    return out + [name for name, v in d.valves.items() if v.kind == "check"]

@@ -23,12 +23,17 @@ CHAMBER_TABLES = ("springs", "volumes", "supplies")
 
 @dataclass(frozen=True)
 class FlowPath:
-    """One restriction between two chambers: a pipe with its inline valve (either may be absent, not both)."""
+    """One restriction between two chambers: a pipe with its inline valve (either may be absent, not both).
+
+    ``role``: how the valve's opening is set: ``valve`` (commanded: proportional or on/off), ``check`` (by the
+    pressure difference from ``ends[0]`` to ``ends[1]``), ``fill`` or ``exhaust`` (a levelling valve's two ways:
+    supply to spring, spring to exhaust, by the spring's height)."""
 
     name: str
     ends: tuple[str, str]
     pipe: str | None
     valve: str | None
+    role: str = "valve"
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,7 @@ def network(d: RigDescription) -> Network:
     inline: dict[str, str] = {}
     for name, pipe in d.pipes.items():
         ends = (chamber(f"pipes.{name}.between", pipe.between[0]), chamber(f"pipes.{name}.between", pipe.between[1]))
+        role = "valve"
         if pipe.valve:
             if pipe.valve not in d.valves:
                 raise KeyedError(
@@ -75,28 +81,41 @@ def network(d: RigDescription) -> Network:
                 )
             if pipe.valve in inline:
                 raise KeyedError(f"pipes.{name}.valve", f"valve {pipe.valve!r} already sits in pipe {inline[pipe.valve]!r}; a valve sits in one pipe")
-            if d.valves[pipe.valve].between is not None:
+            valve = d.valves[pipe.valve]
+            if valve.kind == "levelling":
+                raise KeyedError(
+                    f"pipes.{name}.valve", f"{pipe.valve!r} is a levelling valve, joined by its spring, supply and exhaust, not inline in a pipe"
+                )
+            if valve.between is not None:
                 raise KeyedError(f"valves.{pipe.valve}.between", f"the valve sits in pipe {name!r}, which gives its ends; remove 'between'")
             inline[pipe.valve] = name
-        paths.append(FlowPath(name, ends, name, pipe.valve or None))
+            role = "check" if valve.kind == "check" else "valve"
+        paths.append(FlowPath(name, ends, name, pipe.valve or None, role))
     for name, valve in d.valves.items():
         if name in inline:
+            continue
+        if valve.kind == "levelling":
+            if valve.spring not in d.springs:
+                raise KeyedError(f"valves.{name}.spring", f"expected the name of a spring ({', '.join(d.springs)}), got {valve.spring!r}")
+            supply, exhaust = chamber(f"valves.{name}.supply", valve.supply), chamber(f"valves.{name}.exhaust", valve.exhaust)
+            paths.append(FlowPath(f"{name}_fill", (supply, valve.spring), None, name, "fill"))
+            paths.append(FlowPath(f"{name}_exhaust", (valve.spring, exhaust), None, name, "exhaust"))
             continue
         if valve.between is None:
             raise KeyedError(
                 f"valves.{name}", "connected to nothing: expected between = [a, b] (two chambers) or a pipe that names it in its 'valve' key"
             )
         ends = (chamber(f"valves.{name}.between", valve.between[0]), chamber(f"valves.{name}.between", valve.between[1]))
-        paths.append(FlowPath(name, ends, None, name))
+        paths.append(FlowPath(name, ends, None, name, "check" if valve.kind == "check" else "valve"))
     for path in paths:
+        if path.role in ("fill", "exhaust"):
+            where = f"valves.{path.valve}.{'supply' if path.role == 'fill' else 'exhaust'}"
+        else:
+            where = f"{'pipes' if path.pipe else 'valves'}.{path.name}.between"
         if path.ends[0] == path.ends[1]:
-            table = "pipes" if path.pipe else "valves"
-            raise KeyedError(f"{table}.{path.name}.between", f"joins {path.ends[0]!r} to itself; expected two different chambers")
+            raise KeyedError(where, f"joins {path.ends[0]!r} to itself; expected two different chambers")
         if all(chambers[end] in ("supplies", "atmosphere") for end in path.ends):
-            table = "pipes" if path.pipe else "valves"
-            raise KeyedError(
-                f"{table}.{path.name}.between", f"joins {path.ends[0]!r} to {path.ends[1]!r}: two fixed pressures, it would only vent air"
-            )
+            raise KeyedError(where, f"joins {path.ends[0]!r} to {path.ends[1]!r}: two fixed pressures, it would only vent air")
     joined = {end for path in paths for end in path.ends}
     for table in ("volumes", "supplies"):
         for name in getattr(d, table):

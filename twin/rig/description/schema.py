@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from ...util.schema import KeyedError, Strict
 from ..params import (
@@ -24,6 +24,7 @@ from ..params import (
     Group,
     Length,
     PipeParams,
+    Pressure,
     SensorParams,
     ShakerParams,
     SpringParams,
@@ -92,11 +93,54 @@ class PipeSpec(PipeParams):
     valve: str = Field("", description="a valve sitting in the pipe ('' for none)")
 
 
-class ValveSpec(ValveParams):
-    """A valve: the thesis's proportional solenoid valve unless set. Inline in a pipe (the pipe names it), or ``between`` two chambers."""
+VALVE_KINDS = ("proportional", "on_off", "check", "levelling")
+KIND_KEYS = {
+    "check": ("cracking_pressure", "full_open_pressure"),
+    "levelling": ("spring", "supply", "exhaust", "dead_band", "delay", "full_flow_error"),
+}
+"""The keys only a valve of that kind takes."""
 
-    kind: Literal["proportional"] = "proportional"
+
+class ValveSpec(ValveParams):
+    """A valve (the thesis's proportional solenoid valve unless set): its orifice, lag and ratings are the thesis valve's keys.
+
+    ``kind``: ``proportional`` (opening linear in the driver voltage from ``crack_voltage`` to ``full_voltage``),
+    ``on_off`` (fully open at or above ``crack_voltage``, else shut; through the same lag), ``check`` (opens by the
+    pressure difference from ``between[0]`` to ``between[1]``: shut below ``cracking_pressure``, fully open at
+    ``full_open_pressure``, never backwards), ``levelling`` (a height-control valve on ``spring``: it fills the spring
+    from ``supply`` when the spring stands lower than its trim height by more than half the ``dead_band``, exhausts it
+    to ``exhaust`` when higher, fully open ``full_flow_error`` beyond the band's edge; it acts on the height averaged
+    over ``delay``, a first-order lag, as delay valves and electronic levelling do so road motion does not pump air).
+    """
+
+    kind: Literal["proportional", "on_off", "check", "levelling"] = "proportional"
     between: Annotated[list[str], Field(min_length=2, max_length=2)] | None = Field(None, description="the two chambers a valve not in a pipe joins")
+    cracking_pressure: Pressure = param(0.2e5, "Pa", "check valve: the pressure difference it starts to open at", ge=0)
+    full_open_pressure: Pressure = param(0.5e5, "Pa", "check valve: the pressure difference it is fully open at", gt=0)
+    spring: str = Field("", description="levelling valve: the spring whose height it holds")
+    supply: str = Field("", description="levelling valve: the chamber it fills from (a supply or a tank)")
+    exhaust: str = Field(ATMOSPHERE, description="levelling valve: the chamber it exhausts to")
+    dead_band: Length = param(0.006, "m", "levelling valve: total width of the band of height error it does not act in", ge=0)
+    delay: Time = param(1.0, "s", "levelling valve: time constant of the height average it acts on (0: the height itself)", ge=0)
+    full_flow_error: Length = param(0.01, "m", "levelling valve: height error beyond the band's edge at which it is fully open", gt=0)
+
+    @model_validator(mode="after")
+    def _keys_of_its_kind(self) -> ValveSpec:
+        for kind, keys in KIND_KEYS.items():
+            for key in keys:
+                if kind != self.kind and key in self.model_fields_set:
+                    raise KeyedError(key, f"only a {kind} valve takes it; this valve's kind is {self.kind!r}")
+        if self.kind == "levelling":
+            for key in ("spring", "supply"):
+                if not getattr(self, key):
+                    raise KeyedError(key, "expected the name of the " + ("spring it holds" if key == "spring" else "chamber it fills from"))
+            if self.between is not None:
+                raise KeyedError("between", "a levelling valve is joined by its spring, supply and exhaust; remove 'between'")
+        if self.kind == "check" and self.full_open_pressure <= self.cracking_pressure:
+            raise KeyedError(
+                "full_open_pressure", f"expected more than cracking_pressure ({self.cracking_pressure:g} Pa), got {self.full_open_pressure:g} Pa"
+            )
+        return self
 
 
 class SupplySpec(Group):

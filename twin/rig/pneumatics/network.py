@@ -47,6 +47,13 @@ N_SPRING = 9
 # and the series area at it [m^2], the mass moved from end a to end b over the last step [kg]; the flow constants follow.
 P_A, P_B, P_VALVE, P_OPENING, P_AREA, P_DM, P_FLOW = range(7)
 N_PATH = P_FLOW + N_FLOW_CONSTANTS
+# Columns of the levelling table: its spring (row of the spring table), the openings of its fill and exhaust paths,
+# half the dead band [m], the error beyond it at full opening [m], the height average's decay per step, the average [m].
+L_SPRING, L_FILL, L_EXHAUST, L_HALF_BAND, L_FULL, L_DECAY, L_AVERAGE = range(7)
+N_LEVELLING = 7
+# Columns of the check-valve table: its path, its opening, the cracking pressure difference [Pa], full open minus cracking [Pa].
+K_PATH, K_OPENING, K_CRACK, K_SPAN = range(4)
+N_CHECK = 4
 # The constants array: gas constant, gamma, gamma - 1, ambient pressure, heat-exchange decay per step, wall temperature, dt.
 K_R, K_GAMMA, K_GAMMA_M1, K_PA, K_DECAY, K_TW, K_DT = range(7)
 N_CONSTANTS = 7
@@ -85,6 +92,25 @@ def _move(ch: np.ndarray, up: int, down: int, p_up: float, p_down: float, openin
         ch[up, C_TEMPERATURE] = t_up * (m_up_new / m_up) ** g1
         ch[up, C_MASS] = m_up_new
     return dm
+
+
+@kernel
+def automatic_openings(ch: np.ndarray, paths: np.ndarray, openings: np.ndarray, lev: np.ndarray, chk: np.ndarray, xr: np.ndarray, r: float) -> None:
+    """The openings no command sets, for the coming step: each levelling valve's fill and exhaust from its spring's
+    height error (``xr``, averaged: ``avg += (xr - avg)(1 - decay)``), each check valve's from its pressure difference."""
+    for i in range(lev.shape[0]):
+        e = xr[int(lev[i, L_SPRING])]
+        average = e + (lev[i, L_AVERAGE] - e) * lev[i, L_DECAY]
+        lev[i, L_AVERAGE] = average
+        low = (-average - lev[i, L_HALF_BAND]) / lev[i, L_FULL]  # below trim: fill
+        high = (average - lev[i, L_HALF_BAND]) / lev[i, L_FULL]  # above: exhaust
+        openings[int(lev[i, L_FILL])] = 0.0 if low <= 0.0 else (1.0 if low >= 1.0 else low)
+        openings[int(lev[i, L_EXHAUST])] = 0.0 if high <= 0.0 else (1.0 if high >= 1.0 else high)
+    for i in range(chk.shape[0]):
+        k = int(chk[i, K_PATH])
+        dp = chamber_pressure(ch, int(paths[k, P_A]), r) - chamber_pressure(ch, int(paths[k, P_B]), r)
+        u = (dp - chk[i, K_CRACK]) / chk[i, K_SPAN]
+        openings[int(chk[i, K_OPENING])] = 0.0 if u <= 0.0 else (1.0 if u >= 1.0 else u)
 
 
 def _build_network_step(stamp: int):
@@ -184,17 +210,27 @@ class NetworkGas:
         paths: np.ndarray,
         constants: np.ndarray,
         names: dict[str, tuple[str, ...]],
+        lev: np.ndarray | None = None,
+        chk: np.ndarray | None = None,
     ) -> None:
         self.ch, self.sp, self.paths, self.constants = ch, sp, paths, constants
         self.chambers, self.springs, self.path_names, self.valves = names["chambers"], names["springs"], names["paths"], names["valves"]
-        self.openings = np.zeros(len(self.valves))
+        self.automatic = names.get("automatic", ())
+        """The openings no command sets, after the commanded valves' in :attr:`openings`: ``<valve>_fill``, ``<valve>_exhaust``
+        of a levelling valve, the check valves by name."""
+        self.lev = lev if lev is not None else np.zeros((0, N_LEVELLING))
+        self.chk = chk if chk is not None else np.zeros((0, N_CHECK))
+        self.openings = np.zeros(len(self.valves) + len(self.automatic))
         self.force = np.zeros(len(self.springs))
 
     def advance(self, xr: np.ndarray, openings: np.ndarray | None = None) -> np.ndarray:
-        """One physics step to strokes ``xr`` [m] with valve ``openings`` (default: as set); the springs' forces [N]."""
+        """One physics step to strokes ``xr`` [m] with the commanded valves at ``openings`` (default: as set; the
+        levelling and check valves open by their own laws, :func:`automatic_openings`); the springs' forces [N]."""
+        xr = np.asarray(xr, dtype=float)
         if openings is not None:
-            self.openings[:] = openings
-        network_gas_step(self.ch, self.sp, self.paths, self.openings, self.constants, np.asarray(xr, dtype=float), self.force)
+            self.openings[: len(openings)] = openings
+        automatic_openings(self.ch, self.paths, self.openings, self.lev, self.chk, xr, self.constants[K_R])
+        network_gas_step(self.ch, self.sp, self.paths, self.openings, self.constants, xr, self.force)
         return self.force
 
     def pressure(self, chamber: str) -> float:
