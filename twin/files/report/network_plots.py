@@ -18,6 +18,10 @@ from ...util.units import PSI
 from ..run_record import Run
 
 
+MAX_POINTS = 4000
+"""Samples drawn per line at most (every n-th: about four per pixel of the 1100-pixel-wide figure)."""
+
+
 def draw_summary(run: Run, path: Path) -> list[str]:
     """Draw ``run``'s ``summary.png`` into ``path``; returns notes (why it was not drawn), [] when it was."""
     import matplotlib
@@ -25,10 +29,12 @@ def draw_summary(run: Run, path: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ch = run.result.channels
+    full = run.result.channels
+    if len(full["t_s"]) < 2:
+        return [f"no summary.png: {len(full['t_s'])} sample(s), too few to draw"]
+    stride = max(1, -(-len(full["t_s"]) // MAX_POINTS))
+    ch = {name: np.asarray(values)[::stride] for name, values in full.items()}  # a few points per pixel: the picture, not the data
     t = ch["t_s"]
-    if len(t) < 2:
-        return [f"no summary.png: {len(t)} sample(s), too few to draw"]
     described = run.loaded.rig_description
     d = described.description
     springs = list(d.springs)
