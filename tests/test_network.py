@@ -30,6 +30,7 @@ from twin.rig.params import RigParams
 from twin.rig.pneumatics.network import S_V0
 from twin.rig.pneumatics.physical import PhysicalModel
 from twin.run.network import NetworkRun
+from twin.scenario import ScenarioError
 
 DT = 5e-4
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,3 +211,54 @@ def test_a_check_valve_passes_air_one_way_above_its_cracking_pressure_and_an_on_
     for volts, opening in ((3.9, 0.0), (4.0, 1.0)):
         run = NetworkRun(on_off, voltages={"valve": volts}).run(np.zeros((1, 201)))
         assert run.channels["valve_opening_valve"][-1] == opening
+
+
+SINE_6V = """duration = "10 s"
+settle_time = "3 s"
+[excitation]
+type = "sine"
+amplitude = "0.5 in"
+frequency = "11 rad/s"
+[controller]
+type = "fixed"
+voltage = "6 V"
+"""
+
+
+def test_the_datasheet_spring_reproduces_the_parametric_rig_within_1_percent_rms_xs():
+    """The shipped table is the parametric sleeve printed as a datasheet (inches, lbf, in^3, four pressures): read back
+    through the area fit and the Akima splines it runs the rig (through the network model) as the parametric spring
+    does (through the single circuit's)."""
+    parametric = twin.run_scenario(SINE_6V)
+    table = twin.run_scenario('rig = "wang2012_datasheet"\n' + SINE_6V)
+    assert load_description("wang2012_datasheet").tables  # it is the table's spring that ran
+    assert table.metrics["rms_xs_m"] == pytest.approx(parametric.metrics["rms_xs_m"], rel=0.01)
+    spring = load_description("wang2012_datasheet").tables["spring"]
+    s = RigParams().spring
+    for x in np.linspace(-s.stroke, s.stroke, 41):  # the interpolated area and volume against the model they came from
+        area, _, volume, _ = spring.at(float(x))
+        assert area == pytest.approx(s.aeff0 + s.aeff_slope * x, rel=2e-4)
+        assert volume == pytest.approx(s.volume0 + x * (s.dvdx + 0.5 * s.aeff_slope * x), rel=2e-4)
+
+
+BAD_TABLES = [
+    ("heights not increasing", lambda rows: rows.__setitem__(3, rows[2]), "row 3: expected heights increasing"),
+    ("volume shrinking", lambda rows: rows.__setitem__(4, rows[4].rsplit(",", 1)[0] + ", 10.0"), "row 4: expected the volume to grow"),
+    ("a short table", lambda rows: rows.__delitem__(slice(1, 9)), "covers heights"),
+    ("a header without unit", lambda rows: rows.__setitem__(0, rows[0].replace("height [in]", "height")), "header column 1 'height'"),
+    ("a pressure that does not fit", lambda rows: rows.__setitem__(7, rows[7].replace(", ", ", 9", 1)), "off the other pressures'"),
+]
+
+
+@pytest.mark.parametrize("what, change, message", BAD_TABLES, ids=[b[0] for b in BAD_TABLES])
+def test_a_bad_datasheet_is_one_line_naming_the_spring_and_the_row(tmp_path, what, change, message):
+    lines = (RIGS / "thesis_sleeve_datasheet.csv").read_text().splitlines()
+    rows = [line for line in lines if not line.startswith("#")]
+    change(rows)
+    (tmp_path / "sheet.csv").write_text("\n".join(rows) + "\n")
+    raw = raw_of("wang2012_datasheet")
+    raw["springs"]["spring"]["table"] = "sheet.csv"
+    with pytest.raises(ScenarioError) as err:
+        described(tmp_path, raw)
+    text = str(err.value)
+    assert "springs.spring.table" in text and message in text and "\n" not in text, text

@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 
 import twin
+from tests.test_record import mcap_check, rrd_verify
 from tests.test_rig_description import _cli
+from twin.files.record.readback import read_mcap_channels, read_rrd_entities
 from twin.rig.description import load_description
 from twin.rig.description.channels import metric_names
 
@@ -31,7 +33,28 @@ def test_twin_run_on_the_beam_writes_its_folder_by_the_rigs_elements(tmp_path):
     assert code == 0, stderr
     assert "spring rear: RMS Xr" in stdout and "=> PASSED" in stdout
     names = {p.name for p in out.iterdir()}
-    assert {"scenario.toml", "scenario.resolved.json", "rig.xml", "timeseries.npz", "metrics.json", "summary.png"} <= names
+    assert {
+        "scenario.toml",
+        "scenario.resolved.json",
+        "rig.xml",
+        "timeseries.npz",
+        "metrics.json",
+        "summary.png",
+        "recording.rrd",
+        "log.mcap",
+    } <= names
+    assert "1 file verified without error" in rrd_verify(out / "recording.rrd")
+    mcap_check(out / "log.mcap")
+    logged = read_mcap_channels(out / "log.mcap")
+    with np.load(out / "timeseries.npz") as npz:
+        assert set(logged) >= set(npz.files) - {"__units__"}
+        assert np.array_equal(logged["p_rear_accumulator_pa"], npz["p_rear_accumulator_pa"])
+    entities = read_rrd_entities(out / "recording.rrd")
+    assert {"/rig/springs/front", "/rig/springs/rear", "/rig/table_front", "/rig/table_rear", "/rig/carrier", "/plots/strokes_mm"} <= set(entities)
+    with np.load(out / "timeseries.npz") as npz:  # each spring drawn at its stroke: its length moves as Xr does
+        swing = float(np.ptp(npz["xr_rear_m"]))
+    lengths = np.asarray(entities["/rig/springs/rear"]["Cylinders3D:lengths"], dtype=float).ravel()
+    assert np.ptp(lengths) == pytest.approx(swing, rel=0.05)
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["rig"] == "beam_two_springs" and doc["status"] == "completed" and doc["passed"] is True
     assert set(metric_names(load_description("beam_two_springs"))) <= set(doc)

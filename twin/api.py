@@ -357,10 +357,9 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
         if out is not None:
             from .files.network_folder import write_network_folder
 
+            recordings = {"rerun": record and loaded.scenario.record.rerun, "mcap": record and loaded.scenario.record.mcap}
             with files_before_interrupts():
-                write_network_folder(run, Path(out), network.rig.xml, plots=plots)
-            if record and (loaded.scenario.record.rerun or loaded.scenario.record.mcap):
-                run.notes.append("no recording.rrd or log.mcap: a network rig's recordings are not written yet (timeseries.npz holds every channel)")
+                write_network_folder(run, Path(out), network.rig.xml, plots=plots, **recordings)
     return run
 
 

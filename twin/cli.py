@@ -515,7 +515,10 @@ def build_parser() -> argparse.ArgumentParser:
     rig = sub.add_parser("rig", help="rig descriptions: their elements, trim and schematic")
     rig_sub = rig.add_subparsers(dest="rig_command", required=True)
     rig_show = rig_sub.add_parser("show", help="print a rig's elements with units and its trim; draw its schematic (PNG)")
-    rig_show.add_argument("rig", help="a shipped rig's name (wang2012, beam_two_springs, four_post_body) or a description file (.toml)")
+    rig_show.add_argument(
+        "rig",
+        help="a shipped rig's name (twin/assets/rigs: wang2012, beam_two_springs, levelled_spring, four_post_body, ...) or a description file (.toml)",
+    )
     rig_show.add_argument("--out", type=Path, default=None, help="folder for schematic.png, rig.json and rig.xml (default: runs/rig-<name>)")
     rig_show.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="change a key of the description (springs.front.volume0='1.2 L')"

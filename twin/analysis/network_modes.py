@@ -25,7 +25,7 @@ from ..rig.description.gas import network_gas
 from ..rig.description.trim import trim
 from ..rig.network_model import NetworkRig
 from ..rig.params import STANDARD_GRAVITY
-from ..rig.pneumatics.network import C_FIXED_PRESSURE, C_MASS, C_TEMPERATURE, C_VOLUME, S_CHAMBER, S_DVDX, S_HALF_SLOPE, S_V0, S_XR
+from ..rig.pneumatics.network import C_FIXED_PRESSURE, C_MASS, C_TEMPERATURE, C_VOLUME, S_CHAMBER, S_XR, spring_volume
 from ..rig.shaker import ShakerServo
 from ..rig.valve import Valve
 
@@ -83,8 +83,7 @@ def network_modes(described: Described, rate: float = 2000.0, voltages: dict[str
         gas.ch[gas_rows, C_TEMPERATURE] = x[nq + nv + n_gas : nq + nv + 2 * n_gas]
         last = x[nq + nv + 2 * n_gas :]
         for s in range(n_springs):  # the gas volume at the last step's stroke: this step compresses it to the new one
-            v0, dvdx, half_slope = gas.sp[s, S_V0], gas.sp[s, S_DVDX], gas.sp[s, S_HALF_SLOPE]
-            gas.ch[int(gas.sp[s, S_CHAMBER]), C_VOLUME] = v0 + last[s] * (dvdx + half_slope * last[s])
+            gas.ch[int(gas.sp[s, S_CHAMBER]), C_VOLUME] = spring_volume(gas.sp, s, gas.tables, float(last[s]))
             gas.sp[s, S_XR] = last[s]
         xr = strokes(data.qpos)
         force = gas.advance(xr)

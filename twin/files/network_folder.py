@@ -2,7 +2,9 @@
 
 ``scenario.toml`` (as given), ``scenario.resolved.json`` (the scenario resolved, with the rig's description as it
 ran under ``rig_description``), ``rig.xml`` (the generated MJCF, loadable in plain MuJoCo), ``timeseries.npz``
-(every channel of :mod:`twin.rig.description.channels`, SI, units in ``__units__``), ``metrics.json`` (written
+(every channel of :mod:`twin.rig.description.channels`, SI, units in ``__units__``), with ``rerun`` the Rerun
+recording ``recording.rrd`` (:mod:`twin.files.record.network_rerun`), with ``mcap`` the MCAP log ``log.mcap``
+(:mod:`twin.files.record.network_mcap`), ``metrics.json`` (written
 after the others: its presence says they are complete) and, with pictures, ``summary.png``
 (:func:`twin.files.report.network_plots.draw_summary`).
 """
@@ -19,7 +21,7 @@ from .run_record import Run
 from .timeseries import TimeseriesWriter
 
 
-def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool) -> Path:
+def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool, rerun: bool = False, mcap: bool = False) -> Path:
     """Write ``run``'s folder (module docstring) and set ``run.folder``; a picture that cannot be drawn is a note in ``run.notes``."""
     loaded = run.loaded
     clear_run_files(folder)
@@ -41,6 +43,14 @@ def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool) -> Pa
     except BaseException:
         series.discard()
         raise
+    if rerun:
+        from .record.network_rerun import write_network_rrd
+
+        write_network_rrd(run, folder)
+    if mcap:
+        from .record.network_mcap import write_network_mcap
+
+        write_network_mcap(run, folder)
     write_bytes(folder / "metrics.json", json.dumps(run.document, indent=2).encode())
     run.notes = []
     if plots:

@@ -38,7 +38,7 @@ E_WHICH, E_XR = range(2)
 
 def _build(stamp: int):
     @kernel(nogil=True)
-    def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved,
+    def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                    xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
                    chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
                    col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
@@ -72,7 +72,7 @@ def _build(stamp: int):
             for v in range(n_valves):
                 openings[v] = valve_step(valves[v])
             automatic_openings(ch, paths, openings, lev, chk, xr, gas_c[K_R])
-            network_gas_step(ch, sp, paths, openings, gas_c, xr, force)
+            network_gas_step(ch, sp, paths, openings, gas_c, xr, force, tables)
             for q in range(paths.shape[0]):  # the mass each path moved, either way, over the run [kg]
                 dm = paths[q, P_DM]
                 if dm > 0.0:
@@ -162,7 +162,7 @@ def _build(stamp: int):
         return k, WHY_NETWORK.sampled
 
     @kernel(nogil=True)
-    def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved,
+    def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                         xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
                         chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
                         col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
@@ -175,7 +175,7 @@ def _build(stamp: int):
             sample_at = j * ratio
             k, why = advance_to(
                 k, min(sample_at, k_end), sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c,
-                valves, lev, chk, moved, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
+                valves, lev, chk, moved, tables, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                 spring_chamber, chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
                 col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling,
             )  # fmt: skip

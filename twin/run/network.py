@@ -179,7 +179,7 @@ class NetworkRun:
             k_end = min([n_steps] + [step for step, _ in loads if step > k])
             k, j, why = advance_network(
                 k, k_end, self.ratio, j, min(j + every, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
-                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, a.xr, a.force,
+                data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, g.tables, a.xr, a.force,
                 a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
                 self.spring_post, self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
                 rig.carrier_dof, a.inputs, a.noise, a.rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths,

@@ -17,7 +17,6 @@ from ...util.atomic import save_figure
 from ...util.units import PSI
 from ..run_record import Run
 
-
 MAX_POINTS = 4000
 """Samples drawn per line at most (every n-th: about four per pixel of the 1100-pixel-wide figure)."""
 

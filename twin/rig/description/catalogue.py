@@ -7,7 +7,7 @@ name. Every problem is one line naming the file and the key (:class:`~twin.util.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -18,8 +18,9 @@ from pydantic import ValidationError
 from ...util.errors import ScenarioError, explain, line, shown_path
 from ...util.schema import KeyedError
 from ...util.toml_files import read_toml
+from .datasheet import SpringTable, read_table
 from .network import Network, network
-from .schema import RigDescription
+from .schema import TABLE_GIVES, RigDescription
 
 RIGS = Path(str(resources.files("twin") / "assets" / "rigs"))
 """The shipped descriptions' folder."""
@@ -53,13 +54,15 @@ def rig_path(ref: str, base_dir: Path | None = None) -> Path:
 
 @dataclass(frozen=True)
 class Described:
-    """A checked description: where it came from, its validated tables, its network and the raw table it was read as."""
+    """A checked description: where it came from, its validated tables, its network, the raw table it was read as, and
+    its datasheet springs' tables by spring (:mod:`.datasheet`; their parametric keys set from them at nominal height)."""
 
     ref: str
     path: Path
     description: RigDescription
     network: Network
     raw: dict[str, Any]
+    tables: dict[str, SpringTable] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -77,7 +80,8 @@ def load_description(ref: str, base_dir: Path | None = None, changes: dict[str, 
     raw = _read(str(path.resolve()))
     if changes:
         raw = _merged(raw, changes)
-    return Described(ref, path, *_checked(raw, str(path)), raw)
+    description, net = _checked(raw, str(path))
+    return Described(ref, path, description, net, raw, _datasheets(description, path))
 
 
 @lru_cache(maxsize=16)
@@ -103,6 +107,27 @@ class DescriptionError(ScenarioError):
     def __init__(self, source: str, key: str, message: str) -> None:
         super().__init__(line(source, key, message, None))
         self.key, self.message = key, message
+
+
+def _datasheets(description: RigDescription, path: Path) -> dict[str, SpringTable]:
+    """Each table spring's :class:`SpringTable` (its file relative to the description's), its parametric keys set from it."""
+    out: dict[str, SpringTable] = {}
+    for name, spring in description.springs.items():
+        if not spring.table:
+            continue
+        given = sorted(set(TABLE_GIVES) & spring.model_fields_set)
+        if given:
+            raise DescriptionError(str(path), f"springs.{name}.{given[0]}", "the spring's table gives it; remove it or the table")
+        file = Path(spring.table).expanduser()
+        file = file if file.is_absolute() else path.parent / file
+        try:
+            table = read_table(file, spring.nominal_height, spring.stroke, "table")
+        except KeyedError as err:
+            raise DescriptionError(str(path), f"springs.{name}.{err.key}", err.message) from None
+        area, slope, volume, dvdx = table.at(0.0)
+        spring.aeff0, spring.aeff_slope, spring.volume0, spring.dvdx = area, slope, volume, dvdx
+        out[name] = table
+    return out
 
 
 def _checked(raw: dict[str, Any], source: str) -> tuple[RigDescription, Network]:

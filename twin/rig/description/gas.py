@@ -1,6 +1,6 @@
 """A description's pneumatic network as the compiled model's tables (:class:`twin.rig.pneumatics.network.NetworkGas`).
 
-Volumes: a spring's is its own at nominal height plus its share of the pipes at it, a volume's likewise; a pipe's
+Volumes: a spring's is its own at nominal height (its datasheet table's, against the stroke, for a table spring) plus its share of the pipes at it, a volume's likewise; a pipe's
 volume is shared between its two ends, ``valve_position`` of it at ``between[0]`` (where its valve sits; half
 each without a valve); a share at a supply or the atmosphere is lost in its fixed pressure. Every gas chamber
 starts at its trim pressure (:mod:`.trim`) and the gas temperature; the walls stay at the gas temperature.
@@ -40,6 +40,9 @@ from ..pneumatics.network import (
     S_DVDX,
     S_HALF_SLOPE,
     S_SLOPE,
+    S_TABLE,
+    S_TABLE_INV_DX,
+    S_TABLE_X0,
     S_V0,
     NetworkGas,
 )
@@ -78,11 +81,17 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
             ch[i, C_FIXED_PRESSURE] = d.supplies[name].pressure if kind == "supplies" else gas.ambient_pressure
     springs = tuple(d.springs)
     sp = np.zeros((len(springs), N_SPRING))
+    grids: list[np.ndarray] = []
     for j, name in enumerate(springs):
         s = d.springs[name]
         sp[j, S_CHAMBER] = index[name]
         sp[j, S_V0], sp[j, S_DVDX], sp[j, S_HALF_SLOPE] = s.volume0 + share[name], s.dvdx, 0.5 * s.aeff_slope
         sp[j, S_AEFF0], sp[j, S_SLOPE] = s.aeff0, s.aeff_slope
+        sp[j, S_TABLE] = -1
+        table = described.tables.get(name)
+        if table is not None:  # the table's volume, this share of pipes on top
+            sp[j, S_V0], sp[j, S_TABLE], sp[j, S_TABLE_X0], sp[j, S_TABLE_INV_DX] = share[name], len(grids), table.x0, 1.0 / table.dx
+            grids.append(table.nodes)
     valves = tuple(name for name, v in d.valves.items() if v.kind in COMMANDED)
     automatic = tuple(automatic_names(described))
     paths = np.zeros((len(net.paths), N_PATH))
@@ -110,7 +119,10 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
     c[K_DECAY] = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
     c[K_TW], c[K_DT] = t0, dt
     names = {"chambers": chambers, "springs": springs, "paths": tuple(p.name for p in net.paths), "valves": valves, "automatic": automatic}
-    return NetworkGas(ch, sp, paths, c, names, np.array(lev, dtype=float).reshape(-1, N_LEVELLING), np.array(chk, dtype=float).reshape(-1, N_CHECK))
+    tables = np.array(grids) if grids else np.zeros((0, 1, 4))
+    return NetworkGas(
+        ch, sp, paths, c, names, np.array(lev, dtype=float).reshape(-1, N_LEVELLING), np.array(chk, dtype=float).reshape(-1, N_CHECK), tables
+    )
 
 
 COMMANDED = ("proportional", "on_off")

@@ -76,8 +76,16 @@ class SpringSpec(SpringParams):
     """An air spring between a post's table and the carrier (the thesis's parametric sleeve unless set)."""
 
     post: str = Field("", description="the post the spring stands on ('' when the rig has one post)")
+    table: str = Field(
+        "",
+        description="a datasheet table (CSV: force against height at gauge pressures, volume against height), relative to the description; '' for the parametric sleeve",
+    )
     position: Position = param([0.0, 0.0], "m", "x, y of the spring's axis on the footprint")
     pressure: AbsolutePressure | None = param(None, "Pa", "absolute gas pressure at the start; None: trimmed to carry the load at nominal height")
+
+
+TABLE_GIVES = ("aeff0", "aeff_slope", "volume0", "dvdx")
+"""A datasheet spring's keys its table gives (at nominal height)."""
 
 
 class VolumeSpec(AccumulatorParams):

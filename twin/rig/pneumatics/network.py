@@ -41,8 +41,10 @@ N_CHAMBER = 4
 # Columns of the spring table: its chamber, geometry (volume at nominal height incl. its share of pipes [m^3], dV/dXr
 # [m^2], half the area slope [m], Aeff0 [m^2], slope [m]), the last stroke [m], the step's end volume [m^3], and
 # whether its volume stopped at mid-step this step (1.0) or not (0.0).
-S_CHAMBER, S_V0, S_DVDX, S_HALF_SLOPE, S_AEFF0, S_SLOPE, S_XR, S_V_END, S_AT_MID = range(9)
-N_SPRING = 9
+# A datasheet spring (S_TABLE >= 0: its row of the tables array) takes area and volume from its table instead, on a
+# grid from stroke S_TABLE_X0 [m] at 1 / S_TABLE_INV_DX spacing; its S_V0 is then its share of pipes alone.
+S_CHAMBER, S_V0, S_DVDX, S_HALF_SLOPE, S_AEFF0, S_SLOPE, S_XR, S_V_END, S_AT_MID, S_TABLE, S_TABLE_X0, S_TABLE_INV_DX = range(12)
+N_SPRING = 12
 # Columns of the path table: its two chambers, its valve (-1: none, always open), the opening of the last area update
 # and the series area at it [m^2], the mass moved from end a to end b over the last step [kg]; the flow constants follow.
 P_A, P_B, P_VALVE, P_OPENING, P_AREA, P_DM, P_FLOW = range(7)
@@ -57,6 +59,49 @@ N_CHECK = 4
 # The constants array: gas constant, gamma, gamma - 1, ambient pressure, heat-exchange decay per step, wall temperature, dt.
 K_R, K_GAMMA, K_GAMMA_M1, K_PA, K_DECAY, K_TW, K_DT = range(7)
 N_CONSTANTS = 7
+
+
+@kernel
+def table_point(nodes: np.ndarray, x0: float, inv_dx: float, x: float) -> tuple[float, float, float, float]:
+    """``(area [m^2], dA/dXr [m], volume [m^3], dV/dXr [m^2])`` of a datasheet spring's grid ``nodes`` at stroke ``x`` [m]:
+    cubic Hermite between the two nodes around ``x`` (value and slope at each), linear beyond the table's ends."""
+    n = nodes.shape[0]
+    u = (x - x0) * inv_dx
+    if u <= 0.0 or u >= n - 1:
+        k = 0 if u <= 0.0 else n - 1
+        d = (x - x0) - k / inv_dx
+        return nodes[k, 0] + nodes[k, 1] * d, nodes[k, 1], nodes[k, 2] + nodes[k, 3] * d, nodes[k, 3]
+    i = int(u)
+    t = u - i
+    h = 1.0 / inv_dx
+    t2, t3 = t * t, t * t * t
+    h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
+    g00, g10, g01, g11 = (6 * t2 - 6 * t) * inv_dx, 3 * t2 - 4 * t + 1, (6 * t - 6 * t2) * inv_dx, 3 * t2 - 2 * t
+    a0, da0, v0, dv0 = nodes[i, 0], nodes[i, 1], nodes[i, 2], nodes[i, 3]
+    a1, da1, v1, dv1 = nodes[i + 1, 0], nodes[i + 1, 1], nodes[i + 1, 2], nodes[i + 1, 3]
+    area = h00 * a0 + h10 * h * da0 + h01 * a1 + h11 * h * da1
+    slope = g00 * a0 + g10 * da0 + g01 * a1 + g11 * da1
+    volume = h00 * v0 + h10 * h * dv0 + h01 * v1 + h11 * h * dv1
+    dvdx = g00 * v0 + g10 * dv0 + g01 * v1 + g11 * dv1
+    return area, slope, volume, dvdx
+
+
+@kernel
+def spring_volume(sp: np.ndarray, j: int, tables: np.ndarray, x: float) -> float:
+    """Gas volume [m^3] of spring ``j`` at stroke ``x`` [m]: its geometry's (SpringGeometry.volume) or its table's, plus its pipes' share."""
+    table = int(sp[j, S_TABLE])
+    if table < 0:
+        return sp[j, S_V0] + x * (sp[j, S_DVDX] + sp[j, S_HALF_SLOPE] * x)
+    return table_point(tables[table], sp[j, S_TABLE_X0], sp[j, S_TABLE_INV_DX], x)[2] + sp[j, S_V0]
+
+
+@kernel
+def spring_area(sp: np.ndarray, j: int, tables: np.ndarray, x: float) -> float:
+    """Effective area [m^2] of spring ``j`` at stroke ``x`` [m]: linear in the stroke, or its table's."""
+    table = int(sp[j, S_TABLE])
+    if table < 0:
+        return sp[j, S_AEFF0] + sp[j, S_SLOPE] * x
+    return table_point(tables[table], sp[j, S_TABLE_X0], sp[j, S_TABLE_INV_DX], x)[0]
 
 
 @kernel
@@ -118,14 +163,14 @@ def _build_network_step(stamp: int):
 
     @kernel
     def network_gas_step(
-        ch: np.ndarray, sp: np.ndarray, paths: np.ndarray, openings: np.ndarray, c: np.ndarray, xr: np.ndarray, force: np.ndarray
+        ch: np.ndarray, sp: np.ndarray, paths: np.ndarray, openings: np.ndarray, c: np.ndarray, xr: np.ndarray, force: np.ndarray, tables: np.ndarray
     ) -> None:
         """One physics step of the network (module docstring, steps 1-4).
 
         ``ch``, ``sp``, ``paths``: the chamber, spring and path tables (column layouts above), updated in place;
         ``openings``: each valve's opening 0..1 over the step; ``c``: the constants; ``xr``: each spring's stroke
         reached [m], extension positive; ``force``: each spring's force ``(Ps - Pa) Aeff(Xr)`` [N] out, positive
-        pushing the carrier up.
+        pushing the carrier up; ``tables``: the datasheet springs' grids (:func:`table_point`; (0, 1, 4) for none).
         """
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
             return
@@ -134,9 +179,8 @@ def _build_network_step(stamp: int):
         for j in range(sp.shape[0]):
             i = int(sp[j, S_CHAMBER])
             x = xr[j]
-            v0, dvdx, half_slope = sp[j, S_V0], sp[j, S_DVDX], sp[j, S_HALF_SLOPE]
             v_start = ch[i, C_VOLUME]
-            v_end = v0 + x * (dvdx + half_slope * x)  # SpringGeometry.volume
+            v_end = spring_volume(sp, j, tables, x)
             sp[j, S_V_END] = v_end
             is_open = False
             for k in range(n_paths):
@@ -146,8 +190,7 @@ def _build_network_step(stamp: int):
                         is_open = True
                         break
             if is_open:
-                x_mid = 0.5 * (sp[j, S_XR] + x)
-                v_mid = v0 + x_mid * (dvdx + half_slope * x_mid)
+                v_mid = spring_volume(sp, j, tables, 0.5 * (sp[j, S_XR] + x))
                 ch[i, C_TEMPERATURE] *= (v_start / v_mid) ** g1
                 ch[i, C_VOLUME] = v_mid
                 sp[j, S_AT_MID] = 1.0
@@ -188,7 +231,7 @@ def _build_network_step(stamp: int):
         pa = c[K_PA]
         for j in range(sp.shape[0]):
             i = int(sp[j, S_CHAMBER])
-            force[j] = (ch[i, C_MASS] * r * ch[i, C_TEMPERATURE] / ch[i, C_VOLUME] - pa) * (sp[j, S_AEFF0] + sp[j, S_SLOPE] * xr[j])
+            force[j] = (ch[i, C_MASS] * r * ch[i, C_TEMPERATURE] / ch[i, C_VOLUME] - pa) * spring_area(sp, j, tables, xr[j])
 
     return network_gas_step
 
@@ -212,6 +255,7 @@ class NetworkGas:
         names: dict[str, tuple[str, ...]],
         lev: np.ndarray | None = None,
         chk: np.ndarray | None = None,
+        tables: np.ndarray | None = None,
     ) -> None:
         self.ch, self.sp, self.paths, self.constants = ch, sp, paths, constants
         self.chambers, self.springs, self.path_names, self.valves = names["chambers"], names["springs"], names["paths"], names["valves"]
@@ -220,6 +264,7 @@ class NetworkGas:
         of a levelling valve, the check valves by name."""
         self.lev = lev if lev is not None else np.zeros((0, N_LEVELLING))
         self.chk = chk if chk is not None else np.zeros((0, N_CHECK))
+        self.tables = tables if tables is not None else np.zeros((0, 1, 4))
         self.openings = np.zeros(len(self.valves) + len(self.automatic))
         self.force = np.zeros(len(self.springs))
 
@@ -230,7 +275,7 @@ class NetworkGas:
         if openings is not None:
             self.openings[: len(openings)] = openings
         automatic_openings(self.ch, self.paths, self.openings, self.lev, self.chk, xr, self.constants[K_R])
-        network_gas_step(self.ch, self.sp, self.paths, self.openings, self.constants, xr, self.force)
+        network_gas_step(self.ch, self.sp, self.paths, self.openings, self.constants, xr, self.force, self.tables)
         return self.force
 
     def pressure(self, chamber: str) -> float:
