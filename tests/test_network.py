@@ -21,16 +21,18 @@ import pytest
 import tomli_w
 
 import twin
+from tests.test_rig_description import _cli
 from twin.analysis.network_modes import network_modes
 from twin.rig.description import load_description
 from twin.rig.description.catalogue import RIGS
 from twin.rig.description.gas import network_gas
 from twin.rig.description.trim import trim
 from twin.rig.params import RigParams
-from twin.rig.pneumatics.network import S_V0
+from twin.rig.pneumatics.network import S_V0, S_XR
 from twin.rig.pneumatics.physical import PhysicalModel
 from twin.run.network import NetworkRun
 from twin.scenario import ScenarioError
+from twin.util.schema import KeyedError
 
 DT = 5e-4
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,8 +67,9 @@ def test_a_closed_rigid_network_conserves_mass_and_energy_while_its_pressures_eq
     raw["thermal"] = {"time_constant": math.inf}  # adiabatic walls: the gas's internal energy is all its energy
     gas = network_gas(described(tmp_path, raw), DT)
     mass, energy = gas.gas_mass(), gas.internal_energy()
-    for _ in range(40000):  # 20 s with every valve wide open, the springs held at nominal height
-        gas.advance(np.zeros(2), np.ones(3))
+    held = gas.sp[:, S_XR].copy()  # where the trim let the carrier settle (the front pressure given)
+    for _ in range(40000):  # 20 s with every valve wide open, the springs held there
+        gas.advance(held, np.ones(3))
     assert gas.gas_mass() == pytest.approx(mass, rel=1e-12)
     assert gas.internal_energy() == pytest.approx(energy, rel=1e-12)
     pressures = [gas.pressure(c) for c in ("front", "rear", "front_accumulator", "rear_accumulator")]
@@ -262,3 +265,28 @@ def test_a_bad_datasheet_is_one_line_naming_the_spring_and_the_row(tmp_path, wha
         described(tmp_path, raw)
     text = str(err.value)
     assert "springs.spring.table" in text and message in text and "\n" not in text, text
+
+
+def test_given_pressures_let_the_carrier_settle_where_the_trim_says_and_it_stays_there(tmp_path):
+    raw = raw_of("beam_two_springs")
+    raw["springs"]["front"]["pressure"] = "78 psi"  # absolute, against the 71 psi that carries its share at nominal height
+    d = described(tmp_path, raw)
+    t = trim(d)
+    heave, pitch, _ = t.displacement
+    assert t.springs["front"].stroke > 0.005 and pitch < 0  # the front rises: the beam pitches nose up (front down is positive)
+    assert sum(s.load for s in t.springs.values()) == pytest.approx(d.description.carrier.mass * 9.80665, rel=1e-9)
+    run = NetworkRun(d).run(np.zeros((2, 4001)))  # 2 s, posts still, valves shut
+    assert np.max(np.abs(run.channels["xs_m"] - heave)) < 2e-5 and np.max(np.abs(run.channels["pitch_rad"] - pitch)) < 2e-5
+    assert run.channels["xr_front_m"][0] == pytest.approx(t.springs["front"].stroke, abs=1e-6)
+    raw["springs"]["front"]["pressure"] = "20 psi"  # far too soft: the front would sink past its stop
+    with pytest.raises(KeyedError, match=r"cannot rest inside the stops with the pressures given: this spring would stand at -\d+\.\d mm") as err:
+        trim(described(tmp_path, raw, "soft.toml"))
+    assert err.value.key == "springs.front.pressure"
+    code, _, stderr = _cli("check", str(write_scenario(tmp_path, "soft.toml")))
+    assert code == 2 and stderr.count("\n") == 1 and "soft.toml: springs.front.pressure: the carrier cannot rest inside the stops" in stderr
+
+
+def write_scenario(folder: Path, rig: str) -> Path:
+    path = folder / "scenario.toml"
+    path.write_text(f'duration = "1 s"\n[rig]\ndescription = "{rig}"\n[excitation]\ntype = "none"\n')
+    return path

@@ -18,6 +18,7 @@ from ..rig.description import DEFAULT_RIG, Described, load_description
 from ..rig.description.catalogue import DescriptionError
 from ..rig.description.channels import metric_names
 from ..rig.description.single import ELEMENT_GROUPS, element_keys_as_groups, is_single_circuit, parameter_groups, shared_groups
+from ..rig.description.trim import trim
 from ..rig.params import Calibration, calibration_choice, on_parameter_set
 from ..util.errors import ScenarioError, explain, line, shown_path
 from ..util.schema import KeyedError
@@ -83,7 +84,12 @@ def _validated(
 def _network_rig(rig: dict[str, Any], table: dict[str, Any], source: str, overrides: list[str], base_dir: Path | None) -> Described:
     """A network rig's description with the scenario's ``[rig]`` keys over its own (a problem in one of those names the scenario's key)."""
     try:
-        return load_description(str(rig.get("description", DEFAULT_RIG)), base_dir, changes=table)
+        described = load_description(str(rig.get("description", DEFAULT_RIG)), base_dir, changes=table)
+        try:
+            trim(described)  # a load it cannot carry is refused now, not when it runs
+        except KeyedError as err:
+            raise DescriptionError(str(described.path), err.key, err.message) from None
+        return described
     except DescriptionError as err:
         if err.key.split(".")[0] not in table:
             raise

@@ -44,9 +44,11 @@ from ..pneumatics.network import (
     S_TABLE_INV_DX,
     S_TABLE_X0,
     S_V0,
+    S_XR,
     NetworkGas,
 )
 from .catalogue import Described
+from .network import pipe_shares
 from .trim import Trim, trim
 
 
@@ -57,22 +59,16 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
     gas = d.gas
     chambers = tuple(net.chambers)
     index = {name: i for i, name in enumerate(chambers)}
-    share = dict.fromkeys(chambers, 0.0)
-    for path in net.paths:
-        if path.pipe is None:
-            continue
-        pipe = d.pipes[path.pipe]
-        volume = math.pi / 4 * pipe.diameter**2 * pipe.length  # RigParams.pipe_volume
-        share[path.ends[0]] += pipe.valve_position * volume
-        share[path.ends[1]] += (1.0 - pipe.valve_position) * volume
+    share = pipe_shares(d, net)
     r, t0 = gas.gas_constant, gas.temperature
     ch = np.zeros((len(chambers), N_CHAMBER))
     for name, i in index.items():
         kind = net.chambers[name]
         ch[i, C_TEMPERATURE] = t0
         if kind == "springs":
-            v = d.springs[name].volume0 + share[name]
-            ch[i, C_VOLUME], ch[i, C_MASS] = v, t.springs[name].pressure * v / (r * t0)
+            st = t.springs[name]
+            v = (d.springs[name].volume0 if st.stroke == 0.0 else st.volume) + share[name]  # at the trim's stroke
+            ch[i, C_VOLUME], ch[i, C_MASS] = v, st.pressure * v / (r * t0)
         elif kind == "volumes":
             v = d.volumes[name].volume + share[name]
             ch[i, C_VOLUME], ch[i, C_MASS] = v, t.volumes[name] * v / (r * t0)
@@ -87,7 +83,7 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
         sp[j, S_CHAMBER] = index[name]
         sp[j, S_V0], sp[j, S_DVDX], sp[j, S_HALF_SLOPE] = s.volume0 + share[name], s.dvdx, 0.5 * s.aeff_slope
         sp[j, S_AEFF0], sp[j, S_SLOPE] = s.aeff0, s.aeff_slope
-        sp[j, S_TABLE] = -1
+        sp[j, S_TABLE], sp[j, S_XR] = -1, t.springs[name].stroke
         table = described.tables.get(name)
         if table is not None:  # the table's volume, this share of pipes on top
             sp[j, S_V0], sp[j, S_TABLE], sp[j, S_TABLE_X0], sp[j, S_TABLE_INV_DX] = share[name], len(grids), table.x0, 1.0 / table.dx

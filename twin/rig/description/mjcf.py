@@ -140,10 +140,11 @@ def mjcf(described: Described, timestep: float = 0.0005, t: Trim | None = None) 
         )
         controls.append(load / kp)
     nq = len(d.posts) + 1 + len(hinges)
+    qpos = [0.0] * len(d.posts) + list(t.displacement[: 1 + len(hinges)])  # the posts' tables come first, then heave, pitch, roll
     out += [
         "  </actuator>",
         "  <keyframe>",
-        f'    <key name="home" qpos="{" ".join(["0"] * nq)}" qvel="{" ".join(["0"] * nq)}" ctrl="{_v(*controls)}"/>',
+        f'    <key name="home" qpos="{_v(*qpos) if any(qpos) else " ".join(["0"] * nq)}" qvel="{" ".join(["0"] * nq)}" ctrl="{_v(*controls)}"/>',
         "  </keyframe>",
         "</mujoco>",
         "",

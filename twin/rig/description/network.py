@@ -150,3 +150,19 @@ def _posts_of(d: RigDescription) -> dict[str, str]:
 def _spans_a_plane(points: list[tuple[float, float]]) -> bool:
     (x0, y0), rest = points[0], points[1:]
     return any(abs((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) > 1e-9 for i, (x1, y1) in enumerate(rest) for x2, y2 in rest[i + 1 :])
+
+
+def pipe_shares(d: RigDescription, net: Network) -> dict[str, float]:
+    """Each chamber's share of the pipes' volume [m^3]: a pipe's ``valve_position`` of it at ``between[0]``, the rest at
+    ``between[1]`` (a share at a supply or the atmosphere is lost in its fixed pressure)."""
+    import math
+
+    share = dict.fromkeys(net.chambers, 0.0)
+    for path in net.paths:
+        if path.pipe is None:
+            continue
+        pipe = d.pipes[path.pipe]
+        volume = math.pi / 4 * pipe.diameter**2 * pipe.length  # RigParams.pipe_volume
+        share[path.ends[0]] += pipe.valve_position * volume
+        share[path.ends[1]] += (1.0 - pipe.valve_position) * volume
+    return share
