@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import twin
+import twin.sweep
 from tests.test_record import mcap_check, rrd_verify
 from tests.test_rig_description import _cli
 from twin.files.record.readback import read_mcap_channels, read_rrd_entities
@@ -121,3 +122,18 @@ def test_sigterm_while_a_network_rig_steps_stops_it_and_leaves_valid_files(tmp_p
         assert len(npz["t_s"]) == len(npz["xs_m"]) > 500
     tomllib.loads((out / "scenario.toml").read_text())
     assert signal.SIGTERM.name in doc["events"][-1]["detail"]
+
+
+def test_a_sweep_over_an_element_of_a_network_rig_tables_its_metrics(tmp_path):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        f'name = "links"\nbase = "{BEAM}"\nset = ["duration=\'3 s\'", "settle_time=\'1 s\'"]\n'
+        '[[parameter]]\nkey = "rig.volumes.rear_accumulator.volume"\nvalues = ["2 gal", "10 gal"]\n'
+    )
+    code, stdout, stderr = _cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1")
+    assert code == 0, stderr
+    rows = twin.sweep.read(tmp_path / "out").to_pylist()
+    assert [r["rig.volumes.rear_accumulator.volume"] for r in rows] == pytest.approx([2 * 3.785411784e-3, 10 * 3.785411784e-3])
+    assert all(r["status"] == "ok" and r["rms_pitch_rad"] > 0 for r in rows)
+    assert rows[0]["rms_xr_rear_m"] != rows[1]["rms_xr_rear_m"]  # each variant ran on its own rig (not one cached for both)
+    assert (tmp_path / "out" / "plots" / "metrics_vs_rig.volumes.rear_accumulator.volume.png").exists()

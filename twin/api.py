@@ -318,10 +318,8 @@ def run_scenario(
 
 
 def is_network(loaded: LoadedScenario) -> bool:
-    """Whether ``loaded`` runs on a described network rig (not the single circuit's layout)."""
-    from .rig.description.single import is_single_circuit
-
-    return loaded.rig_description is not None and not is_single_circuit(loaded.rig_description)
+    """Whether ``loaded`` runs on a described network rig (:attr:`twin.scenario.LoadedScenario.is_network`)."""
+    return loaded.is_network
 
 
 def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, unsupported: dict) -> Run:

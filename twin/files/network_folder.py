@@ -26,14 +26,7 @@ def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool, rerun
     loaded = run.loaded
     clear_run_files(folder)
     write_bytes(folder / "scenario.toml", loaded.text.encode())
-    described = loaded.rig_description
-    resolved = {
-        **dump_resolved(loaded),
-        "rig_description": {"name": described.name, "path": str(described.path), **described.description.model_dump(mode="json")},
-        **run_provenance(loaded),
-        **scenario_origin(loaded),
-    }
-    resolved.pop("rig", None)  # the single circuit's parameter groups: not this rig's
+    resolved = {**dump_resolved(loaded), **run_provenance(loaded), **scenario_origin(loaded)}
     write_bytes(folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
     write_text(folder / "rig.xml", xml)
     series = TimeseriesWriter(folder, list(run.result.channels))

@@ -177,6 +177,13 @@ class LoadedScenario(BaseModel):
     """One line each about a value accepted but perhaps not meant (:func:`~.bare_numbers.bare_number_warnings`)."""
 
     @property
+    def is_network(self) -> bool:
+        """Whether it runs on a described network rig (:mod:`twin.run.network`), not the single circuit's layout."""
+        from ..rig.description.single import is_single_circuit
+
+        return self.rig_description is not None and not is_single_circuit(self.rig_description)
+
+    @property
     def base_dir(self) -> Path:
         """Where the scenario's relative paths start: the file's folder, else :attr:`folder` or the working folder."""
         if self.path:
@@ -194,5 +201,20 @@ class LoadedScenario(BaseModel):
 
 
 def dump_resolved(loaded: LoadedScenario) -> dict[str, Any]:
-    """The fully resolved scenario (every default filled in, SI units) as plain data."""
-    return loaded.scenario.model_dump(mode="json")
+    """The fully resolved scenario (every default filled in, SI units) as plain data; on a network rig with its
+    description as it runs (``rig_description``: every element's values, the datasheet tables' SHA-256) instead of
+    the single circuit's parameter groups."""
+    resolved = loaded.scenario.model_dump(mode="json")
+    if loaded.is_network:
+        import hashlib
+
+        described = loaded.rig_description
+        tables = {name: hashlib.sha256(table.path.read_bytes()).hexdigest() for name, table in described.tables.items()}
+        resolved.pop("rig", None)
+        resolved["rig_description"] = {
+            "name": described.name,
+            "path": str(described.path),
+            **described.description.model_dump(mode="json"),
+            "tables_sha256": tables,
+        }
+    return resolved

@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 import re
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,12 +149,14 @@ class _Axis:
                 ax.set_yticks(list(ticks), self.categories, fontsize=7)
 
 
-def plotted_metrics(rows: list[dict], timing: bool = False) -> list[str]:
-    """The metrics ``metrics_vs_*`` draws: all but the timing ones (:data:`RUN_TIMING`, :data:`TIMING_METRICS`) unless ``timing``,
-    and of those only the ones some variant has (an external controller's)."""
+def plotted_metrics(rows: list[dict], timing: bool = False, metrics: Sequence[str] = METRIC_NAMES) -> list[str]:
+    """The metrics ``metrics_vs_*`` draws of ``metrics`` (a network rig's own, its chambers' pressure extremes left out):
+    all but the timing ones (:data:`RUN_TIMING`, :data:`TIMING_METRICS`) unless ``timing``, and of those only the ones
+    some variant has (an external controller's)."""
+    metrics = [m for m in metrics if not (m.startswith(("p_min_", "p_max_")) and m.endswith("_pa"))]
     if not timing:
-        return [m for m in METRIC_NAMES if m not in RUN_TIMING and m not in TIMING_METRICS]
-    return [m for m in METRIC_NAMES if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]
+        return [m for m in metrics if m not in RUN_TIMING and m not in TIMING_METRICS]
+    return [m for m in metrics if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]
 
 
 def constant_limits(values: list[float]) -> tuple[float, float] | None:
@@ -183,7 +185,16 @@ def _stop_line(ax, stroke_m: float | None, peak_mm: float, vertical: bool = Fals
         ax.plot([], [], color="red", ls="--", lw=1.0, label=stop_text(stroke_m) + ": off scale")
 
 
-def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units, stroke_m: float | None = None, timing: bool = False) -> Path:
+def metrics_vs(
+    folder: Path,
+    key: str,
+    dims: list[str],
+    rows: list[dict],
+    units,
+    stroke_m: float | None = None,
+    timing: bool = False,
+    metrics: Sequence[str] = METRIC_NAMES,
+) -> Path:
     """Every metric against ``key``: the variants with metrics (completed or stopped); the others counted in the title."""
     axis = _Axis(key, [r for r in rows if _placed(r, dims)], units)  # a failed variant keeps its place on the axis, empty
     rows, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims))
@@ -198,7 +209,7 @@ def metrics_vs(folder: Path, key: str, dims: list[str], rows: list[dict], units,
     for r in rows:
         groups.setdefault(group_axis.text(r.get(group_key)) if group_axis else "", []).append(r)
     cols = 4
-    shown = plotted_metrics(rows, timing)
+    shown = plotted_metrics(rows, timing, metrics)
     nrows = math.ceil(len(shown) / cols)
     fig = _figure(4.2 * cols, 3.0 * nrows + 0.7)
     n_hit = sum(1 for r in rows if hit_stops(r))
@@ -471,21 +482,22 @@ def plot_all(
     stroke_m: float | None = None,
     log: Callable[[str], None] | None = None,
     timing: bool = False,
+    metrics: Sequence[str] = METRIC_NAMES,
 ) -> list[Path]:
-    """Every plot the sweep calls for; returns the paths written.
+    """Every plot the sweep calls for; returns the paths written (``metrics``: the table's, a network rig's own).
 
     ``stroke_m``: the rig's stroke to the bump stops (drawn on the stroke axes; None when the variants differ in it).
     ``log`` gets one line when variants are left out (how many, by status) or when nothing can be plotted (why).
     ``timing``: also draw the timing metrics in ``metrics_vs_*`` (:func:`plotted_metrics`).
     """
     say = log or (lambda _msg: None)
-    drawable, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and any(_num(r.get(m)) for m in METRIC_NAMES))
+    drawable, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and any(_num(r.get(m)) for m in metrics))
     if not drawable:
         say(f"plots: none written, no variant has metrics to plot ({tally(left) or 'no variants'})")
         return []
     if left:
         say(f"plots: {sum(left.values())} of {len(rows)} variants not shown, having no metrics ({tally(left)}; see results.csv)")
-    paths = [metrics_vs(folder, key, dims, rows, units, stroke_m=stroke_m, timing=timing) for key in dims]
+    paths = [metrics_vs(folder, key, dims, rows, units, stroke_m=stroke_m, timing=timing, metrics=metrics) for key in dims]
     varying = [d for d in dims if len({str(r.get(d)) for r in rows if _placed(r, dims)}) > 1]
     if spec.mode == "grid" and len(varying) == 2:
         paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}", stroke_m=stroke_m))

@@ -26,6 +26,7 @@ from ..batch import BatchError
 from ..rig.params import Calibration
 from ..scenario import LoadedScenario, ScenarioError, dump_resolved
 from ..scenario import load as load_scenario
+from ..scenario.metric_names import METRIC_NAMES
 from ..util.atomic import write_text
 from ..version import __version__
 from . import table
@@ -108,6 +109,27 @@ def display_units(spec: SweepSpec, variants: list[Variant], rows: list[dict]) ->
     return out
 
 
+def _resolved_value(resolved: dict, key: str):
+    """Swept ``key``'s resolved value; a network rig's ``rig.<element key>`` is in its ``rig_description``."""
+    if key.startswith("rig.") and "rig_description" in resolved:
+        return _lookup(resolved["rig_description"], key.removeprefix("rig."))
+    return _lookup(resolved, key)
+
+
+def sweep_metrics(loaded: list) -> list[str]:
+    """The metrics of the results table: the single circuit's (:data:`twin.scenario.metric_names.METRIC_NAMES`), or,
+    when variants run on network rigs, theirs (:func:`twin.rig.description.channels.metric_names`, in order, each once)."""
+    from ..rig.description.channels import metric_names
+
+    networks = [ls for ls in loaded if ls is not None and ls.is_network]
+    if not networks:
+        return list(METRIC_NAMES)
+    names: dict[str, None] = {}
+    for ls in networks:
+        names.update(dict.fromkeys(metric_names(ls.rig_description)))
+    return list(names)
+
+
 def run(
     spec: SweepSpec,
     out: str | Path | None = None,
@@ -171,7 +193,11 @@ def run(
             row.update(status="invalid", error=str(err))
             errors.append(str(err))
         for d in dims:
-            row[d] = v.controller if d == "controller" and spec.controllers else (_param_cell(_lookup(resolved, d)) if resolved is not None else None)
+            row[d] = (
+                v.controller
+                if d == "controller" and spec.controllers
+                else (_param_cell(_resolved_value(resolved, d)) if resolved is not None else None)
+            )
         if key is not None:
             row.update(key=key, id=key[:12])
         loaded.append(ls)
@@ -288,14 +314,16 @@ def run(
         "twin_version": __version__,
         "note": "parameter columns hold resolved values in SI units; metrics carry their unit in the name",
     }
-    result.files += table.write(out, dims, rows, meta)
+    metrics = sweep_metrics(loaded)
+    result.files += table.write(out, dims, rows, meta, metrics)
     meta_path = out / "sweep.json"
     write_text(meta_path, json.dumps(meta, indent=2, default=str))
     result.files.append(meta_path)
     if plots:
         from . import plots as plots_mod
 
-        strokes = {ls.scenario.rig.spring.stroke for ls in loaded if ls is not None}
+        strokes = {ls.scenario.rig.spring.stroke if not ls.is_network else -1.0 for ls in loaded if ls is not None}
+        strokes.discard(-1.0)  # a network rig's springs have strokes of their own
         try:
             result.files += plots_mod.plot_all(
                 out / "plots",
@@ -306,6 +334,7 @@ def run(
                 stroke_m=strokes.pop() if len(strokes) == 1 else None,
                 log=say,
                 timing=spec.plot_timing if plot_timing is None else plot_timing,
+                metrics=metrics,
             )
         except Exception as err:  # noqa: BLE001 - a plot problem must not lose the table
             result.warnings.append(f"plots not written: {type(err).__name__}: {err}")

@@ -24,6 +24,7 @@ Columns, in order:
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +37,10 @@ MIDDLE = ("label", "status", "error", "passed", "pareto")
 TAIL = ("stop_time_s", "elapsed_s", "cached", "attempts", "worker", "twin_version", "key", "command", "run_folder")
 
 
-def columns(dims: list[str]) -> list[str]:
-    return [*HEAD, *dims, *MIDDLE, *METRIC_NAMES, *TAIL]
+def columns(dims: list[str], metrics: Sequence[str] = METRIC_NAMES) -> list[str]:
+    """The table's columns: the head, the swept keys, the verdict, ``metrics`` (a network rig's own:
+    :func:`twin.rig.description.channels.metric_names`), the tail."""
+    return [*HEAD, *dims, *MIDDLE, *metrics, *TAIL]
 
 
 def _param_type(pa, values: list[Any]):
@@ -51,7 +54,7 @@ def _param_type(pa, values: list[Any]):
     return pa.string()
 
 
-def schema(dims: list[str], rows: list[dict]):
+def schema(dims: list[str], rows: list[dict], metrics: Sequence[str] = METRIC_NAMES):
     import pyarrow as pa
 
     fields = [pa.field("variant", pa.int64()), pa.field("id", pa.string())]
@@ -64,7 +67,7 @@ def schema(dims: list[str], rows: list[dict]):
         pa.field("passed", pa.bool_()),
         pa.field("pareto", pa.bool_()),
     ]
-    fields += [pa.field(m, pa.int64() if m in INT_METRICS else pa.float64()) for m in METRIC_NAMES]
+    fields += [pa.field(m, pa.int64() if m in INT_METRICS or m.startswith("bumpstop_hits") else pa.float64()) for m in metrics]
     fields += [
         pa.field("stop_time_s", pa.float64()),
         pa.field("elapsed_s", pa.float64()),
@@ -96,13 +99,13 @@ def _cell(field, value):
     return value
 
 
-def write(folder: Path, dims: list[str], rows: list[dict], metadata: dict[str, Any]) -> list[Path]:
-    """Write ``results.parquet`` and ``results.csv`` into ``folder``; return their paths."""
+def write(folder: Path, dims: list[str], rows: list[dict], metadata: dict[str, Any], metrics: Sequence[str] = METRIC_NAMES) -> list[Path]:
+    """Write ``results.parquet`` and ``results.csv`` into ``folder`` (a column per metric of ``metrics``); return their paths."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
     import pyarrow.parquet as pq
 
-    sch = schema(dims, rows)
+    sch = schema(dims, rows, metrics)
     data = {f.name: [_cell(f, r.get(f.name)) for r in rows] for f in sch}
     table = pa.table(data, schema=sch).replace_schema_metadata({"twin.sweep": json.dumps(metadata, default=str)})
     paths = []
