@@ -290,3 +290,29 @@ def write_scenario(folder: Path, rig: str) -> Path:
     path = folder / "scenario.toml"
     path.write_text(f'duration = "1 s"\n[rig]\ndescription = "{rig}"\n[excitation]\ntype = "none"\n')
     return path
+
+
+def test_instruments_named_in_the_description_read_what_they_measure(tmp_path):
+    raw = raw_of("beam_two_springs")
+    raw["sensors"] = {"noise_rms": 0.0, "adc_bits": 0}
+    raw["instruments"] = {
+        "carrier_front": {"kind": "position", "on": "springs.front", "sensitivity": "0.4 V/in"},
+        "rear_table": {"kind": "position", "on": "posts.rear"},
+        "tank": {"kind": "pressure", "on": "rear_accumulator", "sensitivity": "0.01 V/psi"},
+    }
+    d = described(tmp_path, raw)
+    t = np.arange(2001) * DT
+    run = NetworkRun(d, voltages={"front_valve": 6.0, "rear_valve": 6.0}).run(np.array([0.005 * np.sin(11 * t), 0.005 * np.sin(11 * t - 1)]))
+    ch = run.channels
+    assert {"sensor_carrier_front_v", "sensor_rear_table_v", "sensor_tank_v"} == {n for n in ch if n.startswith("sensor_")}
+    assert np.allclose(ch["sensor_carrier_front_v"], 0.4 / 0.0254 * ch["xs_front_m"], rtol=0, atol=1e-12)
+    assert np.allclose(ch["sensor_rear_table_v"], d.description.sensors.position_sensitivity * ch["xd_rear_m"], rtol=0, atol=1e-12)
+    assert np.allclose(ch["sensor_tank_v"], 0.01 / 6894.757293168361 * (ch["p_rear_accumulator_pa"] - 101325.0), rtol=1e-12, atol=1e-12)
+    raw["instruments"] = {"bad": {"kind": "pressure", "on": "rear_post"}}
+    with pytest.raises(
+        ScenarioError, match=r"instruments\.bad\.on: a pressure transducer measures a spring or a volume; there is none named 'rear_post'"
+    ):
+        described(tmp_path, raw, "bad.toml")
+    raw["instruments"] = {"which": {"kind": "position", "on": "rear"}}
+    with pytest.raises(ScenarioError, match=r"instruments\.which\.on: 'rear' is a spring and a post: write springs\.rear or posts\.rear"):
+        described(tmp_path, raw, "ambiguous.toml")

@@ -28,10 +28,15 @@ from .valve import OPENING, valve_step
 
 WHY_NETWORK = positions("WhyNetwork", ("reached", "new_hit", "overrun", "sampled", "non_finite", "overpressure", "non_positive_pressure"))
 """The codes :func:`advance_network` returns."""
-# The float constants (``lp``): physics step [s], ambient pressure [Pa], position and pressure sensitivities [V/m,
-# V/Pa], A/D step and range [V], overrun margin beyond the stops [m]; the whole-number ones (``li``): the mjModel and
+# The float constants (``lp``): physics step [s], ambient pressure [Pa], A/D step and range [V], overrun margin
+# beyond the stops [m]; the whole-number ones (``li``): the mjModel and
 # mjData addresses, the step of inputs[:, 0]; the event record (``ev``): spring (or chamber) of the last event, its Xr [m].
-L_DT, L_PA, L_SX, L_SP, L_LSB, L_RANGE, L_MARGIN = range(7)
+L_DT, L_PA, L_LSB, L_RANGE, L_MARGIN = range(5)
+# Columns of the instrument table (``inst``): what it measures (INSTRUMENT_*), which element (a spring, post or chamber
+# row), its sensitivity [V per SI unit].
+INST_KIND, INST_WHICH, INST_SENSITIVITY = range(3)
+INSTRUMENT_ABOVE_SPRING, INSTRUMENT_ON_POST, INSTRUMENT_PRESSURE = range(3)
+"""Position of the carrier above a spring [m], of a post's table [m], gauge pressure of a chamber [Pa]."""
 I_MODEL, I_DATA, I_INPUT_STEP = range(3)
 E_WHICH, E_XR = range(2)
 
@@ -39,9 +44,9 @@ E_WHICH, E_XR = range(2)
 def _build(stamp: int):
     @kernel(nogil=True)
     def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
-                   xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
+                   xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                    chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                   col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
+                   col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst):  # fmt: skip
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``."""
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
             return k, WHY_NETWORK.reached
@@ -102,8 +107,6 @@ def _build(stamp: int):
                 row[col_carrier[2 * c]] = qpos[q]
                 row[col_carrier[2 * c + 1]] = qacc[carrier_dof[c]] if c == 0 else qvel[carrier_dof[c]]
                 finite += qpos[q]
-        lsb, lim = lp[L_LSB], lp[L_RANGE]
-        n_sensors = 0
         for s in range(n_springs):
             x = rate = 0.0  # Xr and dXr/dt: the tendon's coefficients on qpos and on qvel
             for w in range(stroke_qpos.shape[1]):
@@ -115,22 +118,19 @@ def _build(stamp: int):
             row[col_springs[s, 0]] = xs_point
             row[col_springs[s, 1]] = x
             row[col_springs[s, 3]] = force[s]
-            volts = lp[L_SX] * xs_point + noise[j, n_sensors]
-            volts = lim if volts > lim else (-lim if volts < -lim else volts)
-            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
-            n_sensors += 1
             row[col_springs[s, 2]] = rate
-        for p in range(n_posts):
-            volts = lp[L_SX] * qpos[post_qpos[p]] + noise[j, n_sensors]
+        lsb, lim = lp[L_LSB], lp[L_RANGE]
+        for i in range(inst.shape[0]):  # the transducers: sensitivity x quantity + noise, clipped to the A/D range, quantized
+            kind, which = int(inst[i, INST_KIND]), int(inst[i, INST_WHICH])
+            if kind == INSTRUMENT_ABOVE_SPRING:
+                quantity = row[col_springs[which, 0]]
+            elif kind == INSTRUMENT_ON_POST:
+                quantity = qpos[post_qpos[which]]
+            else:
+                quantity = chamber_pressure(ch, which, r) - pa
+            volts = inst[i, INST_SENSITIVITY] * quantity + noise[j, i]
             volts = lim if volts > lim else (-lim if volts < -lim else volts)
-            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
-            n_sensors += 1
-        for s in range(n_springs):
-            gauge = chamber_pressure(ch, spring_chamber[s], r) - pa
-            volts = lp[L_SP] * gauge + noise[j, n_sensors]
-            volts = lim if volts > lim else (-lim if volts < -lim else volts)
-            row[col_sensors[n_sensors]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
-            n_sensors += 1
+            row[col_sensors[i]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
         for i in range(ch.shape[0]):
             if ch[i, C_FIXED_PRESSURE] > 0.0:
                 continue
@@ -163,9 +163,9 @@ def _build(stamp: int):
 
     @kernel(nogil=True)
     def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
-                        xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post, spring_chamber,
+                        xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                         chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                        col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling):  # fmt: skip
+                        col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst):  # fmt: skip
         """Control samples ``j`` .. ``j_end - 1`` (sample ``j`` at physics step ``j * ratio``) and the steps between, up to
         step ``k_end`` at most; returns ``(k, j, why)``: the step reached, the samples taken, why it returned (``sampled``:
         sample ``j_end - 1`` taken or ``k_end`` reached at a sample; ``reached``: ``k_end`` between samples; a hit, an
@@ -176,8 +176,8 @@ def _build(stamp: int):
             k, why = advance_to(
                 k, min(sample_at, k_end), sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c,
                 valves, lev, chk, moved, tables, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
-                spring_chamber, chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling,
+                chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
+                col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst,
             )  # fmt: skip
             if why == WHY_NETWORK.sampled:
                 j += 1

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..rig.description import Described
-from ..rig.description.channels import Columns, columns
+from ..rig.description.channels import Columns, columns, instruments
 from ..rig.description.gas import COMMANDED, network_gas
 from ..rig.description.trim import trim
 from ..rig.network_model import NetworkRig
@@ -28,13 +28,14 @@ from ..rig.network_stepping import (
     I_DATA,
     I_INPUT_STEP,
     I_MODEL,
+    INSTRUMENT_ABOVE_SPRING,
+    INSTRUMENT_ON_POST,
+    INSTRUMENT_PRESSURE,
     L_DT,
     L_LSB,
     L_MARGIN,
     L_PA,
     L_RANGE,
-    L_SP,
-    L_SX,
     WHY_NETWORK,
     advance_network,
 )
@@ -96,7 +97,6 @@ class NetworkRun:
         ]
         post_names = list(spec.posts)
         self.spring_post = np.array([post_names.index(posts_of[s]) for s in spec.springs], dtype=np.int64)
-        self.spring_chamber = np.array([self.gas.chambers.index(s) for s in spec.springs], dtype=np.int64)
         pa = spec.gas.ambient_pressure
         limit = dict.fromkeys(self.gas.chambers, math.inf)
         for s, spring in spec.springs.items():
@@ -107,10 +107,29 @@ class NetworkRun:
                     limit[end] = min(limit[end], pa + spec.valves[path.valve].max_pressure_gauge)
         self.chamber_limit = np.array([limit[c] for c in self.gas.chambers])
         sensors = spec.sensors
-        self.lp = np.array([self.dt, pa, sensors.position_sensitivity, sensors.pressure_sensitivity,
-                            2.0 * sensors.adc_range / 2**sensors.adc_bits if sensors.adc_bits else 0.0, sensors.adc_range, STROKE_OVERRUN_MARGIN])  # fmt: skip
-        assert (L_DT, L_PA, L_SX, L_SP, L_LSB, L_RANGE, L_MARGIN) == tuple(range(7))
+        lsb = 2.0 * sensors.adc_range / 2**sensors.adc_bits if sensors.adc_bits else 0.0
+        self.lp = np.array([self.dt, pa, lsb, sensors.adc_range, STROKE_OVERRUN_MARGIN])
+        assert (L_DT, L_PA, L_LSB, L_RANGE, L_MARGIN) == tuple(range(5))
+        self.inst = self._instruments()
         self.seed, self.noise_rms = seed, sensors.noise_rms
+
+    def _instruments(self) -> np.ndarray:
+        """The instrument table of the compiled loop (:data:`twin.rig.network_stepping.INST_KIND` ...)."""
+        d, sensors = self.described.description, self.described.description.sensors
+        springs, posts = list(d.springs), list(d.posts)
+        rows = []
+        for name, kind, element in instruments(self.described):
+            given = d.instruments[name].sensitivity if name in d.instruments else None
+            if kind == "above_spring":
+                row = [INSTRUMENT_ABOVE_SPRING, springs.index(element), sensors.position_sensitivity]
+            elif kind == "on_post":
+                row = [INSTRUMENT_ON_POST, posts.index(element), sensors.position_sensitivity]
+            else:
+                row = [INSTRUMENT_PRESSURE, self.gas.chambers.index(element), sensors.pressure_sensitivity]
+            if given is not None:
+                row[2] = float(given)
+            rows.append(row)
+        return np.array(rows, dtype=float).reshape(-1, 3)
 
     def run(
         self,
@@ -181,9 +200,9 @@ class NetworkRun:
                 k, k_end, self.ratio, j, min(j + every, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
                 data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, g.tables, a.xr, a.force,
                 a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
-                self.spring_post, self.spring_chamber, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
+                self.spring_post, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
                 rig.carrier_dof, a.inputs, a.noise, a.rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths,
-                cols.valves, cols.sensors, cols.automatic, cols.levelling,
+                cols.valves, cols.sensors, cols.automatic, cols.levelling, self.inst,
             )  # fmt: skip
             if why in (WHY_NETWORK.sampled, WHY_NETWORK.reached):
                 for step, mass in loads:

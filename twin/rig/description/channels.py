@@ -13,9 +13,10 @@ Names carry the element and the SI unit (as :mod:`twin.rig.channels` does for th
 * per commanded valve (proportional, on/off) ``valve_voltage_<valve>_v``, ``valve_opening_<valve>`` (0..1); per
   levelling valve ``valve_opening_<valve>_fill``, ``valve_opening_<valve>_exhaust`` and ``levelling_error_<valve>_m``
   (the averaged height error it acts on, above trim positive); per check valve ``valve_opening_<valve>``;
-* the transducers: ``sensor_xs_<spring>_v`` (a position transducer on the carrier above each spring),
-  ``sensor_xd_<post>_v`` (one on each post), ``sensor_p_<spring>_v`` (gauge pressure of each spring), with the
-  ``[sensors]`` sensitivities, noise and A/D.
+* the transducers ``sensor_<instrument>_v`` of the ``[instruments]`` table (:func:`instruments`); without one a
+  position transducer above each spring (``sensor_xs_<spring>_v``) and on each post (``sensor_xd_<post>_v``), a
+  pressure transducer on each spring (``sensor_p_<spring>_v``, gauge), with the ``[sensors]`` sensitivities,
+  noise and A/D.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from ..channels import unit_of
 from .catalogue import Described
+from .network import measured
 
 CARRIER_CHANNELS = ("xs_m", "as_m_s2", "pitch_rad", "pitch_rate_rad_s", "roll_rad", "roll_rate_rad_s")
 """The carrier's channels, in the order of :attr:`Columns.carrier`."""
@@ -42,7 +44,7 @@ class Columns:
     chambers: np.ndarray  # (chambers, 3): p, t, m (-1 for a fixed pressure)
     paths: np.ndarray  # (paths,): mdot
     valves: np.ndarray  # (commanded valves, 2): voltage, opening
-    sensors: np.ndarray  # (springs + posts + springs,): sensor_xs per spring, sensor_xd per post, sensor_p per spring
+    sensors: np.ndarray  # (instruments,): sensor_<instrument>_v of each transducer (:func:`instruments`)
     automatic: np.ndarray  # (automatic openings,): valve_opening_<name> of each levelling valve's two ways and each check valve
     levelling: np.ndarray  # (levelling valves,): levelling_error_<valve>_m, the averaged height error it acts on
 
@@ -75,10 +77,7 @@ def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, .
     valve_cols = np.array([[add(f"valve_voltage_{v}_v"), add(f"valve_opening_{v}")] for v in valves], dtype=np.int64).reshape(-1, 2)
     automatic_cols = np.array([add(f"valve_opening_{a}") for a in automatic], dtype=np.int64)
     levelling = np.array([add(f"levelling_error_{v}_m") for v, spec in d.valves.items() if spec.kind == "levelling"], dtype=np.int64)
-    sensors = np.array(
-        [add(f"sensor_xs_{s}_v") for s in d.springs] + [add(f"sensor_xd_{p}_v") for p in d.posts] + [add(f"sensor_p_{s}_v") for s in d.springs],
-        dtype=np.int64,
-    )
+    sensors = np.array([add(f"sensor_{name}_v") for name, _, _ in instruments(described)], dtype=np.int64)
     return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valve_cols, sensors, automatic_cols, levelling)
 
 
@@ -113,3 +112,22 @@ def metric_names(described: Described) -> tuple[str, ...]:
     levelling = [v for v, spec in d.valves.items() if spec.kind == "levelling"]
     names += [m for v in levelling for m in LEVELLING_METRICS(v)]
     return (*names, "bumpstop_hits", "max_abs_xr_m", "sim_time_s", "wall_time_s", "realtime_factor")
+
+
+def instruments(described: Described) -> list[tuple[str, str, str]]:
+    """The rig's transducers as ``(name, kind, element)``: its ``[instruments]`` table, or the defaults (module docstring).
+
+    ``kind``: ``above_spring`` (the carrier's position above that spring), ``on_post`` (the post's table), ``pressure``
+    (the chamber's gauge pressure)."""
+    d = described.description
+    if not d.instruments:
+        return (
+            [(f"xs_{s}", "above_spring", s) for s in d.springs]
+            + [(f"xd_{p}", "on_post", p) for p in d.posts]
+            + [(f"p_{s}", "pressure", s) for s in d.springs]
+        )
+    out = []
+    for name, spec in d.instruments.items():
+        table, element = measured(d, name)
+        out.append((name, "pressure" if spec.kind == "pressure" else ("above_spring" if table == "springs" else "on_post"), element))
+    return out

@@ -121,7 +121,25 @@ def network(d: RigDescription) -> Network:
         for name in getattr(d, table):
             if name not in joined:
                 raise KeyedError(f"{table}.{name}", "connected to nothing: no pipe or valve has it in its 'between'")
+    for name in d.instruments:
+        measured(d, name)
     return Network(chambers, tuple(paths), _posts_of(d))
+
+
+def measured(d: RigDescription, name: str) -> tuple[str, str]:
+    """``(table, element)`` instrument ``name`` measures: its ``on``, a name or ``<table>.<name>`` (``posts.rear``, where a
+    spring and a post share a name); KeyedError naming ``instruments.<name>.on`` if there is no such element or it is ambiguous."""
+    instrument = d.instruments[name]
+    allowed = ("springs", "posts") if instrument.kind == "position" else ("springs", "volumes")
+    table, _, element = instrument.on.rpartition(".")
+    tables = [table] if table in allowed and element in getattr(d, table) else ([] if table else [t for t in allowed if element in getattr(d, t)])
+    key = f"instruments.{name}.on"
+    if not tables:
+        what = "a spring or a post" if instrument.kind == "position" else "a spring or a volume"
+        raise KeyedError(key, f"a {instrument.kind} transducer measures {what}; there is none named {instrument.on!r}")
+    if len(tables) > 1:
+        raise KeyedError(key, f"{element!r} is a spring and a post: write {tables[0]}.{element} or {tables[1]}.{element}")
+    return tables[0], element
 
 
 def _posts_of(d: RigDescription) -> dict[str, str]:

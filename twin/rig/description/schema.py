@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from pydantic import Field, field_validator, model_validator
 
 from ...util.schema import KeyedError, Strict
+from ...util.units import UnitError, to_si
 from ..params import (
     AbsolutePressure,
     AccumulatorParams,
@@ -157,6 +158,28 @@ class SupplySpec(Group):
     pressure: AbsolutePressure = param(..., "Pa", "absolute supply pressure", gt=0)
 
 
+class InstrumentSpec(Strict):
+    """A transducer: ``position`` on a spring (the carrier above it) or a post (its table), or ``pressure`` of a
+    chamber (gauge); volts = ``sensitivity`` x the quantity, with the ``[sensors]`` noise and A/D."""
+
+    kind: Literal["position", "pressure"]
+    on: str = Field(..., description="the spring or post (position), the spring or volume (pressure) it measures")
+    sensitivity: float | str | None = Field(None, description="[V/m or V/Pa] default: [sensors] position_sensitivity or pressure_sensitivity")
+
+    @model_validator(mode="after")
+    def _sensitivity_in_its_unit(self) -> InstrumentSpec:
+        if self.sensitivity is not None:
+            unit = "V/m" if self.kind == "position" else "V/Pa"
+            try:
+                value = to_si(self.sensitivity, unit)
+            except UnitError as err:
+                raise KeyedError("sensitivity", f"expected a sensitivity in {unit} for a {self.kind} transducer: {err}") from None
+            if not value > 0:
+                raise KeyedError("sensitivity", f"expected a sensitivity above 0 {unit}, got {value:g}")
+            object.__setattr__(self, "sensitivity", value)
+        return self
+
+
 class RigDescription(Strict):
     """A whole rig: ``[meta]``, ``[carrier]``, ``[posts.*]``, ``[springs.*]``, ``[volumes.*]``, ``[pipes.*]``, ``[valves.*]``,
     ``[supplies.*]`` and the shared ``[gas]``, ``[thermal]``, ``[sensors]``, ``[thesis]`` groups of :mod:`twin.rig.params`."""
@@ -173,6 +196,10 @@ class RigDescription(Strict):
     thermal: ThermalParams = Field(default_factory=ThermalParams)
     sensors: SensorParams = Field(default_factory=SensorParams)
     thesis: ThesisModelParams = Field(default_factory=ThesisModelParams)
+    instruments: dict[str, InstrumentSpec] = Field(
+        default_factory=dict,
+        description="the transducers by name; none given: a position transducer above each spring (xs_<spring>) and on each post (xd_<post>), a pressure transducer on each spring (p_<spring>)",
+    )
 
     @field_validator("posts")
     @classmethod
