@@ -21,6 +21,7 @@ from tests.test_rig_description import _cli
 from twin.files.record.readback import read_mcap_channels, read_rrd_entities
 from twin.rig.description import load_description
 from twin.rig.description.channels import metric_names
+from twin.sweep.labels import metric_label
 
 ROOT = Path(__file__).resolve().parent.parent
 BEAM = ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"
@@ -137,3 +138,7 @@ def test_a_sweep_over_an_element_of_a_network_rig_tables_its_metrics(tmp_path):
     assert all(r["status"] == "ok" and r["rms_pitch_rad"] > 0 for r in rows)
     assert rows[0]["rms_xr_rear_m"] != rows[1]["rms_xr_rear_m"]  # each variant ran on its own rig (not one cached for both)
     assert (tmp_path / "out" / "plots" / "metrics_vs_rig.volumes.rear_accumulator.volume.png").exists()
+    # the element metrics drawn in display units from their names' suffixes
+    assert [metric_label(m).text for m in ("rms_xr_rear_m", "rms_pitch_rad", "p_max_front_pa", "air_used_levelling_nl")] == [
+        "rms xr rear [mm]", "rms pitch [mrad]", "p max front [kPa abs]", "air used levelling [normal L]"
+    ]  # fmt: skip

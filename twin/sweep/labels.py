@@ -151,6 +151,27 @@ def parameter_label(key: str, written: tuple[str, float] | None = None) -> Label
     return known
 
 
+SUFFIX_DISPLAY = (
+    ("_m_s2", "m/s²", 1.0),
+    ("_m_s1_75", "m/s^1.75", 1.0),
+    ("_rad_s", "mrad/s", 1e3),
+    ("_rad", "mrad", 1e3),
+    ("_pa", "kPa abs", 1e-3),
+    ("_kg", "g", 1e3),
+    ("_nl", "normal L", 1.0),
+    ("_s", "s", 1.0),
+    ("_m", "mm", 1e3),
+)
+"""A metric's display unit by its name's suffix, for the ones :data:`METRICS` does not name (a network rig's per element)."""
+
+
 def metric_label(name: str) -> Label:
-    """The label of metric ``name`` (words and display unit); an unknown name is shown as it is, in SI."""
-    return METRICS.get(name) or Label(name.replace("_", " "))
+    """The label of metric ``name`` (words and display unit): :data:`METRICS`', else from its name's suffix
+    (:data:`SUFFIX_DISPLAY`: ``rms_xr_front_m`` -> "rms xr front [mm]"), else its name, a count or a ratio."""
+    known = METRICS.get(name)
+    if known is not None:
+        return known
+    for suffix, unit, factor in SUFFIX_DISPLAY:
+        if name.endswith(suffix):
+            return Label(name.removesuffix(suffix).replace("_", " "), unit, factor)
+    return Label(name.replace("_", " "))
