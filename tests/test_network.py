@@ -316,3 +316,26 @@ def test_instruments_named_in_the_description_read_what_they_measure(tmp_path):
     raw["instruments"] = {"which": {"kind": "position", "on": "rear"}}
     with pytest.raises(ScenarioError, match=r"instruments\.which\.on: 'rear' is a spring and a post: write springs\.rear or posts\.rear"):
         described(tmp_path, raw, "ambiguous.toml")
+
+
+def test_a_tiny_junction_volume_between_two_paths_stays_stable_at_the_physics_step(tmp_path):
+    """A 1 mL junction between the valve's path and a short 25 mm pipe: the stiffest network a rig describes. Taken
+    path by path with the exponential update it stays positive and conserves mass at the 2 kHz step, and agrees with
+    a five times finer step (no stiffness refusal is needed)."""
+    raw = raw_of("wang2012")
+    raw["volumes"]["node"] = {"volume": "1 mL"}
+    raw["pipes"]["pipe"].update(between=["spring", "node"], diameter="25 mm", length="0.1 m")
+    raw["pipes"]["wide"] = {"between": ["node", "accumulator"], "diameter": "25 mm", "length": "0.1 m"}
+    raw["springs"]["spring"]["pressure"] = "71.2 psi"
+    raw["volumes"]["accumulator"]["pressure"] = "40 psi"
+    d = described(tmp_path, raw)
+    final = {}
+    for dt in (5e-4, 1e-4):
+        gas = network_gas(d, dt)
+        mass = gas.gas_mass()
+        for _ in range(int(round(0.5 / dt))):
+            gas.advance(np.zeros(1), np.ones(1))
+            assert min(gas.pressure(c) for c in ("spring", "node", "accumulator")) > 101325.0
+        assert gas.gas_mass() == pytest.approx(mass, rel=1e-12)
+        final[dt] = np.array([gas.pressure(c) for c in ("spring", "node", "accumulator")])
+    assert final[5e-4] == pytest.approx(final[1e-4], rel=5e-3)
