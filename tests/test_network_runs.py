@@ -142,3 +142,11 @@ def test_a_sweep_over_an_element_of_a_network_rig_tables_its_metrics(tmp_path):
     assert [metric_label(m).text for m in ("rms_xr_rear_m", "rms_pitch_rad", "p_max_front_pa", "air_used_levelling_nl")] == [
         "rms xr rear [mm]", "rms pitch [mrad]", "p max front [kPa abs]", "air used levelling [normal L]"
     ]  # fmt: skip
+
+
+def test_twin_compare_on_a_network_rig_tables_its_element_metrics(tmp_path):
+    code, stdout, stderr = _cli("compare", str(BEAM), "--controllers", "closed,fixed:7V", "--out", str(tmp_path / "cmp"), "--workers", "1", *SHORT)
+    assert code == 0, stderr
+    assert "rms pitch [mrad]" in stdout and "bumpstop hits rear" in stdout and "RMS Xs [mm]" in stdout
+    rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert rows  # the side-by-side table's data

@@ -326,15 +326,31 @@ def _fmt(value, scale: float) -> str:
     return f"{value * scale:.3g}"
 
 
+def _table_rows(results: list[tuple[Variant, dict]]) -> list[tuple[str, str, float]]:
+    """The table's rows: :data:`TABLE_METRICS` the results have, then (a network rig's) every other metric they have,
+    labelled in display units from its name (:func:`twin.sweep.labels.metric_label`), its pressure extremes left out."""
+    from .sweep.labels import metric_label
+
+    present = [m for m in TABLE_METRICS if any(m[0] in r for _, r in results)]
+    known = {m[0] for m in TABLE_METRICS} | {"status", "events", "error"}
+    extra: dict[str, None] = {}
+    for _, r in results:
+        for key, value in r.items():
+            if key not in known and isinstance(value, (int, float)) and not key.startswith(("p_min_", "p_max_")):
+                extra[key] = None
+    return present + [(key, metric_label(key).text, metric_label(key).per_si) for key in extra]
+
+
 def table(results: list[tuple[Variant, dict]]) -> str:
-    """Metrics side by side, one column per controller."""
+    """Metrics side by side, one column per controller (a network rig's: :func:`_table_rows`)."""
     labels = [v.label for v, _ in results]
-    width = max(len(name) for _, name, _ in TABLE_METRICS)
+    rows = _table_rows(results)
+    width = max(len(name) for _, name, _ in rows)
     colw = [max(10, len(label)) for label in labels]  # each column as wide as its own label
     lines = [" " * (width + 2) + "".join(f"{label:>{w + 2}}" for label, w in zip(labels, colw))]
     lines.append(f"  {'status':<{width}}" + "".join(f"{r['status']:>{w + 2}}" for (_, r), w in zip(results, colw)))
-    for key, name, scale in TABLE_METRICS:
-        lines.append(f"  {name:<{width}}" + "".join(f"{_fmt(r[key], scale):>{w + 2}}" for (_, r), w in zip(results, colw)))
+    for key, name, scale in rows:
+        lines.append(f"  {name:<{width}}" + "".join(f"{_fmt(r.get(key), scale):>{w + 2}}" for (_, r), w in zip(results, colw)))
     return "\n".join(lines)
 
 
