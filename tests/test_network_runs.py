@@ -85,7 +85,6 @@ def test_in_phase_posts_leave_a_symmetric_body_without_pitch_and_roll(tmp_path):
     [
         (["--set", "controller={type='skyhook'}"], "controller.type: expected 'closed' or 'fixed' on a network rig"),
         (["--set", "physics.model='thesis'"], "physics.model: expected 'physical' on a network rig"),
-        (["--baseline", "validation/baselines"], "a network rig's run takes no baseline yet"),
         (["--set", "rig.springs.rear.volume0='-1 L'"], "rig.springs.rear.volume0: expected a value > 0"),
     ],
 )
@@ -150,3 +149,18 @@ def test_twin_compare_on_a_network_rig_tables_its_element_metrics(tmp_path):
     assert "rms pitch [mrad]" in stdout and "bumpstop hits rear" in stdout and "RMS Xs [mm]" in stdout
     rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert rows  # the side-by-side table's data
+
+
+def test_a_network_run_is_held_against_its_baseline(tmp_path):
+    first = tmp_path / "first"
+    assert _cli("run", str(BEAM), "--out", str(first), "--no-record", *SHORT)[0] == 0
+    assert _cli("baseline", "save", str(first), "--to", str(tmp_path / "baselines"))[0] == 0
+    code, stdout, stderr = _cli("run", str(BEAM), "--out", str(tmp_path / "again"), "--no-record", "--baseline", str(tmp_path / "baselines"), *SHORT)
+    assert code == 0, stderr
+    doc = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert doc["baseline"]["passed"] is True and (tmp_path / "again" / "baseline.json").exists()
+    code, _, stderr = _cli(
+        "run", str(BEAM), "--out", str(tmp_path / "moved"), "--no-record", "--baseline", str(tmp_path / "baselines"), *SHORT,
+        "--set", "rig.springs.rear.volume0='1.0 L'",
+    )  # fmt: skip
+    assert code == 1  # a rig change leaves the tubes

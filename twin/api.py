@@ -277,10 +277,9 @@ def run_scenario(
                 "controller": controller,
                 "realtime": realtime or None,
                 "live": live or None,
-                "baseline": baseline,
                 "carrier_load": carrier_load,
             }
-            return _run_network(loaded, out=out, plots=plots, record=record, progress=progress, unsupported=unsupported)
+            return _run_network(loaded, out=out, plots=plots, record=record, progress=progress, baseline=baseline, unsupported=unsupported)
         if realtime:
             loaded = in_real_time(loaded)
         target = _live_target(loaded, live, out=out, record=record)
@@ -322,8 +321,9 @@ def is_network(loaded: LoadedScenario) -> bool:
     return loaded.is_network
 
 
-def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, unsupported: dict) -> Run:
-    """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, then its folder (:mod:`twin.files.network_folder`)."""
+def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, unsupported: dict) -> Run:
+    """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, held against ``baseline`` if given,
+    then its folder (:mod:`twin.files.network_folder`; with a baseline its ``baseline.json`` and pictures too)."""
     from .files.folder import metrics_document
     from .run import metrics as metrics_mod
     from .run.network import from_scenario, loads_of
@@ -334,7 +334,12 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     if given:
         raise loaded.error("rig.description", f"a network rig's run takes no {', '.join(given)} yet (the single circuit's does)")
     check_steps(loaded)
+    held = _held(loaded, baseline)
     network, base, velocity = from_scenario(loaded)
+    if held is not None:
+        from .files.baseline.judging import check_channels
+
+        check_channels(held, list(network.columns.names), loaded)
     with lock_run_folder(out) if out is not None else nullcontext():
         result = network.run(base, velocity, progress=progress if callable(progress) else None, loads=loads_of(loaded))
         metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time)
@@ -352,12 +357,20 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
         )
         document = {"rig": loaded.rig_description.name, **metrics_document(loaded, run_result, metrics, verdicts)}
         run = Run(loaded=loaded, result=run_result, metrics=metrics, document=document)
+        if held is not None:
+            _judge(run, held, result.channels)
         if out is not None:
             from .files.network_folder import write_network_folder
 
             recordings = {"rerun": record and loaded.scenario.record.rerun, "mcap": record and loaded.scenario.record.mcap}
             with files_before_interrupts():
                 write_network_folder(run, Path(out), network.rig.xml, plots=plots, **recordings)
+                if run.baseline is not None:
+                    from .files.baseline.judging import draw_verdict, write_verdict
+
+                    write_verdict(run.baseline, Path(out))
+                    if plots:
+                        run.notes += draw_verdict(run.baseline, Path(out))
     return run
 
 
