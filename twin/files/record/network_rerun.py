@@ -28,16 +28,10 @@ import numpy as np
 
 from ...util.atomic import write_bytes
 from .geometry import load_geometry
+from .rerun_log import TIMELINE, log_geoms, time_column
 
-TIMELINE = "sim_time"
 MAX_RIG_RATE = 100.0
 """Samples per second of the 3D rig (the plots keep every sample)."""
-
-
-def _time(t: np.ndarray):
-    import rerun as rr
-
-    return rr.TimeColumn(TIMELINE, duration=np.round(np.asarray(t) * 1e9).astype(np.int64).astype("timedelta64[ns]"))
 
 
 def _quaternions(pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
@@ -87,26 +81,11 @@ def write_network_rrd(run, folder: Path) -> Path:
     rec.send_blueprint(layout, make_default=True)
     try:
         rec.send_recording_name(f"{run.loaded.scenario.name} on {described.name}")
-        rec.log("rig", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        log_geoms(rec, geometry, {g.name for g in geometry.geoms if g.name.startswith("bag_")})  # the bags: drawn below, at their strokes
         solid = rr.components.FillMode.Solid
-        for g in geometry.geoms:
-            if g.name.startswith("bag_"):
-                continue  # drawn below, at its stroke
-            colour = [np.round(np.asarray(g.rgba) * 255).astype(np.uint8)]
-            quat = [rr.Quaternion(xyzw=g.quat_xyzw)]
-            entity = f"rig/{g.body}/{g.name}"
-            if g.kind == "box":
-                rec.log(entity, rr.Boxes3D(centers=[g.pos], half_sizes=[g.size], quaternions=quat, colors=colour, fill_mode=solid), static=True)
-            elif g.kind == "cylinder":
-                rec.log(
-                    entity,
-                    rr.Cylinders3D(centers=[g.pos], lengths=[2 * g.size[1]], radii=[g.size[0]], quaternions=quat, colors=colour, fill_mode=solid),
-                    static=True,
-                )
-        rec.log("rig/frame", rr.Transform3D(translation=geometry.bodies["frame"]), static=True)
         stride = max(1, int(round(len(t) / max(t[-1] if len(t) else 1.0, 1e-9) / MAX_RIG_RATE))) if len(t) > 1 else 1
         rows = slice(None, None, stride)
-        times = [_time(t[rows])]
+        times = [time_column(t[rows])]
         n = len(t[rows])
         tables = {}
         for post in d.posts:
@@ -154,12 +133,12 @@ def write_network_rrd(run, folder: Path) -> Path:
             offset = pa if entity == "plots/pressures_kPa" else 0.0
             rec.log(entity, rr.SeriesLines(names=[label for _, label, _ in lines]), static=True)
             values = np.column_stack([(np.asarray(ch[name]) - offset) * scale for name, _, scale in lines])
-            rec.send_columns(entity, indexes=[_time(t)], columns=rr.Scalars.columns(scalars=values))
+            rec.send_columns(entity, indexes=[time_column(t)], columns=rr.Scalars.columns(scalars=values))
         events = run.result.events
         if events:
             rec.send_columns(
                 "events",
-                indexes=[_time(np.array([e.time_s for e in events]))],
+                indexes=[time_column(np.array([e.time_s for e in events]))],
                 columns=rr.TextLog.columns(text=[f"{e.name}: {e.detail}" for e in events]),
             )
         rec.flush()

@@ -51,7 +51,7 @@ ENCODE_TIMEOUT_S = 600.0  # the most the Rerun file sink may take to finish a re
 STATEMENT_ENTITY = "run/recording"
 
 
-def _time_column(t_s) -> rr.TimeColumn:
+def time_column(t_s) -> rr.TimeColumn:
     """``sim_time`` at ``t_s`` [s], rounded to the nanosecond.
 
     (rerun-sdk 0.41 converts float seconds by truncation, so 2.094 s became 2.093999999 s.)
@@ -64,7 +64,7 @@ def _u8(rgba) -> np.ndarray:
     return np.round(np.asarray(rgba, dtype=float) * 255).astype(np.uint8)
 
 
-def _log_geoms(rec: rr.RecordingStream, geometry: RigGeometry, dynamic: set[str]) -> None:
+def log_geoms(rec: rr.RecordingStream, geometry: RigGeometry, dynamic: set[str]) -> None:
     rec.log("rig", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("rig/frame", rr.Transform3D(translation=geometry.bodies.get("frame", np.zeros(3))), static=True)
     solid = rr.components.FillMode.Solid
@@ -152,7 +152,7 @@ def _send_valve(rec: rr.RecordingStream, geometry: RigGeometry, channels: dict[s
         shown = level[rows] / VALVE_COLOUR_STEPS
         rec.send_columns(
             f"rig/{valve.body}/{valve.name}",
-            indexes=[_time_column(channels["t_s"][rows])],
+            indexes=[time_column(channels["t_s"][rows])],
             columns=rr.Boxes3D.columns(colors=valve_colour(shown), labels=[f"valve {100 * s:.0f} %" for s in shown]),
         )
     return int(level[-1])
@@ -203,7 +203,7 @@ def _send_lane(rec: rr.RecordingStream, lane: Lane, channels: dict[str, np.ndarr
     else:
         t, values = envelope(channels["t_s"], np.column_stack([channels[s.channel] * s.scale for s in lane.series]), start, bin_size)
     if len(t):
-        rec.send_columns(lane.entity, indexes=[_time_column(t)], columns=rr.Scalars.columns(scalars=values))
+        rec.send_columns(lane.entity, indexes=[time_column(t)], columns=rr.Scalars.columns(scalars=values))
 
 
 def _send_events(rec: rr.RecordingStream, events) -> None:
@@ -212,7 +212,7 @@ def _send_events(rec: rr.RecordingStream, events) -> None:
     level = lambda e: rr.TextLogLevel.ERROR if e.terminal else (rr.TextLogLevel.WARN if e.name.startswith("bumpstop") else rr.TextLogLevel.INFO)  # noqa: E731
     rec.send_columns(
         "events",
-        indexes=[_time_column([e.time_s for e in events])],
+        indexes=[time_column([e.time_s for e in events])],
         columns=rr.TextLog.columns(text=[f"{e.name}: {e.detail}" for e in events], level=[level(e) for e in events]),
     )
 
@@ -294,7 +294,7 @@ class RerunLog:
             dynamic = {BAG_GEOM} if geometry.air_spring is not None else set()
             if samples:
                 dynamic.add(VALVE_GEOM)
-            _log_geoms(self.rec, geometry, dynamic)
+            log_geoms(self.rec, geometry, dynamic)
             if samples:
                 _log_air_spring(self.rec, geometry)
                 _log_valve(self.rec, geometry)
@@ -315,7 +315,7 @@ class RerunLog:
         if self.rig:
             rig = decimated(channels, self.plan.rig_step(enveloped), start)
             if len(rig["t_s"]):
-                _send_rig_motion(self.rec, self.geometry, rig, [_time_column(rig["t_s"])])
+                _send_rig_motion(self.rec, self.geometry, rig, [time_column(rig["t_s"])])
                 self.valve_level = _send_valve(self.rec, self.geometry, rig, self.valve_level)
         for lane in self.lanes:
             _send_lane(self.rec, lane, channels, start, self.plan.bin_for(lane.step) if enveloped else None)
