@@ -170,7 +170,9 @@ def _build(stamp: int):
         step ``k_end`` at most; returns ``(k, j, why)``: the step reached, the samples taken, why it returned (``sampled``:
         sample ``j_end - 1`` taken or ``k_end`` reached at a sample; ``reached``: ``k_end`` between samples; a hit, an
         overrun or an interlock: at once, the tripping sample counted). One call covers many samples: nothing in
-        Python runs between them (the valves hold their voltages), so the call's cost is spread over them all."""
+        Python runs between them (the valves hold their voltages), so the call's cost (about 6 us to pass its ~50
+        arrays) is spread over them all: four_post_body at 2 kHz / 1 kHz stepped 11.8 us a physics step with a call
+        per sample, 6.25 us with a call per 0.1 s (bare mj_step 5-6 us; measured 2026-12-25)."""
         while True:
             sample_at = j * ratio
             k, why = advance_to(
