@@ -83,7 +83,6 @@ def test_in_phase_posts_leave_a_symmetric_body_without_pitch_and_roll(tmp_path):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--set", "controller={type='skyhook'}"], "controller.type: expected 'closed' or 'fixed' on a network rig"),
         (["--set", "physics.model='thesis'"], "physics.model: expected 'physical' on a network rig"),
         (["--set", "rig.springs.rear.volume0='-1 L'"], "rig.springs.rear.volume0: expected a value > 0"),
     ],

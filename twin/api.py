@@ -127,7 +127,8 @@ def check_runnable(loaded: LoadedScenario) -> None:
     """Everything a run of ``loaded`` refuses before stepping, without building it (what ``twin check`` adds to loading).
 
     The step count (:func:`check_steps`), the memory (:func:`check_memory`) and the commanded base motion (finite,
-    within the shaker's stroke: :meth:`twin.scenario.Command.check`, on the run's time grid a block at a time).
+    within the shaker's stroke: :meth:`twin.scenario.Command.check`, on the run's time grid a block at a time); on a
+    network rig what :func:`twin.run.network.from_scenario` refuses (the posts' commands, the controller's binding).
     ScenarioError naming the key, as the run would raise it.
     """
     from .scenario import Command
@@ -135,6 +136,11 @@ def check_runnable(loaded: LoadedScenario) -> None:
     check_steps(loaded)
     check_memory(loaded)
     s = loaded.scenario
+    if loaded.is_network:  # its trim, its model, its posts' commands and its controller bound to the rig, as the run builds them
+        from .run.network import from_scenario
+
+        from_scenario(loaded)
+        return
     Command(loaded, int(round(s.duration / s.dt))).check()
 
 

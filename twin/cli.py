@@ -272,6 +272,15 @@ def _compare(args: argparse.Namespace) -> int:
         files.append(plot)
         print(compare.frequency_table(results))
     else:
+        from .compare_bars import plot_metrics
+
+        plot = out / "compare.png"
+        if plot_metrics(
+            [(v.label, r) for v, r in results],
+            plot,
+            f"{loaded.scenario.name} under {len(results)} controllers (run time after the {loaded.scenario.settle_time:g} s settle time)",
+        ):
+            files.append(plot)
         print(compare.table(results))
     print("wrote " + ", ".join(str(f) for f in files))
     return EXIT_OK

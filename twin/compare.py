@@ -18,8 +18,11 @@ Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
 ``VALUE`` is the voltage for ``fixed`` (``fixed:7V``), the mode for
 ``skyhook``/``groundhook`` (``skyhook:continuous``), the mapping for
 ``hybrid``/``hinf`` (``hybrid:1``) and the address for ``external``
-(``external:tcp://127.0.0.1:5556``); ``key=value`` pairs set any key of the
-controller's ``[controller]`` table (``hybrid:mapping=1+m=100``). A plugin controller is
+(``external:tcp://127.0.0.1:5556``), the law for ``decentralized`` (``decentralized:skyhook``: every spring of a
+network rig runs its own); ``key=value`` pairs set any key of the controller's ``[controller]`` table
+(``hybrid:mapping=1+m=100``), a dotted key one inside a table of it (``decentralized:hybrid+law.mapping=1``,
+``decentralized:fixed+springs.front_left.voltage=6``). On one scenario (not ``--frequencies``)
+:func:`twin.compare_bars.plot_metrics` draws the main metrics side by side (``compare.png``). A plugin controller is
 ``python:CLASS`` with ``CLASS`` as its ``class`` key (``python:controllers/my_law.py:MyLaw``,
 a relative file starting at the current directory, like the scenario's own path; ``python:module:Class``;
 ``python:entry-point-name``), then ``+key=value`` items for its ``[controller.params]``
@@ -54,9 +57,18 @@ FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
 MAX_FREQUENCIES = 60  # a longer --frequencies list is a typing error, not a study
 CROSSOVER_POINTS = 3  # frequencies added between the two around each crossing of RMS Xs/Xd = 1 (twin compare's default)
 SINE_AMPLITUDE = "1 in"
-SHORTHAND = {"fixed": "voltage", "skyhook": "mode", "groundhook": "mode", "hybrid": "mapping", "hinf": "mapping", "external": "address"}
+SHORTHAND = {
+    "fixed": "voltage",
+    "skyhook": "mode",
+    "groundhook": "mode",
+    "modal_skyhook": "mode",
+    "hybrid": "mapping",
+    "hinf": "mapping",
+    "external": "address",
+    "decentralized": "law.type",
+}
 SPEC_START = re.compile(r"\s*[A-Za-z_][\w-]*\s*(?::|$)")  # where a spec can start: TYPE, then ":" or the end
-SETTING = re.compile(r"\+(?=\s*[A-Za-z_]\w*\s*=)")  # a "+" that starts a key=value setting
+SETTING = re.compile(r"\+(?=\s*[A-Za-z_][\w.]*\s*=)")  # a "+" that starts a key=value (or table.key=value) setting
 PLUGIN_CLASS = re.compile(r".*?:[A-Za-z_]\w*(?=\+|$)|[^+:]*(?=\+|$)")  # a python: spec's class: up to the first ":Name" before "+" or the end
 TABLE_METRICS = (
     ("rms_xd_m", "RMS Xd [mm]", 1e3),
@@ -103,10 +115,16 @@ def parse_controller(spec: str) -> dict:
                 raise ScenarioError(f"--controllers {spec!r}: {kind} takes key=value settings, not a bare value")
             key, value = SHORTHAND[kind], part
         value = value.strip()
+        *tables, name = key.strip().split(".")  # law.c_sky=2000: a key of a table inside the controller's
+        into = table
+        for part in tables:
+            into = into.setdefault(part, {})
+            if not isinstance(into, dict):
+                raise ScenarioError(f"--controllers {spec!r}: {part!r} is a value, not a table")
         try:
-            table[key.strip()] = int(value) if key.strip() == "mapping" else float(value)
+            into[name] = int(value) if name == "mapping" else float(value)
         except ValueError:
-            table[key.strip()] = value
+            into[name] = value
     return table
 
 

@@ -15,7 +15,12 @@ scenario, discriminated by ``type``) and a class implementing
 ``groundhook`` groundhook, on/off or continuous                               :mod:`.semiactive`
 ``python``     a user's :class:`Controller` subclass (a file, a module, an entry point)  :mod:`.plugins`
 ``external``   another process's answer at every sample (ZeroMQ, lock-step or real time)  :mod:`.external`
+``decentral``  ``decentralized``: one single-spring law per spring of a network rig      :mod:`.rig_controller`
+``modal_sky``  ``modal_skyhook``: skyhook of the body's heave, pitch, roll, every valve   :mod:`.modal_skyhook`
 =============  =============================================================  ==========================
+
+:class:`RigController` is the interface of many valves on a described rig (readings and commands by name); every
+:class:`Controller` runs on a single-spring network rig through :class:`~.rig_controller.SpringLaw`, unchanged.
 
 :class:`Controller` is the public, stable interface a user's law implements (docs/controllers-yours.md).
 
@@ -28,6 +33,7 @@ its pneumatics (an import contract), nor :mod:`twin.excitation`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -40,6 +46,7 @@ from ..util.units import INCH
 from .base import Controller
 from .errors import ControllerDiverged
 from .passive import ClosedValve, FixedVoltage
+from .rig_controller import Readings, RigController, RigView, SpringUnit
 
 Speed = Annotated[float, in_si("m/s")]
 Stiffness = Annotated[float, in_si("N/m")]
@@ -220,7 +227,7 @@ class PythonConfig(_ControllerConfig):
             raise ValueError(f"expected parameter names that are Python identifiers other than 'rate' (set rate in [controller]), got {bad[0]!r}")
         return value
 
-    def build(self, base_dir: Path | None = None) -> Controller:
+    def build(self, base_dir: Path | None = None) -> Controller | RigController:
         """Load the class and build it; :class:`~.plugins.PluginError` (naming the key) when that fails."""
         from .plugins import build_plugin
 
@@ -262,20 +269,119 @@ class ExternalConfig(_ControllerConfig):
         return ExternalController(self.rate, self.address, self.timeout, self.realtime, self.realtime_priority)
 
 
+SingleSpringLawConfig = Annotated[
+    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig | PythonConfig,
+    Field(discriminator="type"),
+]
+"""A single-spring law a :class:`DecentralizedConfig` runs once per spring."""
+
+
+class DecentralizedConfig(_ControllerConfig):
+    """One instance of a single-spring law per spring of a described rig, each on its own spring's readings and valve.
+
+    ``law`` is the law's table (any ``[controller]`` type but ``external``, without ``rate``: the instances run at
+    ``controller.rate``); ``springs.<name>`` changes keys of the law for one spring (``[controller.springs.front_left]
+    c_sky = "2 kN*s/m"``). Every spring of the rig runs an instance; :mod:`.rig_controller`."""
+
+    type: Literal["decentralized"]
+    law: SingleSpringLawConfig = Field(..., description="the single-spring law each spring runs (its [controller] table, without rate)")
+    springs: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="per spring, keys of the law that differ on that spring (the rest as in law)"
+    )
+
+    @model_validator(mode="after")
+    def _per_spring(self):
+        if "rate" in self.law.model_fields_set:
+            raise ValueError("law.rate: the instances run at controller.rate; set it there")
+        for name in self.springs:
+            self.law_of(name)
+        return self
+
+    def law_of(self, spring: str) -> Any:
+        """The law of ``spring``: ``law`` with its ``springs.<spring>`` keys, at ``rate``; ValueError naming the key of a bad one."""
+        from pydantic import TypeAdapter, ValidationError
+
+        given = self.springs.get(spring, {})
+        if "type" in given or "rate" in given:
+            raise ValueError(f"springs.{spring}: every spring runs the same law at controller.rate; it may change the law's other keys only")
+        table = {**self.law.model_dump(by_alias=True, exclude_unset=True), **given, "rate": self.rate}
+        try:
+            return TypeAdapter(SingleSpringLawConfig).validate_python(table)
+        except ValidationError as err:
+            first = err.errors()[0]
+            where = ".".join(str(part) for part in first["loc"][1:])
+            raise ValueError(f"springs.{spring}.{where}: {first['msg']}") from None
+
+    def build(self, springs: Sequence[str], base_dir: Path) -> Controller | Any:
+        """The :class:`~.rig_controller.Decentralized` law over ``springs``; ValueError naming a ``springs.<name>`` the rig lacks."""
+        from .rig_controller import Decentralized
+
+        unknown = [name for name in self.springs if name not in springs]
+        if unknown:
+            raise ValueError(f"springs.{unknown[0]}: the rig has no spring {unknown[0]!r} (its springs: {', '.join(springs)})")
+        return Decentralized(self.rate, {name: build_spring_law(self.law_of(name), base_dir) for name in springs})
+
+
+class ModalSkyhookConfig(_HookConfig):
+    """Skyhook on the body's heave, pitch and roll, shared out to every spring's valve (:mod:`.modal_skyhook`)."""
+
+    type: Literal["modal_skyhook"]
+    c_corner: Damping = Field(1500.0, gt=0, description="[N*s/m] the skyhook damping each corner would have; the modal gains' defaults")
+    c_heave: Damping | None = Field(None, gt=0, description="[N*s/m] heave skyhook gain; default: number of springs x c_corner")
+    c_pitch: Annotated[float, in_si("N*m*s/rad")] | None = Field(
+        None, gt=0, description="[N*m*s/rad] pitch skyhook gain; default: c_corner x sum of x^2"
+    )
+    c_roll: Annotated[float, in_si("N*m*s/rad")] | None = Field(
+        None, gt=0, description="[N*m*s/rad] roll skyhook gain; default: c_corner x sum of y^2"
+    )
+
+    def build(self) -> Any:
+        from .modal_skyhook import ModalSkyhook
+
+        gains = {"heave": self.c_heave, "pitch": self.c_pitch, "roll": self.c_roll}
+        return ModalSkyhook(self.rate, self.mode, self.c_corner, gains, self._damper, self.velocity_bandwidth, self.v_on, self.v_off)
+
+
+RIG_LAWS = ("decentralized", "modal_skyhook")
+"""The ``[controller]`` types that control a described rig's many valves (and run only on one)."""
+
 ControllerConfig = Annotated[
-    ClosedConfig | FixedConfig | HybridConfig | HinfConfig | SkyhookConfig | GroundhookConfig | PythonConfig | ExternalConfig,
+    ClosedConfig
+    | FixedConfig
+    | HybridConfig
+    | HinfConfig
+    | SkyhookConfig
+    | GroundhookConfig
+    | PythonConfig
+    | ExternalConfig
+    | DecentralizedConfig
+    | ModalSkyhookConfig,
     Field(discriminator="type"),
 ]
 
 
-def build_controller(config: Any, base_dir: Path) -> Controller:
+def build_controller(config: Any, base_dir: Path) -> Controller | RigController:
     """The controller a scenario's ``[controller]`` config describes (a plugin's relative file starting at ``base_dir``)."""
     return config.build(base_dir) if isinstance(config, PythonConfig) else config.build()
 
 
+def build_spring_law(config: Any, base_dir: Path) -> Controller:
+    """:func:`build_controller` of a law of one spring; ValueError if it is a :class:`RigController` (scenario loading refuses those first)."""
+    law = build_controller(config, base_dir)
+    if not isinstance(law, Controller):
+        raise ValueError(f"{type(law).__name__} is a RigController, not a single-spring Controller")
+    return law
+
+
 __all__ = [
     "Controller",
+    "RigController",
+    "Readings",
+    "RigView",
+    "SpringUnit",
     "ControllerConfig",
+    "DecentralizedConfig",
+    "ModalSkyhookConfig",
     "ControllerDiverged",
     "ClosedConfig",
     "FixedConfig",
@@ -286,6 +392,7 @@ __all__ = [
     "PythonConfig",
     "ExternalConfig",
     "build_controller",
+    "build_spring_law",
     "ClosedValve",
     "FixedVoltage",
 ]

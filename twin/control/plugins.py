@@ -7,7 +7,9 @@
 * ``"my-law"`` (no ``:``): an entry point of that name in the group ``twin.controllers`` (an installed package's
   ``[project.entry-points."twin.controllers"] my-law = "my_package.laws:MyLaw"``).
 
-The class must subclass :class:`~twin.control.base.Controller`; it is built as ``MyLaw(rate, **params)``.
+The class must subclass :class:`~twin.control.base.Controller` (one spring, one valve) or, on a described network
+rig, :class:`~twin.control.rig_controller.RigController` (readings and commands by name); it is built as
+``MyLaw(rate, **params)``.
 ``params`` (the ``[controller.params]`` table) are converted first: a parameter the class declares in its
 ``param_units`` mapping (name -> SI unit in pint syntax, e.g. ``{"c_sky": "N*s/m"}``) takes a bare SI number or a
 quantity string (``"1.5 kN*s/m"``) and reaches the constructor as a float in that unit; any other parameter is
@@ -34,6 +36,7 @@ from typing import Any
 
 from ..util.units import UnitError, to_si
 from .base import Controller
+from .rig_controller import RigController
 
 ENTRY_POINT_GROUP = "twin.controllers"
 
@@ -124,8 +127,9 @@ def _what(err: BaseException) -> str:
     return " ".join(f"{type(err).__name__}: {err}".split())
 
 
-def load_class(spec: str, base_dir: Path) -> type[Controller]:
-    """The controller class ``spec`` names (module docstring), checked to subclass :class:`Controller`."""
+def load_class(spec: str, base_dir: Path) -> type[Controller] | type[RigController]:
+    """The controller class ``spec`` names (module docstring), checked to subclass :class:`Controller` or
+    :class:`~.rig_controller.RigController` (a described rig's many valves)."""
     parts = split_spec(spec)
     if parts is None:
         cls = _from_entry_point(spec)
@@ -134,15 +138,15 @@ def load_class(spec: str, base_dir: Path) -> type[Controller]:
         if not where:
             raise PluginError("controller.class", f"expected file.py:Class, module:Class or an entry-point name, got {spec!r}")
         cls = _from_file(plugin_file(where, base_dir), name) if is_file_spec(where) else _from_module(where, name)
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise PluginError("controller.class", f"expected a subclass of twin.control.Controller, {spec!r} is {cls!r}")
+    if not (isinstance(cls, type) and issubclass(cls, (Controller, RigController))):
+        raise PluginError("controller.class", f"expected a subclass of twin.control.Controller (or RigController), {spec!r} is {cls!r}")
     if inspect.isabstract(cls):
         missing = ", ".join(sorted(getattr(cls, "__abstractmethods__", ())))
         raise PluginError("controller.class", f"{cls.__name__} does not implement {missing}")
     return cls
 
 
-def convert_params(cls: type[Controller], params: Mapping[str, Any]) -> dict[str, Any]:
+def convert_params(cls: type, params: Mapping[str, Any]) -> dict[str, Any]:
     """``params`` as the constructor gets them: the ones in ``cls.param_units`` in SI floats, the others as given."""
     units = getattr(cls, "param_units", {}) or {}
     out: dict[str, Any] = {}
@@ -157,7 +161,7 @@ def convert_params(cls: type[Controller], params: Mapping[str, Any]) -> dict[str
     return out
 
 
-def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Path) -> Controller:
+def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Path) -> Controller | RigController:
     """Load ``spec``'s class and build it as ``cls(rate, **params)`` (params converted: :func:`convert_params`)."""
     cls = load_class(spec, base_dir)
     kwargs = convert_params(cls, params)
@@ -172,7 +176,8 @@ def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Pa
     except Exception as err:  # noqa: BLE001 - the constructor's complaint about its params
         raise _constructor_error(cls, params, err) from None
     if not (isinstance(getattr(controller, "rate", None), (int, float)) and math.isclose(controller.rate, rate)):
-        raise PluginError("controller.class", f"{cls.__name__} must call Controller.__init__(self, rate) (its rate is not the controller.rate given)")
+        base = "RigController" if isinstance(controller, RigController) else "Controller"
+        raise PluginError("controller.class", f"{cls.__name__} must call {base}.__init__(self, rate) (its rate is not the controller.rate given)")
     return controller
 
 

@@ -34,6 +34,24 @@ from .estimators import StateVariableFilter
 from .mapping import PEAK_DAMPING_VOLTAGE_IN, DampingToVoltage
 
 
+def realize(
+    mode: str, damper: DampingToVoltage, f: float, vr: float, v_ref: float, xd: float, on: bool, v_on: float | None, v_off: float
+) -> tuple[float, bool]:
+    """The valve voltage [V] that makes the demanded force ``f`` [N] where a valve can, and the new on/off state.
+
+    ``vr``: the relative velocity ``Xs' - Xd'`` [m/s] across the valve's spring; ``v_ref``: the velocity whose
+    magnitude must pass the damper's dead band before an on/off law switches (the skyhook's ``Xs'``); ``xd``: the
+    base displacement [m] whose amplitude picks the Appendix D row; ``on``: the on/off state so far (module notes)."""
+    if mode == "continuous":
+        return damper.command(f, vr, xd), f * vr > 0.0
+    row = damper.track_amplitude(xd)
+    eps = damper.v_eps
+    if (vr > eps or vr < -eps) and (v_ref > eps or v_ref < -eps):
+        on = f * vr > 0.0
+    volts_on = PEAK_DAMPING_VOLTAGE_IN[row.amplitude_in] if v_on is None else v_on
+    return (volts_on if on else v_off), on
+
+
 class _SemiActive(Controller):
     signals = ("vs_m_s", "vr_m_s", "f_demand_n", "on", "c_n_s_m", "amp_m")  # the commanded V is the valve_voltage_v channel
 
@@ -69,17 +87,7 @@ class _SemiActive(Controller):
         self.vs, self.vr = vs, vr
         f, v_ref = self._demand(vs, vd)
         self.f = f
-        d = self.damper
-        if self.mode == "continuous":
-            self.volts = d.command(f, vr, xd)
-            self.on = f * vr > 0.0
-            return self.volts
-        row = d.track_amplitude(xd)
-        eps = d.v_eps
-        if (vr > eps or vr < -eps) and (v_ref > eps or v_ref < -eps):
-            self.on = f * vr > 0.0
-        v_on = PEAK_DAMPING_VOLTAGE_IN[row.amplitude_in] if self.v_on is None else self.v_on
-        self.volts = v_on if self.on else self.v_off
+        self.volts, self.on = realize(self.mode, self.damper, f, vr, v_ref, xd, self.on, self.v_on, self.v_off)
         return self.volts
 
     def outputs(self) -> tuple[float, ...]:

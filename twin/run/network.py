@@ -4,8 +4,13 @@ The compiled loop (:func:`twin.rig.network_stepping.advance_network`) steps the 
 whole pneumatic network; this object builds its arrays from the description and its trim, runs it control sample
 by control sample and returns every channel of :mod:`twin.rig.description.channels` with the run's events.
 :func:`from_scenario` builds it from a loaded scenario: each post plays the scenario's excitation ``delay`` later
-(a road's wheelbase over the speed), every valve holds the voltage of the scenario's ``closed`` (0 V) or
-``fixed`` controller. Ctrl-C, SIGTERM and SIGHUP stop it at the next control sample (status ``interrupted``).
+(a road's wheelbase over the speed); every valve holds the voltage of the scenario's ``closed`` (0 V) or
+``fixed`` controller (the loop then runs 0.1 s of samples a call), or a rig controller
+(:class:`~twin.control.rig_controller.RigController`: a ``decentralized`` or ``modal_skyhook`` law, a user's, or a
+single-spring law on a single-spring rig through :class:`~twin.control.rig_controller.SpringLaw`) commands them at
+every control sample from the transducers' readings. Ctrl-C, SIGTERM and SIGHUP stop it at the next control sample
+(status ``interrupted``); a controller that raises or answers nonsense ends it with ``controller_error`` (``diverged``
+for :class:`~twin.control.errors.ControllerDiverged`), the samples before kept.
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.errors import ControllerDiverged, ControllerFault
+from ..control.rig_controller import BindingError, Readings, RigController, RigView, SpringUnit, check_binding, command_volts
+from ..rig.channels import unit_of
 from ..rig.description import Described
 from ..rig.description.channels import Columns, columns, instruments
 from ..rig.description.gas import COMMANDED, network_gas
@@ -42,7 +50,7 @@ from ..rig.network_stepping import (
 from ..rig.params import STANDARD_GRAVITY
 from ..rig.shaker import ShakerServo
 from ..rig.stepping import probe_step
-from ..rig.valve import Valve
+from ..rig.valve import TARGET, Valve
 from ..util.stop_signals import Handlers, stop_event
 from ..util.units import PSI
 from .simulation import MAX_LOGGED_HITS, STROKE_OVERRUN_MARGIN, Event
@@ -53,7 +61,7 @@ class NetworkResult:
     channels: dict[str, np.ndarray]
     units: dict[str, str]
     events: list[Event]
-    status: str  # "completed", "interlock" or "interrupted"
+    status: str  # "completed", "interlock", "interrupted", "controller_error" or "diverged"
     hits: dict[str, int]
     """Bump-stop hits per spring."""
     max_abs_xr_m: dict[str, float]
@@ -65,7 +73,8 @@ class NetworkResult:
 
 
 class NetworkRun:
-    """One run of ``described`` at physics ``rate`` [Hz], sampled at ``control_rate`` [Hz], valves at ``voltages`` [V] by name (default 0 V, closed)."""
+    """One run of ``described`` at physics ``rate`` [Hz], sampled at ``control_rate`` [Hz], valves at ``voltages`` [V] by
+    name (default 0 V, closed) or commanded by ``controller`` (bound to the rig and checked here: :class:`BindingError`)."""
 
     def __init__(
         self,
@@ -76,6 +85,7 @@ class NetworkRun:
         voltages: dict[str, float] | None = None,
         seed: int = 0,
         free_stroke: bool = False,
+        controller: RigController | None = None,
     ) -> None:
         self.described = d = described
         spec = d.description
@@ -112,6 +122,13 @@ class NetworkRun:
         assert (L_DT, L_PA, L_LSB, L_RANGE, L_MARGIN) == tuple(range(5))
         self.inst = self._instruments()
         self.seed, self.noise_rms = seed, sensors.noise_rms
+        self.controller = controller
+        if controller is not None:
+            self.view = rig_view(d, t, self.gas.valves)
+            controller.bind(self.view)
+            check_binding(controller, self.view)
+            if controller.rate != control_rate:
+                raise BindingError("controller.rate", f"the controller runs at {controller.rate:g} Hz, the run samples at {control_rate:g} Hz")
 
     def _instruments(self) -> np.ndarray:
         """The instrument table of the compiled loop (:data:`twin.rig.network_stepping.INST_KIND` ...)."""
@@ -161,15 +178,26 @@ class NetworkRun:
             else:
                 valve.settle(float(volts))
         a = _Arrays.for_run(self, base, velocity, n_steps)
+        commands = _Commands(self, a.rows.shape[0]) if self.controller is not None else None
         stops: list[int] = []
         events: list[Event] = []
-        with Handlers(stops.append):
-            k, j, status = self._loop(a, n_steps, sorted((int(round(t / self.dt)), m) for t, m in loads), events, stops, progress)
+        try:
+            with Handlers(stops.append):
+                k, j, status = self._loop(a, n_steps, sorted((int(round(t / self.dt)), m) for t, m in loads), events, stops, progress, commands)
+        finally:
+            close = getattr(self.controller, "close", None)
+            if close is not None:
+                close()
         cols = self.columns
         channels = {name: a.rows[:j, i].copy() for i, name in enumerate(cols.names)}
+        units = {name: cols.unit(name) for name in cols.names}
+        if commands is not None:
+            for i, name in enumerate(commands.signal_names):
+                channels[name] = commands.signals[:j, i].copy()
+                units[name] = unit_of(name) or "1"
         return NetworkResult(
             channels,
-            {name: cols.unit(name) for name in cols.names},
+            units,
             events,
             status,
             dict(zip(d.springs, (int(h) for h in a.hits), strict=True)),
@@ -181,13 +209,15 @@ class NetworkRun:
         )
 
     def _loop(
-        self, a: _Arrays, n_steps: int, loads: list[tuple[int, float]], events: list[Event], stops: list[int], progress
+        self, a: _Arrays, n_steps: int, loads: list[tuple[int, float]], events: list[Event], stops: list[int], progress, commands: _Commands | None
     ) -> tuple[int, int, str]:
-        """The control samples of :meth:`run`, 0.1 s of them a call (stop signals, progress and load changes between): ``(k, j, status)``."""
+        """The control samples of :meth:`run`, 0.1 s of them a call (stop signals, progress and load changes between)
+        or, with a controller (``commands``), one a call and the controller after it: ``(k, j, status)``."""
         d, rig, cols, g = self.described.description, self.rig, self.columns, self.gas
         data = rig.data
         n_samples = a.rows.shape[0]
         every = max(1, int(round(0.1 / (self.dt * self.ratio))))
+        per_call = every if commands is None else 1
         status = "completed"
         k = j = 0
         for step, mass in loads:
@@ -197,7 +227,7 @@ class NetworkRun:
         while True:
             k_end = min([n_steps] + [step for step, _ in loads if step > k])
             k, j, why = advance_network(
-                k, k_end, self.ratio, j, min(j + every, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
+                k, k_end, self.ratio, j, min(j + per_call, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
                 data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, g.tables, a.xr, a.force,
                 a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
                 self.spring_post, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
@@ -205,6 +235,12 @@ class NetworkRun:
                 cols.valves, cols.sensors, cols.automatic, cols.levelling, self.inst,
             )  # fmt: skip
             if why in (WHY_NETWORK.sampled, WHY_NETWORK.reached):
+                if commands is not None and why == WHY_NETWORK.sampled:
+                    stopped = commands.sample(j - 1, k * self.dt, a.rows[j - 1], a.valves)
+                    if stopped is not None:
+                        status, event = stopped
+                        events.append(event)
+                        break
                 for step, mass in loads:
                     if step == k and k > 0:
                         rig.add_mass(mass)
@@ -217,7 +253,7 @@ class NetworkRun:
                     events.append(Event(k * self.dt, *stop_event(stops[0]), True))
                     status = "interrupted"
                     break
-                if progress is not None and why == WHY_NETWORK.sampled:
+                if progress is not None and why == WHY_NETWORK.sampled and (commands is None or j % every == 0):
                     progress(k * self.dt, n_steps * self.dt)
             elif why == WHY_NETWORK.new_hit:
                 spring = list(d.springs)[int(a.ev[E_WHICH])]
@@ -228,7 +264,8 @@ class NetworkRun:
                 events.append(Event(k * self.dt, *self._interlock(why, which, a.rows[max(j - 1, 0)]), True))
                 status = "interlock"
                 break
-        a.rows[:j, cols.valves[:, 0]] = self.voltages  # every commanded valve held its voltage
+        if commands is None:
+            a.rows[:j, cols.valves[:, 0]] = self.voltages  # every commanded valve held its voltage
         return k, j, status
 
     def _interlock(self, why: int, which: str, row: np.ndarray) -> tuple[str, str]:
@@ -246,6 +283,89 @@ class NetworkRun:
         if why == WHY_NETWORK.non_positive_pressure:
             return "non_positive_pressure", f"{which}: pressure at or below zero absolute"
         return "non_finite_state", "a position or pressure is NaN or infinite"
+
+
+class _Commands:
+    """A rig controller at the control samples of one run: its readings from each sample row (volts over the
+    transducer's sensitivity), its commands into the valves' targets and the rows' voltage columns, its signals."""
+
+    def __init__(self, run: NetworkRun, n_samples: int) -> None:
+        ctl = run.controller
+        assert ctl is not None
+        d = run.described.description
+        names = [name for name, _, _ in instruments(run.described)]
+        at = [names.index(name) for name in ctl.inputs]
+        self.controller, self.commands = ctl, ctl.commands
+        self.sensor_cols = run.columns.sensors[at]
+        self.per_volt = 1.0 / run.inst[at, 2]
+        self.readings = Readings(ctl.inputs)
+        self.valve_rows = [run.gas.valves.index(name) for name in ctl.commands]
+        self.volt_cols = [int(run.columns.valves[v, 0]) for v in self.valve_rows]
+        specs = [d.valves[name] for name in ctl.commands]
+        self.laws = [(v.crack_voltage, v.full_voltage - v.crack_voltage, v.kind == "on_off") for v in specs]
+        self.signal_names = tuple(f"ctrl_{name}" for name in ctl.signals)
+        self.signals = np.zeros((n_samples, len(self.signal_names)))
+        ctl.reset()
+
+    def sample(self, j: int, t: float, row: np.ndarray, valves: np.ndarray) -> tuple[str, Event] | None:
+        """The controller at sample ``j`` (time ``t`` [s], its ``row``): the valves' new targets; the status and the
+        terminal event if the controller failed (the sample's voltages then stay as before)."""
+        readings, ctl = self.readings, self.controller
+        np.take(row, self.sensor_cols, out=readings.array)
+        readings.array *= self.per_volt
+        try:
+            out = ctl.update(t, readings)
+            if len(out) != len(self.commands):
+                raise ValueError(f"update returned {len(out)} commands, expected {len(self.commands)} ({', '.join(self.commands)})")
+            volts = [
+                value if type(value) is float and math.isfinite(value) else command_volts(value, name)
+                for value, name in zip(out, self.commands, strict=True)
+            ]
+            if self.signal_names:
+                signals = ctl.outputs()
+                if len(signals) != len(self.signal_names):
+                    raise ValueError(f"outputs() returned {len(signals)} values, expected {len(self.signal_names)} (its signals)")
+                self.signals[j] = signals
+        except ControllerDiverged as err:
+            return "diverged", Event(t, "diverged", str(err), True)
+        except ControllerFault as err:
+            return "controller_error", Event(t, err.event, " ".join(str(err).split()), True)
+        except Exception as err:  # noqa: BLE001 - a controller's failure ends the run with an event, never a traceback
+            return "controller_error", Event(t, "controller_error", " ".join(f"{type(err).__name__}: {err}".split()), True)
+        for v, col, (crack, span, on_off), value in zip(self.valve_rows, self.volt_cols, self.laws, volts, strict=True):
+            if on_off:
+                valves[v, TARGET] = 1.0 if value >= crack else 0.0
+            else:
+                u = (value - crack) / span
+                valves[v, TARGET] = 0.0 if u <= 0.0 else (1.0 if u >= 1.0 else u)
+            row[col] = value
+        return None
+
+
+def rig_view(described: Described, trimmed, valves: tuple[str, ...]) -> RigView:
+    """What a rig controller is told of ``described`` (:class:`RigView`): its springs' positions, trim loads [N],
+    transducers and valves; ``valves``: the commanded ones (the network model's order)."""
+    d, net = described.description, described.network
+    found = instruments(described)
+
+    def transducer(kind: str, element: str) -> str | None:
+        return next((name for name, k, e in found if k == kind and e == element), None)
+
+    units = []
+    for name, spring in d.springs.items():
+        on_paths = [p.valve for p in net.paths_at(name) if p.role == "valve" and p.valve in valves]
+        units.append(
+            SpringUnit(
+                name,
+                (float(spring.position[0]), float(spring.position[1])),
+                float(trimmed.springs[name].load),
+                transducer("above_spring", name),
+                transducer("on_post", net.posts_of[name]),
+                transducer("pressure", name),
+                on_paths[0] if len(on_paths) == 1 else None,
+            )
+        )
+    return RigView(described.name, d.carrier.dof, float(d.carrier.mass), tuple(n for n, _, _ in found), tuple(valves), tuple(units))
 
 
 @dataclass
@@ -293,15 +413,21 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
 
     s, described = loaded.scenario, loaded.rig_description
     spec = described.description
-    volts = s.controller.voltage if s.controller.type == "fixed" else 0.0
-    run = NetworkRun(
-        described,
-        rate=s.physics.rate,
-        control_rate=s.controller.rate,
-        voltages={name: volts for name, valve in spec.valves.items() if valve.kind in COMMANDED},
-        seed=s.seed,
-        free_stroke=s.physics.free_stroke,
-    )
+    config = s.controller
+    held = config.type in ("closed", "fixed")
+    volts = config.voltage if config.type == "fixed" else 0.0
+    try:
+        run = NetworkRun(
+            described,
+            rate=s.physics.rate,
+            control_rate=config.rate,
+            voltages={name: volts for name, valve in spec.valves.items() if valve.kind in COMMANDED} if held else None,
+            seed=s.seed,
+            free_stroke=s.physics.free_stroke,
+            controller=None if held else rig_controller(config, list(spec.springs), loaded.base_dir),
+        )
+    except BindingError as err:
+        raise loaded.error(err.key, err.message) from None
     n_steps = int(round(s.duration / run.dt))
     t = np.arange(n_steps + 1) * run.dt
     base, velocity = np.zeros((len(spec.posts), n_steps + 1)), np.zeros((len(spec.posts), n_steps + 1))
@@ -314,3 +440,25 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
 def loads_of(loaded) -> list[tuple[float, float]]:
     """The scenario's ``[[events]]`` as ``(time [s], mass [kg])`` for :meth:`NetworkRun.run`."""
     return [(e.time, e.add_mass) for e in loaded.scenario.events]
+
+
+def rig_controller(config, springs: list[str], base_dir) -> RigController:
+    """The rig controller of a scenario's ``[controller]`` config (not ``closed`` or ``fixed``) on a rig with ``springs``:
+    a ``decentralized`` or ``modal_skyhook`` law, a user's :class:`RigController`, or a single-spring law through
+    :class:`~twin.control.rig_controller.SpringLaw`; :class:`BindingError` naming the key of what cannot be built."""
+    from ..control import build_controller
+    from ..control.plugins import PluginError
+    from ..control.rig_controller import SpringLaw
+
+    if config.type == "decentralized":
+        try:
+            return config.build(springs, base_dir)
+        except PluginError as err:
+            raise BindingError(f"controller.law.{err.key.removeprefix('controller.')}", err.message) from None
+        except ValueError as err:
+            raise BindingError("controller", str(err)) from None
+    try:
+        law = build_controller(config, base_dir)
+    except PluginError as err:
+        raise BindingError(err.key, err.message) from None
+    return law if isinstance(law, RigController) else SpringLaw(law)

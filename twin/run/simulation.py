@@ -38,7 +38,7 @@ from typing import cast
 import numpy as np
 from tqdm import tqdm
 
-from ..control import build_controller
+from ..control import build_spring_law
 from ..control.base import Controller
 from ..control.errors import ControllerDiverged, ControllerFault
 from ..control.external import ExternalController
@@ -137,7 +137,7 @@ class Simulation:
         self.model = make_model(s.physics.model, s.rig)
         self.valve = Valve(s.rig.valve, self.dt)
         self.shaker = ShakerServo(s.rig.shaker, self.rig.static_table_load)
-        self.controller = controller if controller is not None else build_controller(s.controller, loaded.base_dir)
+        self.controller = controller if controller is not None else build_spring_law(s.controller, loaded.base_dir)
         self.ratio = s.control_ratio
         n_control = self.n_steps // self.ratio + 2
         rng = np.random.default_rng(s.seed)

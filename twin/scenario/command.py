@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control import PythonConfig
+from ..control import DecentralizedConfig, PythonConfig
 from ..control.plugins import PluginError
+from ..control.rig_controller import RigController
 from ..excitation import RideFileError, RideFileExcitation
 from ..excitation.base import BLOCK
 from ..util.units import INCH
@@ -24,9 +25,26 @@ def check_inputs(loaded: LoadedScenario) -> None:
     ctrl = loaded.scenario.controller
     if isinstance(ctrl, PythonConfig):
         try:
-            ctrl.build(loaded.base_dir)
+            built = ctrl.build(loaded.base_dir)
         except PluginError as err:
             raise loaded.error(err.key, err.message) from None
+        if isinstance(built, RigController) and not loaded.is_network:
+            raise loaded.error(
+                "controller.class",
+                f"{type(built).__name__} is a RigController (readings and commands by name): it runs on a network rig (rig.description); "
+                "on the single-spring rig subclass twin.control.Controller",
+            )
+    elif isinstance(ctrl, DecentralizedConfig) and isinstance(ctrl.law, PythonConfig):
+        try:
+            built = ctrl.law.build(loaded.base_dir)
+        except PluginError as err:
+            raise loaded.error(err.key.replace("controller.", "controller.law.", 1), err.message) from None
+        if isinstance(built, RigController):
+            raise loaded.error(
+                "controller.law.class",
+                f"{type(built).__name__} is a RigController: it runs by itself (type = 'python'); decentralized runs a single-spring "
+                "Controller per spring",
+            )
     ex = loaded.scenario.excitation
     if isinstance(ex, RideFileExcitation):
         path = Path(ex.path)

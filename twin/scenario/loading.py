@@ -14,6 +14,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ..control import RIG_LAWS
 from ..rig.description import DEFAULT_RIG, Described, load_description
 from ..rig.description.catalogue import DescriptionError
 from ..rig.description.channels import metric_names
@@ -69,6 +70,16 @@ def _validated(
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
     if context:
         _runs_on_a_network(scenario, source, overrides)
+    elif scenario.controller.type in RIG_LAWS:
+        raise ScenarioError(
+            line(
+                source,
+                "controller.type",
+                f"{scenario.controller.type!r} controls the many valves of a network rig (rig.description); on the single-spring rig name "
+                "the law itself (type = 'skyhook', 'hybrid', ...)",
+                blame(overrides, ["controller"], ()),
+            )
+        )
     elif scenario.events:
         raise ScenarioError(
             line(
@@ -98,7 +109,7 @@ def _network_rig(rig: dict[str, Any], table: dict[str, Any], source: str, overri
 
 
 def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str]) -> None:
-    """What a network rig's run takes: the physical model, and every valve at one voltage (the closed or fixed controller)."""
+    """What a network rig's run takes: the physical model, and a controller in the twin's process (not an external one yet)."""
     if scenario.physics.model != "physical":
         raise ScenarioError(
             line(
@@ -108,13 +119,13 @@ def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str]) ->
                 blame(overrides, ["physics", "model"], ()),
             )
         )
-    if scenario.controller.type not in ("closed", "fixed"):
+    if scenario.controller.type == "external":
         raise ScenarioError(
             line(
                 source,
                 "controller.type",
-                f"expected 'closed' or 'fixed' on a network rig (every valve at one voltage), got {scenario.controller.type!r}: "
-                "control laws of several valves come with the multi-valve controller interface",
+                "an external controller runs on the single-spring rig in this release (wire format 1: one spring, one valve); on a network "
+                "rig run a built-in law, 'decentralized', 'modal_skyhook' or a Python RigController",
                 blame(overrides, ["controller"], ()),
             )
         )
