@@ -73,11 +73,43 @@ def test_twin_run_on_the_beam_writes_its_folder_by_the_rigs_elements(tmp_path):
 
 
 def test_in_phase_posts_leave_a_symmetric_body_without_pitch_and_roll(tmp_path):
-    run = twin.run_scenario(ROAD, overrides=[*SHORT[1::2], "rig.posts.rear_left.delay='0 s'", "rig.posts.rear_right.delay='0 s'"])
+    one_road = [*SHORT[1::2], "excitation.coherence=1"]
+    run = twin.run_scenario(ROAD, overrides=[*one_road, "rig.posts.rear_left.delay='0 s'", "rig.posts.rear_right.delay='0 s'"])
     assert run.status == "completed" and run.metrics["rms_xs_m"] > 1e-3
     assert run.metrics["rms_pitch_rad"] < 1e-9 and run.metrics["rms_roll_rad"] < 1e-9
-    delayed = twin.run_scenario(ROAD, overrides=list(SHORT[1::2]))
+    delayed = twin.run_scenario(ROAD, overrides=one_road)
     assert delayed.metrics["rms_pitch_rad"] > 1e-4 and delayed.metrics["rms_roll_rad"] < 1e-9  # one road for left and right: no roll
+
+
+@pytest.mark.parametrize("gamma", [0.7, 0.3])
+def test_a_second_wheel_track_keeps_the_roads_spectrum_at_the_coherence_asked(gamma):
+    """The right track's cosines keep the left's amplitudes and move their phases at random with E[exp(j delta)] =
+    gamma: the same PSD, and a magnitude-squared coherence gamma^2 (Welch, bands of ~37 components each)."""
+    from scipy.signal import coherence, welch
+
+    from twin.excitation.road import iso8608_signal
+
+    t = np.arange(0.0, 300.0, 1 / 200)
+    left = iso8608_signal("B", 15.0, 3)(t)[0]
+    right = iso8608_signal("B", 15.0, 3, track=1, coherence=gamma)(t)[0]
+    assert np.array_equal(left, iso8608_signal("B", 15.0, 3, track=1, coherence=1.0)(t)[0])  # coherence 1: one road
+    f, c = coherence(left, right, fs=200, nperseg=256)
+    band = (f > 0.5) & (f < 30.0)
+    assert np.mean(c[band]) == pytest.approx(gamma**2, abs=0.03)
+    _, p_left = welch(left, fs=200, nperseg=256)
+    _, p_right = welch(right, fs=200, nperseg=256)
+    assert np.mean(p_right[band]) == pytest.approx(np.mean(p_left[band]), rel=0.05)
+
+
+def test_the_four_post_road_plays_one_track_per_side_with_the_wheelbase_delay():
+    run = twin.run_scenario(ROAD, overrides=list(SHORT[1::2]))
+    ch, t = run.result.channels, run.result.channels["t_s"]
+    lag = int(round(0.18 / (t[1] - t[0])))
+    for side in ("left", "right"):  # the rear wheel on its side's track, 0.18 s behind the front one
+        np.testing.assert_allclose(ch[f"xd_cmd_rear_{side}_m"][lag:], ch[f"xd_cmd_front_{side}_m"][:-lag], rtol=1e-12, atol=1e-15)
+    left, right = ch["xd_cmd_front_left_m"], ch["xd_cmd_front_right_m"]
+    assert 0.5 < np.std(right) / np.std(left) < 2.0 and not np.allclose(left, right)
+    assert run.metrics["rms_roll_rate_rad_s"] > 1e-3  # the body rolls
 
 
 @pytest.mark.parametrize(
@@ -138,14 +170,14 @@ def test_a_sweep_over_an_element_of_a_network_rig_tables_its_metrics(tmp_path):
     assert (tmp_path / "out" / "plots" / "metrics_vs_rig.volumes.rear_accumulator.volume.png").exists()
     # the element metrics drawn in display units from their names' suffixes
     assert [metric_label(m).text for m in ("rms_xr_rear_m", "rms_pitch_rad", "p_max_front_pa", "air_used_levelling_nl")] == [
-        "rms xr rear [mm]", "rms pitch [mrad]", "p max front [kPa abs]", "air used levelling [normal L]"
+        "rms xr rear [mm]", "RMS pitch [mrad]", "p max front [kPa abs]", "air used levelling [normal L]"
     ]  # fmt: skip
 
 
 def test_twin_compare_on_a_network_rig_tables_its_element_metrics(tmp_path):
     code, stdout, stderr = _cli("compare", str(BEAM), "--controllers", "closed,fixed:7V", "--out", str(tmp_path / "cmp"), "--workers", "1", *SHORT)
     assert code == 0, stderr
-    assert "rms pitch [mrad]" in stdout and "bumpstop hits rear" in stdout and "RMS Xs [mm]" in stdout
+    assert "RMS pitch [mrad]" in stdout and "bumpstop hits rear" in stdout and "RMS Xs [mm]" in stdout
     rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert rows  # the side-by-side table's data
 

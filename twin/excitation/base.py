@@ -90,19 +90,25 @@ class Excitation(Strict):
     """The command at a time depends on the whole time grid (a ride file's ``np.gradient``): generate it for the whole
     run at once. Otherwise it is a function of time, generated block by block (:class:`twin.scenario.command.Command`)."""
 
-    def generate(self, t: np.ndarray, seed: int, base_dir: Path) -> Signal:
-        """The tapered command (x [m], v [m/s]) at times ``t`` [s]; ``base_dir`` resolves relative file paths."""
-        return self.signal(seed, base_dir)(t)
+    def generate(self, t: np.ndarray, seed: int, base_dir: Path, track: int = 0) -> Signal:
+        """The tapered command (x [m], v [m/s]) at times ``t`` [s] (of wheel track ``track``); ``base_dir`` resolves relative file paths."""
+        return self.signal(seed, base_dir, track)(t)
 
-    def signal(self, seed: int, base_dir: Path) -> Callable[[np.ndarray], Signal]:
+    def signal(self, seed: int, base_dir: Path, track: int = 0) -> Callable[[np.ndarray], Signal]:
         """The tapered command as a function of time, ``t`` [s] -> (x [m], v [m/s]), elementwise in ``t`` (but for a
-        :attr:`whole` one); what does not depend on the time (a road's spectrum) is prepared once, here."""
-        untapered, ramp_time = self._signal(seed, base_dir), self.ramp_time
+        :attr:`whole` one); what does not depend on the time (a road's spectrum) is prepared once, here. ``track``:
+        the wheel track of a network rig's post (0: the left one, :meth:`_track_signal`)."""
+        untapered = self._signal(seed, base_dir) if track == 0 else self._track_signal(seed, base_dir, track)
+        ramp_time = self.ramp_time
         return lambda t: apply_taper(t, *untapered(t), ramp_time)
 
     def _signal(self, seed: int, base_dir: Path) -> Callable[[np.ndarray], Signal]:
         """The untapered command as a function of time; by default :meth:`_generate` at each call."""
         return lambda t: self._generate(t, seed, base_dir)
+
+    def _track_signal(self, seed: int, base_dir: Path, track: int) -> Callable[[np.ndarray], Signal]:
+        """The untapered command of wheel track ``track`` > 0; by default the same as track 0's (a road has its own)."""
+        return self._signal(seed, base_dir)
 
     def _generate(self, t, seed, base_dir):
         """(x [m], v [m/s]) at times t [s]; every excitation type defines it or :meth:`_signal` (pydantic models cannot be ABCs)."""

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+from scipy.optimize import brentq
 
 from ..rig.params import in_si
 from ..util.schema import KeyedError
@@ -90,9 +91,16 @@ def iso8608_signal(
     n_max: float = 2.83,
     waviness: float = 2.0,
     n_components: int | None = None,
+    track: int = 0,
+    coherence: float = 1.0,
 ) -> Callable[[np.ndarray], Signal]:
     """:func:`iso8608_road` as a function of time ``t`` [s] -> (x [m], v [m/s]), its spectrum and phases drawn once
-    (so a long run's road is generated block by block, the same values). Parameters and errors as there."""
+    (so a long run's road is generated block by block, the same values). Parameters and errors as there.
+
+    ``track`` > 0 with ``coherence`` < 1: another wheel track of the same road, its coherence with track 0 equal to
+    ``coherence`` (gamma, 0..1, at every spatial frequency): each cosine keeps its amplitude (the same PSD) and its
+    phase moves by ``delta_i`` drawn uniform on [-D, D] with ``sin(D) / D = gamma`` (so ``E[exp(j delta)] = gamma``;
+    D = pi: an independent track), from ``np.random.default_rng((seed, track))``."""
     key = str(road_class).upper()
     if key not in ISO8608_GD_N0:
         raise ValueError(f"unknown ISO 8608 road class {road_class!r}; valid classes: {', '.join(ISO8608_GD_N0)}")
@@ -107,6 +115,11 @@ def iso8608_signal(
     n_i = n_min + dn * (np.arange(n) + 0.5)
     gd = ISO8608_GD_N0[key] * (n_i / ISO8608_N0) ** (-waviness)
     phases = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, n)
+    if track > 0 and coherence < 1.0:
+        if not 0.0 <= coherence:
+            raise ValueError(f"coherence must lie in 0..1, got {coherence}")
+        half_width = np.pi if coherence == 0.0 else float(brentq(lambda d: np.sinc(d / np.pi) - coherence, 1e-12, np.pi))
+        phases = phases + np.random.default_rng((int(seed), int(track))).uniform(-half_width, half_width, n)
     return EquispacedCosines(
         omega0=2.0 * np.pi * n_i[0] * speed,
         d_omega=2.0 * np.pi * dn * speed,
@@ -164,6 +177,9 @@ class RoadExcitation(Excitation):
     n_min: SpatialFrequency = Field(0.011, gt=0, description="[cycles/m] lowest spatial frequency of the profile")
     n_max: SpatialFrequency = Field(2.83, gt=0, description="[cycles/m] highest spatial frequency of the profile")
     waviness: float = Field(2.0, gt=0, description="[1] PSD exponent w: Gd(n) = Gd(n0) (n / n0)^-w")
+    coherence: float = Field(
+        1.0, ge=0, le=1, description="[1] coherence of a network rig's other wheel tracks with its left one (1: one road under every track)"
+    )
 
     @model_validator(mode="after")
     def _band(self):
@@ -173,3 +189,6 @@ class RoadExcitation(Excitation):
 
     def _signal(self, seed, base_dir):
         return iso8608_signal(self.road_class, self.speed, seed, self.n_min, self.n_max, self.waviness)
+
+    def _track_signal(self, seed, base_dir, track: int):
+        return iso8608_signal(self.road_class, self.speed, seed, self.n_min, self.n_max, self.waviness, track=track, coherence=self.coherence)

@@ -4,7 +4,8 @@ The compiled loop (:func:`twin.rig.network_stepping.advance_network`) steps the 
 whole pneumatic network; this object builds its arrays from the description and its trim, runs it control sample
 by control sample and returns every channel of :mod:`twin.rig.description.channels` with the run's events.
 :func:`from_scenario` builds it from a loaded scenario: each post plays the scenario's excitation ``delay`` later
-(a road's wheelbase over the speed); every valve holds the voltage of the scenario's ``closed`` (0 V) or
+(a road's wheelbase over the speed), on its wheel track's road (posts at one lateral position y share a track, the
+left one first: an ``iso8608`` road's ``coherence`` sets how alike the others are to it); every valve holds the voltage of the scenario's ``closed`` (0 V) or
 ``fixed`` controller (the loop then runs 0.1 s of samples a call), or a rig controller
 (:class:`~twin.control.rig_controller.RigController`: a ``decentralized`` or ``modal_skyhook`` law, a user's, or a
 single-spring law on a single-spring rig through :class:`~twin.control.rig_controller.SpringLaw`) commands them at
@@ -431,8 +432,10 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
     n_steps = int(round(s.duration / run.dt))
     t = np.arange(n_steps + 1) * run.dt
     base, velocity = np.zeros((len(spec.posts), n_steps + 1)), np.zeros((len(spec.posts), n_steps + 1))
+    tracks = sorted({float(post.position[1]) for post in spec.posts.values()}, reverse=True)  # the left one first (y left positive)
     for p, (name, post) in enumerate(spec.posts.items()):
-        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"))
+        track = tracks.index(float(post.position[1]))
+        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"), track)
         base[p], velocity[p] = x, np.where(t >= post.delay, v, 0.0)
     return run, base, velocity
 

@@ -66,15 +66,15 @@ def check_inputs(loaded: LoadedScenario) -> None:
             raise loaded.error("excitation.path", str(err)) from None
 
 
-def command_signal(loaded: LoadedScenario, t: np.ndarray, stroke: tuple[float, str] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s].
+def command_signal(loaded: LoadedScenario, t: np.ndarray, stroke: tuple[float, str] | None = None, track: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s] (of a network rig's wheel track ``track``).
 
     Raises :class:`~.errors.ScenarioError` on ``excitation`` when the command is not finite or leaves the
     shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke; ``stroke``: another one [m] and how to name it).
     """
     s = loaded.scenario
     with _generation_errors(loaded):
-        x, v = s.excitation.generate(t, s.seed, loaded.base_dir)
+        x, v = s.excitation.generate(t, s.seed, loaded.base_dir, track)
     scan = _Scan(loaded, stroke)
     scan.add(t, x, v)
     scan.verdict()

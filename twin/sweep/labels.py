@@ -85,6 +85,10 @@ METRICS: dict[str, Label] = {
     "vdv_m_s1_75": Label("vibration dose value", "m/s^1.75"),
     "crest_factor": Label("crest factor"),
     "max_abs_xr_m": Label("peak stroke max |Xr|", "mm", 1e3),
+    "rms_pitch_rad": Label("RMS pitch", "mrad", 1e3),
+    "rms_pitch_rate_rad_s": Label("RMS pitch rate", "mrad/s", 1e3),
+    "rms_roll_rad": Label("RMS roll", "mrad", 1e3),
+    "rms_roll_rate_rad_s": Label("RMS roll rate", "mrad/s", 1e3),
     "bumpstop_hits": Label("bump-stop hits"),
     "stroke_needed_m": Label("stroke needed", "mm", 1e3),
     "ps_min_pa": Label("Ps min", "kPa abs", 1e-3),
@@ -103,7 +107,7 @@ METRICS: dict[str, Label] = {
     "latency_p99_s": Label("latency p99", "ms", 1e3),
     "max_lateness_s": Label("max lateness", "ms", 1e3),
 }
-"""The labels of the metrics (:data:`twin.scenario.metric_names.METRIC_NAMES`)."""
+"""The labels of the metrics (:data:`twin.scenario.metric_names.METRIC_NAMES`, and a network rig's body's pitch and roll)."""
 
 STROKE_METRICS = ("max_abs_xr_m", "stroke_needed_m")
 """Metrics measured against the stroke: their panels show the bump stops."""
