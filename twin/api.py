@@ -42,6 +42,7 @@ from .util.folder_lock import lock_run_folder
 
 if TYPE_CHECKING:
     from .control.base import Controller
+    from .control.rig_controller import RigController
     from .files.baseline.store import Baseline
     from .files.folder import FolderWriter
     from .files.report.plot_digest import PlotDigest
@@ -219,7 +220,7 @@ def run_scenario(
     record: bool = True,
     plots: bool = True,
     progress: ProgressSpec = False,
-    controller: Controller | None = None,
+    controller: Controller | RigController | None = None,
     calibration: Calibration = None,
     spawn: bool = False,
     on_writing: Callable[[], None] | None = None,
@@ -242,7 +243,8 @@ def run_scenario(
     progress : bar on stderr (None = only on a terminal), or ``progress(sim_time_s, duration_s)``
         called about every 0.1 s of simulated time
     controller : a :class:`~twin.control.base.Controller` instance to run instead of the scenario's
-        ``[controller]`` (its ``rate`` must equal the scenario's ``controller.rate``)
+        ``[controller]`` (its ``rate`` must equal the scenario's ``controller.rate``); on a network rig a
+        :class:`~twin.control.rig_controller.RigController` (or a Controller, on a rig with one spring)
     calibration : True / False force the calibrated or the built-in rig parameters, a path the parameter file there; None = the
         calibration file's choice unless ``TWIN_CALIBRATION`` says otherwise
     spawn : after writing, open the recording in a Rerun viewer (needs a display; see :func:`twin.files.record.can_spawn`)
@@ -279,13 +281,16 @@ def run_scenario(
     with stop_signals.Handlers(stops.append):
         loaded = load_scenario(scenario, overrides, calibration=calibration)
         if is_network(loaded):
-            unsupported = {
-                "controller": controller,
-                "realtime": realtime or None,
-                "live": live or None,
-                "carrier_load": carrier_load,
-            }
-            return _run_network(loaded, out=out, plots=plots, record=record, progress=progress, baseline=baseline, unsupported=unsupported)
+            unsupported = {"realtime": realtime or None, "live": live or None, "carrier_load": carrier_load}
+            return _run_network(
+                loaded, out=out, plots=plots, record=record, progress=progress, baseline=baseline, controller=controller, unsupported=unsupported
+            )
+        from .control.base import Controller as SpringController
+
+        if controller is not None and not isinstance(controller, SpringController):
+            raise loaded.error(
+                "controller", f"{type(controller).__name__} is a RigController: it runs on a network rig (rig.description), not the single-spring rig"
+            )
         if realtime:
             loaded = in_real_time(loaded)
         target = _live_target(loaded, live, out=out, record=record)
@@ -327,9 +332,11 @@ def is_network(loaded: LoadedScenario) -> bool:
     return loaded.is_network
 
 
-def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, unsupported: dict) -> Run:
+def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, controller, unsupported: dict) -> Run:
     """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, held against ``baseline`` if given,
-    then its folder (:mod:`twin.files.network_folder`; with a baseline its ``baseline.json`` and pictures too)."""
+    then its folder (:mod:`twin.files.network_folder`; with a baseline its ``baseline.json`` and pictures too).
+    ``controller``: a :class:`~twin.control.rig_controller.RigController` (or a single-spring Controller, on a rig
+    with one spring) to run instead of the scenario's."""
     from .files.folder import metrics_document
     from .run import metrics as metrics_mod
     from .run.network import from_scenario, loads_of
@@ -341,7 +348,7 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
         raise loaded.error("rig.description", f"a network rig's run takes no {', '.join(given)} yet (the single circuit's does)")
     check_steps(loaded)
     held = _held(loaded, baseline)
-    network, base, velocity = from_scenario(loaded)
+    network, base, velocity = from_scenario(loaded, controller)
     if held is not None:
         from .files.baseline.judging import check_channels
 

@@ -7,7 +7,6 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy.optimize import brentq
 
 from ..rig.params import in_si
 from ..util.schema import KeyedError
@@ -118,6 +117,8 @@ def iso8608_signal(
     if track > 0 and coherence < 1.0:
         if not 0.0 <= coherence:
             raise ValueError(f"coherence must lie in 0..1, got {coherence}")
+        from scipy.optimize import brentq  # here: twin check loads no scipy.optimize (tests/test_startup_imports.py)
+
         half_width = np.pi if coherence == 0.0 else float(brentq(lambda d: np.sinc(d / np.pi) - coherence, 1e-12, np.pi))
         phases = phases + np.random.default_rng((int(seed), int(track))).uniform(-half_width, half_width, n)
     return EquispacedCosines(

@@ -48,11 +48,12 @@ def read_record(path: str | Path, time: str | None = None) -> Record:
         raise record_error(path, "", "cannot read it: it does not fit in memory") from None
 
 
-def load_map(path: str | Path):
-    """The :class:`~twin.measured.channel_map.ChannelMap` in the TOML file ``path`` (RecordError naming the key on bad input)."""
+def load_map(path: str | Path, quantities: dict[str, tuple[str, str, str]] | None = None):
+    """The :class:`~twin.measured.channel_map.ChannelMap` in the TOML file ``path`` (RecordError naming the key on bad
+    input), naming ``quantities`` (default: the single-spring rig's; a network rig's: :func:`twin.measured.rig_quantities.quantities_of`)."""
     from .channel_map import load
 
-    return load(path)
+    return load(path, quantities)
 
 
 __all__ = ["FORMATS", "MIN_SAMPLES", "Record", "RecordChannel", "RecordError", "read_record", "load_map"]

@@ -32,6 +32,7 @@ naming the map or the record file and the quantity or channel.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -55,7 +56,6 @@ QUANTITIES: dict[str, tuple[str, str, str]] = {
 }
 """Twin quantity -> (the channel name it becomes, its SI unit, what it is)."""
 
-PRESSURES = ("ps", "pr")
 AMBIENT = 101325.0  # Pa
 TOP_KEYS = ("rate", "time", "time_shift", "window", "ambient", "channels", "description")
 CHANNEL_KEYS = ("channel", "unit", "sensitivity", "offset", "pressure", "time_shift", "scale")
@@ -82,7 +82,8 @@ class ChannelSpec:
 
 @dataclass(frozen=True)
 class ChannelMap:
-    """A loaded channel map (:func:`load`); :meth:`apply` turns a record into :class:`Measured`."""
+    """A loaded channel map (:func:`load`); :meth:`apply` turns a record into :class:`Measured`. ``quantities``: the
+    twin quantities it may name (:data:`QUANTITIES`, or a network rig's: :mod:`twin.measured.rig_quantities`)."""
 
     source: str
     channels: dict[str, ChannelSpec]
@@ -91,6 +92,7 @@ class ChannelMap:
     time_shift: float = 0.0
     window: tuple[float, float | None] = (0.0, None)
     ambient: float = AMBIENT
+    quantities: dict[str, tuple[str, str, str]] = field(default_factory=lambda: dict(QUANTITIES))
 
     def apply(self, record: Record, rate: float | None = None) -> Measured:
         """The mapped channels of ``record`` in SI on the grid ``t = k / rate`` over the window (``rate`` [Hz] wins over the map's)."""
@@ -123,7 +125,7 @@ class ChannelMap:
         units = {"t_s": "s"}
         origins = {}
         for quantity, (spec, ch) in used.items():
-            name, si, _ = QUANTITIES[quantity]
+            name, si, _ = self.quantities[quantity]
             gain, constant = self._conversion(record, spec, ch)
             channels[name] = resample(ch, grid) * gain + constant
             units[name] = si
@@ -146,7 +148,7 @@ class ChannelMap:
 
     def _conversion(self, record: Record, spec: ChannelSpec, ch: RecordChannel) -> tuple[float, float]:
         """(gain, constant): SI = gain * recorded + constant."""
-        _, si, _ = QUANTITIES[spec.quantity]
+        _, si, _ = self.quantities[spec.quantity]
         if spec.sensitivity is not None:
             volts = _unit_factor(record.path, spec.channel, ch.unit or "V", "V", f"a voltage (the map gives a sensitivity for {spec.quantity})")
             gain, constant = volts / spec.sensitivity, -spec.offset / spec.sensitivity
@@ -180,7 +182,7 @@ class ChannelMap:
                     )
             constant = -spec.offset
         gauge = spec.gauge
-        if spec.quantity in PRESSURES and gauge is None:
+        if si == "Pa" and gauge is None:
             gauge = bool(GAUGE_UNITS.search(spec.unit or ch.unit or ""))
         return gain * spec.scale, constant * spec.scale + (self.ambient if gauge else 0.0)
 
@@ -250,8 +252,8 @@ def resample(ch: RecordChannel, grid: np.ndarray) -> np.ndarray:
     return np.interp(grid, t, v)
 
 
-def load(path: str | Path) -> ChannelMap:
-    """Read and check a channel map file; RecordError naming the file and the key on anything wrong."""
+def load(path: str | Path, quantities: dict[str, tuple[str, str, str]] | None = None) -> ChannelMap:
+    """Read and check a channel map file (naming ``quantities``, default :data:`QUANTITIES`); RecordError naming the file and the key on anything wrong."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
@@ -259,10 +261,10 @@ def load(path: str | Path) -> ChannelMap:
         raise record_error(path, "", "no such channel map file") from None
     except (OSError, UnicodeDecodeError) as err:
         raise record_error(path, "", f"cannot read the channel map: {getattr(err, 'strerror', None) or err}") from None
-    return loads(text, str(path))
+    return loads(text, str(path), quantities)
 
 
-def loads(text: str, source: str = "<map>") -> ChannelMap:
+def loads(text: str, source: str = "<map>", quantities: dict[str, tuple[str, str, str]] | None = None) -> ChannelMap:
     """A channel map from TOML text (``source`` names it in messages)."""
     try:
         data = tomllib.loads(text)
@@ -270,23 +272,26 @@ def loads(text: str, source: str = "<map>") -> ChannelMap:
         raise record_error(source, "", f"expected TOML: {err}") from None
     except RecursionError:
         raise record_error(source, "", "expected TOML, got tables or arrays nested too deep") from None
-    return from_dict(data, source)
+    return from_dict(data, source, quantities)
 
 
-def from_dict(data: dict[str, Any], source: str = "<map>") -> ChannelMap:
-    """A channel map from a parsed TOML table."""
+def from_dict(data: dict[str, Any], source: str = "<map>", quantities: dict[str, tuple[str, str, str]] | None = None) -> ChannelMap:
+    """A channel map from a parsed TOML table, naming ``quantities`` (default :data:`QUANTITIES`, the single-spring rig's)."""
+    known = dict(QUANTITIES) if quantities is None else quantities
     _no_unknown(source, "", data, TOP_KEYS)
     channels = data.get("channels")
     if not isinstance(channels, dict) or not channels:
-        raise record_error(source, "channels", f"expected a table [channels.<quantity>] for at least one of {', '.join(QUANTITIES)}")
+        raise record_error(source, "channels", f"expected a table [channels.<quantity>] for at least one of {', '.join(known)}")
     specs = {}
     for quantity, table in channels.items():
         key = f"channels.{quantity}"
-        if quantity not in QUANTITIES:
-            raise record_error(source, key, f"unknown twin quantity; expected one of {', '.join(QUANTITIES)}")
+        if quantity not in known:
+            close = difflib.get_close_matches(quantity, list(known), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise record_error(source, key, f"unknown twin quantity{hint}; expected one of {', '.join(known)}")
         if not isinstance(table, dict):
             raise record_error(source, key, f'expected a table with channel = "<name in the record>", got {_show(table)}')
-        specs[quantity] = _spec(source, quantity, table)
+        specs[quantity] = _spec(source, quantity, table, known[quantity][1])
     window = data.get("window", None)
     if window is None:
         span: tuple[float, float | None] = (0.0, None)
@@ -306,16 +311,15 @@ def from_dict(data: dict[str, Any], source: str = "<map>") -> ChannelMap:
     ambient = _quantity(source, "ambient", data.get("ambient", AMBIENT), "Pa", absolute=True)
     if not ambient > 0:
         raise record_error(source, "ambient", f"expected a positive absolute pressure, got {ambient:g} Pa")
-    return ChannelMap(source, specs, rate, time, _quantity(source, "time_shift", data.get("time_shift", 0.0), "s"), span, ambient)
+    return ChannelMap(source, specs, rate, time, _quantity(source, "time_shift", data.get("time_shift", 0.0), "s"), span, ambient, dict(known))
 
 
-def _spec(source: str, quantity: str, table: dict[str, Any]) -> ChannelSpec:
+def _spec(source: str, quantity: str, table: dict[str, Any], si: str) -> ChannelSpec:
     key = f"channels.{quantity}"
     _no_unknown(source, key, table, CHANNEL_KEYS)
     channel = table.get("channel")
     if not isinstance(channel, str) or not channel:
         raise record_error(source, f"{key}.channel", f"expected the channel's name in the record, got {_show(channel)}")
-    _, si, _ = QUANTITIES[quantity]
     unit = table.get("unit")
     if unit is not None:
         if not isinstance(unit, str) or not unit.strip():
@@ -331,14 +335,14 @@ def _spec(source: str, quantity: str, table: dict[str, Any]) -> ChannelSpec:
     offset = _quantity(source, f"{key}.offset", table.get("offset", 0.0), "V" if sensitivity is not None else si)
     gauge = None
     if "pressure" in table:
-        if quantity not in PRESSURES:
-            raise record_error(source, f"{key}.pressure", f"only for the pressures {', '.join(PRESSURES)}, not {quantity}")
+        if si != "Pa":
+            raise record_error(source, f"{key}.pressure", f"only for pressures, not {quantity}")
         if table["pressure"] not in ("gauge", "absolute"):
             raise record_error(source, f"{key}.pressure", f'expected "gauge" or "absolute", got {_show(table["pressure"])}')
         gauge = table["pressure"] == "gauge"
         if unit is not None and GAUGE_UNITS.search(unit) and not gauge:
             raise record_error(source, f"{key}.pressure", f'the unit {unit!r} is a gauge unit, but pressure = "absolute"')
-    elif quantity in PRESSURES and not (unit is not None and (GAUGE_UNITS.search(unit) or unit.strip().endswith("psia"))):
+    elif si == "Pa" and not (unit is not None and (GAUGE_UNITS.search(unit) or unit.strip().endswith("psia"))):
         raise record_error(source, f"{key}.pressure", 'expected pressure = "gauge" or "absolute" (the twin\'s pressures are absolute)')
     scale = table.get("scale", 1.0)
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale == 0:

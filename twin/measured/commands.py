@@ -78,7 +78,7 @@ def _replay(args: argparse.Namespace) -> int:
     from .replay import replay
 
     calibration = calibration_of(args.calibration)
-    channel_map = load_map(args.map)
+    channel_map = load_map(args.map, _quantities(args.scenario, args.set, calibration))
     out = args.out or stamped_folder(f"replay-{args.record.stem}")
     mode = "closed loop" if args.controller else "open loop"
     print(f"twin {__version__}: replaying {args.record} ({mode}) -> {out}", flush=True)
@@ -95,16 +95,15 @@ def _replay(args: argparse.Namespace) -> int:
     )
     if result.measured.source.get("synthetic"):
         print("  (a synthetic record: made by the twin, not measured)")
-    print(f"  {'channel':<16} {'NRMSE':>8} {'max error':>12} {'corr.':>8} {'RMS ratio':>9}  ISO 18571")
-    for name, s in result.scores.items():
-        iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else "-"
-        print(f"  {name:<16} {100 * s['nrmse']:7.2f}% {s['max_error']:12.4g} {s['correlation']:8.4f} {s['rms_ratio']:9.4f}  {iso}")
+    print(score_table(result.scores))
     frf = result.document["frf"]
-    if frf.get("bins"):
-        print(
-            f"  Xs/Xd over {frf['band_hz'][0]:g}-{frf['band_hz'][1]:g} Hz (coherence >= 0.9): magnitude error {frf['magnitude_rms_db']:.2f} dB RMS "
-            f"({frf['magnitude_max_db']:.2f} max), phase error {frf['phase_rms_deg']:.1f} deg RMS ({frf['phase_max_deg']:.1f} max)"
-        )
+    for where, errors in [("", frf)] if "bins" in frf else [(f" ({spring})", e) for spring, e in frf.items()]:
+        if errors.get("bins"):
+            print(
+                f"  Xs/Xd{where} over {errors['band_hz'][0]:g}-{errors['band_hz'][1]:g} Hz (coherence >= 0.9): magnitude error "
+                f"{errors['magnitude_rms_db']:.2f} dB RMS ({errors['magnitude_max_db']:.2f} max), phase error {errors['phase_rms_deg']:.1f} deg RMS "
+                f"({errors['phase_max_deg']:.1f} max)"
+            )
     print(f"wrote {out / 'replay.json'}, {out / 'replay.png'}, {out / 'measured.csv'}", flush=True)
     if args.recordings:
         print(f"wrote {out / RRD_NAME} and {out / MCAP_NAME}: twin and measured series side by side (open with: rerun {out / RRD_NAME})", flush=True)
@@ -112,6 +111,35 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"twin: replay stopped early: {result.run.status}; outputs written to {out}", file=sys.stderr)
         return 1
     return 0
+
+
+def score_table(scores: dict[str, dict]) -> str:
+    """The replay's scores as the console prints them: one row per channel, the max error in its SI unit, "-" where a
+    score is undefined (a constant channel has no NRMSE or correlation)."""
+    import math
+
+    from ..rig.channels import unit_of
+
+    def cell(value: float, spec: str, width: int) -> str:
+        return f"{value:{spec}}" if isinstance(value, (int, float)) and math.isfinite(value) else f"{'-':>{width}}"
+
+    width = max([16, *(len(name) for name in scores)])
+    lines = [f"  {'channel':<{width}} {'NRMSE':>8} {'max error':>16} {'corr.':>8} {'RMS ratio':>9}  ISO 18571"]
+    for name, s in scores.items():
+        iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else "-"
+        error = f"{s['max_error']:.4g} {unit_of(name) or ''}".strip()
+        nrmse = f"{100 * s['nrmse']:7.2f}%" if math.isfinite(s["nrmse"]) else f"{'-':>8}"
+        lines.append(f"  {name:<{width}} {nrmse} {error:>16} {cell(s['correlation'], '8.4f', 8)} {cell(s['rms_ratio'], '9.4f', 9)}  {iso}")
+    return "\n".join(lines)
+
+
+def _quantities(scenario, overrides, calibration) -> dict[str, tuple[str, str, str]]:
+    """The quantities a channel map may name for the scenario's rig (:mod:`twin.measured.rig_quantities`)."""
+    from ..api import load_scenario
+    from .replay import DEFAULT_SCENARIO
+    from .rig_quantities import quantities_of
+
+    return quantities_of(load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration))
 
 
 PARAMETERS_NAME = "parameters.toml"
@@ -127,10 +155,11 @@ def _fit(args: argparse.Namespace) -> int:
     from ..util.naming import stamped_folder
     from ..version import __version__
     from . import load_map
-    from .fit import fit, write_parameters
+    from .fit import fit, set_items, write_parameters
     from .fit import report as fit_report
 
-    channel_map = load_map(args.map)
+    calibration = calibration_of(args.calibration)
+    channel_map = load_map(args.map, _quantities(args.scenario, args.set, calibration))
     out = args.out or stamped_folder(f"fit-{args.records[0].stem}", "fits")
     print(f"twin {__version__}: fitting {args.params} to {len(args.records)} record(s), {args.starts} start(s) -> {out}", flush=True)
     t0 = time.perf_counter()
@@ -141,7 +170,7 @@ def _fit(args: argparse.Namespace) -> int:
         scenario=args.scenario,
         overrides=args.set,
         channels=args.channels,
-        calibration=calibration_of(args.calibration),
+        calibration=calibration,
         controller=args.controller,
         n_starts=args.starts,
         seed=args.seed,
@@ -173,8 +202,13 @@ def _fit(args: argparse.Namespace) -> int:
         print(f"  NOT IDENTIFIED: {finding}")
     if unc.identifiable:
         print("  identifiable: every parameter is determined by these records (no correlation above 0.95, collinearity index <= 15)")
-    command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, "--params", args.params])
+    given = [*(["--scenario", args.scenario] if args.scenario else []), *(a for item in args.set for a in ("--set", item))]
+    command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, *given, "--params", args.params])
     write_parameters(out / PARAMETERS_NAME, result, command)
     write_bytes(out / REPORT_NAME, (json.dumps(json_safe(fit_report(result)), indent=2) + "\n").encode())
-    print(f"wrote {out / PARAMETERS_NAME} (use it with --calibration {out / PARAMETERS_NAME}) and {out / REPORT_NAME}", flush=True)
+    if result.network:
+        use = "give the values to a run as " + " ".join(f"--set {shlex.quote(item)}" for item in set_items(result))
+    else:
+        use = f"use it with --calibration {out / PARAMETERS_NAME}"
+    print(f"wrote {out / PARAMETERS_NAME} ({use}) and {out / REPORT_NAME}", flush=True)
     return 0

@@ -88,6 +88,7 @@ class FitResult:
     channels: list[str]
     base: str  # built-in or calibrated
     inherited: dict[str, dict[str, Any]] = field(default_factory=dict)  # entries of a parameter file the fit started from
+    network: bool = False  # fitted on a described network rig: element keys, given as --set (not a parameter file)
 
     @property
     def standard_errors(self) -> np.ndarray:
@@ -109,15 +110,7 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
         raise _error("", "expected one or more rig.<group>.<name> keys, comma-separated")
     for item in items:
         key, _, bounds = (part.strip() for part in item.partition("="))
-        parts = key.split(".")
-        if len(parts) != 3 or parts[0] != "rig" or parts[1] not in RigParams.model_fields:
-            raise _error(key, f"expected rig.<group>.<name> with a group among {', '.join(RigParams.model_fields)}")
-        group_type = RigParams.model_fields[parts[1]].annotation
-        fields = group_type.model_fields if group_type is not None and hasattr(group_type, "model_fields") else {}
-        info = fields.get(parts[2])
-        if info is None:
-            raise _error(key, f"no such parameter; {parts[1]} has {', '.join(fields)}")
-        value = getattr(getattr(loaded.scenario.rig, parts[1]), parts[2])
+        info, value = _element_field(key, loaded) if loaded.is_network else _group_field(key, loaded)
         if not isinstance(value, float) or not math.isfinite(value):
             raise _error(key, f"expected a finite real parameter to estimate, got {value!r}")
         if key in (p.key for p in out):
@@ -145,6 +138,45 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
         start = min(max(value, lower), upper)
         out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper))
     return out
+
+
+def _group_field(key: str, loaded) -> tuple[Any, Any]:
+    """The field and the value of ``rig.<group>.<name>`` on the single-spring rig; ScenarioError naming ``key``."""
+    parts = key.split(".")
+    if len(parts) != 3 or parts[0] != "rig" or parts[1] not in RigParams.model_fields:
+        raise _error(key, f"expected rig.<group>.<name> with a group among {', '.join(RigParams.model_fields)}")
+    group_type = RigParams.model_fields[parts[1]].annotation
+    fields = group_type.model_fields if group_type is not None and hasattr(group_type, "model_fields") else {}
+    info = fields.get(parts[2])
+    if info is None:
+        raise _error(key, f"no such parameter; {parts[1]} has {', '.join(fields)}")
+    return info, getattr(getattr(loaded.scenario.rig, parts[1]), parts[2])
+
+
+def _element_field(key: str, loaded) -> tuple[Any, Any]:
+    """The field and the value of ``rig.<table>.<element>.<name>`` (or ``rig.carrier.<name>``) of a network rig's
+    description; ScenarioError naming ``key``."""
+    from ..rig.description.network import ELEMENT_TABLES
+
+    d = loaded.rig_description.description
+    parts = key.split(".")
+    if len(parts) == 3 and parts[:2] == ["rig", "carrier"]:
+        element, name = d.carrier, parts[2]
+    elif len(parts) == 4 and parts[0] == "rig" and parts[1] in ELEMENT_TABLES:
+        table = getattr(d, parts[1])
+        if parts[2] not in table:
+            raise _error(
+                key, f"rig {loaded.rig_description.name!r} has no {parts[1][:-1]} {parts[2]!r} (its {parts[1]}: {', '.join(table) or 'none'})"
+            )
+        element, name = table[parts[2]], parts[3]
+    else:
+        raise _error(
+            key, f"expected rig.<table>.<element>.<name> on a network rig, a table among {', '.join(ELEMENT_TABLES)} (or rig.carrier.<name>)"
+        )
+    info = type(element).model_fields.get(name)
+    if info is None:
+        raise _error(key, f"no such parameter; {'.'.join(parts[1:-1])} has {', '.join(type(element).model_fields)}")
+    return info, getattr(element, name)
 
 
 def _bound(text: str, unit: str) -> float:
@@ -179,15 +211,26 @@ def _error(key: str, message: str) -> ScenarioError:
     return ScenarioError(line("--params", key, message, None) if key else f"--params: {message}")
 
 
-def channel_names(text: str | Sequence[str] | None) -> list[str]:
-    """``--channels`` (quantities of the channel map: xs, ps, pr, xr, as) as twin channel names; ScenarioError for an unknown one."""
-    items = DEFAULT_CHANNELS if text is None else ([t.strip() for t in text.split(",") if t.strip()] if isinstance(text, str) else list(text))
+def _drives(quantity: str) -> bool:
+    """Whether ``quantity`` drives a replay (a base or post motion, a valve voltage) rather than being fitted."""
+    return quantity == "xd" or quantity.startswith(("xd_", "valve_voltage"))
+
+
+def channel_names(text: str | Sequence[str] | None, quantities: dict[str, tuple[str, str, str]] | None = None) -> list[str]:
+    """``--channels`` (quantities of the channel map: xs, ps, pr, xr, as; a network rig's ``xs_<spring>``, ``p_<chamber>``
+    ...: ``quantities``) as twin channel names; ScenarioError for an unknown one. Default: xs and ps (on a network rig
+    :func:`fit` defaults to every quantity the map names that does not drive the replay)."""
+    known = dict(QUANTITIES) if quantities is None else quantities
+    if text is None:
+        items = list(DEFAULT_CHANNELS)
+    else:
+        items = [t.strip() for t in text.split(",") if t.strip()] if isinstance(text, str) else list(text)
     names = []
     for item in items:
-        if item not in QUANTITIES or item in ("xd", "valve_voltage"):
-            choices = ", ".join(q for q in QUANTITIES if q not in ("xd", "valve_voltage"))
-            raise ScenarioError(f"--channels: {item}: expected some of {choices} (xd and valve_voltage drive the replay)")
-        names.append(QUANTITIES[item][0])
+        if item not in known or _drives(item):
+            choices = ", ".join(q for q in known if not _drives(q))
+            raise ScenarioError(f"--channels: {item}: expected some of {choices} (the base motion and the valve voltages drive the replay)")
+        names.append(known[item][0])
     if not names:
         raise ScenarioError("--channels: expected one or more channels")
     return names
@@ -286,15 +329,17 @@ def fit(
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
     parameters = parse_parameters(params, base) if isinstance(params, str) else list(params)
-    names = channel_names(channels)
+    if base.is_network and channels is None:
+        channels = [q for q in channel_map.channels if not _drives(q)]
+    names = channel_names(channels, channel_map.quantities if base.is_network else None)
     rate = base.scenario.controller.rate
     measured: list[Measured] = []
     norms: list[dict[str, float]] = []
     for path in records:
-        m = prepare(path, channel_map, rate, controller=controller)
+        m = prepare(path, channel_map, rate, controller=controller, loaded=base)
         for name in names:
             if name not in m.channels:
-                quantity = next(q for q, spec in QUANTITIES.items() if spec[0] == name)
+                quantity = next(q for q, spec in channel_map.quantities.items() if spec[0] == name)
                 raise ScenarioError(
                     f"{channel_map.source}: channels.{quantity}: --channels fits {quantity}, but the map does not say which channel of {path} it is"
                 )
@@ -336,7 +381,7 @@ def fit(
         base_set = data.get("meta", {}).get("base", "built-in")
         fitted = {p.key for p in parameters}
         inherited = {f"{g}.{n}": dict(e) for g, es in data.get("rig", {}).items() for n, e in es.items() if f"rig.{g}.{n}" not in fitted}
-    return FitResult(parameters, x, best.cost, unc, results, [m.source for m in measured], names, base_set, inherited)
+    return FitResult(parameters, x, best.cost, unc, results, [m.source for m in measured], names, base_set, inherited, base.is_network)
 
 
 def _norm(values: np.ndarray, path, name: str) -> float:
@@ -344,6 +389,11 @@ def _norm(values: np.ndarray, path, name: str) -> float:
     if not rms > 0:
         raise ScenarioError(f"{path}: {name}: the channel is constant over the record; it cannot be fitted (drop it with --channels)")
     return rms
+
+
+def set_items(result: FitResult) -> list[str]:
+    """The fitted values as ``--set`` items (``rig.springs.front.volume0=0.000998554``, SI)."""
+    return [f"{p.key}={float(v):.9g}" for p, v in zip(result.parameters, result.x, strict=True)]
 
 
 def write_parameters(path: Path, result: FitResult, command: str) -> Path:
@@ -356,10 +406,21 @@ def write_parameters(path: Path, result: FitResult, command: str) -> Path:
     names = [p.key for p in result.parameters]
     short = [Path(str(r.get("record", ""))).name for r in result.records]
     target = f"records {', '.join(short)}: time-domain output error of {', '.join(result.channels)} (each / its measured RMS)"
+    use = (
+        [
+            "# Values of a described network rig's elements fitted to measured records by `twin fit` (twin/measured/fit.py). A parameter",
+            "# file of the single-spring rig's groups this is not: give them to a run as --set (meta.set lists them) or write them into",
+            "# the rig description.",
+        ]
+        if result.network
+        else [
+            "# Rig parameters fitted to measured records by `twin fit` (twin/measured/fit.py), in the format of twin/data/calibrated.toml.",
+            "# Use it with --calibration FILE (run, check, compare, sweep, characterize, validate, replay) or calibration=Path(...) in Python:",
+            "# the rig starts from the set named by meta.base, these values over it; scenario [rig] tables and --set still win.",
+        ]
+    )
     lines = [
-        "# Rig parameters fitted to measured records by `twin fit` (twin/measured/fit.py), in the format of twin/data/calibrated.toml.",
-        "# Use it with --calibration FILE (run, check, compare, sweep, characterize, validate, replay) or calibration=Path(...) in Python:",
-        "# the rig starts from the set named by meta.base, these values over it; scenario [rig] tables and --set still win.",
+        *use,
         "",
         "[meta]",
         f"date = {_toml(today)}",
@@ -380,6 +441,7 @@ def write_parameters(path: Path, result: FitResult, command: str) -> Path:
         f"evaluations = {sum(s.evaluations for s in result.starts)}",
         f"identifiable = {'true' if unc.identifiable else 'false'}",
         f"findings = {_toml(unc.findings)}",
+        *([f"set = {_toml(set_items(result))}"] if result.network else []),
     ]
     entries: dict[str, dict[str, object]] = {key: dict(entry) for key, entry in result.inherited.items()}
     for p, value, se in zip(result.parameters, result.x, unc.standard_errors):

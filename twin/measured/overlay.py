@@ -62,11 +62,30 @@ SERIES = (
 )
 """(channel, legend, view title, display units per SI unit, display unit) of each compared channel, in the order of the views."""
 QUANTITY_OF = {channel: q for q, (channel, _, _) in QUANTITIES.items()}
+DISPLAY = (("_m_s2", 1.0, "m/s²"), ("_m", 1e3, "mm"), ("_pa", 1e-3, "kPa"), ("_rad", 1e3, "mrad"), ("_v", 1.0, "V"))
+"""A network rig's channel's display unit by its name's suffix (the first that matches): SI unit suffix, factor, unit."""
+
+
+def element_series(channel: str) -> tuple[str, str, str, float, str]:
+    """The :data:`SERIES` entry of a network rig's channel (``xs_front_m``: "xs_front", mm; pressures absolute)."""
+    for suffix, scale, unit in DISPLAY:
+        if channel.endswith(suffix):
+            stem = channel.removesuffix(suffix)
+            return channel, stem, stem + (" (abs.)" if suffix == "_pa" else ""), scale, unit
+    return channel, channel, channel, 1.0, "1"
+
+
+def quantity_of(channel: str) -> str:
+    """The entity name of a channel's pair: its channel-map quantity (``xs``, ``xd_front``)."""
+    return QUANTITY_OF.get(channel) or element_series(channel)[1]
 
 
 def shared(twin: dict[str, np.ndarray], measured: Measured) -> tuple[list[tuple[str, str, str, float, str]], int]:
-    """The :data:`SERIES` both hold, and the sample count both have (a twin stopped early has fewer)."""
+    """The :data:`SERIES` both hold (a network rig's: every channel both hold, :func:`element_series`), and the sample
+    count both have (a twin stopped early has fewer)."""
     series = [s for s in SERIES if s[0] in twin and s[0] in measured.channels]
+    if not series:
+        series = [element_series(name) for name in measured.channels if name != "t_s" and name in twin]
     return series, min(twin["t_s"].size, measured.t_s.size)
 
 
@@ -99,7 +118,7 @@ def write_rrd(path: Path, t_s: np.ndarray, series, twin: dict[str, np.ndarray], 
     rec.send_property("twin", rr.AnyValues(twin_version=__version__, scenario=str(document.get("scenario", "")), mode=str(document.get("mode", ""))))
     times = [rr.TimeColumn(TIMELINE, duration=np.round(t_s * 1e9).astype(np.int64).astype("timedelta64[ns]"))]
     for channel, legend, _, scale, _ in series:
-        q = QUANTITY_OF[channel]
+        q = quantity_of(channel)
         for side, values, name, colour, width in (
             ("twin", twin[channel], channel, TWIN_COLOUR, TWIN_WIDTH),
             ("measured", measured.channels[channel], MEASURED_PREFIX + channel, MEASURED_COLOUR, MEASURED_WIDTH),
@@ -126,7 +145,7 @@ def blueprint(series):
     from ..files.record.rerun_log import TIMELINE
 
     views = [
-        rrb.TimeSeriesView(origin="/", contents=[f"twin/{QUANTITY_OF[c]}", f"measured/{QUANTITY_OF[c]}"], name=f"{label} [{unit}]: twin vs measured")
+        rrb.TimeSeriesView(origin="/", contents=[f"twin/{quantity_of(c)}", f"measured/{quantity_of(c)}"], name=f"{label} [{unit}]: twin vs measured")
         for c, _, label, _, unit in series
     ]
     scores = rrb.TextDocumentView(origin=SCORES_ENTITY, name="Replay scores")

@@ -86,11 +86,11 @@ class Replay:
     folder: Path | None
 
 
-def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float) -> dict[str, dict[str, Any]]:
-    """Per shared channel: nrmse, max_error, correlation, rms_ratio (see the module's description)."""
+def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float, names: Sequence[str] = COMPARED) -> dict[str, dict[str, Any]]:
+    """Per channel of ``names`` both hold: nrmse, max_error, correlation, rms_ratio (see the module's description)."""
     out = {}
     n = min(twin["t_s"].size, measured["t_s"].size)
-    for name in COMPARED:
+    for name in names:
         if name not in measured or name not in twin:
             continue
         a, b = twin[name][:n], measured[name][:n]
@@ -116,15 +116,32 @@ def _rating(measured: np.ndarray, twin: np.ndarray, dt: float) -> dict | None:
     return rated.as_dict() if rated is not None else None
 
 
-def prepare(record_path: str | Path, channel_map: ChannelMap, rate: float, *, controller: bool = False) -> Measured:
-    """The record at ``record_path`` through ``channel_map`` on the control grid ``rate`` [Hz], checked for a replay.
+def prepare(record_path: str | Path, channel_map: ChannelMap, rate: float, *, controller: bool = False, loaded=None) -> Measured:
+    """The record at ``record_path`` through ``channel_map`` on the control grid ``rate`` [Hz], checked for a replay on
+    the loaded scenario ``loaded``'s rig (None: the single-spring rig).
 
-    RecordError (one line) for a record or map that cannot be used, or one without the base motion (or, open loop, the valve voltage).
+    RecordError (one line) for a record or map that cannot be used, or one without the base motion (or, open loop, the
+    valve voltage): on a network rig every post's and every valve's (:func:`twin.measured.network_replay.check_drive`).
     """
     from . import read_record
 
+    if loaded is not None and loaded.is_network:
+        from .rig_quantities import quantities_of
+
+        if channel_map.quantities != quantities_of(loaded):
+            raise record_error(
+                channel_map.source,
+                "channels",
+                f"the map was read for another rig than {loaded.rig_description.name!r}: read it for the scenario's rig "
+                "(twin.measured.load_map(path, quantities_of(loaded)), as twin replay does)",
+            )
     rec = read_record(record_path, channel_map.time)
     measured = channel_map.apply(rec, rate=rate)
+    if loaded is not None and loaded.is_network:
+        from .network_replay import check_drive
+
+        check_drive(measured, loaded, channel_map.source, controller)
+        return measured
     if "xd_m" not in measured.channels:
         raise record_error(channel_map.source, "channels.xd", "a replay needs the base motion: map xd (the achieved table displacement)")
     if not controller and "valve_voltage_v" not in measured.channels:
@@ -158,7 +175,7 @@ def replay(
     from ..api import load_scenario
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
-    measured = prepare(record_path, channel_map, base.scenario.controller.rate, controller=controller)
+    measured = prepare(record_path, channel_map, base.scenario.controller.rate, controller=controller, loaded=base)
     return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=Path(record_path).name)
 
 
@@ -170,6 +187,14 @@ def replay_measured(
     rate = base.scenario.controller.rate
     duration = float(measured.t_s[-1])
     folder = Path(out) if out is not None else None
+    if base.is_network:
+        from .network_replay import frf_per_spring, play
+
+        with ride_folder(folder) as where:
+            run = play(measured, base, where, controller=controller, out=folder, record=record, progress=progress)
+        table = scores(run.channels, measured.channels, rate, [name for name in measured.channels if name != "t_s"])
+        frf = frf_per_spring(run.channels, measured.channels, base, rate)
+        return _finish(run, measured, table, frf, folder, controller=controller, record=record, title=title, duration=duration)
     with ride_folder(folder) as where:
         # what scenario.toml shows for an open-loop replay; the playback runs
         shown = (
@@ -189,18 +214,35 @@ def replay_measured(
             progress=progress,
             calibration=base.calibration,
         )
-    loaded = run.loaded
     table = scores(run.channels, measured.channels, rate)
+    return _finish(
+        run,
+        measured,
+        table,
+        frf_errors(run.channels, measured.channels, rate),
+        folder,
+        controller=controller,
+        record=record,
+        title=title,
+        duration=duration,
+    )
+
+
+def _finish(
+    run, measured: Measured, table: dict, frf: dict, folder: Path | None, *, controller: bool, record: bool, title: str, duration: float
+) -> Replay:
+    """The replay's document (``replay.json``) and, with ``folder``, its files: ``measured.csv``, ``replay.json``, ``replay.png``, the overlays."""
+    loaded = run.loaded
     document = {
         "record": measured.source,
         "scenario": loaded.scenario.name,
         "mode": "closed loop (the scenario's controller)" if controller else "open loop (the measured valve voltage)",
         "status": run.status,
         "duration_s": duration,
-        "rate_hz": rate,
+        "rate_hz": loaded.scenario.controller.rate,
         "t0_record_s": measured.t0,
         "metrics": table,
-        "frf": frf_errors(run.channels, measured.channels, rate),
+        "frf": frf,
     }
     if folder is not None:
         from ..util.atomic import write_bytes
@@ -320,11 +362,12 @@ motion (a 20 Hz servo) a displacement transducer's record is its noise, and play
 into the velocity feed-forward, would shake the table and dither the bag's dry friction as the rig's table never was."""
 
 
-def drive(measured: Measured) -> np.ndarray:
-    """The shaker's command [m]: the measured Xd low-passed at :data:`DRIVE_LOWPASS` (zero phase), unfiltered for a record too short to filter."""
+def drive(measured: Measured, name: str = "xd_m") -> np.ndarray:
+    """The shaker's command [m]: the measured ``name`` (Xd; a post's ``xd_<post>_m``) low-passed at :data:`DRIVE_LOWPASS`
+    (zero phase), unfiltered for a record too short to filter."""
     from scipy.signal import butter, sosfiltfilt
 
-    xd = measured.channels["xd_m"]
+    xd = measured.channels[name]
     sos = butter(4, DRIVE_LOWPASS, fs=measured.rate, output="sos")
     return sosfiltfilt(sos, xd) if DRIVE_LOWPASS < measured.rate / 2 and xd.size > 60 else xd
 
@@ -355,14 +398,20 @@ PANELS = (
 
 
 def plot(twin: dict[str, np.ndarray], measured: Measured, table: dict[str, dict[str, float]], path: Path, title: str = "") -> None:
-    """Measured (dashed) over the twin, one panel per channel of :data:`PANELS` the record holds, NRMSE in each title."""
+    """Measured (dashed) over the twin, one panel per channel of :data:`PANELS` the record holds (a network rig's: per
+    channel both hold), NRMSE in each title."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     panels = [p for p in PANELS if p[0] in measured.channels and p[0] in twin]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    if not panels:  # a network rig's record: every channel both hold, by element
+        from .overlay import shared
+
+        panels = [(name, title, scale, unit) for name, _, title, scale, unit in shared(twin, measured)[0]]
+    height = 2.2 if len(panels) <= 6 else 1.5
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, height * len(panels) + 0.6), sharex=True, squeeze=False)
     n = min(twin["t_s"].size, measured.t_s.size)
     for ax, (name, label, scale, unit) in zip(axes[:, 0], panels):
         ax.plot(measured.t_s[:n], measured.channels[name][:n] * scale, color="C3", lw=0.9, ls="--", label="measured", zorder=2)
@@ -373,10 +422,10 @@ def plot(twin: dict[str, np.ndarray], measured: Measured, table: dict[str, dict[
         if half < 0.05 * max(abs(middle), 1.0):  # a (nearly) constant channel: show it as constant, not its ripple magnified
             ax.set_ylim(middle - 0.05 * max(abs(middle), 1.0), middle + 0.05 * max(abs(middle), 1.0))
         score = table.get(name, {})
-        ax.set_ylabel(f"{label} [{unit}]")
-        ax.set_title(
-            f"{label}: NRMSE {100 * score.get('nrmse', float('nan')):.2f} %, r = {score.get('correlation', float('nan')):.4f}", fontsize=9, loc="left"
-        )
+        ax.set_ylabel(f"{label} [{unit}]" if len(label) <= 14 else f"[{unit}]")  # a long element name: in the title only
+        nrmse, r = score.get("nrmse", float("nan")), score.get("correlation", float("nan"))
+        verdict = f"NRMSE {100 * nrmse:.2f} %, r = {r:.4f}" if np.isfinite(nrmse) and np.isfinite(r) else "constant in the record (no NRMSE, no r)"
+        ax.set_title(f"{label}: {verdict}", fontsize=9, loc="left")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")

@@ -4,7 +4,7 @@ The compiled loop (:func:`twin.rig.network_stepping.advance_network`) steps the 
 whole pneumatic network; this object builds its arrays from the description and its trim, runs it control sample
 by control sample and returns every channel of :mod:`twin.rig.description.channels` with the run's events.
 :func:`from_scenario` builds it from a loaded scenario: each post plays the scenario's excitation ``delay`` later
-(a road's wheelbase over the speed), on its wheel track's road (posts at one lateral position y share a track, the
+(a road's wheelbase over the speed), or its own ``[excitations.<post>]``, on its wheel track's road (posts at one lateral position y share a track, the
 left one first: an ``iso8608`` road's ``coherence`` sets how alike the others are to it); every valve holds the voltage of the scenario's ``closed`` (0 V) or
 ``fixed`` controller (the loop then runs 0.1 s of samples a call), or a rig controller
 (:class:`~twin.control.rig_controller.RigController`: a ``decentralized`` or ``modal_skyhook`` law, a user's, or a
@@ -407,15 +407,16 @@ class _Arrays:
         )  # fmt: skip
 
 
-def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
+def from_scenario(loaded, controller=None) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
     """The run of a loaded scenario on a network rig, and each post's commanded displacement [m] and velocity [m/s]
-    per physics step (module docstring); ScenarioError on ``excitation`` for a command beyond a post's stroke."""
+    per physics step (module docstring); ScenarioError on ``excitation`` for a command beyond a post's stroke.
+    ``controller``: a :class:`RigController` (or a single-spring Controller) instead of the scenario's ``[controller]``."""
     from ..scenario.command import command_signal
 
     s, described = loaded.scenario, loaded.rig_description
     spec = described.description
     config = s.controller
-    held = config.type in ("closed", "fixed")
+    held = controller is None and config.type in ("closed", "fixed")
     volts = config.voltage if config.type == "fixed" else 0.0
     try:
         run = NetworkRun(
@@ -425,7 +426,11 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
             voltages={name: volts for name, valve in spec.valves.items() if valve.kind in COMMANDED} if held else None,
             seed=s.seed,
             free_stroke=s.physics.free_stroke,
-            controller=None if held else rig_controller(config, list(spec.springs), loaded.base_dir),
+            controller=None
+            if held
+            else given_controller(controller)
+            if controller is not None
+            else rig_controller(config, list(spec.springs), loaded.base_dir),
         )
     except BindingError as err:
         raise loaded.error(err.key, err.message) from None
@@ -435,7 +440,7 @@ def from_scenario(loaded) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
     tracks = sorted({float(post.position[1]) for post in spec.posts.values()}, reverse=True)  # the left one first (y left positive)
     for p, (name, post) in enumerate(spec.posts.items()):
         track = tracks.index(float(post.position[1]))
-        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"), track)
+        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"), track, name)
         base[p], velocity[p] = x, np.where(t >= post.delay, v, 0.0)
     return run, base, velocity
 
@@ -465,3 +470,15 @@ def rig_controller(config, springs: list[str], base_dir) -> RigController:
     except PluginError as err:
         raise BindingError(err.key, err.message) from None
     return law if isinstance(law, RigController) else SpringLaw(law)
+
+
+def given_controller(controller) -> RigController:
+    """A controller instance given to the run: a RigController as it is, a single-spring Controller through SpringLaw."""
+    from ..control.base import Controller
+    from ..control.rig_controller import SpringLaw
+
+    if isinstance(controller, RigController):
+        return controller
+    if isinstance(controller, Controller):
+        return SpringLaw(controller)
+    raise BindingError("controller", f"expected a twin.control.RigController or Controller instance, got {type(controller).__name__}")

@@ -45,8 +45,10 @@ def check_inputs(loaded: LoadedScenario) -> None:
                 f"{type(built).__name__} is a RigController: it runs by itself (type = 'python'); decentralized runs a single-spring "
                 "Controller per spring",
             )
-    ex = loaded.scenario.excitation
-    if isinstance(ex, RideFileExcitation):
+    tables = [("excitation", loaded.scenario.excitation)] + [(f"excitations.{post}", ex) for post, ex in loaded.scenario.excitations.items()]
+    for key, ex in tables:
+        if not isinstance(ex, RideFileExcitation):
+            continue
         path = Path(ex.path)
         if not path.is_absolute():
             path = loaded.base_dir / path
@@ -56,26 +58,30 @@ def check_inputs(loaded: LoadedScenario) -> None:
             is_file = False
         if not is_file:
             raise loaded.error(
-                "excitation.path", f"expected a ride file (CSV time,displacement; relative paths start at the scenario's folder), {path} not found"
+                f"{key}.path", f"expected a ride file (CSV time,displacement; relative paths start at the scenario's folder), {path} not found"
             )
         t = np.array([0.0, loaded.scenario.duration])
         try:
             with np.errstate(all="ignore"):
                 ex._generate(t, loaded.scenario.seed, loaded.base_dir)
         except RideFileError as err:
-            raise loaded.error("excitation.path", str(err)) from None
+            raise loaded.error(f"{key}.path", str(err)) from None
 
 
-def command_signal(loaded: LoadedScenario, t: np.ndarray, stroke: tuple[float, str] | None = None, track: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s] (of a network rig's wheel track ``track``).
+def command_signal(
+    loaded: LoadedScenario, t: np.ndarray, stroke: tuple[float, str] | None = None, track: int = 0, post: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Commanded base displacement [m] and velocity [m/s] at times ``t`` [s] (of a network rig's wheel track ``track``;
+    of its post ``post``: that post's ``[excitations.<post>]`` if the scenario gives one).
 
     Raises :class:`~.errors.ScenarioError` on ``excitation`` when the command is not finite or leaves the
     shaker's stroke (``rig.shaker.stroke``, either side of mid-stroke; ``stroke``: another one [m] and how to name it).
     """
     s = loaded.scenario
     with _generation_errors(loaded):
-        x, v = s.excitation.generate(t, s.seed, loaded.base_dir, track)
-    scan = _Scan(loaded, stroke)
+        excitation = s.excitations.get(post, s.excitation) if post is not None else s.excitation
+        x, v = excitation.generate(t, s.seed, loaded.base_dir, track)
+    scan = _Scan(loaded, stroke, f"excitations.{post}" if post in s.excitations else "excitation")
     scan.add(t, x, v)
     scan.verdict()
     return x, v
@@ -97,8 +103,8 @@ class _Scan:
     """What is wrong with a command seen piece by piece, said as for the whole: a non-finite displacement first, then
     the largest excursion beyond the stroke (its first sample), then a non-finite velocity."""
 
-    def __init__(self, loaded: LoadedScenario, stroke: tuple[float, str] | None = None) -> None:
-        self.loaded = loaded
+    def __init__(self, loaded: LoadedScenario, stroke: tuple[float, str] | None = None, key: str = "excitation") -> None:
+        self.loaded, self.key = loaded, key
         self.stroke, self.stroke_name = stroke or (loaded.scenario.rig.shaker.stroke, "rig.shaker.stroke")
         self.peak, self.peak_x, self.peak_t = -1.0, 0.0, 0.0
         self.finite_v = True
@@ -106,7 +112,7 @@ class _Scan:
     def add(self, t: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
         if not np.all(np.isfinite(x)):
             raise self.loaded.error(
-                "excitation", "expected a finite command; this one overflows (check the amplitudes, the scale, the ride file's values)"
+                self.key, "expected a finite command; this one overflows (check the amplitudes, the scale, the ride file's values)"
             )
         if x.size:
             i = int(np.argmax(np.abs(x)))
@@ -118,12 +124,12 @@ class _Scan:
         stroke, x = self.stroke, self.peak_x
         if self.peak > stroke:
             raise self.loaded.error(
-                "excitation",
+                self.key,
                 f"expected a base motion within the shaker's stroke ({self.stroke_name} = +-{stroke * 1000:g} mm, {stroke / INCH:g} in), "
                 f"the command reaches {x * 1000:.6g} mm ({x / INCH:.4g} in) at t = {self.peak_t:g} s",
             )
         if not self.finite_v:
-            raise self.loaded.error("excitation", "expected a finite command; its velocity is not finite")
+            raise self.loaded.error(self.key, "expected a finite command; its velocity is not finite")
 
 
 COMMAND_BLOCKS = 8

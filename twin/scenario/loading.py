@@ -69,7 +69,7 @@ def _validated(
         related = complaint.related + _element_names(described, complaint.keys)
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
     if context:
-        _runs_on_a_network(scenario, source, overrides)
+        _runs_on_a_network(scenario, source, overrides, tuple(described.description.posts) if described is not None else ())
     elif scenario.controller.type in RIG_LAWS:
         raise ScenarioError(
             line(
@@ -78,6 +78,15 @@ def _validated(
                 f"{scenario.controller.type!r} controls the many valves of a network rig (rig.description); on the single-spring rig name "
                 "the law itself (type = 'skyhook', 'hybrid', ...)",
                 blame(overrides, ["controller"], ()),
+            )
+        )
+    elif scenario.excitations:
+        raise ScenarioError(
+            line(
+                source,
+                "excitations",
+                "an excitation per post needs a network rig with several posts (rig.description); the single-spring rig plays [excitation]",
+                blame(overrides, ["excitations"], ()),
             )
         )
     elif scenario.events:
@@ -108,8 +117,19 @@ def _network_rig(rig: dict[str, Any], table: dict[str, Any], source: str, overri
         raise ScenarioError(line(source, ".".join(keys), err.message, blame(overrides, keys, ()))) from None
 
 
-def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str]) -> None:
-    """What a network rig's run takes: the physical model, and a controller in the twin's process (not an external one yet)."""
+def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str], posts: tuple[str, ...]) -> None:
+    """What a network rig's run takes: the physical model, a controller in the twin's process (not an external one
+    yet), and ``[excitations.<post>]`` only of the rig's ``posts``."""
+    for name in scenario.excitations:
+        if name not in posts:
+            raise ScenarioError(
+                line(
+                    source,
+                    f"excitations.{name}",
+                    f"the rig has no post {name!r} (its posts: {', '.join(posts)})",
+                    blame(overrides, ["excitations", name], ()),
+                )
+            )
     if scenario.physics.model != "physical":
         raise ScenarioError(
             line(

@@ -104,6 +104,10 @@ class Scenario(Strict):
     seed: int = Field(0, ge=0, description="[1] seed of the random road's phases and the sensor noise (a whole number >= 0)")
     physics: PhysicsConfig = PhysicsConfig()
     excitation: ExcitationConfig
+    excitations: dict[str, ExcitationConfig] = Field(
+        default_factory=dict,
+        description="a network rig's posts that play their own excitation instead of [excitation] (by post name; their delay still applies)",
+    )
     controller: ControllerConfig = ClosedConfig()
     rig: RigParams = Field(default_factory=RigParams)  # the loader puts the table on the chosen parameter set (scenario/loading.py)
     expect: list[Expectation] = []
