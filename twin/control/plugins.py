@@ -16,16 +16,21 @@ quantity string (``"1.5 kN*s/m"``) and reaches the constructor as a float in tha
 passed as TOML gave it (a number, string, boolean, array or table).
 
 A file is executed afresh at every load (an edited plugin is what runs), as a module named after its path's hash,
-so a sweep or compare worker, which receives only the scenario, loads it again from the file. Every problem raises
+so a sweep or compare worker, which receives only the scenario, loads it again from the file. Its folder is added at
+the end of ``sys.path``, so helper modules beside it import by name (``import my_filters``; a name an installed
+module has is that module's). A plugin that exits while it loads (``sys.exit``, an argument parser at import) is a
+:class:`PluginError` too. Every problem raises
 :class:`PluginError` naming the scenario key (``controller.class`` or ``controller.params.<name>``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import inspect
+import io
 import math
 import re
 import sys
@@ -82,12 +87,25 @@ def _from_file(path: Path, name: str) -> Any:
         raise PluginError("controller.class", f"{path} cannot be loaded as a Python module")
     module = importlib.util.module_from_spec(spec)
     sys.modules[module_name] = module  # dataclasses and pickle look classes up by module
+    folder = str(path.resolve().parent)
+    if folder not in sys.path:  # the plugin's helper modules beside it import (after every installed module: none is shadowed)
+        sys.path.append(folder)
+    said = io.StringIO()
     try:
-        spec.loader.exec_module(module)
-    except Exception as err:  # noqa: BLE001 - any error in the user's file is this key's error
+        with contextlib.redirect_stderr(said):  # an argument parser's usage text, say: in the one-line error if it fails
+            spec.loader.exec_module(module)
+    except (Exception, SystemExit) as err:  # noqa: BLE001 - any error in the user's file is this key's error, an exit too
         sys.modules.pop(module_name, None)
-        raise PluginError("controller.class", f"{path} raised {_what(err)} while loading") from None
+        last = said.getvalue().strip().splitlines()[-1:] or [""]
+        quoted = f"; it wrote {last[0].strip()!r} to stderr" if last[0].strip() else ""
+        raise PluginError("controller.class", f"{path} raised {_what(err)} while loading{_exit_hint(err)}{quoted}") from None
+    sys.stderr.write(said.getvalue())  # what a plugin that loaded says goes where it meant it to
     return _attribute(module, name, str(path))
+
+
+def _exit_hint(err: BaseException) -> str:
+    """What to say of a plugin that exits while it loads (``sys.exit``, an argument parser at import)."""
+    return " (a plugin must not exit: parse arguments under if __name__ == '__main__')" if isinstance(err, SystemExit) else ""
 
 
 def _from_module(where: str, name: str) -> Any:
@@ -95,8 +113,8 @@ def _from_module(where: str, name: str) -> Any:
         module = importlib.import_module(where)
     except ImportError as err:
         raise PluginError("controller.class", f"expected an importable module:Class, cannot import {where!r}: {err}") from None
-    except Exception as err:  # noqa: BLE001
-        raise PluginError("controller.class", f"module {where!r} raised {_what(err)} while loading") from None
+    except (Exception, SystemExit) as err:  # noqa: BLE001
+        raise PluginError("controller.class", f"module {where!r} raised {_what(err)} while loading{_exit_hint(err)}") from None
     return _attribute(module, name, f"module {where!r}")
 
 
@@ -110,7 +128,7 @@ def _from_entry_point(name: str) -> Any:
         )
     try:
         return found[0].load()
-    except Exception as err:  # noqa: BLE001
+    except (Exception, SystemExit) as err:  # noqa: BLE001
         raise PluginError("controller.class", f"entry point {name!r} ({found[0].value}) cannot be loaded: {_what(err)}") from None
 
 
@@ -173,7 +191,7 @@ def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Pa
         raise PluginError(key, f"{cls.__name__}(rate, **params) refuses them: {err}") from None
     try:
         controller = cls(rate, **kwargs)
-    except Exception as err:  # noqa: BLE001 - the constructor's complaint about its params
+    except (Exception, SystemExit) as err:  # noqa: BLE001 - the constructor's complaint about its params (or its exit)
         raise _constructor_error(cls, params, err) from None
     if not (isinstance(getattr(controller, "rate", None), (int, float)) and math.isclose(controller.rate, rate)):
         base = "RigController" if isinstance(controller, RigController) else "Controller"
@@ -185,7 +203,7 @@ _QUANTITY = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z%Â°Â
 """A string that reads as a number with a unit (``"7 V"``, ``"1.2 kN*s/m"``)."""
 
 
-def _constructor_error(cls: type, params: Mapping[str, Any], err: Exception) -> PluginError:
+def _constructor_error(cls: type, params: Mapping[str, Any], err: BaseException) -> PluginError:
     """The constructor's failure; where a parameter it got as a string reads as a quantity (``"7 V"``, not declared
     in ``param_units``), the error names that parameter and how to have it converted."""
     units = getattr(cls, "param_units", {}) or {}

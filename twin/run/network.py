@@ -188,7 +188,11 @@ class NetworkRun:
         finally:
             close = getattr(self.controller, "close", None)
             if close is not None:
-                close()
+                try:
+                    close()
+                except (Exception, SystemExit) as err:  # noqa: BLE001 - the run has finished: a failing close() is an event, not a traceback
+                    detail = f"the controller's close() raised {type(err).__name__}: {err} (after its last sample)"
+                    events.append(Event(float(self.rig.data.time), "controller_close_error", " ".join(detail.split())))
         cols = self.columns
         channels = {name: a.rows[:j, i].copy() for i, name in enumerate(cols.names)}
         units = {name: cols.unit(name) for name in cols.names}
@@ -333,6 +337,8 @@ class _Commands:
             return "controller_error", Event(t, err.event, " ".join(str(err).split()), True)
         except Exception as err:  # noqa: BLE001 - a controller's failure ends the run with an event, never a traceback
             return "controller_error", Event(t, "controller_error", " ".join(f"{type(err).__name__}: {err}".split()), True)
+        except SystemExit as err:  # a law that calls sys.exit: the run ends as for any failure of the law
+            return "controller_error", Event(t, "controller_error", f"the controller exited (SystemExit: {err.code!r}) in update or outputs", True)
         for v, col, (crack, span, on_off), value in zip(self.valve_rows, self.volt_cols, self.laws, volts, strict=True):
             if on_off:
                 valves[v, TARGET] = 1.0 if value >= crack else 0.0

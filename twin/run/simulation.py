@@ -110,6 +110,13 @@ def command_volts(value: object) -> float:
     raise BadCommand(f"update returned {value!r} ({type(value).__name__}), expected a number of volts")
 
 
+def _failure(err: Exception) -> str:
+    """The detail of a controller's failure: its exception, or what its ``outputs()`` got wrong (a struct error packing it)."""
+    if isinstance(err, struct.error):
+        return f"outputs() returned values that are not one float per signal ({err})"
+    return f"{type(err).__name__}: {err}"
+
+
 class Simulation:
     """One run of a scenario. Build, then :meth:`run`."""
 
@@ -359,6 +366,7 @@ class Stepping:
                         volts = update(t, row_values[b + xs_col] / sx, row_values[b + xd_col] / sx, row_values[b + ps_col] / sp)
                         if not (isinstance(volts, float) and -inf < volts < inf):  # NaN fails both comparisons; ~60 ns a sample
                             volts = command_volts(volts)
+                        signals = pack(*outputs()) if record is not None else b""
                     except ControllerDiverged as err:
                         events.append(Event(t, "diverged", str(err), True))
                         self.status = "diverged"
@@ -368,8 +376,12 @@ class Stepping:
                         self.status = "controller_error"
                         break
                     except Exception as err:  # noqa: BLE001 - a controller's failure ends the run with an event, never a traceback
-                        detail = str(err) if isinstance(err, BadCommand) else f"{type(err).__name__}: {err}"
+                        detail = str(err) if isinstance(err, BadCommand) else _failure(err)
                         events.append(Event(t, "controller_error", " ".join(detail.split()), True))
+                        self.status = "controller_error"
+                        break
+                    except SystemExit as err:  # a law that calls sys.exit: the run ends as for any failure of the law
+                        events.append(Event(t, "controller_error", f"the controller exited (SystemExit: {err.code!r}) in update or outputs", True))
                         self.status = "controller_error"
                         break
                     valve.command(volts)
@@ -377,7 +389,7 @@ class Stepping:
                     if loads is not None:
                         qfrc[jc] = -loads[k]
                     if record is not None:
-                        record(pack(*outputs()))
+                        record(signals)
                     j += 1
                     if j == chunk and sink is not None and k < n_steps:
                         self.hand_over(j)
@@ -421,7 +433,11 @@ class Stepping:
         self.handlers.restore()
         close = getattr(self.sim.controller, "close", None)
         if close is not None:
-            close()
+            try:
+                close()
+            except (Exception, SystemExit) as err:  # noqa: BLE001 - the run has finished: its close() failing is a warning, not a traceback
+                detail = f"the controller's close() raised {type(err).__name__}: {err} (after its last sample)"
+                self.events.append(Event(self.k * self.sim.dt, "controller_close_error", " ".join(detail.split())))
         if self.bar is not None:
             self.bar.close()
 
