@@ -256,3 +256,37 @@ def test_default_bounds_and_the_parameter_limits():
     (slope,) = parse_parameters("rig.spring.aeff_slope", loaded)  # negative: the span keeps its sign
     assert (slope.lower, slope.upper) == pytest.approx((-0.063, -0.007))
     assert np.isfinite(slope.scale) and slope.scale == pytest.approx(0.021)
+
+
+def test_records_of_different_lengths_fit_as_their_concatenation(tmp_path):
+    """Issue 27 item 1: three records whose lengths do not divide one another (2, 2.7 and 3.4 s) fit in one call; the
+    residual vector is each record's residuals one after the other, and the correlation time pools the blocks by
+    their own sizes (the equal split that crashed on these lengths is gone)."""
+    from twin.measured.fit import channel_names, pooled_correlation_time, residuals
+    from twin.measured.replay import DEFAULT_SCENARIO, prepare
+
+    for name, duration in (("a", 2.0), ("b", 2.7), ("c", 3.4)):
+        make_records(step(duration) if name != "b" else sweep(duration), tmp_path, name=name, formats=("csv",))
+    channel_map = load_map(tmp_path / "synthetic.map.toml")
+    paths = [tmp_path / f"synthetic_{n}.csv" for n in ("a", "b", "c")]
+    truths = json.loads((tmp_path / "synthetic_a.truth.json").read_text())["parameters"]
+    others = [f"{k}={v!r}" for k, v in truths.items() if k != "rig.spring.bag_damping"]  # the other two at their truth
+    result = fit(paths, channel_map, "rig.spring.bag_damping", overrides=others, workers=1)
+    assert result.x[0] == pytest.approx(truths["rig.spring.bag_damping"], rel=0.05)
+
+    from twin.api import load_scenario
+
+    scenario = load_scenario(DEFAULT_SCENARIO, others)
+    names = channel_names(None)
+    measured = [prepare(p, channel_map, scenario.scenario.controller.rate) for p in paths]
+    sizes = [m.channels[n].size for m in measured for n in names]
+    assert len(set(sizes)) == 3  # an equal split would cut them wrongly (or, where the sum does not divide, fail)
+    norms = [{n: float(np.sqrt(np.mean(np.square(m.channels[n] - np.mean(m.channels[n]))))) for n in names} for m in measured]
+    task = {"scenario": scenario, "calibration": calibration_choice(None), "parameters": result.parameters, "channels": names, "controller": False}
+    together = residuals(result.x, {**task, "measured": measured, "norms": norms})
+    by_hand = np.concatenate([residuals(result.x, {**task, "measured": [m], "norms": [nm]}) for m, nm in zip(measured, norms)])
+    np.testing.assert_array_equal(together, by_hand)
+    taus = [2.0, 5.0, 1.0, 3.0, 4.0, 6.0]
+    blocks = np.split(together, np.cumsum(sizes)[:-1])
+    pooled = pooled_correlation_time(together, sizes, taus)
+    assert pooled * np.sum(together**2) == pytest.approx(sum(t * np.sum(b**2) for t, b in zip(taus, blocks)))

@@ -255,6 +255,16 @@ def residuals(x: Sequence[float], task: dict[str, Any]) -> np.ndarray:
     return np.concatenate(blocks)
 
 
+def pooled_correlation_time(residuals: np.ndarray, sizes: Sequence[int], taus: Sequence[float]) -> float:
+    """The correlation time [samples] that inflates the pooled residual variance as each block's own does: the blocks'
+    (``sizes``: one per record and channel, in :func:`residuals`' order) times ``taus`` weighted by their sums of
+    squares, so ``tau * sum(r^2) = sum_b tau_b * sum(r_b^2)`` (records of any lengths; a block counts by its size)."""
+    blocks = np.split(np.asarray(residuals, dtype=float), np.cumsum(sizes)[:-1])
+    squares = np.array([float(np.sum(np.square(b))) for b in blocks])
+    total = float(squares.sum())
+    return float(np.dot(squares, taus) / total) if total > 0 else float(np.mean(taus)) if len(taus) else 1.0
+
+
 def fit_start(task: dict[str, Any]) -> StartResult:
     """One start (``task["start"]``, SI): least_squares from there (the function :func:`fit` maps over its starts)."""
     params: list[FitParameter] = task["parameters"]
@@ -369,7 +379,9 @@ def fit(
     best = min(usable, key=lambda r: r.cost)
     assert best.jac is not None and best.residuals is not None
     x = np.array(best.x)
-    tau = float(np.mean([correlation_time(block) for block in np.split(best.residuals, len(measured) * len(names))]))
+    sizes = [m.channels[name].size for m in measured for name in names]  # the blocks residuals() makes, by record and channel
+    taus = [correlation_time(block) for block in np.split(best.residuals, np.cumsum(sizes)[:-1])]
+    tau = pooled_correlation_time(best.residuals, sizes, taus)
     at_bound = [bool(np.isclose(v, p.lower, rtol=1e-6, atol=0) or np.isclose(v, p.upper, rtol=1e-6, atol=0)) for v, p in zip(x, parameters)]
     unc = uncertainty(
         best.jac, best.residuals, x, np.array([p.scale for p in parameters]), [p.key for p in parameters], correlation_time=tau, at_bound=at_bound
