@@ -1,7 +1,10 @@
 """What a run folder holds: ``twin check-run RUN``.
 
 A run that ended (completed, stopped by an interlock, interrupted) has ``metrics.json``, written last:
-its ``status`` says how it ended and every other file is complete. A run that did not end (killed with
+its ``status`` says how it ended and every other file is complete: each is read back whole to show it (the time
+series' archive members against their CRCs, the MCAP log to its summary, the Rerun recording by ``rerun rrd
+verify``). A folder whose ``metrics.json`` is not a JSON object, or one of whose files does not read back (cut,
+overwritten, damaged on disk), is ``damaged``: the line names the file and what its reader said (exit 1). A run that did not end (killed with
 SIGKILL, a power cut, the machine gone) has no ``metrics.json``: its status is ``incomplete`` and its
 streamed files are still under their ``.part`` names, each readable up to its last complete chunk
 (:data:`twin.run.simulation.CHUNK_S` of simulated time): the time series (:func:`twin.files.folder.load_timeseries` reads it),
@@ -32,7 +35,7 @@ class FolderReport:
 
     @property
     def complete(self) -> bool:
-        return self.status != "incomplete"
+        return self.status not in ("incomplete", "damaged")
 
 
 def _span(t) -> str:
@@ -46,12 +49,20 @@ def check_run(folder: str | Path) -> FolderReport:
         raise FileNotFoundError(f"{folder}: not a run folder (no scenario.toml)")
     metrics = folder / "metrics.json"
     if metrics.is_file():
-        doc = json.loads(metrics.read_text())
+        doc, problem = _metrics_document(metrics)
+        if problem is not None:
+            return FolderReport(folder, "damaged", [f"metrics.json: {problem}"])
         report = FolderReport(folder, str(doc.get("status")))
         report.lines.append(f"metrics.json: status {report.status}, sim time {doc.get('sim_time_s')} s, passed {doc.get('passed')}")
-        for name in (NPZ_NAME, RRD_NAME, MCAP_NAME):
-            if (folder / name).is_file():
-                report.lines.append(f"{name}: complete ({(folder / name).stat().st_size / 1e6:.1f} MB)")
+        for name, check in ((NPZ_NAME, _npz_problem), (RRD_NAME, _rrd_problem), (MCAP_NAME, _mcap_problem)):
+            path = folder / name
+            if path.is_file():
+                problem = check(path)
+                if problem is None:
+                    report.lines.append(f"{name}: complete ({path.stat().st_size / 1e6:.1f} MB), read back whole")
+                else:
+                    report.status = "damaged"
+                    report.lines.append(f"{name}: damaged: {problem}")
         return report
     report = FolderReport(folder, "incomplete")
     report.lines.append("metrics.json: missing (the run did not end: killed, or its machine stopped)")
@@ -76,6 +87,51 @@ def check_run(folder: str | Path) -> FolderReport:
     if part.is_file():
         report.lines.append(f"{part.name}: {rrd_verify(part)}")
     return report
+
+
+def _metrics_document(path: Path) -> tuple[dict, str | None]:
+    """``metrics.json`` as a dict, or what is wrong with it (not UTF-8 JSON, not an object)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        return {}, f"not readable as JSON ({err})"
+    if not isinstance(doc, dict):
+        return {}, f"expected a JSON object (the run's metrics), got {type(doc).__name__} {json.dumps(doc)[:40]}"
+    return doc, None
+
+
+def _npz_problem(path: Path) -> str | None:
+    """What keeps the time series from being read back whole (a cut or corrupt archive), None when every member checks."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except (OSError, zipfile.BadZipFile, EOFError) as err:
+        return f"{type(err).__name__}: {err}"
+    return f"member {bad} fails its CRC check" if bad is not None else None
+
+
+def _mcap_problem(path: Path) -> str | None:
+    """What keeps the MCAP log from being read back whole (no footer, a cut chunk), None when it reads."""
+    from mcap.reader import make_reader
+
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f)
+            if reader.get_summary() is None:
+                return "no summary section (the file was cut before its end)"
+            for _ in reader.iter_messages():
+                pass
+    except Exception as err:  # noqa: BLE001 - whatever the reader says of the file is the report
+        return f"{type(err).__name__}: {err}"
+    return None
+
+
+def _rrd_problem(path: Path) -> str | None:
+    """What ``rerun rrd verify`` finds wrong with the Rerun recording, None when it verifies."""
+    said = rrd_verify(path)
+    return None if said.startswith("rerun rrd verify: ok") or said.startswith("not verified") else said
 
 
 def rrd_verify(path: Path) -> str:
