@@ -86,8 +86,8 @@ def network_modes(described: Described, rate: float = 2000.0, voltages: dict[str
             gas.ch[int(gas.sp[s, S_CHAMBER]), C_VOLUME] = spring_volume(gas.sp, s, gas.tables, float(last[s]))
             gas.sp[s, S_XR] = last[s]
         xr = strokes(data.qpos)
-        force = gas.advance(xr)
-        data.ctrl[rig.spring_actuator] = force
+        force = gas.advance(np.concatenate([xr, np.zeros(len(gas.pistons))]))  # a piston held where it starts
+        data.ctrl[rig.spring_actuator] = force[:n_springs]
         data.ctrl[rig.post_actuator] = offsets
         mujoco.mj_step(m, data)
         return np.concatenate([data.qpos, data.qvel, gas.ch[gas_rows, C_MASS], gas.ch[gas_rows, C_TEMPERATURE], xr])

@@ -150,12 +150,12 @@ def check_binding(controller: RigController, rig: RigView) -> None:
 
 
 def command_volts(value: object, actuator: str) -> float:
-    """``value`` (a command ``update`` returned) as a float [V]; ValueError naming ``actuator`` if it is not a finite real number."""
+    """``value`` (a command ``update`` returned: volts, or a piston's metres) as a float; ValueError naming ``actuator`` if it is not a finite real number."""
     if isinstance(value, numbers.Real) and not isinstance(value, bool):
         volts = float(value)
         if math.isfinite(volts):
             return volts
-    raise ValueError(f"update returned {value!r} for {actuator}, expected a finite voltage")
+    raise ValueError(f"update returned {value!r} for {actuator}, expected a finite number (volts for a valve, metres for a piston)")
 
 
 def _unit_inputs(unit: SpringUnit, key: str) -> tuple[str, str, str, str]:

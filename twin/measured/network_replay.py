@@ -2,12 +2,12 @@
 measured voltage (or the scenario's controller), every mapped channel scored.
 
 As :mod:`twin.measured.replay` does for the single-spring rig, per element (:mod:`twin.measured.rig_quantities`):
-every post's achieved displacement ``xd_<post>`` (low-passed at :data:`~twin.measured.replay.DRIVE_LOWPASS`, zero
+every post's achieved displacement ``xd_<post>`` (low-passed at :data:`~twin.measured.replay_signals.DRIVE_LOWPASS`, zero
 phase) is written as ``replay_xd_<post>.csv`` and played as that post's ``[excitations.<post>]`` ride file, with the
 post's velocity feed-forward at 1 and its delay at 0 (the record holds the motion as it came); open loop every
 commanded valve plays its ``valve_voltage_<valve>`` (:class:`VoltagesPlayback`). The scores (``replay.json``
 ``metrics``) cover every channel the record and the twin share; ``frf`` holds, per spring whose ``xs_<spring>`` and
-post's ``xd_<post>`` the record has, the Xs/Xd error of :func:`~twin.measured.replay.frf_errors`.
+post's ``xd_<post>`` the record has, the Xs/Xd error of :func:`~twin.measured.replay_signals.frf_errors`.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def play(measured: Measured, base, where: Path, *, controller: bool, out: Path |
     valve its measured voltage (module docstring); returns the :class:`twin.api.Run`."""
     from ..api import run_scenario
     from ..scenario import load_dict
-    from .replay import drive, write_ride
+    from .replay_signals import drive, write_ride
 
     posts, valves = drive_quantities(base)
     raw = dict(base.raw)
@@ -101,8 +101,8 @@ def play(measured: Measured, base, where: Path, *, controller: bool, out: Path |
 
 
 def frf_per_spring(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], loaded, rate: float) -> dict[str, Any]:
-    """Per spring whose Xs and whose post's Xd the record holds: :func:`~twin.measured.replay.frf_errors` of Xs/Xd."""
-    from .replay import frf_errors
+    """Per spring whose Xs and whose post's Xd the record holds: :func:`~twin.measured.replay_signals.frf_errors` of Xs/Xd."""
+    from .replay_signals import frf_errors
 
     posts_of = loaded.rig_description.network.posts_of
     out: dict[str, Any] = {}

@@ -46,11 +46,12 @@ def _build(stamp: int):
     def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                    xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                    chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                   col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst):  # fmt: skip
+                   col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst,
+                   pistons, piston_geom, piston_work, col_pistons):  # fmt: skip
         """Physics steps ``k`` .. ``k_end - 1``, then the control sample if ``k_end == sample_at``; returns ``(k reached, why)``."""
         if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
             return k, WHY_NETWORK.reached
-        n_springs, n_posts, n_valves = xr.shape[0], post_qpos.shape[0], valves.shape[0]
+        n_springs, n_posts, n_valves, n_pistons = stroke_qpos.shape[0], post_qpos.shape[0], valves.shape[0], pistons.shape[0]
         k_in = li[I_INPUT_STEP]
         while k < k_end:
             for s in range(n_springs):
@@ -76,6 +77,14 @@ def _build(stamp: int):
                         return k, WHY_NETWORK.overrun
             for v in range(n_valves):
                 openings[v] = valve_step(valves[v])
+            for q in range(n_pistons):  # each piston towards its command (the valve's lag and rate limit); its actuator's work on the gas
+                x_old = xr[n_springs + q]
+                x_new = piston_geom[q, 0] + piston_geom[q, 1] * valve_step(pistons[q])
+                xr[n_springs + q] = x_new
+                dw = force[n_springs + q] * (x_old - x_new)
+                piston_work[q, 0] += dw
+                if dw > 0.0:
+                    piston_work[q, 1] += dw
             automatic_openings(ch, paths, openings, lev, chk, xr, gas_c[K_R])
             network_gas_step(ch, sp, paths, openings, gas_c, xr, force, tables)
             for q in range(paths.shape[0]):  # the mass each path moved, either way, over the run [kg]
@@ -147,6 +156,9 @@ def _build(stamp: int):
             row[col_automatic[a]] = openings[n_valves + a]
         for i in range(col_levelling.shape[0]):
             row[col_levelling[i]] = lev[i, L_AVERAGE]
+        for q in range(n_pistons):
+            row[col_pistons[q, 1]] = xr[n_springs + q]
+            row[col_pistons[q, 2]] = force[n_springs + q]
         if not np.isfinite(finite):
             return k, WHY_NETWORK.non_finite
         for i in range(ch.shape[0]):
@@ -165,7 +177,8 @@ def _build(stamp: int):
     def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                         xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                         chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
-                        col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst):  # fmt: skip
+                        col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst,
+                   pistons, piston_geom, piston_work, col_pistons):  # fmt: skip
         """Control samples ``j`` .. ``j_end - 1`` (sample ``j`` at physics step ``j * ratio``) and the steps between, up to
         step ``k_end`` at most; returns ``(k, j, why)``: the step reached, the samples taken, why it returned (``sampled``:
         sample ``j_end - 1`` taken or ``k_end`` reached at a sample; ``reached``: ``k_end`` between samples; a hit, an
@@ -180,6 +193,7 @@ def _build(stamp: int):
                 valves, lev, chk, moved, tables, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                 chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
                 col_springs, col_chambers, col_paths, col_valves, col_sensors, col_automatic, col_levelling, inst,
+                pistons, piston_geom, piston_work, col_pistons,
             )  # fmt: skip
             if why == WHY_NETWORK.sampled:
                 j += 1

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -71,6 +71,8 @@ class NetworkResult:
     warnings: list[str]
     moved_kg: dict[str, tuple[float, float]]
     """The gas mass each path moved over the run [kg]: from its first end to its second, and back."""
+    piston_work_j: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Per piston volume, the work its actuator did on the gas over the run [J]: net, and where it pushed (spent)."""
 
 
 class NetworkRun:
@@ -95,7 +97,9 @@ class NetworkRun:
         self.trim = t = trim(d)
         self.rig = NetworkRig(d, t, self.dt, free_stroke)
         self.gas = network_gas(d, self.dt, t)
-        self.columns: Columns = columns(d, self.gas.chambers, self.gas.path_names, self.gas.valves, self.gas.automatic)
+        self.columns: Columns = columns(d, self.gas.chambers, self.gas.path_names, self.gas.valves, self.gas.automatic, self.gas.pistons)
+        self.pistons = np.array([piston_state(spec.volumes[name], self.dt) for name in self.gas.pistons]).reshape(-1, 4)
+        self.piston_geom = np.array([[-spec.volumes[n].piston_stroke, 2.0 * spec.volumes[n].piston_stroke] for n in self.gas.pistons]).reshape(-1, 2)
         unknown = set(voltages or {}) - set(self.gas.valves)
         if unknown:
             raise ValueError(f"no commanded valve named {', '.join(sorted(unknown))}; the rig's: {', '.join(self.gas.valves) or 'none'}")
@@ -211,6 +215,7 @@ class NetworkRun:
             time.perf_counter() - wall0,
             rig.warnings(),
             {name: (float(f), float(b)) for name, (f, b) in zip(self.gas.path_names, a.moved, strict=True)},
+            {name: (float(w), float(e)) for name, (w, e) in zip(self.gas.pistons, a.piston_work, strict=True)},
         )
 
     def _loop(
@@ -237,11 +242,11 @@ class NetworkRun:
                 a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
                 self.spring_post, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
                 rig.carrier_dof, a.inputs, a.noise, a.rows, cols.posts, cols.carrier, cols.springs, cols.chambers, cols.paths,
-                cols.valves, cols.sensors, cols.automatic, cols.levelling, self.inst,
+                cols.valves, cols.sensors, cols.automatic, cols.levelling, self.inst, a.pistons, self.piston_geom, a.piston_work, cols.pistons,
             )  # fmt: skip
             if why in (WHY_NETWORK.sampled, WHY_NETWORK.reached):
                 if commands is not None and why == WHY_NETWORK.sampled:
-                    stopped = commands.sample(j - 1, k * self.dt, a.rows[j - 1], a.valves)
+                    stopped = commands.sample(j - 1, k * self.dt, a.rows[j - 1], a.valves, a.pistons)
                     if stopped is not None:
                         status, event = stopped
                         events.append(event)
@@ -290,6 +295,13 @@ class NetworkRun:
         return "non_finite_state", "a position or pressure is NaN or infinite"
 
 
+def piston_state(volume, dt: float) -> list[float]:
+    """A piston actuator's state in the valve's layout (:data:`twin.rig.valve.OPENING` ...), its position a fraction of its
+    travel: at mid travel (x = 0), its lag (``piston_bandwidth``) and its rate limit (``piston_rate_limit``) per step ``dt``."""
+    span = 2.0 * volume.piston_stroke
+    return [0.5, 0.5, 1.0 - math.exp(-2.0 * math.pi * volume.piston_bandwidth * dt), volume.piston_rate_limit * dt / span]
+
+
 class _Commands:
     """A rig controller at the control samples of one run: its readings from each sample row (volts over the
     transducer's sensitivity), its commands into the valves' targets and the rows' voltage columns, its signals."""
@@ -304,17 +316,23 @@ class _Commands:
         self.sensor_cols = run.columns.sensors[at]
         self.per_volt = 1.0 / run.inst[at, 2]
         self.readings = Readings(ctl.inputs)
-        self.valve_rows = [run.gas.valves.index(name) for name in ctl.commands]
+        valves = [name for name in ctl.commands if name in run.gas.valves]
+        self.valve_rows = [run.gas.valves.index(name) for name in valves]
         self.volt_cols = [int(run.columns.valves[v, 0]) for v in self.valve_rows]
-        specs = [d.valves[name] for name in ctl.commands]
-        self.laws = [(v.crack_voltage, v.full_voltage - v.crack_voltage, v.kind == "on_off") for v in specs]
+        self.laws = [(d.valves[n].crack_voltage, d.valves[n].full_voltage - d.valves[n].crack_voltage, d.valves[n].kind == "on_off") for n in valves]
+        self.valve_at = [ctl.commands.index(name) for name in valves]  # where each valve's command is in what update returns
+        pistons = [name for name in ctl.commands if name in run.gas.pistons]
+        self.piston_rows = [run.gas.pistons.index(name) for name in pistons]
+        self.piston_cols = [int(run.columns.pistons[p, 0]) for p in self.piston_rows]
+        self.piston_travel = [d.volumes[name].piston_stroke for name in pistons]
+        self.piston_at = [ctl.commands.index(name) for name in pistons]
         self.signal_names = tuple(f"ctrl_{name}" for name in ctl.signals)
         self.signals = np.zeros((n_samples, len(self.signal_names)))
         ctl.reset()
 
-    def sample(self, j: int, t: float, row: np.ndarray, valves: np.ndarray) -> tuple[str, Event] | None:
-        """The controller at sample ``j`` (time ``t`` [s], its ``row``): the valves' new targets; the status and the
-        terminal event if the controller failed (the sample's voltages then stay as before)."""
+    def sample(self, j: int, t: float, row: np.ndarray, valves: np.ndarray, pistons: np.ndarray) -> tuple[str, Event] | None:
+        """The controller at sample ``j`` (time ``t`` [s], its ``row``): the valves' and pistons' new targets; the status
+        and the terminal event if the controller failed (the sample's commands then stay as before)."""
         readings, ctl = self.readings, self.controller
         np.take(row, self.sensor_cols, out=readings.array)
         readings.array *= self.per_volt
@@ -339,7 +357,13 @@ class _Commands:
             return "controller_error", Event(t, "controller_error", " ".join(f"{type(err).__name__}: {err}".split()), True)
         except SystemExit as err:  # a law that calls sys.exit: the run ends as for any failure of the law
             return "controller_error", Event(t, "controller_error", f"the controller exited (SystemExit: {err.code!r}) in update or outputs", True)
-        for v, col, (crack, span, on_off), value in zip(self.valve_rows, self.volt_cols, self.laws, volts, strict=True):
+        for p, col, travel, at in zip(self.piston_rows, self.piston_cols, self.piston_travel, self.piston_at, strict=True):
+            x = volts[at]  # metres: a piston's command is its position
+            u = (x + travel) / (2.0 * travel)
+            pistons[p, TARGET] = 0.0 if u <= 0.0 else (1.0 if u >= 1.0 else u)
+            row[col] = x
+        for v, col, (crack, span, on_off), at in zip(self.valve_rows, self.volt_cols, self.laws, self.valve_at, strict=True):
+            value = volts[at]
             if on_off:
                 valves[v, TARGET] = 1.0 if value >= crack else 0.0
             else:
@@ -351,7 +375,8 @@ class _Commands:
 
 def rig_view(described: Described, trimmed, valves: tuple[str, ...]) -> RigView:
     """What a rig controller is told of ``described`` (:class:`RigView`): its springs' positions, trim loads [N],
-    transducers and valves; ``valves``: the commanded ones (the network model's order)."""
+    transducers, and its actuators: ``valves`` (the commanded ones, the network model's order), then its piston
+    volumes (commanded in metres from the position where the volume is its ``volume``)."""
     d, net = described.description, described.network
     found = instruments(described)
 
@@ -372,7 +397,8 @@ def rig_view(described: Described, trimmed, valves: tuple[str, ...]) -> RigView:
                 on_paths[0] if len(on_paths) == 1 else None,
             )
         )
-    return RigView(described.name, d.carrier.dof, float(d.carrier.mass), tuple(n for n, _, _ in found), tuple(valves), tuple(units))
+    pistons = tuple(name for name, v in d.volumes.items() if v.is_piston)
+    return RigView(described.name, d.carrier.dof, float(d.carrier.mass), tuple(n for n, _, _ in found), tuple(valves) + pistons, tuple(units))
 
 
 @dataclass
@@ -393,10 +419,13 @@ class _Arrays:
     max_abs: np.ndarray
     valves: np.ndarray
     moved: np.ndarray
+    pistons: np.ndarray
+    piston_work: np.ndarray
 
     @classmethod
     def for_run(cls, run: NetworkRun, base: np.ndarray, velocity: np.ndarray, n_steps: int) -> _Arrays:
         n_posts, n_springs = base.shape[0], len(run.described.description.springs)
+        n_rows = n_springs + len(run.gas.pistons)  # the spring table's rows: the springs, then the piston volumes
         inputs = np.empty((2 * n_posts, n_steps + 1))
         for p, servo in enumerate(run.servos):
             inputs[2 * p : 2 * p + 2] = servo.servo_inputs(base[p], velocity[p])
@@ -407,9 +436,10 @@ class _Arrays:
         assert (I_MODEL, I_DATA, I_INPUT_STEP) == (0, 1, 2)
         li = np.array([run.rig.model._address, run.rig.data._address, 0], dtype=np.int64)
         return cls(
-            inputs, noise, np.zeros((n_samples, len(run.columns.names))), li, np.zeros(2), np.zeros(n_springs), np.zeros(n_springs),
+            inputs, noise, np.zeros((n_samples, len(run.columns.names))), li, np.zeros(2), np.zeros(n_rows), np.zeros(n_rows),
             np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs),
             np.array([v.state for v in run.valves]).reshape(-1, 4), np.zeros((len(run.gas.path_names), 2)),
+            run.pistons.copy(), np.zeros((len(run.gas.pistons), 2)),
         )  # fmt: skip
 
 

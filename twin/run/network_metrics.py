@@ -76,6 +76,13 @@ def compute_network(described: Described, result: NetworkResult, settle_time: fl
     for v, spec in d.valves.items():
         if spec.kind == "levelling":
             out.update(_levelling(v, ch[f"xr_{spec.spring}_m"], t, 0.5 * spec.dead_band, loads, result.moved_kg, d.gas.gas_constant))
+    for v, volume in d.volumes.items():
+        if volume.is_piston:
+            work, energy = result.piston_work_j[v]
+            out[f"piston_energy_{v}_j"], out[f"piston_work_{v}_j"] = energy, work
+            out[f"rms_piston_position_{v}_m"] = _rms(ch[f"piston_position_{v}_m"][w])
+            force = ch[f"piston_force_{v}_n"][w]
+            out[f"max_abs_piston_force_{v}_n"] = float(np.max(np.abs(force))) if force.size else math.nan
     out["bumpstop_hits"] = sum(result.hits.values())
     out["max_abs_xr_m"] = max(result.max_abs_xr_m.values())
     out["sim_time_s"] = result.sim_time_s

@@ -13,6 +13,8 @@ Names carry the element and the SI unit (as :mod:`twin.rig.channels` does for th
 * per commanded valve (proportional, on/off) ``valve_voltage_<valve>_v``, ``valve_opening_<valve>`` (0..1); per
   levelling valve ``valve_opening_<valve>_fill``, ``valve_opening_<valve>_exhaust`` and ``levelling_error_<valve>_m``
   (the averaged height error it acts on, above trim positive); per check valve ``valve_opening_<valve>``;
+* per piston volume ``piston_command_<volume>_m`` (the commanded position, 0 at ``volume``), ``piston_position_<volume>_m``
+  and ``piston_force_<volume>_n`` (the load on its actuator, ``(P - Pa) A``, positive pushing the piston out);
 * the transducers ``sensor_<instrument>_v`` of the ``[instruments]`` table (:func:`instruments`); without one a
   position transducer above each spring (``sensor_xs_<spring>_v``) and on each post (``sensor_xd_<post>_v``), a
   pressure transducer on each spring (``sensor_p_<spring>_v``, gauge), with the ``[sensors]`` sensitivities,
@@ -47,14 +49,22 @@ class Columns:
     sensors: np.ndarray  # (instruments,): sensor_<instrument>_v of each transducer (:func:`instruments`)
     automatic: np.ndarray  # (automatic openings,): valve_opening_<name> of each levelling valve's two ways and each check valve
     levelling: np.ndarray  # (levelling valves,): levelling_error_<valve>_m, the averaged height error it acts on
+    pistons: np.ndarray  # (piston volumes, 3): piston_command_<volume>_m, piston_position_<volume>_m, piston_force_<volume>_n
 
     def unit(self, name: str) -> str:
         """The SI unit of channel ``name`` (:func:`twin.rig.channels.unit_of`, by its suffix; ``1`` for a valve opening)."""
         return unit_of(name) or "1"
 
 
-def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, ...], valves: tuple[str, ...], automatic: tuple[str, ...]) -> Columns:
-    """The row layout of ``described`` (``chambers``, ``paths``, ``valves`` (commanded), ``automatic``: the network model's orders)."""
+def columns(
+    described: Described,
+    chambers: tuple[str, ...],
+    paths: tuple[str, ...],
+    valves: tuple[str, ...],
+    automatic: tuple[str, ...],
+    pistons: tuple[str, ...] = (),
+) -> Columns:
+    """The row layout of ``described`` (``chambers``, ``paths``, ``valves`` (commanded), ``automatic``, ``pistons``: the network model's orders)."""
     d = described.description
     names: list[str] = []
 
@@ -78,7 +88,10 @@ def columns(described: Described, chambers: tuple[str, ...], paths: tuple[str, .
     automatic_cols = np.array([add(f"valve_opening_{a}") for a in automatic], dtype=np.int64)
     levelling = np.array([add(f"levelling_error_{v}_m") for v, spec in d.valves.items() if spec.kind == "levelling"], dtype=np.int64)
     sensors = np.array([add(f"sensor_{name}_v") for name, _, _ in instruments(described)], dtype=np.int64)
-    return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valve_cols, sensors, automatic_cols, levelling)
+    piston_cols = np.array(
+        [[add(f"piston_command_{v}_m"), add(f"piston_position_{v}_m"), add(f"piston_force_{v}_n")] for v in pistons], dtype=np.int64
+    ).reshape(-1, 3)
+    return Columns(tuple(names), posts, carrier, springs, chamber_cols, path_cols, valve_cols, sensors, automatic_cols, levelling, piston_cols)
 
 
 def LEVELLING_METRICS(valve: str) -> tuple[str, ...]:  # noqa: N802 - a table by valve name
@@ -89,6 +102,14 @@ def LEVELLING_METRICS(valve: str) -> tuple[str, ...]:  # noqa: N802 - a table by
     return (f"relevel_time_{valve}_s", f"peak_height_error_{valve}_m", f"air_used_{valve}_kg", f"air_used_{valve}_nl", f"air_vented_{valve}_kg")
 
 
+def PISTON_METRICS(volume: str) -> tuple[str, ...]:  # noqa: N802 - a table by volume name
+    """A piston volume's metrics: ``piston_energy_<volume>_j`` (the work its actuator did on the gas where it pushed: what
+    an actuator that cannot take energy back spends) and ``piston_work_<volume>_j`` (the net work on the gas), both
+    over the whole run (the settle time spends energy too); ``rms_piston_position_<volume>_m`` and
+    ``max_abs_piston_force_<volume>_n`` (the largest load on the actuator, ``|P - Pa| A``) after the settle time."""
+    return (f"piston_energy_{volume}_j", f"piston_work_{volume}_j", f"rms_piston_position_{volume}_m", f"max_abs_piston_force_{volume}_n")
+
+
 def metric_names(described: Described) -> tuple[str, ...]:
     """The metrics of a run of ``described``, in the order of ``metrics.json`` (:mod:`twin.run.network_metrics` computes them).
 
@@ -96,7 +117,8 @@ def metric_names(described: Described) -> tuple[str, ...]:
     of its heave acceleration (``rms_as_m_s2``, ``rms_as_wk_m_s2``, ``vdv_m_s1_75``, ``crest_factor``) and the RMS of
     its pitch and roll and their rates; per spring ``rms_xs_<spring>_m``, ``rms_xr_<spring>_m``,
     ``max_abs_xr_<spring>_m``, ``bumpstop_hits_<spring>``; per gas chamber ``p_min_<name>_pa``, ``p_max_<name>_pa``;
-    per levelling valve (:data:`LEVELLING_METRICS`) the time to re-level, the peak height error and the air used; the
+    per levelling valve (:data:`LEVELLING_METRICS`) the time to re-level, the peak height error and the air used; per
+    piston volume (:data:`PISTON_METRICS`) its actuator's energy and work, its position and load; the
     totals ``bumpstop_hits`` and ``max_abs_xr_m``; ``sim_time_s``, ``wall_time_s``, ``realtime_factor``.
     """
     d = described.description
@@ -111,6 +133,7 @@ def metric_names(described: Described) -> tuple[str, ...]:
     names += [m for c in gas for m in (f"p_min_{c}_pa", f"p_max_{c}_pa")]
     levelling = [v for v, spec in d.valves.items() if spec.kind == "levelling"]
     names += [m for v in levelling for m in LEVELLING_METRICS(v)]
+    names += [m for v, spec in d.volumes.items() if spec.is_piston for m in PISTON_METRICS(v)]
     return (*names, "bumpstop_hits", "max_abs_xr_m", "sim_time_s", "wall_time_s", "realtime_factor")
 
 

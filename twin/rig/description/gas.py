@@ -1,5 +1,9 @@
 """A description's pneumatic network as the compiled model's tables (:class:`twin.rig.pneumatics.network.NetworkGas`).
 
+A piston volume (:attr:`~twin.rig.description.schema.VolumeSpec.is_piston`) is a row of the spring table after the
+springs: its "stroke" the piston's position, dV/dx and its "area" the piston's, so the step changes its volume as a
+spring's (isentropic, with the work the piston does) and its "force" is the load on the actuator, ``(P - Pa) A``.
+
 Volumes: a spring's is its own at nominal height (its datasheet table's, against the stroke, for a table spring) plus its share of the pipes at it, a volume's likewise; a pipe's
 volume is shared between its two ends, ``valve_position`` of it at ``between[0]`` (where its valve sits; half
 each without a valve); a share at a supply or the atmosphere is lost in its fixed pressure. Every gas chamber
@@ -88,6 +92,18 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
         if table is not None:  # the table's volume, this share of pipes on top
             sp[j, S_V0], sp[j, S_TABLE], sp[j, S_TABLE_X0], sp[j, S_TABLE_INV_DX] = share[name], len(grids), table.x0, 1.0 / table.dx
             grids.append(table.nodes)
+    pistons = tuple(name for name, v in d.volumes.items() if v.is_piston)
+    for name in pistons:  # a piston volume steps as a spring row does, its stroke the piston's position, its force the actuator's load
+        vol = d.volumes[name]
+        row = np.zeros((1, N_SPRING))
+        row[0, S_CHAMBER], row[0, S_V0], row[0, S_DVDX], row[0, S_AEFF0], row[0, S_TABLE] = (
+            index[name],
+            vol.volume + share[name],
+            vol.piston_area,
+            vol.piston_area,
+            -1,
+        )
+        sp = np.vstack([sp, row])
     valves = tuple(name for name, v in d.valves.items() if v.kind in COMMANDED)
     automatic = tuple(automatic_names(described))
     paths = np.zeros((len(net.paths), N_PATH))
@@ -114,7 +130,14 @@ def network_gas(described: Described, dt: float, t: Trim | None = None) -> Netwo
     c[K_R], c[K_GAMMA], c[K_GAMMA_M1], c[K_PA] = r, gas.gamma, gas.gamma - 1.0, gas.ambient_pressure
     c[K_DECAY] = 0.0 if tau == 0.0 else (1.0 if math.isinf(tau) else math.exp(-dt / tau))
     c[K_TW], c[K_DT] = t0, dt
-    names = {"chambers": chambers, "springs": springs, "paths": tuple(p.name for p in net.paths), "valves": valves, "automatic": automatic}
+    names = {
+        "chambers": chambers,
+        "springs": springs,
+        "paths": tuple(p.name for p in net.paths),
+        "valves": valves,
+        "automatic": automatic,
+        "pistons": pistons,
+    }
     tables = np.array(grids) if grids else np.zeros((0, 1, 4))
     return NetworkGas(
         ch, sp, paths, c, names, np.array(lev, dtype=float).reshape(-1, N_LEVELLING), np.array(chk, dtype=float).reshape(-1, N_CHECK), tables

@@ -20,7 +20,9 @@ from ...util.units import UnitError, to_si
 from ..params import (
     AbsolutePressure,
     AccumulatorParams,
+    Area,
     CarrierParams,
+    Frequency,
     GasParams,
     Group,
     Length,
@@ -38,6 +40,7 @@ from ..params import (
 )
 
 Inertia = Annotated[float, in_si("kg*m**2")]
+Speed = Annotated[float, in_si("m/s")]
 Position = Annotated[list[Length], Field(min_length=2, max_length=2)]
 DOFS = ("heave", "heave_pitch", "heave_pitch_roll")
 """The carrier's degrees of freedom: heave only (between vertical guides), heave + pitch (a beam), heave + pitch + roll (a body)."""
@@ -90,9 +93,33 @@ TABLE_GIVES = ("aeff0", "aeff_slope", "volume0", "dvdx")
 
 
 class VolumeSpec(AccumulatorParams):
-    """A fixed volume: an accumulator, a tank, a reservoir."""
+    """A volume: an accumulator, a tank, a reservoir; fixed, or with a piston moved by an actuator (``piston_area`` > 0).
+
+    A piston volume is ``volume + piston_area * x`` with the piston at ``x`` [m] between ``-piston_stroke`` and
+    ``+piston_stroke`` (``volume`` at ``x = 0``, where it starts). Its actuator follows a position command through a
+    first-order lag (``piston_bandwidth``) and a rate limit (``piston_rate_limit``), as the valve's opening follows its
+    voltage; a controller commands the position (the volume's name is its actuator), else it holds ``x = 0``."""
 
     pressure: AbsolutePressure | None = param(None, "Pa", "absolute pressure at the start; None: that of the spring it is joined to")
+    piston_area: Area = param(0.0, "m^2", "area of a piston that moves a wall of the volume (0: a fixed volume)", ge=0)
+    piston_stroke: Length = param(0.1, "m", "the piston moves this far either way of x = 0", gt=0)
+    piston_bandwidth: Frequency = param(5.0, "Hz", "-3 dB bandwidth of the piston actuator's position loop", gt=0)
+    piston_rate_limit: Speed = param(0.5, "m/s", "the piston's largest speed", gt=0)
+
+    @model_validator(mode="after")
+    def _keeps_a_volume(self) -> VolumeSpec:
+        if self.piston_area * self.piston_stroke >= self.volume:
+            raise KeyedError(
+                "piston_area",
+                f"the piston at -piston_stroke would leave no volume: piston_area x piston_stroke = {self.piston_area * self.piston_stroke:.4g} m^3 "
+                f">= volume {self.volume:.4g} m^3",
+            )
+        return self
+
+    @property
+    def is_piston(self) -> bool:
+        """Whether a piston moves a wall of this volume (an actuator of the rig)."""
+        return self.piston_area > 0.0
 
 
 class PipeSpec(PipeParams):

@@ -35,8 +35,8 @@ ELEMENT_GROUPS = {"springs": "spring", "volumes": "accumulator", "pipes": "pipe"
 def is_single_circuit(described: Described) -> bool:
     """Whether the description is the thesis's layout (module docstring), which the single-circuit model steps."""
     d, net = described.description, described.network
-    if described.tables or any(v.kind != "proportional" for v in d.valves.values()):
-        return False  # a datasheet spring, another valve kind: the network model's
+    if described.tables or any(v.kind != "proportional" for v in d.valves.values()) or any(v.is_piston for v in d.volumes.values()):
+        return False  # a datasheet spring, another valve kind, a piston volume: the network model's
     if d.carrier.dof != "heave" or d.supplies or (len(d.posts), len(d.springs), len(d.volumes), len(d.pipes), len(d.valves)) != (1, 1, 1, 1, 1):
         return False
     (spring_name, spring), (volume_name,) = next(iter(d.springs.items())), tuple(d.volumes)

@@ -266,7 +266,9 @@ class NetworkGas:
         self.chk = chk if chk is not None else np.zeros((0, N_CHECK))
         self.tables = tables if tables is not None else np.zeros((0, 1, 4))
         self.openings = np.zeros(len(self.valves) + len(self.automatic))
-        self.force = np.zeros(len(self.springs))
+        self.pistons = names.get("pistons", ())
+        """The piston volumes, rows of the spring table after the springs (their stroke the piston's position [m])."""
+        self.force = np.zeros(sp.shape[0])
 
     def advance(self, xr: np.ndarray, openings: np.ndarray | None = None) -> np.ndarray:
         """One physics step to strokes ``xr`` [m] with the commanded valves at ``openings`` (default: as set; the
