@@ -101,3 +101,16 @@ def test_the_piston_rig_with_its_piston_held_runs_as_the_thesis_rig():
     thesis = twin.run_scenario("scenarios/default.toml", overrides=sets)
     assert piston.metrics["rms_xs_m"] == pytest.approx(thesis.metrics["rms_xs_m"], rel=1e-6)
     assert piston.metrics["piston_energy_accumulator_j"] == 0.0 and np.all(piston.channels["piston_position_accumulator_m"] == 0.0)
+
+
+def test_the_piston_skyhook_example_beats_the_rig_with_its_piston_held_and_says_what_it_spends(tmp_path):
+    example = twin.run_scenario("examples/piston/piston_skyhook.toml", overrides=["duration='10 s'", "settle_time='3 s'"])
+    held = twin.run_scenario(
+        "examples/piston/piston_skyhook.toml", overrides=["duration='10 s'", "settle_time='3 s'", "controller={type='fixed', voltage=9}"]
+    )
+    m = example.metrics
+    assert example.status == "completed" and m["bumpstop_hits"] == 0
+    assert m["rms_xs_m"] < 0.95 * held.metrics["rms_xs_m"]
+    assert m["piston_energy_accumulator_j"] > 1e3 and abs(m["piston_work_accumulator_j"]) < 0.05 * m["piston_energy_accumulator_j"]
+    t, xr, xr_held = example.channels["t_s"], example.channels["xr_spring_m"], held.channels["xr_spring_m"]
+    assert abs(np.mean(xr[t > 3.0]) - np.mean(xr_held[t > 3.0])) < 1e-3  # zero-mean piston motion: no walk off the held rig's height

@@ -166,7 +166,10 @@ def test_a_controller_that_does_not_fit_the_rig_is_one_line_before_stepping(tmp_
 
 @pytest.mark.parametrize(
     "answer, detail",
-    [("[6.0, 0.0]", "update returned 2 commands, expected 1 (front_valve)"), ("[float('nan')]", "update returned nan for front_valve, expected a finite number")],
+    [
+        ("[6.0, 0.0]", "update returned 2 commands, expected 1 (front_valve)"),
+        ("[float('nan')]", "update returned nan for front_valve, expected a finite number"),
+    ],
 )
 def test_a_rig_controller_answering_nonsense_ends_the_run_with_controller_error(tmp_path, answer, detail):
     code, _, err = _cli(

@@ -144,7 +144,13 @@ def draw(described: Described, t: Trim, path: Path) -> Path:
         if kind == "springs":
             colour, label = "#f2c6a0", f"{name}\nspring {(t.springs[name].pressure - pa) / PSI:.1f} psig"
         elif kind == "volumes":
-            colour, label = "#b9d4ee", f"{name}\n{d.volumes[name].volume * 1e3:.3g} L, {(t.volumes[name] - pa) / PSI:.1f} psig"
+            v = d.volumes[name]
+            piston = (
+                f"\npiston {v.piston_area * 1e4:.0f} cm^2, +-{v.piston_stroke * 1e3:.0f} mm (+-{v.piston_area * v.piston_stroke * 1e3:.3g} L)"
+                if v.is_piston
+                else ""
+            )
+            colour, label = "#b9d4ee", f"{name}\n{v.volume * 1e3:.3g} L, {(t.volumes[name] - pa) / PSI:.1f} psig{piston}"
         elif kind == "supplies":
             colour, label = "#c8e6c0", f"{name}\nsupply {(d.supplies[name].pressure - pa) / PSI:.1f} psig"
         else:

@@ -286,6 +286,16 @@ def _network_rows(d: dict) -> list[tuple[str, str, str]]:
         if name.startswith("p_min_") and name.endswith("_pa"):
             chamber = name[6:-3]
             rows.append((f"{chamber} p min / max", f"{_fmt(value, 1e-3, '.1f')} / {_fmt(d[f'p_max_{chamber}_pa'], 1e-3, '.1f')}", "kPa abs"))
+    for name, value in d.items():
+        if name.startswith("piston_energy_") and name.endswith("_j"):
+            volume = name[14:-2]
+            rows.append(
+                (
+                    f"piston {volume}: energy / net work / RMS x",
+                    f"{_fmt(value, 1e-3, '.2f')} / {_fmt(d[f'piston_work_{volume}_j'], 1e-3, '.2f')} kJ / {_fmt(d[f'rms_piston_position_{volume}_m'], 1000, '.2f')}",
+                    "mm",
+                )
+            )
     rows.append(("sim / wall time", f"{_fmt(d['sim_time_s'], 1, '.2f')} / {_fmt(d['wall_time_s'], 1, '.2f')}", "s"))
     rows.append(("real-time factor", _fmt(d["realtime_factor"], 1, ".1f"), "x"))
     return rows
