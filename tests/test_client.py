@@ -72,7 +72,7 @@ def test_a_controller_class_is_built_at_the_rate(tmp_path):
         (["no_such_module_here:law"], "no_such_module_here raised ModuleNotFoundError while loading"),
         (["os:nothing"], "os has no 'nothing'"),
         (["os:sep"], "expected a function (t, xs, xd, ps_gauge) -> volts or a Controller, got str"),
-        (["pathlib:Path"], "expected a function or a twin.control.Controller subclass, got the class Path"),
+        (["pathlib:Path"], "expected a function or a twin.control.Controller (or RigController) subclass, got the class Path"),
         (["fixed:6", "--runs", "-1"], "--runs: expected 0 (until Ctrl-C) or more"),
         (["fixed:6", "--rate", "0"], "expected a rate of at least 1 Hz"),
         (["fixed:6", "--realtime-priority", "100"], "--realtime-priority: expected 0 (normal) to 99, got 100"),

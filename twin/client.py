@@ -12,6 +12,10 @@
 A :class:`~twin.control.Controller` instance works too (``serve(Skyhook(...))``): its :meth:`reset` runs at each run's
 hello, its :meth:`update` at every sample. The wire format is in :mod:`twin.wire`.
 
+A described network rig's run speaks wire format 2 (the hello names its transducers and actuators): the same
+``serve`` answers it with ``law(t, readings) -> commands`` (``readings`` a dict by transducer name, SI; the commands
+a list in the hello's actuator order or a dict by name), or with a :class:`~twin.control.RigController` instance.
+
 From the command line, without writing the loop (one-line errors, exit 2 on bad input)::
 
     python -m twin.client fixed:6.5                                  # a built-in demo law: closed, fixed:VOLTS, skyhook
@@ -34,7 +38,22 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .util.realtime_priority import HIGHEST, Raised
-from .wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, STOP, zmq_context
+from .wire import (
+    BAD_REQUEST,
+    DEFAULT_ADDRESS,
+    HELLO,
+    LAW_FAILED,
+    MAGIC,
+    MAGIC_2,
+    OK,
+    REPLY,
+    REQUEST,
+    STOP,
+    read_hello_2,
+    reply_2,
+    request_2,
+    zmq_context,
+)
 
 if TYPE_CHECKING:
     from .control.base import Controller
@@ -75,6 +94,7 @@ def serve(
 
     stateful = not callable(fn)  # a Controller (or any object with update and reset)
     law = fn if callable(fn) else fn.update
+    many = _ManyChannels(fn)
     priority = Raised(realtime_priority)
     if priority.refused:
         print(f"twin.client: note: {priority.refused}; serving at normal priority", file=sys.stderr, flush=True)
@@ -88,6 +108,15 @@ def serve(
             if not sock.poll(POLL_MS):
                 continue
             message = sock.recv()
+            if message[:4] == MAGIC_2.to_bytes(4, "little"):  # wire format 2: a described rig's channels by name
+                kind, reply = many.answer(message)
+                answered += kind not in (HELLO, STOP)
+                sock.send(reply)
+                if kind == STOP:
+                    stops += 1
+                    if stops == runs:
+                        return answered
+                continue
             if len(message) != REQUEST.size:
                 sock.send(REPLY.pack(MAGIC, BAD_REQUEST, 0, math.nan))
                 continue
@@ -112,6 +141,83 @@ def serve(
         if own:
             context.term()
         priority.restore()
+
+
+class _ManyChannels:
+    """Wire format 2 (:mod:`twin.wire`) at the serving end: the hello's names, then one reply per request.
+
+    The law is ``fn(t, readings) -> commands``: ``readings`` a dict of the hello's input names to their SI values
+    (``readings["volts"]`` is not there: the transducers' outputs go to ``fn.sensor_volts(dict)`` if it has one),
+    ``commands`` a sequence in the hello's output order or a dict by name; or a
+    :class:`~twin.control.RigController` (its ``reset`` at each hello, its ``update`` with
+    :class:`~twin.control.rig_controller.Readings` of its ``inputs``, its ``commands`` by name). A hello whose names
+    lack what the law reads or answers for is answered ``BAD_REQUEST`` (the twin's run ends with ``controller_error``)."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+        self.rig_law = hasattr(fn, "update") and hasattr(fn, "commands") and hasattr(fn, "inputs")
+        self.inputs: tuple[str, ...] = ()
+        self.outputs: tuple[str, ...] = ()
+        self.request = request_2(0)
+        self.reply = reply_2(0)
+        self.ready = False
+
+    def answer(self, message: bytes) -> tuple[int, bytes]:
+        """``(kind, reply)`` of one version-2 message."""
+        kind = int.from_bytes(message[4:8], "little")
+        if kind == HELLO:
+            return kind, self._hello(message)
+        index = int.from_bytes(message[8:16], "little") if len(message) >= 16 else 0
+        if not self.ready or len(message) != self.request.size:
+            return kind, self.reply.pack(MAGIC_2, BAD_REQUEST, index, *([math.nan] * len(self.outputs)))
+        if kind == STOP:
+            return kind, self.reply.pack(MAGIC_2, OK, index, *([0.0] * len(self.outputs)))
+        _, _, index, t, *values = self.request.unpack(message)
+        n = len(self.inputs)
+        try:
+            commands = self._law(t, values[:n], values[n:])
+            status = OK if len(commands) == len(self.outputs) and all(math.isfinite(c) for c in commands) else LAW_FAILED
+        except Exception:  # noqa: BLE001 - the twin ends its run with controller_error; this end keeps serving
+            commands, status = [math.nan] * len(self.outputs), LAW_FAILED
+        if status != OK:
+            commands = [math.nan] * len(self.outputs)
+        return kind, self.reply.pack(MAGIC_2, status, index, *commands)
+
+    def _hello(self, message: bytes) -> bytes:
+        try:
+            _, self.inputs, self.outputs = read_hello_2(message)
+        except Exception:  # noqa: BLE001 - a hello that is not well formed (sizes, names): refused
+            self.ready = False
+            return REPLY.pack(MAGIC_2, BAD_REQUEST, 0, math.nan)
+        self.request, self.reply = request_2(len(self.inputs)), reply_2(len(self.outputs))
+        fn = self.fn
+        wanted_in = tuple(fn.inputs) if self.rig_law else ()
+        wanted_out = tuple(fn.commands) if self.rig_law else ()
+        self.ready = set(wanted_in) <= set(self.inputs) and set(wanted_out) <= set(self.outputs)
+        if self.ready and self.rig_law:
+            from .control.rig_controller import Readings
+
+            self.readings = Readings(wanted_in)
+            self.take = [self.inputs.index(n) for n in wanted_in]
+            self.place = [wanted_out.index(n) if n in wanted_out else -1 for n in self.outputs]
+        if self.ready and callable(getattr(fn, "reset", None)):
+            fn.reset()
+        status = OK if self.ready else BAD_REQUEST
+        return self.reply.pack(MAGIC_2, status, 0, *([0.0] * len(self.outputs)))
+
+    def _law(self, t: float, values: list[float], volts: list[float]) -> list[float]:
+        fn = self.fn
+        if callable(getattr(fn, "sensor_volts", None)):
+            fn.sensor_volts(dict(zip(self.inputs, volts)))
+        if self.rig_law:
+            for i, k in enumerate(self.take):
+                self.readings.array[i] = values[k]
+            answer = list(fn.update(t, self.readings))
+            return [float(answer[k]) if k >= 0 else 0.0 for k in self.place]  # an actuator the law does not name: 0 (shut)
+        answer = fn(t, dict(zip(self.inputs, values)))
+        if isinstance(answer, dict):
+            return [float(answer.get(name, 0.0)) for name in self.outputs]
+        return [float(c) for c in answer]
 
 
 class ClientError(ValueError):
@@ -167,9 +273,10 @@ def _load(spec: str, rate: float) -> Any:
     law = getattr(module, name)
     if isinstance(law, type):
         from .control.base import Controller
+        from .control.rig_controller import RigController
 
-        if not issubclass(law, Controller):
-            raise ClientError(f"{spec}: expected a function or a twin.control.Controller subclass, got the class {law.__name__}")
+        if not issubclass(law, (Controller, RigController)):
+            raise ClientError(f"{spec}: expected a function or a twin.control.Controller (or RigController) subclass, got the class {law.__name__}")
         try:
             return law(rate)
         except Exception as err:  # noqa: BLE001

@@ -263,10 +263,24 @@ class ExternalConfig(_ControllerConfig):
             raise ValueError(f"expected a ZeroMQ endpoint tcp://host:port or ipc://path, got {value!r}")
         return value
 
+    inputs: list[str] = Field(
+        default_factory=list, description="on a network rig (wire format 2): the transducers it gets, by name; empty: every one"
+    )
+    commands: list[str] = Field(
+        default_factory=list, description="on a network rig (wire format 2): the actuators it answers for, by name; empty: every one"
+    )
+
     def build(self) -> Controller:
         from .external import ExternalController
 
         return ExternalController(self.rate, self.address, self.timeout, self.realtime, self.realtime_priority)
+
+    def build_for_rig(self) -> Any:
+        """The wire-format-2 controller of a network rig (:class:`~.external.ExternalRigController`)."""
+        from .external import ExternalRigController
+
+        settings = (self.address, self.timeout, self.realtime, self.realtime_priority)
+        return ExternalRigController(self.rate, *settings, inputs=tuple(self.inputs), commands=tuple(self.commands))
 
 
 SingleSpringLawConfig = Annotated[

@@ -34,9 +34,26 @@ from array import array
 from typing import Any
 
 from ..util.realtime_priority import DEFAULT_PRIORITY, Raised
-from ..wire import BAD_REQUEST, DEFAULT_ADDRESS, HELLO, LAW_FAILED, MAGIC, OK, REPLY, REQUEST, SAMPLE, STOP, zmq_context
+from ..wire import (
+    BAD_REQUEST,
+    DEFAULT_ADDRESS,
+    HELLO,
+    LAW_FAILED,
+    MAGIC,
+    MAGIC_2,
+    OK,
+    REPLY,
+    REQUEST,
+    SAMPLE,
+    STOP,
+    hello_2,
+    reply_2,
+    request_2,
+    zmq_context,
+)
 from .base import Controller
 from .errors import ControllerFault, ControllerTimeout
+from .rig_controller import Readings, RigController, RigView
 
 __all__ = ["ExternalController", "BAD_REQUEST", "DEFAULT_ADDRESS", "HELLO", "LAW_FAILED", "MAGIC", "OK", "REPLY", "REQUEST", "SAMPLE", "STOP"]
 
@@ -64,9 +81,21 @@ class ExternalController(Controller):
     name = "external"
 
     def __init__(
-        self, rate: float, address: str = DEFAULT_ADDRESS, timeout: float = 2.0, realtime: bool = False, realtime_priority: int = DEFAULT_PRIORITY
+        self,
+        rate: float,
+        address: str = DEFAULT_ADDRESS,
+        timeout: float = 2.0,
+        realtime: bool = False,
+        realtime_priority: int = DEFAULT_PRIORITY,
+        channels: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
     ) -> None:
         super().__init__(rate)
+        self.channels = channels  # None: wire format 1 (one spring, one valve); (inputs, outputs): format 2 by name
+        if channels is None:
+            self._request, self._reply, self._magic, n_values = REQUEST, REPLY, MAGIC, 6
+        else:
+            self._request, self._reply, self._magic, n_values = request_2(len(channels[0])), reply_2(len(channels[1])), MAGIC_2, 2 * len(channels[0])
+        self._zeros = (0.0,) * n_values
         self.address = address
         self.timeout = timeout
         self.realtime = realtime
@@ -82,7 +111,7 @@ class ExternalController(Controller):
         self._faulted = False
         self._t0 = 0.0  # wall clock [s, perf_counter] at which sample 0 is due (real time)
         self._heard = 0.0  # wall clock of the last answer received, applied or not
-        self._held = 0.0  # the voltage applied last [V]
+        self._held: tuple[float, ...] = (0.0,) * (1 if channels is None else len(channels[1]))  # the commands applied last
         self.latencies = array("d")  # round trip [s] of every answer applied, by sample
         self.lateness = array("d")  # real time: how late each request left after its due time [s]
         self.misses = 0  # real time: samples whose answer missed its deadline
@@ -108,7 +137,7 @@ class ExternalController(Controller):
         self._fds = [int(s.getsockopt(zmq.FD)) for s in (sock, self._monitor)]
         self._index = 0
         self._faulted = False
-        self._held = 0.0
+        self._held = (0.0,) * len(self._held)
         self.latencies, self.lateness, self.misses = array("d"), array("d"), 0
 
     def sensor_volts(self, xs: float, xd: float, ps: float) -> None:
@@ -116,13 +145,21 @@ class ExternalController(Controller):
         self._volts = (xs, xd, ps)
 
     def update(self, t: float, xs: float, xd: float, ps_gauge: float) -> float:
+        return self.exchange(t, (xs, xd, ps_gauge, *self._volts))[0]
+
+    def exchange(self, t: float, values: tuple[float, ...]) -> tuple[float, ...]:
+        """One sample: ``values`` (the request's after ``t``) out, the commands of its answer back (in real time, the
+        last ones applied when the answer misses its deadline). The hello goes first, at sample 0."""
         if self._socket is None:
             raise ControllerFault(f"the external controller at {self.address} was not connected (reset not called)")
         index = self._index
         what = f"sample {index}"
         try:
             if index == 0:
-                self._send(HELLO, 0, 1.0 / self.rate, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                if self.channels is None:
+                    self._send(HELLO, 0, 1.0 / self.rate, *self._zeros)
+                else:
+                    self._socket.send_multipart((b"", hello_2(1.0 / self.rate, *self.channels)), copy=False)
                 self._receive(0, "the hello", time.perf_counter() + self.timeout, self.timeout)
                 self._t0 = self._heard
             if self.realtime:
@@ -132,11 +169,11 @@ class ExternalController(Controller):
                     time.sleep(due - sent)
                     sent = time.perf_counter()
                 self.lateness.append(sent - due)
-                self._send(SAMPLE, index, t, xs, xd, ps_gauge, *self._volts)
+                self._send(SAMPLE, index, t, *values)
                 answer = self._receive(index, what, self._heard + self.timeout, self.timeout, due + self.dt)
             else:
                 sent = time.perf_counter()
-                self._send(SAMPLE, index, t, xs, xd, ps_gauge, *self._volts)
+                self._send(SAMPLE, index, t, *values)
                 answer = self._receive(index, what, sent + self.timeout, self.timeout)
         except ControllerFault:
             self._faulted = True
@@ -171,7 +208,7 @@ class ExternalController(Controller):
             return
         try:
             if self._index > 0 or self._faulted:
-                self._send(STOP, self._index, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                self._send(STOP, self._index, 0.0, *self._zeros)
                 wait = min(self.timeout, STOP_WAIT_AFTER_FAULT) if self._faulted else self.timeout
                 self._receive(self._index, "the stop", time.perf_counter() + wait, wait)
         except ControllerFault:
@@ -187,10 +224,10 @@ class ExternalController(Controller):
                 self.priority.restore()
 
     def _send(self, kind: int, index: int, *values: float) -> None:
-        self._socket.send_multipart((b"", REQUEST.pack(MAGIC, kind, index, *values)), copy=False)
+        self._socket.send_multipart((b"", self._request.pack(self._magic, kind, index, *values)), copy=False)
 
-    def _receive(self, index: int, what: str, give_up: float, wait: float, deadline: float = math.inf) -> float | None:
-        """The voltage the answer to request ``index`` carries, or None when it arrives after ``deadline`` or not at all
+    def _receive(self, index: int, what: str, give_up: float, wait: float, deadline: float = math.inf) -> tuple[float, ...] | None:
+        """The commands the answer to request ``index`` carries, or None when it arrives after ``deadline`` or not at all
         by then (wall clock, perf_counter [s]).
 
         Answers to earlier requests are discarded. Nothing received at all until ``give_up``: ControllerTimeout
@@ -214,15 +251,20 @@ class ExternalController(Controller):
                 frames = self._socket.recv_multipart()
                 self._heard = time.perf_counter()
                 payload = frames[-1]
-                if len(frames) != 2 or frames[0] or len(payload) != REPLY.size:
+                if len(frames) != 2 or frames[0] or len(payload) != self._reply.size:
                     sizes = "+".join(str(len(f)) for f in frames)
-                    raise ControllerFault(
-                        f"the external controller at {self.address} answered {what} with {sizes} bytes, expected a {REPLY.size}-byte reply"
+                    older = (
+                        " (a wire-format-1 peer: it serves one spring and one valve)"
+                        if self.channels is not None and len(payload) == REPLY.size
+                        else ""
                     )
-                magic, status, echoed, volts = REPLY.unpack(payload)
-                if magic != MAGIC:
                     raise ControllerFault(
-                        f"the external controller at {self.address} answered {what} with magic {magic:#010x}, expected {MAGIC:#010x}"
+                        f"the external controller at {self.address} answered {what} with {sizes} bytes, expected a {self._reply.size}-byte reply{older}"
+                    )
+                magic, status, echoed, *commands = self._reply.unpack(payload)
+                if magic != self._magic:
+                    raise ControllerFault(
+                        f"the external controller at {self.address} answered {what} with magic {magic:#010x}, expected {self._magic:#010x}"
                     )
                 if status != OK:
                     late = f" (late, to sample {echoed})" if echoed < index else ""
@@ -231,7 +273,7 @@ class ExternalController(Controller):
                     continue  # a late answer to an earlier request: discarded
                 if echoed != index:
                     raise ControllerFault(f"the external controller at {self.address} answered {what} with sample index {echoed}")
-                return volts if self._heard <= deadline else None
+                return tuple(commands) if self._heard <= deadline else None
 
     def _wait(self, until: float) -> bool:
         """Whether the socket or its monitor has something to read before ``until`` (perf_counter [s]).
@@ -250,3 +292,53 @@ class ExternalController(Controller):
             if left <= 0:
                 return False
             select.select(self._fds, [], [], left)
+
+
+class ExternalRigController(RigController):
+    """An external controller of a described rig's many actuators, wire format 2 (:mod:`twin.wire`): the hello names
+    the transducers it gets (``inputs``, default every one of the rig's) and the actuators it answers for
+    (``commands``, default every one), then every sample is one fixed-size request and reply, lock-step or in real
+    time as for :class:`ExternalController` (whose connection, timeouts and timing it uses)."""
+
+    name = "external"
+
+    def __init__(
+        self,
+        rate: float,
+        address: str = DEFAULT_ADDRESS,
+        timeout: float = 2.0,
+        realtime: bool = False,
+        realtime_priority: int = DEFAULT_PRIORITY,
+        inputs: tuple[str, ...] = (),
+        commands: tuple[str, ...] = (),
+    ) -> None:
+        super().__init__(rate)
+        self.wanted = (tuple(inputs), tuple(commands))
+        self.settings = (address, timeout, realtime, realtime_priority)
+        self.link: ExternalController | None = None
+        self._volts: tuple[float, ...] = ()
+
+    def bind(self, rig: RigView) -> None:
+        self.inputs = self.wanted[0] or rig.transducers
+        self.commands = self.wanted[1] or rig.actuators
+        self.link = ExternalController(self.rate, *self.settings, channels=(self.inputs, self.commands))
+        self._volts = (0.0,) * len(self.inputs)
+
+    def reset(self) -> None:
+        assert self.link is not None, "bind before reset"
+        self.link.reset()
+
+    def sensor_volts(self, volts) -> None:
+        """The transducers' outputs [V] of the coming sample, in the order of :attr:`inputs` (the run calls it before :meth:`update`)."""
+        self._volts = tuple(volts)
+
+    def update(self, t: float, readings: Readings) -> tuple[float, ...]:
+        assert self.link is not None, "bind before update"
+        return self.link.exchange(t, (*readings.array.tolist(), *self._volts))
+
+    def timing(self) -> dict[str, float]:
+        return self.link.timing() if self.link is not None else {}
+
+    def close(self) -> None:
+        if self.link is not None:
+            self.link.close()

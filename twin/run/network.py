@@ -327,6 +327,7 @@ class _Commands:
         self.piston_travel = [d.volumes[name].piston_stroke for name in pistons]
         self.piston_at = [ctl.commands.index(name) for name in pistons]
         self.signal_names = tuple(f"ctrl_{name}" for name in ctl.signals)
+        self.sensor_volts = getattr(ctl, "sensor_volts", None)
         self.signals = np.zeros((n_samples, len(self.signal_names)))
         ctl.reset()
 
@@ -335,6 +336,8 @@ class _Commands:
         and the terminal event if the controller failed (the sample's commands then stay as before)."""
         readings, ctl = self.readings, self.controller
         np.take(row, self.sensor_cols, out=readings.array)
+        if self.sensor_volts is not None:  # a law that also takes the transducers' volts (the external one)
+            self.sensor_volts(readings.array.tolist())
         readings.array *= self.per_volt
         try:
             out = ctl.update(t, readings)
@@ -501,6 +504,8 @@ def rig_controller(config, springs: list[str], base_dir) -> RigController:
             raise BindingError(f"controller.law.{err.key.removeprefix('controller.')}", err.message) from None
         except ValueError as err:
             raise BindingError("controller", str(err)) from None
+    if config.type == "external":
+        return config.build_for_rig()
     try:
         law = build_controller(config, base_dir)
     except PluginError as err:

@@ -70,6 +70,15 @@ def _validated(
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
     if context:
         _runs_on_a_network(scenario, source, overrides, tuple(described.description.posts) if described is not None else ())
+    elif scenario.controller.type == "external" and (scenario.controller.inputs or scenario.controller.commands):
+        raise ScenarioError(
+            line(
+                source,
+                "controller.inputs" if scenario.controller.inputs else "controller.commands",
+                "names channels of a network rig (wire format 2); the single-spring rig's external controller gets xs, xd, ps (wire format 1)",
+                blame(overrides, ["controller"], ()),
+            )
+        )
     elif scenario.controller.type in RIG_LAWS:
         raise ScenarioError(
             line(
@@ -139,14 +148,13 @@ def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str], po
                 blame(overrides, ["physics", "model"], ()),
             )
         )
-    if scenario.controller.type == "external":
+    if scenario.controller.type == "external" and scenario.controller.realtime:
         raise ScenarioError(
             line(
                 source,
-                "controller.type",
-                "an external controller runs on the single-spring rig in this release (wire format 1: one spring, one valve); on a network "
-                "rig run a built-in law, 'decentralized', 'modal_skyhook' or a Python RigController",
-                blame(overrides, ["controller"], ()),
+                "controller.realtime",
+                "an external controller of a network rig runs lock-step in this release (real time: the single-spring rig's)",
+                blame(overrides, ["controller", "realtime"], ()),
             )
         )
 
