@@ -7,7 +7,9 @@ and at 6 V. Prints steps per second, the ratio to the bare loop, the cost over i
 circuit, and the real-time factor (issue 25's targets: each circuit at most ~1 us per step; ``four_post_body`` at
 least 40x real time without recording). Then, with ``--whole``, the wall time of ``twin run`` (pictures, no
 recordings) of ``scenarios/rigs/four_post_body_road.toml`` over 60 s beside the default scenario's 60 s run
-(target: at most twice), each the median of ``--repeats`` fresh processes.
+(target: at most twice), each the median of ``--repeats`` fresh processes. And the four-post road run under
+decentralized hybrid and skyhook laws and the modal skyhook (a Python law at every control sample): its real-time
+factor (issue 26's target: four hybrid laws at 1 kHz at least 2x real time).
 
     python benchmarks/network_rate.py [--seconds 20] [--repeats 3] [--whole]
 """
@@ -26,6 +28,7 @@ import mujoco
 import numpy as np
 
 from twin.rig.description import load_description, shipped_rigs
+from twin.rig.description.gas import COMMANDED
 from twin.run.network import NetworkRun
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -67,6 +70,22 @@ def whole_run(scenario: Path, repeats: int) -> float:
     return statistics.median(times)
 
 
+def controlled_rate(law: str, seconds: float) -> float:
+    """The real-time factor of the four-post road scenario under the compare spec ``law`` (stepping only: ``realtime_factor``)."""
+    from twin import run_scenario
+    from twin.compare import parse_controller
+
+    table = parse_controller(law)
+    run = run_scenario(ROOT / "scenarios" / "rigs" / "four_post_body_road.toml", overrides=[f"duration={seconds!r}", f"controller={_inline(table)}"])
+    return float(run.metrics["realtime_factor"])
+
+
+def _inline(table: dict) -> str:
+    """A controller table as a TOML inline table for ``--set``."""
+    items = ", ".join(f"{k} = {_inline(v) if isinstance(v, dict) else repr(v)}" for k, v in table.items())
+    return "{" + items + "}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement (default 20)")
@@ -79,7 +98,8 @@ def main() -> None:
         described = load_description(name)
         springs = len(described.description.springs)
         for volts in (0.0, 6.0):
-            run = NetworkRun(described, rate=RATE, voltages=dict.fromkeys(described.description.valves, volts))
+            commanded = [n for n, v in described.description.valves.items() if v.kind in COMMANDED]  # a check or levelling valve opens by itself
+            run = NetworkRun(described, rate=RATE, voltages=dict.fromkeys(commanded, volts))
             network_rate(run, 100)  # load the compiled loop
             bare, twin_rate = 0.0, 0.0
             for _ in range(args.repeats):  # interleaved: machine load affects both alike
@@ -90,6 +110,9 @@ def main() -> None:
                 f"{name:<18} valves {volts:3.0f} V: bare mj_step {1e6 / bare:5.2f} us/step, network {1e6 / twin_rate:5.2f} us/step, "
                 f"ratio {twin_rate / bare:.3f}, +{over:.2f} us/step ({over / springs:.2f} per spring circuit), {twin_rate / RATE:.0f}x real time"
             )
+    for law in ("decentralized:hybrid", "decentralized:skyhook", "modal_skyhook"):  # a Python law at every sample (issue 26: 4 hybrids >= 2x)
+        rates = [controlled_rate(law, args.seconds) for _ in range(args.repeats)]
+        print(f"four_post_body_road under {law:<22} {max(rates):5.1f}x real time (the laws at 1 kHz, the whole network at 2 kHz, in memory)")
     if args.whole:
         default = whole_run(ROOT / "scenarios" / "default.toml", args.repeats)
         body = whole_run(ROOT / "scenarios" / "rigs" / "four_post_body_road.toml", args.repeats)
