@@ -286,6 +286,14 @@ def _compare(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _design_smc(args: argparse.Namespace) -> int:
+    from .analysis.smc_report import smc_report
+
+    if args.check_seconds < 0:
+        raise UsageError(f"--check-seconds: expected 0 (no checks) or more, got {args.check_seconds:g}")
+    return smc_report(args.out, voltage=args.voltage, velocity_bandwidth=args.velocity_bandwidth, check_seconds=args.check_seconds)
+
+
 def _design_hinf(args: argparse.Namespace) -> int:
     from .design import design_hinf
 
@@ -520,6 +528,17 @@ def build_parser() -> argparse.ArgumentParser:
     hinf.add_argument("--rate", type=positive_float, default=1000.0, help="controller rate for the Tustin discretization [Hz] (default 1000)")
     hinf.add_argument("--gamma-tol", type=relative_tolerance, default=1e-3, help="relative tolerance of the gamma bisection, 0-0.5 (default 1e-3)")
     hinf.set_defaults(func=_design_hinf)
+    smc = design_sub.add_parser(
+        "smc",
+        help="where the sliding-mode law stays stable (m, phi, sample rate) on the linearized twin, its margin, a few points on the nonlinear twin",
+    )
+    smc.add_argument("--out", type=Path, default=Path("runs/design-smc"), help="output folder (default: runs/design-smc)")
+    smc.add_argument("--voltage", type=positive_float, default=6.0, help="valve voltage the twin is linearized at [V] (default 6)")
+    smc.add_argument(
+        "--velocity-bandwidth", type=positive_float, default=20.0, help="the controller's velocity filter [Hz] (default 20: the hybrid's)"
+    )
+    smc.add_argument("--check-seconds", type=float, default=10.0, help="seconds of the default scenario per nonlinear check (default 10; 0: none)")
+    smc.set_defaults(func=_design_smc)
 
     rig = sub.add_parser("rig", help="rig descriptions: their elements, trim and schematic")
     rig_sub = rig.add_subparsers(dest="rig_command", required=True)
