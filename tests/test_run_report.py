@@ -209,7 +209,9 @@ def test_junit_reports_a_run_stopped_by_an_interlock_as_a_failure(tmp_path, caps
 
 def test_junit_into_a_folder_is_a_one_line_usage_error(tmp_path, capsys):
     code, _, err = _cli(["run", _write(tmp_path, GOOD), "--junit", tmp_path], capsys)
-    assert code == 2 and err.splitlines() == [f"twin: error: --junit {tmp_path}: expected a file to write the JUnit XML report to, got a folder"]
+    assert code == 2 and err.splitlines() == [
+        f"twin: error: --junit {tmp_path}: expected a file the JUnit XML report can be written to: {tmp_path} is a folder, expected a file"
+    ]
 
 
 # --------------------------------------------------------------------------- warnings

@@ -158,8 +158,12 @@ def _run(args: argparse.Namespace) -> int:
         from .baseline.commands import tolerance_overrides
 
         args.set = [*args.set, *tolerance_overrides(args.tol)]
-    if args.junit is not None and args.junit.is_dir():
-        raise UsageError(f"--junit {args.junit}: expected a file to write the JUnit XML report to, got a folder")
+    if args.junit is not None:
+        from .util.output_paths import unwritable
+
+        why = unwritable(args.junit, folder=False)
+        if why is not None:
+            raise UsageError(f"--junit {args.junit}: expected a file the JUnit XML report can be written to: {why}")
     if args.live is not None and args.no_record:
         raise UsageError("--live streams the run's Rerun recording as it is written: drop --no-record")
     cases: list | None = [] if args.junit is not None else None
@@ -250,6 +254,11 @@ def _compare(args: argparse.Namespace) -> int:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
     frequencies = None if args.frequencies is None else compare.parse_frequencies(args.frequencies) if args.frequencies else compare.FREQUENCIES_RAD_S
     out = args.out or stamped_folder(f"compare-{loaded.scenario.name}")
+    from .util.output_paths import unwritable
+
+    why = unwritable(out, folder=True)
+    if why is not None:
+        raise UsageError(f"--out {out}: expected a folder compare.csv, compare.json and compare.png can be written to: {why}")
     if frequencies == compare.FREQUENCIES_RAD_S:
         what = "the §7.3.1 1-inch sines"
     else:
