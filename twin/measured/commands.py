@@ -40,6 +40,20 @@ def add_subcommands(sub) -> None:
     add_calibration(rp)
     rp.set_defaults(func=_replay)
 
+    records = sub.add_parser("records", help="what a record file holds; a starter channel map for it")
+    records_sub = records.add_subparsers(dest="records_command", required=True)
+    show = records_sub.add_parser(
+        "show", help="list a record's channels: units, rates, lengths, time spans, ranges, and what the file says about itself"
+    )
+    show.add_argument("record", type=Path, help=f"the record: {suffixes_text()}")
+    show.add_argument("--time", default=None, help="a CSV/Parquet table's time column, when its name is not time, t, ...")
+    show.set_defaults(func=_records_show)
+    starter = records_sub.add_parser("map", help="write a starter channel map for a record: each channel's likely quantity, to check")
+    starter.add_argument("record", type=Path, help=f"the record: {suffixes_text()}")
+    starter.add_argument("--time", default=None, help="a CSV/Parquet table's time column, when its name is not time, t, ...")
+    starter.add_argument("--out", type=Path, default=None, help="the map file to write (default: print it)")
+    starter.set_defaults(func=_records_map)
+
     ft = sub.add_parser(
         "fit",
         help="estimate rig parameters from measured records (output error, several starts), with standard errors",
@@ -68,6 +82,28 @@ def add_subcommands(sub) -> None:
     ft.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
     add_calibration(ft)
     ft.set_defaults(func=_fit)
+
+
+def _records_show(args: argparse.Namespace) -> int:
+    from . import read_record
+    from .inventory import inventory
+
+    print("\n".join(inventory(read_record(args.record, args.time))))
+    return 0
+
+
+def _records_map(args: argparse.Namespace) -> int:
+    from ..util.atomic import write_text
+    from . import read_record
+    from .inventory import starter_map
+
+    text = starter_map(read_record(args.record, args.time))
+    if args.out is None:
+        print(text, end="")
+    else:
+        write_text(args.out, text)
+        print(f"wrote {args.out}: check every guess before you use it (twin replay {args.record} --map {args.out})")
+    return 0
 
 
 def _replay(args: argparse.Namespace) -> int:
