@@ -64,7 +64,10 @@ def test_the_rrd_holds_both_series_exactly(replayed):
     np.testing.assert_allclose(back[MEASURED_PREFIX + "ps_pa"], measured.channels["ps_pa"], rtol=1e-15)
     scores = entities["/replay/scores"]["static"]["TextDocument:text"][0]
     xs = replayed.scores["xs_m"]
-    assert f"| Xs carrier | {100 * xs['nrmse']:.2f} % | {xs['max_error'] * 1e3:.4g} mm |" in scores and "synthetic" in scores
+    assert (
+        f"| Xs carrier | {100 * xs['nrmse']:.2f} % | {xs['rms_error'] * 1e3:.4g} mm | {xs['bias'] * 1e3:+.3g} mm |" in scores
+        and "synthetic" in scores
+    )
 
 
 def test_the_mcap_holds_both_series_exactly(replayed):

@@ -39,7 +39,9 @@ def test_replay_with_the_true_parameters_is_noise_limited(synthetic, tmp_path):
     assert exact.scores["xd_m"]["nrmse"] < 0.005  # the shaker tracks the measured achieved motion (the sensor noise is 0.0005 in)
     document = json.loads((tmp_path / "true" / "replay.json").read_text())
     assert document["record"]["synthetic"] is True and document["mode"].startswith("open loop")
-    assert set(document["metrics"]["xs_m"]) == {"nrmse", "max_error", "correlation", "rms_ratio", "iso18571"}
+    assert set(document["metrics"]["xs_m"]) == {
+        "nrmse", "rms_error", "max_error", "bias", "bias_share", "correlation", "r2", "rms_ratio", "lag_s", "constant", "iso18571"
+    }  # fmt: skip
     written = {p.name for p in (tmp_path / "true").iterdir()}
     assert {"replay.png", "measured.csv", "replay_xd.csv", "metrics.json", "timeseries.npz"} <= written
     assert not {"replay.rrd", "replay.mcap", "recording.rrd"} & written  # the recordings only with record=True (tests/test_overlay.py)

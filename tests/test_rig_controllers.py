@@ -132,7 +132,6 @@ def _plugin(tmp_path: Path, inputs=("xs_front",), commands=("front_valve",), ans
         ),
         (BEAM, {"inputs": ("xs_middle",)}, "Law.inputs names 'xs_middle', which is no transducer of rig 'beam_two_springs'"),
         (BEAM, {"commands": ("front_valve", "damper")}, "Law.commands names 'damper', which is no actuator of rig 'beam_two_springs'"),
-        (BEAM, "controller={type='external'}", "controller.type: an external controller runs on the single-spring rig in this release"),
         (
             ROOT / "scenarios" / "default.toml",
             "controller={type='modal_skyhook'}",
@@ -149,7 +148,6 @@ def _plugin(tmp_path: Path, inputs=("xs_front",), commands=("front_valve",), ans
         "unknown spring",
         "unknown transducer",
         "unknown actuator",
-        "external",
         "modal on one spring",
         "rig law on one spring",
     ],

@@ -36,6 +36,11 @@ def add_subcommands(sub) -> None:
         action="store_true",
         help="also write the run's Rerun recording and MCAP log, and replay.rrd / replay.mcap (twin and measured side by side)",
     )
+    rp.add_argument(
+        "--align",
+        action="store_true",
+        help="shift each response channel by the lag found against the twin (cross-correlation) and replay again",
+    )
     rp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
     add_calibration(rp)
     rp.set_defaults(func=_replay)
@@ -128,10 +133,16 @@ def _replay(args: argparse.Namespace) -> int:
         calibration=calibration,
         record=args.recordings,
         progress=_PROGRESS[args.progress],
+        align=args.align,
     )
     if result.measured.source.get("synthetic"):
         print("  (a synthetic record: made by the twin, not measured)")
+    aligned = result.document.get("aligned_s", {})
+    if aligned:
+        print("  aligned (added to each channel's time_shift): " + ", ".join(f"{q} {shift * 1e3:+.1f} ms" for q, shift in aligned.items()))
     print(score_table(result.scores))
+    for warning in result.document.get("warnings", []):
+        print(f"twin: warning: {warning}", file=sys.stderr)
     frf = result.document["frf"]
     for where, errors in [("", frf)] if "bins" in frf else [(f" ({spring})", e) for spring, e in frf.items()]:
         if errors.get("bins"):
@@ -156,16 +167,22 @@ def score_table(scores: dict[str, dict]) -> str:
 
     from ..rig.channels import unit_of
 
-    def cell(value: float, spec: str, width: int) -> str:
+    def cell(value: float | None, spec: str, width: int) -> str:
         return f"{value:{spec}}" if isinstance(value, (int, float)) and math.isfinite(value) else f"{'-':>{width}}"
 
     width = max([16, *(len(name) for name in scores)])
-    lines = [f"  {'channel':<{width}} {'NRMSE':>8} {'max error':>16} {'corr.':>8} {'RMS ratio':>9}  ISO 18571"]
+    head = f"  {'channel':<{width}} {'NRMSE':>8} {'RMS error':>15} {'max error':>15} {'bias':>15} {'R²':>8} {'corr.':>8} {'lag':>9}  ISO 18571"
+    lines = [head]
     for name, s in scores.items():
-        iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else "-"
-        error = f"{s['max_error']:.4g} {unit_of(name) or ''}".strip()
-        nrmse = f"{100 * s['nrmse']:7.2f}%" if math.isfinite(s["nrmse"]) else f"{'-':>8}"
-        lines.append(f"  {name:<{width}} {nrmse} {error:>16} {cell(s['correlation'], '8.4f', 8)} {cell(s['rms_ratio'], '9.4f', 9)}  {iso}")
+        unit = unit_of(name) or ""
+        iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else ("constant" if s.get("constant") else "-")
+        nrmse = f"{100 * s['nrmse']:7.2f}%" if s.get("nrmse") is not None and math.isfinite(s["nrmse"]) else f"{'-':>8}"
+        lag = f"{s['lag_s'] * 1e3:+.1f} ms" if s.get("lag_s") is not None else "-"
+        rms, most, bias = (f"{s[key]:{spec}} {unit}".strip() for key, spec in (("rms_error", ".4g"), ("max_error", ".4g"), ("bias", "+.3g")))
+        lines.append(
+            f"  {name:<{width}} {nrmse} {rms:>15} {most:>15} {bias:>15} {cell(s.get('r2'), '8.4f', 8)} {cell(s.get('correlation'), '8.4f', 8)} "
+            f"{lag:>9}  {iso}"
+        )
     return "\n".join(lines)
 
 

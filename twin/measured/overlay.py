@@ -31,6 +31,7 @@ in the metadata record ``twin_replay``: :func:`twin.files.record.readback.read_m
 from __future__ import annotations
 
 import json
+import math
 import uuid
 from pathlib import Path
 from typing import Any
@@ -164,15 +165,21 @@ def scores_markdown(document: dict[str, Any], series) -> str:
         f"{document.get('mode', '')}, scenario `{document.get('scenario', '')}`, {document.get('duration_s', 0.0):g} s at "
         f"{document.get('rate_hz', 0.0):g} Hz, status {document.get('status', '')}.",
         "",
-        "| channel | NRMSE | max error | correlation | RMS ratio | ISO/TS 18571 |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| channel | NRMSE | RMS error | bias | R² | correlation | RMS ratio | ISO/TS 18571 |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
+
+    def number(value, spec: str) -> str:
+        return "-" if value is None or not math.isfinite(value) else format(value, spec)
+
     for channel, _, label, scale, unit in series:
         s = metrics.get(channel)
         if s:
-            iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else "-"
+            iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else ("constant" if s.get("constant") else "-")
+            nrmse = "-" if s.get("nrmse") is None else f"{100 * s['nrmse']:.2f} %"
             lines.append(
-                f"| {label} | {100 * s['nrmse']:.2f} % | {s['max_error'] * scale:.4g} {unit} | {s['correlation']:.4f} | {s['rms_ratio']:.4f} | {iso} |"
+                f"| {label} | {nrmse} | {s['rms_error'] * scale:.4g} {unit} | {s['bias'] * scale:+.3g} {unit} | {number(s.get('r2'), '.4f')} | "
+                f"{number(s.get('correlation'), '.4f')} | {number(s.get('rms_ratio'), '.4f')} | {iso} |"
             )
     frf = document.get("frf", {})
     lines.append("")

@@ -29,7 +29,7 @@ import json
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -87,8 +87,18 @@ class Replay:
     folder: Path | None
 
 
+BIAS_DOMINATES = 0.7
+"""A channel's mean error is said to dominate its error when it is at least this share of the RMS error."""
+MAX_LAG_S = 0.5
+"""The time shifts :func:`lag` looks for, either way [s]."""
+
+
 def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float, names: Sequence[str] = COMPARED) -> dict[str, dict[str, Any]]:
-    """Per channel of ``names`` both hold: nrmse, max_error, correlation, rms_ratio (see the module's description)."""
+    """Per channel of ``names`` both hold: ``nrmse``, ``rms_error`` and ``max_error`` [SI], ``bias`` (the mean error,
+    twin minus measured [SI]) and ``bias_share`` (|bias| / RMS error: near 1, an offset explains the error),
+    ``correlation``, ``r2`` (1 - SS_err / SS_measured), ``rms_ratio``, ``lag_s`` (:func:`lag`), ``constant`` (the
+    measured channel does not vary: NRMSE, r, R² and the rating are then undefined, ``None``, and the RMS error says it
+    all) and the ISO/TS 18571 rating (see the module's description)."""
     out = {}
     n = min(twin["t_s"].size, measured["t_s"].size)
     for name in names:
@@ -99,13 +109,52 @@ def scores(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: f
         span = float(np.ptp(b)) if b.size else 0.0
         ac_a, ac_b = a - a.mean(), b - b.mean()
         rms_b = float(np.sqrt(np.mean(ac_b**2)))
+        rms_error = float(np.sqrt(np.mean(error**2)))
+        bias = float(np.mean(error))
+        constant = not span > 0
         out[name] = {
-            "nrmse": float(np.sqrt(np.mean(error**2)) / span) if span > 0 else float("nan"),
+            "nrmse": rms_error / span if not constant else None,
+            "rms_error": rms_error,
             "max_error": float(np.max(np.abs(error))),
-            "correlation": float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else float("nan"),
-            "rms_ratio": float(np.sqrt(np.mean(ac_a**2)) / rms_b) if rms_b > 0 else float("nan"),
-            "iso18571": _rating(b, a, 1.0 / rate),
+            "bias": bias,
+            "bias_share": abs(bias) / rms_error if rms_error > 0 else 0.0,
+            "correlation": float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else None,
+            "r2": 1.0 - float(np.sum(error**2)) / float(np.sum(ac_b**2)) if not constant else None,
+            "rms_ratio": float(np.sqrt(np.mean(ac_a**2)) / rms_b) if rms_b > 0 else None,
+            "lag_s": lag(a, b, rate) if not constant and np.std(a) > 0 else None,
+            "constant": constant,
+            "iso18571": _rating(b, a, 1.0 / rate) if not constant else None,
         }
+    return out
+
+
+def lag(twin: np.ndarray, measured: np.ndarray, rate: float) -> float:
+    """How late the measured channel runs behind the twin's [s] (negative: early): the peak of their cross-correlation
+    within :data:`MAX_LAG_S`, refined between samples by a parabola through the peak and its neighbours."""
+    a, b = twin - twin.mean(), measured - measured.mean()
+    size = 1 << int(2 * a.size - 1).bit_length()
+    corr = np.fft.irfft(np.fft.rfft(b, size) * np.conj(np.fft.rfft(a, size)), size)  # corr[L] = sum b[n + L] a[n]
+    most = min(int(MAX_LAG_S * rate), a.size - 1)
+    values = np.concatenate([corr[size - most :], corr[: most + 1]])  # lags -most .. most
+    k = int(np.argmax(values))
+    shift = float(k - most)
+    if 0 < k < values.size - 1:
+        left, peak, right = values[k - 1], values[k], values[k + 1]
+        curvature = left - 2.0 * peak + right
+        if curvature < 0:
+            shift += 0.5 * (left - right) / curvature
+    return shift / rate
+
+
+def bias_warnings(table: dict[str, dict[str, Any]], units: dict[str, str]) -> list[str]:
+    """One line per channel whose mean error dominates its error (:data:`BIAS_DOMINATES`): an offset, not the dynamics."""
+    out = []
+    for name, s in table.items():
+        if not s.get("constant") and s["rms_error"] > 0 and s["bias_share"] >= BIAS_DOMINATES:
+            out.append(
+                f"{name}: the mean error {s['bias']:+.4g} {units.get(name, '')} is {100 * s['bias_share']:.0f} % of its RMS error: "
+                "an offset (a transducer's zero, a pressure's gauge/absolute reading) rather than the dynamics; check the map's offset"
+            )
     return out
 
 
@@ -165,23 +214,56 @@ def replay(
     calibration: Calibration = None,
     record: bool = False,
     progress=False,
+    align: bool = False,
 ) -> Replay:
     """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
 
     ``out``: the run folder (None: nothing written). ``controller``: run the scenario's controller instead of the
     measured valve voltage. ``record``: also the run's Rerun/MCAP recordings and the overlay ``replay.rrd`` / ``replay.mcap``. ``calibration``: the rig's parameter set
-    (True, False, a parameter file, None as configured). Raises RecordError (one line) for a record or map that
-    cannot be used, ScenarioError for the scenario.
+    (True, False, a parameter file, None as configured). ``align``: replay once, then shift every response channel
+    (not the driving base motion and valve voltages) by the lag :func:`scores` found for it and replay again: the
+    document's ``aligned_s`` says by how much. Raises RecordError (one line) for a record or map that cannot be used,
+    ScenarioError for the scenario.
     """
     from ..api import load_scenario
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
     measured = prepare(record_path, channel_map, base.scenario.controller.rate, controller=controller, loaded=base)
-    return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=Path(record_path).name)
+    title = Path(record_path).name
+    if not align:
+        return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=title)
+    first = replay_measured(measured, base, controller=controller, progress=progress, title=title)
+    shifts = aligned_shifts(first.scores, channel_map)
+    shifted = replace(
+        channel_map, channels={q: replace(spec, time_shift=spec.time_shift + shifts.get(q, 0.0)) for q, spec in channel_map.channels.items()}
+    )
+    measured = prepare(record_path, shifted, base.scenario.controller.rate, controller=controller, loaded=base)
+    return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=title, aligned=shifts)
+
+
+def aligned_shifts(table: dict[str, dict[str, Any]], channel_map: ChannelMap) -> dict[str, float]:
+    """Per response quantity of ``channel_map`` (not a base motion or a valve voltage: they drive the replay), the lag
+    [s] the scores found, to add to its ``time_shift``."""
+    out = {}
+    for quantity in channel_map.channels:
+        name = channel_map.quantities[quantity][0]
+        driving = quantity == "xd" or quantity.startswith(("xd_", "valve_voltage"))
+        found = table.get(name, {}).get("lag_s")
+        if not driving and found is not None:
+            out[quantity] = float(found)
+    return out
 
 
 def replay_measured(
-    measured: Measured, base, *, out: str | Path | None = None, controller: bool = False, record: bool = False, progress=False, title: str = ""
+    measured: Measured,
+    base,
+    *,
+    out: str | Path | None = None,
+    controller: bool = False,
+    record: bool = False,
+    progress=False,
+    title: str = "",
+    aligned: dict[str, float] | None = None,
 ) -> Replay:
     """Replay ``measured`` (from :func:`prepare`, on ``base``'s control grid) on the loaded scenario ``base``; see :func:`replay`."""
 
@@ -195,7 +277,7 @@ def replay_measured(
             run = play(measured, base, where, controller=controller, out=folder, record=record, progress=progress)
         table = scores(run.channels, measured.channels, rate, [name for name in measured.channels if name != "t_s"])
         frf = frf_per_spring(run.channels, measured.channels, base, rate)
-        return _finish(run, measured, table, frf, folder, controller=controller, record=record, title=title, duration=duration)
+        return _finish(run, measured, table, frf, folder, controller=controller, record=record, title=title, duration=duration, aligned=aligned)
     with ride_folder(folder) as where:
         # what scenario.toml shows for an open-loop replay; the playback runs
         shown = (
@@ -226,11 +308,22 @@ def replay_measured(
         record=record,
         title=title,
         duration=duration,
+        aligned=aligned,
     )
 
 
 def _finish(
-    run, measured: Measured, table: dict, frf: dict, folder: Path | None, *, controller: bool, record: bool, title: str, duration: float
+    run,
+    measured: Measured,
+    table: dict,
+    frf: dict,
+    folder: Path | None,
+    *,
+    controller: bool,
+    record: bool,
+    title: str,
+    duration: float,
+    aligned: dict[str, float] | None = None,
 ) -> Replay:
     """The replay's document (``replay.json``) and, with ``folder``, its files: ``measured.csv``, ``replay.json``, ``replay.png``, the overlays."""
     loaded = run.loaded
@@ -244,6 +337,8 @@ def _finish(
         "t0_record_s": measured.t0,
         "metrics": table,
         "frf": frf,
+        "warnings": bias_warnings(table, measured.units),
+        "aligned_s": aligned or {},
     }
     if folder is not None:
         from ..util.atomic import write_bytes
@@ -354,8 +449,11 @@ def plot(twin: dict[str, np.ndarray], measured: Measured, table: dict[str, dict[
             ax.set_ylim(middle - 0.05 * max(abs(middle), 1.0), middle + 0.05 * max(abs(middle), 1.0))
         score = table.get(name, {})
         ax.set_ylabel(f"{label} [{unit}]" if len(label) <= 14 else f"[{unit}]")  # a long element name: in the title only
-        nrmse, r = score.get("nrmse", float("nan")), score.get("correlation", float("nan"))
-        verdict = f"NRMSE {100 * nrmse:.2f} %, r = {r:.4f}" if np.isfinite(nrmse) and np.isfinite(r) else "constant in the record (no NRMSE, no r)"
+        nrmse, r = score.get("nrmse"), score.get("correlation")
+        if nrmse is not None and r is not None:
+            verdict = f"NRMSE {100 * nrmse:.2f} %, r = {r:.4f}, R² = {score['r2']:.4f}, bias {score['bias'] * scale:+.3g} {unit}"
+        else:
+            verdict = f"constant in the record: RMS error {score.get('rms_error', float('nan')) * scale:.3g} {unit}"
         ax.set_title(f"{label}: {verdict}", fontsize=9, loc="left")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
