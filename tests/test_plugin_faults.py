@@ -85,3 +85,11 @@ def test_a_plugin_imports_a_helper_module_from_its_own_folder(tmp_path):
     (tmp_path / "law_helpers.py").write_text("VOLTS = 6.5\n")
     code, _, err = _cli("run", str(SCENARIO), "--out", str(tmp_path / "run"), *_plugin(tmp_path, head="import law_helpers"), *SHORT)
     assert code == 0, err
+
+
+def test_a_huge_but_finite_command_gives_finite_voltage_metrics_and_no_warning(tmp_path):
+    """Issue 30 item 3: 1e308 V is a valid (if silly) command the driver takes as 10 V; its metrics are the driver's."""
+    code, out, err = _cli("run", str(SCENARIO), "--out", str(tmp_path / "run"), *_plugin(tmp_path, update="return 1e308"), *SHORT)
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["valve_voltage_mean_v"] == pytest.approx(10.0) and metrics["valve_voltage_rms_v"] == pytest.approx(10.0)
+    assert "overflow" not in err and "RuntimeWarning" not in err, err

@@ -82,7 +82,8 @@ class MetricInputs:
         for name, found in self.extremes.items():
             found += [float(channels[name].min()), float(channels[name].max())]
         w = t >= self.settle
-        xd, xs, xr, volts = (channels[k][w] for k in ("xd_m", "xs_m", "xr_m", "valve_voltage_v"))
+        xd, xs, xr = (channels[k][w] for k in ("xd_m", "xs_m", "xr_m"))
+        volts = driver_volts(channels["valve_voltage_v"][w])
         self.window += int(w.sum())
         for key, x in (("xd2", xd), ("xs2", xs), ("xr2", xr), ("v2", volts), ("track2", xd - channels["xd_cmd_m"][w])):
             self.sums[key].append(float(np.sum(np.square(x))))
@@ -103,6 +104,16 @@ class MetricInputs:
 
     def _rms(self, key: str) -> float:
         return math.sqrt(math.fsum(self.sums[key]) / self.window) if self.window else math.nan
+
+
+DRIVER_RANGE_V = (0.0, 10.0)
+"""The valve driver's input range [V]: a command outside it acts as the nearer end (:class:`twin.control.base.Controller`)."""
+
+
+def driver_volts(volts: np.ndarray) -> np.ndarray:
+    """The voltages the valve driver acts on: the commands clipped to :data:`DRIVER_RANGE_V` (so the voltage metrics are
+    finite for any finite command, 1e308 V included; the ``valve_voltage_v`` channel keeps the command as returned)."""
+    return np.clip(volts, *DRIVER_RANGE_V)
 
 
 def compute(result: RunResult, inputs: MetricInputs | None = None) -> dict[str, float | int]:
@@ -165,7 +176,7 @@ def _from_channels(result: RunResult, ch) -> dict[str, float | int]:
     window = t >= result.settle_time_s  # empty when the run stopped before the settle time: those metrics are NaN
     xd, xs, xr = ch["xd_m"][window], ch["xs_m"][window], ch["xr_m"][window]
     rms_xd, rms_xs = _rms(xd), _rms(xs)
-    volts = ch["valve_voltage_v"][window]
+    volts = driver_volts(ch["valve_voltage_v"][window])
     # (a streamed run's kept channels have no pressures: compute() takes their extremes from MetricInputs)
     ps_min, ps_max = (float(ch["ps_pa"].min()), float(ch["ps_pa"].max())) if t.size and "ps_pa" in ch else (math.nan, math.nan)
     metrics = {
