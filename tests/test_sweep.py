@@ -521,3 +521,13 @@ def test_the_carrier_mass_sweep_keeps_the_ride_height():
         rig = load(spec.base, v.overrides).scenario.rig
         assert rig.operating.spring_pressure is None
         assert rig.equilibrium_pressure() == pytest.approx(rig.gas.ambient_pressure + rig.carrier.mass * 9.80665 / rig.spring.aeff0)
+
+
+def test_a_variant_the_run_refuses_before_stepping_is_invalid_not_an_error(tmp_path):
+    """Issue 30 item 6: a sine beyond the shaker's stroke is refused as twin check refuses it: the row says invalid."""
+    path = _sweep(tmp_path, '[[parameter]]\nkey = "excitation.amplitude"\nvalues = ["0.3 in", "5 in"]\n')
+    result = sweep.run(sweep.load(path), tmp_path / "out", workers=1)
+    by_amplitude = {round(r["excitation.amplitude"], 6): r for r in result.rows}
+    assert by_amplitude[round(0.3 * 0.0254, 6)]["status"] == "ok"
+    refused = by_amplitude[round(5 * 0.0254, 6)]
+    assert refused["status"] == "invalid" and "excitation" in refused["error"] and "stroke" in refused["error"], refused

@@ -12,7 +12,8 @@ non-positive states, or a control law that lost convergence), ``error`` (an
 exception; the message and where it was raised; or a ``controller_error`` event: the
 controller's ``update`` raised or returned no finite number), ``interrupted`` (Ctrl-C,
 SIGTERM or SIGHUP reached the worker; ``error`` names the event, ``interrupted``
-or ``terminated``, and for the latter the signal).
+or ``terminated``, and for the latter the signal), ``invalid`` (the run refused the variant before stepping, with
+``twin check``'s one line: a command beyond the shaker's stroke, a rig that cannot be built).
 """
 
 from __future__ import annotations
@@ -116,11 +117,12 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as err:  # noqa: BLE001 - the point is to report anything
         from ..scenario import ScenarioError
 
-        if isinstance(err, ScenarioError):
+        if isinstance(err, ScenarioError):  # refused before stepping, as twin check refuses it (a command beyond the stroke)
             out["error"] = _one_line(str(err))
+            out["status"] = "invalid"
         else:
             out["error"] = _one_line(f"{type(err).__name__}: {err} (at {_where(err)})")
-        # a control law that lost convergence and was not turned into an event by the simulator
-        out["status"] = "diverged" if type(err).__name__ == "ControllerDiverged" else "error"
+            # a control law that lost convergence and was not turned into an event by the simulator
+            out["status"] = "diverged" if type(err).__name__ == "ControllerDiverged" else "error"
     out["elapsed_s"] = time.perf_counter() - t0
     return out
