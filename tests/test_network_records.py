@@ -93,6 +93,9 @@ def test_twin_fit_recovers_a_springs_volume_on_the_beam(tmp_path):
     )  # fmt: skip
     assert code == 0, err
     report = json.loads((out / "fit.json").read_text())
-    assert report["parameters"]["rig.springs.front.volume0"]["value"] == pytest.approx(1.0e-3, rel=0.01)
+    volume = report["parameters"]["rig.springs.front.volume0"]
+    assert volume["value"] == pytest.approx(1.0e-3, rel=0.01)
+    assert volume["given_unit"] == "L" and volume["value_in_given_unit"] == pytest.approx(1e3 * volume["value"])  # the bounds' unit
+    assert "L)" in stdout
     assert "--set rig.springs.front.volume0=" in stdout
     assert 'set = ["rig.springs.front.volume0=' in (out / "parameters.toml").read_text()

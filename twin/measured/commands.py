@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -236,7 +237,9 @@ def _fit(args: argparse.Namespace) -> int:
     unc = result.uncertainty
     print(f"  {'parameter':<34} {'estimate':>12} {'std. error':>11} {'start':>12}  unit")
     for p, v, se in zip(result.parameters, result.x, unc.standard_errors):
-        print(f"  {p.key:<34} {v:12.6g} {se:11.3g} {p.start:12.6g}  {p.unit}")
+        shown = p.in_given_unit(v)
+        in_unit = f"  ({shown[0]:.6g} +- {se * shown[0] / v if v else math.nan:.3g} {shown[1]})" if shown is not None else ""
+        print(f"  {p.key:<34} {v:12.6g} {se:11.3g} {p.start:12.6g}  {p.unit}{in_unit}")
     if len(result.parameters) > 1:
         print(
             "  correlation: "
@@ -255,8 +258,8 @@ def _fit(args: argparse.Namespace) -> int:
         print(f"  NOT IDENTIFIED: {finding}")
     if unc.identifiable:
         print("  identifiable: every parameter is determined by these records (no correlation above 0.95, collinearity index <= 15)")
-    given = [*(["--scenario", args.scenario] if args.scenario else []), *(a for item in args.set for a in ("--set", item))]
-    command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, *given, "--params", args.params])
+    passed = [*(["--scenario", args.scenario] if args.scenario else []), *(a for item in args.set for a in ("--set", item))]
+    command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, *passed, "--params", args.params])
     write_parameters(out / PARAMETERS_NAME, result, command)
     write_bytes(out / REPORT_NAME, (json.dumps(json_safe(fit_report(result)), indent=2) + "\n").encode())
     if result.network:

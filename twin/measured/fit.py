@@ -55,10 +55,20 @@ class FitParameter:
     start: float
     lower: float
     upper: float
+    given_unit: str = ""
+    """The unit the bounds were given in (``gal`` for ``2 gal:8 gal``; "" for bare SI numbers or default bounds)."""
 
     @property
     def scale(self) -> float:
         return abs(self.start) if self.start != 0 else self.upper - self.lower
+
+    def in_given_unit(self, value: float) -> tuple[float, str] | None:
+        """``value`` [SI] in :attr:`given_unit`, with it; None without one."""
+        from ..util.units import to_si
+
+        if not self.given_unit:
+            return None
+        return value / to_si(f"1 {self.given_unit}", self.unit.replace("^", "**")), self.given_unit
 
 
 @dataclass
@@ -136,7 +146,8 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
             lower, upper = sorted((value / DEFAULT_SPAN, value * DEFAULT_SPAN))
             lower, upper = max(lower, low), min(upper, high)
         start = min(max(value, lower), upper)
-        out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper))
+        given = _given_unit(bounds.partition(":")[0]) if bounds else ""
+        out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper, given))
     return out
 
 
@@ -177,6 +188,16 @@ def _element_field(key: str, loaded) -> tuple[Any, Any]:
     if info is None:
         raise _error(key, f"no such parameter; {'.'.join(parts[1:-1])} has {', '.join(type(element).model_fields)}")
     return info, getattr(element, name)
+
+
+def _given_unit(text: str) -> str:
+    """The unit of a bound written as a quantity (``"2 gal"`` -> ``gal``), "" for a bare number."""
+    number, _, unit = text.strip().partition(" ")
+    try:
+        float(number)
+    except ValueError:
+        return ""
+    return unit.strip()
 
 
 def _bound(text: str, unit: str) -> float:
@@ -482,12 +503,28 @@ def _toml(value: object) -> str:
     return toml_value(value, 9)
 
 
+def _given(p: FitParameter, value: float, se: float) -> dict[str, Any]:
+    """The estimate and its standard error in the unit the bounds were given in (``given_unit``), when they were."""
+    shown = p.in_given_unit(value)
+    if shown is None or value == 0:
+        return {}
+    return {"given_unit": shown[1], "value_in_given_unit": shown[0], "standard_error_in_given_unit": se * shown[0] / value}
+
+
 def report(result: FitResult) -> dict[str, Any]:
     """``fit.json``: the estimates, standard errors, correlation, findings and every start."""
     unc = result.uncertainty
     return {
         "parameters": {
-            p.key: {"value": float(v), "standard_error": float(se), "unit": p.unit, "start": p.start, "lower": p.lower, "upper": p.upper}
+            p.key: {
+                "value": float(v),
+                "standard_error": float(se),
+                "unit": p.unit,
+                "start": p.start,
+                "lower": p.lower,
+                "upper": p.upper,
+                **_given(p, float(v), float(se)),
+            }
             for p, v, se in zip(result.parameters, result.x, unc.standard_errors)
         },
         "correlation": unc.correlation.tolist(),
