@@ -194,3 +194,20 @@ def test_a_loaded_scenario_takes_more_overrides_and_keeps_the_earlier_ones():
     assert again.overrides == ["controller.voltage='7 V'", "duration='1 s'"]
     assert again.scenario.controller.voltage == 7.0 and again.scenario.duration == 1.0
     assert twin.load_scenario(first) is first
+
+
+def test_overrides_are_taken_as_python_users_write_them():
+    """Issue 29: one override as a string, or a dict of keys and values (tables too), as well as a list of key=value."""
+    from twin.api import override_items
+
+    assert override_items("duration='8 s'") == ["duration='8 s'"]
+    assert override_items({"duration": "8 s", "seed": 3, "controller": {"type": "fixed", "voltage": 6}}) == [
+        'duration="8 s"',
+        "seed=3",
+        'controller={type = "fixed", voltage = 6}',
+    ]
+    as_dict = twin.load_scenario("scenarios/default.toml", {"duration": "8 s", "controller": {"type": "fixed", "voltage": 6}})
+    as_list = twin.load_scenario("scenarios/default.toml", ["duration='8 s'", "controller={type='fixed', voltage=6}"])
+    assert as_dict.scenario == as_list.scenario and twin.load_scenario("scenarios/default.toml", "duration='8 s'").scenario.duration == 8.0
+    with pytest.raises(ValueError, match="expected key=value strings"):
+        twin.load_scenario("scenarios/default.toml", [3])

@@ -64,14 +64,44 @@ MAX_STEPS = 1e9
 """Most physics steps a run may take (5.8 days of simulated time at the default 2 kHz): more is a typing error, not a run."""
 
 
-def load_scenario(scenario: ScenarioSource, overrides: Sequence[str] = (), *, calibration: Calibration = None) -> LoadedScenario:
-    """A validated scenario from a path, TOML text, a table or a loaded scenario, with ``overrides`` (``key=value``) applied.
+Overrides = str | Sequence[str] | Mapping[str, Any]
+"""``--set``-style overrides as Python gives them: ``"duration='8 s'"`` (one), a list of such, or ``{"duration": "8 s"}``."""
+
+
+def override_items(overrides: Overrides) -> list[str]:
+    """``overrides`` as ``key=value`` items (:data:`Overrides`): a string is one item, a mapping's values are written as TOML."""
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, Mapping):
+        bad_key = next((key for key in overrides if not isinstance(key, str)), None)
+        if bad_key is not None:
+            raise ScenarioError(f"overrides: expected keys that are scenario keys (strings), got {bad_key!r}")
+        return [f"{key}={_toml(value)}" for key, value in overrides.items()]
+    items = list(overrides)
+    bad = next((item for item in items if not isinstance(item, str)), None)
+    if bad is not None:
+        raise ScenarioError(f"overrides: expected key=value strings (or a dict of keys and values), got {bad!r}")
+    return items
+
+
+def _toml(value: Any) -> str:
+    """``value`` as a TOML value on one line (a table inline)."""
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    import tomli_w
+
+    return tomli_w.dumps({"v": value}).partition("=")[2].strip()
+
+
+def load_scenario(scenario: ScenarioSource, overrides: Overrides = (), *, calibration: Calibration = None) -> LoadedScenario:
+    """A validated scenario from a path, TOML text, a table or a loaded scenario, with ``overrides`` (``key=value``
+    items, one such string, or a dict of keys and values: :data:`Overrides`) applied.
 
     ``calibration``: True / False force the calibrated or the built-in rig parameters, a path (str or Path) the
     parameter file there (``twin fit`` writes them); None (default) takes the calibration file's choice unless
     ``TWIN_CALIBRATION`` says otherwise, read now.
     """
-    overrides = list(overrides)
+    overrides = override_items(overrides)
     if isinstance(scenario, LoadedScenario):
         if not overrides and (calibration is None or calibration == scenario.calibration):
             return scenario
@@ -215,7 +245,7 @@ def files_before_interrupts(notice: Callable[[], None] | None = None):
 def run_scenario(
     scenario: ScenarioSource,
     *,
-    overrides: Sequence[str] = (),
+    overrides: Overrides = (),
     out: str | Path | None = None,
     record: bool = True,
     plots: bool = True,
@@ -235,7 +265,8 @@ def run_scenario(
     ----------
     scenario : a scenario file (path), TOML text, a table (dict, as parsed from TOML) or a
         :class:`~twin.scenario.LoadedScenario`; quantities with units as in a file
-    overrides : ``key=value`` items applied on top, as ``twin run --set`` (e.g. ``"duration='5 s'"``)
+    overrides : ``key=value`` items applied on top, as ``twin run --set`` (e.g. ``["duration='5 s'"]``); one such
+        string, or a dict (``{"duration": "5 s", "controller": {"type": "fixed", "voltage": 6}}``)
     out : run folder to write (created; what an earlier run wrote there is replaced). None: nothing
         is written, the run lives in memory only
     record : with ``out``, also write the Rerun recording and the MCAP log the scenario's ``[record]`` asks for
