@@ -144,3 +144,18 @@ def test_cli_compare_custom_frequencies_densified_and_recorded(tmp_path, capsys)
         assert run.parent == out / "runs" and (run / "metrics.json").is_file() and (run / "recording.rrd").stat().st_size > 10_000
         assert (run / "summary.png").stat().st_size > 10_000 and (run / "log.mcap").is_file()
         assert json.loads((run / "metrics.json").read_text())["rms_xs_m"] == pytest.approx(float(r["rms_xs_m"]))
+
+
+def test_a_variant_takes_the_name_its_label_gives_it():
+    """Issue 28 item 1: +label=NAME names a variant in the table, the files and the pictures instead of its whole spec."""
+    from twin.compare import parse_controller, variants
+    from twin.scenario import ScenarioError, load
+
+    assert parse_controller("closed+label=shut") == {"type": "closed", "label": "shut"}
+    base = load(Path(__file__).resolve().parent.parent / "scenarios" / "default.toml", ["duration='2 s'", "settle_time=0"])
+    specs = ["closed+label=shut", "fixed:7V", "python:examples/controllers/skyhook_plugin.py:SkyhookPlugin+c_sky=1500+label=sky plugin"]
+    found = variants(base, specs, False)
+    assert [v.label for v in found] == ["shut", "fixed:7V", "sky plugin"]
+    assert found[2].loaded.scenario.controller.params == {"c_sky": 1500.0}  # the label is not a parameter of the law
+    with pytest.raises(ScenarioError, match="two variants are labelled 'same'"):
+        variants(base, ["closed+label=same", "fixed:7V+label=same"], False)

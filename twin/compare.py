@@ -20,7 +20,8 @@ Controller specs: ``TYPE`` or ``TYPE:VALUE`` or ``TYPE:key=value+key=value``.
 ``hybrid``/``hinf`` (``hybrid:1``) and the address for ``external``
 (``external:tcp://127.0.0.1:5556``), the law for ``decentralized`` (``decentralized:skyhook``: every spring of a
 network rig runs its own); ``key=value`` pairs set any key of the controller's ``[controller]`` table
-(``hybrid:mapping=1+m=100``), a dotted key one inside a table of it (``decentralized:hybrid+law.mapping=1``,
+(``hybrid:mapping=1+m=100``; ``+label=NAME`` names the variant in the table, the files and the pictures instead of
+its spec: ``python:laws/my_long_law.py:Law+gain=2+label=mine``), a dotted key one inside a table of it (``decentralized:hybrid+law.mapping=1``,
 ``decentralized:fixed+springs.front_left.voltage=6``). On one scenario (not ``--frequencies``)
 :func:`twin.compare_bars.plot_metrics` draws the main metrics side by side (``compare.png``). A plugin controller is
 ``python:CLASS`` with ``CLASS`` as its ``class`` key (``python:controllers/my_law.py:MyLaw``,
@@ -105,10 +106,15 @@ def parse_controller(spec: str) -> dict:
         return _python_controller(spec, rest)
     if not kind:
         raise ScenarioError(f"--controllers {spec!r}: expected TYPE, TYPE:VALUE or TYPE:key=value+key=value")
+    if SETTING.search(kind):  # TYPE+key=value, no ":" (closed+label=shut)
+        kind, _, settings = kind.partition("+")
+        rest = "+" + settings + (":" + rest if rest else "")
     table: dict = {"type": kind}
     if not rest:
         return table
     for part in SETTING.split(rest):
+        if not part:
+            continue  # before a leading "+"
         key, eq, value = part.partition("=")
         if not eq:
             if kind not in SHORTHAND:
@@ -153,6 +159,26 @@ def _python_controller(spec: str, rest: str) -> dict:
     if params:
         table["params"] = params
     return table
+
+
+def labelled(table: dict, spec: str) -> tuple[dict, str]:
+    """``table`` without its ``label`` setting (``+label=NAME``: a plugin's goes into its params), and the variant's
+    label: that name, or the spec as given."""
+    table = dict(table)
+    label = table.pop("label", None)
+    params = table.get("params")
+    if isinstance(params, dict) and "label" in params:
+        params = dict(params)
+        label = params.pop("label")
+        table["params"] = params
+        if not params:
+            table.pop("params")
+    if label is None:
+        return table, spec
+    text = str(label).strip()
+    if not text or "," in text:
+        raise ScenarioError(f"--controllers {spec!r}: +label= expects a name without commas, got {label!r}")
+    return table, text
 
 
 def from_current_directory(table: dict, cwd: Path) -> dict:
@@ -234,15 +260,20 @@ def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool |
     tables: list[tuple[str, float | None, dict[str, Any]]] = []
     base = dict(loaded.raw)
     ws = _frequency_list(frequencies)
+    labels: list[str] = []
     for spec in controllers:
-        raw = {**base, "controller": from_current_directory(parse_controller(spec), Path.cwd())}
+        table, label = labelled(parse_controller(spec), spec)
+        if label in labels:
+            raise ScenarioError(f"--controllers: two variants are labelled {label!r}: give each its own +label=...")
+        labels.append(label)
+        raw = {**base, "controller": from_current_directory(table, Path.cwd())}
         if not ws:
-            tables.append((spec, None, raw))
+            tables.append((label, None, raw))
             continue
         ramp = 2.0
         for w in ws:
             sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
-            tables.append((spec, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
+            tables.append((label, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
     return [
         Variant(label, w, load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})", folder=loaded.base_dir))
         for label, w, raw in tables
