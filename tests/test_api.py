@@ -211,3 +211,31 @@ def test_overrides_are_taken_as_python_users_write_them():
     assert as_dict.scenario == as_list.scenario and twin.load_scenario("scenarios/default.toml", "duration='8 s'").scenario.duration == 8.0
     with pytest.raises(ValueError, match="expected key=value strings"):
         twin.load_scenario("scenarios/default.toml", [3])
+
+
+class _Const(Controller):
+    def update(self, t, xs, xd, ps):
+        return 6.0
+
+
+class _NoSuper(Controller):
+    def __init__(self, rate):  # forgets super().__init__(rate)
+        self.gain = 1.0
+
+    def update(self, t, xs, xd, ps):
+        return 6.0
+
+
+@pytest.mark.parametrize(
+    "given, message",
+    [
+        (_Const, "expected a controller instance, got the class _Const: build it, _Const(rate, ...)"),
+        (_NoSuper(1000.0), "_NoSuper must call Controller.__init__(self, rate) (it has no rate)"),
+        (object(), "expected a twin.control.Controller (or RigController) instance, got object"),
+    ],
+    ids=["the class", "no super().__init__", "not a controller"],
+)
+def test_a_controller_object_that_is_not_a_built_controller_is_a_named_error(given, message):
+    """Issue 29: not an AttributeError from deep inside the run."""
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        twin.run_scenario("scenarios/default.toml", overrides={"duration": "1 s", "settle_time": 0}, controller=given)

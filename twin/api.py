@@ -318,6 +318,8 @@ def run_scenario(
             )
         from .control.base import Controller as SpringController
 
+        if controller is not None:
+            given_controller_problem(controller, loaded)
         if controller is not None and not isinstance(controller, SpringController):
             raise loaded.error(
                 "controller", f"{type(controller).__name__} is a RigController: it runs on a network rig (rig.description), not the single-spring rig"
@@ -358,6 +360,23 @@ def run_scenario(
     return run
 
 
+def given_controller_problem(controller: Any, loaded: LoadedScenario) -> None:
+    """ScenarioError on ``controller`` for a controller given to :func:`run_scenario` that is not a built one: the class
+    itself, an object of neither interface, one whose ``__init__`` did not call the base class's (no ``rate``)."""
+    from .control.base import Controller as SpringController
+    from .control.rig_controller import RigController
+
+    if isinstance(controller, type):
+        raise loaded.error(
+            "controller", f"expected a controller instance, got the class {controller.__name__}: build it, {controller.__name__}(rate, ...)"
+        )
+    if not isinstance(controller, (SpringController, RigController)):
+        raise loaded.error("controller", f"expected a twin.control.Controller (or RigController) instance, got {type(controller).__name__}")
+    if not isinstance(getattr(controller, "rate", None), (int, float)):
+        base = "RigController" if isinstance(controller, RigController) else "Controller"
+        raise loaded.error("controller", f"{type(controller).__name__} must call {base}.__init__(self, rate) (it has no rate)")
+
+
 def is_network(loaded: LoadedScenario) -> bool:
     """Whether ``loaded`` runs on a described network rig (:attr:`twin.scenario.LoadedScenario.is_network`)."""
     return loaded.is_network
@@ -379,6 +398,8 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
         raise loaded.error("rig.description", f"a network rig's run takes no {', '.join(given)} yet (the single circuit's does)")
     check_steps(loaded)
     held = _held(loaded, baseline)
+    if controller is not None:
+        given_controller_problem(controller, loaded)
     network, base, velocity = from_scenario(loaded, controller)
     if held is not None:
         from .files.baseline.judging import check_channels
