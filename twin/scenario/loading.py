@@ -70,43 +70,8 @@ def _validated(
         raise ScenarioError(line(source, complaint.key, complaint.message, blame(overrides, complaint.keys, related))) from None
     if context:
         _runs_on_a_network(scenario, source, overrides, tuple(described.description.posts) if described is not None else ())
-    elif scenario.controller.type == "external" and (scenario.controller.inputs or scenario.controller.commands):
-        raise ScenarioError(
-            line(
-                source,
-                "controller.inputs" if scenario.controller.inputs else "controller.commands",
-                "names channels of a network rig (wire format 2); the single-spring rig's external controller gets xs, xd, ps (wire format 1)",
-                blame(overrides, ["controller"], ()),
-            )
-        )
-    elif scenario.controller.type in RIG_LAWS:
-        raise ScenarioError(
-            line(
-                source,
-                "controller.type",
-                f"{scenario.controller.type!r} controls the many valves of a network rig (rig.description); on the single-spring rig name "
-                "the law itself (type = 'skyhook', 'hybrid', ...)",
-                blame(overrides, ["controller"], ()),
-            )
-        )
-    elif scenario.excitations:
-        raise ScenarioError(
-            line(
-                source,
-                "excitations",
-                "an excitation per post needs a network rig with several posts (rig.description); the single-spring rig plays [excitation]",
-                blame(overrides, ["excitations"], ()),
-            )
-        )
-    elif scenario.events:
-        raise ScenarioError(
-            line(
-                source,
-                "events",
-                "a load change during the run needs a network rig in this release (rig.description), not the single circuit",
-                blame(overrides, ["events"], ()),
-            )
-        )
+    else:
+        _runs_on_the_single_circuit(scenario, source, overrides)
     return scenario, described
 
 
@@ -124,6 +89,37 @@ def _network_rig(rig: dict[str, Any], table: dict[str, Any], source: str, overri
             raise
         keys = ["rig", *err.key.split(".")]
         raise ScenarioError(line(source, ".".join(keys), err.message, blame(overrides, keys, ()))) from None
+
+
+def _runs_on_the_single_circuit(scenario: Scenario, source: str, overrides: list[str]) -> None:
+    """What the single-spring rig refuses: the keys only a network rig has a meaning for (one line naming the first)."""
+    c = scenario.controller
+    refused = [
+        (
+            c.type == "external" and bool(getattr(c, "inputs", None) or getattr(c, "commands", None)),
+            "controller.inputs" if getattr(c, "inputs", None) else "controller.commands",
+            "names channels of a network rig (wire format 2); the single-spring rig's external controller gets xs, xd, ps (wire format 1)",
+        ),
+        (
+            c.type in RIG_LAWS,
+            "controller.type",
+            f"{c.type!r} controls the many valves of a network rig (rig.description); on the single-spring rig name the law itself "
+            "(type = 'skyhook', 'hybrid', ...)",
+        ),
+        (
+            bool(scenario.excitations),
+            "excitations",
+            "an excitation per post needs a network rig with several posts (rig.description); the single-spring rig plays [excitation]",
+        ),
+        (
+            bool(scenario.events),
+            "events",
+            "a load change during the run needs a network rig in this release (rig.description), not the single circuit",
+        ),
+    ]
+    for applies, key, message in refused:
+        if applies:
+            raise ScenarioError(line(source, key, message, blame(overrides, key.split(".")[:1] if key.startswith("controller") else [key], ())))
 
 
 def _runs_on_a_network(scenario: Scenario, source: str, overrides: list[str], posts: tuple[str, ...]) -> None:
