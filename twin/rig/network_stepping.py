@@ -1,7 +1,8 @@
 """The compiled physics loop of a described rig: every spring, valve, post and chamber between control samples.
 
 The single circuit's loop (:mod:`twin.rig.stepping`) for any network: per physics step each spring's stroke from
-``qpos`` (its tendon's coefficients), the bump-stop check per spring, every valve's lag, the network's gas step
+``qpos`` (its tendon's coefficients), the bump-stop check per spring, every valve's lag, every piston volume's
+actuator towards its command (the valve's lag and rate limit; the work it does on the gas), the network's gas step
 (:func:`twin.rig.pneumatics.network.network_gas_step`), each spring's force into its actuator, each post's servo
 input, ``mj_step``; at a control sample, a row of every channel (:mod:`twin.rig.description.channels`) with the
 transducers' A/D, and the interlocks. It returns early, as the single loop does, on a spring's new bump-stop hit
