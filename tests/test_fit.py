@@ -263,7 +263,7 @@ def test_records_of_different_lengths_fit_as_their_concatenation(tmp_path):
     residual vector is each record's residuals one after the other, and the correlation time pools the blocks by
     their own sizes (the equal split that crashed on these lengths is gone)."""
     from twin.measured.fit import channel_names, pooled_correlation_time, residuals
-    from twin.measured.replay import DEFAULT_SCENARIO, prepare
+    from twin.measured.replay import DEFAULT_SCENARIO, prepare, track
 
     for name, duration in (("a", 2.0), ("b", 2.7), ("c", 3.4)):
         make_records(step(duration) if name != "b" else sweep(duration), tmp_path, name=name, formats=("csv",))
@@ -282,9 +282,12 @@ def test_records_of_different_lengths_fit_as_their_concatenation(tmp_path):
     sizes = [m.channels[n].size for m in measured for n in names]
     assert len(set(sizes)) == 3  # an equal split would cut them wrongly (or, where the sum does not divide, fail)
     norms = [{n: float(np.sqrt(np.mean(np.square(m.channels[n] - np.mean(m.channels[n]))))) for n in names} for m in measured]
+    drives = [track(m, scenario) for m in measured]
     task = {"scenario": scenario, "calibration": calibration_choice(None), "parameters": result.parameters, "channels": names, "controller": False}
-    together = residuals(result.x, {**task, "measured": measured, "norms": norms})
-    by_hand = np.concatenate([residuals(result.x, {**task, "measured": [m], "norms": [nm]}) for m, nm in zip(measured, norms)])
+    together = residuals(result.x, {**task, "measured": measured, "norms": norms, "drives": drives})
+    by_hand = np.concatenate(
+        [residuals(result.x, {**task, "measured": [m], "norms": [nm], "drives": [d]}) for m, nm, d in zip(measured, norms, drives)]
+    )
     np.testing.assert_array_equal(together, by_hand)
     taus = [2.0, 5.0, 1.0, 3.0, 4.0, 6.0]
     blocks = np.split(together, np.cumsum(sizes)[:-1])

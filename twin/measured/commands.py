@@ -42,6 +42,13 @@ def add_subcommands(sub) -> None:
         action="store_true",
         help="shift each response channel by the lag found against the twin (cross-correlation) and replay again",
     )
+    rp.add_argument(
+        "--drive-passes",
+        type=_passes,
+        default=None,
+        metavar="N",
+        help="passes of drive iteration that make the twin's base follow the measured one (default 1; 0: the measured motion is the command)",
+    )
     rp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar on stderr: auto (on a terminal), on, off")
     add_calibration(rp)
     rp.set_defaults(func=_replay)
@@ -117,7 +124,7 @@ def _replay(args: argparse.Namespace) -> int:
     from ..version import __version__
     from . import load_map
     from .overlay import MCAP_NAME, RRD_NAME
-    from .replay import replay
+    from .replay import DRIVE_PASSES, replay
 
     calibration = calibration_of(args.calibration)
     channel_map = load_map(args.map, _quantities(args.scenario, args.set, calibration))
@@ -135,9 +142,11 @@ def _replay(args: argparse.Namespace) -> int:
         record=args.recordings,
         progress=_PROGRESS[args.progress],
         align=args.align,
+        drive_passes=DRIVE_PASSES if args.drive_passes is None else args.drive_passes,
     )
     if result.measured.source.get("synthetic"):
         print("  (a synthetic record: made by the twin, not measured)")
+    print("  " + tracking_line(result.document["drive"]))
     aligned = result.document.get("aligned_s", {})
     if aligned:
         print("  aligned (added to each channel's time_shift): " + ", ".join(f"{q} {shift * 1e3:+.1f} ms" for q, shift in aligned.items()))
@@ -159,6 +168,27 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"twin: replay stopped early: {result.run.status}; outputs written to {out}", file=sys.stderr)
         return 1
     return 0
+
+
+def tracking_line(drive: dict) -> str:
+    """How well the twin's base followed the record: the RMS tracking error of the first and the last play, in µm."""
+    parts = []
+    for name, errors in drive["tracking_rms_m"].items():
+        steps = " -> ".join(f"{1e6 * e:.3g}" for e in (errors if len(errors) <= 2 else (errors[0], errors[-1])))
+        parts.append(f"{name.removesuffix('_m')} {steps} µm")
+    passes = drive["passes"]
+    how = f"after {passes} pass{'es' if passes != 1 else ''} of drive iteration" if passes else "the measured motion as the command"
+    return f"base tracking (RMS of measured, low-passed, minus achieved; {how}): " + ", ".join(parts)
+
+
+def _passes(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number of passes, 0 or more; got {text!r}")
+    return value
 
 
 def score_table(scores: dict[str, dict]) -> str:

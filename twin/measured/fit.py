@@ -4,7 +4,8 @@ The estimate minimizes the time-domain output error of the chosen channels (defa
 several records jointly: residual = (twin - measured) / RMS(measured - its mean), per record and channel, every
 sample of the control grid. Each residual evaluation replays every record on the twin through
 :func:`twin.measured.replay.replay_measured` (so :func:`twin.run_scenario`) with the trial values as ``--set``
-items on the base scenario; the records are read and mapped once. The optimizer is scipy ``least_squares``
+items on the base scenario; the records are read and mapped once, and the shaker commands that make the twin's base
+follow each record's are found once, at the start values (:func:`twin.measured.replay.track`). The optimizer is scipy ``least_squares``
 (trust-region reflective, bounds) through :func:`twin.analysis.estimate.bounded_least_squares`, the plumbing
 ``twin calibrate`` uses too, in variables scaled by each parameter's start value, from several starts (the
 current values, then log-uniform draws inside the bounds, seeded), run in parallel through
@@ -41,6 +42,13 @@ DEFAULT_SPAN = 3.0
 DIFF_STEP = 1e-2
 """Finite-difference step of the Jacobian, relative to the scaled variables (a relative change of 1 %: smaller steps see the
 simulation's switching (dry friction, the valve's thresholds) more than the parameter)."""
+STANDARD_ERROR_METHOD = (
+    "linearized at the optimum: covariance s^2 (J^T J)^-1, s^2 the residual variance times the residuals' correlation time "
+    "(pooled over the records' and channels' blocks); coverage of the 95 % intervals checked on synthetic records in tests/test_fit_coverage.py"
+)
+"""How the standard errors are made (``fit.json`` and the parameter file say it)."""
+Z95 = 1.959963984540054
+"""The two-sided 95 % point of the normal distribution: ``interval_95`` = estimate -+ this x the standard error."""
 INTERRUPTED = 10.0
 """Residual of every sample after a replay that stopped early (an interlock: the trial values drive the rig to its stops)."""
 
@@ -265,8 +273,8 @@ def residuals(x: Sequence[float], task: dict[str, Any]) -> np.ndarray:
     overrides = [f"{p.key}={float(v)!r}" for p, v in zip(task["parameters"], x)]
     base = load_scenario(task["scenario"], overrides, calibration=task["calibration"])
     blocks = []
-    for measured, norms in zip(task["measured"], task["norms"]):
-        run = replay_measured(measured, base, controller=task["controller"]).run
+    for measured, norms, drive in zip(task["measured"], task["norms"], task["drives"]):
+        run = replay_measured(measured, base, drive, controller=task["controller"]).run
         for name in task["channels"]:
             target = measured.channels[name]
             twin = run.channels[name][: target.size]
@@ -287,13 +295,32 @@ def pooled_correlation_time(residuals: np.ndarray, sizes: Sequence[int], taus: S
 
 
 def fit_start(task: dict[str, Any]) -> StartResult:
-    """One start (``task["start"]``, SI): least_squares from there (the function :func:`fit` maps over its starts)."""
+    """One start (``task["start"]``, SI): least_squares from there (the function :func:`fit` maps over its starts), with a
+    progress bar of its evaluations and the lowest cost so far (``task["progress"]``: None on a terminal only)."""
+    import sys
+
+    from tqdm import tqdm
+
     params: list[FitParameter] = task["parameters"]
     count = [0]
+    progress = task.get("progress")
+    bar = tqdm(
+        desc=f"start {task.get('index', 0) + 1}/{task.get('starts', 1)}",
+        unit="eval",
+        position=task.get("index", 0) + 1,  # under the starts' bar
+        leave=False,
+        file=sys.stderr,
+        disable=not (sys.stderr.isatty() if progress is None else progress),
+    )
+    lowest = [math.inf]
 
     def fun(x):
         count[0] += 1
-        return residuals(x, task)
+        r = residuals(x, task)
+        lowest[0] = min(lowest[0], float(np.sum(np.square(r))))
+        bar.set_postfix_str(f"cost {lowest[0]:.6g}", refresh=False)
+        bar.update(1)
+        return r
 
     try:
         sol = bounded_least_squares(
@@ -310,6 +337,8 @@ def fit_start(task: dict[str, Any]) -> StartResult:
         )
     except ScenarioError as err:  # trial values the rig refuses (a spring volume that turns negative over its stroke)
         return StartResult(list(task["start"]), list(task["start"]), math.inf, count[0], "refused", error=str(err))
+    finally:
+        bar.close()
     return StartResult(list(task["start"]), [float(v) for v in sol.x], float(sol.cost), count[0], str(sol.message), sol.jac, sol.fun)
 
 
@@ -356,7 +385,7 @@ def fit(
     """
     from ..api import load_scenario
     from ..batch import Failed, map_items
-    from .replay import DEFAULT_SCENARIO, prepare
+    from .replay import DEFAULT_SCENARIO, prepare, track
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
     parameters = parse_parameters(params, base) if isinstance(params, str) else list(params)
@@ -383,6 +412,7 @@ def fit(
         "parameters": parameters,
         "measured": measured,
         "norms": norms,
+        "drives": [track(m, base, controller=controller) for m in measured],  # once, at the start values: the load they give way to hardly moves
         "channels": names,
         "controller": controller,
         "max_evaluations": max_evaluations,
@@ -390,7 +420,8 @@ def fit(
         "ftol": ftol,
     }
     points = starts(parameters, n_starts, seed)
-    outcomes = map_items(fit_start, [{**task, "start": p} for p in points], workers=workers, progress=progress, desc="twin fit starts")
+    tasks = [{**task, "start": p, "index": i, "starts": len(points), "progress": progress} for i, p in enumerate(points)]
+    outcomes = map_items(fit_start, tasks, workers=workers, progress=progress, desc="twin fit starts")
     results = [
         o if not isinstance(o, Failed) else StartResult(list(p), list(p), math.inf, 0, "failed", error=o.error) for o, p in zip(outcomes, points)
     ]
@@ -470,6 +501,7 @@ def write_parameters(path: Path, result: FitResult, command: str) -> Path:
         f"condition_number = {unc.condition_number:.6g}",
         f"collinearity_index = {unc.collinearity_index:.6g}",
         f"residual_correlation_time = {unc.correlation_time:.4g}  # samples; the standard errors include it",
+        f"standard_error_method = {_toml(STANDARD_ERROR_METHOD)}",
         f"starts = {len(result.starts)}",
         f"evaluations = {sum(s.evaluations for s in result.starts)}",
         f"identifiable = {'true' if unc.identifiable else 'false'}",
@@ -520,6 +552,7 @@ def report(result: FitResult) -> dict[str, Any]:
                 "value": float(v),
                 "standard_error": float(se),
                 "unit": p.unit,
+                "interval_95": [float(v - Z95 * se), float(v + Z95 * se)],
                 "start": p.start,
                 "lower": p.lower,
                 "upper": p.upper,
@@ -532,6 +565,7 @@ def report(result: FitResult) -> dict[str, Any]:
         "collinearity_index": unc.collinearity_index,
         "singular_values": unc.singular_values.tolist(),
         "residual_correlation_time": unc.correlation_time,
+        "standard_error_method": STANDARD_ERROR_METHOD,
         "identifiable": unc.identifiable,
         "findings": unc.findings,
         "cost": 2 * result.cost,

@@ -3,7 +3,7 @@ measured voltage (or the scenario's controller), every mapped channel scored.
 
 As :mod:`twin.measured.replay` does for the single-spring rig, per element (:mod:`twin.measured.rig_quantities`):
 every post's achieved displacement ``xd_<post>`` (low-passed at :data:`~twin.measured.replay_signals.DRIVE_LOWPASS`, zero
-phase) is written as ``replay_xd_<post>.csv`` and played as that post's ``[excitations.<post>]`` ride file, with the
+phase, and corrected by drive iteration as :func:`twin.measured.replay.track` does for the single post) is written as ``replay_xd_<post>.csv`` and played as that post's ``[excitations.<post>]`` ride file, with the
 post's velocity feed-forward at 1 and its delay at 0 (the record holds the motion as it came); open loop every
 commanded valve plays its ``valve_voltage_<valve>`` (:class:`VoltagesPlayback`). The scores (``replay.json``
 ``metrics``) cover every channel the record and the twin share; ``frf`` holds, per spring whose ``xs_<spring>`` and
@@ -64,12 +64,15 @@ def check_drive(measured: Measured, loaded, source: str, controller: bool) -> No
                 )
 
 
-def play(measured: Measured, base, where: Path, *, controller: bool, out: Path | None, record: bool, progress) -> Any:
-    """Run ``base`` (a network rig's loaded scenario) with every post playing its measured motion and, open loop, every
-    valve its measured voltage (module docstring); returns the :class:`twin.api.Run`."""
+def play(
+    measured: Measured, base, commands: dict[str, np.ndarray], where: Path, *, controller: bool, out: Path | None, record: bool, progress
+) -> Any:
+    """Run ``base`` (a network rig's loaded scenario) with every post playing its command (``commands["xd_<post>_m"]`` [m],
+    from :func:`twin.measured.replay.track`) and, open loop, every valve its measured voltage (module docstring); returns
+    the :class:`twin.api.Run`."""
     from ..api import run_scenario
     from ..scenario import load_dict
-    from .replay_signals import drive, write_ride
+    from .replay_signals import write_ride
 
     posts, valves = drive_quantities(base)
     raw = dict(base.raw)
@@ -83,9 +86,7 @@ def play(measured: Measured, base, where: Path, *, controller: bool, out: Path |
     for quantity in posts:
         post = quantity.removeprefix("xd_")
         ride = (where / f"replay_{quantity}.csv").resolve()
-        write_ride(
-            ride, measured.t_s, drive(measured, f"{quantity}_m"), f"measured achieved motion of post {post} of {measured.source.get('record', '')}"
-        )
+        write_ride(ride, measured.t_s, commands[f"{quantity}_m"], f"measured achieved motion of post {post} of {measured.source.get('record', '')}")
         excitations[post] = {"type": "ride_file", "path": str(ride)}
         tables[post] = {**dict(tables.get(post, {})), "velocity_feedforward": 1.0, "delay": 0.0}
     raw["excitations"], raw["rig"] = excitations, {**rig, "posts": tables}
@@ -109,7 +110,5 @@ def frf_per_spring(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray],
     for spring, post in posts_of.items():
         xs, xd = f"xs_{spring}_m", f"xd_{post}_m"
         if xs in measured and xd in measured:
-            out[spring] = frf_errors(
-                {"t_s": twin["t_s"], "xd_m": twin[xd], "xs_m": twin[xs]}, {"t_s": measured["t_s"], "xd_m": measured[xd], "xs_m": measured[xs]}, rate
-            )
+            out[spring] = frf_errors(twin, measured, rate, xd, xs)
     return out or {"bins": 0, "note": "the record has no spring's Xs with its post's Xd to compare"}

@@ -5,15 +5,17 @@ scenario through :func:`twin.run_scenario` with
 
 * the measured *achieved* base motion ``xd``, low-passed at 40 Hz (zero phase: :func:`drive`, the transducer's noise
   is not motion), as the shaker's command, written beside the run as ``replay_xd.csv`` and played by a ``ride_file`` excitation, with the shaker's velocity feed-forward set to 1 so that its position
-  loop tracks the command without the lag of a pure position loop (the achieved ``xd_m`` follows the measured
-  one within micrometres; ``replay.json`` reports how close);
+  loop tracks the command without the lag of a pure position loop, then corrected by :data:`DRIVE_PASSES` pass of
+  drive iteration (:func:`track`: the command plus what the achieved motion missed), because the servo's finite
+  stiffness still gives way to the table's inertia and the spring's force by micrometres, and on a fit those
+  micrometres are not noise but a bias (``replay.json`` ``drive`` reports the tracking error before and after);
 * the measured valve voltage played sample by sample (:class:`VoltagePlayback`, open loop), or with
   ``controller=True`` the scenario's own controller (a closed-loop comparison).
 
 It writes the run folder (:func:`twin.run_scenario`'s files), ``measured.csv`` (the mapped record on the run's
 grid), ``replay.json`` (per channel: NRMSE, max error, correlation, RMS ratio, ISO/TS 18571 rating; for Xs/Xd the FRF magnitude and
 phase error over the band where the measured coherence is at least 0.9, :func:`frf_errors`; the record's provenance) and
-``replay.png`` (measured dashed over the twin); with ``record=True`` also the run's recordings and the overlay
+``replay.png`` (measured dashed over the twin, the error under each channel, Xs/Xd against frequency: :mod:`twin.measured.replay_plot`); with ``record=True`` also the run's recordings and the overlay
 recordings ``replay.rrd`` and ``replay.mcap`` (the twin's and the measured series side by side: :mod:`twin.measured.overlay`).
 
 Metrics, per channel the record and the twin share, over the whole replay: ``nrmse`` = RMS(twin - measured) /
@@ -29,7 +31,7 @@ import json
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -37,7 +39,6 @@ import numpy as np
 
 from ..control.base import Controller
 from ..scenario import LoadedScenario
-from ..util.atomic import save_figure
 from .base import record_error
 from .channel_map import ChannelMap, Measured
 from .replay_signals import drive, frf_errors, write_ride
@@ -86,6 +87,13 @@ class Replay:
     document: dict[str, Any]
     folder: Path | None
 
+
+DRIVE_PASSES = 1
+"""Passes of drive iteration :func:`track` makes by default. The shaker's servo gives way to the load by (inertia +
+spring force) / its stiffness (2.5e7 N/m): on a 3 s swept sine at 0.3 in the achieved base motion misses the measured
+one by 10 um RMS, and a one-parameter fit of the bag damping on noise-free synthetic records came out 0.8 % high, 0.7
+of its standard error with the records' noise (``tests/test_fit.py``). One pass leaves 0.5 um and 0.1 %; it costs one
+more run per replay (a fit makes it once per record, at the start values)."""
 
 BIAS_DOMINATES = 0.7
 """A channel's mean error is said to dominate its error when it is at least this share of the RMS error."""
@@ -215,6 +223,7 @@ def replay(
     record: bool = False,
     progress=False,
     align: bool = False,
+    drive_passes: int = DRIVE_PASSES,
 ) -> Replay:
     """Replay the record at ``record_path`` through ``channel_map`` on ``scenario`` (None: :data:`DEFAULT_SCENARIO`).
 
@@ -222,7 +231,8 @@ def replay(
     measured valve voltage. ``record``: also the run's Rerun/MCAP recordings and the overlay ``replay.rrd`` / ``replay.mcap``. ``calibration``: the rig's parameter set
     (True, False, a parameter file, None as configured). ``align``: replay once, then shift every response channel
     (not the driving base motion and valve voltages) by the lag :func:`scores` found for it and replay again: the
-    document's ``aligned_s`` says by how much. Raises RecordError (one line) for a record or map that cannot be used,
+    document's ``aligned_s`` says by how much. ``drive_passes``: passes of drive iteration (:func:`track`; 0: the
+    measured motion itself is the command). Raises RecordError (one line) for a record or map that cannot be used,
     ScenarioError for the scenario.
     """
     from ..api import load_scenario
@@ -230,15 +240,16 @@ def replay(
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
     measured = prepare(record_path, channel_map, base.scenario.controller.rate, controller=controller, loaded=base)
     title = Path(record_path).name
+    drive = track(measured, base, controller=controller, passes=drive_passes)
     if not align:
-        return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=title)
-    first = replay_measured(measured, base, controller=controller, progress=progress, title=title)
+        return replay_measured(measured, base, drive, out=out, controller=controller, record=record, progress=progress, title=title)
+    first = replay_measured(measured, base, drive, controller=controller, progress=progress, title=title)
     shifts = aligned_shifts(first.scores, channel_map)
     shifted = replace(
         channel_map, channels={q: replace(spec, time_shift=spec.time_shift + shifts.get(q, 0.0)) for q, spec in channel_map.channels.items()}
     )
     measured = prepare(record_path, shifted, base.scenario.controller.rate, controller=controller, loaded=base)
-    return replay_measured(measured, base, out=out, controller=controller, record=record, progress=progress, title=title, aligned=shifts)
+    return replay_measured(measured, base, drive, out=out, controller=controller, record=record, progress=progress, title=title, aligned=shifts)
 
 
 def aligned_shifts(table: dict[str, dict[str, Any]], channel_map: ChannelMap) -> dict[str, float]:
@@ -254,9 +265,87 @@ def aligned_shifts(table: dict[str, dict[str, Any]], channel_map: ChannelMap) ->
     return out
 
 
+@dataclass
+class Drive:
+    """The displacement commands [m] a replay plays, by driving channel (``xd_m``; a network rig's ``xd_<post>_m``), the
+    motion they aim at (``targets``: the measured motion low-passed), and how well they tracked: ``tracking_rms_m[channel]``
+    the RMS of target minus achieved motion [m] of every pass :func:`track` made, the first one with the target itself
+    as the command."""
+
+    commands: dict[str, np.ndarray]
+    targets: dict[str, np.ndarray]
+    passes: int = 0
+    tracking_rms_m: dict[str, list[float]] = field(default_factory=dict)
+
+    def missed(self, run) -> dict[str, np.ndarray]:
+        """Per driving channel, target minus what ``run`` achieved [m] (0 beyond the end of a run that stopped early)."""
+        out = {}
+        for name, target in self.targets.items():
+            achieved = run.channels[name][: target.size]
+            missed = np.zeros_like(target)
+            missed[: achieved.size] = target[: achieved.size] - achieved
+            out[name] = missed
+        return out
+
+
+def driving_channels(base: LoadedScenario) -> list[str]:
+    """The channels whose measured motion drives a replay on ``base``'s rig: ``xd_m``, or every post's ``xd_<post>_m``."""
+    if not base.is_network:
+        return ["xd_m"]
+    from .network_replay import drive_quantities
+
+    return [f"{quantity}_m" for quantity in drive_quantities(base)[0]]
+
+
+def track(measured: Measured, base: LoadedScenario, *, controller: bool = False, passes: int = DRIVE_PASSES) -> Drive:
+    """The shaker commands that make the twin's base follow ``measured``: the measured motion low-passed
+    (:func:`~twin.measured.replay_signals.drive`), then ``passes`` times played (open loop, or with ``controller``) and
+    corrected by what the achieved motion missed (command += target - achieved; beyond the end of a run that stopped
+    early, nothing). Every pass is one run of ``base`` in memory; :data:`DRIVE_PASSES` says what one pass buys."""
+    targets = {name: drive(measured, name) for name in driving_channels(base)}
+    result = Drive(dict(targets), targets, passes, {name: [] for name in targets})
+    for _ in range(passes):
+        with ride_folder(None) as where:
+            run = _play(measured, base, result.commands, where, controller=controller, out=None, record=False, progress=False)
+        for name, missed in result.missed(run).items():
+            result.tracking_rms_m[name].append(_rms(missed))
+            result.commands[name] = result.commands[name] + missed
+    return result
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if values.size else 0.0
+
+
+def _play(measured: Measured, base: LoadedScenario, commands: dict[str, np.ndarray], where: Path, *, controller: bool, out, record, progress):
+    """One run of ``base`` with ``commands`` as the shaker's (every post's) command and, open loop, the measured valve voltage."""
+    if base.is_network:
+        from .network_replay import play
+
+        return play(measured, base, commands, where, controller=controller, out=out, record=record, progress=progress)
+    rate = base.scenario.controller.rate
+    # what scenario.toml shows for an open-loop replay; the playback runs
+    shown = None if controller else {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
+    return play_command(
+        base,
+        measured.t_s,
+        commands["xd_m"],
+        (where / RIDE_NAME).resolve(),
+        comment="measured achieved base motion of " + str(measured.source.get("record", "")),
+        velocity_feedforward=1.0,
+        controller_table=shown,
+        controller=None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"]),
+        out=out,
+        record=record,
+        progress=progress,
+        calibration=base.calibration,
+    )
+
+
 def replay_measured(
     measured: Measured,
     base,
+    drive: Drive | None = None,
     *,
     out: str | Path | None = None,
     controller: bool = False,
@@ -265,51 +354,23 @@ def replay_measured(
     title: str = "",
     aligned: dict[str, float] | None = None,
 ) -> Replay:
-    """Replay ``measured`` (from :func:`prepare`, on ``base``'s control grid) on the loaded scenario ``base``; see :func:`replay`."""
-
+    """Replay ``measured`` (from :func:`prepare`, on ``base``'s control grid) on the loaded scenario ``base`` with the
+    commands of ``drive`` (None: :func:`track`'s, made now); see :func:`replay`."""
     rate = base.scenario.controller.rate
     duration = float(measured.t_s[-1])
     folder = Path(out) if out is not None else None
+    drive = track(measured, base, controller=controller) if drive is None else drive
+    with ride_folder(folder) as where:
+        run = _play(measured, base, drive.commands, where, controller=controller, out=folder, record=record, progress=progress)
     if base.is_network:
-        from .network_replay import frf_per_spring, play
+        from .network_replay import frf_per_spring
 
-        with ride_folder(folder) as where:
-            run = play(measured, base, where, controller=controller, out=folder, record=record, progress=progress)
         table = scores(run.channels, measured.channels, rate, [name for name in measured.channels if name != "t_s"])
         frf = frf_per_spring(run.channels, measured.channels, base, rate)
-        return _finish(run, measured, table, frf, folder, controller=controller, record=record, title=title, duration=duration, aligned=aligned)
-    with ride_folder(folder) as where:
-        # what scenario.toml shows for an open-loop replay; the playback runs
-        shown = (
-            None if controller else {"type": "fixed", "voltage": min(max(float(measured.channels["valve_voltage_v"][0]), 0.0), 10.0), "rate": rate}
-        )
-        run = play_command(
-            base,
-            measured.t_s,
-            drive(measured),
-            (where / RIDE_NAME).resolve(),
-            comment="measured achieved base motion of " + str(measured.source.get("record", "")),
-            velocity_feedforward=1.0,
-            controller_table=shown,
-            controller=None if controller else VoltagePlayback(rate, measured.channels["valve_voltage_v"]),
-            out=folder,
-            record=record,
-            progress=progress,
-            calibration=base.calibration,
-        )
-    table = scores(run.channels, measured.channels, rate)
-    return _finish(
-        run,
-        measured,
-        table,
-        frf_errors(run.channels, measured.channels, rate),
-        folder,
-        controller=controller,
-        record=record,
-        title=title,
-        duration=duration,
-        aligned=aligned,
-    )
+    else:
+        table = scores(run.channels, measured.channels, rate)
+        frf = frf_errors(run.channels, measured.channels, rate)
+    return _finish(run, measured, table, frf, drive, folder, controller=controller, record=record, title=title, duration=duration, aligned=aligned)
 
 
 def _finish(
@@ -317,6 +378,7 @@ def _finish(
     measured: Measured,
     table: dict,
     frf: dict,
+    drive: Drive,
     folder: Path | None,
     *,
     controller: bool,
@@ -339,6 +401,10 @@ def _finish(
         "frf": frf,
         "warnings": bias_warnings(table, measured.units),
         "aligned_s": aligned or {},
+        "drive": {
+            "passes": drive.passes,
+            "tracking_rms_m": {name: [*drive.tracking_rms_m[name], _rms(missed)] for name, missed in drive.missed(run).items()},
+        },
     }
     if folder is not None:
         from ..util.atomic import write_bytes
@@ -346,7 +412,21 @@ def _finish(
 
         _write_measured(folder / MEASURED_NAME, measured)
         write_bytes(folder / REPLAY_NAME, (json.dumps(json_safe(document), indent=2) + "\n").encode())
-        plot(run.channels, measured, table, folder / PLOT_NAME, title=f"{title}{' (synthetic)' if measured.source.get('synthetic') else ''}")
+        from .replay_plot import plot
+
+        pairs = (
+            [(spring, f"xd_{post}_m", f"xs_{spring}_m") for spring, post in loaded.rig_description.network.posts_of.items()]
+            if loaded.is_network
+            else [("Xs/Xd", "xd_m", "xs_m")]
+        )
+        plot(
+            run.channels,
+            measured,
+            table,
+            folder / PLOT_NAME,
+            title=f"{title}{' (synthetic)' if measured.source.get('synthetic') else ''}",
+            pairs=pairs,
+        )
         if record:
             from .overlay import write_overlay
 
@@ -413,52 +493,3 @@ def _write_measured(path: Path, measured: Measured) -> None:
     data = np.column_stack([measured.channels[n] for n in names])
     lines = [",".join(names)] + [",".join(repr(v) for v in row) for row in data.tolist()]
     write_bytes(path, ("\n".join(lines) + "\n").encode())
-
-
-PANELS = (
-    ("xd_m", "base Xd", 1e3, "mm"),
-    ("xs_m", "carrier Xs", 1e3, "mm"),
-    ("ps_pa", "spring Ps (abs.)", 1e-3, "kPa"),
-    ("valve_voltage_v", "valve voltage", 1.0, "V"),
-)
-
-
-def plot(twin: dict[str, np.ndarray], measured: Measured, table: dict[str, dict[str, float]], path: Path, title: str = "") -> None:
-    """Measured (dashed) over the twin, one panel per channel of :data:`PANELS` the record holds (a network rig's: per
-    channel both hold), NRMSE in each title."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    panels = [p for p in PANELS if p[0] in measured.channels and p[0] in twin]
-    if not panels:  # a network rig's record: every channel both hold, by element
-        from .overlay import shared
-
-        panels = [(name, title, scale, unit) for name, _, title, scale, unit in shared(twin, measured)[0]]
-    height = 2.2 if len(panels) <= 6 else 1.5
-    fig, axes = plt.subplots(len(panels), 1, figsize=(10, height * len(panels) + 0.6), sharex=True, squeeze=False)
-    n = min(twin["t_s"].size, measured.t_s.size)
-    for ax, (name, label, scale, unit) in zip(axes[:, 0], panels):
-        ax.plot(measured.t_s[:n], measured.channels[name][:n] * scale, color="C3", lw=0.9, ls="--", label="measured", zorder=2)
-        ax.plot(twin["t_s"][:n], twin[name][:n] * scale, color="C0", lw=0.9, label="twin", zorder=3, alpha=0.85)
-        ax.ticklabel_format(axis="y", useOffset=False)
-        values = measured.channels[name][:n] * scale
-        middle, half = float(np.mean(values)), max(float(np.ptp(values)), float(np.ptp(twin[name][:n] * scale))) * 0.55
-        if half < 0.05 * max(abs(middle), 1.0):  # a (nearly) constant channel: show it as constant, not its ripple magnified
-            ax.set_ylim(middle - 0.05 * max(abs(middle), 1.0), middle + 0.05 * max(abs(middle), 1.0))
-        score = table.get(name, {})
-        ax.set_ylabel(f"{label} [{unit}]" if len(label) <= 14 else f"[{unit}]")  # a long element name: in the title only
-        nrmse, r = score.get("nrmse"), score.get("correlation")
-        if nrmse is not None and r is not None:
-            verdict = f"NRMSE {100 * nrmse:.2f} %, r = {r:.4f}, R² = {score['r2']:.4f}, bias {score['bias'] * scale:+.3g} {unit}"
-        else:
-            verdict = f"constant in the record: RMS error {score.get('rms_error', float('nan')) * scale:.3g} {unit}"
-        ax.set_title(f"{label}: {verdict}", fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"replay of {title}" if title else "replay", fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)

@@ -1,9 +1,10 @@
 """The signals a replay plays and the frequency response it scores: :func:`drive` (the measured base motion as the
-shaker's command), :func:`write_ride` (a ride file of it) and :func:`frf_errors` (the twin's Xs/Xd against the
-record's), shared by the single-spring replay (:mod:`.replay`) and a network rig's (:mod:`.network_replay`)."""
+shaker's command), :func:`write_ride` (a ride file of it), :func:`transmissibility` (the twin's Xs/Xd and the
+record's) and :func:`frf_errors` (the one against the other), shared by the single-spring replay (:mod:`.replay`) and a network rig's (:mod:`.network_replay`)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,23 +20,34 @@ EXCITED = 1e-3
 """... and the measured Xd's power is at least this fraction of its peak (and below half :data:`DRIVE_LOWPASS`)."""
 
 
-def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float) -> dict[str, Any]:
-    """Xs/Xd of the twin against the record's: magnitude and phase error over the band where the measured coherence >= :data:`COHERENCE_MIN`.
+@dataclass(frozen=True)
+class Transmissibility:
+    """Xs/Xd of the record and of the twin against frequency (Welch H1 estimates, see :func:`transmissibility`)."""
 
-    Both FRFs are Welch estimates H = P_xd,xs / P_xd,xd (Hann segments of up to 4 s, half overlap) of each side's own
-    Xd and Xs, compared where the base motion is excited (its power at least :data:`EXCITED` of its peak, below half
-    :data:`DRIVE_LOWPASS`). Returns ``band_hz`` (the lowest and highest such frequency), ``bins``, ``magnitude_rms_db`` /
-    ``magnitude_max_db`` (20 log10 |H_twin / H_measured|) and ``phase_rms_deg`` / ``phase_max_deg`` (the wrapped
-    phase difference); ``{"bins": 0, "note": ...}`` when the record has no such band (no Xs, a base at rest).
-    """
+    f_hz: np.ndarray
+    measured: np.ndarray  # complex, H1 of the record's own Xd and Xs
+    twin: np.ndarray  # complex, H1 of the twin's own Xd and Xs
+    coherence: np.ndarray  # measured Xd -> Xs magnitude-squared coherence
+    keep: np.ndarray  # bool: the band the two are compared over
+    resolution_hz: float
+    power_share: float  # of the measured Xd's power below half DRIVE_LOWPASS, the share inside the compared band
+
+
+def transmissibility(
+    twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float, xd: str = "xd_m", xs: str = "xs_m"
+) -> Transmissibility | None:
+    """The twin's and the record's Xs/Xd (channels ``xs`` over ``xd``): H = P_xd,xs / P_xd,xd of each side's own
+    channels (Hann segments of up to 4 s, half overlap), and the band they are compared over: where the base motion is
+    excited (its power at least :data:`EXCITED` of its peak, below half :data:`DRIVE_LOWPASS`) and the measured
+    coherence is at least :data:`COHERENCE_MIN`. None when the record lacks either channel or is too short."""
     from scipy.signal import coherence, csd, welch
 
     n = min(twin["t_s"].size, measured["t_s"].size)
-    if "xs_m" not in measured or "xd_m" not in measured or n < 64:
-        return {"bins": 0, "note": "the record has no Xs and Xd to compare"}
+    if xs not in measured or xd not in measured or xs not in twin or n < 64:
+        return None
     nperseg = int(min(4 * rate, max(64, n // 4)))
-    xd_m, xs_m = measured["xd_m"][:n], measured["xs_m"][:n]
-    xd_t, xs_t = twin["xd_m"][:n], twin["xs_m"][:n]
+    xd_m, xs_m = measured[xd][:n], measured[xs][:n]
+    xd_t, xs_t = twin[xd][:n], twin[xs][:n]
     f, coh = coherence(xd_m, xs_m, fs=rate, nperseg=nperseg)
     _, pxy_m = csd(xd_m, xs_m, fs=rate, nperseg=nperseg)
     _, pxx_m = welch(xd_m, fs=rate, nperseg=nperseg)
@@ -43,15 +55,35 @@ def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rat
     _, pxx_t = welch(xd_t, fs=rate, nperseg=nperseg)
     excited = pxx_m >= EXCITED * np.max(pxx_m)  # where the base motion has power: elsewhere a high coherence of few segments is chance
     keep = (f > 0) & (f <= DRIVE_LOWPASS / 2) & excited & (coh >= COHERENCE_MIN) & (pxx_t > 0)
-    if not keep.any():
+    below = (f > 0) & (f <= DRIVE_LOWPASS / 2)
+    share = float(np.sum(pxx_m[keep]) / np.sum(pxx_m[below])) if np.sum(pxx_m[below]) > 0 else 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return Transmissibility(f, pxy_m / pxx_m, pxy_t / pxx_t, coh, keep, float(rate / nperseg), share)
+
+
+def frf_errors(twin: dict[str, np.ndarray], measured: dict[str, np.ndarray], rate: float, xd: str = "xd_m", xs: str = "xs_m") -> dict[str, Any]:
+    """Xs/Xd of the twin against the record's (:func:`transmissibility`): magnitude and phase error over its band.
+
+    Returns ``band_hz`` (the lowest and highest frequency of the band), ``bins``, ``resolution_hz``, ``power_share``
+    (the share of the measured base motion's power inside the band: near 1 for a swept sine or a random road, small for
+    a step, whose power sits where short Welch segments see no coherence),
+    ``magnitude_rms_db`` / ``magnitude_max_db`` (20 log10 |H_twin / H_measured|) and ``phase_rms_deg`` /
+    ``phase_max_deg`` (the wrapped phase difference); ``{"bins": 0, "note": ...}`` when the record has no such band
+    (no Xs, a base at rest).
+    """
+    h = transmissibility(twin, measured, rate, xd, xs)
+    if h is None:
+        return {"bins": 0, "note": "the record has no Xs and Xd to compare"}
+    if not h.keep.any():
         return {"bins": 0, "note": f"no frequency with a measured Xd -> Xs coherence >= {COHERENCE_MIN:g}"}
-    ratio = (pxy_t[keep] / pxx_t[keep]) / (pxy_m[keep] / pxx_m[keep])
+    ratio = h.twin[h.keep] / h.measured[h.keep]
     mag_db = 20 * np.log10(np.abs(ratio))
     phase = np.degrees(np.angle(ratio))
     return {
-        "band_hz": [float(f[keep][0]), float(f[keep][-1])],
-        "bins": int(keep.sum()),
-        "resolution_hz": float(rate / nperseg),
+        "band_hz": [float(h.f_hz[h.keep][0]), float(h.f_hz[h.keep][-1])],
+        "bins": int(h.keep.sum()),
+        "resolution_hz": h.resolution_hz,
+        "power_share": h.power_share,
         "magnitude_rms_db": float(np.sqrt(np.mean(mag_db**2))),
         "magnitude_max_db": float(np.max(np.abs(mag_db))),
         "phase_rms_deg": float(np.sqrt(np.mean(phase**2))),
