@@ -13,6 +13,7 @@ import tomli_w
 from hypothesis import given
 from hypothesis import strategies as st
 
+from tests.test_rig_description import _cli
 from twin.measured import RecordError, read_record
 from twin.measured.channel_map import CHANNEL_KEYS, QUANTITIES, TOP_KEYS, from_dict, loads
 
@@ -120,3 +121,41 @@ def test_any_csv_reads_and_maps_or_is_one_line(header, rows, delimiter, sorted_t
     path = FOLDER / "fuzz.csv"
     path.write_text("\n".join(lines) + "\n")
     _one_line_or_ok(lambda: loads('[channels.xd]\nchannel = "Xd"\nunit = "in"\n', "m.toml").apply(read_record(path), rate=1000.0))
+
+
+RECORDS = Path(__file__).resolve().parent.parent / "examples" / "records"
+SHIPPED = {suffix: (RECORDS / f"synthetic_sweep.{suffix}").read_bytes() for suffix in ("csv", "mf4", "parquet", "rsp", "tdms")}
+"""A good file of every format the twin reads, to damage."""
+
+
+def _damaged(suffix: str, keep: float, flips: list[tuple[float, int]]) -> Path:
+    """The shipped ``suffix`` record cut to ``keep`` of its length with bytes overwritten at ``flips`` (position share, byte)."""
+    data = bytearray(SHIPPED[suffix][: int(len(SHIPPED[suffix]) * keep)])
+    for where, byte in flips:
+        if data:
+            data[int(where * (len(data) - 1))] = byte
+    path = FOLDER / f"damaged.{suffix}"
+    path.write_bytes(bytes(data))
+    return path
+
+
+damage = (st.sampled_from(sorted(SHIPPED)), st.floats(0.0, 1.0), st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 255)), max_size=6))
+
+
+@given(*damage)
+def test_any_damaged_record_of_any_format_reads_or_is_one_line(suffix, keep, flips):
+    """Truncated anywhere, bytes overwritten anywhere: every reader (replay, fit and records show read through it)
+    gives a record or one RecordError line, never another exception."""
+    path = _damaged(suffix, keep, flips)
+    _one_line_or_ok(lambda: read_record(path))
+
+
+@given(*damage)
+def test_twin_records_show_of_any_damaged_record_is_a_listing_or_one_line_naming_the_file(suffix, keep, flips):
+    path = _damaged(suffix, keep, flips)
+    code, out, err = _cli("records", "show", str(path))
+    assert code in (0, 2), (code, err)
+    if code == 2:
+        assert err.count("\n") == 1 and str(path) in err, err
+    else:
+        assert str(path) in out or path.name in out

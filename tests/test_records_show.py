@@ -56,3 +56,41 @@ def test_a_record_that_cannot_be_read_is_one_line(tmp_path, content):
     path.write_bytes(content)
     code, _, err = _cli("records", "show", str(path))
     assert code == 2 and err.count("\n") == 1 and str(path) in err, err
+
+
+def _bad_records(folder: Path) -> dict[str, Path]:
+    """The issue's bad record files: empty, truncated, three rows, junk bytes with a supported extension, a channel of NaN."""
+    sweep = (RECORDS / "synthetic_sweep.csv").read_text().splitlines()
+    header = next(i for i, line in enumerate(sweep) if not line.startswith("#"))
+    column = sweep[header].split(",").index(next(c for c in sweep[header].split(",") if c.startswith("Xs_sensor")))
+    nan_rows = [sweep[header]] + [",".join("nan" if k == column else v for k, v in enumerate(row.split(","))) for row in sweep[header + 1 :]]
+    files = {
+        "empty.mf4": b"",
+        "truncated.mf4": (RECORDS / "synthetic_sweep.mf4").read_bytes()[:5000],
+        "truncated.parquet": (RECORDS / "synthetic_sweep.parquet").read_bytes()[:-4000],
+        "three_rows.csv": ("\n".join(sweep[: header + 4]) + "\n").encode(),
+        "junk.tdms": bytes(range(256)) * 8,
+        "junk.rsp": b"\x00\x01 not an RPC-III file" * 50,
+        "nan_channel.csv": ("\n".join(nan_rows) + "\n").encode(),
+    }
+    for name, data in files.items():
+        (folder / name).write_bytes(data)
+    return {name: folder / name for name in files}
+
+
+@pytest.mark.parametrize("command", ["records show", "replay", "fit"])
+def test_a_bad_record_file_is_one_line_naming_it_exit_2_for_every_command(tmp_path, command):
+    bad = _bad_records(tmp_path)
+    the_map = str(RECORDS / "synthetic.map.toml")
+    for name, path in bad.items():
+        if command == "records show" and name in ("nan_channel.csv", "three_rows.csv"):
+            continue  # readable files, listed as they are (three samples; a channel's non-finite samples counted)
+        out = tmp_path / f"out_{name}"
+        args = {
+            "records show": ["records", "show", str(path)],
+            "replay": ["replay", str(path), "--map", the_map, "--out", str(out)],
+            "fit": ["fit", str(path), "--map", the_map, "--params", "rig.spring.bag_damping", "--out", str(out)],
+        }[command]
+        code, _, err = _cli(*args)
+        assert code == 2 and err.count("\n") == 1 and name in err, (name, err)
+        assert not out.exists(), name

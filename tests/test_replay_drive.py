@@ -102,3 +102,50 @@ def test_fit_json_states_the_interval_and_the_method(noise_free, tmp_path):
     assert (low + high) / 2 == pytest.approx(entry["value"]) and (high - low) / 2 == pytest.approx(Z95 * entry["standard_error"])
     assert "correlation time" in report["standard_error_method"] and "test_fit_coverage" in report["standard_error_method"]
     assert "standard_error_method" in (out / "parameters.toml").read_text()
+
+
+def test_a_transducers_zero_is_fitted_as_map_xs_offset(tmp_path, capsys):
+    """Issue 27 item 3: the carrier transducer's zero 0.05 V off in the map (6.35 mm at 0.2 V/in, the issue's case) is found
+    by --params map.xs.offset, fitted beside the bag damping, and printed as the line to write into the map."""
+    for name, text in (("sweep", sweep(3.0)), ("step", step(3.0))):
+        synth.make_records(text, tmp_path, name=name, formats=("csv",))
+    truth = json.loads((tmp_path / "synthetic_step.truth.json").read_text())["parameters"]
+    wrong = tmp_path / "wrong.map.toml"
+    wrong.write_text((tmp_path / "synthetic.map.toml").read_text().replace('offset = "0.1 V"', 'offset = "0.15 V"', 1))
+    assert wrong.read_text() != (tmp_path / "synthetic.map.toml").read_text()
+    others = [f"--set={k}={v!r}" for k, v in truth.items() if k != "rig.spring.bag_damping"]
+    out = tmp_path / "fit"
+    records = [str(tmp_path / "synthetic_step.csv"), str(tmp_path / "synthetic_sweep.csv")]
+    code = main(
+        ["fit", *records, "--map", str(wrong), "--params", "rig.spring.bag_damping,map.xs.offset", *others, "--out", str(out), "--progress", "off"]
+    )
+    assert code == 0
+    report = json.loads((out / "fit.json").read_text())["parameters"]
+    offset = report["map.xs.offset"]
+    assert offset["unit"] == "V" and offset["start"] == pytest.approx(0.15)
+    assert offset["value"] == pytest.approx(0.1, abs=0.002) and abs(offset["value"] - 0.1) < Z95 * offset["standard_error"] + 1e-4, offset
+    assert report["rig.spring.bag_damping"]["value"] == pytest.approx(truth["rig.spring.bag_damping"], rel=0.05)
+    printed = capsys.readouterr().out
+    assert f"the record's zero, found: write into {wrong}: [channels.xs] offset = \"0.1" in printed
+    parameters = (out / "parameters.toml").read_text()
+    assert "map_offsets" in parameters and "[rig.map" not in parameters and "[rig.spring.bag_damping]" in parameters
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ("map.xq.offset", "--params: map.xq.offset: the map has no channel 'xq' (it maps xd, xs"),
+        ("map.xd.offset", "--params: map.xd.offset: xd drives the replay"),
+        ("map.xs.gain", "--params: map.xs.gain: expected map.<quantity>.offset"),
+        ("map.pr.offset", "--params: map.pr.offset: the fit compares xs_m, ps_pa; add the offset's channel to --channels"),
+        ("map.xs.offset=0.2 V", "--params: map.xs.offset: expected bounds LOW:HIGH (e.g. map.xs.offset=-0.2 V:0.2 V)"),
+        ("map.xs.offset=0.2 V:0.1 V", "--params: map.xs.offset: expected LOW < HIGH"),
+    ],
+)
+def test_a_map_offset_that_cannot_be_fitted_is_one_line(noise_free, tmp_path, capsys, params, message):
+    folder, _ = noise_free
+    args = ["fit", str(folder / "synthetic_step.csv"), "--map", str(folder / "synthetic.map.toml"), "--params", params, "--out", str(tmp_path / "f")]
+    assert main([*args, "--progress", "off"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "f").exists()

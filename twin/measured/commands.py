@@ -81,7 +81,7 @@ def add_subcommands(sub) -> None:
         required=True,
         metavar="KEY[=LOW:HIGH],...",
         help="rig parameters to estimate, e.g. rig.valve.discharge_coefficient,rig.accumulator.volume='2 gal:8 gal' "
-        "(default bounds: the current value /3 to x3)",
+        "(default bounds: the current value /3 to x3), and channel offsets of the map, e.g. map.xs.offset",
     )
     ft.add_argument("--channels", default=None, metavar="Q,...", help="quantities whose output error is fitted (default xs,ps; also pr, xr, as)")
     ft.add_argument("--scenario", type=Path, default=None, help="scenario for the rig, model and rates (default: as twin replay)")
@@ -239,7 +239,7 @@ def _fit(args: argparse.Namespace) -> int:
     from ..util.naming import stamped_folder
     from ..version import __version__
     from . import load_map
-    from .fit import fit, set_items, write_parameters
+    from .fit import fit, map_offsets, set_items, write_parameters
     from .fit import report as fit_report
 
     calibration = calibration_of(args.calibration)
@@ -292,6 +292,8 @@ def _fit(args: argparse.Namespace) -> int:
     command = "twin fit " + shlex.join(str(a) for a in [*args.records, "--map", args.map, *passed, "--params", args.params])
     write_parameters(out / PARAMETERS_NAME, result, command)
     write_bytes(out / REPORT_NAME, (json.dumps(json_safe(fit_report(result)), indent=2) + "\n").encode())
+    for line in map_offsets(result):
+        print(f"  the record's zero, found: write into {args.map}: {line}")
     if result.network:
         use = "give the values to a run as " + " ".join(f"--set {shlex.quote(item)}" for item in set_items(result))
     else:

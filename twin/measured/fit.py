@@ -65,6 +65,10 @@ class FitParameter:
     upper: float
     given_unit: str = ""
     """The unit the bounds were given in (``gal`` for ``2 gal:8 gal``; "" for bare SI numbers or default bounds)."""
+    channel: str = ""
+    """A channel map's offset (``map.xs.offset``): the twin channel it shifts (``xs_m``); "" for a rig parameter."""
+    si_per_unit: float = 0.0
+    """... and how much that channel's SI value moves per unit of the offset (-scale / sensitivity, or -scale)."""
 
     @property
     def scale(self) -> float:
@@ -113,8 +117,9 @@ class FitResult:
         return self.uncertainty.standard_errors
 
 
-def parse_parameters(text: str, loaded) -> list[FitParameter]:
-    """``--params``: comma-separated ``rig.<group>.<name>`` keys, each optionally ``=LOW:HIGH`` (quantities, e.g. ``2 gal:8 gal``).
+def parse_parameters(text: str, loaded, channel_map: ChannelMap | None = None) -> list[FitParameter]:
+    """``--params``: comma-separated ``rig.<group>.<name>`` keys, each optionally ``=LOW:HIGH`` (quantities, e.g. ``2 gal:8 gal``),
+    or ``map.<quantity>.offset`` (the zero of a channel of ``channel_map``, :func:`_map_offset`).
 
     Start values come from ``loaded`` (the base scenario); without bounds the span is the start value / and x
     :data:`DEFAULT_SPAN`, inside the parameter's limits and its plausible span. ScenarioError (one line naming
@@ -128,6 +133,11 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
         raise _error("", "expected one or more rig.<group>.<name> keys, comma-separated")
     for item in items:
         key, _, bounds = (part.strip() for part in item.partition("="))
+        if key.startswith("map."):
+            if key in (p.key for p in out):
+                raise _error(key, "given twice")
+            out.append(_map_offset(key, bounds, channel_map))
+            continue
         info, value = _element_field(key, loaded) if loaded.is_network else _group_field(key, loaded)
         if not isinstance(value, float) or not math.isfinite(value):
             raise _error(key, f"expected a finite real parameter to estimate, got {value!r}")
@@ -157,6 +167,51 @@ def parse_parameters(text: str, loaded) -> list[FitParameter]:
         given = _given_unit(bounds.partition(":")[0]) if bounds else ""
         out.append(FitParameter(key, unit, (info.description or "").split("] ", 1)[-1], start, lower, upper, given))
     return out
+
+
+def _map_offset(key: str, bounds: str, channel_map: ChannelMap | None) -> FitParameter:
+    """``map.<quantity>.offset``: the offset of the map's channel for ``quantity`` (in V where the map gives a
+    sensitivity, else in the quantity's SI unit), started at the map's value. Without bounds they are set from the
+    record (:func:`_offset_bounds`). ScenarioError naming the key for a quantity the map lacks or one that drives the replay."""
+    from ..util.units import UnitError
+
+    parts = key.split(".")
+    if channel_map is None or len(parts) != 3 or parts[2] != "offset":
+        raise _error(key, "expected map.<quantity>.offset (the zero of one of the channel map's channels)")
+    quantity = parts[1]
+    spec = channel_map.channels.get(quantity)
+    if spec is None:
+        raise _error(key, f"the map has no channel {quantity!r} (it maps {', '.join(channel_map.channels)})")
+    if _drives(quantity):
+        raise _error(key, f"{quantity} drives the replay; an offset can be fitted on a channel the fit compares (--channels)")
+    name, si, _ = channel_map.quantities[quantity]
+    unit = "V" if spec.sensitivity is not None else si
+    per_unit = -spec.scale / spec.sensitivity if spec.sensitivity is not None else -spec.scale
+    lower = upper = math.nan
+    if bounds:
+        text_low, sep, text_high = bounds.partition(":")
+        if not sep:
+            raise _error(key, f"expected bounds LOW:HIGH (e.g. {key}=-0.2 {unit}:0.2 {unit}), got {bounds!r}")
+        try:
+            lower, upper = (_bound(v.strip(), unit) for v in (text_low, text_high))
+        except (UnitError, ValueError) as err:
+            raise _error(key, f"bounds: {err}") from None
+        if not (lower < upper):
+            raise _error(key, f"expected LOW < HIGH, got {lower:.6g} and {upper:.6g} {unit}")
+    start = spec.offset if not bounds else min(max(spec.offset, lower), upper)
+    given = _given_unit(bounds.partition(":")[0]) if bounds else ""
+    what = f"the zero offset of the map's channel {spec.channel!r} ({quantity}), subtracted from the recorded value"
+    return FitParameter(key, unit, what, start, lower, upper, given, channel=name, si_per_unit=per_unit)
+
+
+def _offset_bounds(p: FitParameter, measured: Sequence[Measured]) -> FitParameter:
+    """An offset without bounds: its start -+ half the largest peak-to-peak its channel has in the records (in its unit)."""
+    from dataclasses import replace
+
+    if math.isfinite(p.lower):
+        return p
+    span = max(float(np.ptp(m.channels[p.channel])) for m in measured if p.channel in m.channels) / abs(p.si_per_unit)
+    return replace(p, lower=p.start - span / 2, upper=p.start + span / 2)
 
 
 def _group_field(key: str, loaded) -> tuple[Any, Any]:
@@ -270,13 +325,17 @@ def residuals(x: Sequence[float], task: dict[str, Any]) -> np.ndarray:
     from ..api import load_scenario
     from .replay import replay_measured
 
-    overrides = [f"{p.key}={float(v)!r}" for p, v in zip(task["parameters"], x)]
+    overrides = [f"{p.key}={float(v)!r}" for p, v in zip(task["parameters"], x) if not p.channel]
+    shifts: dict[str, float] = {}  # twin channel -> SI shift of the measured one: a fitted map offset moved from its start
+    for p, v in zip(task["parameters"], x):
+        if p.channel:
+            shifts[p.channel] = shifts.get(p.channel, 0.0) + p.si_per_unit * (float(v) - p.start)
     base = load_scenario(task["scenario"], overrides, calibration=task["calibration"])
     blocks = []
     for measured, norms, drive in zip(task["measured"], task["norms"], task["drives"]):
         run = replay_measured(measured, base, drive, controller=task["controller"]).run
         for name in task["channels"]:
-            target = measured.channels[name]
+            target = measured.channels[name] + shifts.get(name, 0.0)
             twin = run.channels[name][: target.size]
             error = np.full(target.size, INTERRUPTED)
             error[: twin.size] = (twin - target[: twin.size]) / norms[name]
@@ -388,7 +447,7 @@ def fit(
     from .replay import DEFAULT_SCENARIO, prepare, track
 
     base = load_scenario(DEFAULT_SCENARIO if scenario is None else scenario, overrides, calibration=calibration)
-    parameters = parse_parameters(params, base) if isinstance(params, str) else list(params)
+    parameters = parse_parameters(params, base, channel_map) if isinstance(params, str) else list(params)
     if base.is_network and channels is None:
         channels = [q for q in channel_map.channels if not _drives(q)]
     names = channel_names(channels, channel_map.quantities if base.is_network else None)
@@ -405,6 +464,10 @@ def fit(
                 )
         measured.append(m)
         norms.append({name: _norm(m.channels[name], path, name) for name in names})
+    for p in parameters:
+        if p.channel and p.channel not in names:
+            raise _error(p.key, f"the fit compares {', '.join(names)}; add the offset's channel to --channels")
+    parameters = [_offset_bounds(p, measured) if p.channel else p for p in parameters]
     choice = calibration_choice(base.calibration)
     task = {
         "scenario": base,
@@ -457,7 +520,12 @@ def _norm(values: np.ndarray, path, name: str) -> float:
 
 def set_items(result: FitResult) -> list[str]:
     """The fitted values as ``--set`` items (``rig.springs.front.volume0=0.000998554``, SI)."""
-    return [f"{p.key}={float(v):.9g}" for p, v in zip(result.parameters, result.x, strict=True)]
+    return [f"{p.key}={float(v):.9g}" for p, v in zip(result.parameters, result.x, strict=True) if not p.channel]
+
+
+def map_offsets(result: FitResult) -> list[str]:
+    """The fitted map offsets as the map's lines: ``[channels.xs] offset = "0.14983 V"``, for the user to write into the map."""
+    return [f'[channels.{p.key.split(".")[1]}] offset = "{float(v):.6g} {p.unit}"' for p, v in zip(result.parameters, result.x) if p.channel]
 
 
 def write_parameters(path: Path, result: FitResult, command: str) -> Path:
@@ -507,9 +575,12 @@ def write_parameters(path: Path, result: FitResult, command: str) -> Path:
         f"identifiable = {'true' if unc.identifiable else 'false'}",
         f"findings = {_toml(unc.findings)}",
         *([f"set = {_toml(set_items(result))}"] if result.network else []),
+        *([f"map_offsets = {_toml(map_offsets(result))}  # write these into the channel map"] if map_offsets(result) else []),
     ]
     entries: dict[str, dict[str, object]] = {key: dict(entry) for key, entry in result.inherited.items()}
     for p, value, se in zip(result.parameters, result.x, unc.standard_errors):
+        if p.channel:  # a map's offset: not the rig's (meta.map_offsets above)
+            continue
         entries[p.key.removeprefix("rig.")] = {
             "value": float(value),
             "unit": p.unit,

@@ -161,7 +161,8 @@ def bias_warnings(table: dict[str, dict[str, Any]], units: dict[str, str]) -> li
         if not s.get("constant") and s["rms_error"] > 0 and s["bias_share"] >= BIAS_DOMINATES:
             out.append(
                 f"{name}: the mean error {s['bias']:+.4g} {units.get(name, '')} is {100 * s['bias_share']:.0f} % of its RMS error: "
-                "an offset (a transducer's zero, a pressure's gauge/absolute reading) rather than the dynamics; check the map's offset"
+                "an offset (a transducer's zero, a pressure's gauge/absolute reading) rather than the dynamics; check the map's offset "
+                f"(or fit it: twin fit ... --params map.{name.rsplit('_', 1)[0]}.offset)"
             )
     return out
 
