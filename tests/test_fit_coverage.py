@@ -1,9 +1,10 @@
 """Issue 27 item 2: the fit's 95 % intervals checked as a statistician would, by their coverage over many noisy records.
 
-Twenty seeds, each a pair of synthetic records (a 3 s swept sine at 6.5 V and a 3 s step at 7 V) of the perturbed rig
+Twenty seeds, each three synthetic records of different lengths (a 3 s swept sine at 6.5 V, a 2 s step at 7 V, a 2.7 s
+random road with the hybrid controller switching the valve) of the perturbed rig
 (:data:`twin.measured.synth.PERTURBATION`), with sensor noise on every channel, the driving base motion's too
 (:data:`twin.measured.synth.SENSORS`: 13 um on Xd, 0.25 mm on Xs, 0.86 kPa on Ps), anti-aliased and resampled as a
-logger would. Each pair is fitted for the three perturbed parameters from the calibrated start values; the interval
+logger would. Each set is fitted for the three perturbed parameters from the calibrated start values; the interval
 estimate -+ 1.96 standard errors must hold the truth in at least 90 % of the 60 cases, and the estimates must not
 sit on one side of the truth (a bias the intervals do not cover). The coverage is printed (``pytest -s``).
 """
@@ -17,13 +18,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.test_fit import step, sweep
+from tests.test_fit import road, step, sweep
 from twin.batch import map_items
 from twin.measured import load_map
 from twin.measured.fit import Z95, fit
 from twin.measured.synth import PERTURBATION, make_records
 
 SEEDS = range(1, 21)
+RECORDS = (("sweep", sweep(3.0)), ("step", step(2.0)), ("road", road(2.7)))
+"""Three records of different lengths, none dividing another (issue 27's done-when)."""
 KEYS = tuple(PERTURBATION)
 
 
@@ -31,12 +34,11 @@ def one_seed(seed: int) -> dict:
     """The fit of one seed's records: estimates, standard errors and the truth, by parameter."""
     with tempfile.TemporaryDirectory(prefix="twin-coverage-") as tmp:
         folder = Path(tmp)
-        for name, text in (("sweep", sweep(3.0)), ("step", step(3.0))):
+        for name, text in RECORDS:
             make_records(text, folder, name=name, formats=("csv",), seed=seed)
         truth = json.loads((folder / "synthetic_step.truth.json").read_text())["parameters"]
-        result = fit(
-            [folder / "synthetic_step.csv", folder / "synthetic_sweep.csv"], load_map(folder / "synthetic.map.toml"), ",".join(KEYS), workers=1
-        )
+        paths = [folder / f"synthetic_{name}.csv" for name, _ in RECORDS]
+        result = fit(paths, load_map(folder / "synthetic.map.toml"), ",".join(KEYS), workers=1)
     return {"x": [float(v) for v in result.x], "se": [float(v) for v in result.standard_errors], "truth": [truth[k] for k in KEYS]}
 
 
