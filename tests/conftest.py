@@ -24,6 +24,17 @@ settings.register_profile("slow", max_examples=500, derandomize=True, deadline=N
 settings.register_profile("explore", max_examples=2000, derandomize=False, deadline=None, print_blob=True)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGHUP, signal.SIGTERM)
+
+
+def default_stop_signals() -> None:
+    """``preexec_fn`` of a child process a test signals: SIGINT, SIGHUP and SIGTERM at their defaults in the child,
+    whatever the suite inherited (``nohup``, a CI runner's background job), so a Python child installs its own
+    KeyboardInterrupt handler as on a user's terminal."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def pytest_configure(config):
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGHUP, signal.SIG_DFL)

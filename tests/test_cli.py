@@ -8,11 +8,13 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.conftest import default_stop_signals
 from twin.cli import main
 from twin.files.folder import load_timeseries
 
@@ -410,7 +412,7 @@ def _interrupt_run(out_dir: Path):
         "settle_time=0",
     ]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out_dir.parent, env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out_dir.parent, env=env, preexec_fn=default_stop_signals)
     seen = bytearray()
     stepping = threading.Event()
 
@@ -423,7 +425,9 @@ def _interrupt_run(out_dir: Path):
     watcher = threading.Thread(target=watch_stderr, daemon=True)
     watcher.start()
     try:
-        assert stepping.wait(timeout=60), "no progress bar within 60 s: " + seen.decode(errors="replace")
+        started = time.monotonic()  # wait for the bar while the process lives (a loaded machine takes longer), not a fixed time
+        while not stepping.wait(timeout=1.0) and proc.poll() is None:
+            assert time.monotonic() - started < 600, "no progress bar within 600 s: " + seen.decode(errors="replace")
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGINT)
         out = proc.stdout.read().decode()

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 import twin.util.atomic
+from tests.conftest import default_stop_signals
 from tests.test_cli import GOOD, _cli, _write
 from tests.test_record import mcap_check, rrd_verify
 from twin.files.folder import RUN_FILES
@@ -86,7 +87,7 @@ sys.exit(twin.cli.main(sys.argv[3:]))
 def _twin_receiving(signum: int, when: str, argv: list) -> subprocess.CompletedProcess:
     """``twin ARGV`` in a subprocess that sends itself ``signum`` at ``when`` (stepping, setting-up, writing)."""
     args = [sys.executable, "-c", SENDER, str(int(signum)), when, *map(str, argv)]
-    return subprocess.run(args, capture_output=True, text=True, timeout=300)
+    return subprocess.run(args, capture_output=True, text=True, timeout=600, preexec_fn=default_stop_signals)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
@@ -489,3 +490,21 @@ def test_an_output_folder_that_cannot_be_made_is_one_line_even_with_a_newline_in
     out = "/proc/twin-test\nrun"
     code, _, err = _cli(["run", _write(tmp_path, GOOD), "--no-record", "--out", out], capsys)
     assert code == 2 and err.count("\n") == 1 and err.startswith("twin: error: /proc/twin-test\\nrun: ")
+
+
+def test_a_signalled_child_has_default_stop_signals_however_the_suite_was_started():
+    """Issue 30 item 8: with SIGINT and SIGHUP ignored in the suite's process (what ``nohup`` and many CI runners hand
+    down), a child started through :func:`tests.conftest.default_stop_signals` still gets Python's Ctrl-C handler and the
+    default SIGHUP, so the signal tests test the product, not how the suite was launched."""
+    code = "import signal; print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, signal.getsignal(signal.SIGHUP) is signal.SIG_DFL)"
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGHUP)}
+    try:
+        inherited = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout.split()
+        reset = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, preexec_fn=default_stop_signals
+        ).stdout.split()
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    assert inherited == ["False", "False"]  # what the signal tests met under nohup
+    assert reset == ["True", "True"]

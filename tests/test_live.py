@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import twin
+from tests.conftest import default_stop_signals
 from twin.cli import main
 from twin.files.folder import load_timeseries
 from twin.files.record import MCAP_NAME, RRD_NAME, read_mcap_channels
@@ -64,7 +65,41 @@ def test_live_to_an_address_where_nothing_listens_completes_with_the_same_files(
     subprocess.run([rerun_executable() or "rerun", "rrd", "verify", str(tmp_path / RRD_NAME)], check=True, capture_output=True, timeout=120)
 
 
-def test_live_to_a_receiving_viewer_delivers_the_saved_recording(reference, tmp_path):
+STALL_S = 30.0
+"""A stopping receiver is given as long as its file keeps growing, and this long once it stops growing, before SIGKILL."""
+
+
+@pytest.fixture
+def receiver():
+    """Start a process group with ``subprocess.Popen``'s arguments; every one started is ended when the test ends, on
+    every path (SIGKILL to its group: a receiver left behind would outlive the suite)."""
+    started: list[subprocess.Popen] = []
+
+    def start(*args, **kwargs) -> subprocess.Popen:
+        started.append(subprocess.Popen(*args, **kwargs, preexec_fn=default_stop_signals))
+        return started[-1]
+
+    yield start
+    for process in started:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=30)
+
+
+def stop_receiver(server: subprocess.Popen, saved: Path) -> None:
+    """Ctrl-C to the receiver's group, then wait while it is still writing ``saved`` (progress, not a fixed time): past
+    :data:`STALL_S` without growth it is killed (the fixture's finalizer) and the test fails."""
+    os.killpg(server.pid, signal.SIGINT)
+    size, since = -1, time.monotonic()
+    while server.poll() is None:
+        now = saved.stat().st_size if saved.exists() else 0
+        if now != size:
+            size, since = now, time.monotonic()
+        assert time.monotonic() - since < STALL_S, f"the receiver neither exited nor wrote for {STALL_S:g} s after Ctrl-C"
+        time.sleep(0.2)
+
+
+def test_live_to_a_receiving_viewer_delivers_the_saved_recording(reference, tmp_path, receiver):
     """A headless Rerun receiver (``rerun --bind 127.0.0.1 --port P --save FILE``) saves what the run streams: the same
     entities and components, every plotted channel sample for sample, and nothing counted dropped."""
     executable = rerun_executable()
@@ -72,20 +107,19 @@ def test_live_to_a_receiving_viewer_delivers_the_saved_recording(reference, tmp_
         pytest.skip("no rerun executable")
     port = free_port()
     received = tmp_path / "received.rrd"
-    server = subprocess.Popen(
+    server = receiver(
         [executable, "--bind", "127.0.0.1", "--port", str(port), "--save", str(received)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,  # the rerun script and the viewer binary it starts, ended together
     )
-    try:
-        deadline = time.monotonic() + 120
-        while not listening("127.0.0.1", port) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        run = twin.run_scenario(DEFAULT, overrides=SHORT, out=tmp_path / "run", plots=False, live=f"rerun+http://127.0.0.1:{port}/proxy")
-    finally:
-        os.killpg(server.pid, signal.SIGINT)
-        server.wait(timeout=60)
+    started = time.monotonic()
+    while not listening("127.0.0.1", port):  # as long as the receiver lives and starts (a loaded machine is slower)
+        assert server.poll() is None, f"the receiver exited ({server.returncode}) before it listened"
+        assert time.monotonic() - started < 600, "the receiver did not listen within 600 s"
+        time.sleep(0.1)
+    run = twin.run_scenario(DEFAULT, overrides=SHORT, out=tmp_path / "run", plots=False, live=f"rerun+http://127.0.0.1:{port}/proxy")
+    stop_receiver(server, received)
     assert run.status == "completed" and run.metrics["live_dropped"] == 0
     assert_same_files(tmp_path / "run", reference)
     # the receiver's file has no footer: compacted (and given one) by rerun rrd optimize before it is read

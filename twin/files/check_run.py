@@ -142,6 +142,8 @@ def rrd_verify(path: Path) -> str:
     except (OSError, subprocess.TimeoutExpired) as err:
         return f"not verified ({err})"
     said = " / ".join(line.strip() for line in (proc.stdout + proc.stderr).splitlines() if line.strip() and "WARN" not in line)
+    if proc.returncode == 0 and said.startswith("0 files verified"):  # an empty file, or its header only: nothing to verify, nothing there
+        return f"rerun rrd verify: failed: the file holds no recording ({said})"
     return f"rerun rrd verify: {'ok' if proc.returncode == 0 else 'failed'}: {said}"
 
 
