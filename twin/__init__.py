@@ -13,14 +13,18 @@ absolute unless the name ends in ``_gauge``.
 
 from .version import __version__
 
-__all__ = ["Run", "run_scenario", "load_scenario", "__version__"]
+__all__ = ["Run", "run_scenario", "load_scenario", "linearize", "__version__"]
 
 
 def __getattr__(name: str):
-    """``twin.run_scenario``, ``twin.Run`` and ``twin.load_scenario`` (:mod:`twin.api`), imported on first use so that
-    ``import twin`` stays cheap."""
+    """``twin.run_scenario``, ``twin.Run`` and ``twin.load_scenario`` (:mod:`twin.api`) and ``twin.linearize``
+    (:mod:`twin.analysis.linear_twin`), imported on first use so that ``import twin`` stays cheap."""
     if name in ("Run", "run_scenario", "load_scenario"):
         from . import api
 
         return getattr(api, name)
+    if name == "linearize":
+        from .analysis.linear_twin import linearize
+
+        return linearize
     raise AttributeError(f"module 'twin' has no attribute {name!r}")

@@ -309,6 +309,36 @@ def _design_hinf(args: argparse.Namespace) -> int:
     return design_hinf(args.out, rate=args.rate, gamma_tol=args.gamma_tol)
 
 
+def _linearize(args: argparse.Namespace) -> int:
+    """``twin linearize SCENARIO``: the model's files (:mod:`twin.analysis.linear_report`) and its modes on the console."""
+    from .analysis.linear_report import modes_table, write
+    from .analysis.linear_twin import linearize
+    from .util.naming import stamped_folder
+
+    model = linearize(
+        args.scenario,
+        voltage=args.voltage,
+        inputs=args.inputs,
+        outputs=args.outputs,
+        pressure_amplitude=args.pressure_amplitude,
+        stroke_amplitude=args.stroke_amplitude,
+        scaled=args.scaled,
+        overrides=args.set,
+        calibration=calibration_of(args.calibration),
+    )
+    out = args.out or stamped_folder(f"linearize-{args.scenario.stem}")
+    point = model.operating_point
+    print(
+        f"twin {__version__}: {point['scenario']} linearized with the valve at {point['voltage_v']:g} V (opening {point['opening']:.2f}, "
+        f"conductance {point['conductance_kg_per_s_pa']:.4g} kg/(s Pa), {model.linearization['conductance']})"
+    )
+    print(f"  states {', '.join(model.state_labels)}; inputs {', '.join(model.input_labels)}; outputs {', '.join(model.output_labels)}")
+    print(modes_table(model))
+    paths = write(model, out)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
 def _rig_show(args: argparse.Namespace) -> int:
     """``twin rig show RIG``: the element table, the trim and the schematic (:mod:`twin.rig_show`)."""
     from .rig_show import show
@@ -548,6 +578,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     smc.add_argument("--check-seconds", type=float, default=10.0, help="seconds of the default scenario per nonlinear check (default 10; 0: none)")
     smc.set_defaults(func=_design_smc)
+
+    lin = sub.add_parser(
+        "linearize",
+        help="the twin about its operating point as a state-space model: model.npz/.json, its modes and a Bode picture",
+        description="Linearize the physical model at static equilibrium with the valve held at a voltage (docs/python-api.md#the-linear-model).",
+    )
+    lin.add_argument("scenario", type=Path, help="scenario file (its rig, calibration and, without --voltage, its fixed voltage)")
+    lin.add_argument("--voltage", default=None, metavar="V", help="valve voltage held [V] (default: the scenario's fixed voltage; 0 for closed)")
+    lin.add_argument(
+        "--inputs", default="xd", metavar="NAMES", help="comma-separated: xd or vd (base displacement or velocity), valve_flow (default xd)"
+    )
+    lin.add_argument("--outputs", default="xs,xr,ps", metavar="NAMES", help="comma-separated: xs, vs, xr, as, ps, pr, dp (default xs,xr,ps)")
+    lin.add_argument(
+        "--pressure-amplitude", default=None, metavar="Q", help="valve path conductance as the describing function at this dP amplitude, e.g. '5 kPa'"
+    )
+    lin.add_argument("--stroke-amplitude", default=None, metavar="Q", help="dry friction as equivalent viscous damping at this stroke, e.g. '5 mm'")
+    lin.add_argument("--scaled", action="store_true", help="states, inputs and outputs divided by nominal magnitudes (model.json: scaling)")
+    lin.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. rig.accumulator.volume='4 gal' (repeatable)"
+    )
+    lin.add_argument("--out", type=Path, default=None, help="output folder (default: runs/linearize-<scenario>-<timestamp>)")
+    add_calibration(lin)
+    lin.set_defaults(func=_linearize)
 
     rig = sub.add_parser("rig", help="rig descriptions: their elements, trim and schematic")
     rig_sub = rig.add_subparsers(dest="rig_command", required=True)
