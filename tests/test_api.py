@@ -178,7 +178,7 @@ def test_sweep_read_gives_a_table(tmp_path):
     result = sweep.read(tmp_path)
     assert result.num_rows == 1 and result.column("rms_xs_m").to_pylist() == [0.01]
     pytest.importorskip("pandas")
-    assert result.to_pandas()["status"].tolist() == ["ok"]
+    assert result.to_pandas()["status"].tolist() == ["completed"]  # a table of the old vocabulary: "ok" reads as "completed"
 
 
 def test_a_table_s_run_folder_keeps_it_as_toml(tmp_path):

@@ -192,11 +192,11 @@ def _row(status: str, stroke: float, comfort_value: float, hits: int = 0, volts:
 
 def test_the_comfort_front_leaves_out_variants_that_hit_the_stops_or_stopped(tmp_path):
     rows = [
-        _row("ok", 0.030, 1.0, volts=5.0),
-        _row("ok", 0.020, 2.0, volts=6.0),
-        _row("ok", 0.051, 0.2, hits=3, volts=7.0),  # best comfort, but on the stops
+        _row("completed", 0.030, 1.0, volts=5.0),
+        _row("completed", 0.020, 2.0, volts=6.0),
+        _row("completed", 0.051, 0.2, hits=3, volts=7.0),  # best comfort, but on the stops
         _row("interlock", 0.010, 0.1, volts=8.0),  # best in both, but stopped
-        _row("ok", 0.040, 1.5, volts=9.0),  # dominated
+        _row("completed", 0.040, 1.5, volts=9.0),  # dominated
     ]
     front = plots.comfort_front(rows)
     assert [r["controller.voltage"] for r in front] == [5.0, 6.0]

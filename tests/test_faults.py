@@ -443,7 +443,7 @@ def test_write_folder_and_sweep_variant_folders_take_the_same_lock(tmp_path):
         with pytest.raises(RunFolderBusy, match=f"pid {os.getpid()}"):
             write_folder(run, tmp_path / "variant")
         outcome = run_variant(make_task(load_text(GOOD), "k", str(tmp_path / "variant")))
-    assert outcome["status"] == "ok" and "is in use by another twin run" in outcome["error"]
+    assert outcome["status"] == "completed" and "is in use by another twin run" in outcome["error"]
     assert os.listdir(tmp_path / "variant") == []
     write_folder(run, tmp_path / "variant")
     assert valid_files(tmp_path / "variant") == list(RUN_FILES)

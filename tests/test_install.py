@@ -117,4 +117,4 @@ def test_built_wheel_runs_a_scenario_and_a_sweep_outside_the_repository(tmp_path
     )
     proc = _run([twin, "sweep", "tiny.toml", "--workers", "1", "--out", "S", "--progress", "off"], work, env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "2 ok" in proc.stdout, proc.stdout
+    assert "2 completed" in proc.stdout, proc.stdout

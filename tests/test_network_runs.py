@@ -165,7 +165,7 @@ def test_a_sweep_over_an_element_of_a_network_rig_tables_its_metrics(tmp_path):
     assert code == 0, stderr
     rows = twin.sweep.read(tmp_path / "out").to_pylist()
     assert [r["rig.volumes.rear_accumulator.volume"] for r in rows] == pytest.approx([2 * 3.785411784e-3, 10 * 3.785411784e-3])
-    assert all(r["status"] == "ok" and r["rms_pitch_rad"] > 0 for r in rows)
+    assert all(r["status"] == "completed" and r["rms_pitch_rad"] > 0 for r in rows)
     assert rows[0]["rms_xr_rear_m"] != rows[1]["rms_xr_rear_m"]  # each variant ran on its own rig (not one cached for both)
     assert (tmp_path / "out" / "plots" / "metrics_vs_rig.volumes.rear_accumulator.volume.png").exists()
     # the element metrics drawn in display units from their names' suffixes

@@ -223,7 +223,7 @@ def test_sweep_over_a_plugin_param_and_the_cache_sees_the_file(tmp_path):
     spec = sweep.load(spec_path)
     sweep.run(spec, tmp_path / "out", workers=2, plots=False)
     rows = table.read(tmp_path / "out").to_pylist()
-    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert [r["status"] for r in rows] == ["completed", "completed"]
     assert rows[0]["valve_voltage_mean_v"] == 5.0 and rows[1]["valve_voltage_mean_v"] == 8.0
     loaded = load(tmp_path / "base.toml")
     before = variant_key(loaded)
@@ -235,7 +235,7 @@ def test_a_sweep_variant_whose_plugin_fails_is_an_error_row(tmp_path):
     from twin.sweep.worker import run_variant
 
     out = run_variant({"key": "k", "loaded": load(_scenario(tmp_path, cls="law.py:Failing", params="")), "record_dir": None})
-    assert out["status"] == "error" and out["error"].startswith("controller_error at 0.200 s: ZeroDivisionError")
+    assert out["status"] == "controller_error" and out["error"].startswith("controller_error at 0.200 s: ZeroDivisionError")
 
 
 def test_the_api_runs_a_plugin_instance_too(tmp_path):

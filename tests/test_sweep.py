@@ -244,7 +244,7 @@ def test_six_variants_one_bad_then_resume_then_dask(tmp_path):
     spec = sweep.load(_sweep(tmp_path, SIX))
     first = sweep.run(spec, tmp_path / "out", workers=2, plots=False)
     rows = table.read(tmp_path / "out").to_pylist()
-    assert [r["status"] for r in rows] == ["ok"] * 5 + ["interlock"]
+    assert [r["status"] for r in rows] == ["completed"] * 5 + ["interlock"]
     bad = rows[-1]
     assert "spring_overpressure" in bad["error"] and "125 psi" in bad["error"]
     assert all(r["error"] == "" for r in rows[:5])
@@ -283,7 +283,7 @@ def test_a_variant_that_raises_is_a_row_with_its_error(tmp_path):
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [11, 12, 13]\n'))
     run = sweep.run(spec, tmp_path / "out", workers=2, plots=False, task_fn=raising_task)
     by_seed = {r["seed"]: r for r in run.rows}
-    assert by_seed[11]["status"] == by_seed[12]["status"] == "ok"
+    assert by_seed[11]["status"] == by_seed[12]["status"] == "completed"
     assert by_seed[13]["status"] == "error"
     assert "ZeroDivisionError" in by_seed[13]["error"] and "test_sweep.py" in by_seed[13]["error"]
 
@@ -294,8 +294,8 @@ def test_a_dead_worker_costs_only_its_variant(tmp_path, monkeypatch):
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "seed"\nvalues = [1, 2, 3, 4]\n'))
     run = sweep.run(spec, tmp_path / "out", workers=2, plots=False, task_fn=dying_task)
     by_seed = {r["seed"]: r for r in run.rows}
-    assert by_seed[1]["status"] == by_seed[4]["status"] == "ok"
-    assert by_seed[2]["status"] == "ok" and by_seed[2]["attempts"] == 2, "died once, retried, finished"
+    assert by_seed[1]["status"] == by_seed[4]["status"] == "completed"
+    assert by_seed[2]["status"] == "completed" and by_seed[2]["attempts"] == 2, "died once, retried, finished"
     assert by_seed[3]["status"] == "crashed"
     assert "SIGKILL" in by_seed[3]["error"] and "2 attempts" in by_seed[3]["error"]
     # a crash is not cached (the next run tries it again); the others are
@@ -319,7 +319,7 @@ def test_workers_that_cannot_start_stop_the_sweep_with_one_error(tmp_path):
 def test_an_invalid_variant_is_a_row_and_never_runs(tmp_path):
     spec = sweep.load(_sweep(tmp_path, '[[parameter]]\nkey = "controller.voltage"\nvalues = ["6 V", "12 V"]\n'))
     run = sweep.run(spec, tmp_path / "out", workers=1, plots=False)
-    assert [r["status"] for r in run.rows] == ["ok", "invalid"]
+    assert [r["status"] for r in run.rows] == ["completed", "invalid"]
     assert "controller.voltage" in run.rows[1]["error"] and "<= 10" in run.rows[1]["error"]
     assert "--set controller.voltage=" in run.rows[1]["error"]
     assert run.executed == 1
@@ -345,7 +345,7 @@ def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, monkeypa
     monkeypatch.setattr(sweep.runner.Cache, "put", real_put)
     resumed = sweep.run(spec, tmp_path / "out", workers=1, plots=False)
     assert resumed.reused == 1 and resumed.executed == 2
-    assert [r["status"] for r in resumed.rows] == ["ok"] * 3
+    assert [r["status"] for r in resumed.rows] == ["completed"] * 3
 
 
 @pytest.mark.slow
@@ -377,7 +377,7 @@ values = ["5 V", "8 V"]
     code = main(argv)
     out = capsys.readouterr().out
     assert code == 0, out
-    assert "4 variants: 4 ok" in out
+    assert "4 variants: 4 completed" in out
     for name in (
         "results.parquet",
         "results.csv",
@@ -408,10 +408,10 @@ PLOT_UNITS = {"controller.voltage": ("V", 1.0)}
 def _plot_row(status: str, volts: float | None, scale: float | None, **metrics: float | None) -> dict:
     """A table row as the runner leaves it: an invalid one has no parameter values, a failed one no metrics."""
     row: dict = {"status": status, "controller.voltage": volts, "excitation.scale": scale, "pareto": None}
-    if status in ("ok", "interlock", "diverged"):
+    if status in ("completed", "interlock", "diverged"):
         row.update({m: 0.001 * (1 + volts + scale) for m in METRIC_NAMES}, isolation_ratio=0.5 + scale, bumpstop_hits=0)
         row.update(metrics)
-        row["pareto"] = status == "ok"
+        row["pareto"] = status == "completed"
     return row
 
 
@@ -426,14 +426,14 @@ def _plot(tmp_path: Path, rows: list[dict], mode: str = "zip", dims: list[str] |
 
 def test_plots_leave_out_variants_without_values_and_say_so(tmp_path):
     rows = [
-        _plot_row("ok", 6.0, 0.3),
+        _plot_row("completed", 6.0, 0.3),
         _plot_row("invalid", None, None),  # e.g. 50 V: refused before running, no resolved parameters
-        _plot_row("ok", 7.0, 0.7),
+        _plot_row("completed", 7.0, 0.7),
         _plot_row("error", 7.5, 0.8),
         _plot_row("crashed", 8.0, 0.9),
         _plot_row("pending", 8.5, 1.0),
         _plot_row("interlock", 9.0, 1.1, isolation_ratio=math.nan, rms_xs_m=None),  # stopped before its settle time
-        _plot_row("ok", 9.5, 1.2, isolation_ratio=math.nan),  # a completed run with a NaN metric
+        _plot_row("completed", 9.5, 1.2, isolation_ratio=math.nan),  # a completed run with a NaN metric
     ]
     names, lines = _plot(tmp_path, rows)
     assert names == ["comfort_vs_stroke.png", "metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"]
@@ -442,7 +442,7 @@ def test_plots_leave_out_variants_without_values_and_say_so(tmp_path):
 
 
 def test_plots_of_a_grid_with_an_invalid_column_keep_the_heat_map(tmp_path):
-    rows = [_plot_row("invalid", None, None) if v == 50.0 else _plot_row("ok", v, s) for s in (0.3, 0.5) for v in (6.0, 50.0, 7.0)]
+    rows = [_plot_row("invalid", None, None) if v == 50.0 else _plot_row("completed", v, s) for s in (0.3, 0.5) for v in (6.0, 50.0, 7.0)]
     rows[0] = _plot_row("interlock", 6.0, 0.3, isolation_ratio=math.nan)
     names, lines = _plot(tmp_path, rows, mode="grid")
     assert "heatmap.png" in names and len(names) == 5
@@ -450,12 +450,12 @@ def test_plots_of_a_grid_with_an_invalid_column_keep_the_heat_map(tmp_path):
 
 
 def test_plots_of_string_values_a_single_variant_and_none(tmp_path):
-    labels = [_plot_row("ok", 6.0, 0.3) | {"controller": name} for name in ("closed", "fixed voltage=6.5 V", "skyhook")]
+    labels = [_plot_row("completed", 6.0, 0.3) | {"controller": name} for name in ("closed", "fixed voltage=6.5 V", "skyhook")]
     labels[1] = _plot_row("error", 6.0, 0.3) | {"controller": "fixed voltage=6.5 V"}
     names, lines = _plot(tmp_path / "labels", labels, mode="grid", dims=["controller"])
     assert names == ["comfort_vs_stroke.png", "metrics_vs_controller.png", "pareto.png"] and "1 error" in lines[0]
 
-    names, lines = _plot(tmp_path / "single", [_plot_row("ok", 6.0, 0.3), _plot_row("invalid", None, None)])
+    names, lines = _plot(tmp_path / "single", [_plot_row("completed", 6.0, 0.3), _plot_row("invalid", None, None)])
     assert (
         names == ["comfort_vs_stroke.png", "metrics_vs_controller.voltage.png", "metrics_vs_excitation.scale.png", "pareto.png"] and len(lines) == 1
     )
@@ -528,6 +528,6 @@ def test_a_variant_the_run_refuses_before_stepping_is_invalid_not_an_error(tmp_p
     path = _sweep(tmp_path, '[[parameter]]\nkey = "excitation.amplitude"\nvalues = ["0.3 in", "5 in"]\n')
     result = sweep.run(sweep.load(path), tmp_path / "out", workers=1)
     by_amplitude = {round(r["excitation.amplitude"], 6): r for r in result.rows}
-    assert by_amplitude[round(0.3 * 0.0254, 6)]["status"] == "ok"
+    assert by_amplitude[round(0.3 * 0.0254, 6)]["status"] == "completed"
     refused = by_amplitude[round(5 * 0.0254, 6)]
     assert refused["status"] == "invalid" and "excitation" in refused["error"] and "stroke" in refused["error"], refused

@@ -55,11 +55,11 @@ def test_variants_on_the_stops_or_stopped_are_off_the_isolation_front(stopped_sw
     rows = table.read(out).to_pylist()
     by = _by_label(rows)
     hit = by["excitation.amplitude=1 in, rig.spring.max_pressure_gauge=125 psi"]
-    assert hit["status"] == "ok" and hit["bumpstop_hits"] > 0 and hit["max_abs_xr_m"] * 1e3 > STOPS_MM
+    assert hit["status"] == "completed" and hit["bumpstop_hits"] > 0 and hit["max_abs_xr_m"] * 1e3 > STOPS_MM
     stopped = [r for r in rows if r["status"] == "interlock"]
     assert [r["label"] for r in stopped] == ["excitation.amplitude=1 in, rig.spring.max_pressure_gauge=70 psi"]
     assert all(r["pareto"] is None for r in stopped)
-    ok = [r for r in rows if r["status"] == "ok"]
+    ok = [r for r in rows if r["status"] == "completed"]
     # the hit variant isolates better than the clear ones: on the plain front it would be "best"
     plain = sweep.pareto_front([(r["max_abs_xr_m"], r["isolation_ratio"]) for r in ok])
     assert plain[ok.index(hit)] and hit["isolation_ratio"] < min(r["isolation_ratio"] for r in ok if r["bumpstop_hits"] == 0)
@@ -87,7 +87,7 @@ def test_every_plot_of_a_sweep_with_stopped_variants(stopped_sweep):
 def test_the_console_ends_with_the_best_variants_clear_of_the_stops(stopped_sweep):
     _, printed, out = stopped_sweep
     rows = table.read(out).to_pylist()
-    clear = [r for r in rows if r["status"] == "ok" and r["bumpstop_hits"] == 0]
+    clear = [r for r in rows if r["status"] == "completed" and r["bumpstop_hits"] == 0]
     assert len(clear) == 4
     assert "best variants (of 4 completed clear of the stops; 2 excluded: 1 hit the bump stops, 1 interlock):" in printed
     lines = {line.split("  ")[1].strip(): line for line in printed.splitlines() if line.startswith("  ") and "  " in line[2:]}
@@ -117,7 +117,7 @@ def test_labels_are_words_and_units():
 def _rows(**metrics: float) -> list[dict]:
     rows = []
     for k, volts in enumerate((5.0, 6.0, 7.0)):
-        row = {"status": "ok", "controller.voltage": volts, "label": f"v{k}", "variant": k + 1}
+        row = {"status": "completed", "controller.voltage": volts, "label": f"v{k}", "variant": k + 1}
         row.update({m: 0.01 * (1 + k) for m in METRIC_NAMES if m not in TIMING_METRICS})  # no external controller
         row.update(bumpstop_hits=0, max_abs_xr_m=0.020 + 0.01 * k, rms_xd_m=0.0178 + k * 1e-18, valve_voltage_mean_v=volts, wall_time_s=1.0 + k)
         row.update(metrics)

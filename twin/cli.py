@@ -420,11 +420,11 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"twin: warning: {warning}", file=sys.stderr)
     counts = ", ".join(f"{n} {status}" for status, n in sorted(run.counts.items()))
     print(f"  {len(run.rows)} variants: {counts}; ran {run.executed}, reused {run.reused}, {run.wall_s:.1f} s -> {run.out}", flush=True)
-    not_ok = [row for row in run.rows if row["status"] not in ("ok", "pending")]
+    not_ok = [row for row in run.rows if row["status"] not in ("completed", "pending")]
     for row in not_ok[:20]:
         print(f"  variant {row['variant']} ({row['label']}): {row['status']}: {row['error']}", flush=True)
     if len(not_ok) > 20:
-        print(f"  ... and {len(not_ok) - 20} more not ok (see {run.out / 'results.csv'})", flush=True)
+        print(f"  ... and {len(not_ok) - 20} more not completed (see {run.out / 'results.csv'})", flush=True)
     ranking = sweep_best.table(run.rows)
     if ranking:
         print(ranking, flush=True)

@@ -32,7 +32,7 @@ from ..version import __version__
 
 # Outcomes a re-run would reproduce (deterministic given the key); a worker
 # crash or an interrupted run is not cached.
-CACHED_STATUSES = ("ok", "interlock", "diverged", "error")
+CACHED_STATUSES = ("completed", "interlock", "diverged", "controller_error", "error")
 _NOT_SIMULATED = ("name", "description", "expect", "record")
 
 

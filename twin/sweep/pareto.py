@@ -29,12 +29,12 @@ def finite(v: Any) -> bool:
 
 def hit_stops(row: dict) -> bool:
     """A completed variant that touched the bump stops."""
-    return row.get("status") == "ok" and finite(row.get("bumpstop_hits")) and row["bumpstop_hits"] > 0
+    return row.get("status") == "completed" and finite(row.get("bumpstop_hits")) and row["bumpstop_hits"] > 0
 
 
 def clear_of_stops(row: dict) -> bool:
     """A variant that completed without touching the bump stops (a front candidate)."""
-    return row.get("status") == "ok" and row.get("bumpstop_hits") == 0
+    return row.get("status") == "completed" and row.get("bumpstop_hits") == 0
 
 
 def clear_front(rows: list[dict], x: str, y: str) -> list[dict]:

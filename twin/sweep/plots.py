@@ -49,7 +49,7 @@ from ..util.units import INCH
 from .labels import STROKE_METRICS, metric_label, parameter_label
 from .pareto import STOPPED, clear_front, clear_of_stops, hit_stops
 
-MEASURED = ("ok", *STOPPED)  # the statuses whose rows carry metrics
+MEASURED = ("completed", *STOPPED)  # the statuses whose rows carry metrics
 GROUP_COLOURS = tuple(f"C{i}" for i in range(10) if i != 3)  # the default cycle without its red: red marks the stopped variants
 HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
 RUN_TIMING = ("sim_time_s", "wall_time_s", "realtime_factor")
@@ -88,7 +88,7 @@ def _partition(rows: list[dict], keep: Callable[[dict], bool]) -> tuple[list[dic
             shown.append(r)
         else:
             status = r.get("status") or "no status"
-            left["ok without a value" if status == "ok" else status] += 1
+            left["completed without a value" if status == "completed" else status] += 1
     return shown, left
 
 
@@ -223,7 +223,7 @@ def metrics_vs(
                 (
                     (at, r[metric] * scale, hit_stops(r))
                     for r in members
-                    if r.get("status") == "ok" and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
+                    if r.get("status") == "completed" and (at := axis.x(r.get(key))) is not None and _num(r.get(metric))
                 ),
                 key=lambda p: p[0],
             )
@@ -309,7 +309,7 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
             i, j = yv.index(r.get(dims[0])), xv.index(r.get(dims[1]))
             status[i][j] = r.get("status", "")
             on_stops[i, j] = hit_stops(r)
-            if r.get("status") == "ok" and _num(r.get(metric)):
+            if r.get("status") == "completed" and _num(r.get(metric)):
                 grid[i, j] = r[metric] * scale
         ax.set_facecolor("0.85")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
@@ -329,7 +329,7 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
         for i in range(len(yv)):
             for j in range(len(xv)):
-                if status[i][j] == "ok" and np.isfinite(grid[i, j]):
+                if status[i][j] == "completed" and np.isfinite(grid[i, j]):
                     text, color = f"{grid[i, j]:.3g}", ("white" if grid[i, j] < mid else "black")
                     if on_stops[i, j]:
                         text += "\nhit the stops"
@@ -342,7 +342,7 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         ax.set_xlabel(xa.label, fontsize=8)
         ax.set_ylabel(ya.label, fontsize=8)
         ax.set_title(label, fontsize=10)
-    stopped = sum(1 for r in rows if r.get("status") != "ok")
+    stopped = sum(1 for r in rows if r.get("status") != "completed")
     note = f" (grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell)" if stopped else ""
     hits = sum(1 for r in rows if hit_stops(r))
     note += f" (orange frame: {hits} hit the bump stops)" if hits and not stopped else f"; orange frame: {hits} hit the bump stops" if hits else ""
@@ -377,7 +377,7 @@ def _front_plot(folder: Path, name: str, metric: str, dims: list[str], rows: lis
     ax = fig.add_subplot(1, 1, 1)
     shown, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims) and _num(r.get(metric)) and _num(r.get(STROKE)))
     clear = [r for r in shown if clear_of_stops(r)]
-    hit = [r for r in shown if r.get("status") == "ok" and not clear_of_stops(r)]
+    hit = [r for r in shown if r.get("status") == "completed" and not clear_of_stops(r)]
     stopped = [r for r in shown if r.get("status") in STOPPED]
     front = sorted(clear_front(shown, STROKE, metric), key=lambda r: r[STROKE])
 

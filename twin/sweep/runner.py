@@ -38,7 +38,7 @@ from .spec import SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
 from .worker import make_task, run_variant
 
-FAILED_STATUSES = ("error", "invalid", "crashed", "pending")  # the twin gave no answer for these
+FAILED_STATUSES = ("error", "controller_error", "invalid", "crashed", "pending")  # the twin gave no answer for these
 
 
 @dataclass
@@ -355,7 +355,7 @@ def _fill(row: dict, outcome: dict, loaded: LoadedScenario | None, cached: bool)
     row["twin_version"] = outcome.get("twin_version", "")
     row["attempts"] = 0 if cached else outcome.get("attempts", 1)
     row["cached"] = cached
-    if outcome["status"] == "ok" and loaded is not None:
+    if outcome["status"] == "completed" and loaded is not None:
         verdicts = metrics_mod.judge({k: (math.nan if v is None else v) for k, v in metrics.items()}, loaded.scenario.expect)
         row["passed"] = all(v["passed"] for v in verdicts)
     else:
@@ -367,4 +367,4 @@ def _mark_pareto(rows: list[dict]) -> None:
     (:func:`.pareto.clear_front`); None for a variant that did not complete."""
     front = {id(r) for r in clear_front(rows, "max_abs_xr_m", "isolation_ratio")}
     for r in rows:
-        r["pareto"] = None if r.get("status") != "ok" else id(r) in front
+        r["pareto"] = None if r.get("status") != "completed" else id(r) in front

@@ -43,11 +43,13 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..scenario import ScenarioError, parse_override, read_toml
+from ..util.toml_files import parse_toml
 from ..util.units import NUMBER_UNIT, registry
 
 MODES = ("grid", "zip", "random", "lhs")
@@ -374,9 +376,28 @@ def count(spec: SweepSpec) -> int:
     return n * n_ctrl
 
 
-def load(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file."""
-    path = Path(path)
+def load(source: str | Path | Mapping[str, Any]) -> SweepSpec:
+    """A validated sweep from a file (a path), TOML text (a string with a newline or an ``=``) or a table (a dict, as the
+    file's TOML would parse: ``{"base": "scenarios/default.toml", "parameter": [{"key": ..., "values": [...]}]}``).
+    Relative paths of text or a table (``base``) start at the current directory. SweepError (one line) as for a file."""
+    import tomli_w
+
+    if isinstance(source, Mapping):
+        raw = {k: (str(v) if k == "base" and isinstance(v, Path) else v) for k, v in source.items()}
+        raw.setdefault("name", "sweep")
+        spec = parse(raw, "<sweep table>", Path.cwd())
+        try:
+            spec.text = tomli_w.dumps(raw)
+        except (TypeError, ValueError):
+            spec.text = ""
+        return spec
+    if isinstance(source, str) and ("\n" in source or "=" in source):
+        raw = parse_toml(source, "<sweep text>", SweepError)
+        raw.setdefault("name", "sweep")
+        spec = parse(raw, "<sweep text>", Path.cwd())
+        spec.text = source
+        return spec
+    path = Path(source)
     text, raw = read_toml(path, "sweep", SweepError)
     raw.setdefault("name", path.stem)
     spec = parse(raw, str(path), path.parent)

@@ -122,10 +122,19 @@ def read(path: str | Path):
 
     ``.to_pandas()`` gives a DataFrame (needs pandas), ``.to_pylist()`` one dict per variant,
     ``.column("rms_xs_m")`` one column; ``.schema.metadata[b"twin.sweep"]`` holds the sweep's description (JSON).
+    A table written before the run statuses were one vocabulary reads with its ``ok`` rows as ``completed``.
     """
+    import pyarrow as pa
+    import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
     path = Path(path)
     if path.is_dir():
         path = path / "results.parquet"
-    return pq.read_table(path)
+    table = pq.read_table(path)
+    if "status" in table.schema.names:  # results written before the statuses were one vocabulary: "ok" is "completed"
+        where = table.schema.get_field_index("status")
+        status = table.column(where)
+        renamed = pc.if_else(pc.equal(status, "ok"), pa.scalar("completed"), status)
+        table = table.set_column(where, table.schema.field(where), renamed)
+    return table

@@ -90,12 +90,8 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
         result = run.result
         out["metrics"] = run.metrics
         terminal = [e for e in result.events if e.terminal]
-        if result.status == "completed":
-            out["status"] = "ok"
-        elif result.status == "interrupted":
-            out["status"] = "interrupted"
-        elif result.status == "controller_error":  # the controller's update raised or returned no finite number
-            out["status"] = "error"
+        if result.status in ("completed", "interrupted", "controller_error"):  # the run's own word (twin.run_scenario's)
+            out["status"] = result.status
         else:  # an interlock, or a divergence of the states or of the control law
             event = terminal[-1] if terminal else None
             diverged = result.status == "diverged" or (event is not None and event.name in DIVERGED_EVENTS)
