@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 import twin.sweep as sweep
+from twin.control import Controller
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["duration='1 s'", "settle_time='0.2 s'"]
@@ -35,3 +36,22 @@ def test_a_sweep_from_toml_text_and_its_errors_name_the_source(monkeypatch):
         sweep.load({"base": "scenarios/default.toml"})
     with pytest.raises(sweep.SweepError, match=r"^<sweep text>: base: expected an existing scenario file"):
         sweep.load('base = "nowhere.toml"\n[[parameter]]\nkey = "duration"\nvalues = ["1 s"]\n')
+
+
+class _Switching(Controller):
+    """A law with a dimensionless signal (no unit in its name) and a dimensional one."""
+
+    signals = ("mode", "demand_n")
+
+    def update(self, t, xs, xd, ps):
+        return 6.0
+
+    def outputs(self):
+        return (1.0, 10.0)
+
+
+def test_one_spelling_of_a_dimensionless_unit():
+    import twin
+
+    run = twin.run_scenario(ROOT / "scenarios" / "default.toml", overrides=SHORT, controller=_Switching(1000.0), plots=False)
+    assert run.units["ctrl_mode"] == "1" == run.units["valve_opening"] and run.units["ctrl_demand_n"] == "N"

@@ -72,7 +72,7 @@ class Run:
 
     @property
     def units(self) -> dict[str, str]:
-        """SI unit of each channel (``"1"`` for ratios, ``""`` where a controller's signal names none)."""
+        """SI unit of each channel (``"1"`` for a ratio and for a controller's signal whose name ends in no unit)."""
         from ..rig.channels import unit_of
 
         return {name: unit_of(name) for name in self.result.channels}

@@ -205,7 +205,7 @@ def score_table(scores: dict[str, dict]) -> str:
     head = f"  {'channel':<{width}} {'NRMSE':>8} {'RMS error':>15} {'max error':>15} {'bias':>15} {'R²':>8} {'corr.':>8} {'lag':>9}  ISO 18571"
     lines = [head]
     for name, s in scores.items():
-        unit = unit_of(name) or ""
+        unit = unit_of(name)
         iso = f"{s['iso18571']['overall']:.3f} {s['iso18571']['grade']}" if s.get("iso18571") else ("constant" if s.get("constant") else "-")
         nrmse = f"{100 * s['nrmse']:7.2f}%" if s.get("nrmse") is not None and math.isfinite(s["nrmse"]) else f"{'-':>8}"
         lag = f"{s['lag_s'] * 1e3:+.1f} ms" if s.get("lag_s") is not None else "-"

@@ -78,7 +78,8 @@ _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
 
 
 def unit_of(name: str) -> str:
-    """SI unit of channel ``name``: from :data:`CHANNELS`, else from its suffix (``ctrl_f_adj_n`` -> ``N``); '' if it has none."""
+    """SI unit of channel ``name``: from :data:`CHANNELS`, else from its suffix (``ctrl_f_adj_n`` -> ``N``); ``"1"``
+    (dimensionless, the spelling of ``valve_opening``) when the name ends in no unit: names carry their units."""
     if name in _UNITS:
         return _UNITS[name]
-    return next((unit for suffix, unit in _SUFFIX_UNITS if name.endswith(suffix)), "")
+    return next((unit for suffix, unit in _SUFFIX_UNITS if name.endswith(suffix)), "1")

@@ -203,7 +203,7 @@ class NetworkRun:
         if commands is not None:
             for i, name in enumerate(commands.signal_names):
                 channels[name] = commands.signals[:j, i].copy()
-                units[name] = unit_of(name) or "1"
+                units[name] = unit_of(name)
         return NetworkResult(
             channels,
             units,

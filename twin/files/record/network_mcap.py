@@ -63,7 +63,7 @@ def write_network_mcap(run, folder: Path) -> Path:
             by_topic.setdefault(topic_of(name), []).append(name)
     for topic, names in by_topic.items():
         columns = {name: np.asarray(ch[name], dtype=float) for name in names}
-        w.add_columns(f"/rig/{topic}", f"twin.rig.network.{topic.title()}", columns, {"units": json.dumps({n: unit_of(n) or "1" for n in names})})
+        w.add_columns(f"/rig/{topic}", f"twin.rig.network.{topic.title()}", columns, {"units": json.dumps({n: unit_of(n) for n in names})})
     events = run.result.events
     if events:
         sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())

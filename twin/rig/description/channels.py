@@ -53,7 +53,7 @@ class Columns:
 
     def unit(self, name: str) -> str:
         """The SI unit of channel ``name`` (:func:`twin.rig.channels.unit_of`, by its suffix; ``1`` for a valve opening)."""
-        return unit_of(name) or "1"
+        return unit_of(name)
 
 
 def columns(
