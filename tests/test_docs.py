@@ -249,3 +249,19 @@ def test_relative_links_resolve(page, target):
 def test_no_long_prose_lines(page):
     long = [line[:60] for line in _prose(page.read_text()) if len(line) > PROSE_LINE_MAX and not line.lstrip().startswith("|")]
     assert not long, f"{page.name}: prose lines over {PROSE_LINE_MAX} characters (wrap at ~110): {long}"
+
+
+def test_the_python_api_page_names_every_argument_of_run_scenario_and_every_attribute_of_run():
+    """Issue 29: docs/python-api.md lagged the code; now it cannot: every parameter of ``twin.run_scenario`` is a row of
+    its table, every public attribute of ``twin.Run`` a row of the Run table."""
+    import dataclasses
+    import inspect
+
+    import twin
+    from twin.files.run_record import Run
+
+    page = (ROOT / "docs" / "python-api.md").read_text()
+    for name in inspect.signature(twin.run_scenario).parameters:
+        assert f"| `{name}` |" in page, f"docs/python-api.md: run_scenario's argument {name} has no row"
+    for name in sorted({n for n in dir(Run) if not n.startswith("_")} | {f.name for f in dataclasses.fields(Run)}):
+        assert re.search(rf"^\| [^|]*`{name}(\(\))?`", page, re.M), f"docs/python-api.md: Run.{name} has no row"
