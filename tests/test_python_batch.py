@@ -55,3 +55,52 @@ def test_one_spelling_of_a_dimensionless_unit():
 
     run = twin.run_scenario(ROOT / "scenarios" / "default.toml", overrides=SHORT, controller=_Switching(1000.0), plots=False)
     assert run.units["ctrl_mode"] == "1" == run.units["valve_opening"] and run.units["ctrl_demand_n"] == "N"
+
+
+class _Seven(Controller):
+    name = "seven"
+
+    def update(self, t, xs, xd, ps):
+        return 7.0
+
+
+def _seven() -> Controller:
+    return _Seven(1000.0)
+
+
+def test_compare_from_python_takes_specs_tables_instances_and_factories_and_returns_a_table_with_units():
+    import twin.compare as compare
+
+    results = compare.run(
+        ROOT / "scenarios" / "default.toml",
+        ["closed", {"type": "fixed", "voltage": "7 V", "label": "table"}, _Seven(1000.0), _seven],
+        overrides={"duration": "1 s", "settle_time": "0.2 s"},
+        workers=1,
+    )
+    table = results.table()
+    assert table.column("label").to_pylist() == ["closed", "table", "seven", "_seven"]
+    assert set(table.column("status").to_pylist()) == {"completed"}
+    xs = table.column("rms_xs_m").to_pylist()
+    assert xs[1] == xs[2] == xs[3] != xs[0]  # the instance, the factory and the table are the same 7 V law
+    assert table.schema.field("rms_xs_m").metadata == {b"unit": b"m"} and table.schema.field("bumpstop_hits").metadata == {b"unit": b"1"}
+    named = compare.run(ROOT / "scenarios" / "default.toml", {"shut": "closed", "mine": _seven}, overrides=SHORT, workers=1)
+    assert [v.label for v, _ in named] == ["shut", "mine"]
+
+
+@pytest.mark.parametrize(
+    "controllers, message",
+    [
+        ([_Seven], "the class itself: give an instance"),
+        ([_Seven(500.0)], "rate"),
+        (["closed", "closed"], "two variants are labelled 'closed'"),
+        ([3.5], "expected a spec ('fixed:7V'), a controller table, a Controller instance or a zero-argument factory"),
+    ],
+    ids=["a class", "a rate that is not the scenario's", "one label twice", "a number"],
+)
+def test_a_controller_compare_cannot_take_is_named(controllers, message):
+    import twin.compare as compare
+    from twin.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=None) as err:
+        compare.run(ROOT / "scenarios" / "default.toml", controllers, overrides=SHORT, workers=1)
+    assert message in str(err.value)

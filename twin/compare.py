@@ -42,7 +42,7 @@ import io
 import json
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -193,10 +193,42 @@ def from_current_directory(table: dict, cwd: Path) -> dict:
 
 @dataclass
 class Variant:
-    label: str  # controller spec as given
+    label: str  # controller spec as given (or the label of a controller object)
     frequency: float | None  # rad/s for --frequencies, else None
     loaded: LoadedScenario  # the scenario with this controller (and excitation), validated
     refined: bool = False  # a frequency added around a crossover (:func:`crossover_frequencies`)
+    controller: Any = None  # a Controller / RigController instance or a zero-argument factory of one, run in this process
+
+
+class Comparison(list):
+    """What :func:`run` returns: a list of ``(Variant, row)`` pairs, by controller then frequency, and :meth:`table`."""
+
+    def table(self):
+        """The rows as a ``pyarrow.Table`` (``.to_pandas()`` with pandas installed): ``label``, ``frequency_rad_s``,
+        ``status``, ``error``, then every metric; each field's SI unit in its metadata (``field.metadata[b"unit"]``)."""
+        import pyarrow as pa
+
+        from .scenario.metric_names import metric_unit
+
+        columns = {
+            "label": pa.array([v.label for v, _ in self], pa.string()),
+            "frequency_rad_s": pa.array([v.frequency for v, _ in self], pa.float64()),
+            "status": pa.array([str(r.get("status", "")) for _, r in self], pa.string()),
+            "error": pa.array([str(r.get("error", "")) for _, r in self], pa.string()),
+        }
+        names = [n for n in METRIC_NAMES if any(n in r for _, r in self)]
+        for name in names:
+            columns[name] = pa.array([_number(r.get(name)) for _, r in self], pa.float64())
+        units = {"frequency_rad_s": "rad/s"} | {name: metric_unit(name) for name in names}
+        fields = [pa.field(name, array.type, metadata={"unit": units[name]} if name in units else None) for name, array in columns.items()]
+        return pa.Table.from_arrays(list(columns.values()), schema=pa.schema(fields))
+
+
+def _number(value: Any) -> float | None:
+    try:
+        return float(value) if value is not None else None
+    except (TypeError, ValueError):
+        return None
 
 
 def parse_frequencies(text: str) -> tuple[float, ...]:
@@ -254,45 +286,89 @@ def _frequency_list(frequencies: bool | Sequence[float]) -> tuple[float, ...]:
     return tuple(frequencies) if frequencies else ()
 
 
-def variants(loaded: LoadedScenario, controllers: list[str], frequencies: bool | Sequence[float]) -> list[Variant]:
+Controllers = Sequence[Any] | Mapping[str, Any]
+"""What :func:`run` compares: specs (``"fixed:7V"``), controller tables (``{"type": "fixed", "voltage": "7 V"}``, a
+``label`` key names it), controller instances or zero-argument factories of one; or a mapping of labels to any of them."""
+
+
+def variants(loaded: LoadedScenario, controllers: Controllers, frequencies: bool | Sequence[float]) -> list[Variant]:
     """One variant per controller (and per frequency with ``frequencies``: True for the §7.3.1 set, or a list [rad/s]),
-    each validated here before any runs, with the base scenario's calibration choice and folder (ride files)."""
-    tables: list[tuple[str, float | None, dict[str, Any]]] = []
+    each validated here before any runs, with the base scenario's calibration choice and folder (ride files). A
+    controller object keeps the scenario's ``[controller]`` table (its rate) and runs in its place."""
+    tables: list[tuple[str, float | None, dict[str, Any], Any]] = []
     base = dict(loaded.raw)
     ws = _frequency_list(frequencies)
     labels: list[str] = []
-    for spec in controllers:
-        table, label = labelled(parse_controller(spec), spec)
+    for label, table, obj in _entries(controllers):
         if label in labels:
             raise ScenarioError(f"--controllers: two variants are labelled {label!r}: give each its own +label=...")
         labels.append(label)
-        raw = {**base, "controller": from_current_directory(table, Path.cwd())}
+        raw = {**base, "controller": from_current_directory(table, Path.cwd())} if table is not None else base
         if not ws:
-            tables.append((label, None, raw))
+            tables.append((label, None, raw, obj))
             continue
         ramp = 2.0
         for w in ws:
             sine = {"type": "sine", "amplitude": SINE_AMPLITUDE, "frequency": w, "ramp_time": ramp}
-            tables.append((label, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}))
+            tables.append((label, w, {**raw, "excitation": sine, "duration": max(20.0, loaded.scenario.duration), "settle_time": 5.0}, obj))
     return [
-        Variant(label, w, load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})", folder=loaded.base_dir))
-        for label, w, raw in tables
+        Variant(
+            label,
+            w,
+            load_dict(raw, calibration=loaded.calibration, source=f"{loaded.source} (controller {label})", folder=loaded.base_dir),
+            controller=obj,
+        )
+        for label, w, raw, obj in tables
     ]
 
 
+def _entries(controllers: Controllers) -> list[tuple[str, dict | None, Any]]:
+    """``(label, controller table or None, controller object or None)`` of each item of ``controllers``."""
+    from .control.base import Controller
+    from .control.rig_controller import RigController
+
+    items = list(controllers.items()) if isinstance(controllers, Mapping) else [(None, c) for c in controllers]
+    out: list[tuple[str, dict | None, Any]] = []
+    for given, item in items:
+        if isinstance(item, str):
+            table, label = labelled(parse_controller(item), item)
+            out.append((given or label, table, None))
+        elif isinstance(item, Mapping):
+            table, label = labelled(dict(item), str(item.get("type", "")))
+            out.append((given or label, table, None))
+        elif isinstance(item, (Controller, RigController)):
+            out.append((given or str(getattr(item, "name", "") or type(item).__name__), None, item))
+        elif callable(item) and not isinstance(item, type):
+            out.append((str(given or getattr(item, "__name__", "controller")), None, item))
+        else:
+            raise ScenarioError(
+                f"controllers: expected a spec ('fixed:7V'), a controller table, a Controller instance or a zero-argument factory of one, "
+                f"got {item!r}"
+                + (" (the class itself: give an instance, or the class as a factory with lambda: Class(rate))" if isinstance(item, type) else "")
+            )
+    return out
+
+
 def run(
-    loaded: LoadedScenario,
-    controllers: list[str],
+    loaded: Any,
+    controllers: Controllers,
     frequencies: bool | Sequence[float] = False,
     workers: int | None = None,
     *,
     crossover_points: int = 0,
     record: Path | None = None,
-) -> list[tuple[Variant, dict]]:
-    """Run every variant on the batch runner (:func:`twin.batch.map_items`); results by controller, then frequency.
+    overrides: Any = (),
+    calibration: Any = None,
+) -> Comparison:
+    """Run every variant on the batch runner (:func:`twin.batch.map_items`); results by controller, then frequency
+    (a :class:`Comparison`: ``(Variant, row)`` pairs, ``.table()`` a ``pyarrow.Table`` with units).
 
     Parameters
     ----------
+    loaded : the scenario: anything :func:`twin.load_scenario` takes (a path, TOML text, a dict, a LoadedScenario),
+        with ``overrides`` and ``calibration`` as there
+    controllers : :data:`Controllers`; specs and tables run on the workers, controller objects (instances, factories)
+        in this process, one after another (a notebook's class need not be importable by a worker)
     frequencies : False: the scenario's own excitation; True: the §7.3.1 1 in sines; a list: 1 in sines at those [rad/s]
     crossover_points : with frequencies, this many more between the neighbours where a controller's isolation ratio crosses 1
         (:func:`crossover_frequencies`), run for every controller in a second round; 0: none
@@ -300,25 +376,55 @@ def run(
 
     A variant whose run raised is a row with ``status`` ``error`` and the message in ``error``; the others still finish.
     """
+    from .api import load_scenario
+
+    loaded = load_scenario(loaded, overrides, calibration=calibration)
     todo = variants(loaded, controllers, frequencies)
     results = _run_all(todo, workers, record)
     ws = _frequency_list(frequencies)
     extra = crossover_frequencies(results, crossover_points) if ws and crossover_points > 0 else ()
     if extra:
-        more = [Variant(v.label, v.frequency, v.loaded, refined=True) for v in variants(loaded, controllers, extra)]
+        more = [Variant(v.label, v.frequency, v.loaded, refined=True, controller=v.controller) for v in variants(loaded, controllers, extra)]
         results += _run_all(more, workers, record, taken={str(p) for _, r in results if (p := r.get("run_folder"))})
-        order = {label: i for i, label in enumerate(dict.fromkeys(controllers))}
+        order = {label: i for i, label in enumerate(dict.fromkeys(v.label for v in todo))}
         results.sort(key=lambda vr: (order.get(vr[0].label, len(order)), vr[0].frequency or 0.0))
-    return results
+    return Comparison(results)
 
 
 def _run_all(todo: list[Variant], workers: int | None, record: Path | None, taken: set[str] | None = None) -> list[tuple[Variant, dict]]:
     from .batch import Failed, map_items
 
     folders: list[str | None] = [str(f) for f in record_folders(todo, record, taken)] if record is not None else [None] * len(todo)
-    results = map_items(run_recorded, list(zip([v.loaded for v in todo], folders)), workers=workers, desc="compare")
+    tasks = [(v.loaded, folder) for v, folder in zip(todo, folders)]
+    on_workers = [i for i, v in enumerate(todo) if v.controller is None]
+    results: list[Any] = [None] * len(todo)
+    for i, outcome in zip(on_workers, map_items(run_recorded, [tasks[i] for i in on_workers], workers=workers, desc="compare")):
+        results[i] = outcome
+    for i, v in enumerate(todo):
+        if v.controller is not None:
+            results[i] = _run_object(v, folders[i])
     failed = {name: math.nan for name in METRIC_NAMES}
     return [(v, {**failed, "status": "error", "events": [], "error": r.error} if isinstance(r, Failed) else r) for v, r in zip(todo, results)]
+
+
+def _run_object(variant: Variant, folder: str | None) -> Any:
+    """One variant with a controller object, in this process: a fresh instance from a factory, a ScenarioError for an
+    object the run cannot take (as ``run_scenario(controller=...)`` names it), any other failure a Failed row."""
+    from .api import run_scenario
+    from .batch import Failed
+    from .control.base import Controller
+    from .control.rig_controller import RigController
+
+    obj = variant.controller
+    try:
+        instance = obj if isinstance(obj, (Controller, RigController)) else obj()
+        run = run_scenario(variant.loaded, progress=False, out=folder, controller=instance)
+    except ScenarioError:
+        raise
+    except Exception as err:  # noqa: BLE001 - the variant's failure is its row, as on a worker
+        return Failed((variant.label, folder), f"{type(err).__name__}: {err}")
+    row = {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
+    return {**row, "run_folder": folder} if folder is not None else row
 
 
 def record_folders(todo: list[Variant], root: Path, taken: set[str] | None = None) -> list[Path]:
