@@ -76,7 +76,7 @@ def test_scaled_is_the_same_model_and_lqr_and_kalman_solve_it_without_warnings()
 
 
 def test_names_units_and_the_operating_point_are_in_the_object():
-    model = twin.linearize(DEFAULT, voltage="6 V", inputs=("vd", "valve_flow"), outputs=("xs", "as", "dp"), pressure_amplitude="5 kPa")
+    model = twin.linearize(DEFAULT, voltage="6.5 V", inputs=("vd", "valve_flow"), outputs=("xs", "as", "dp"), pressure_amplitude="5 kPa")
     assert model.input_labels == ["vd", "valve_flow"] and model.output_labels == ["xs", "as", "dp"]
     assert model.state_labels == ["xs", "vs", "ms", "ts", "tr", "xd"]  # physical deviations with the base velocity as the input
     assert model.units == {
@@ -92,11 +92,11 @@ def test_names_units_and_the_operating_point_are_in_the_object():
         "dp": "Pa",
     }
     point = model.operating_point
-    assert point["voltage_v"] == 6.0 and point["opening"] == pytest.approx(0.4) and point["conductance_kg_per_s_pa"] > 0
+    assert point["voltage_v"] == 6.5 and point["opening"] == pytest.approx(0.5) and point["conductance_kg_per_s_pa"] > 0
     assert point["spring_pressure_pa"] == pytest.approx(twin.load_scenario(DEFAULT).scenario.rig.equilibrium_pressure())
     assert model.linearization["pressure_amplitude_pa"] == 5000.0 and "describing function" in model.linearization["conductance"]
     # the displacement form is the velocity form times s: Xs/Xd = s Xs/Vd
-    shifted = twin.linearize(DEFAULT, voltage=6.0, outputs=("xs",), pressure_amplitude=5000.0)
+    shifted = twin.linearize(DEFAULT, voltage=6.5, outputs=("xs",), pressure_amplitude=5000.0)
     assert shifted.state_labels == ["xs", "vs~", "ms", "ts~", "tr"]
     for f in (0.5, 1.7, 5.0):
         s = 2j * np.pi * f
