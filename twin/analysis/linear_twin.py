@@ -123,7 +123,9 @@ def linearize(
         b = b * tu[None, :] / tx[:, None]
         c = c * tx[None, :] / ty[:, None]
         d = d * tu[None, :] / ty[:, None]
-    model = control.ss(big_a, b, c, d, inputs=list(inputs), outputs=list(outputs), states=states, name="twin")  # the voltage is in operating_point (a name may hold no ".")
+    model = control.ss(
+        big_a, b, c, d, inputs=list(inputs), outputs=list(outputs), states=states, name="twin"
+    )  # the voltage is in operating_point (a name may hold no ".")
     model.units = units
     model.scaling = scaling
     model.operating_point = {
