@@ -104,3 +104,15 @@ def test_a_controller_compare_cannot_take_is_named(controllers, message):
     with pytest.raises(ScenarioError, match=None) as err:
         compare.run(ROOT / "scenarios" / "default.toml", controllers, overrides=SHORT, workers=1)
     assert message in str(err.value)
+
+
+def test_a_swept_quantity_comes_back_in_si_and_in_the_unit_the_sweep_gave(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    spec = sweep.load(
+        {"base": "scenarios/default.toml", "set": SHORT, "parameter": [{"key": "rig.accumulator.volume", "values": ["2 gal", "5 gal"]}]}
+    )
+    sweep.run(spec, tmp_path / "out", workers=1, plots=False)
+    table = sweep.read(tmp_path / "out")
+    assert table.column("rig.accumulator.volume").to_pylist() == pytest.approx([2 * 3.785411784e-3, 5 * 3.785411784e-3])
+    assert table.column("rig.accumulator.volume [gal]").to_pylist() == pytest.approx([2.0, 5.0])
+    assert table.schema.field("rig.accumulator.volume [gal]").metadata[b"unit"] == b"gal"

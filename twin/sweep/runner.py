@@ -312,10 +312,10 @@ def run(
         "started_utc": started,
         "wall_s": round(result.wall_s, 3),
         "twin_version": __version__,
-        "note": "parameter columns hold resolved values in SI units; metrics carry their unit in the name",
+        "note": "parameter columns hold resolved values in SI units (and, named '<key> [<unit>]', in the unit the sweep file used); metrics carry their unit in the name",
     }
     metrics = sweep_metrics(loaded)
-    result.files += table.write(out, dims, rows, meta, metrics)
+    result.files += table.write(out, dims, rows, meta, metrics, units)
     meta_path = out / "sweep.json"
     write_text(meta_path, json.dumps(meta, indent=2, default=str))
     result.files.append(meta_path)

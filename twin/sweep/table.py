@@ -37,12 +37,6 @@ MIDDLE = ("label", "status", "error", "passed", "pareto")
 TAIL = ("stop_time_s", "elapsed_s", "cached", "attempts", "worker", "twin_version", "key", "command", "run_folder")
 
 
-def columns(dims: list[str], metrics: Sequence[str] = METRIC_NAMES) -> list[str]:
-    """The table's columns: the head, the swept keys, the verdict, ``metrics`` (a network rig's own:
-    :func:`twin.rig.description.channels.metric_names`), the tail."""
-    return [*HEAD, *dims, *MIDDLE, *metrics, *TAIL]
-
-
 def _param_type(pa, values: list[Any]):
     present = [v for v in values if v is not None]
     if present and all(isinstance(v, bool) for v in present):
@@ -54,12 +48,19 @@ def _param_type(pa, values: list[Any]):
     return pa.string()
 
 
-def schema(dims: list[str], rows: list[dict], metrics: Sequence[str] = METRIC_NAMES):
+def given_column(key: str, unit: str) -> str:
+    """The column of swept ``key`` in the unit the sweep file wrote it in: ``rig.accumulator.volume [gal]``."""
+    return f"{key} [{unit}]"
+
+
+def schema(dims: list[str], rows: list[dict], metrics: Sequence[str] = METRIC_NAMES, display: dict[str, tuple[str, float]] | None = None):
     import pyarrow as pa
 
     fields = [pa.field("variant", pa.int64()), pa.field("id", pa.string())]
     for d in dims:
         fields.append(pa.field(d, _param_type(pa, [r.get(d) for r in rows])))
+        if display and d in display:  # beside the SI column, the same values in the unit the sweep file used
+            fields.append(pa.field(given_column(d, display[d][0]), pa.float64(), metadata={"unit": display[d][0], "per_si": repr(display[d][1])}))
     fields += [
         pa.field("label", pa.string()),
         pa.field("status", pa.string()),
@@ -99,14 +100,31 @@ def _cell(field, value):
     return value
 
 
-def write(folder: Path, dims: list[str], rows: list[dict], metadata: dict[str, Any], metrics: Sequence[str] = METRIC_NAMES) -> list[Path]:
-    """Write ``results.parquet`` and ``results.csv`` into ``folder`` (a column per metric of ``metrics``); return their paths."""
+def write(
+    folder: Path,
+    dims: list[str],
+    rows: list[dict],
+    metadata: dict[str, Any],
+    metrics: Sequence[str] = METRIC_NAMES,
+    display: dict[str, tuple[str, float]] | None = None,
+) -> list[Path]:
+    """Write ``results.parquet`` and ``results.csv`` into ``folder`` (a column per metric of ``metrics``; per swept key
+    of ``display``, ``{key: (unit, per_si)}``, a column in the unit the sweep file used beside the SI one); return their paths."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
     import pyarrow.parquet as pq
 
-    sch = schema(dims, rows, metrics)
-    data = {f.name: [_cell(f, r.get(f.name)) for r in rows] for f in sch}
+    sch = schema(dims, rows, metrics, display)
+    given = {given_column(k, unit): (k, per_si) for k, (unit, per_si) in (display or {}).items()}
+
+    def value(field, row):
+        if field.name in given:
+            key, per_si = given[field.name]
+            si = row.get(key)
+            return float(si) * per_si if isinstance(si, (int, float)) and not isinstance(si, bool) else None
+        return _cell(field, row.get(field.name))
+
+    data = {f.name: [value(f, r) for r in rows] for f in sch}
     table = pa.table(data, schema=sch).replace_schema_metadata({"twin.sweep": json.dumps(metadata, default=str)})
     paths = []
     for name, write_fn in (("results.parquet", lambda fh: pq.write_table(table, fh)), ("results.csv", lambda fh: pcsv.write_csv(table, fh))):
