@@ -430,6 +430,8 @@ def _sweep(args: argparse.Namespace) -> int:
         print(ranking, flush=True)
     if run.interrupted:
         print("twin: sweep interrupted; finished variants are kept, run it again to resume", file=sys.stderr)
+    if run.spec.mode == "optimize":  # trials the twin refuses are part of a search: it failed only without a feasible trial
+        return EXIT_FAILED if run.interrupted or not any(r.get("pareto") for r in run.rows) else EXIT_OK
     return EXIT_FAILED if run.interrupted or run.failed else EXIT_OK
 
 

@@ -6,7 +6,8 @@ plus ``--set`` overrides); :mod:`.runner` resolves them, reuses finished ones
 (:mod:`.cache`), runs the rest on a backend (:mod:`.backends`, the shared :mod:`twin.batch`
 backends: local worker processes by default, Dask with a scheduler address), each through
 :func:`.worker.run_variant`, and writes the results table (:mod:`.table`) and
-plots (:mod:`.plots`).
+plots (:mod:`.plots`). ``mode = "optimize"`` (:mod:`.study`) is searched by Optuna instead (:mod:`.optimize`,
+its pictures :mod:`.optimize_plots`); :mod:`.start` sends each to its runner.
 
     >>> from twin import sweep
     >>> run = sweep.run(sweep.load("scenarios/sweeps/accumulator_voltage.toml"))
@@ -19,8 +20,9 @@ apps.
 from __future__ import annotations
 
 from .pareto import pareto_front
-from .runner import SweepRun, run
+from .runner import SweepRun
 from .spec import SweepError, SweepSpec, load, parse
+from .start import run
 from .table import read
 from .variants import Variant, generate
 

@@ -51,9 +51,10 @@ from typing import Any
 from ..scenario import ScenarioError, parse_override, read_toml
 from ..util.toml_files import parse_toml
 from ..util.units import NUMBER_UNIT, registry
+from .study import STUDY_KEYS, Study, parse_study
 
-MODES = ("grid", "zip", "random", "lhs")
-TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing")
+MODES = ("grid", "zip", "random", "lhs", "optimize")
+TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", *STUDY_KEYS)
 PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
@@ -138,6 +139,7 @@ class SweepSpec:
     samples: int | None = None  # random / lhs (required there)
     seed: int = 0
     controllers: list[Any] | None = None
+    study: Study | None = None  # mode optimize: objectives, constraints, budget, sampler (:mod:`twin.sweep.study`)
     parameters: list[Parameter] = field(default_factory=list)
     record: bool = False
     plot_timing: bool = False  # metrics_vs_* also draws the timing metrics (wall time, real-time factor, simulated time, latencies)
@@ -248,7 +250,11 @@ def _parameter(source: str, i: int, table: Any, mode: str) -> Parameter:
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise _fail(source, f"{where}.num", f"expected a whole number >= 1, got {num!r}")
     elif num is not None:
-        raise _fail(source, f"{where}.num", f"expected no 'num' in mode {mode!r} (the sweep's 'samples' sets the number of points)")
+        raise _fail(
+            source,
+            f"{where}.num",
+            f"expected no 'num' in mode {mode!r} (the sweep's {'trials' if mode == 'optimize' else 'samples'} set the number of points)",
+        )
     return Parameter(key, range=rng, num=num)
 
 
@@ -338,8 +344,19 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         if len(set(lengths.values())) > 1:
             shown = ", ".join(f"{k}: {n}" for k, n in lengths.items())
             raise _fail(source, "parameter", f"expected equally many values for every parameter in mode 'zip', got {shown}")
-    if mode in ("random", "lhs") and not parameters:
+    if mode in ("random", "lhs", "optimize") and not parameters:
         raise _fail(source, "parameter", f"expected at least one [[parameter]] to sample in mode {mode!r}")
+    study = None
+    if mode == "optimize":
+        if controllers is not None:
+            raise _fail(
+                source, "controllers", "mode 'optimize' chooses among controllers as a parameter: [[parameter]] key = 'controller', values = [...]"
+            )
+        study = parse_study(raw, source, _fail)
+    else:
+        extra = next((k for k in STUDY_KEYS if k in raw), None)
+        if extra is not None:
+            raise _fail(source, extra, f"expected only in mode 'optimize', not {mode!r}")
     spec = SweepSpec(
         name=name.strip(),
         path=None if source == "<sweep>" else Path(source),
@@ -353,6 +370,7 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         parameters=parameters,
         record=record,
         plot_timing=plot_timing,
+        study=study,
     )
     n = count(spec)
     if n > MAX_VARIANTS:
@@ -369,6 +387,9 @@ def count(spec: SweepSpec) -> int:
             n *= len(p.grid_values())
     elif spec.mode == "zip":
         n = len(spec.parameters[0].grid_values()) if spec.parameters else 1
+    elif spec.mode == "optimize":
+        assert spec.study is not None
+        n = spec.study.trials or 1
     elif spec.samples is None:
         raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
     else:

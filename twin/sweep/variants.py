@@ -94,10 +94,19 @@ def _points(spec: SweepSpec) -> list[dict[str, Any]]:
     if spec.mode == "zip":
         lists = [p.grid_values() for p in params]
         return [dict(zip((p.key for p in params), combo)) for combo in zip(*lists)]
+    if spec.mode == "optimize":  # the search space's two corners (first values, lower bounds; last, upper): checked before a trial
+        return [{p.key: _corner(p, end) for p in params} for end in (0, -1)]
     if spec.samples is None:
         raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
     u = _unit_samples(spec.mode, spec.samples, len(params), spec.seed)
     return [{p.key: _at(p, u[i, j]) for j, p in enumerate(params)} for i in range(spec.samples)]
+
+
+def _corner(p: Parameter, end: int) -> Any:
+    if p.values is not None:
+        return p.values[end]
+    assert p.range is not None
+    return p.range.value(p.range.low if end == 0 else p.range.high)
 
 
 def _unit_samples(mode: str, n: int, d: int, seed: int) -> np.ndarray:

@@ -6,11 +6,10 @@ pickled) and its output (an *outcome*: plain data) travel through a pipe or
 Dask unchanged; the worker needs no file but the package itself (a ride file
 excepted).
 
-Outcome statuses: ``ok`` (the run completed), ``interlock`` (the rig's safety
-chain stopped it: over-pressure, stroke overrun), ``diverged`` (non-finite or
-non-positive states, or a control law that lost convergence), ``error`` (an
-exception; the message and where it was raised; or a ``controller_error`` event: the
-controller's ``update`` raised or returned no finite number), ``interrupted`` (Ctrl-C,
+Outcome statuses (the run statuses of docs/outputs.md, and the variant's own): ``completed`` (the run completed),
+``interlock`` (the rig's safety chain stopped it: over-pressure, stroke overrun), ``diverged`` (non-finite or
+non-positive states, or a control law that lost convergence), ``controller_error`` (the controller's ``update``
+raised or returned no finite number), ``error`` (an exception; the message and where it was raised), ``interrupted`` (Ctrl-C,
 SIGTERM or SIGHUP reached the worker; ``error`` names the event, ``interrupted``
 or ``terminated``, and for the latter the signal), ``invalid`` (the run refused the variant before stepping, with
 ``twin check``'s one line: a command beyond the shaker's stroke, a rig that cannot be built).

@@ -1,0 +1,96 @@
+"""Issue 31 item 1: ``mode = "optimize"`` (Optuna, ask-and-tell on the batch runner): objectives under constraints,
+a budget, trials that fail recorded and never counted good, a study that resumes, refusals before any run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import twin.sweep as sweep
+from tests.test_rig_description import _cli
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = str(ROOT / "scenarios" / "default.toml")
+SHORT = ["duration='1.5 s'", "settle_time='0.5 s'"]
+VOLUME = {"key": "rig.accumulator.volume", "min": "2 gal", "max": "10 gal", "log": True}
+VOLTAGE = {"key": "controller", "values": [{"type": "closed"}, {"type": "fixed", "voltage": "6 V"}, {"type": "fixed", "voltage": "9 V"}]}
+
+
+def _study(**extra) -> dict:
+    return {
+        "name": "opt",
+        "base": BASE,
+        "set": SHORT,
+        "mode": "optimize",
+        "trials": 6,
+        "seed": 3,
+        "objective": [{"metric": "rms_as_wk_m_s2", "direction": "minimize"}],
+        "constraint": [{"metric": "max_abs_xr_m", "max": "1.2 in"}],
+        "parameter": [VOLUME, VOLTAGE],
+        **extra,
+    }
+
+
+def test_an_optimization_records_every_trial_marks_the_best_feasible_one_and_resumes(tmp_path):
+    out = tmp_path / "opt"
+    first = sweep.run(sweep.load(_study()), out, workers=2)
+    rows = sweep.read(out).to_pylist()
+    assert len(rows) == 6 and [r["variant"] for r in rows] == [1, 2, 3, 4, 5, 6]
+    best = [r for r in rows if r["pareto"]]
+    assert len(best) == 1 and best[0]["status"] == "completed" and best[0]["max_abs_xr_m"] <= 1.2 * 0.0254
+    feasible = [r for r in rows if r["status"] == "completed" and r["max_abs_xr_m"] <= 1.2 * 0.0254]
+    assert best[0]["rms_as_wk_m_s2"] == min(r["rms_as_wk_m_s2"] for r in feasible)
+    assert all(2 - 1e-9 <= r["rig.accumulator.volume [gal]"] <= 10 + 1e-9 for r in rows)
+    document = json.loads((out / "sweep.json").read_text())
+    assert document["best"] == [best[0]["variant"]] and document["sampler"] == "tpe" and document["mode"] == "optimize"
+    assert (out / "study.journal").stat().st_size > 0 and (out / "plots" / "history.png").stat().st_size > 20_000
+    assert first.reused == 0 and first.executed == 6
+    more = sweep.run(sweep.load(_study(trials=9)), out, workers=2, plots=False)  # the same study, a larger budget: 3 more
+    assert more.reused == 6 and more.executed == 3 and len(sweep.read(out).to_pylist()) == 9
+
+
+def test_two_objectives_give_a_feasible_front_and_failed_trials_are_recorded_not_good(tmp_path):
+    spec = _study(
+        objective=[{"metric": "rms_as_wk_m_s2"}, {"metric": "max_abs_xr_m"}],
+        constraint=[{"metric": "bumpstop_hits", "max": 0}],
+        parameter=[VOLUME, VOLTAGE, {"key": "excitation.scale", "values": [1.0, 12.0]}, {"key": "rig.carrier.mass", "values": ["230 kg", "-5 kg"]}],
+        trials=8,
+    )
+    run = sweep.run(sweep.load(spec), tmp_path / "front", workers=2)
+    rows = run.rows
+    refused = [r for r in rows if r["status"] == "invalid"]
+    assert refused and all("rig.carrier.mass" in r["error"] for r in refused) and not any(r["pareto"] for r in refused)
+    on_stops = [r for r in rows if r["status"] == "completed" and r["bumpstop_hits"] > 0]  # x12 the road: feasible never
+    assert on_stops and not any(r["pareto"] for r in on_stops)
+    front = [r for r in rows if r["pareto"]]
+    assert front and all(r["status"] == "completed" and r["bumpstop_hits"] == 0 for r in front)
+    assert json.loads((tmp_path / "front" / "sweep.json").read_text())["front"] == [r["variant"] for r in front]
+    assert (tmp_path / "front" / "plots" / "pareto.png").stat().st_size > 20_000
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"objective": [{"metric": "rms_as_wk"}]}, "objective: 'rms_as_wk' is not a metric of this scenario's runs (did you mean 'rms_as_wk_m_s2'?)"),
+        ({"constraint": [{"metric": "max_stroke", "max": 0.03}]}, "constraint: 'max_stroke' is not a metric of this scenario's runs"),
+        ({"objective": []}, "objective: missing required key; mode 'optimize' needs at least one [[objective]]"),
+        ({"trials": None}, "trials: missing required key; mode 'optimize' needs a budget"),
+        ({"sampler": "cmaes", "objective": [{"metric": "rms_xs_m"}, {"metric": "max_abs_xr_m"}]}, "sampler: cmaes optimizes one objective"),
+        ({"constraint": [{"metric": "max_abs_xr_m", "max": "3 V"}]}, "constraint[1].max: expected a number or a quantity in a unit of m"),
+        ({"mode": "grid"}, "objective: expected only in mode 'optimize', not 'grid'"),
+        ({"parameter": [VOLUME, {"key": "excitation.amplitude", "values": ["1 in"]}]}, "parameter excitation.amplitude: "),
+    ],
+)
+def test_what_an_optimization_cannot_take_is_one_line_before_any_run(tmp_path, change, message):
+    table = {k: v for k, v in {**_study(), **change}.items() if v is not None}
+    if change.get("mode") == "grid":
+        table["parameter"] = [{"key": "seed", "values": [1]}]
+    path = tmp_path / "bad.toml"
+    import tomli_w
+
+    path.write_text(tomli_w.dumps(table))
+    code, _, err = _cli("sweep", str(path), "--out", str(tmp_path / "out"))
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out" / "study.journal").exists()
