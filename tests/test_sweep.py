@@ -201,7 +201,7 @@ BAD_SWEEPS = {
         ["zip", "seed: 2"],
     ),
     "samples in grid mode": ('samples = 3\n[[parameter]]\nkey = "seed"\nvalues = [1]\n', ["samples", "random"]),
-    "unknown mode": ('mode = "sobol"\n[[parameter]]\nkey = "seed"\nvalues = [1]\n', ["mode", "'lhs'"]),
+    "unknown mode": ('mode = "bayes"\n[[parameter]]\nkey = "seed"\nvalues = [1]\n', ["mode", "'lhs'"]),
     "swept twice": ('[[parameter]]\nkey = "seed"\nvalues = [1]\n[[parameter]]\nkey = "seed"\nvalues = [2]\n', ["parameter[2].key", "twice"]),
     "every variant invalid": (
         '[[parameter]]\nkey = "rig.acumulator.volume"\nvalues = ["5 gal"]\n',

@@ -10,6 +10,7 @@ time, running the same sweep again resumes it.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import os
@@ -34,7 +35,7 @@ from .backends import TaskFn
 from .backends import backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
 from .pareto import clear_front
-from .spec import SweepError, SweepSpec, _split_quantity
+from .spec import SENSITIVITY, SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
 from .worker import make_task, run_variant
 
@@ -205,6 +206,14 @@ def run(
         rows.append(row)
     if variants and len(errors) == len(variants):
         raise SweepError(f"{spec.source}: every variant is invalid; the first: {errors[0]}")
+    if spec.mode in SENSITIVITY:  # the metrics to analyse: names the runs give, checked before any runs
+        known = sweep_metrics(loaded)
+        for name in spec.metrics:
+            if name not in known:
+                near = difflib.get_close_matches(name, known, 1)
+                raise SweepError(
+                    f"{spec.source}: metrics: {name!r} is not a metric of these runs" + (f" (did you mean {near[0]!r}?)" if near else "")
+                )
 
     out.mkdir(parents=True, exist_ok=True)
     cache = Cache(out / "cache")
@@ -316,6 +325,10 @@ def run(
     }
     metrics = sweep_metrics(loaded)
     result.files += table.write(out, dims, rows, meta, metrics, units)
+    if spec.mode in SENSITIVITY and not result.interrupted:
+        from .sensitivity import write_indices
+
+        result.files += write_indices(out, spec, rows, say)
     meta_path = out / "sweep.json"
     write_text(meta_path, json.dumps(meta, indent=2, default=str))
     result.files.append(meta_path)

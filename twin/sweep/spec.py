@@ -7,7 +7,7 @@ parameters to vary, each over any scenario key (the dotted keys and units of
     name = "accumulator_voltage"      # default: the file's stem
     base = "../default.toml"          # base scenario, relative to this file
     set = ["duration='30 s'"]         # applied to every variant (optional)
-    mode = "grid"                     # grid (default) | zip | random | lhs
+    mode = "grid"                     # grid (default) | zip | random | lhs | optimize | sobol | morris
     # samples = 40                    # random / lhs: number of points
     # seed = 1                        # random / lhs: sampler seed
     # controllers = [{type = "closed"}, {type = "fixed", voltage = "6.5 V"}]
@@ -53,8 +53,14 @@ from ..util.toml_files import parse_toml
 from ..util.units import NUMBER_UNIT, registry
 from .study import STUDY_KEYS, Study, parse_study
 
-MODES = ("grid", "zip", "random", "lhs", "optimize")
-TOP_KEYS = ("name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", *STUDY_KEYS)
+MODES = ("grid", "zip", "random", "lhs", "optimize", "sobol", "morris")
+SAMPLED = ("random", "lhs", "sobol", "morris")  # the modes that draw points from ranges: samples = N
+SENSITIVITY = ("sobol", "morris")
+SENSITIVITY_KEYS = ("metrics", "levels")
+DEFAULT_SENSITIVITY_METRICS = ("rms_as_wk_m_s2", "rms_xs_m", "max_abs_xr_m")
+TOP_KEYS = (
+    "name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", *STUDY_KEYS, "metrics", "levels"
+)  # fmt: skip
 PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
@@ -136,10 +142,12 @@ class SweepSpec:
     description: str = ""
     set: list[str] = field(default_factory=list)
     mode: str = "grid"
-    samples: int | None = None  # random / lhs (required there)
+    samples: int | None = None  # random / lhs: points; sobol: base samples N (N (D + 2) runs); morris: trajectories (N (D + 1) runs)
     seed: int = 0
     controllers: list[Any] | None = None
     study: Study | None = None  # mode optimize: objectives, constraints, budget, sampler (:mod:`twin.sweep.study`)
+    metrics: tuple[str, ...] = DEFAULT_SENSITIVITY_METRICS  # sobol / morris: the metrics whose indices are computed
+    levels: int = 4  # morris: grid levels of each parameter
     parameters: list[Parameter] = field(default_factory=list)
     record: bool = False
     plot_timing: bool = False  # metrics_vs_* also draws the timing metrics (wall time, real-time factor, simulated time, latencies)
@@ -258,6 +266,29 @@ def _parameter(source: str, i: int, table: Any, mode: str) -> Parameter:
     return Parameter(key, range=rng, num=num)
 
 
+def _sensitivity(raw: dict[str, Any], source: str, mode: str, parameters: list[Parameter], controllers) -> tuple[tuple[str, ...], int]:
+    """``metrics`` and ``levels`` of a sobol / morris sweep (refused in the other modes); ranges only."""
+    if mode not in SENSITIVITY:
+        extra = next((k for k in SENSITIVITY_KEYS if k in raw), None)
+        if extra is not None:
+            raise _fail(source, extra, f"expected only in mode 'sobol' or 'morris', not {mode!r}")
+        return DEFAULT_SENSITIVITY_METRICS, 4
+    if controllers is not None:
+        raise _fail(source, "controllers", f"mode {mode!r} varies ranges; run it once per controller (a controller has no derivative)")
+    for i, p in enumerate(parameters):
+        if p.range is None:
+            raise _fail(source, f"parameter[{i + 1}].values", f"mode {mode!r} needs a range (min, max) for {p.key}, not a list of values")
+    metrics = raw.get("metrics", list(DEFAULT_SENSITIVITY_METRICS))
+    if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) and m for m in metrics):
+        raise _fail(source, "metrics", f"expected a non-empty array of metric names (e.g. ['rms_as_wk_m_s2']), got {metrics!r}")
+    levels = raw.get("levels", 4)
+    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2 or levels % 2:
+        raise _fail(source, "levels", f"expected an even whole number >= 2 (Morris grid levels), got {levels!r}")
+    if mode == "sobol" and raw.get("samples") and raw["samples"] & (raw["samples"] - 1):
+        raise _fail(source, "samples", f"expected a power of 2 for Sobol' sampling (Saltelli's scheme keeps its balance there), got {raw['samples']}")
+    return tuple(metrics), levels
+
+
 def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     """Validate a sweep table (as read from TOML); raise :class:`SweepError` on the first problem."""
     for k in raw:
@@ -291,13 +322,13 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     if mode not in MODES:
         raise _fail(source, "mode", f"expected one of {', '.join(repr(m) for m in MODES)}, got {mode!r}")
     samples = raw.get("samples")
-    if mode in ("random", "lhs"):
+    if mode in SAMPLED:
         if samples is None:
             raise _fail(source, "samples", f"missing required key; mode {mode!r} needs the number of points (e.g. samples = 40)")
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
             raise _fail(source, "samples", f"expected a whole number >= 1, got {samples!r}")
     elif samples is not None:
-        raise _fail(source, "samples", f"expected only in mode 'random' or 'lhs', not {mode!r}")
+        raise _fail(source, "samples", f"expected only in mode {', '.join(repr(m) for m in SAMPLED)}, not {mode!r}")
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise _fail(source, "seed", f"expected a whole number >= 0, got {seed!r}")
@@ -344,8 +375,9 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         if len(set(lengths.values())) > 1:
             shown = ", ".join(f"{k}: {n}" for k, n in lengths.items())
             raise _fail(source, "parameter", f"expected equally many values for every parameter in mode 'zip', got {shown}")
-    if mode in ("random", "lhs", "optimize") and not parameters:
+    if mode in (*SAMPLED, "optimize") and not parameters:
         raise _fail(source, "parameter", f"expected at least one [[parameter]] to sample in mode {mode!r}")
+    metrics, levels = _sensitivity(raw, source, mode, parameters, controllers)
     study = None
     if mode == "optimize":
         if controllers is not None:
@@ -371,6 +403,8 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         record=record,
         plot_timing=plot_timing,
         study=study,
+        metrics=metrics,
+        levels=levels,
     )
     n = count(spec)
     if n > MAX_VARIANTS:
@@ -390,6 +424,9 @@ def count(spec: SweepSpec) -> int:
     elif spec.mode == "optimize":
         assert spec.study is not None
         n = spec.study.trials or 1
+    elif spec.mode in SENSITIVITY:
+        assert spec.samples is not None
+        n = spec.samples * (len(spec.parameters) + (2 if spec.mode == "sobol" else 1))
     elif spec.samples is None:
         raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
     else:

@@ -96,10 +96,8 @@ def _points(spec: SweepSpec) -> list[dict[str, Any]]:
         return [dict(zip((p.key for p in params), combo)) for combo in zip(*lists)]
     if spec.mode == "optimize":  # the search space's two corners (first values, lower bounds; last, upper): checked before a trial
         return [{p.key: _corner(p, end) for p in params} for end in (0, -1)]
-    if spec.samples is None:
-        raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
-    u = _unit_samples(spec.mode, spec.samples, len(params), spec.seed)
-    return [{p.key: _at(p, u[i, j]) for j, p in enumerate(params)} for i in range(spec.samples)]
+    u = unit_samples(spec)
+    return [{p.key: _at(p, u[i, j]) for j, p in enumerate(params)} for i in range(u.shape[0])]
 
 
 def _corner(p: Parameter, end: int) -> Any:
@@ -109,10 +107,25 @@ def _corner(p: Parameter, end: int) -> Any:
     return p.range.value(p.range.low if end == 0 else p.range.high)
 
 
-def _unit_samples(mode: str, n: int, d: int, seed: int) -> np.ndarray:
-    """``n`` points in the unit cube [0, 1)^d: uniform random or a Latin hypercube."""
+def unit_samples(spec: SweepSpec) -> np.ndarray:
+    """The sampled modes' points in the unit cube [0, 1]^d (one row per point, ``d`` parameters; a range maps a
+    coordinate through :meth:`twin.sweep.spec.Range.at`, log-uniformly with ``log``): uniform random, a Latin
+    hypercube, Saltelli's scheme for Sobol' indices (N (d + 2) points, first and total order) or Morris trajectories
+    (N (d + 1) points on ``levels`` levels), SALib's, seeded."""
+    n, d, seed = spec.samples, len(spec.parameters), spec.seed
+    if n is None:
+        raise ValueError(f"sweep {spec.name}: mode {spec.mode!r} needs samples")
+    if spec.mode in ("sobol", "morris"):
+        problem = {"num_vars": d, "names": [p.key for p in spec.parameters], "bounds": [[0.0, 1.0]] * d}
+        if spec.mode == "sobol":
+            from SALib.sample import sobol
+
+            return sobol.sample(problem, n, calc_second_order=False, seed=seed)
+        from SALib.sample import morris
+
+        return morris.sample(problem, n, num_levels=spec.levels, seed=seed)
     rng = np.random.default_rng(seed)
-    if mode == "random":
+    if spec.mode == "random":
         return rng.random((n, d))
     from scipy.stats import qmc
 
