@@ -94,3 +94,23 @@ def test_what_an_optimization_cannot_take_is_one_line_before_any_run(tmp_path, c
     code, _, err = _cli("sweep", str(path), "--out", str(tmp_path / "out"))
     assert code == 2 and err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "out" / "study.journal").exists()
+
+
+def test_an_optimization_over_an_element_of_a_described_rig(tmp_path):
+    """Issue 31 item 5: the keys may be a rig description's element parameters, the objective one of its metrics."""
+    spec = {
+        "name": "beam",
+        "base": str(ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"),
+        "set": ["duration='2 s'", "settle_time='0.5 s'"],
+        "mode": "optimize",
+        "trials": 4,
+        "seed": 1,
+        "objective": [{"metric": "rms_pitch_rad"}],
+        "parameter": [{"key": "rig.springs.front.volume0", "min": "0.8 L", "max": "1.6 L"}],
+    }
+    run = sweep.run(sweep.load(spec), tmp_path / "beam", workers=2, plots=False)
+    rows = sweep.read(tmp_path / "beam").to_pylist()
+    assert run.counts["completed"] == 4 and len({r["rig.springs.front.volume0"] for r in rows}) == 4
+    assert all(0.8e-3 - 1e-12 <= r["rig.springs.front.volume0"] <= 1.6e-3 + 1e-12 for r in rows)
+    (best,) = [r for r in rows if r["pareto"]]
+    assert best["rms_pitch_rad"] == min(r["rms_pitch_rad"] for r in rows)
