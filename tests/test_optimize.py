@@ -114,3 +114,21 @@ def test_an_optimization_over_an_element_of_a_described_rig(tmp_path):
     assert all(0.8e-3 - 1e-12 <= r["rig.springs.front.volume0"] <= 1.6e-3 + 1e-12 for r in rows)
     (best,) = [r for r in rows if r["pareto"]]
     assert best["rms_pitch_rad"] == min(r["rms_pitch_rad"] for r in rows)
+
+
+def test_tied_keys_take_one_value_in_a_sweep_and_in_an_optimization(tmp_path):
+    """Both springs of the beam as one parameter (``tie``): every variant sets both to the same volume."""
+    from twin.api import load_scenario
+
+    base = str(ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml")
+    tied = {"key": "rig.springs.front.volume0", "tie": ["rig.springs.rear.volume0"]}
+    grid = sweep.load({"base": base, "parameter": [{**tied, "values": ["0.9 L", "1.4 L"]}]})
+    for variant in sweep.generate(grid):
+        springs = load_scenario(base, variant.overrides).rig_description.description.springs
+        assert springs["front"].volume0 == springs["rear"].volume0 == pytest.approx(float(variant.values[tied["key"]].split()[0]) * 1e-3)
+    study = {"name": "tied", "base": base, "set": ["duration='1 s'", "settle_time='0.2 s'"], "mode": "optimize", "trials": 2,
+             "objective": [{"metric": "rms_pitch_rad"}], "parameter": [{**tied, "min": "0.8 L", "max": "1.6 L"}]}  # fmt: skip
+    run = sweep.run(sweep.load(study), tmp_path / "tied", workers=1, plots=False)
+    assert all("rig.springs.rear.volume0=" in row["command"] for row in run.rows)
+    with pytest.raises(sweep.SweepError, match="'rig.springs.rear.volume0' is swept twice"):
+        sweep.load({"base": base, "parameter": [{**tied, "values": ["1 L"]}, {"key": "rig.springs.rear.volume0", "values": ["1 L"]}]})

@@ -124,7 +124,8 @@ def run_study(
             tasks, runs = [], []
             for trial in asked:
                 values = {p.key: _value(p, trial.params[p.key]) for p in spec.parameters}
-                overrides = list(spec.set) + [f"{key}={_toml(value)}" for key, value in values.items()]
+                by_key = {q.key: q for q in spec.parameters}
+                overrides = list(spec.set) + [f"{k}={_toml(v)}" for key, value in values.items() for k, v in by_key[key].assignments(value)]
                 row: dict[str, Any] = {
                     "variant": trial.number + 1,
                     "label": _label(values),

@@ -24,6 +24,7 @@ parameters to vary, each over any scenario key (the dotted keys and units of
     max = "8 V"
     num = 7                                   # grid / zip: evenly spaced points
     # log = true                              # geometric spacing / log-uniform
+    # tie = ["other.key"]                     # further keys that take the same value
 
 Modes: ``grid`` runs every combination of the parameters' values; ``zip``
 takes the i-th value of every parameter together (equal lengths); ``random``
@@ -61,7 +62,7 @@ DEFAULT_SENSITIVITY_METRICS = ("rms_as_wk_m_s2", "rms_xs_m", "max_abs_xr_m")
 TOP_KEYS = (
     "name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", *STUDY_KEYS, "metrics", "levels"
 )  # fmt: skip
-PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log")
+PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log", "tie")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
 
 
@@ -115,6 +116,13 @@ class Parameter:
     values: tuple[Any, ...] | None = None
     range: Range | None = None
     num: int | None = None
+    tie: tuple[str, ...] = ()
+    """Further keys that take the same value in every variant (``tie = ["rig.springs.front_right.volume0"]``: both
+    front springs' volumes as one parameter); the results table's column is ``key``'s."""
+
+    def assignments(self, value: Any) -> list[tuple[str, Any]]:
+        """``(key, value)`` of the parameter's key and of every tied one."""
+        return [(k, value) for k in (self.key, *self.tie)]
 
     @property
     def unit(self) -> str:
@@ -246,7 +254,7 @@ def _parameter(source: str, i: int, table: Any, mode: str) -> Parameter:
         for name in ("num", "log"):
             if name in table:
                 raise _fail(source, f"{where}.{name}", "expected only with a range (min, max), not with values")
-        return Parameter(key, values=tuple(values))
+        return Parameter(key, values=tuple(values), tie=_tie(source, where, table, key))
     for name in ("min", "max"):
         if name not in table:
             raise _fail(source, f"{where}.{name}", "missing required key; a range needs both min and max")
@@ -263,7 +271,22 @@ def _parameter(source: str, i: int, table: Any, mode: str) -> Parameter:
             f"{where}.num",
             f"expected no 'num' in mode {mode!r} (the sweep's {'trials' if mode == 'optimize' else 'samples'} set the number of points)",
         )
-    return Parameter(key, range=rng, num=num)
+    return Parameter(key, range=rng, num=num, tie=_tie(source, where, table, key))
+
+
+def _tie(source: str, where: str, table: dict, key: str) -> tuple[str, ...]:
+    tie = table.get("tie", [])
+    tie = [tie] if isinstance(tie, str) else tie
+    if not isinstance(tie, list) or not all(isinstance(k, str) and k.strip() for k in tie):
+        raise _fail(source, f"{where}.tie", f"expected an array of dotted scenario keys that take {key}'s value, got {tie!r}")
+    for other in tie:
+        try:
+            parse_override(f"{other}=0")
+        except ScenarioError:
+            raise _fail(source, f"{where}.tie", f"expected a dotted scenario key, got {other!r}") from None
+        if other == key:
+            raise _fail(source, f"{where}.tie", f"{key} is the parameter's own key")
+    return tuple(k.strip() for k in tie)
 
 
 def _sensitivity(raw: dict[str, Any], source: str, mode: str, parameters: list[Parameter], controllers) -> tuple[tuple[str, ...], int]:
@@ -363,11 +386,12 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     parameters = [_parameter(source, i, t, mode) for i, t in enumerate(tables)]
     seen: set[str] = set()
     for i, p in enumerate(parameters):
-        if p.key in seen:
-            raise _fail(source, f"parameter[{i + 1}].key", f"expected each key once, {p.key!r} is swept twice")
+        for key in (p.key, *p.tie):
+            if key in seen:
+                raise _fail(source, f"parameter[{i + 1}].key", f"expected each key once, {key!r} is swept twice")
+            seen.add(key)
         if controllers is not None and (p.key == "controller"):
             raise _fail(source, f"parameter[{i + 1}].key", "expected either 'controllers' or a 'controller' parameter, not both")
-        seen.add(p.key)
     if not parameters and controllers is None:
         raise _fail(source, "parameter", "missing required key; expected at least one [[parameter]] (or a 'controllers' list)")
     if mode == "zip":

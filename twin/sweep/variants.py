@@ -155,7 +155,8 @@ def generate(spec: SweepSpec) -> list[Variant]:
             overrides = list(spec.set)
             if entry is not None:
                 overrides += _controller_overrides(entry)
-            overrides += [f"{key}={toml_value(value)}" for key, value in point.items()]
+            by_key = {q.key: q for q in spec.parameters}
+            overrides += [f"{k}={toml_value(v)}" for key, value in point.items() for k, v in by_key[key].assignments(value)]
             label = controller_label(entry) if entry is not None else None
             variants.append(Variant(len(variants) + 1, overrides, dict(point), label))
     return variants
