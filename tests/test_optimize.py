@@ -132,3 +132,16 @@ def test_tied_keys_take_one_value_in_a_sweep_and_in_an_optimization(tmp_path):
     assert all("rig.springs.rear.volume0=" in row["command"] for row in run.rows)
     with pytest.raises(sweep.SweepError, match="'rig.springs.rear.volume0' is swept twice"):
         sweep.load({"base": base, "parameter": [{**tied, "values": ["1 L"]}, {"key": "rig.springs.rear.volume0", "values": ["1 L"]}]})
+
+
+def test_an_optimization_runs_its_trials_on_a_dask_cluster_as_locally(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec = sweep.load(_study(trials=4))
+    local = sweep.run(spec, tmp_path / "local", workers=2, plots=False)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address="127.0.0.1:0"
+    ) as cluster:
+        on_dask = sweep.run(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, plots=False)
+    assert on_dask.backend == "dask" and on_dask.executed == 4
+    keys = ("variant", "status", "rms_as_wk_m_s2", "rig.accumulator.volume")
+    assert [[r[k] for k in keys] for r in on_dask.rows] == [[r[k] for k in keys] for r in local.rows]  # the same seeded search, the same runs
