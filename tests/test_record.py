@@ -371,7 +371,7 @@ def test_view_prints_the_command_without_a_display(default_run, monkeypatch, cap
     monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("must not start a viewer"))
     if sys.platform.startswith("linux"):
         assert view(folder) == 0
-        assert f"  {open_command(folder / RRD_NAME)}" in capsys.readouterr().out.splitlines()
+        assert f"  where a display is: {open_command(folder / RRD_NAME)}" in capsys.readouterr().out.splitlines()
 
 
 def test_view_opens_the_recording_with_a_display(default_run, monkeypatch):

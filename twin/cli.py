@@ -356,7 +356,7 @@ def _rig_show(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from .files.record import view
 
-    return view(args.run)
+    return view(args.run, web=args.web, port=args.port)
 
 
 def _check_run(args: argparse.Namespace) -> int:
@@ -619,6 +619,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     view = sub.add_parser("view", help="open a run's Rerun recording in the viewer, or print the command that opens it")
     view.add_argument("run", type=Path, help="run folder (or a .rrd file)")
+    view.add_argument("--web", action="store_true", help="serve the recording to a browser (Rerun's web viewer, bound to 127.0.0.1) until Ctrl-C")
+    view.add_argument("--port", type=int, default=None, metavar="N", help="with --web: the web viewer's port (default: a free one)")
     view.set_defaults(func=_view)
 
     check_run = sub.add_parser("check-run", help="say what a run folder holds (status incomplete: killed before its end)")

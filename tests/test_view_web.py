@@ -1,0 +1,64 @@
+"""Issue 28 item 3: on a machine without a display ``twin view`` prints both routes to a recording, and
+``twin view RUN --web`` serves it to a browser on loopback until stopped, leaving no server behind."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+import twin
+from tests.conftest import default_stop_signals
+from tests.test_rig_description import _cli
+from twin.files.record.viewer import rerun_executable
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("view") / "run"
+    twin.run_scenario(ROOT / "scenarios" / "default.toml", overrides=["duration='0.5 s'", "settle_time='0.1 s'"], out=out, plots=False)
+    return out
+
+
+def test_without_a_display_twin_view_prints_the_native_and_the_web_route(recorded, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    code, out, _ = _cli("view", str(recorded))
+    assert code == 0 and f"rerun {recorded / 'recording.rrd'}" in out and f"twin view {recorded} --web" in out
+
+
+def test_twin_view_web_serves_the_recording_and_leaves_nothing_behind(recorded):
+    if rerun_executable() is None:
+        pytest.skip("no rerun executable")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "twin", "view", str(recorded), "--web"], stdout=subprocess.PIPE, text=True, preexec_fn=default_stop_signals
+    )
+    try:
+        line = proc.stdout.readline()
+        found = re.search(r"http://127\.0\.0\.1:(\d+)/\?url=rerun%2Bhttp%3A%2F%2F127\.0\.0\.1%3A(\d+)%2Fproxy", line)
+        assert found, line
+        port = int(found.group(1))
+        started = time.monotonic()
+        while True:  # as long as the server starts (a loaded machine is slower), not a fixed time
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
+                    assert page.status == 200
+                    break
+            except OSError:
+                assert proc.poll() is None and time.monotonic() - started < 300, "the web viewer never answered"
+                time.sleep(0.2)
+        proc.terminate()
+        assert proc.wait(timeout=60) == 0
+        alive = subprocess.run(["pgrep", "-f", f"web-viewer-port {port}"], capture_output=True, text=True).stdout.split()
+        assert not alive, f"rerun --serve-web left behind: {alive}"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
