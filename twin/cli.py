@@ -354,9 +354,13 @@ def _rig_show(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    if args.web:
+        from .files.record.web_view import serve_run
+
+        return serve_run(args.run, args.port)
     from .files.record import view
 
-    return view(args.run, web=args.web, port=args.port)
+    return view(args.run)
 
 
 def _check_run(args: argparse.Namespace) -> int:

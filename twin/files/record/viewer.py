@@ -14,7 +14,6 @@ import shlex
 import shutil
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 RECORDING = "recording.rrd"
@@ -55,20 +54,18 @@ def find_recording(run: str | Path) -> Path:
     return run if run.suffix == ".rrd" else run / RECORDING
 
 
-def view(run_folder: str | Path, *, out=None, web: bool = False, port: int | None = None) -> int:
+def view(run_folder: str | Path, *, out=None) -> int:
     """``twin view RUN``: open the run's recording in a viewer, or (no display) print both ways to see it: the native
-    viewer's command for a machine with a display and ``twin view RUN --web``; ``web``: serve it to a browser
-    (:func:`serve_web`, on ``port``).
+    viewer's command for a machine with a display and ``twin view RUN --web``
+    (:func:`twin.files.record.web_view.serve_web`).
 
-    Returns an exit code: 0 opened, served or commands printed, 2 no recording found.
+    Returns an exit code: 0 opened or commands printed, 2 no recording found.
     """
     out = out or sys.stdout
     recording = find_recording(run_folder)
     if not recording.is_file():
         print(f"twin: error: no recording at {recording} (was the run made with --no-record or record.rerun = false?)", file=sys.stderr)
         return 2
-    if web:
-        return serve_web(recording, port, out=out)
     reason = spawn_unavailable_reason()
     if reason is not None:
         print(f"cannot open a viewer here: {reason}. Two ways to see the recording:", file=out)
@@ -81,65 +78,6 @@ def view(run_folder: str | Path, *, out=None, web: bool = False, port: int | Non
     if open_in_viewer(recording):
         print(f"opened {recording} in the Rerun viewer", file=out)
     return 0
-
-
-def serve_web(recording: Path, port: int | None = None, *, out=None) -> int:
-    """Serve ``recording`` to a browser until Ctrl-C: ``rerun --serve-web`` bound to 127.0.0.1 (the web viewer on
-    ``port``, a free one when None; its gRPC proxy on another free one), the URL that opens the recording printed.
-    Returns 0; 2 when the ``rerun`` command is not there."""
-    from .live import LiveTarget, _free_ports, web_viewer_url
-
-    out = out or sys.stdout
-    executable = rerun_executable()
-    if executable is None:
-        print("twin: error: no rerun command found (pip install rerun-sdk) to serve the recording", file=sys.stderr)
-        return 2
-    grpc, free_web = _free_ports(2)
-    web = port or free_web
-    target = LiveTarget(f"rerun+http://127.0.0.1:{grpc}/proxy", "127.0.0.1", grpc, web_port=web)
-    command = [executable, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc), str(recording)]
-    print(f"serving {recording} to a browser at {web_viewer_url(target)} (loopback only; Ctrl-C stops)", file=out, flush=True)
-    quiet = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}  # Rerun's INFO lines are not the twin's output
-    server = subprocess.Popen(
-        command, stdin=subprocess.DEVNULL, env=quiet, start_new_session=True
-    )  # its group: the rerun script and its viewer binary
-    import signal
-
-    previous = signal.signal(signal.SIGTERM, signal.default_int_handler) if threading.current_thread() is threading.main_thread() else None
-    try:
-        server.wait()
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the server goes with the twin, never left behind
-        pass
-    finally:
-        _end_group(server)
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-    return 0
-
-
-def _end_group(server: subprocess.Popen) -> None:
-    """End ``server``'s process group: SIGTERM, a 3 s grace, then SIGKILL (``rerun --serve-web`` serves on through SIGTERM)."""
-    import signal
-
-    for signum, grace in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 10.0)):
-        try:
-            os.killpg(server.pid, signum)
-        except ProcessLookupError:
-            return
-        try:
-            server.wait(timeout=grace)
-            if signum == signal.SIGKILL or not _group_alive(server.pid):
-                return
-        except subprocess.TimeoutExpired:
-            continue
-
-
-def _group_alive(group: int) -> bool:
-    try:
-        os.killpg(group, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def open_in_viewer(recording: Path) -> bool:
