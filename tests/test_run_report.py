@@ -36,7 +36,7 @@ def test_a_run_folder_holds_both_pictures_small_enough_for_a_ci_artifact_also_wi
     run = twin.run_scenario(STEP, out=tmp_path / "run", record=False)
     for name in run_plots.PLOT_FILES:
         path = tmp_path / "run" / name
-        assert _png(path) == ((900, 765) if name == "summary.png" else (810, 675))
+        assert _png(path) == ((900, 900) if name == "summary.png" else (810, 675))  # summary: five panels (the carrier acceleration too)
         assert 20_000 < path.stat().st_size < 200_000, name  # drawn (not an empty canvas), and CI-artifact sized
     assert run.notes == []
 

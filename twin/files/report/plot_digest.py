@@ -29,7 +29,7 @@ ENVELOPE_BINS = 1500  # min/max pairs per line: about two per pixel column of th
 OVERSAMPLE = 4  # blocks per bin of a run that lasts its scheduled duration: a run stopped at a quarter still gets every bin
 MIN_SPECTRUM_SAMPLES = 256  # fewer samples after the settle time give no useful Welch estimate
 MAX_SEGMENT = 2**14  # Welch segment cap [samples]: 0.06 Hz resolution at 1 kHz
-LINES = ("xd_cmd_m", "xd_m", "xs_m", "xr_m", "ps_pa", "pr_pa", "valve_voltage_v", "valve_opening")
+LINES = ("xd_cmd_m", "xd_m", "xs_m", "xr_m", "as_m_s2", "ps_pa", "pr_pa", "valve_voltage_v", "valve_opening")
 """The channels the summary draws as lines."""
 
 

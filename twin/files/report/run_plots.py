@@ -142,12 +142,13 @@ def _value(document: dict[str, Any], name: str, scale: float = 1.0, digits: str 
 
 
 def headline(document: dict[str, Any]) -> str:
-    """The headline metrics in one line: isolation ratio (above 1, what to hold it against), RMS Xs, peak stroke,
-    bump-stop hits."""
+    """The headline metrics in one line: isolation ratio (above 1, what to hold it against), RMS Xs, the Wk-weighted
+    RMS carrier acceleration (ISO 2631-1), peak stroke, bump-stop hits."""
     ratio = document.get("isolation_ratio")
     note = " (> 1: compare the passive valve)" if isinstance(ratio, float) and ratio > 1 else ""
     return (
         f"isolation ratio {_value(document, 'isolation_ratio', digits='.3f')}{note}   RMS Xs {_value(document, 'rms_xs_m', 1e3, '.2f')} mm   "
+        f"Wk RMS As {_value(document, 'rms_as_wk_m_s2', digits='.3f')} m/s²   "
         f"max |Xr| {_value(document, 'max_abs_xr_m', 1e3, '.1f')} mm   bump-stop hits {document['bumpstop_hits']}"
     )
 
@@ -185,12 +186,13 @@ def _mark_run(ax, settle_s: float, t_end: float, stops: list[tuple[float, str]],
 
 
 def summary(p: Picture) -> bytes:
-    """``summary.png`` of ``p`` (PNG bytes): displacements, stroke with stops and hits, pressures, valve (its opening
-    on a second axis); title with verdict and headline metrics."""
+    """``summary.png`` of ``p`` (PNG bytes): displacements, stroke with stops and hits, the carrier's acceleration
+    (what an accelerometer on it reads, its Wk-weighted RMS and VDV in the legend), pressures, valve (its opening on a
+    second axis); title with verdict and headline metrics."""
     doc = p.document
     stroke_mm = p.stroke_m * 1e3
-    fig, axes = _figure(10.0, 8.5, 4, [1.2, 1.2, 1.0, 0.9])
-    opening = axes[3].twinx()
+    fig, axes = _figure(10.0, 10.0, 5, [1.2, 1.2, 0.9, 1.0, 0.9])
+    opening = axes[4].twinx()
     _style(axes, [opening])
 
     def line(ax, name: str, scale: float, **style):
@@ -220,12 +222,17 @@ def summary(p: Picture) -> bytes:
     ax.set_ylabel("stroke Xr [mm]")
 
     ax = axes[2]
+    comfort = f"Wk RMS {_value(doc, 'rms_as_wk_m_s2', digits='.3f')} m/s², VDV {_value(doc, 'vdv_m_s1_75', digits='.3f')} m/s^1.75 (ISO 2631-1)"
+    line(ax, "as_m_s2", 1.0, color="C6", label=f"As (carrier acceleration, unweighted); {comfort}")
+    ax.set_ylabel("acceleration [m/s²]")
+
+    ax = axes[3]
     line(ax, "ps_pa", 1e-3, color="C3", label="Ps (air spring)")
     line(ax, "pr_pa", 1e-3, color="C4", label="Pr (accumulator)")
     ax.set_ylabel("pressure [kPa abs]")
     ax.ticklabel_format(axis="y", useOffset=False)
 
-    ax = axes[3]
+    ax = axes[4]
     line(ax, "valve_voltage_v", 1.0, color="C5", label="valve voltage command [V]")
     top = max(p.full_voltage_v, float(np.max(p.lines["valve_voltage_v"][1])))
     ax.set_ylim(-0.04 * top, 1.04 * top)  # the valve's whole range, so a constant command reads as what it is
@@ -240,13 +247,13 @@ def summary(p: Picture) -> bytes:
     for k, ax in enumerate(axes):
         _mark_run(ax, p.settle_s, t_end, list(p.stops), first=k == 0)
         handles, labels = ax.get_legend_handles_labels()
-        if k == 3:
+        if k == 4:
             more = opening.get_legend_handles_labels()
             handles, labels = handles + more[0], labels + more[1]
         _dress(ax, handles, labels)
     axes[0].set_xlim(0.0, t_end or 1.0)
     fig.suptitle(f"{p.scenario}: {p.controller} controller, {p.model} model   {verdict(doc)}\n{headline(doc)}", fontsize=10)
-    fig.subplots_adjust(left=0.08, right=0.92, bottom=0.06, top=0.9, hspace=0.32)
+    fig.subplots_adjust(left=0.08, right=0.92, bottom=0.05, top=0.915, hspace=0.34)
     return _png(fig)
 
 
