@@ -125,7 +125,6 @@ def parse_parameters(text: str, loaded, channel_map: ChannelMap | None = None) -
     :data:`DEFAULT_SPAN`, inside the parameter's limits and its plausible span. ScenarioError (one line naming
     ``--params`` and the key) for an unknown key, a bad bound, or a start of 0 without bounds.
     """
-    from ..util.units import UnitError
 
     out: list[FitParameter] = []
     items = [item.strip() for item in text.split(",") if item.strip()]
@@ -147,15 +146,7 @@ def parse_parameters(text: str, loaded, channel_map: ChannelMap | None = None) -
         unit = str(extra.get("unit", "1"))
         low, high = _limits(info, unit)
         if bounds:
-            text_low, sep, text_high = bounds.partition(":")
-            if not sep:
-                raise _error(key, f"expected bounds LOW:HIGH (e.g. {key}=0.5:2 or with units), got {bounds!r}")
-            try:
-                lower, upper = (_bound(v.strip(), unit) for v in (text_low, text_high))
-            except (UnitError, ValueError) as err:
-                raise _error(key, f"bounds: {err}") from None
-            if not (lower < upper):
-                raise _error(key, f"expected LOW < HIGH, got {lower:.6g} and {upper:.6g} {unit}")
+            lower, upper = _parse_bounds(key, bounds, unit, f"{key}=0.5:2 or with units")
             if lower < low or upper > high:
                 raise _error(key, f"bounds {lower:.6g}:{upper:.6g} {unit} leave the parameter's possible values {low:.6g} to {high:.6g} {unit}")
         elif value == 0.0:
@@ -173,7 +164,6 @@ def _map_offset(key: str, bounds: str, channel_map: ChannelMap | None) -> FitPar
     """``map.<quantity>.offset``: the offset of the map's channel for ``quantity`` (in V where the map gives a
     sensitivity, else in the quantity's SI unit), started at the map's value. Without bounds they are set from the
     record (:func:`_offset_bounds`). ScenarioError naming the key for a quantity the map lacks or one that drives the replay."""
-    from ..util.units import UnitError
 
     parts = key.split(".")
     if channel_map is None or len(parts) != 3 or parts[2] != "offset":
@@ -189,15 +179,7 @@ def _map_offset(key: str, bounds: str, channel_map: ChannelMap | None) -> FitPar
     per_unit = -spec.scale / spec.sensitivity if spec.sensitivity is not None else -spec.scale
     lower = upper = math.nan
     if bounds:
-        text_low, sep, text_high = bounds.partition(":")
-        if not sep:
-            raise _error(key, f"expected bounds LOW:HIGH (e.g. {key}=-0.2 {unit}:0.2 {unit}), got {bounds!r}")
-        try:
-            lower, upper = (_bound(v.strip(), unit) for v in (text_low, text_high))
-        except (UnitError, ValueError) as err:
-            raise _error(key, f"bounds: {err}") from None
-        if not (lower < upper):
-            raise _error(key, f"expected LOW < HIGH, got {lower:.6g} and {upper:.6g} {unit}")
+        lower, upper = _parse_bounds(key, bounds, unit, f"{key}=-0.2 {unit}:0.2 {unit}")
     start = spec.offset if not bounds else min(max(spec.offset, lower), upper)
     given = _given_unit(bounds.partition(":")[0]) if bounds else ""
     what = f"the zero offset of the map's channel {spec.channel!r} ({quantity}), subtracted from the recorded value"
@@ -261,6 +243,22 @@ def _given_unit(text: str) -> str:
     except ValueError:
         return ""
     return unit.strip()
+
+
+def _parse_bounds(key: str, bounds: str, unit: str, example: str) -> tuple[float, float]:
+    """``LOW:HIGH`` of ``--params`` (bare SI numbers or quantities) in ``unit`` [SI]; ScenarioError naming ``key``."""
+    from ..util.units import UnitError
+
+    text_low, sep, text_high = bounds.partition(":")
+    if not sep:
+        raise _error(key, f"expected bounds LOW:HIGH (e.g. {example}), got {bounds!r}")
+    try:
+        lower, upper = (_bound(v.strip(), unit) for v in (text_low, text_high))
+    except (UnitError, ValueError) as err:
+        raise _error(key, f"bounds: {err}") from None
+    if not (lower < upper):
+        raise _error(key, f"expected LOW < HIGH, got {lower:.6g} and {upper:.6g} {unit}")
+    return lower, upper
 
 
 def _bound(text: str, unit: str) -> float:
