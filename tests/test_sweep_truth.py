@@ -133,15 +133,16 @@ def _figure_of(monkeypatch, draw) -> object:
     return fig
 
 
-def test_a_constant_panel_says_so_with_a_small_margin(monkeypatch, tmp_path):
+def test_a_metric_the_same_in_every_variant_gets_no_panel_and_is_listed(monkeypatch, tmp_path):
     assert plots.constant_limits([0.5, 0.5 + 1e-16]) == pytest.approx((0.475, 0.525))
     assert plots.constant_limits([0.0, 0.0]) == (-1.0, 1.0)
     assert plots.constant_limits([1.0, 2.0]) is None
+    assert plots.is_constant([0.0, 0.0]) and plots.is_constant([0.5578, 0.5578 + 0.5e-4])  # a shaker's micrometre of noise
+    assert not plots.is_constant([1.0, 1.002]) and not plots.is_constant([0.0, 1.0]) and not plots.is_constant([3.0])
     fig = _figure_of(monkeypatch, lambda: plots.metrics_vs(tmp_path, "controller.voltage", ["controller.voltage"], _rows(), {}, stroke_m=0.0508))
-    ax = {a.get_title().split("  ")[0]: a for a in fig.axes}
-    xd = ax["RMS Xd (base) [mm]"]
-    assert "constant 17.8" in xd.get_title() and xd.get_ylim() == pytest.approx((17.8 * 0.95, 17.8 * 1.05))
-    assert "constant" not in ax["mean valve voltage [V]"].get_title()
+    titles = [a.get_title() for a in fig.axes if a.get_title()]
+    assert not any(t.startswith(("RMS Xd", "bump-stop hits")) for t in titles) and any(t.startswith("mean valve voltage") for t in titles)
+    assert "the same in every variant: RMS Xd (base) 17.8 mm; bump-stop hits 0" in fig._suptitle.get_text()
 
 
 def test_stroke_panels_show_the_stops_and_timing_waits_to_be_asked(monkeypatch, tmp_path):
@@ -149,7 +150,8 @@ def test_stroke_panels_show_the_stops_and_timing_waits_to_be_asked(monkeypatch, 
     fig = _figure_of(monkeypatch, lambda: plots.metrics_vs(tmp_path, "controller.voltage", ["controller.voltage"], rows, {}, stroke_m=0.0508))
     titles = [a.get_title() for a in fig.axes if a.get_title()]
     assert not any(t.startswith(("wall time", "real-time factor", "simulated time", "latency")) for t in titles)
-    assert len(titles) == len(plots.plotted_metrics(rows)) == len(METRIC_NAMES) - len(plots.RUN_TIMING) - len(TIMING_METRICS)
+    assert len(plots.plotted_metrics(rows)) == len(METRIC_NAMES) - len(plots.RUN_TIMING) - len(TIMING_METRICS)
+    assert len(titles) == len(plots.plotted_metrics(rows)) - 2  # RMS Xd and the bump-stop hits: the same in every variant
     stroke = next(a for a in fig.axes if a.get_title().startswith("peak stroke"))
     assert any(list(line.get_ydata()) == [STOPS_MM, STOPS_MM] for line in stroke.get_lines())
     assert "wall_time_s" in plots.plotted_metrics(rows, timing=True) and "latency_p50_s" not in plots.plotted_metrics(rows, timing=True)

@@ -288,6 +288,7 @@ def _compare(args: argparse.Namespace) -> int:
             [(v.label, r) for v, r in results],
             plot,
             f"{loaded.scenario.name} under {len(results)} controllers (run time after the {loaded.scenario.settle_time:g} s settle time)",
+            stroke_m=None if loaded.is_network else loaded.scenario.rig.spring.stroke,
         ):
             files.append(plot)
         print(compare.table(results))
@@ -417,6 +418,7 @@ def _sweep(args: argparse.Namespace) -> int:
         calibration=_calibration(args),
         record=True if args.record else None,
         plot_timing=True if args.plot_timing else None,
+        frf=True if args.frf else None,
         progress=_PROGRESS[args.progress],
         log=lambda line: print(line, flush=True),
     )
@@ -655,6 +657,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--plot-timing",
         action="store_true",
         help="also plot the timing metrics in metrics_vs_*.png: wall time, real-time factor, simulated time, latencies (the sweep file's plot_timing)",
+    )
+    swp.add_argument(
+        "--frf",
+        action="store_true",
+        help="also each variant's transmissibility Xs/Xd against frequency: OUT/frf.csv and OUT/plots/frf.png (the sweep file's frf)",
     )
     swp.add_argument("--progress", choices=tuple(_PROGRESS), default="auto", help="progress bar with ETA on stderr: auto (on a terminal), on, off")
     add_calibration(swp)

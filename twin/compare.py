@@ -274,8 +274,17 @@ def run_recorded(task: tuple[LoadedScenario, str | None]) -> dict:
     from .api import run_scenario
 
     loaded, folder = task
-    run = run_scenario(loaded, progress=False, out=folder)
+    return _row(run_scenario(loaded, progress=False, out=folder), folder)
+
+
+def _row(run, folder: str | None) -> dict:
+    """A variant's row: its metrics, status, terminal events, ``response`` (:func:`twin.files.report.response.response_of`)
+    and, when recorded, ``run_folder``."""
+    from .files.report.response import response_of
+
+    scenario = run.loaded.scenario
     row = {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
+    row["response"] = response_of(run.channels, scenario.settle_time, getattr(scenario, "excitation", None))
     return {**row, "run_folder": folder} if folder is not None else row
 
 
@@ -423,8 +432,7 @@ def _run_object(variant: Variant, folder: str | None) -> Any:
         raise
     except Exception as err:  # noqa: BLE001 - the variant's failure is its row, as on a worker
         return Failed((variant.label, folder), f"{type(err).__name__}: {err}")
-    row = {**run.metrics, "status": run.status, "events": [e.name for e in run.events if e.terminal], "error": ""}
-    return {**row, "run_folder": folder} if folder is not None else row
+    return _row(run, folder)
 
 
 def record_folders(todo: list[Variant], root: Path, taken: set[str] | None = None) -> list[Path]:
@@ -606,7 +614,12 @@ def write(results: list[tuple[Variant, dict]], folder: Path) -> list[Path]:
     """compare.csv and compare.json (one row per variant) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     rows = [  # events: the terminal events' names
-        {"controller": v.label, "frequency_rad_s": v.frequency, **({"added_near_crossover": v.refined} if v.frequency is not None else {}), **r}
+        {
+            "controller": v.label,
+            "frequency_rad_s": v.frequency,
+            **({"added_near_crossover": v.refined} if v.frequency is not None else {}),
+            **{k: value for k, value in r.items() if k != "response"},
+        }
         for v, r in results
     ]
     csv_path, json_path = folder / "compare.csv", folder / "compare.json"

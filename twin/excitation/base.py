@@ -114,6 +114,10 @@ class Excitation(Strict):
         """(x [m], v [m/s]) at times t [s]; every excitation type defines it or :meth:`_signal` (pydantic models cannot be ABCs)."""
         raise TypeError(f"{type(self).__name__} does not define _generate")
 
+    def words(self) -> str:
+        """What the excitation is, in a few words for a picture's title (``Table 7.3 row 2 sum of sines x 0.5``)."""
+        return str(getattr(self, "type", type(self).__name__)).replace("_", " ")
+
 
 class NoExcitation(Excitation):
     """Table held still at nominal position."""

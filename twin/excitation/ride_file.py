@@ -162,3 +162,6 @@ class RideFileExcitation(Excitation):
         if not path.is_absolute():
             path = base_dir / path
         return ride_file(path, t, self.scale, self.time_offset)
+
+    def words(self) -> str:
+        return f"ride file {Path(self.path).name}" + (f" x {self.scale:g}" if self.scale != 1 else "")

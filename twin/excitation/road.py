@@ -193,3 +193,6 @@ class RoadExcitation(Excitation):
 
     def _track_signal(self, seed, base_dir, track: int):
         return iso8608_signal(self.road_class, self.speed, seed, self.n_min, self.n_max, self.waviness, track=track, coherence=self.coherence)
+
+    def words(self) -> str:
+        return f"ISO 8608 class {self.road_class} road at {self.speed:g} m/s"

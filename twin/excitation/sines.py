@@ -228,6 +228,9 @@ class SineExcitation(Excitation):
     def _generate(self, t, seed, base_dir):
         return sine(t, self.amplitude, self.frequency, self.phase)
 
+    def words(self) -> str:
+        return f"{self.amplitude * 1e3:.3g} mm sine at {self.frequency:.3g} rad/s ({self.frequency / (2 * np.pi):.3g} Hz)"
+
 
 class SineComponentConfig(Strict):
     amplitude: Length = Field(..., description="[m]")
@@ -268,6 +271,11 @@ class SumOfSinesExcitation(Excitation):
     def _generate(self, t, seed, base_dir):
         return sum_of_sines(t, self.components_si())
 
+    def words(self) -> str:
+        source = f"Table {self.table} row {self.row} sum of sines" if self.table else f"sum of {len(self.components or ())} sines"
+        rads = ", ".join(f"{c.omega:.3g}" for c in self.components_si())
+        return f"{source} ({rads} rad/s)" + (f" x {self.scale:g}" if self.scale != 1 else "")
+
 
 class SweptSineExcitation(Excitation):
     type: Literal["swept_sine"]
@@ -279,3 +287,6 @@ class SweptSineExcitation(Excitation):
 
     def _generate(self, t, seed, base_dir):
         return swept_sine(t, self.amplitude, self.f_start, self.f_stop, self.sweep_time, self.spacing)
+
+    def words(self) -> str:
+        return f"{self.amplitude * 1e3:.3g} mm {self.spacing} swept sine {self.f_start:g}-{self.f_stop:g} Hz over {self.sweep_time:g} s"

@@ -43,3 +43,6 @@ class StepExcitation(Excitation):
 
     def _generate(self, t, seed, base_dir):
         return step(t, self.amplitude, self.time, self.rise_time)
+
+    def words(self) -> str:
+        return f"{self.amplitude * 1e3:.3g} mm step at {self.time:g} s"

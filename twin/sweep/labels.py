@@ -179,3 +179,23 @@ def metric_label(name: str) -> Label:
         if name.endswith(suffix):
             return Label(name.removesuffix(suffix).replace("_", " "), unit, factor)
     return Label(name.replace("_", " "))
+
+
+def scenario_words(loaded, dims: list[str]) -> str:
+    """The excitation and the controller a sweep's variants share, for a picture's title: ``Table 7.3 row 2 sum of sines
+    (11, 12, 13 rad/s) x 0.5; fixed valve voltage (swept)``; what a swept key changes is said to be swept."""
+    scenario = loaded.scenario
+    swept_excitation = [d for d in dims if d == "excitation" or d.startswith("excitation.")]
+    excitation = scenario.excitation.words() + (
+        f" ({', '.join(parameter_label(d).words for d in swept_excitation)} swept)" if swept_excitation else ""
+    )
+    config = scenario.controller
+    kind = str(getattr(config, "type", "controller"))
+    if "controller" in dims:
+        controller = "controllers swept"
+    elif kind == "fixed":
+        controller = "fixed valve voltage (swept)" if "controller.voltage" in dims else f"fixed valve at {config.voltage:g} V"
+    else:
+        tuned = [parameter_label(d).words for d in dims if d.startswith("controller.")]
+        controller = f"{kind} controller" + (f" ({', '.join(tuned)} swept)" if tuned else "")
+    return f"{excitation}; {controller}"

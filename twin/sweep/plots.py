@@ -51,7 +51,13 @@ from .pareto import STOPPED, clear_front, clear_of_stops, hit_stops
 
 MEASURED = ("completed", *STOPPED)  # the statuses whose rows carry metrics
 GROUP_COLOURS = tuple(f"C{i}" for i in range(10) if i != 3)  # the default cycle without its red: red marks the stopped variants
-HEATMAP_METRICS = ("isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
+HEATMAP_METRICS = ("rms_as_wk_m_s2", "vdv_m_s1_75", "isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
+"""The heat map's panels, comfort first (ISO 2631-1 Wk-weighted RMS and VDV of the carrier acceleration)."""
+MIN_RELATIVE_SPAN = 10.0
+"""Per cent: a heat map's colour scale spans at least this much above its lowest value."""
+CONSTANT_SPREAD = 1e-3
+"""Values whose spread is at most this fraction of their magnitude are one value (:func:`is_constant`): rounding,
+a shaker's micrometre of tracking noise, not a result."""
 RUN_TIMING = ("sim_time_s", "wall_time_s", "realtime_factor")
 """How long the runs took, not what the rig did: off the metric plots unless asked for (with :data:`TIMING_METRICS`)."""
 STOPS_SHOWN = 0.3  # the stop line is drawn when the data reach this fraction of the stroke (else it would squash them), as in the run plots
@@ -159,6 +165,15 @@ def plotted_metrics(rows: list[dict], timing: bool = False, metrics: Sequence[st
     return [m for m in metrics if m not in TIMING_METRICS or any(_num(r.get(m)) for r in rows)]
 
 
+def is_constant(values: list[float]) -> bool:
+    """Whether ``values`` (at least two) differ by no more than :data:`CONSTANT_SPREAD` of their magnitude (all equal
+    for zeros and counts)."""
+    if len(values) < 2:
+        return False
+    low, high = min(values), max(values)
+    return high - low <= CONSTANT_SPREAD * max(abs(low), abs(high))
+
+
 def constant_limits(values: list[float]) -> tuple[float, float] | None:
     """Axis limits for values that are all equal (to rounding, 1e-9 relative): the value +-5 % (+-1 for zero); None otherwise."""
     if not values:
@@ -194,8 +209,10 @@ def metrics_vs(
     stroke_m: float | None = None,
     timing: bool = False,
     metrics: Sequence[str] = METRIC_NAMES,
+    title: str = "",
 ) -> Path:
-    """Every metric against ``key``: the variants with metrics (completed or stopped); the others counted in the title."""
+    """Every metric against ``key``: the variants with metrics (completed or stopped); the others counted in the title.
+    A metric with one value in every completed variant (:func:`is_constant`) gets no panel: the title lists it."""
     axis = _Axis(key, [r for r in rows if _placed(r, dims)], units)  # a failed variant keeps its place on the axis, empty
     rows, left = _partition(rows, lambda r: r.get("status") in MEASURED and _placed(r, dims))
     others = [d for d in dims if d != key]
@@ -210,6 +227,10 @@ def metrics_vs(
         groups.setdefault(group_axis.text(r.get(group_key)) if group_axis else "", []).append(r)
     cols = 4
     shown = plotted_metrics(rows, timing, metrics)
+    done = [r for r in rows if r.get("status") == "completed"]
+    constant = [m for m in shown if is_constant([r[m] for r in done if _num(r.get(m))])]
+    shown = [m for m in shown if m not in constant] or shown
+    constant = [m for m in constant if m not in shown]
     nrows = math.ceil(len(shown) / cols)
     fig = _figure(4.2 * cols, 3.0 * nrows + 0.7)
     n_hit = sum(1 for r in rows if hit_stops(r))
@@ -279,15 +300,37 @@ def metrics_vs(
     if handles:
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.975), ncol=min(len(labels), 5), fontsize=8, frameon=False)
     note = f"; not shown (no metrics): {tally(left)}" if left else ""
-    fig.suptitle(f"metrics against {axis.label}{note}", y=0.997, fontsize=11)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=0.9, wspace=0.22, hspace=0.42)  # tight_layout costs ~1 s here
+    heading = [f"{title + ': ' if title else ''}metrics against {axis.label}{note}"]
+    if constant:
+        heading.append("the same in every variant: " + "; ".join(f"{metric_label(m).words} {constant_value(done, m)}" for m in constant))
+    fig.suptitle("\n".join(heading), y=0.997, fontsize=10)
+    top = 1 - (0.55 + 0.2 * len(heading)) / fig.get_figheight()
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=top, wspace=0.22, hspace=0.42)  # tight_layout costs ~1 s here
     return _save(fig, folder / f"metrics_vs_{_safe(key)}.png")
 
 
-def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str = "", stroke_m: float | None = None) -> Path:
-    """Key metrics over a two-key grid (rows: the first key, columns: the second).
+def _relative(finite, grid):
+    """The colour values of a heat map panel: per cent above the panel's lowest value when that is above zero (the
+    scale spans at least :data:`MIN_RELATIVE_SPAN`), else the values themselves; and the colour limits."""
+    import numpy as np
 
-    A variant without metrics is a grey cell named by its status; one without values of the keys (invalid) has no cell and is counted in the title.
+    low = float(finite.min())
+    if low > 0:
+        rel = (grid / low - 1.0) * 100.0
+        return rel, (0.0, max(float(np.nanmax(rel)), MIN_RELATIVE_SPAN)), True
+    return grid, (low, float(finite.max())), False
+
+
+def heatmap(
+    folder: Path, dims: list[str], rows: list[dict], units, title: str = "", stroke_m: float | None = None, metrics: Sequence[str] = HEATMAP_METRICS
+) -> Path:
+    """Key metrics over a two-key grid (rows: the first key, columns: the second), comfort first.
+
+    Each panel's colour is the per cent above its lowest (best) variant on a scale of at least
+    :data:`MIN_RELATIVE_SPAN`, so that a 3 % spread does not look like a 300 % one; the cells give the values, the
+    colour bar the absolute range. A metric with one value in every variant (:func:`is_constant`) gets no panel and is
+    listed in the title. A variant without metrics is a grey cell named by its status; one without values of the keys
+    (invalid) has no cell and is counted in the title.
     """
     import numpy as np
     from matplotlib.patches import Rectangle
@@ -296,9 +339,15 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
     ya, xa = _Axis(dims[0], rows, units), _Axis(dims[1], rows, units)
     yv = sorted({r.get(dims[0]) for r in rows if r.get(dims[0]) is not None}, key=ya.position)
     xv = sorted({r.get(dims[1]) for r in rows if r.get(dims[1]) is not None}, key=xa.position)
-    fig = _figure(6.4 * 2, 4.6 * 2)
-    for k, metric in enumerate(HEATMAP_METRICS):
-        ax = fig.add_subplot(2, 2, k + 1)
+    done = [r for r in rows if r.get("status") == "completed"]
+    present = [m for m in metrics if any(_num(r.get(m)) for r in done)]
+    constant = [m for m in present if is_constant([r[m] for r in done if _num(r.get(m))])]
+    shown = [m for m in present if m not in constant] or present
+    columns = 2 if len(shown) <= 4 else 3
+    lines = -(-len(shown) // columns)
+    fig = _figure(6.4 * columns, 4.6 * lines + 0.8)
+    for k, metric in enumerate(shown):
+        ax = fig.add_subplot(lines, columns, k + 1)
         label, scale = metric_axis(metric)
         grid = np.full((len(yv), len(xv)), np.nan)
         status = [["" for _ in xv] for _ in yv]
@@ -312,25 +361,25 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
             if r.get("status") == "completed" and _num(r.get(metric)):
                 grid[i, j] = r[metric] * scale
         ax.set_facecolor("0.85")
-        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
         finite = grid[np.isfinite(grid)]
-        flat = constant_limits(finite.tolist())
-        if flat is not None:  # one colour, no colour bar: a scale around a single value would only show rounding
-            im.set_clim(*flat)
-            label += f"  — {finite[0]:.4g} in every variant"
-        else:
-            bar = fig.colorbar(im, ax=ax, shrink=0.9)
-        if metric in STROKE_METRICS and stroke_m and finite.size and flat is None:
-            low, high = bar.ax.get_ylim()
+        colours, limits, relative = _relative(finite, grid) if finite.size else (grid, (0.0, 1.0), False)
+        im = ax.imshow(colours, origin="lower", aspect="auto", cmap="viridis", vmin=limits[0], vmax=limits[1])
+        unit = metric_label(metric).unit
+        span = f"{finite.min():.3g}-{finite.max():.3g}{' ' + unit if unit else ''}" if finite.size else ""
+        bar = fig.colorbar(im, ax=ax, shrink=0.9)
+        bar.set_label(f"% above the lowest ({span})" if relative else f"{label}", fontsize=8)
+        bar.ax.tick_params(labelsize=7)
+        if metric in STROKE_METRICS and stroke_m and finite.size:
             at = stroke_m * 1e3
-            if low <= at <= high:
-                bar.ax.axhline(at, color="red", lw=2)
-            label += f"  ({stop_text(stroke_m)}{'' if low <= at <= high else ': beyond the scale'})"
-        mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+            level = (at / finite.min() - 1) * 100 if relative else at
+            if limits[0] <= level <= limits[1]:
+                bar.ax.axhline(level, color="red", lw=2)
+            label += f"  ({stop_text(stroke_m)}{'' if limits[0] <= level <= limits[1] else ': beyond the scale'})"
         for i in range(len(yv)):
             for j in range(len(xv)):
                 if status[i][j] == "completed" and np.isfinite(grid[i, j]):
-                    text, color = f"{grid[i, j]:.3g}", ("white" if grid[i, j] < mid else "black")
+                    dark = (colours[i, j] - limits[0]) < 0.5 * (limits[1] - limits[0])
+                    text, color = f"{grid[i, j]:.3g}", ("white" if dark else "black")
                     if on_stops[i, j]:
                         text += "\nhit the stops"
                         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="orange", lw=2.5))
@@ -343,13 +392,22 @@ def heatmap(folder: Path, dims: list[str], rows: list[dict], units, title: str =
         ax.set_ylabel(ya.label, fontsize=8)
         ax.set_title(label, fontsize=10)
     stopped = sum(1 for r in rows if r.get("status") != "completed")
-    note = f" (grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell)" if stopped else ""
+    note = f"grey: {stopped} variant{'s' if stopped != 1 else ''} stopped or failed, named in the cell" if stopped else ""
     hits = sum(1 for r in rows if hit_stops(r))
-    note += f" (orange frame: {hits} hit the bump stops)" if hits and not stopped else f"; orange frame: {hits} hit the bump stops" if hits else ""
-    note += f"; no cell: {tally(left)}" if left else ""
-    fig.suptitle((title or "sweep heat map") + note, fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    note += ("; " if note else "") + f"orange frame: {hits} hit the bump stops" if hits else ""
+    note += ("; " if note else "") + f"no cell: {tally(left)}" if left else ""
+    flat = "; ".join(f"{metric_label(m).words} {constant_value(done, m)}" for m in constant if m not in shown)
+    lines_of_title = [title or "sweep heat map", *([f"the same in every variant: {flat}"] if flat else []), *([note] if note else [])]
+    fig.suptitle("\n".join(lines_of_title), fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.16 * len(lines_of_title) / fig.get_figheight()))
     return _save(fig, folder / "heatmap.png")
+
+
+def constant_value(rows: list[dict], metric: str) -> str:
+    """``0`` or ``2.78 mm``: the one value of ``metric`` in ``rows``, in its display unit."""
+    lab = metric_label(metric)
+    value = next(r[metric] for r in rows if _num(r.get(metric))) * lab.per_si
+    return f"{value:.4g}" + (f" {lab.unit}" if lab.unit else "")
 
 
 COMFORT = "rms_as_wk_m_s2"
@@ -483,8 +541,10 @@ def plot_all(
     log: Callable[[str], None] | None = None,
     timing: bool = False,
     metrics: Sequence[str] = METRIC_NAMES,
+    words: str = "",
 ) -> list[Path]:
-    """Every plot the sweep calls for; returns the paths written (``metrics``: the table's, a network rig's own).
+    """Every plot the sweep calls for; returns the paths written (``metrics``: the table's, a network rig's own;
+    ``words``: the excitation and controller the variants share, :func:`.labels.scenario_words`, in every title).
 
     ``stroke_m``: the rig's stroke to the bump stops (drawn on the stroke axes; None when the variants differ in it).
     ``log`` gets one line when variants are left out (how many, by status) or when nothing can be plotted (why).
@@ -497,11 +557,15 @@ def plot_all(
         return []
     if left:
         say(f"plots: {sum(left.values())} of {len(rows)} variants not shown, having no metrics ({tally(left)}; see results.csv)")
-    paths = [metrics_vs(folder, key, dims, rows, units, stroke_m=stroke_m, timing=timing, metrics=metrics) for key in dims]
+    name = f"{spec.name} ({words})" if words else spec.name
+    paths = [metrics_vs(folder, key, dims, rows, units, stroke_m=stroke_m, timing=timing, metrics=metrics, title=name) for key in dims]
     varying = [d for d in dims if len({str(r.get(d)) for r in rows if _placed(r, dims)}) > 1]
     if spec.mode == "grid" and len(varying) == 2:
-        paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}", stroke_m=stroke_m))
-    paths.append(pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use"))
+        paths.append(heatmap(folder, varying, rows, units, title=f"{spec.name}: {words}" if words else spec.name, stroke_m=stroke_m))
+    paths.append(
+        pareto(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: isolation versus stroke use" + (f"\n{words}" if words else ""))
+    )
     if any(_comfort_point(r) for r in drawable):
-        paths.append(comfort_vs_stroke(folder, dims, rows, units, stroke_m=stroke_m, title=f"{spec.name}: ride comfort versus stroke use"))
+        title = f"{spec.name}: ride comfort versus stroke use" + (f"\n{words}" if words else "")
+        paths.append(comfort_vs_stroke(folder, dims, rows, units, stroke_m=stroke_m, title=title))
     return paths

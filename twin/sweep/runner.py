@@ -34,6 +34,7 @@ from . import table
 from .backends import TaskFn
 from .backends import backend as make_backend
 from .cache import Cache, source_fingerprint, variant_key
+from .labels import scenario_words
 from .pareto import clear_front
 from .spec import SENSITIVITY, SweepError, SweepSpec, _split_quantity
 from .variants import Variant, dimensions, generate
@@ -142,6 +143,7 @@ def run(
     progress: bool | None = None,
     plots: bool = True,
     plot_timing: bool | None = None,
+    frf: bool | None = None,
     log: Callable[[str], None] | None = None,
     task_fn: TaskFn = run_variant,
     calibration: Calibration = None,
@@ -157,6 +159,7 @@ def run(
     record : write each variant's run folder (and recordings); default the sweep file's ``record``
     progress : progress bar on stderr; None = only on a terminal
     plot_timing : also plot the timing metrics in ``metrics_vs_*`` (wall time, real-time factor, ...); default the sweep file's ``plot_timing``
+    frf : also each variant's transmissibility Xs/Xd (``frf.csv``, ``plots/frf.png``: :mod:`twin.sweep.frf`); default the sweep file's ``frf``
     log : called with one-line messages (default: silent)
     task_fn : runs one task (tests inject failures here)
     calibration : the rig parameter set of every variant: True calibrated, False built-in, a parameter file, None as
@@ -167,6 +170,7 @@ def run(
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     out = Path(out) if out is not None else Path("sweeps") / spec.name
     record = spec.record if record is None else record
+    frf = spec.frf if frf is None else frf
     variants = generate(spec)
     dims = dimensions(spec)
 
@@ -225,6 +229,7 @@ def run(
     # reuse finished variants; one task per distinct scenario still to run
     source = source_fingerprint()
     todo: dict[str, list[int]] = {}
+    frfs: dict[str, dict] = {}  # variant key -> its outcome's frf / frf_note
     reused = 0
     stale = 0
     for i, key in enumerate(keys):
@@ -233,16 +238,19 @@ def run(
         hit = None if fresh else cache.get(key)
         if hit is not None and record and not (folder_of(key) / "metrics.json").exists():
             hit = None  # recording asked for, and this variant has none yet
+        if hit is not None and frf and "frf" not in hit and "frf_note" not in hit:
+            hit = None  # a transmissibility asked for, and this variant ran without one
         if hit is not None:
             stale += hit.get("source") != source
             _fill(rows[i], hit, loaded[i], cached=True)
+            frfs[key] = {k: hit[k] for k in ("frf", "frf_note") if k in hit}
             if record:
                 rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
             reused += 1
         else:
             todo.setdefault(key, []).append(i)
     task_keys = list(todo)
-    tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None) for k in task_keys]
+    tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None, frf) for k in task_keys]
 
     backend = make_backend(task_fn, workers, scheduler)
     result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
@@ -274,6 +282,7 @@ def run(
             if record and (folder_of(key) / "metrics.json").exists():
                 rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
         cache.put(key, {**outcome, "source": source})
+        frfs[key] = {k: outcome[k] for k in ("frf", "frf_note") if k in outcome}
         version = outcome.get("twin_version")
         if version and version != __version__ and not any("twin version" in w for w in result.warnings):
             result.warnings.append(f"variants ran on twin version {version} while this is {__version__}; install the same version on every worker")
@@ -316,6 +325,7 @@ def run(
         "scheduler": scheduler,
         "workers": getattr(backend, "workers", None),
         "record": record,
+        "frf": frf,
         "fresh": fresh,
         "interrupted": result.interrupted,
         "started_utc": started,
@@ -325,6 +335,12 @@ def run(
     }
     metrics = sweep_metrics(loaded)
     result.files += table.write(out, dims, rows, meta, metrics, units)
+    base = next((ls for ls in loaded if ls is not None), None)
+    words = scenario_words(base, dims) if base is not None else ""
+    if frf:
+        from .frf import write_frf
+
+        result.files += write_frf(out, spec, dims, rows, units, frfs, title=f"{spec.name}: {words}", plots=plots, log=say)
     if spec.mode in SENSITIVITY and not result.interrupted:
         from .sensitivity import write_indices
 
@@ -348,6 +364,7 @@ def run(
                 log=say,
                 timing=spec.plot_timing if plot_timing is None else plot_timing,
                 metrics=metrics,
+                words=words,
             )
         except Exception as err:  # noqa: BLE001 - a plot problem must not lose the table
             result.warnings.append(f"plots not written: {type(err).__name__}: {err}")

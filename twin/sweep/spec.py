@@ -13,6 +13,7 @@ parameters to vary, each over any scenario key (the dotted keys and units of
     # controllers = [{type = "closed"}, {type = "fixed", voltage = "6.5 V"}]
     # record = false                  # each variant's run folder (also: twin sweep --record)
     # plot_timing = false             # wall time, real-time factor, ... in metrics_vs_* (also: --plot-timing)
+    # frf = false                     # each variant's Xs/Xd against frequency: frf.csv, plots/frf.png (also: --frf)
 
     [[parameter]]
     key = "rig.accumulator.volume"
@@ -60,7 +61,7 @@ SENSITIVITY = ("sobol", "morris")
 SENSITIVITY_KEYS = ("metrics", "levels")
 DEFAULT_SENSITIVITY_METRICS = ("rms_as_wk_m_s2", "rms_xs_m", "max_abs_xr_m")
 TOP_KEYS = (
-    "name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", *STUDY_KEYS, "metrics", "levels"
+    "name", "description", "base", "set", "mode", "samples", "seed", "controllers", "parameter", "record", "plot_timing", "frf", *STUDY_KEYS, "metrics", "levels"
 )  # fmt: skip
 PARAMETER_KEYS = ("key", "values", "min", "max", "num", "log", "tie")
 MAX_VARIANTS = 100_000  # refuse sweeps larger than this before generating them
@@ -159,6 +160,7 @@ class SweepSpec:
     parameters: list[Parameter] = field(default_factory=list)
     record: bool = False
     plot_timing: bool = False  # metrics_vs_* also draws the timing metrics (wall time, real-time factor, simulated time, latencies)
+    frf: bool = False  # each variant's transmissibility Xs/Xd: frf.csv and plots/frf.png (:mod:`twin.sweep.frf`)
     text: str = ""
 
     @property
@@ -361,6 +363,9 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
     plot_timing = raw.get("plot_timing", False)
     if not isinstance(plot_timing, bool):
         raise _fail(source, "plot_timing", f"expected true or false, got {plot_timing!r}")
+    frf = raw.get("frf", False)
+    if not isinstance(frf, bool):
+        raise _fail(source, "frf", f"expected true or false, got {frf!r}")
     controllers = raw.get("controllers")
     if controllers is not None:
         if not isinstance(controllers, list) or not controllers:
@@ -426,6 +431,7 @@ def parse(raw: dict[str, Any], source: str, base_dir: Path) -> SweepSpec:
         parameters=parameters,
         record=record,
         plot_timing=plot_timing,
+        frf=frf,
         study=study,
         metrics=metrics,
         levels=levels,

@@ -52,20 +52,32 @@ def _where(err: BaseException) -> str:
     return where
 
 
-def make_task(loaded, key: str, record_dir: str | None) -> dict[str, Any]:
-    """The task for one resolved variant (``loaded``: a LoadedScenario).
+def make_task(loaded, key: str, record_dir: str | None, frf: bool = False) -> dict[str, Any]:
+    """The task for one resolved variant (``loaded``: a LoadedScenario; ``frf``: also return its transmissibility as
+    ``frf``, :class:`twin.files.report.response.Transmissibility` as a dict, or why there is none as ``frf_note``).
 
     The validated scenario itself travels (pickled), not its text: the worker
     runs exactly what the sweep hashed, whatever its environment would resolve
     differently (e.g. ``TWIN_CALIBRATION`` on a Dask worker).
     """
-    return {"key": key, "loaded": loaded, "record_dir": record_dir}
+    return {"key": key, "loaded": loaded, "record_dir": record_dir, "frf": frf}
 
 
 def _with_variant_header(loaded):
     """``loaded`` with a first line in its scenario text saying it is a sweep variant and its overrides."""
     header = "# twin sweep variant: the base scenario below with --set " + " --set ".join(loaded.overrides) + "\n"
     return loaded.model_copy(update={"text": header + loaded.text})
+
+
+def _frf(run) -> dict[str, Any]:
+    """The run's transmissibility (``frf``) or why it has none (``frf_note``), as plain data."""
+    from dataclasses import asdict
+
+    from ..files.report.response import transmissibility
+
+    scenario = run.loaded.scenario
+    h = transmissibility(run.channels, scenario.settle_time, getattr(scenario, "excitation", None))
+    return {"frf_note": h} if isinstance(h, str) else {"frf": asdict(h)}
 
 
 def run_variant(task: dict[str, Any]) -> dict[str, Any]:
@@ -99,6 +111,8 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
             e = terminal[-1]
             out["error"] = _one_line(f"{e.name} at {e.time_s:.3f} s: {e.detail}")
             out["stop_time_s"] = e.time_s
+        if task.get("frf"):
+            out.update(_frf(run))
         if task.get("record_dir"):
             try:
                 write_folder(run, task["record_dir"])
