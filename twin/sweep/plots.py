@@ -53,6 +53,8 @@ MEASURED = ("completed", *STOPPED)  # the statuses whose rows carry metrics
 GROUP_COLOURS = tuple(f"C{i}" for i in range(10) if i != 3)  # the default cycle without its red: red marks the stopped variants
 HEATMAP_METRICS = ("rms_as_wk_m_s2", "vdv_m_s1_75", "isolation_ratio", "max_abs_xr_m", "rms_xs_m", "bumpstop_hits")
 """The heat map's panels, comfort first (ISO 2631-1 Wk-weighted RMS and VDV of the carrier acceleration)."""
+COMFORT_FIRST = ("rms_as_wk_m_s2", "vdv_m_s1_75", "rms_as_m_s2")
+"""The metrics ``metrics_vs_*`` draws first: ride comfort (ISO 2631-1), then the carrier's plain RMS acceleration."""
 MIN_RELATIVE_SPAN = 10.0
 """Per cent: a heat map's colour scale spans at least this much above its lowest value."""
 CONSTANT_SPREAD = 1e-3
@@ -231,6 +233,7 @@ def metrics_vs(
     constant = [m for m in shown if is_constant([r[m] for r in done if _num(r.get(m))])]
     shown = [m for m in shown if m not in constant] or shown
     constant = [m for m in constant if m not in shown]
+    shown = [m for m in COMFORT_FIRST if m in shown] + [m for m in shown if m not in COMFORT_FIRST]
     nrows = math.ceil(len(shown) / cols)
     fig = _figure(4.2 * cols, 3.0 * nrows + 0.7)
     n_hit = sum(1 for r in rows if hit_stops(r))
@@ -268,15 +271,15 @@ def metrics_vs(
                 ax.plot([p[0] for p in stopped], [p[1] for p in stopped], "x", ms=6, mew=1.5, color="red")
             drawn += [p[1] for p in ok] + [p[1] for p in stopped]
         missing = sum(1 for r in rows if not _num(r.get(metric)))
-        title = ylabel + (f"  ({missing} without a value)" if missing else "")
+        panel = ylabel + (f"  ({missing} without a value)" if missing else "")
         ax.ticklabel_format(axis="y", useOffset=False)
         flat = constant_limits(drawn)
         if flat is not None:
             ax.set_ylim(*flat)
-            title += f"  — constant {drawn[0]:.4g}"
+            panel += f"  — constant {drawn[0]:.4g}"
         if metric in STROKE_METRICS and drawn:
             _stop_line(ax, stroke_m, max(drawn))
-        ax.set_title(title, fontsize=9)
+        ax.set_title(panel, fontsize=9)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
         axis.dress(ax)
@@ -298,13 +301,15 @@ def metrics_vs(
         handles.append(h)
         labels.append(f"{STOPPED_LABEL} ({n_stopped}; value at the stop)")
     if handles:
-        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.975), ncol=min(len(labels), 5), fontsize=8, frameon=False)
+        below = 1 - (0.1 + 0.2 * (2 if constant else 1)) / fig.get_figheight()  # under the title's lines
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, below), ncol=min(len(labels), 5), fontsize=8, frameon=False)
     note = f"; not shown (no metrics): {tally(left)}" if left else ""
     heading = [f"{title + ': ' if title else ''}metrics against {axis.label}{note}"]
     if constant:
         heading.append("the same in every variant: " + "; ".join(f"{metric_label(m).words} {constant_value(done, m)}" for m in constant))
     fig.suptitle("\n".join(heading), y=0.997, fontsize=10)
-    top = 1 - (0.55 + 0.2 * len(heading)) / fig.get_figheight()
+    legend_rows = math.ceil(len(handles) / 5) if handles else 0
+    top = 1 - (0.45 + 0.2 * len(heading) + 0.18 * legend_rows) / fig.get_figheight()
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.06, top=top, wspace=0.22, hspace=0.42)  # tight_layout costs ~1 s here
     return _save(fig, folder / f"metrics_vs_{_safe(key)}.png")
 
