@@ -12,6 +12,7 @@ import pytest
 from tests.conftest import make_scenario
 from twin import compare
 from twin.cli import main
+from twin.control import specs
 from twin.scenario import ScenarioError
 
 BASE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.2 in", "frequency": "11 rad/s"}}
@@ -29,12 +30,12 @@ BASE = {"duration": 1.0, "excitation": {"type": "sine", "amplitude": "0.2 in", "
     ],
 )
 def test_parse_controller(spec, table):
-    assert compare.parse_controller(spec) == table
+    assert specs.parse_controller(spec) == table
 
 
 def test_bad_controller_spec_is_a_scenario_error():
     with pytest.raises(ScenarioError, match="closed takes key=value"):
-        compare.parse_controller("closed:7")
+        specs.parse_controller("closed:7")
     with pytest.raises(ScenarioError, match="controller"):
         compare.variants(make_scenario(BASE), ["fixed:12V"], False)  # 12 V is out of the driver's range
 
@@ -148,7 +149,8 @@ def test_cli_compare_custom_frequencies_densified_and_recorded(tmp_path, capsys)
 
 def test_a_variant_takes_the_name_its_label_gives_it():
     """Issue 28 item 1: +label=NAME names a variant in the table, the files and the pictures instead of its whole spec."""
-    from twin.compare import parse_controller, variants
+    from twin.compare import variants
+    from twin.control.specs import parse_controller
     from twin.scenario import ScenarioError, load
 
     assert parse_controller("closed+label=shut") == {"type": "closed", "label": "shut"}

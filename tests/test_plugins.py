@@ -13,7 +13,7 @@ import pytest
 from tests.conftest import short_sine
 from twin import compare, run_scenario, sweep
 from twin.cli import main
-from twin.control import Controller, plugins
+from twin.control import Controller, plugins, specs
 from twin.rig.channels import CHANNEL_NAMES
 from twin.scenario import ScenarioError, load, load_text
 from twin.sweep import table
@@ -197,15 +197,15 @@ def test_a_failing_update_exits_1_with_valid_files(tmp_path, capsys):
 
 
 def test_compare_parses_and_runs_a_plugin_spec(tmp_path, monkeypatch):
-    assert compare.parse_controller("python:controllers/my_law.py:MyLaw+gain=2.5+q='1 m'+rate=500") == {
+    assert specs.parse_controller("python:controllers/my_law.py:MyLaw+gain=2.5+q='1 m'+rate=500") == {
         "type": "python",
         "class": "controllers/my_law.py:MyLaw",
         "params": {"gain": 2.5, "q": "'1 m'"},
         "rate": 500.0,
     }
-    assert compare.parse_controller("python:my-law") == {"type": "python", "class": "my-law"}
+    assert specs.parse_controller("python:my-law") == {"type": "python", "class": "my-law"}
     with pytest.raises(ScenarioError, match="expected \\+key=value"):
-        compare.parse_controller("python:law.py:Held+voltage")
+        specs.parse_controller("python:law.py:Held+voltage")
     loaded = load(_scenario(tmp_path))
     monkeypatch.chdir(tmp_path)  # a compare spec's relative file starts at the current directory
     results = compare.run(loaded, ["fixed:7V", "python:law.py:Held+voltage=7 V", "python:law.py:Failing"], workers=2)

@@ -116,3 +116,36 @@ def test_a_swept_quantity_comes_back_in_si_and_in_the_unit_the_sweep_gave(tmp_pa
     assert table.column("rig.accumulator.volume").to_pylist() == pytest.approx([2 * 3.785411784e-3, 5 * 3.785411784e-3])
     assert table.column("rig.accumulator.volume [gal]").to_pylist() == pytest.approx([2.0, 5.0])
     assert table.schema.field("rig.accumulator.volume [gal]").metadata[b"unit"] == b"gal"
+
+
+def test_a_sweep_from_python_takes_specs_tables_instances_and_factories(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    spec = sweep.load({"base": "scenarios/default.toml", "set": SHORT, "parameter": [{"key": "rig.carrier.mass", "values": ["200 kg", "260 kg"]}]})
+    controllers = ["closed", {"type": "fixed", "voltage": "7 V", "label": "table"}, _Seven(1000.0), _seven]
+    result = sweep.run(spec, tmp_path / "out", workers=1, plots=False, controllers=controllers)
+    labels = [row["controller"] for row in result.rows]
+    assert labels == ["closed", "closed", "table", "table", "seven", "seven", "_seven", "_seven"]
+    assert {row["status"] for row in result.rows} == {"completed"}
+    xs = {(row["controller"], row["rig.carrier.mass"]): row["rms_xs_m"] for row in result.rows}
+    assert xs[("table", 200.0)] == xs[("seven", 200.0)] == xs[("_seven", 200.0)] != xs[("closed", 200.0)]  # one 7 V law, three ways
+    assert xs[("seven", 200.0)] != xs[("seven", 260.0)]
+    assert len(list((tmp_path / "out" / "cache").glob("*.json"))) == 4  # the objects' runs are not cached: an object is no key
+    again = sweep.run(spec, tmp_path / "out", workers=1, plots=False, controllers=controllers)
+    assert (again.reused, again.executed) == (4, 4)
+
+
+@pytest.mark.parametrize(
+    "controllers, message",
+    [
+        ([_Seven], "the class itself: give an instance"),
+        ([_Seven(500.0)], "controllers: seven: .*controller.rate: expected the rate of the controller given"),
+        (["closed", "closed"], "two entries are labelled alike"),
+    ],
+    ids=["a class", "a rate that is not the scenario's", "one label twice"],
+)
+def test_a_controller_a_sweep_cannot_take_is_named_before_any_run(controllers, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    spec = sweep.load({"base": "scenarios/default.toml", "set": SHORT, "parameter": [{"key": "rig.carrier.mass", "values": ["200 kg"]}]})
+    with pytest.raises(sweep.SweepError, match=message):
+        sweep.run(spec, tmp_path / "out", workers=1, plots=False, controllers=controllers)
+    assert not (tmp_path / "out" / "cache").exists()

@@ -11,9 +11,9 @@ import pytest
 
 import twin
 from tests.test_rig_description import _cli
-from twin.compare import parse_controller
 from twin.control.modal_skyhook import ModalSkyhook
 from twin.control.rig_controller import Readings, RigView, SpringUnit
+from twin.control.specs import parse_controller
 
 ROOT = Path(__file__).resolve().parent.parent
 BEAM = ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"

@@ -196,13 +196,6 @@ def build(loaded: LoadedScenario, controller: Controller | None = None, carrier_
 
     check_steps(loaded)
     check_memory(loaded)
-    rate = loaded.scenario.controller.rate
-    if controller is not None and abs(controller.rate - rate) > 1e-9 * rate:
-        raise loaded.error(
-            "controller.rate",
-            f"expected the rate of the controller given ({type(controller).__name__}, "
-            f"{controller.rate:g} Hz), got {rate:g} Hz; build the controller with the scenario's rate",
-        )
     try:
         return Simulation(loaded, carrier_load=carrier_load, controller=controller)
     except ScenarioError:
@@ -362,7 +355,8 @@ def run_scenario(
 
 def given_controller_problem(controller: Any, loaded: LoadedScenario) -> None:
     """ScenarioError on ``controller`` for a controller given to :func:`run_scenario` that is not a built one: the class
-    itself, an object of neither interface, one whose ``__init__`` did not call the base class's (no ``rate``)."""
+    itself, an object of neither interface, one whose ``__init__`` did not call the base class's (no ``rate``), one
+    built for another rate than the scenario's controller's."""
     from .control.base import Controller as SpringController
     from .control.rig_controller import RigController
 
@@ -375,6 +369,13 @@ def given_controller_problem(controller: Any, loaded: LoadedScenario) -> None:
     if not isinstance(getattr(controller, "rate", None), (int, float)):
         base = "RigController" if isinstance(controller, RigController) else "Controller"
         raise loaded.error("controller", f"{type(controller).__name__} must call {base}.__init__(self, rate) (it has no rate)")
+    rate = loaded.scenario.controller.rate
+    if abs(controller.rate - rate) > 1e-9 * rate:
+        raise loaded.error(
+            "controller.rate",
+            f"expected the rate of the controller given ({type(controller).__name__}, "
+            f"{controller.rate:g} Hz), got {rate:g} Hz; build the controller with the scenario's rate",
+        )
 
 
 def is_network(loaded: LoadedScenario) -> bool:

@@ -246,10 +246,11 @@ def batch_folders(names: list[str], out: Path | None) -> list[Path]:
 
 def _compare(args: argparse.Namespace) -> int:
     from . import compare
+    from .control.specs import split_specs
     from .util.naming import stamped_folder
 
     loaded = load(args.scenario, args.set, calibration=_calibration(args))
-    controllers = compare.split_specs(args.controllers)
+    controllers = split_specs(args.controllers)
     if not controllers:
         raise UsageError(f"--controllers {args.controllers!r}: expected at least one controller spec, e.g. closed,fixed:7V,hybrid")
     frequencies = None if args.frequencies is None else compare.parse_frequencies(args.frequencies) if args.frequencies else compare.FREQUENCIES_RAD_S

@@ -41,14 +41,14 @@ import csv
 import io
 import json
 import math
-import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .control.specs import Controllers, controller_entries
 from .scenario import LoadedScenario, ScenarioError, load_dict
 from .scenario.metric_names import METRIC_NAMES
 from .util.atomic import save_figure, write_text
@@ -58,19 +58,6 @@ FREQUENCIES_RAD_S = (5.0, 8.5, 11.0, 14.1, 25.0, 30.0)  # thesis §7.3.1
 MAX_FREQUENCIES = 60  # a longer --frequencies list is a typing error, not a study
 CROSSOVER_POINTS = 3  # frequencies added between the two around each crossing of RMS Xs/Xd = 1 (twin compare's default)
 SINE_AMPLITUDE = "1 in"
-SHORTHAND = {
-    "fixed": "voltage",
-    "skyhook": "mode",
-    "groundhook": "mode",
-    "modal_skyhook": "mode",
-    "hybrid": "mapping",
-    "hinf": "mapping",
-    "external": "address",
-    "decentralized": "law.type",
-}
-SPEC_START = re.compile(r"\s*[A-Za-z_][\w-]*\s*(?::|$)")  # where a spec can start: TYPE, then ":" or the end
-SETTING = re.compile(r"\+(?=\s*[A-Za-z_][\w.]*\s*=)")  # a "+" that starts a key=value (or table.key=value) setting
-PLUGIN_CLASS = re.compile(r".*?:[A-Za-z_]\w*(?=\+|$)|[^+:]*(?=\+|$)")  # a python: spec's class: up to the first ":Name" before "+" or the end
 TABLE_METRICS = (
     ("rms_xd_m", "RMS Xd [mm]", 1e3),
     ("rms_xs_m", "RMS Xs [mm]", 1e3),
@@ -85,100 +72,6 @@ TABLE_METRICS = (
     ("valve_voltage_rms_v", "RMS V [V]", 1.0),
     ("realtime_factor", "real-time x", 1.0),
 )
-
-
-def split_specs(text: str) -> list[str]:
-    """``"closed,fixed:7V"`` -> ``["closed", "fixed:7V"]``: a comma starts a spec only where one can start (module docstring)."""
-    specs: list[str] = []
-    for piece in text.split(","):
-        if specs and not (SPEC_START.match(piece) or not piece.strip()):
-            specs[-1] += "," + piece
-        else:
-            specs.append(piece)
-    return [spec.strip() for spec in specs if spec.strip()]
-
-
-def parse_controller(spec: str) -> dict:
-    """``"fixed:7V"`` -> ``{"type": "fixed", "voltage": "7V"}`` (see the module docstring)."""
-    spec = spec.strip()
-    kind, _, rest = spec.partition(":")
-    if kind == "python":
-        return _python_controller(spec, rest)
-    if not kind:
-        raise ScenarioError(f"--controllers {spec!r}: expected TYPE, TYPE:VALUE or TYPE:key=value+key=value")
-    if SETTING.search(kind):  # TYPE+key=value, no ":" (closed+label=shut)
-        kind, _, settings = kind.partition("+")
-        rest = "+" + settings + (":" + rest if rest else "")
-    table: dict = {"type": kind}
-    if not rest:
-        return table
-    for part in SETTING.split(rest):
-        if not part:
-            continue  # before a leading "+"
-        key, eq, value = part.partition("=")
-        if not eq:
-            if kind not in SHORTHAND:
-                raise ScenarioError(f"--controllers {spec!r}: {kind} takes key=value settings, not a bare value")
-            key, value = SHORTHAND[kind], part
-        value = value.strip()
-        *tables, name = key.strip().split(".")  # law.c_sky=2000: a key of a table inside the controller's
-        into = table
-        for part in tables:
-            into = into.setdefault(part, {})
-            if not isinstance(into, dict):
-                raise ScenarioError(f"--controllers {spec!r}: {part!r} is a value, not a table")
-        try:
-            into[name] = int(value) if name == "mapping" else float(value)
-        except ValueError:
-            into[name] = value
-    return table
-
-
-def _python_controller(spec: str, rest: str) -> dict:
-    """``python:CLASS+key=value+...`` -> a ``type = "python"`` table: ``rate`` sets ``controller.rate``, other keys its ``params``."""
-    found = PLUGIN_CLASS.match(rest)
-    where = found.group(0) if found else ""
-    if not where.strip():
-        raise ScenarioError(f"--controllers {spec!r}: expected python:file.py:Class, python:module:Class or python:entry-point-name")
-    first, *settings = SETTING.split(rest[len(where) :])
-    if first:
-        raise ScenarioError(f"--controllers {spec!r}: expected +key=value after the class, got {first!r}")
-    table: dict = {"type": "python", "class": where.strip()}
-    params: dict = {}
-    for part in settings:
-        key, _, value = part.partition("=")
-        value = value.strip()
-        try:
-            number: float | str = float(value)
-        except ValueError:
-            number = value
-        if key.strip() == "rate":
-            table["rate"] = number
-        else:
-            params[key.strip()] = number
-    if params:
-        table["params"] = params
-    return table
-
-
-def labelled(table: dict, spec: str) -> tuple[dict, str]:
-    """``table`` without its ``label`` setting (``+label=NAME``: a plugin's goes into its params), and the variant's
-    label: that name, or the spec as given."""
-    table = dict(table)
-    label = table.pop("label", None)
-    params = table.get("params")
-    if isinstance(params, dict) and "label" in params:
-        params = dict(params)
-        label = params.pop("label")
-        table["params"] = params
-        if not params:
-            table.pop("params")
-    if label is None:
-        return table, spec
-    text = str(label).strip()
-    if not text or "," in text:
-        raise ScenarioError(f"--controllers {spec!r}: +label= expects a name without commas, got {label!r}")
-    return table, text
 
 
 def from_current_directory(table: dict, cwd: Path) -> dict:
@@ -295,11 +188,6 @@ def _frequency_list(frequencies: bool | Sequence[float]) -> tuple[float, ...]:
     return tuple(frequencies) if frequencies else ()
 
 
-Controllers = Sequence[Any] | Mapping[str, Any]
-"""What :func:`run` compares: specs (``"fixed:7V"``), controller tables (``{"type": "fixed", "voltage": "7 V"}``, a
-``label`` key names it), controller instances or zero-argument factories of one; or a mapping of labels to any of them."""
-
-
 def variants(loaded: LoadedScenario, controllers: Controllers, frequencies: bool | Sequence[float]) -> list[Variant]:
     """One variant per controller (and per frequency with ``frequencies``: True for the §7.3.1 set, or a list [rad/s]),
     each validated here before any runs, with the base scenario's calibration choice and folder (ride files). A
@@ -308,7 +196,7 @@ def variants(loaded: LoadedScenario, controllers: Controllers, frequencies: bool
     base = dict(loaded.raw)
     ws = _frequency_list(frequencies)
     labels: list[str] = []
-    for label, table, obj in _entries(controllers):
+    for label, table, obj in controller_entries(controllers):
         if label in labels:
             raise ScenarioError(f"--controllers: two variants are labelled {label!r}: give each its own +label=...")
         labels.append(label)
@@ -329,33 +217,6 @@ def variants(loaded: LoadedScenario, controllers: Controllers, frequencies: bool
         )
         for label, w, raw, obj in tables
     ]
-
-
-def _entries(controllers: Controllers) -> list[tuple[str, dict | None, Any]]:
-    """``(label, controller table or None, controller object or None)`` of each item of ``controllers``."""
-    from .control.base import Controller
-    from .control.rig_controller import RigController
-
-    items = list(controllers.items()) if isinstance(controllers, Mapping) else [(None, c) for c in controllers]
-    out: list[tuple[str, dict | None, Any]] = []
-    for given, item in items:
-        if isinstance(item, str):
-            table, label = labelled(parse_controller(item), item)
-            out.append((given or label, table, None))
-        elif isinstance(item, Mapping):
-            table, label = labelled(dict(item), str(item.get("type", "")))
-            out.append((given or label, table, None))
-        elif isinstance(item, (Controller, RigController)):
-            out.append((given or str(getattr(item, "name", "") or type(item).__name__), None, item))
-        elif callable(item) and not isinstance(item, type):
-            out.append((str(given or getattr(item, "__name__", "controller")), None, item))
-        else:
-            raise ScenarioError(
-                f"controllers: expected a spec ('fixed:7V'), a controller table, a Controller instance or a zero-argument factory of one, "
-                f"got {item!r}"
-                + (" (the class itself: give an instance, or the class as a factory with lambda: Class(rate))" if isinstance(item, type) else "")
-            )
-    return out
 
 
 def run(

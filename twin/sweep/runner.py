@@ -37,7 +37,7 @@ from .cache import Cache, source_fingerprint, variant_key
 from .labels import scenario_words
 from .pareto import clear_front
 from .spec import SENSITIVITY, SweepError, SweepSpec, _split_quantity
-from .variants import Variant, dimensions, generate
+from .variants import Variant, dimensions, generate, with_controllers
 from .worker import make_task, run_variant
 
 FAILED_STATUSES = ("error", "controller_error", "invalid", "crashed", "pending")  # the twin gave no answer for these
@@ -118,6 +118,30 @@ def _resolved_value(resolved: dict, key: str):
     return _lookup(resolved, key)
 
 
+def _check_objects(variants: list[Variant], loaded: list[LoadedScenario | None]) -> None:
+    """A controller object the runs could not take, named before any run (:func:`twin.api.given_controller_problem`:
+    the class itself, no ``rate``, another rate than the scenario's), as a SweepError; each object checked once."""
+    from ..api import given_controller_problem
+    from .worker import instance_of
+
+    seen: set[str] = set()
+    for v, ls in zip(variants, loaded):
+        if v.controller_object is None or ls is None or v.controller in seen:
+            continue
+        seen.add(str(v.controller))
+        try:
+            given_controller_problem(instance_of(v.controller_object), ls)
+        except ScenarioError as err:
+            raise SweepError(f"controllers: {v.controller}: {err}") from None
+
+
+def object_key(loaded: LoadedScenario, variant: Variant) -> str:
+    """The key of a variant whose controller is a Python object: its scenario's and the object's label (never cached)."""
+    import hashlib
+
+    return "object-" + hashlib.sha256(f"{variant_key(loaded)}|{variant.controller}".encode()).hexdigest()
+
+
 def sweep_metrics(loaded: list) -> list[str]:
     """The metrics of the results table: the single circuit's (:data:`twin.scenario.metric_names.METRIC_NAMES`), or,
     when variants run on network rigs, theirs (:func:`twin.rig.description.channels.metric_names`, in order, each once)."""
@@ -144,6 +168,7 @@ def run(
     plots: bool = True,
     plot_timing: bool | None = None,
     frf: bool | None = None,
+    controllers: Any = None,
     log: Callable[[str], None] | None = None,
     task_fn: TaskFn = run_variant,
     calibration: Calibration = None,
@@ -160,6 +185,10 @@ def run(
     progress : progress bar on stderr; None = only on a terminal
     plot_timing : also plot the timing metrics in ``metrics_vs_*`` (wall time, real-time factor, ...); default the sweep file's ``plot_timing``
     frf : also each variant's transmissibility Xs/Xd (``frf.csv``, ``plots/frf.png``: :mod:`twin.sweep.frf`); default the sweep file's ``frf``
+    controllers : the controller dimension instead of the sweep file's (:func:`.variants.with_controllers`): specs,
+        tables, controller instances or zero-argument factories, or a dict from labels to them; objects run in this
+        process one after another (a notebook's class need not pickle) and are never cached (an object in memory is
+        not a key)
     log : called with one-line messages (default: silent)
     task_fn : runs one task (tests inject failures here)
     calibration : the rig parameter set of every variant: True calibrated, False built-in, a parameter file, None as
@@ -171,6 +200,8 @@ def run(
     out = Path(out) if out is not None else Path("sweeps") / spec.name
     record = spec.record if record is None else record
     frf = spec.frf if frf is None else frf
+    if controllers is not None:
+        spec = with_controllers(spec, controllers)
     variants = generate(spec)
     dims = dimensions(spec)
 
@@ -191,7 +222,7 @@ def run(
         }
         try:
             ls = load_scenario(spec.base, v.overrides, calibration=calibration)
-            key = variant_key(ls)
+            key = variant_key(ls) if v.controller_object is None else object_key(ls, v)
             resolved = dump_resolved(ls)
         except ScenarioError as err:
             ls, key, resolved = None, None, None
@@ -208,6 +239,7 @@ def run(
         loaded.append(ls)
         keys.append(key)
         rows.append(row)
+    _check_objects(variants, loaded)
     if variants and len(errors) == len(variants):
         raise SweepError(f"{spec.source}: every variant is invalid; the first: {errors[0]}")
     if spec.mode in SENSITIVITY:  # the metrics to analyse: names the runs give, checked before any runs
@@ -235,7 +267,7 @@ def run(
     for i, key in enumerate(keys):
         if key is None:
             continue
-        hit = None if fresh else cache.get(key)
+        hit = None if fresh or variants[i].controller_object is not None else cache.get(key)
         if hit is not None and record and not (folder_of(key) / "metrics.json").exists():
             hit = None  # recording asked for, and this variant has none yet
         if hit is not None and frf and "frf" not in hit and "frf_note" not in hit:
@@ -250,7 +282,10 @@ def run(
         else:
             todo.setdefault(key, []).append(i)
     task_keys = list(todo)
-    tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None, frf) for k in task_keys]
+    objects = {k: variants[todo[k][0]].controller_object for k in task_keys if variants[todo[k][0]].controller_object is not None}
+    task_keys = [k for k in task_keys if k not in objects] + list(objects)  # the objects' tasks last, run here
+    tasks = [make_task(loaded[todo[k][0]], k, str(folder_of(k)) if record else None, frf, objects.get(k)) for k in task_keys]
+    on_workers = len(task_keys) - len(objects)
 
     backend = make_backend(task_fn, workers, scheduler)
     result = SweepRun(spec=spec, out=out, dims=dims, rows=rows, backend=backend.name, reused=reused)
@@ -281,7 +316,8 @@ def run(
             _fill(rows[i], outcome, loaded[i], cached=False)
             if record and (folder_of(key) / "metrics.json").exists():
                 rows[i]["run_folder"] = str(folder_of(key).relative_to(out))
-        cache.put(key, {**outcome, "source": source})
+        if key not in objects:
+            cache.put(key, {**outcome, "source": source})
         frfs[key] = {k: outcome[k] for k in ("frf", "frf_note") if k in outcome}
         version = outcome.get("twin_version")
         if version and version != __version__ and not any("twin version" in w for w in result.warnings):
@@ -292,7 +328,9 @@ def run(
         bar.update(1)
 
     try:
-        backend.run(tasks, on_outcome)
+        backend.run(tasks[:on_workers], on_outcome)
+        for t in range(on_workers, len(tasks)):  # controller objects, in this process
+            on_outcome(t, task_fn(tasks[t]), 1)
     except KeyboardInterrupt:
         result.interrupted = True
     except BatchError as err:  # workers that cannot start, an unreachable scheduler: invalid set-up, one line

@@ -15,12 +15,12 @@ from .worker import run_variant
 def run(spec: SweepSpec, out: str | Path | None = None, **options: Any) -> SweepRun:
     """Run ``spec`` into ``out`` (default ``sweeps/<spec.name>``); ``options`` as :func:`twin.sweep.runner.run`
     takes them (an optimization uses ``workers``, ``scheduler``, ``fresh``, ``progress``, ``plots``, ``log``,
-    ``task_fn`` and ``calibration``; a sweep's ``record``, ``plot_timing`` and ``frf`` do not apply to it)."""
+    ``task_fn`` and ``calibration``; a sweep's ``record``, ``plot_timing``, ``frf`` and ``controllers`` do not apply to it)."""
     if spec.mode != "optimize":
         return run_variants(spec, out, **options)
     from .optimize import run_study
 
-    unused = {"record", "plot_timing", "frf"} & {k for k, v in options.items() if v}
+    unused = {"record", "plot_timing", "frf", "controllers"} & {k for k, v in options.items() if v}
     if unused:  # its trials keep no run folders: rerun a trial with its row's command
         raise SweepError(f"{spec.source}: mode: an optimization takes no {' or '.join(sorted(unused))} (rerun a trial with the command in its row)")
     return run_study(

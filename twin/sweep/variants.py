@@ -21,6 +21,18 @@ from .spec import Parameter, SweepSpec
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
+@dataclass(frozen=True)
+class NamedController:
+    """A controller dimension's entry given from Python (``twin.sweep.run(spec, controllers=[...])``) with its label:
+    a controller ``table``, or ``make``, a :class:`~twin.control.Controller` (or ``RigController``) instance or a
+    zero-argument factory of one, run in the sweep's own process in place of the base scenario's controller (whose
+    table, its rate, stays)."""
+
+    label: str
+    table: dict | None = None
+    make: Any = None
+
+
 @dataclass
 class Variant:
     """One point of a sweep."""
@@ -29,6 +41,7 @@ class Variant:
     overrides: list[str]  # --set items applied to the base scenario, in order
     values: dict[str, Any] = field(default_factory=dict)  # swept key -> value as written
     controller: str | None = None  # label of the controller entry, if the sweep lists controllers
+    controller_object: Any = None  # the entry's object (NamedController.make), run in the sweep's process
 
     @property
     def label(self) -> str:
@@ -69,7 +82,9 @@ def _show(value: Any) -> str:
 
 
 def controller_label(entry: Any) -> str:
-    """Short text for a controller entry: ``fixed voltage=6 V``, ``closed``, or its --set items."""
+    """Short text for a controller entry: ``fixed voltage=6 V``, ``closed``, its --set items or an object's label."""
+    if isinstance(entry, NamedController):
+        return entry.label
     if isinstance(entry, dict):
         rest = " ".join(f"{k}={_show(v)}" for k, v in entry.items() if k != "type")
         return f"{entry.get('type', '?')} {rest}".strip()
@@ -78,6 +93,8 @@ def controller_label(entry: Any) -> str:
 
 
 def _controller_overrides(entry: Any) -> list[str]:
+    if isinstance(entry, NamedController):  # an object: the base's [controller] table stays, the object runs at its rate
+        return [] if entry.table is None else [f"controller={toml_value(entry.table)}"]
     if isinstance(entry, dict):
         return [f"controller={toml_value(entry)}"]
     return [entry] if isinstance(entry, str) else list(entry)
@@ -158,8 +175,35 @@ def generate(spec: SweepSpec) -> list[Variant]:
             by_key = {q.key: q for q in spec.parameters}
             overrides += [f"{k}={toml_value(v)}" for key, value in point.items() for k, v in by_key[key].assignments(value)]
             label = controller_label(entry) if entry is not None else None
-            variants.append(Variant(len(variants) + 1, overrides, dict(point), label))
+            obj = entry.make if isinstance(entry, NamedController) else None
+            variants.append(Variant(len(variants) + 1, overrides, dict(point), label, obj))
     return variants
+
+
+def with_controllers(spec: SweepSpec, controllers: Any) -> SweepSpec:
+    """``spec`` with its controller dimension replaced by ``controllers``: what :func:`twin.compare.run` takes (specs
+    such as ``"fixed:7V"``, controller tables, instances or zero-argument factories, or a dict from labels to them;
+    :func:`twin.control.specs.controller_entries`), each a :class:`NamedController` with its label."""
+    from dataclasses import replace
+
+    from ..control.specs import controller_entries
+    from ..util.errors import ScenarioError
+    from .spec import SENSITIVITY, SweepError
+
+    if spec.mode in SENSITIVITY or spec.mode == "optimize":
+        raise SweepError(f"{spec.source}: controllers: mode {spec.mode!r} takes no controller dimension (run it once per controller)")
+    if any(p.key == "controller" for p in spec.parameters):
+        raise SweepError(f"{spec.source}: controllers: the sweep already varies 'controller' as a parameter; give one or the other")
+    try:
+        entries = controller_entries(controllers)
+    except ScenarioError as err:
+        raise SweepError(str(err)) from None
+    if not entries:
+        raise SweepError(f"{spec.source}: controllers: expected at least one controller")
+    labels = [label for label, _, _ in entries]
+    if len(set(labels)) != len(labels):
+        raise SweepError(f"{spec.source}: controllers: two entries are labelled alike ({', '.join(labels)}): give each its own label")
+    return replace(spec, controllers=[NamedController(label, table, obj) for label, table, obj in entries])
 
 
 def dimensions(spec: SweepSpec) -> list[str]:

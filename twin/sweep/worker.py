@@ -52,21 +52,33 @@ def _where(err: BaseException) -> str:
     return where
 
 
-def make_task(loaded, key: str, record_dir: str | None, frf: bool = False) -> dict[str, Any]:
+def make_task(loaded, key: str, record_dir: str | None, frf: bool = False, controller: Any = None) -> dict[str, Any]:
     """The task for one resolved variant (``loaded``: a LoadedScenario; ``frf``: also return its transmissibility as
-    ``frf``, :class:`twin.files.report.response.Transmissibility` as a dict, or why there is none as ``frf_note``).
+    ``frf``, :class:`twin.files.report.response.Transmissibility` as a dict, or why there is none as ``frf_note``;
+    ``controller``: a controller instance or a zero-argument factory of one to run in the scenario's controller's
+    place: such a task runs in the sweep's own process).
 
     The validated scenario itself travels (pickled), not its text: the worker
     runs exactly what the sweep hashed, whatever its environment would resolve
     differently (e.g. ``TWIN_CALIBRATION`` on a Dask worker).
     """
-    return {"key": key, "loaded": loaded, "record_dir": record_dir, "frf": frf}
+    return {"key": key, "loaded": loaded, "record_dir": record_dir, "frf": frf, "controller": controller}
 
 
 def _with_variant_header(loaded):
     """``loaded`` with a first line in its scenario text saying it is a sweep variant and its overrides."""
     header = "# twin sweep variant: the base scenario below with --set " + " --set ".join(loaded.overrides) + "\n"
     return loaded.model_copy(update={"text": header + loaded.text})
+
+
+def instance_of(given: Any) -> Any:
+    """A controller object to run: ``given`` itself, or a factory's fresh instance (None: the scenario's own)."""
+    from ..control.base import Controller
+    from ..control.rig_controller import RigController
+
+    if given is None or isinstance(given, (Controller, RigController)) or isinstance(given, type):
+        return given  # a class is refused by the run with its named error
+    return given()
 
 
 def _frf(run) -> dict[str, Any]:
@@ -97,7 +109,8 @@ def run_variant(task: dict[str, Any]) -> dict[str, Any]:
         from ..api import run_scenario, write_folder
 
         loaded = task["loaded"]
-        run = run_scenario(_with_variant_header(loaded) if task.get("record_dir") else loaded, progress=False)
+        controller = instance_of(task.get("controller"))
+        run = run_scenario(_with_variant_header(loaded) if task.get("record_dir") else loaded, progress=False, controller=controller)
         result = run.result
         out["metrics"] = run.metrics
         terminal = [e for e in result.events if e.terminal]
