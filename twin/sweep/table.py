@@ -150,7 +150,7 @@ def read(path: str | Path):
     if path.is_dir():
         path = path / "results.parquet"
     table = pq.read_table(path)
-    if "status" in table.schema.names:  # results written before the statuses were one vocabulary: "ok" is "completed"
+    if "status" in table.schema.names:  # results written before the statuses were one vocabulary: "ok" is "completed" (until 0.2)
         where = table.schema.get_field_index("status")
         status = table.column(where)
         renamed = pc.if_else(pc.equal(status, "ok"), pa.scalar("completed"), status)
