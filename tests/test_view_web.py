@@ -62,3 +62,43 @@ def test_twin_view_web_serves_the_recording_and_leaves_nothing_behind(recorded):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_rerun_s_first_run_notice_becomes_one_line_naming_its_opt_out_and_errors_pass():
+    import io
+
+    from twin.files.record.web_view import BANNER_NOTE, forward_stderr
+
+    banner = ["\n", "    Welcome to Rerun!\n", "\n", "    This open source library collects anonymous usage data to\n", "    Happy Rerunning!\n"]
+    out = io.StringIO()
+    forward_stderr(["[WARN] port in use\n", *banner, "Error: no such file x.rrd\n"], out)
+    assert out.getvalue() == f"[WARN] port in use\n{BANNER_NOTE}\nError: no such file x.rrd\n"
+
+
+def test_on_a_machine_that_never_ran_rerun_twin_view_web_shows_no_analytics_banner(recorded, tmp_path):
+    if rerun_executable() is None:
+        pytest.skip("no rerun executable")
+    import os
+
+    from twin.files.record.web_view import BANNER_NOTE
+
+    fresh = {**os.environ, "HOME": str(tmp_path), "XDG_CONFIG_HOME": str(tmp_path / "config"), "XDG_DATA_HOME": str(tmp_path / "data")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "twin", "view", str(recorded), "--web"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=fresh,
+        preexec_fn=default_stop_signals,
+    )
+    try:
+        assert "serving" in proc.stdout.readline()
+        note = proc.stderr.readline()  # waits as long as Rerun takes to print its first-run notice
+        assert note.strip() == BANNER_NOTE
+        proc.terminate()
+        _, rest = proc.communicate(timeout=60)
+        assert "Welcome to Rerun" not in rest and "anonymous usage data" not in rest
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -6,7 +6,9 @@ import os
 import subprocess
 import sys
 import threading
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TextIO
 
 from .live import LiveTarget, _free_ports, web_viewer_url
 from .viewer import find_recording, rerun_executable
@@ -37,8 +39,10 @@ def serve_web(recording: Path, port: int | None = None, *, out=None) -> int:
     print(f"serving {recording} to a browser at {web_viewer_url(target)} (loopback only; Ctrl-C stops)", file=out, flush=True)
     quiet = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}  # Rerun's INFO lines are not the twin's output
     server = subprocess.Popen(
-        command, stdin=subprocess.DEVNULL, env=quiet, start_new_session=True
+        command, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=quiet, start_new_session=True
     )  # its group: the rerun script and its viewer binary
+    relay = threading.Thread(target=forward_stderr, args=(server.stderr, sys.stderr), daemon=True)
+    relay.start()
     import signal
 
     previous = signal.signal(signal.SIGTERM, signal.default_int_handler) if threading.current_thread() is threading.main_thread() else None
@@ -51,6 +55,33 @@ def serve_web(recording: Path, port: int | None = None, *, out=None) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+BANNER_START = "Welcome to Rerun!"
+BANNER_END = "Happy Rerunning!"
+BANNER_NOTE = (
+    "twin: Rerun's first-run notice on its usage analytics is not shown here: read it with 'rerun analytics details', "
+    "switch the analytics off with 'rerun analytics disable'"
+)
+
+
+def forward_stderr(lines: Iterable[str], out: TextIO) -> None:
+    """Copy the Rerun server's stderr ``lines`` to ``out`` as they come, but for its first-run analytics notice (from
+    :data:`BANNER_START` to :data:`BANNER_END`, printed once per machine), which becomes the one line
+    :data:`BANNER_NOTE` naming Rerun's own opt-out; every other line (warnings, errors) passes unchanged."""
+    inside = False
+    for line in lines:
+        if not inside and line.strip() == BANNER_START:
+            inside = True
+            continue
+        if inside:
+            if line.strip() == BANNER_END:
+                inside = False
+                print(BANNER_NOTE, file=out, flush=True)
+            continue
+        if line.strip():
+            out.write(line)
+            out.flush()
 
 
 def _end_group(server: subprocess.Popen) -> None:
