@@ -288,7 +288,8 @@ def _compare(args: argparse.Namespace) -> int:
         if plot_metrics(
             [(v.label, r) for v, r in results],
             plot,
-            f"{loaded.scenario.name} under {len(results)} controllers (run time after the {loaded.scenario.settle_time:g} s settle time)",
+            f"{loaded.scenario.name}: {loaded.scenario.excitation.words()}, under {len(results)} controllers "
+            f"(metrics after the {loaded.scenario.settle_time:g} s settle time)",
             stroke_m=None if loaded.is_network else loaded.scenario.rig.spring.stroke,
         ):
             files.append(plot)

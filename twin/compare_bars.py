@@ -67,8 +67,8 @@ def plot_metrics(rows: list[tuple[str, dict]], path: Path, title: str, stroke_m:
         ax.set_title(lab.text, fontsize=9)
         ax.set_xlim(0, max(heights + [1e-12]) * 1.3)
         ax.grid(axis="x", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.09, right=0.98, top=1 - 0.9 / fig.get_figheight(), bottom=0.35 / fig.get_figheight())
+    fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_figheight())
+    fig.subplots_adjust(left=0.09, right=0.98, top=1 - (1.25 if top else 0.6) / fig.get_figheight(), bottom=0.35 / fig.get_figheight())
     save_figure(fig, path, dpi=110)
     return True
 

@@ -3,8 +3,8 @@ frequency, one curve per run) and :func:`draw_window` (Xs, Xr and As against tim
 ``compare.png`` (:mod:`twin.compare_bars`) and a sweep's ``frf.png`` (:mod:`twin.sweep.frf`).
 
 A transmissibility is drawn solid over its coherent bins (:data:`.response.COHERENCE_MIN`) and faint elsewhere; one
-taken at a sine's own frequencies (``method == "lines"``) as markers joined by a thin line, and a run coherent at
-fewer than :data:`CURVE_BINS` bins as markers alone.
+taken at a sine's own frequencies (``method == "lines"``) as markers joined by a thin line; a Welch estimate coherent
+at fewer than :data:`CURVE_BINS` bins (bins that pass by chance) not at all, its legend entry saying so.
 The magnitude axis is scaled to the coherent values, never to the faint ones (a bin of noise would blow it up);
 frequency is in Hz with rad/s on a second axis above.
 """
@@ -19,7 +19,7 @@ import numpy as np
 from .response import COHERENCE_MIN, TWO_PI, Transmissibility, Window
 
 CURVE_BINS = 3
-"""A run coherent at fewer bins than this has points, not a curve."""
+"""A Welch estimate coherent at fewer bins than this is not drawn."""
 
 
 def plain_log_ticks(axis) -> None:
@@ -64,14 +64,26 @@ def draw_transmissibility(ax, curves: Sequence[tuple[str, Any, Transmissibility]
         drawn += 1
         if h.method == "lines":
             ax.plot(f[ok], m[ok], "o-", color=colour, ms=5, lw=0.8, label=label)
-        elif ok.sum() < CURVE_BINS:
-            ax.plot(f[ok], m[ok], "o", color=colour, ms=6, label=label)
+        elif ok.sum() < CURVE_BINS:  # a Welch bin or two that pass by chance: no curve to believe
+            ax.plot([], [], color=colour, label=f"{label}: {int(ok.sum())} coherent bin{'s' if ok.sum() != 1 else ''}, not drawn")
+            drawn -= 1
+            continue
         else:
             if h.method == "welch":  # the bins of noise, faint (a sweep's have been left out)
                 ax.plot(f, m, color=colour, lw=0.6, alpha=0.25)
             ax.plot(f, np.where(ok, m, np.nan), color=colour, lw=1.5, label=label)
         solid.append(m[ok])
         at.append(f[ok])
+    if not drawn:
+        ax.text(
+            0.5,
+            0.5,
+            "no band where Xd and Xs are coherent:\na longer run, or a broadband excitation (a swept sine, a road)",
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+            fontsize=8,
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ylim = _limits(solid, log=True, pad=1.6)
