@@ -149,3 +149,24 @@ def test_a_controller_a_sweep_cannot_take_is_named_before_any_run(controllers, m
     with pytest.raises(sweep.SweepError, match=message):
         sweep.run(spec, tmp_path / "out", workers=1, plots=False, controllers=controllers)
     assert not (tmp_path / "out" / "cache").exists()
+
+
+def test_quantities_come_back_in_si_with_the_unit_the_user_gave_beside_them(tmp_path):
+    import json
+
+    import twin
+    from twin.scenario.written import is_quantity, written_quantities
+
+    run = twin.run_scenario(
+        ROOT / "scenarios" / "default.toml",
+        overrides={"rig.accumulator.volume": "2 gal", "duration": "1 s", "settle_time": "0.2 s"},
+        out=tmp_path / "run",
+        plots=False,
+        record=False,
+    )
+    assert run.loaded.scenario.rig.accumulator.volume == pytest.approx(2 * 3.785411784e-3)  # SI
+    assert run.as_written["rig.accumulator.volume"] == "2 gal" and run.as_written["controller.rate"] == "1 kHz"
+    resolved = json.loads((tmp_path / "run" / "scenario.resolved.json").read_text())
+    assert resolved["as_written"] == run.as_written and resolved["rig"]["accumulator"]["volume"] == pytest.approx(0.0075708235)
+    assert written_quantities({"excitation": {"table": "7.3", "type": "sum_of_sines"}, "cs": [{"v": "6 V"}], "t": 5}) == {"cs[1].v": "6 V"}
+    assert is_quantity("-3.5e3 Pa") and is_quantity("20 °C") and not is_quantity("7.3") and not is_quantity("hybrid")

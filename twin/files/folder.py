@@ -91,6 +91,15 @@ def scenario_origin(loaded: LoadedScenario) -> dict[str, str | None]:
     return {"source": str(loaded.path) if loaded.path is not None else None, "base_dir": str(loaded.base_dir.resolve())}
 
 
+def resolved_document(loaded: LoadedScenario) -> dict[str, Any]:
+    """The content of ``scenario.resolved.json``: the scenario resolved (SI, :func:`twin.scenario.dump_resolved`), its
+    overrides and provenance, its origin, and ``as_written``: every quantity it gave in a unit of its own, as given
+    (:func:`twin.scenario.written.written_quantities`: ``{"rig.accumulator.volume": "2 gal"}``)."""
+    from ..scenario.written import written_quantities
+
+    return {**dump_resolved(loaded), **run_provenance(loaded), **scenario_origin(loaded), "as_written": written_quantities(loaded.raw)}
+
+
 def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, verdicts: list[dict]) -> dict:
     """The content of ``metrics.json``; its ``warnings`` (:func:`twin.files.report.cautions.verdict_warnings`, after the
     scenario's own: bare numbers far from their defaults) say what a PASSED verdict does not."""
@@ -136,8 +145,7 @@ class FolderWriter:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
-        resolved = {**dump_resolved(loaded), **run_provenance(loaded), **scenario_origin(loaded)}
-        write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
+        write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved_document(loaded), indent=2, default=str).encode())
         self.inputs = MetricInputs(loaded.scenario.settle_time)
         s = loaded.scenario
         self.digest = PlotDigest(int(round(s.duration * s.controller.rate)) + 1, s.settle_time)

@@ -14,9 +14,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..scenario import dump_resolved
 from ..util.atomic import write_bytes, write_text
-from .folder import clear_run_files, run_provenance, scenario_origin
+from .folder import clear_run_files, resolved_document
 from .run_record import Run
 from .timeseries import TimeseriesWriter
 
@@ -26,8 +25,7 @@ def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool, rerun
     loaded = run.loaded
     clear_run_files(folder)
     write_bytes(folder / "scenario.toml", loaded.text.encode())
-    resolved = {**dump_resolved(loaded), **run_provenance(loaded), **scenario_origin(loaded)}
-    write_bytes(folder / "scenario.resolved.json", json.dumps(resolved, indent=2, default=str).encode())
+    write_bytes(folder / "scenario.resolved.json", json.dumps(resolved_document(loaded), indent=2, default=str).encode())
     write_text(folder / "rig.xml", xml)
     series = TimeseriesWriter(folder, list(run.result.channels))
     try:

@@ -71,6 +71,15 @@ class Run:
         return self.result.channels
 
     @property
+    def as_written(self) -> dict[str, str]:
+        """Every quantity the scenario (file and overrides) gave in a unit of its own, as given: ``{"rig.accumulator.volume":
+        "2 gal", "duration": "8 s"}`` beside the SI values of :attr:`loaded` (``run.loaded.scenario.rig.accumulator.volume``
+        is 0.00757 m³); also ``as_written`` in ``scenario.resolved.json``."""
+        from ..scenario.written import written_quantities
+
+        return written_quantities(self.loaded.raw)
+
+    @property
     def units(self) -> dict[str, str]:
         """SI unit of each channel (``"1"`` for a ratio and for a controller's signal whose name ends in no unit)."""
         from ..rig.channels import unit_of

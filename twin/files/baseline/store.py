@@ -221,7 +221,7 @@ def from_run(data: dict[str, Any], *, channels: list[str] | None = None, rate_hz
         "overrides": list(resolved.get("overrides") or document.get("overrides") or []),
         "calibration": run_provenance.get("calibration"),
         "calibration_file": run_provenance.get("calibration_file"),
-        "resolved": {key: value for key, value in resolved.items() if key not in ("overrides", "provenance", "source", "base_dir")},
+        "resolved": {key: value for key, value in resolved.items() if key not in ("overrides", "provenance", "source", "base_dir", "as_written")},
     }
     meta = {
         "format": FORMAT,
