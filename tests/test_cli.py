@@ -285,8 +285,9 @@ def test_spring_overpressure_interlock(tmp_path, capsys):
 
 
 def _isolation(summary: str) -> str:
-    """The isolation ratio a console summary prints, as the warnings write it (two decimals)."""
-    return f"{float(next(line.split()[-1] for line in summary.splitlines() if 'isolation RMS Xs/Xd' in line)):.2f}"
+    """The isolation ratio a console summary prints (the value after the name; a note about a ratio above 1 follows
+    it), as the warnings write it (two decimals)."""
+    return f"{float(next(line.split('Xs/Xd', 1)[1].split()[0] for line in summary.splitlines() if 'isolation RMS Xs/Xd' in line)):.2f}"
 
 
 def _subprocess(args, cwd):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,7 @@ def test_a_run_folder_holds_both_pictures_small_enough_for_a_ci_artifact_also_wi
     run = twin.run_scenario(STEP, out=tmp_path / "run", record=False)
     for name in run_plots.PLOT_FILES:
         path = tmp_path / "run" / name
-        assert _png(path) == ((900, 900) if name == "summary.png" else (810, 675))  # summary: five panels (the carrier acceleration too)
+        assert _png(path) == ((900, 900) if name == "summary.png" else (810, 810))  # five panels (the carrier acceleration too); four (phase)
         assert 20_000 < path.stat().st_size < 200_000, name  # drawn (not an empty canvas), and CI-artifact sized
     assert run.notes == []
 
@@ -176,6 +177,96 @@ def test_verdict_in_the_title():
     assert run_plots.verdict({**doc, "status": "interlock", "passed": False}) == "FAIL (interlock)"
 
 
+def _spectra_picture(outlier: float = 1e4) -> tuple[run_plots.Picture, dict[str, np.ndarray]]:
+    """A Picture whose spectra are a known resonance (1.7 Hz, damping 0.1) excited by a base PSD peaked there, coherent
+    where the base is excited; one excited but incoherent bin (3 Hz) of |H1| = ``outlier`` and, past 20 Hz, H1 of
+    numerical noise (the base PSD 1e-14 of its peak)."""
+    f = np.fft.rfftfreq(4096, 1e-3)
+    r = f / 1.7
+    h = 1.0 / (1.0 - r**2 + 0.2j * r)
+    pxx = 1e-4 * np.exp(-(((f - 1.7) / 0.8) ** 2)) + 1e-18
+    excited = pxx >= 1e-6 * pxx.max()
+    coherence = np.where(excited, 0.98, 0.05)
+    h1 = np.abs(h).copy()
+    odd = np.argmin(np.abs(f - 3.0))
+    h1[odd], coherence[odd] = outlier, 0.2
+    h1[f > 20] = 1e6
+    data = {
+        "f_hz": f,
+        "pxx": pxx,
+        "pyy": h1**2 * pxx,
+        "h1": h1,
+        "phase_deg": np.degrees(np.angle(h)),
+        "coherence": coherence,
+        "fs_hz": np.array(1000.0),
+        "nperseg": np.array(4096),
+    }
+    empty = (np.empty(0), np.empty(0))
+    doc = {"status": "completed", "passed": True, "expectations": [], "isolation_ratio": 0.8, "bumpstop_hits": 0}
+    picture = run_plots.Picture(doc, "synthetic", "closed", "physical", 0.0, 0.0508, 9.0, (), empty, {}, 1.0, 10_000, data)
+    return picture, data
+
+
+def _axis(fig, ylabel: str):
+    (ax,) = [ax for ax in fig.axes if ax.get_ylabel() == ylabel]
+    return ax
+
+
+def test_the_h1_panel_holds_its_coherent_values_and_no_bin_of_noise_sets_its_limits():
+    picture, data = _spectra_picture()
+    fig = run_plots.spectra_figure(picture)
+    lo, hi = _axis(fig, "|H1| = |Xs/Xd| [1]").get_ylim()
+    f = data["f_hz"]
+    coherent = (data["coherence"] >= 0.5) & (f >= 0.5) & (f <= 6.5)
+    values = data["h1"][coherent]
+    assert coherent.sum() > 10 and lo < values.min() and values.max() < hi  # the resonance peak (|H1| 5.1) and its skirts
+    assert hi < 5 * values.max() and hi < 1e3  # neither the incoherent 1e4 bin nor the noise past 20 Hz (1e6) set the top
+    assert lo < 1.0 < hi  # |Xs/Xd| = 1 is on the panel
+    # the same limits whatever the outlier's height: one bin does not move them
+    assert run_plots.spectra_figure(_spectra_picture(outlier=1e8)[0]).axes[1].get_ylim() == pytest.approx((lo, hi))
+
+
+def test_the_spectra_have_a_phase_panel_of_h1_in_degrees_solid_where_coherent():
+    picture, data = _spectra_picture()
+    fig = run_plots.spectra_figure(picture)
+    ax = _axis(fig, "phase of H1 [°]")
+    shown = (data["f_hz"] > 0) & (data["f_hz"] <= 50)
+    solid = max(ax.get_lines(), key=lambda line: line.get_linewidth())
+    y = np.asarray(solid.get_ydata(), dtype=float)
+    coherent = (data["coherence"] >= 0.5)[shown]
+    np.testing.assert_allclose(y[coherent], data["phase_deg"][shown][coherent], atol=1e-9)  # the cross spectrum's phase, degrees
+    assert np.all(np.isnan(y[~coherent]))
+    lo, hi = ax.get_ylim()
+    assert lo <= y[coherent].min() and y[coherent].max() <= hi and (lo, hi) == (-180.0, 0.0)  # 0 to -180: a resonance passed
+    assert len(fig.axes) == 4 and [a.get_ylabel() for a in fig.axes][3] == "coherence [1]"
+
+
+def test_the_spectra_frequency_axis_is_hz_with_rad_s_on_top():
+    picture, _ = _spectra_picture()
+    fig = run_plots.spectra_figure(picture)
+    assert fig.axes[-1].get_xlabel() == "frequency [Hz]" and fig.axes[0].get_xscale() == "log"
+    (secondary,) = fig.axes[0].child_axes
+    assert secondary.get_xlabel() == "angular frequency [rad/s]"
+    fig.canvas.draw()  # the secondary axis takes its limits from the parent's when drawn
+    np.testing.assert_allclose(secondary.get_xlim(), 2 * np.pi * np.array(fig.axes[0].get_xlim()), rtol=1e-12)
+    assert run_plots.rad_s(1.0) == pytest.approx(2 * np.pi) and run_plots.hz(run_plots.rad_s(1.7)) == pytest.approx(1.7)
+
+
+def test_h1_limits_and_phase_limits():
+    h1 = np.array([1.5, 2.0, 1.8, 50.0, 0.01, 3.0, 3.2, 2.9, 3.1, 3.0, 3.05, 2.95])
+    coherent = np.array([True, True, True] + [False] * 9)
+    excited = np.ones(h1.size, dtype=bool)
+    lo, hi = run_plots.h1_limits(h1, coherent, excited, np.ones(h1.size, dtype=bool))
+    assert lo < 1.0 and 3.2 < hi <= 2.0 * run_plots.H1_REACH * 1.5 and hi / lo >= 10  # the 50 and the 0.01 (one bin each) do not set them
+    assert run_plots.h1_limits(h1, coherent & False, excited & False, excited) is None
+    assert run_plots.phase_limits(np.array([-100.0, -20.0])) == (-135.0, 0.0)
+    assert run_plots.phase_limits(np.array([-5.0, 5.0])) == (-45.0, 45.0)
+    assert run_plots.phase_limits(np.array([-10.0, -30.0])) == (-45.0, 45.0)  # at least 90°: the extra 45° where the data is nearer the edge
+    assert run_plots.phase_limits(np.array([np.nan])) == (-180.0, 180.0)
+    wrapped = np.array([-170.0, 175.0, 160.0, 10.0])  # a coherent curve crossing -180, then an incoherent bin
+    np.testing.assert_allclose(run_plots.coherent_phase(wrapped, np.array([True, True, True, False])), [-170.0, -185.0, -200.0, np.nan])
+
+
 # --------------------------------------------------------------------------- JUnit
 def test_junit_report_has_one_case_per_scenario_and_the_expectations_as_assertions(tmp_path, capsys):
     bad = _write(tmp_path, GOOD.replace('type = "fixed"', 'type = "nonsense"'), "bad.toml")
@@ -226,6 +317,65 @@ def test_a_shipped_scenario_that_passes_while_hitting_the_stops_warns(tmp_path, 
         f"twin compare {HITS_STOPS} --controllers closed,fixed:9V,closed",
     ]
     assert json.loads((tmp_path / "metrics.json").read_text())["warnings"] == [line.removeprefix("twin: warning: ") for line in err.splitlines()]
+
+
+def test_the_rig_s_natural_frequencies_are_the_linear_twin_s():
+    from twin.analysis.linear_twin import modes
+    from twin.rig.linear_plant import natural_frequency_hz
+
+    loaded = twin.load_scenario(GOOD)
+    rig = loaded.scenario.rig
+    for volts in (0.0, rig.valve.full_voltage):
+        lightest = min((m for m in modes(twin.linearize(GOOD, voltage=volts)) if m["zeta"] < 1), key=lambda m: m["zeta"])
+        assert natural_frequency_hz(rig, volts) == pytest.approx(lightest["wn_hz"], rel=1e-12)
+    opened, closed = cautions.resonance_hz(loaded)
+    assert 1.3 < opened < closed < 1.8  # docs/controllers-yours.md: open 8.2-8.9 rad/s, closed 10.8 rad/s
+
+
+def test_an_isolation_ratio_above_1_says_where_the_sine_sits_against_the_computed_resonance():
+    loaded = twin.load_scenario(GOOD)  # an 11 rad/s sine
+    opened, closed = cautions.resonance_hz(loaded)
+    band = f"{opened:.3g} Hz valve open to {closed:.3g} Hz closed"
+    assert (
+        cautions.isolation_note(loaded, {"isolation_ratio": 1.5}) == f"(> 1: the {11 / (2 * np.pi):.3g} Hz sine sits on the rig's resonance, {band})"
+    )
+    for ratio in (1.0, 0.97, None, float("nan")):
+        assert cautions.isolation_note(loaded, {"isolation_ratio": ratio}) == ""
+    below = twin.load_scenario(GOOD.replace('"11 rad/s"', '"5 rad/s"'))
+    above = twin.load_scenario(GOOD.replace('"11 rad/s"', '"25 rad/s"'))
+    assert "the 0.796 Hz sine sits below the rig's resonance" in cautions.isolation_note(below, {"isolation_ratio": 1.2})
+    assert "the 3.98 Hz sine sits above the rig's resonance" in cautions.isolation_note(above, {"isolation_ratio": 1.2})
+    default = twin.load_scenario(ROOT / "scenarios/default.toml")  # Table 7.3 case 2: 11, 12 and 13 rad/s
+    assert cautions.isolation_note(default, {"isolation_ratio": 1.908}).startswith("(> 1: the 1.75-2.07 Hz sines sit on the rig's resonance, ")
+    swept = twin.load_scenario(ROOT / "scenarios/thesis/swept_sine_0.3in_6.5v.toml")
+    assert cautions.isolation_note(swept, {"isolation_ratio": 1.2}) == f"(> 1: the 0.5-6.5 Hz sweep crosses the rig's resonance, {band})"
+    step = twin.load_scenario(STEP)
+    assert cautions.isolation_note(step, {"isolation_ratio": 1.2}) == f"(> 1: the carrier moved more than the base; the rig's resonance is {band})"
+
+
+def test_the_console_summary_and_the_headline_say_what_a_ratio_above_1_means(tmp_path, capsys):
+    code, out, _ = _cli(["run", _write(tmp_path, GOOD), "--out", tmp_path / "run", "--no-record", "--no-plots", "--progress", "off"], capsys)
+    ratio = json.loads((tmp_path / "run" / "metrics.json").read_text())["isolation_ratio"]
+    note = cautions.isolation_note(twin.load_scenario(GOOD), {"isolation_ratio": ratio})
+    assert code == 0 and ratio > 1 and f"  isolation RMS Xs/Xd      {ratio:.3f} {note}" in out.splitlines()
+    doc = {"isolation_ratio": ratio, "rms_xs_m": 0.01, "rms_as_wk_m_s2": 0.7, "max_abs_xr_m": 0.03, "bumpstop_hits": 0}
+    first, second = run_plots.headline(doc, note).split("\n")
+    assert first.startswith(f"isolation ratio {ratio:.3f}   RMS Xs 10.00 mm") and second == "isolation ratio " + note[1:-1]
+    assert run_plots.headline(doc).startswith(f"isolation ratio {ratio:.3f} (> 1: compare the passive valve)   ")  # no note given
+    assert "\n" not in run_plots.headline({**doc, "isolation_ratio": 0.97}, "")
+    run = twin.run_scenario(STEP)  # isolation 0.97: no note, on the console nor in the picture
+    assert run.metrics["isolation_ratio"] < 1 and cautions.isolation_note(run.loaded, run.document) == ""
+    assert run_plots.picture_of(run).isolation_note == ""
+
+
+def test_the_isolation_note_imports_no_analysis_app_nor_scipy_optimize():
+    code = (
+        "import sys, twin; from twin.files.report.cautions import isolation_note; "
+        f"n = isolation_note(twin.load_scenario({str(ROOT / 'scenarios/default.toml')!r}), {{'isolation_ratio': 1.9}}); "
+        "print(n.startswith('(> 1: the 1.75'), sorted(m for m in sys.modules if m.startswith(('scipy.optimize', 'control', 'twin.analysis'))))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert done.stdout.split() == ["True", "[]"]
 
 
 def test_a_run_inside_the_stops_that_isolates_has_no_warnings_nor_one_that_failed(tmp_path):

@@ -78,6 +78,7 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None,
     ``cases``: the JUnit report's cases so far, to which this run's (or its error's) is added."""
     from .api import run_scenario
     from .files.folder import run_folder, summary_table
+    from .files.report.cautions import isolation_note
 
     made = out is None or not Path(out).exists()  # the folder is this run's own (a refusal below takes it away again)
     folder = run_folder(loaded, out, getattr(args, "name", None))
@@ -106,7 +107,7 @@ def _run_one(args: argparse.Namespace, loaded: LoadedScenario, out: Path | None,
         if made and isinstance(err, (ScenarioError, UsageError)) and not any(folder.iterdir()):
             folder.rmdir()  # refused before it ran (e.g. a baseline that does not fit): no empty run folder left behind
         raise
-    summary = summary_table(run.document)
+    summary = summary_table(run.document, isolation_note(loaded, run.document))
     print(summary, flush=True)
     if run.baseline is not None:
         print(run.baseline.table(), flush=True)

@@ -301,8 +301,9 @@ def _network_rows(d: dict) -> list[tuple[str, str, str]]:
     return rows
 
 
-def summary_table(document: dict) -> str:
-    """Human-readable summary of a run's metrics and verdicts."""
+def summary_table(document: dict, isolation_note: str = "") -> str:
+    """Human-readable summary of a run's metrics and verdicts; ``isolation_note`` beside the isolation ratio (what a
+    ratio above 1 means: :func:`twin.files.report.cautions.isolation_note`)."""
     d = document
     rows = (
         _network_rows(d)
@@ -312,7 +313,7 @@ def summary_table(document: dict) -> str:
             ("RMS Xd (base)", _fmt(d["rms_xd_m"], 1000), "mm"),
             ("RMS Xs (carrier)", _fmt(d["rms_xs_m"], 1000), "mm"),
             ("RMS Xr (stroke)", _fmt(d["rms_xr_m"], 1000), "mm"),
-            ("isolation RMS Xs/Xd", _fmt(d["isolation_ratio"]), ""),
+            ("isolation RMS Xs/Xd", _fmt(d["isolation_ratio"]), isolation_note),
             ("max |Xr|", _fmt(d["max_abs_xr_m"], 1000, ".2f"), "mm"),
             ("bump-stop hits", str(d["bumpstop_hits"]), ""),
             ("stroke needed", _fmt(d["stroke_needed_m"], 1000, ".2f"), "mm" if d["stroke_needed_m"] is not None else "(stops hit: --free-stroke)"),

@@ -13,12 +13,19 @@ Any real-time run, passed or not, is flagged when it asked for real-time schedul
 (:func:`realtime_warnings`).
 
 The limits are the rig's own (the scenario's ``rig`` parameters), as the simulator's interlocks read them.
+
+Beside an isolation ratio above 1, the console summary and ``summary.png``'s headline say what it means
+(:func:`isolation_note`): where a sine's (or a sweep's) frequency sits against the rig's resonance, the natural frequencies of
+the linearized rig with the valve fully open and closed (:func:`twin.rig.linear_plant.natural_frequency_hz`, about
+10 ms after a run).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+from ...excitation import SineExcitation, SumOfSinesExcitation, SweptSineExcitation
 from ...scenario import LoadedScenario
 from ...util.units import PSI
 
@@ -57,6 +64,54 @@ def realtime_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[
     ]
 
 
+NEAR_RESONANCE = 1.1
+"""A frequency within this factor of the rig's resonance band (valve open to closed) sits on the resonance."""
+
+
+def resonance_hz(loaded: LoadedScenario) -> tuple[float, float]:
+    """The natural frequencies [Hz] of the rig of ``loaded`` linearized with the valve fully open and closed (0 V)."""
+    from ...rig.linear_plant import natural_frequency_hz
+
+    rig = loaded.scenario.rig
+    return natural_frequency_hz(rig, rig.valve.full_voltage), natural_frequency_hz(rig, 0.0)
+
+
+def _hz(values: list[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.3g} Hz" if format(lo, ".3g") == format(hi, ".3g") else f"{lo:.3g}-{hi:.3g} Hz"
+
+
+def isolation_note(loaded: LoadedScenario, document: dict[str, Any]) -> str:
+    """What an isolation ratio above 1 means, in parentheses (empty for a ratio up to 1, a network rig or no ratio):
+    for a sine (a sum of sines, a sweep) where its frequency sits against the rig's resonance (:func:`resonance_hz`),
+    e.g. ``(> 1: the 1.75-2.07 Hz sines sit on the rig's resonance, 1.41 Hz valve open to 1.71 Hz closed)``."""
+    ratio = document.get("isolation_ratio")
+    if not isinstance(ratio, float) or not ratio > 1 or loaded.is_network:
+        return ""
+    opened, closed = resonance_hz(loaded)
+    known = [f for f in (opened, closed) if math.isfinite(f)]
+    if not known:
+        return "(> 1: the carrier moved more than the base)"
+    lo, hi = min(known), max(known)
+    band = f"{opened:.3g} Hz valve open to {closed:.3g} Hz closed" if len(known) == 2 else f"{known[0]:.3g} Hz"
+    excitation = loaded.scenario.excitation
+    frequencies: list[float] = []
+    if isinstance(excitation, SineExcitation):
+        frequencies = [excitation.frequency / (2 * math.pi)]
+    elif isinstance(excitation, SumOfSinesExcitation):
+        frequencies = [c.omega / (2 * math.pi) for c in excitation.components_si() if c.amplitude]
+    elif isinstance(excitation, SweptSineExcitation):
+        frequencies = [excitation.f_start, excitation.f_stop]
+    if not frequencies:
+        return f"(> 1: the carrier moved more than the base; the rig's resonance is {band})"
+    below, above = max(frequencies) < lo / NEAR_RESONANCE, min(frequencies) > hi * NEAR_RESONANCE
+    if isinstance(excitation, SweptSineExcitation):
+        what = "sweep stays below" if below else "sweep stays above" if above else "sweep crosses"
+    else:
+        what = ("sine sits" if len(frequencies) == 1 else "sines sit") + (" below" if below else " above" if above else " on")
+    return f"(> 1: the {_hz(frequencies)} {what} the rig's resonance, {band})"
+
+
 def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[str]:
     """One line per reason not to trust ``document``'s PASSED at face value (none for a run that did not pass)."""
     if not document["passed"]:
@@ -83,4 +138,4 @@ def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[s
     return out
 
 
-__all__ = ["NEAR", "near_interlocks", "realtime_warnings", "verdict_warnings"]
+__all__ = ["NEAR", "NEAR_RESONANCE", "isolation_note", "near_interlocks", "realtime_warnings", "resonance_hz", "verdict_warnings"]

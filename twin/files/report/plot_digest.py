@@ -236,7 +236,8 @@ class PlotDigest:
         return self.envelope.line(name, self.bins)
 
     def spectra(self) -> dict[str, np.ndarray] | str:
-        """Welch PSDs of Xd and Xs [m²/Hz], H1 |Xs/Xd| and coherence after the settle time; a reason (str) when too few samples."""
+        """Welch PSDs of Xd and Xs [m²/Hz], H1 |Xs/Xd| [1] and its phase [deg] (of the cross spectrum P_xd,xs: negative,
+        Xs lagging Xd; wrapped to ±180°) and the coherence after the settle time; a reason (str) when too few samples."""
         if self.welch.samples < MIN_SPECTRUM_SAMPLES:
             return f"{self.welch.samples} samples after the settle time, fewer than the {MIN_SPECTRUM_SAMPLES} a spectrum needs"
         fs = 1.0 / (self.first_t[1] - self.first_t[0])
@@ -244,7 +245,17 @@ class PlotDigest:
         with np.errstate(divide="ignore", invalid="ignore"):
             h1 = np.abs(pxy) / pxx
             coherence = np.abs(pxy) ** 2 / (pxx * pyy)
-        return {"f_hz": f, "pxx": pxx, "pyy": pyy, "h1": h1, "coherence": coherence, "fs_hz": np.array(fs), "nperseg": np.array(nperseg)}
+        phase_deg = np.degrees(np.angle(pxy))
+        return {
+            "f_hz": f,
+            "pxx": pxx,
+            "pyy": pyy,
+            "h1": h1,
+            "phase_deg": phase_deg,
+            "coherence": coherence,
+            "fs_hz": np.array(fs),
+            "nperseg": np.array(nperseg),
+        }
 
 
 def digest_of(channels, events, settle_time_s: float, bins: int = ENVELOPE_BINS) -> PlotDigest:
