@@ -252,6 +252,17 @@ def test_the_spectra_frequency_axis_is_hz_with_rad_s_on_top():
     assert run_plots.rad_s(1.0) == pytest.approx(2 * np.pi) and run_plots.hz(run_plots.rad_s(1.7)) == pytest.approx(1.7)
 
 
+def test_a_spectrum_without_base_motion_is_drawn_saying_h1_is_undefined():
+    import dataclasses
+
+    picture, data = _spectra_picture()
+    still = {**data, "pxx": np.zeros_like(data["pxx"]), "h1": np.full_like(data["h1"], np.nan), "coherence": np.full_like(data["h1"], np.nan)}
+    fig = run_plots.spectra_figure(dataclasses.replace(picture, spectra=still))
+    ax = _axis(fig, "|H1| = |Xs/Xd| [1]")
+    assert [t.get_text() for t in ax.texts] == ["no base motion: H1 undefined"] and ax.get_legend() is None
+    assert _axis(fig, "phase of H1 [°]").get_ylim() == (-180.0, 180.0)
+
+
 def test_h1_limits_and_phase_limits():
     h1 = np.array([1.5, 2.0, 1.8, 50.0, 0.01, 3.0, 3.2, 2.9, 3.1, 3.0, 3.05, 2.95])
     coherent = np.array([True, True, True] + [False] * 9)

@@ -192,6 +192,8 @@ def _dress(ax, handles: list, labels: list[str], lift: float = 0.0) -> None:
 
     if ax.get_yscale() == "linear" and isinstance(ax.yaxis.get_major_locator(), AutoLocator):
         ax.yaxis.set_major_locator(MaxNLocator(6))
+    if not labels:
+        return
     ncol = min(len(labels), 4) if sum(map(len, labels)) < 120 else 2  # long labels: two columns, two rows
     where = ax.transAxes
     if lift:
