@@ -248,6 +248,24 @@ def test_near_an_interlock_is_within_5_percent_of_the_rig_s_own_limits():
     ]
 
 
+def test_free_stroke_is_never_near_the_stroke_overrun_it_has_not(tmp_path, capsys):
+    """Issue 28 item 9: under --free-stroke no stroke_overrun trips (docs/scenarios.md), so none is near either; the
+    pressure interlocks stay, and their warnings with them."""
+    loaded = twin.load_scenario(GOOD, ["physics.free_stroke=true"])
+    pa = loaded.scenario.rig.gas.ambient_pressure
+    psi = 6894.757293168361
+    assert cautions.near_interlocks(loaded, {"ps_max_pa": pa + 119 * psi, "pr_max_pa": pa, "max_abs_xr_m": 0.2}) == [
+        "Ps 119.0 psig of the spring's 125 psig rating (spring_overpressure)",
+        "119.0 psig at the valve of its 120 psig rating (valve_overpressure)",
+    ]
+    sine = str(ROOT / "scenarios" / "thesis" / "sine_1in_8.5rads_closed.toml")
+    short = ["--set", "duration='3 s'", "--set", "settle_time='1 s'", "--no-record", "--no-plots"]
+    code, _, err = _cli(["run", sine, "--free-stroke", "--out", str(tmp_path / "free"), *short], capsys)
+    doc = json.loads((tmp_path / "free" / "metrics.json").read_text())
+    assert code == 0 and doc["max_abs_xr_m"] > loaded.scenario.rig.spring.stroke + 0.005  # beyond where the overrun would trip
+    assert "stroke_overrun" not in err and not any("stroke_overrun" in line for line in doc["warnings"])
+
+
 def test_a_bare_number_far_from_its_default_warns_naming_the_si_unit(tmp_path, capsys):
     code, _, err = _cli(["check", _write(tmp_path, GOOD), "--set", "rig.accumulator.volume=10", "--set", "rig.carrier.mass=300"], capsys)
     assert code == 0

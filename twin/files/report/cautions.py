@@ -27,7 +27,8 @@ NEAR = 0.05
 
 
 def near_interlocks(loaded: LoadedScenario, document: dict[str, Any]) -> list[str]:
-    """What came within :data:`NEAR` of an interlock limit, one phrase each (empty when nothing did or a value is missing)."""
+    """What came within :data:`NEAR` of an interlock limit, one phrase each (empty when nothing did or a value is missing);
+    an interlock that is off is not near: ``stroke_overrun`` with ``physics.free_stroke``."""
     from ...run.simulation import STROKE_OVERRUN_MARGIN
 
     rig = loaded.scenario.rig
@@ -40,7 +41,7 @@ def near_interlocks(loaded: LoadedScenario, document: dict[str, Any]) -> list[st
     if ps is not None and pr is not None and max(ps, pr) - pa >= (1 - NEAR) * valve:
         found.append(f"{(max(ps, pr) - pa) / PSI:.1f} psig at the valve of its {valve / PSI:.0f} psig rating (valve_overpressure)")
     overrun = rig.spring.stroke + STROKE_OVERRUN_MARGIN
-    if xr is not None and xr >= (1 - NEAR) * overrun:
+    if xr is not None and xr >= (1 - NEAR) * overrun and not loaded.scenario.physics.free_stroke:  # free stroke: no overrun trips
         found.append(f"max |Xr| {xr * 1e3:.1f} mm of the {overrun * 1e3:.1f} mm that trips stroke_overrun")
     return found
 
