@@ -265,3 +265,35 @@ def test_the_python_api_page_names_every_argument_of_run_scenario_and_every_attr
         assert f"| `{name}` |" in page, f"docs/python-api.md: run_scenario's argument {name} has no row"
     for name in sorted({n for n in dir(Run) if not n.startswith("_")} | {f.name for f in dataclasses.fields(Run)}):
         assert re.search(rf"^\| [^|]*`{name}(\(\))?`", page, re.M), f"docs/python-api.md: Run.{name} has no row"
+
+
+def test_every_out_default_is_documented_where_its_command_is():
+    """Issue 28 item 9: where a command writes when ``--out`` is not given (its help's ``(default: ...)``) is said in the
+    docs, on the page that documents the command (docs/cli.md lists them all too, or the command's own page)."""
+    pages = {
+        ("characterize",): "validation.md",
+        ("calibrate",): "validation.md",
+        ("validate",): "validation.md",
+        ("replay",): "records.md",
+        ("fit",): "records.md",
+        ("design", "hinf"): "controllers.md",
+        ("design", "smc"): "controllers.md",
+        ("compare",): "controllers.md",
+        ("sweep",): "sweeps.md",
+        ("iterate",): "iterate.md",
+        ("rig", "show"): "cli.md",
+        ("linearize",): "cli.md",
+        ("run",): "outputs.md",
+        ("diff",): "cli.md",
+        ("records", "map"): "records.md",
+    }
+    found = {}
+    for path, sub in _subcommands(build_parser()):
+        for action in sub._actions:
+            if "--out" in action.option_strings:
+                default = re.search(r"\(default: ([^);]*)", action.help or "")
+                assert default, f"twin {' '.join(path)} --out: its help says no default"
+                found[path] = default.group(1).split("<")[0].rstrip("-").replace("print it", "prints the map without `--out`")
+    assert set(found) == set(pages), "a command with --out is missing from this test's table of pages"
+    for path, default in found.items():
+        assert default in _page(pages[path]), f"twin {' '.join(path)}: its --out default {default!r} is not in docs/{pages[path]}"
