@@ -134,6 +134,21 @@ def test_an_entry_point_names_an_installed_class(tmp_path, monkeypatch):
         load(path)
 
 
+def test_the_resolved_scenario_holds_a_plugins_quantities_in_si(tmp_path):
+    """Issue 28 item 9: scenario.resolved.json is SI (docs/outputs.md), a plugin's params in its class's param_units too;
+    the others as written. The sweep's cache key (the resolved scenario) is then the same for the same quantity."""
+    from twin.scenario import dump_resolved
+
+    path = _scenario(tmp_path, params='voltage = "6500 mV"\nlabel = "2 V, kept as given"')
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-record", "--no-plots"]) == 0
+    resolved = json.loads((tmp_path / "out" / "scenario.resolved.json").read_text())
+    assert resolved["controller"]["params"] == {"voltage": 6.5, "label": "2 V, kept as given"}
+    assert "kept as written" in (ROOT / "docs" / "outputs.md").read_text().split("scenario.resolved.json")[1].split("\n* ")[0]
+    assert load(path).scenario.controller.params["voltage"] == "6500 mV"  # the scenario itself is as written
+    bare = _scenario(tmp_path, params='voltage = 6.5\nlabel = "2 V, kept as given"', name="bare.toml")
+    assert dump_resolved(load(bare)) == dump_resolved(load(path)) and variant_key(load(bare)) == variant_key(load(path))
+
+
 LOAD_ERRORS = [
     ("missing.py:Held", "", "controller.class", "not found"),
     ("law.py:Missing", "", "controller.class", "no class 'Missing'"),
@@ -194,6 +209,23 @@ def test_a_failing_update_exits_1_with_valid_files(tmp_path, capsys):
     assert doc["status"] == "controller_error" and doc["passed"] is False
     assert doc["events"][-1]["name"] == "controller_error" and doc["events"][-1]["terminal"]
     assert_files_valid(out)
+
+
+def test_a_missing_plugin_file_is_said_to_be_where_it_was_looked_for(tmp_path, monkeypatch, capsys):
+    """Issue 28 item 9: a scenario's relative class file starts at its folder, a --controllers one at the current
+    directory (docs/controllers-yours.md); the message said the scenario's folder for both. It names the file looked
+    for and, for a relative spec, the folder it started at."""
+    scenario = _scenario(tmp_path, cls="sub/nofile.py:X", params="")
+    assert main(["check", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert f"a relative path starts at {tmp_path}), {tmp_path / 'sub' / 'nofile.py'} not found" in err, err
+    elsewhere = tmp_path / "cwd"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    valid = _scenario(tmp_path, name="valid.toml")
+    assert main(["compare", str(valid), "--controllers", "python:nofile.py:X", "--out", str(tmp_path / "cmp")]) == 2
+    err = capsys.readouterr().err
+    assert f"{elsewhere / 'nofile.py'} not found" in err and "scenario's folder" not in err and str(tmp_path / "nofile.py") not in err, err
 
 
 def test_compare_parses_and_runs_a_plugin_spec(tmp_path, monkeypatch):

@@ -151,6 +151,23 @@ def test_other_controllers_have_no_timing_metrics_and_expectations_on_them_fail(
     assert run.status == "completed" and not run.passed and doc["expectations"][0]["value"] is None
 
 
+def test_the_timing_metrics_in_metrics_json_are_the_ones_the_docs_table_names(fake, tmp_path):
+    """Issue 28 item 9: docs/controllers-yours.md's table of the timing metrics said null where metrics.json has no key.
+    Each of its rows says, lock-step and real time, ``yes`` (the key is there) or ``absent``; every other controller's
+    metrics.json has none of them (docs/outputs.md too)."""
+    table = (ROOT / "docs" / "controllers-yours.md").read_text().split("| metric | meaning | lock-step | real time |")[1].split("\n\n")[0]
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in table.strip().splitlines()[1:]]
+    said = {name.strip("` "): {"lock-step": lock, "real time": real} for names, _, lock, real in rows for name in names.split(",")}
+    assert set(said) == set(TIMING_METRICS)
+    for mode, extra in (("lock-step", ""), ("real time", "realtime = true")):
+        out = tmp_path / mode.replace(" ", "-")
+        assert main(["run", str(_scenario(tmp_path, fake(slow=0.0), extra=extra)), "--out", str(out), "--no-record", "--no-plots"]) == 0
+        doc = json.loads((out / "metrics.json").read_text())
+        assert {name: "yes" if name in doc else "absent" for name in TIMING_METRICS} == {name: said[name][mode] for name in TIMING_METRICS}, mode
+    outputs = (ROOT / "docs" / "outputs.md").read_text()
+    assert "no other\ncontroller's `metrics.json` has these keys" in outputs and "a lock-step run has no such keys" in outputs
+
+
 def test_realtime_for_a_builtin_controller_is_an_input_error(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(short_sine("type = 'closed'", duration="0.2 s"))

@@ -553,3 +553,21 @@ def test_spawn_opens_the_finished_file_and_a_failing_viewer_cannot_touch_it(tmp_
     assert_files_valid(tmp_path / "a")
     assert opened == [tmp_path / "a" / RRD_NAME]
     assert not list((tmp_path / "a").glob("*.part"))
+
+
+def test_the_mcap_topics_are_the_ones_docs_outputs_names_and_other_only_for_unknown_channels(default_run):
+    """Issue 28 item 9: docs/outputs.md listed ``/rig/other`` as if every log had it; a default run's has not (every
+    channel of the rig is on a subsystem's topic); the unknown ones reach it (the test above)."""
+    from mcap.reader import make_reader
+
+    from twin.files.record.streams import group_of
+    from twin.rig.channels import CHANNEL_NAMES
+
+    folder, _, result, _ = default_run
+    with open(folder / MCAP_NAME, "rb") as fh:
+        topics = {ch.topic for ch in make_reader(fh).get_summary().channels.values()}
+    bulk = {"/rig/motion", "/rig/pneumatics", "/rig/sensors", "/rig/controller"}  # the hybrid law exposes signals
+    assert topics == bulk | {"/rig/tf", "/rig/scene", "/rig/events"}
+    assert [name for name in (*CHANNEL_NAMES, *result.channels) if name != "t_s" and group_of(name) == "other"] == []
+    page = (Path(__file__).resolve().parent.parent / "docs" / "outputs.md").read_text()
+    assert "`/rig/other` appears only when a run\nhas channels none of those carries" in page

@@ -72,15 +72,15 @@ def plugin_file(where: str, base_dir: Path) -> Path:
     return path if path.is_absolute() else base_dir / path
 
 
-def _from_file(path: Path, name: str) -> Any:
+def _from_file(path: Path, name: str, base_dir: Path | None) -> Any:
+    """``name`` of the file ``path``; ``base_dir``: where the spec's relative path started (None: it was absolute)."""
     try:
         is_file = path.is_file()
     except (OSError, ValueError):
         is_file = False
     if not is_file:
-        raise PluginError(
-            "controller.class", f"expected a Python file and a class (file.py:Class; relative paths start at the scenario's folder), {path} not found"
-        )
+        start = f"; a relative path starts at {base_dir}" if base_dir is not None else ""
+        raise PluginError("controller.class", f"expected a Python file and a class (file.py:Class{start}), {path} not found")
     module_name = "_twin_plugin_" + hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:16]
     spec = importlib.util.spec_from_file_location(module_name, path)
     if spec is None or spec.loader is None:
@@ -155,7 +155,11 @@ def load_class(spec: str, base_dir: Path) -> type[Controller] | type[RigControll
         where, name = parts
         if not where:
             raise PluginError("controller.class", f"expected file.py:Class, module:Class or an entry-point name, got {spec!r}")
-        cls = _from_file(plugin_file(where, base_dir), name) if is_file_spec(where) else _from_module(where, name)
+        cls = (
+            _from_file(plugin_file(where, base_dir), name, None if Path(where).is_absolute() else base_dir)
+            if is_file_spec(where)
+            else _from_module(where, name)
+        )
     if not (isinstance(cls, type) and issubclass(cls, (Controller, RigController))):
         raise PluginError("controller.class", f"expected a subclass of twin.control.Controller (or RigController), {spec!r} is {cls!r}")
     if inspect.isabstract(cls):
@@ -177,6 +181,12 @@ def convert_params(cls: type, params: Mapping[str, Any]) -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def si_params(cls: type, params: Mapping[str, Any]) -> dict[str, float]:
+    """The ones of ``params`` that ``cls.param_units`` declares, in SI (as :func:`convert_params` hands them over)."""
+    units = getattr(cls, "param_units", {}) or {}
+    return {name: value for name, value in convert_params(cls, params).items() if name in units}
 
 
 def build_plugin(spec: str, rate: float, params: Mapping[str, Any], base_dir: Path) -> Controller | RigController:

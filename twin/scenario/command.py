@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control import DecentralizedConfig, PythonConfig
-from ..control.plugins import PluginError
+from ..control.plugins import PluginError, si_params
 from ..control.rig_controller import RigController
 from ..excitation import RideFileError, RideFileExcitation
 from ..excitation.base import BLOCK
@@ -28,6 +28,7 @@ def check_inputs(loaded: LoadedScenario) -> None:
             built = ctrl.build(loaded.base_dir)
         except PluginError as err:
             raise loaded.error(err.key, err.message) from None
+        loaded.plugin_params["controller"] = si_params(type(built), ctrl.params)
         if isinstance(built, RigController) and not loaded.is_network:
             raise loaded.error(
                 "controller.class",
@@ -39,6 +40,7 @@ def check_inputs(loaded: LoadedScenario) -> None:
             built = ctrl.law.build(loaded.base_dir)
         except PluginError as err:
             raise loaded.error(err.key.replace("controller.", "controller.law.", 1), err.message) from None
+        loaded.plugin_params["controller.law"] = si_params(type(built), ctrl.law.params)
         if isinstance(built, RigController):
             raise loaded.error(
                 "controller.law.class",

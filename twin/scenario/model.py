@@ -179,6 +179,10 @@ class LoadedScenario(BaseModel):
     """The rig's description (:class:`twin.rig.description.Described`) the rig's values were read from; None: not recorded."""
     warnings: list[str] = []
     """One line each about a value accepted but perhaps not meant (:func:`~.bare_numbers.bare_number_warnings`)."""
+    plugin_params: dict[str, dict[str, float]] = {}
+    """A plugin controller's parameters that its class's ``param_units`` declares, in SI as its constructor got them,
+    by the key of their table (``controller``, ``controller.law``): :func:`~.command.check_inputs` builds the plugin,
+    :func:`dump_resolved` writes them so. Empty: no plugin, or a scenario not loaded from a file or a text."""
 
     @property
     def is_network(self) -> bool:
@@ -205,10 +209,16 @@ class LoadedScenario(BaseModel):
 
 
 def dump_resolved(loaded: LoadedScenario) -> dict[str, Any]:
-    """The fully resolved scenario (every default filled in, SI units) as plain data; on a network rig with its
+    """The fully resolved scenario (every default filled in, SI units; a plugin controller's ``params`` in SI where its
+    class's ``param_units`` declares a unit, the others as written: :attr:`LoadedScenario.plugin_params`) as plain data; on a network rig with its
     description as it runs (``rig_description``: every element's values, the datasheet tables' SHA-256) instead of
     the single circuit's parameter groups."""
     resolved = loaded.scenario.model_dump(mode="json")
+    for key, params in loaded.plugin_params.items():  # a plugin's quantities in SI, the others as written
+        table = resolved
+        for part in key.split("."):
+            table = table[part]
+        table["params"].update(params)
     if loaded.is_network:
         import hashlib
 
