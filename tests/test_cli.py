@@ -384,7 +384,7 @@ def test_end_to_end_run_in_a_fresh_process(tmp_path):
     assert proc.stderr.splitlines() == [
         f"twin: warning: case: PASSED (no expectations) with isolation ratio {_isolation(proc.stdout)} > 1: the carrier moved more than the base "
         "(RMS Xs/Xd); near the rig's resonance every valve setting amplifies, so judge it against the passive ones: "
-        f"twin compare {path} --controllers closed,fixed:9V,fixed"
+        f"twin compare {path} --controllers closed,fixed:9V,fixed:6.5V"
     ]
     (folder,) = (tmp_path / "runs").iterdir()  # the default run folder: runs/<name>-<timestamp>
     assert folder.name.startswith("case-")

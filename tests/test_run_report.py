@@ -223,7 +223,7 @@ def test_a_shipped_scenario_that_passes_while_hitting_the_stops_warns(tmp_path, 
         "(max |Xr| 51.0 mm, stops at ±50.8 mm): its metrics include the impacts",
         "twin: warning: sine_1in_8.5rads_closed: PASSED its 1 expectation(s) with isolation ratio 2.62 > 1: the carrier moved more than the base "
         "(RMS Xs/Xd); near the rig's resonance every valve setting amplifies, so judge it against the passive ones: "
-        f"twin compare {HITS_STOPS} --controllers closed,fixed:9V,closed",
+        f"twin compare {HITS_STOPS} --controllers closed,fixed:9V",
     ]
     assert json.loads((tmp_path / "metrics.json").read_text())["warnings"] == [line.removeprefix("twin: warning: ") for line in err.splitlines()]
 
@@ -264,6 +264,43 @@ def test_free_stroke_is_never_near_the_stroke_overrun_it_has_not(tmp_path, capsy
     doc = json.loads((tmp_path / "free" / "metrics.json").read_text())
     assert code == 0 and doc["max_abs_xr_m"] > loaded.scenario.rig.spring.stroke + 0.005  # beyond where the overrun would trip
     assert "stroke_overrun" not in err and not any("stroke_overrun" in line for line in doc["warnings"])
+
+
+@pytest.mark.parametrize(
+    ("controller", "specs"),
+    [
+        ('type = "closed"', "closed,fixed:9V"),
+        ('type = "fixed"\nvoltage = "9 V"', "closed,fixed:9V"),
+        ('type = "fixed"\nvoltage = "7 V"', "closed,fixed:9V,fixed:7V"),
+        ('type = "skyhook"', "closed,fixed:9V,skyhook"),
+        ('type = "hybrid"\nrate = "500 Hz"', "closed,fixed:9V,hybrid:rate=500.0"),
+        ('type = "external"\naddress = "tcp://127.0.0.1:5600"', "closed,fixed:9V,external:address=tcp://127.0.0.1:5600"),
+        (
+            'type = "python"\nclass = "laws/skyhook_plugin.py:SkyhookPlugin"\n[controller.params]\nc_sky = "1.2 kN*s/m"',
+            "'closed,fixed:9V,python:{here}/laws/skyhook_plugin.py:SkyhookPlugin+c_sky=1.2 kN*s/m'",
+        ),
+    ],
+)
+def test_the_compare_command_an_amplifying_run_suggests_runs(controller, specs, tmp_path, monkeypatch):
+    """Found by the docs-commands test's reading (issue 28 item 9): a closed-valve run that amplified suggested
+    ``--controllers closed,fixed:9V,closed``, which compare refuses (two variants labelled 'closed'); a plugin's, a
+    bare ``python``. The suggestion names the run's own controller as compare takes it, once, with its settings."""
+    import re
+    import shlex
+    import shutil
+
+    from twin import compare
+
+    (tmp_path / "laws").mkdir()
+    shutil.copy(ROOT / "examples" / "controllers" / "skyhook_plugin.py", tmp_path / "laws")
+    path = tmp_path / "case.toml"
+    path.write_text(re.sub(r"\[controller\][^\[]*", f"[controller]\n{controller}\n", GOOD, count=1))
+    loaded = twin.load_scenario(path)
+    assert cautions.compare_specs(loaded) == specs.format(here=tmp_path.resolve())
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")  # compare starts a relative plugin path here: the suggestion's is absolute
+    listed = compare.split_specs(shlex.split(cautions.compare_specs(loaded))[0])
+    assert [v.label for v in compare.variants(loaded, listed, False)] == listed  # each loads, none twice
 
 
 def test_a_bare_number_far_from_its_default_warns_naming_the_si_unit(tmp_path, capsys):

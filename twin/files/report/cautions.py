@@ -17,6 +17,7 @@ The limits are the rig's own (the scenario's ``rig`` parameters), as the simulat
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from ...scenario import LoadedScenario
@@ -58,6 +59,48 @@ def realtime_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[
     ]
 
 
+PASSIVE = ("closed", "fixed:9V")
+"""The passive settings a run whose carrier moved more than its base is to be judged against (the valve shut, fully open)."""
+
+
+def compare_specs(loaded: LoadedScenario) -> str:
+    """``twin compare --controllers`` for the :data:`PASSIVE` settings and the run's own controller with its settings
+    (each beyond the defaults as ``+key=value``; a plugin file's path absolute, since compare starts a relative one at
+    the current directory), quoted for a shell where it needs it: the command the warning suggests runs as printed."""
+    import shlex
+
+    from ...control.plugins import is_file_spec, split_spec
+
+    ctrl = loaded.scenario.controller
+    settings = _flat(ctrl.model_dump(mode="json", exclude_defaults=True, by_alias=True))
+    settings.pop("type", None)
+    if ctrl.type == "closed" and not settings:
+        own = None
+    elif ctrl.type == "fixed" and set(settings) == {"voltage"}:
+        own = f"fixed:{ctrl.voltage:g}V"
+    elif ctrl.type == "python":
+        cls = settings.pop("class")
+        parts = split_spec(cls)
+        if parts is not None and is_file_spec(parts[0]) and not Path(parts[0]).is_absolute():
+            cls = f"{(loaded.base_dir / parts[0]).resolve()}:{parts[1]}"
+        own = f"python:{cls}" + "".join(f"+{key.removeprefix('params.')}={value}" for key, value in settings.items())
+    else:
+        own = ctrl.type + (":" + "+".join(f"{key}={value}" for key, value in settings.items()) if settings else "")
+    specs = [*PASSIVE, *([own] if own and own not in PASSIVE else [])]
+    return shlex.quote(",".join(specs))
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"law": {"c_sky": 2000}}`` -> ``{"law.c_sky": 2000}`` (the dotted keys compare's ``+key=value`` takes)."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[str]:
     """One line per reason not to trust ``document``'s PASSED at face value (none for a run that did not pass)."""
     if not document["passed"]:
@@ -77,11 +120,11 @@ def verdict_warnings(loaded: LoadedScenario, document: dict[str, Any]) -> list[s
         out.append(
             f"{name}: {held} with isolation ratio {ratio:.2f} > 1: the carrier moved more than the base (RMS Xs/Xd); near "
             "the rig's resonance every valve setting amplifies, so judge it against the passive ones: twin compare "
-            f"{loaded.path or 'SCENARIO'} --controllers closed,fixed:9V,{loaded.scenario.controller.type}"
+            f"{loaded.path or 'SCENARIO'} --controllers {compare_specs(loaded)}"
         )
     for what in near_interlocks(loaded, document):
         out.append(f"{name}: {held} within {NEAR:.0%} of an interlock: {what}")
     return out
 
 
-__all__ = ["NEAR", "near_interlocks", "realtime_warnings", "verdict_warnings"]
+__all__ = ["NEAR", "PASSIVE", "compare_specs", "near_interlocks", "realtime_warnings", "verdict_warnings"]
