@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -58,3 +59,15 @@ def test_with_the_hybrids_20_hz_filter_the_shipped_point_is_outside_and_the_near
     nearest = doc["nearest_stable"]
     assert spectral_radius(linear_carrier(RigParams(), 6.0), SlidingModeLaw(m=nearest["m"], phi=nearest["phi"]), 1000.0, 20.0) < 1.0
     assert "NOT stable" in out
+
+
+def test_a_short_nonlinear_check_settles_inside_it():
+    """Found by tests/test_docs_commands.py (issue 28 item 9): ``twin design smc --check-seconds 1`` ended in
+    'settle_time: expected less than duration' (exit 2), the default scenario settling 5 s; any length runs now."""
+    from types import SimpleNamespace
+
+    from twin.analysis.smc_report import CHECKS, _nonlinear_checks
+
+    rows = _nonlinear_checks(20.0, 1.0, SimpleNamespace(radius={}), lambda line: None)
+    assert [row["what"] for row in rows] == [what for what, _, _ in CHECKS]
+    assert all(math.isfinite(row["rms_xs_m"]) for row in rows if row["status"] == "completed")  # half a second settled, half measured

@@ -108,16 +108,25 @@ def _nearest_stable(found: StabilityMap, law: SlidingModeLaw) -> tuple[float, fl
 
 
 def _nonlinear_checks(velocity_bandwidth: float, seconds: float, found: StabilityMap, echo) -> list[dict[str, Any]]:
-    """The hybrid controller on the nonlinear twin (the default scenario, ``seconds`` long) at the :data:`CHECKS` points."""
+    """The hybrid controller on the nonlinear twin (the default scenario, ``seconds`` long) at the :data:`CHECKS` points;
+    a check no longer than the scenario's settle time settles for half of it (any ``--check-seconds`` runs)."""
     from ..api import run_scenario
+    from ..scenario import load
 
     root = Path(__file__).resolve().parents[2] / "scenarios" / "default.toml"
     scenario = root if root.is_file() else None
+    settle = [f"settle_time={seconds / 2!r}"] if seconds <= load(scenario or "scenarios/default.toml").scenario.settle_time else []
     out = []
     echo(f"  on the nonlinear twin (the hybrid controller, the default scenario, {seconds:g} s, the valve realizing F_adj):")
     for what, m, phi in CHECKS:
         linear = bool(found.radius[1000.0][_nearest(found.phi, phi), _nearest(found.m, m)] < 1.0) if 1000.0 in found.radius else None
-        sets = [f"duration={seconds!r}", f"controller.m={m!r}", f"controller.phi={phi!r}", f"controller.velocity_bandwidth={velocity_bandwidth!r}"]
+        sets = [
+            f"duration={seconds!r}",
+            *settle,
+            f"controller.m={m!r}",
+            f"controller.phi={phi!r}",
+            f"controller.velocity_bandwidth={velocity_bandwidth!r}",
+        ]
         run = run_scenario(scenario or "scenarios/default.toml", overrides=sets)
         ch, t = run.channels, run.channels["t_s"]
         window = t >= run.loaded.scenario.settle_time
