@@ -142,8 +142,15 @@ def test_cli_at_a_glance_names_every_command_and_the_docs_every_option():
 
 
 def _documented_commands() -> list[tuple[str, str]]:
-    """(page, command) for each ``twin`` command line of a bash block, and each inline one in the README's tour."""
-    found = [(page.name, line) for page in PAGES for line in _code_blocks(page.read_text()) if line.startswith("twin ")]
+    """(page, command) for each ``twin`` command line of a code block (every shell and CI block, synopses left out:
+    :mod:`tests.docs_commands`), and each inline one in the README's tour."""
+    from tests.docs_commands import documented_commands, is_synopsis
+
+    found = [
+        (doc.where, re.sub(r"^([A-Z_][A-Z0-9_]*=\S+\s+)*", "", doc.text))
+        for doc in documented_commands()
+        if not is_synopsis(doc.text) and re.match(r"^([A-Z_][A-Z0-9_]*=\S+\s+)*twin ", doc.text)
+    ]
     tour = _section(README.read_text(), "## A five-minute tour")
     found += [("README.md tour", span) for span in re.findall(r"`(twin [^`]+)`", " ".join(_prose(tour)))]
     return found
@@ -156,6 +163,10 @@ def test_documented_commands_parse_and_name_existing_files(page, command):
         build_parser().parse_args(argv)
     except SystemExit as err:
         pytest.fail(f"{page}: `{command}` does not parse (exit {err.code})")
+    from tests.test_docs_commands import TABLE, Skip
+
+    if isinstance(TABLE.get(command), Skip):
+        return  # the reader's own files (tests/test_docs_commands.py says why each is not run)
     for arg in argv:
         if arg.endswith(".toml"):
             assert glob.glob(str(ROOT / arg)), f"{page}: `{command}` names {arg}, which does not exist"
