@@ -142,8 +142,15 @@ def test_cli_at_a_glance_names_every_command_and_the_docs_every_option():
 
 
 def _documented_commands() -> list[tuple[str, str]]:
-    """(page, command) for each ``twin`` command line of a bash block, and each inline one in the README's tour."""
-    found = [(page.name, line) for page in PAGES for line in _code_blocks(page.read_text()) if line.startswith("twin ")]
+    """(page, command) for each ``twin`` command line of a code block (every shell and CI block, synopses left out:
+    :mod:`tests.docs_commands`), and each inline one in the README's tour."""
+    from tests.docs_commands import documented_commands, is_synopsis
+
+    found = [
+        (doc.where, re.sub(r"^([A-Z_][A-Z0-9_]*=\S+\s+)*", "", doc.text))
+        for doc in documented_commands()
+        if not is_synopsis(doc.text) and re.match(r"^([A-Z_][A-Z0-9_]*=\S+\s+)*twin ", doc.text)
+    ]
     tour = _section(README.read_text(), "## A five-minute tour")
     found += [("README.md tour", span) for span in re.findall(r"`(twin [^`]+)`", " ".join(_prose(tour)))]
     return found
@@ -156,6 +163,10 @@ def test_documented_commands_parse_and_name_existing_files(page, command):
         build_parser().parse_args(argv)
     except SystemExit as err:
         pytest.fail(f"{page}: `{command}` does not parse (exit {err.code})")
+    from tests.test_docs_commands import TABLE, Skip
+
+    if isinstance(TABLE.get(command), Skip):
+        return  # the reader's own files (tests/test_docs_commands.py says why each is not run)
     for arg in argv:
         if arg.endswith(".toml"):
             assert glob.glob(str(ROOT / arg)), f"{page}: `{command}` names {arg}, which does not exist"
@@ -265,3 +276,35 @@ def test_the_python_api_page_names_every_argument_of_run_scenario_and_every_attr
         assert f"| `{name}` |" in page, f"docs/python-api.md: run_scenario's argument {name} has no row"
     for name in sorted({n for n in dir(Run) if not n.startswith("_")} | {f.name for f in dataclasses.fields(Run)}):
         assert re.search(rf"^\| [^|]*`{name}(\(\))?`", page, re.M), f"docs/python-api.md: Run.{name} has no row"
+
+
+def test_every_out_default_is_documented_where_its_command_is():
+    """Issue 28 item 9: where a command writes when ``--out`` is not given (its help's ``(default: ...)``) is said in the
+    docs, on the page that documents the command (docs/cli.md lists them all too, or the command's own page)."""
+    pages = {
+        ("characterize",): "validation.md",
+        ("calibrate",): "validation.md",
+        ("validate",): "validation.md",
+        ("replay",): "records.md",
+        ("fit",): "records.md",
+        ("design", "hinf"): "controllers.md",
+        ("design", "smc"): "controllers.md",
+        ("compare",): "controllers.md",
+        ("sweep",): "sweeps.md",
+        ("iterate",): "iterate.md",
+        ("rig", "show"): "cli.md",
+        ("linearize",): "cli.md",
+        ("run",): "outputs.md",
+        ("diff",): "cli.md",
+        ("records", "map"): "records.md",
+    }
+    found = {}
+    for path, sub in _subcommands(build_parser()):
+        for action in sub._actions:
+            if "--out" in action.option_strings:
+                default = re.search(r"\(default: ([^);]*)", action.help or "")
+                assert default, f"twin {' '.join(path)} --out: its help says no default"
+                found[path] = default.group(1).split("<")[0].rstrip("-").replace("print it", "prints the map without `--out`")
+    assert set(found) == set(pages), "a command with --out is missing from this test's table of pages"
+    for path, default in found.items():
+        assert default in _page(pages[path]), f"twin {' '.join(path)}: its --out default {default!r} is not in docs/{pages[path]}"
