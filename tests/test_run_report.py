@@ -451,6 +451,7 @@ def test_the_compare_command_an_amplifying_run_suggests_runs(controller, specs, 
     import shutil
 
     from twin import compare
+    from twin.control.specs import split_specs
 
     (tmp_path / "laws").mkdir()
     shutil.copy(ROOT / "examples" / "controllers" / "skyhook_plugin.py", tmp_path / "laws")
@@ -460,7 +461,7 @@ def test_the_compare_command_an_amplifying_run_suggests_runs(controller, specs, 
     assert cautions.compare_specs(loaded) == specs.format(here=tmp_path.resolve())
     (tmp_path / "elsewhere").mkdir()
     monkeypatch.chdir(tmp_path / "elsewhere")  # compare starts a relative plugin path here: the suggestion's is absolute
-    listed = compare.split_specs(shlex.split(cautions.compare_specs(loaded))[0])
+    listed = split_specs(shlex.split(cautions.compare_specs(loaded))[0])
     assert [v.label for v in compare.variants(loaded, listed, False)] == listed  # each loads, none twice
 
 
