@@ -20,6 +20,18 @@ from twin.files.record.viewer import rerun_executable
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _stop(proc: subprocess.Popen) -> None:
+    """End ``twin view --web`` on a failing path too: SIGTERM first, so that it ends its server's process group (a
+    SIGKILL would leave ``rerun --serve-web`` serving), SIGKILL only if it does not go."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("view") / "run"
@@ -59,9 +71,7 @@ def test_twin_view_web_serves_the_recording_and_leaves_nothing_behind(recorded):
         alive = subprocess.run(["pgrep", "-f", f"web-viewer-port {port}"], capture_output=True, text=True).stdout.split()
         assert not alive, f"rerun --serve-web left behind: {alive}"
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        _stop(proc)
 
 
 def test_rerun_s_first_run_notice_becomes_one_line_naming_its_opt_out_and_errors_pass():
@@ -99,6 +109,4 @@ def test_on_a_machine_that_never_ran_rerun_twin_view_web_shows_no_analytics_bann
         _, rest = proc.communicate(timeout=60)
         assert "Welcome to Rerun" not in rest and "anonymous usage data" not in rest
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        _stop(proc)
