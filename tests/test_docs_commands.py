@@ -269,7 +269,7 @@ def _argv(text: str, cwd: Path) -> tuple[list[str], dict[str, str]]:
 
 def _environment(extra: dict[str, str]) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}  # no viewer window opens
-    env.update(MPLBACKEND="Agg", TWIN_PROGRESS="off")
+    env["MPLBACKEND"] = "Agg"
     env["PYTHONPATH"] = os.pathsep.join(p for p in (extra.pop("PYTHONPATH", None), str(ROOT), env.get("PYTHONPATH")) if p)
     env.update(extra)
     return env
