@@ -223,6 +223,8 @@ TABLE: dict[str, Run | Beside | Skip] = {
         "needs a Dask scheduler at HOST (tests/test_batch.py runs a sweep's items on a local Dask cluster)"
     ),
     "twin sweep scenarios/sweeps/accumulator_voltage.toml": _short("twin sweep scenarios/sweeps/accumulator_voltage.toml"),
+    # docs/sweeps.md: 15 variants of a 65 s swept sine (45 s on 2 cores), 12 s of each
+    "twin sweep scenarios/sweeps/accumulator_frf.toml": _short("twin sweep scenarios/sweeps/accumulator_frf.toml", "--set duration='12 s'"),
 }
 """How each documented command that does not run as written, or not in the default suite, runs (or why not)."""
 
