@@ -155,15 +155,15 @@ def _value(document: dict[str, Any], name: str, scale: float = 1.0, digits: str 
 
 
 def headline(document: dict[str, Any], isolation_note: str = "") -> str:
-    """The headline metrics in one line: isolation ratio, RMS Xs, the Wk-weighted RMS carrier acceleration (ISO 2631-1),
-    peak stroke, bump-stop hits; a ratio above 1 with what it means (``isolation_note``, :func:`twin.files.report.cautions.isolation_note`)
+    """The headline metrics in one line: isolation ratio, RMS Xs, the Wk-weighted RMS carrier acceleration and its VDV
+    (ISO 2631-1), peak stroke, bump-stop hits; a ratio above 1 with what it means (``isolation_note``, :func:`twin.files.report.cautions.isolation_note`)
     on a second line, or without one what to hold it against."""
     ratio = document.get("isolation_ratio")
     above = isinstance(ratio, float) and ratio > 1
     short = " (> 1: compare the passive valve)" if above and not isolation_note else ""
     line = (
         f"isolation ratio {_value(document, 'isolation_ratio', digits='.3f')}{short}   RMS Xs {_value(document, 'rms_xs_m', 1e3, '.2f')} mm   "
-        f"Wk RMS As {_value(document, 'rms_as_wk_m_s2', digits='.3f')} m/s²   "
+        f"Wk RMS As {_value(document, 'rms_as_wk_m_s2', digits='.3f')} m/s²   VDV {_value(document, 'vdv_m_s1_75', digits='.3g')} m/s^1.75   "
         f"max |Xr| {_value(document, 'max_abs_xr_m', 1e3, '.1f')} mm   bump-stop hits {document['bumpstop_hits']}"
     )
     if above and isolation_note:
