@@ -74,6 +74,13 @@ def _short(command: str, extra: str = SHORT) -> Run:
 
 
 EXTERNAL = "--set controller.address='tcp://127.0.0.1:{port}'"
+
+
+def _beside_lqr(command: str) -> Run:
+    """``command``, shortened and pointed at the example external LQR, which runs beside it on a free port."""
+    return Run(f"{command} {EXTERNAL} {SHORT}", beside="python examples/controllers/external_lqr.py tcp://127.0.0.1:{port}", slow=True)
+
+
 YOUR_RIG = Skip("the reader's own records and map (sweep_0.7in.mf4, rig.map.toml, fits/rig): the same steps run on the shipped synthetic records")
 
 TABLE: dict[str, Run | Beside | Skip] = {
@@ -152,10 +159,8 @@ TABLE: dict[str, Run | Beside | Skip] = {
     "twin sweep examples/controllers/skyhook_c_sky.toml": _short("twin sweep examples/controllers/skyhook_c_sky.toml"),
     "twin run examples/controllers/clipped_lqr.toml --out runs/lqr": _short("twin run examples/controllers/clipped_lqr.toml --out runs/lqr"),
     "python examples/controllers/external_lqr.py &": Beside("twin run examples/controllers/external_lqr.toml --out runs/lqr-external"),
-    "twin run examples/controllers/external_lqr.toml --out runs/lqr-external": Run(
-        f"twin run examples/controllers/external_lqr.toml --out runs/lqr-external {EXTERNAL} {SHORT}",
-        beside="python examples/controllers/external_lqr.py tcp://127.0.0.1:{port}",
-        slow=True,
+    "twin run examples/controllers/external_lqr.toml --out runs/lqr-external": _beside_lqr(
+        "twin run examples/controllers/external_lqr.toml --out runs/lqr-external"
     ),
     "twin compare scenarios/default.toml --controllers fixed:9V,python:examples/controllers/clipped_lqr.py:ClippedLQR --out runs/compare": _short(
         "twin compare scenarios/default.toml --controllers fixed:9V,python:examples/controllers/clipped_lqr.py:ClippedLQR --out runs/compare"
@@ -167,10 +172,8 @@ TABLE: dict[str, Run | Beside | Skip] = {
     "python -m twin.client my_law.py:law --address tcp://127.0.0.1:5556": Skip("my_law.py is the reader's own law; the demo laws run above"),
     'python -m twin.client my_package.laws:MyLaw --rate "1 kHz"': Skip("my_package is the reader's own package"),
     "python -m twin.client my_law.py:law --runs 0": Skip("the reader's own law, served until Ctrl-C"),
-    "twin run examples/controllers/external_lqr.toml --realtime --live": Run(
-        f"twin run examples/controllers/external_lqr.toml --realtime --live {EXTERNAL} {SHORT}",
-        beside="python examples/controllers/external_lqr.py tcp://127.0.0.1:{port}",
-        slow=True,
+    "twin run examples/controllers/external_lqr.toml --realtime --live": _beside_lqr(
+        "twin run examples/controllers/external_lqr.toml --realtime --live"
     ),  # no viewer listens: the run goes on and counts live_dropped
     "twin run examples/controllers/clipped_lqr.toml --live viewer.lab:9876": Skip("streams to a viewer on another host (viewer.lab)"),
     "twin run examples/controllers/clipped_lqr.toml --live serve": _short("twin run examples/controllers/clipped_lqr.toml --live serve"),
