@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import os
+import queue
 import re
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -32,6 +35,23 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+def _lines(stream) -> queue.Queue:
+    """The lines of ``stream`` as a queue filled by a thread, then None at its end, so that a test waits for a line
+    with a deadline (``queue.get(timeout=...)``) and never hangs on a process that prints nothing."""
+    lines: queue.Queue = queue.Queue()
+
+    def pump() -> None:
+        for line in stream:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    return lines
+
+
+WAIT = 120.0  # s: as long as a loaded machine takes to start the server, and a bound on a process that prints nothing
+
+
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("view") / "run"
@@ -53,7 +73,7 @@ def test_twin_view_web_serves_the_recording_and_leaves_nothing_behind(recorded):
         [sys.executable, "-m", "twin", "view", str(recorded), "--web"], stdout=subprocess.PIPE, text=True, preexec_fn=default_stop_signals
     )
     try:
-        line = proc.stdout.readline()
+        line = _lines(proc.stdout).get(timeout=WAIT)
         found = re.search(r"http://127\.0\.0\.1:(\d+)/\?url=rerun%2Bhttp%3A%2F%2F127\.0\.0\.1%3A(\d+)%2Fproxy", line)
         assert found, line
         port = int(found.group(1))
@@ -88,11 +108,10 @@ def test_rerun_s_first_run_notice_becomes_one_line_naming_its_opt_out_and_errors
 def test_on_a_machine_that_never_ran_rerun_twin_view_web_shows_no_analytics_banner(recorded, tmp_path):
     if rerun_executable() is None:
         pytest.skip("no rerun executable")
-    import os
-
     from twin.files.record.web_view import BANNER_NOTE
 
     fresh = {**os.environ, "HOME": str(tmp_path), "XDG_CONFIG_HOME": str(tmp_path / "config"), "XDG_DATA_HOME": str(tmp_path / "data")}
+    fresh.pop("CI", None)  # Rerun prints no first-run notice where CI is set (a CI machine): a newcomer's machine has none
     proc = subprocess.Popen(
         [sys.executable, "-m", "twin", "view", str(recorded), "--web"],
         stdout=subprocess.PIPE,
@@ -102,11 +121,16 @@ def test_on_a_machine_that_never_ran_rerun_twin_view_web_shows_no_analytics_bann
         preexec_fn=default_stop_signals,
     )
     try:
-        assert "serving" in proc.stdout.readline()
-        note = proc.stderr.readline()  # waits as long as Rerun takes to print its first-run notice
+        assert "serving" in _lines(proc.stdout).get(timeout=WAIT)
+        errors = _lines(proc.stderr)
+        try:
+            note = errors.get(timeout=WAIT)  # as long as Rerun takes to print its first-run notice
+        except queue.Empty:
+            pytest.fail(f"no line on stderr within {WAIT:.0f} s: Rerun printed no first-run notice on a fresh HOME")
         assert note.strip() == BANNER_NOTE
         proc.terminate()
-        _, rest = proc.communicate(timeout=60)
-        assert "Welcome to Rerun" not in rest and "anonymous usage data" not in rest
+        assert proc.wait(timeout=60) == 0
+        rest = list(iter(lambda: errors.get(timeout=WAIT), None))
+        assert not any("Welcome to Rerun" in line or "anonymous usage data" in line for line in rest), rest
     finally:
         _stop(proc)
