@@ -164,7 +164,7 @@ def test_signal_handlers_only_where_python_would_die_and_only_in_the_main_thread
     worker.start()
     worker.join()
     assert in_thread[-1].status == "completed" and all(h is signal.SIG_DFL for h in in_thread[:-1])
-    assert valid_files(tmp_path) == list(RUN_FILES)
+    assert valid_files(tmp_path) == list(RUN_FILES), in_thread[-1].notes  # a picture not drawn says why in the notes
 
 
 def _stopping(signum: int, at_s: float):

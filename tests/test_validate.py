@@ -28,6 +28,7 @@ def test_quick_validation_writes_every_row_and_its_figures(quick_report):
     for png in ("static_stiffness.png", "dynamic_stiffness.png", "steps_physical.png", "sysid_maps_physical.png", "sysid_bode_physical.png"):
         assert (out / png).stat().st_size > 10_000
     assert "Parameters: calibrated" in text
+    assert "## The default job beside the passive valves" in text and (out / "default_job.csv").is_file()  # issue 28 item 6
     assert ("FAIL" in text) == ("## Why rows fail\n\nNo row fails." not in text)
 
 

@@ -7,6 +7,7 @@
 * :mod:`.frf` - the frequency-response estimate and the Eq. 4.5 fit themselves (any record);
 * :mod:`.linearize` - python-control state-space model of the twin about its operating point;
 * :mod:`.calibrate` - fit of the ``physical`` model's uncertain parameters to the validation targets;
+* :mod:`.default_job` - the default job beside the passive valves (Table 7.3 case 2, Fig. 7.24; not judged);
 * :mod:`.targets` - the validation targets and tolerances (read by calibrate and validate);
 * :mod:`.validate` - the validation targets' measurements and verdicts; :mod:`.report` writes them as ``validation/report.md``;
 * :mod:`.plots` - the PNGs.

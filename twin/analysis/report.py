@@ -19,7 +19,7 @@ import numpy as np
 from ..control.mapping import APPENDIX_D
 from ..util.atomic import write_text
 from ..version import __version__
-from . import closed_loop, plots, stiffness, sysid
+from . import closed_loop, default_job, plots, stiffness, sysid
 from . import targets as T
 from .common import write_csv
 
@@ -62,6 +62,7 @@ class Measurements:
     carrier_mass: float = math.nan  # kg, of the measured rig (overrides included)
     stroke_demand: list = field(default_factory=list)  # closed_loop.run_stroke_demand rows (physical model)
     smaller: list = field(default_factory=list)  # closed_loop.run_smaller_amplitudes rows (physical model)
+    default_job: list = field(default_factory=list)  # default_job.run_default_job rows (physical model)
 
 
 # ------------------------------------------------------------------ the report
@@ -93,6 +94,8 @@ def write_report(out: Path, m: Measurements, rows: list[Row]) -> Path:
         write_csv(out / "stroke_demand.csv", m.stroke_demand)
     if m.smaller:
         write_csv(out / "closed_loop_smaller.csv", m.smaller)
+    if m.default_job:
+        write_csv(out / "default_job.csv", m.default_job)
     write_csv(out / "linearization.csv", m.linear)
 
     physical_ok = all(r.passed.get("physical") is not False for r in rows)
@@ -422,7 +425,40 @@ def _details(m: Measurements, figs: dict[str, Path | None]) -> list[str]:
             met = "all of row 11's criteria met" if ok else "not all of row 11's criteria met"
             out += [f"* {a:g} in: {summary} ({met})"]
         out += [""]
-    return out
+    return out + _default_job_section(m.default_job)
+
+
+def _default_job_section(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The default job beside the passive valves (:mod:`.default_job`): context for its isolation ratio above 1, not judged."""
+    if not rows:
+        return []
+    seconds = ", ".join(f"{d:g}" for d in sorted({r["duration_s"] for r in rows}))
+    out = [
+        "## The default job beside the passive valves (Table 7.3 case 2; Fig. 7.24)",
+        "",
+        "The default job's isolation ratio is above 1 because its excitation sits on the rig's resonance, where every valve "
+        "setting amplifies the base. The thesis compared its closed loop with the closed valve only (Fig. 7.24); here the "
+        f"fully open valve (fixed 9 V) is beside them, as `{default_job.COMMAND}` runs them ({seconds} s, metrics after "
+        f"{default_job.SETTLE:g} s, `physical` model). Not a target: nothing here sets the exit code.",
+        "",
+    ]
+    out += _table(
+        ["excitation", "controller", "RMS Xs [mm]", "RMS Xs/Xd", "stop hits", "Wk RMS [m/s²]", "VDV [m/s^1.75]", "status"],
+        [
+            (
+                r["excitation"],
+                r["controller"],
+                r.get("rms_xs_mm", math.nan),
+                r.get("isolation_ratio", math.nan),
+                r.get("bumpstop_hits", "-"),
+                r.get("rms_as_wk_m_s2", math.nan),
+                r.get("vdv_m_s1_75", math.nan),
+                r["status"] + (f" ({r['stopped_by']})" if r.get("stopped_by") else ""),
+            )
+            for r in rows
+        ],
+    )
+    return out + [""] + default_job.summary(rows) + [""]
 
 
 def _damping_section(results: Sequence, mass: float) -> list[str]:

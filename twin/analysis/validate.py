@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from . import closed_loop, steps, stiffness, sysid
+from . import closed_loop, default_job, steps, stiffness, sysid
 from . import targets as T
 from .linearize import linearize
 from .report import MODELS, Measurements, Row, write_report
@@ -39,10 +39,12 @@ def measure(
     linear = linear_comparison(sysid_res.get("physical", []), rig)
     demand = closed_loop.run_stroke_demand(rig, workers, progress) if "physical" in models else []
     smaller = closed_loop.run_smaller_amplitudes(rig, workers, progress) if "physical" in models and not missing else []
+    passive = [c for c in default_job.CONTROLLERS if c != "hybrid" or not missing]
+    job = default_job.run_default_job(rig, workers, progress, quick, passive) if "physical" in models else []
     from .common import base_raw, loaded_scenario
 
     mass = loaded_scenario(base_raw(rig=rig)).scenario.rig.carrier.mass
-    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass, demand, smaller)
+    return Measurements(static, step_res, sysid_res, dynamic, cl, linear, missing, quick, time.perf_counter() - t0, mass, demand, smaller, job)
 
 
 def linear_comparison(results: Sequence, rig: dict | None = None) -> list[dict[str, Any]]:
