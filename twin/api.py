@@ -401,13 +401,13 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     held = _held(loaded, baseline)
     if controller is not None:
         given_controller_problem(controller, loaded)
-    network, base, velocity = from_scenario(loaded, controller)
+    network, commands = from_scenario(loaded, controller)
     if held is not None:
         from .files.baseline.judging import check_channels
 
         check_channels(held, list(network.columns.names), loaded)
     with lock_run_folder(out) if out is not None else nullcontext():
-        result = network.run(base, velocity, progress=progress if callable(progress) else None, loads=loads_of(loaded))
+        result = network.run(commands, progress=progress if callable(progress) else None, loads=loads_of(loaded))
         metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time)
         verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
         run_result = RunResult(

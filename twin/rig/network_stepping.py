@@ -31,14 +31,14 @@ WHY_NETWORK = positions("WhyNetwork", ("reached", "new_hit", "overrun", "sampled
 """The codes :func:`advance_network` returns."""
 # The float constants (``lp``): physics step [s], ambient pressure [Pa], A/D step and range [V], overrun margin
 # beyond the stops [m]; the whole-number ones (``li``): the mjModel and
-# mjData addresses, the step of inputs[:, 0]; the event record (``ev``): spring (or chamber) of the last event, its Xr [m].
+# mjData addresses, the step of inputs[:, 0], the sample of rows[0] and noise[0] (a run handed over in chunks); the event record (``ev``): spring (or chamber) of the last event, its Xr [m].
 L_DT, L_PA, L_LSB, L_RANGE, L_MARGIN = range(5)
 # Columns of the instrument table (``inst``): what it measures (INSTRUMENT_*), which element (a spring, post or chamber
 # row), its sensitivity [V per SI unit].
 INST_KIND, INST_WHICH, INST_SENSITIVITY = range(3)
 INSTRUMENT_ABOVE_SPRING, INSTRUMENT_ON_POST, INSTRUMENT_PRESSURE = range(3)
 """Position of the carrier above a spring [m], of a post's table [m], gauge pressure of a chamber [Pa]."""
-I_MODEL, I_DATA, I_INPUT_STEP = range(3)
+I_MODEL, I_DATA, I_INPUT_STEP, I_ROW = range(4)
 E_WHICH, E_XR = range(2)
 
 
@@ -102,7 +102,8 @@ def _build(stamp: int):
             k += 1
         if k != sample_at:
             return k, WHY_NETWORK.reached
-        row = rows[j]
+        j_row = j - li[I_ROW]  # this sample's row of the chunk's rows and noise
+        row = rows[j_row]
         r, pa, dt = gas_c[K_R], lp[L_PA], lp[L_DT]
         row[0] = k * dt
         finite = 0.0
@@ -138,7 +139,7 @@ def _build(stamp: int):
                 quantity = qpos[post_qpos[which]]
             else:
                 quantity = chamber_pressure(ch, which, r) - pa
-            volts = inst[i, INST_SENSITIVITY] * quantity + noise[j, i]
+            volts = inst[i, INST_SENSITIVITY] * quantity + noise[j_row, i]
             volts = lim if volts > lim else (-lim if volts < -lim else volts)
             row[col_sensors[i]] = np.rint(volts / lsb) * lsb if lsb != 0.0 else volts
         for i in range(ch.shape[0]):

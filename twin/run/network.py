@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..control.errors import ControllerDiverged, ControllerFault
 from ..control.rig_controller import BindingError, Readings, RigController, RigView, SpringUnit, check_binding, command_volts
+from ..excitation.base import BLOCK
 from ..rig.channels import unit_of
 from ..rig.description import Described
 from ..rig.description.channels import Columns, columns, instruments
@@ -37,6 +38,7 @@ from ..rig.network_stepping import (
     I_DATA,
     I_INPUT_STEP,
     I_MODEL,
+    I_ROW,
     INSTRUMENT_ABOVE_SPRING,
     INSTRUMENT_ON_POST,
     INSTRUMENT_PRESSURE,
@@ -52,9 +54,10 @@ from ..rig.params import STANDARD_GRAVITY
 from ..rig.shaker import ShakerServo
 from ..rig.stepping import probe_step
 from ..rig.valve import TARGET, Valve
+from ..scenario.command import COMMAND_BLOCKS, Command
 from ..util.stop_signals import Handlers, stop_event
 from ..util.units import PSI
-from .simulation import MAX_LOGGED_HITS, STROKE_OVERRUN_MARGIN, Event
+from .simulation import CHUNK_S, MAX_LOGGED_HITS, STROKE_OVERRUN_MARGIN, Event, Sink
 
 
 @dataclass
@@ -155,23 +158,29 @@ class NetworkRun:
 
     def run(
         self,
-        base: np.ndarray,
+        base: np.ndarray | Sequence[Command],
         velocity: np.ndarray | None = None,
         progress: Callable[[float, float], None] | None = None,
         loads: Sequence[tuple[float, float]] = (),
+        sink: Sink | None = None,
+        chunk_s: float | None = None,
     ) -> NetworkResult:
-        """Step the rig with post ``p`` commanded to ``base[p, k]`` [m] at physics step ``k`` (``base``: (posts, steps + 1)),
-        at velocity ``velocity[p, k]`` [m/s] (default: the gradient of ``base``); ``progress(sim_time_s, duration_s)`` about
-        every 0.1 s; ``loads``: ``(time [s], mass [kg])`` laid on the carrier at its centre of mass at that time (negative:
-        taken off), its weight and its inertia both (the carrier body's mass changes)."""
+        """Step the rig with post ``p`` commanded to ``base[p]``: an array of its displacement [m] at every physics step
+        (``base``: (posts, steps + 1); ``velocity`` [m/s] likewise, default the gradient of ``base``), or its
+        :class:`~twin.scenario.command.Command` (generated block by block as the run goes: :func:`from_scenario`'s);
+        ``progress(sim_time_s, duration_s)`` about every 0.1 s; ``loads``: ``(time [s], mass [kg])`` laid on the carrier
+        at its centre of mass at that time (negative: taken off), its weight and its inertia both (the carrier body's
+        mass changes).
+
+        ``sink``: None keeps every sample in memory (``NetworkResult.channels``). A :data:`~twin.run.simulation.Sink` is
+        handed the samples in chunks of :data:`~twin.run.simulation.CHUNK_S` of simulated time (``chunk_s``: another)
+        as the run goes, with the events since the last chunk, and once more at its end; its arrays are reused for the
+        next chunk (copy what you keep), and ``NetworkResult.channels`` holds empty arrays: the run's memory does not
+        grow with its duration. The samples are the same either way, bit for bit."""
         wall0 = time.perf_counter()
         d = self.described.description
-        base = np.asarray(base, dtype=float)
-        n_posts = len(d.posts)
-        if base.ndim != 2 or base.shape[0] != n_posts or base.shape[1] < 2:
-            raise ValueError(f"base: expected ({n_posts}, steps + 1) commanded displacements [m], got shape {base.shape}")
-        n_steps = base.shape[1] - 1
-        velocity = np.gradient(base, self.dt, axis=1) if velocity is None else np.asarray(velocity, dtype=float)
+        motion = _Motion.of(base, velocity, self.dt, len(d.posts))
+        n_steps = motion.size - 1
         rig = self.rig
         probe_step(rig.model)
         rig.model.body_mass[rig.carrier_body], rig.model.body_inertia[rig.carrier_body] = rig.carrier_mass, rig.carrier_inertia
@@ -182,13 +191,17 @@ class NetworkRun:
                 valve.settle_opening(1.0 if volts >= d.valves[name].crack_voltage else 0.0)
             else:
                 valve.settle(float(volts))
-        a = _Arrays.for_run(self, base, velocity, n_steps)
-        commands = _Commands(self, a.rows.shape[0]) if self.controller is not None else None
+        n_samples = n_steps // self.ratio + 1
+        chunk = n_samples if sink is None else max(1, min(n_samples, int(round((CHUNK_S if chunk_s is None else chunk_s) * self.sample_rate))))
+        a = _Arrays.for_run(self, motion, n_samples, chunk)
+        commands = _Commands(self, chunk) if self.controller is not None else None
         stops: list[int] = []
         events: list[Event] = []
         try:
             with Handlers(stops.append):
-                k, j, status = self._loop(a, n_steps, sorted((int(round(t / self.dt)), m) for t, m in loads), events, stops, progress, commands)
+                k, j, status = self._loop(
+                    a, motion, n_steps, sorted((int(round(t / self.dt)), m) for t, m in loads), events, stops, progress, commands, sink
+                )
         finally:
             close = getattr(self.controller, "close", None)
             if close is not None:
@@ -198,12 +211,14 @@ class NetworkRun:
                     detail = f"the controller's close() raised {type(err).__name__}: {err} (after its last sample)"
                     events.append(Event(float(self.rig.data.time), "controller_close_error", " ".join(detail.split())))
         cols = self.columns
-        channels = {name: a.rows[:j, i].copy() for i, name in enumerate(cols.names)}
         units = {name: cols.unit(name) for name in cols.names}
         if commands is not None:
-            for i, name in enumerate(commands.signal_names):
-                channels[name] = commands.signals[:j, i].copy()
-                units[name] = unit_of(name)
+            units.update({name: unit_of(name) for name in commands.signal_names})
+        if sink is not None:
+            self._hand_over(a, j, events, sink, commands)
+            channels = {name: np.empty(0) for name in units}
+        else:
+            channels = {name: values.copy() for name, values in self._chunk(a, j, commands).items()}
         return NetworkResult(
             channels,
             units,
@@ -211,21 +226,56 @@ class NetworkRun:
             status,
             dict(zip(d.springs, (int(h) for h in a.hits), strict=True)),
             dict(zip(d.springs, (float(m) for m in a.max_abs), strict=True)),
-            float(a.rows[j - 1, 0]) if j else 0.0,
+            float(a.rows[j - 1 - a.j0, 0]) if j > a.j0 else a.last_t,
             time.perf_counter() - wall0,
             rig.warnings(),
             {name: (float(f), float(b)) for name, (f, b) in zip(self.gas.path_names, a.moved, strict=True)},
             {name: (float(w), float(e)) for name, (w, e) in zip(self.gas.pistons, a.piston_work, strict=True)},
         )
 
+    @property
+    def sample_rate(self) -> float:
+        """Control samples per second [Hz]."""
+        return 1.0 / (self.dt * self.ratio)
+
+    def _chunk(self, a: _Arrays, j: int, commands: _Commands | None) -> dict[str, np.ndarray]:
+        """The channels of the chunk's samples up to sample ``j`` (views of its rows), every held valve at its voltage."""
+        n, cols = j - a.j0, self.columns
+        if commands is None:
+            a.rows[:n, cols.valves[:, 0]] = self.voltages  # every commanded valve held its voltage
+        channels = {name: a.rows[:n, i] for i, name in enumerate(cols.names)}
+        if commands is not None:
+            channels.update({name: commands.signals[:n, i] for i, name in enumerate(commands.signal_names)})
+        return channels
+
+    def _hand_over(self, a: _Arrays, j: int, events: list[Event], sink: Sink, commands: _Commands | None) -> None:
+        """The chunk's samples up to sample ``j`` and the events since the last chunk to ``sink``; the next chunk starts at ``j``."""
+        if j > a.j0:
+            a.last_t = float(a.rows[j - 1 - a.j0, 0])
+        sink(self._chunk(a, j, commands), events[a.e0 :])
+        a.e0 = len(events)
+        a.next_chunk(j)
+        if commands is not None:
+            commands.signals.fill(0.0)
+
     def _loop(
-        self, a: _Arrays, n_steps: int, loads: list[tuple[int, float]], events: list[Event], stops: list[int], progress, commands: _Commands | None
+        self,
+        a: _Arrays,
+        motion: _Motion,
+        n_steps: int,
+        loads: list[tuple[int, float]],
+        events: list[Event],
+        stops: list[int],
+        progress,
+        commands: _Commands | None,
+        sink: Sink | None,
     ) -> tuple[int, int, str]:
         """The control samples of :meth:`run`, 0.1 s of them a call (stop signals, progress and load changes between)
-        or, with a controller (``commands``), one a call and the controller after it: ``(k, j, status)``."""
+        or, with a controller (``commands``), one a call and the controller after it; each full chunk to ``sink``:
+        ``(k, j, status)``."""
         d, rig, cols, g = self.described.description, self.rig, self.columns, self.gas
         data = rig.data
-        n_samples = a.rows.shape[0]
+        n_samples = a.n_samples
         every = max(1, int(round(0.1 / (self.dt * self.ratio))))
         per_call = every if commands is None else 1
         status = "completed"
@@ -235,9 +285,15 @@ class NetworkRun:
                 rig.add_mass(mass)
                 events.append(Event(0.0, "load_change", f"{mass:+g} kg on the carrier (now {rig.model.body_mass[rig.carrier_body]:g} kg)"))
         while True:
+            if sink is not None and j - a.j0 == a.chunk:
+                self._hand_over(a, j, events, sink, commands)
             k_end = min([n_steps] + [step for step, _ in loads if step > k])
+            j_end = min(j + per_call, n_samples, a.j0 + a.chunk)
+            k_last = min(k_end, (j_end - 1) * self.ratio)  # the last step this call may reach: its servo inputs ready
+            if k_last >= a.inputs_end:
+                a.inputs_for(self, motion, k, k_last)
             k, j, why = advance_network(
-                k, k_end, self.ratio, j, min(j + per_call, n_samples), self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
+                k, k_end, self.ratio, j, j_end, self.lp, a.li, a.ev, data.qpos, data.qvel, data.qacc, data.ctrl,
                 data.actuator_force, g.ch, g.sp, g.paths, g.openings, g.constants, a.valves, g.lev, g.chk, a.moved, g.tables, a.xr, a.force,
                 a.at_stop, a.hits, a.max_abs, rig.stroke_qpos, rig.stroke_dof, rig.stroke_coef, rig.stroke_limit, rig.spring_actuator,
                 self.spring_post, self.chamber_limit, rig.post_qpos, rig.post_actuator, rig.carrier_qpos,
@@ -246,7 +302,7 @@ class NetworkRun:
             )  # fmt: skip
             if why in (WHY_NETWORK.sampled, WHY_NETWORK.reached):
                 if commands is not None and why == WHY_NETWORK.sampled:
-                    stopped = commands.sample(j - 1, k * self.dt, a.rows[j - 1], a.valves, a.pistons)
+                    stopped = commands.sample(j - 1 - a.j0, k * self.dt, a.rows[j - 1 - a.j0], a.valves, a.pistons)
                     if stopped is not None:
                         status, event = stopped
                         events.append(event)
@@ -271,11 +327,9 @@ class NetworkRun:
                     events.append(Event(k * self.dt, "bumpstop_hit", f"springs.{spring}: Xr = {a.ev[E_XR] * 1000:+.1f} mm"))
             else:
                 which = list(d.springs)[int(a.ev[E_WHICH])] if why == WHY_NETWORK.overrun else self.gas.chambers[int(a.ev[E_WHICH])]
-                events.append(Event(k * self.dt, *self._interlock(why, which, a.rows[max(j - 1, 0)]), True))
+                events.append(Event(k * self.dt, *self._interlock(why, which, a.rows[max(j - 1 - a.j0, 0)]), True))
                 status = "interlock"
                 break
-        if commands is None:
-            a.rows[:j, cols.valves[:, 0]] = self.voltages  # every commanded valve held its voltage
         return k, j, status
 
     def _interlock(self, why: int, which: str, row: np.ndarray) -> tuple[str, str]:
@@ -404,11 +458,46 @@ def rig_view(described: Described, trimmed, valves: tuple[str, ...]) -> RigView:
     return RigView(described.name, d.carrier.dof, float(d.carrier.mass), tuple(n for n, _, _ in found), tuple(valves) + pistons, tuple(units))
 
 
+class _Motion:
+    """The posts' commanded motion [m, m/s], a block of physics steps at a time: arrays given whole (one block, the
+    run's every step) or each post's :class:`~twin.scenario.command.Command` (blocks from multiples of
+    :data:`~twin.excitation.base.BLOCK`, as the single circuit's: the values of the whole grid, bit for bit)."""
+
+    def __init__(self, size: int, commands: list[Command] | None, whole: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.size, self.commands, self.whole = size, commands, whole
+
+    @classmethod
+    def of(cls, base, velocity, dt: float, n_posts: int) -> _Motion:
+        """The motion of :meth:`NetworkRun.run`'s ``base`` and ``velocity`` on a rig of ``n_posts`` posts (ValueError if it does not fit)."""
+        if isinstance(base, np.ndarray) or velocity is not None:
+            x = np.asarray(base, dtype=float)
+            if x.ndim != 2 or x.shape[0] != n_posts or x.shape[1] < 2:
+                raise ValueError(f"base: expected ({n_posts}, steps + 1) commanded displacements [m], got shape {x.shape}")
+            v = np.gradient(x, dt, axis=1) if velocity is None else np.asarray(velocity, dtype=float)
+            return cls(x.shape[1], None, (x, v))
+        commands = list(base)
+        if len(commands) != n_posts or len({c.size for c in commands}) != 1 or commands[0].size < 2:
+            raise ValueError(f"base: expected a Command of at least 2 steps per post ({n_posts}), all of one length")
+        return cls(commands[0].size, commands, None)
+
+    def block(self, k: int, k_last: int) -> tuple[int, np.ndarray, np.ndarray]:
+        """``(k0, x, v)``: the commanded displacement and velocity (posts, steps) from step ``k0`` (at or before ``k``)
+        through step ``k_last`` at least."""
+        if self.whole is not None:
+            return 0, *self.whole
+        k0 = k - k % BLOCK
+        k1 = min(self.size, k0 + BLOCK * (COMMAND_BLOCKS + -(-(k_last + 1 - k0) // BLOCK)))
+        parts = [c.block(k0, k1) for c in self.commands or ()]
+        return k0, np.array([x for x, _ in parts]), np.array([v for _, v in parts])
+
+
 @dataclass
 class _Arrays:
-    """The arrays one :meth:`NetworkRun.run` hands the compiled loop: the posts' servo inputs, the transducer noise, the
-    sample rows, the loop's addresses and event record, the springs' strokes, forces and stop bookkeeping, the valves'
-    states, the mass each path moved."""
+    """The arrays one :meth:`NetworkRun.run` hands the compiled loop: the posts' servo inputs (of a block of steps), the
+    transducer noise and the sample rows (of a chunk of samples), the loop's addresses and event record, the springs'
+    strokes, forces and stop bookkeeping, the valves' states, the mass each path moved; where the chunk starts (``j0``,
+    also ``li[I_ROW]``), where the block of inputs starts (``li[I_INPUT_STEP]``) and ends (``inputs_end``), the events
+    handed over (``e0``), the time of the last sample handed over (``last_t``)."""
 
     inputs: np.ndarray
     noise: np.ndarray
@@ -424,34 +513,59 @@ class _Arrays:
     moved: np.ndarray
     pistons: np.ndarray
     piston_work: np.ndarray
+    noises: Iterator[np.ndarray]
+    n_samples: int
+    chunk: int
+    j0: int = 0
+    e0: int = 0
+    inputs_end: int = 0
+    last_t: float = 0.0
 
     @classmethod
-    def for_run(cls, run: NetworkRun, base: np.ndarray, velocity: np.ndarray, n_steps: int) -> _Arrays:
-        n_posts, n_springs = base.shape[0], len(run.described.description.springs)
+    def for_run(cls, run: NetworkRun, motion: _Motion, n_samples: int, chunk: int) -> _Arrays:
+        n_springs = len(run.described.description.springs)
         n_rows = n_springs + len(run.gas.pistons)  # the spring table's rows: the springs, then the piston volumes
-        inputs = np.empty((2 * n_posts, n_steps + 1))
-        for p, servo in enumerate(run.servos):
-            inputs[2 * p : 2 * p + 2] = servo.servo_inputs(base[p], velocity[p])
-        n_samples = n_steps // run.ratio + 1
-        n_sensors = len(run.columns.sensors)
-        rng = np.random.default_rng(run.seed)
-        noise = rng.normal(0.0, run.noise_rms, size=(n_samples, n_sensors)) if run.noise_rms > 0 else np.zeros((n_samples, n_sensors))
-        assert (I_MODEL, I_DATA, I_INPUT_STEP) == (0, 1, 2)
-        li = np.array([run.rig.model._address, run.rig.data._address, 0], dtype=np.int64)
-        return cls(
-            inputs, noise, np.zeros((n_samples, len(run.columns.names))), li, np.zeros(2), np.zeros(n_rows), np.zeros(n_rows),
-            np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs),
+        noises = _noise_chunks(run.seed, run.noise_rms, chunk, len(run.columns.sensors))
+        assert (I_MODEL, I_DATA, I_INPUT_STEP, I_ROW) == (0, 1, 2, 3)
+        li = np.array([run.rig.model._address, run.rig.data._address, 0, 0], dtype=np.int64)
+        a = cls(
+            np.empty((2 * len(run.servos), 0)), next(noises), np.zeros((chunk, len(run.columns.names))), li, np.zeros(2), np.zeros(n_rows),
+            np.zeros(n_rows), np.zeros(n_springs, dtype=np.bool_), np.zeros(n_springs, dtype=np.int64), np.zeros(n_springs),
             np.array([v.state for v in run.valves]).reshape(-1, 4), np.zeros((len(run.gas.path_names), 2)),
-            run.pistons.copy(), np.zeros((len(run.gas.pistons), 2)),
+            run.pistons.copy(), np.zeros((len(run.gas.pistons), 2)), noises, n_samples, chunk,
         )  # fmt: skip
+        a.inputs_for(run, motion, 0, 0)
+        return a
+
+    def inputs_for(self, run: NetworkRun, motion: _Motion, k: int, k_last: int) -> None:
+        """The posts' servo inputs (drive, commanded Xd [m]) of the block holding steps ``k`` .. ``k_last``."""
+        k0, x, v = motion.block(k, k_last)
+        inputs = np.empty((2 * len(run.servos), x.shape[1]))
+        for p, servo in enumerate(run.servos):
+            inputs[2 * p : 2 * p + 2] = servo.servo_inputs(x[p], v[p])
+        self.inputs, self.inputs_end = inputs, k0 + x.shape[1]
+        self.li[I_INPUT_STEP] = k0
+
+    def next_chunk(self, j: int) -> None:
+        """Start the next chunk of samples at sample ``j``: its rows cleared, its noise drawn."""
+        self.j0 = j
+        self.li[I_ROW] = j
+        self.rows.fill(0.0)
+        self.noise = next(self.noises)
 
 
-def from_scenario(loaded, controller=None) -> tuple[NetworkRun, np.ndarray, np.ndarray]:
-    """The run of a loaded scenario on a network rig, and each post's commanded displacement [m] and velocity [m/s]
-    per physics step (module docstring); ScenarioError on ``excitation`` for a command beyond a post's stroke.
-    ``controller``: a :class:`RigController` (or a single-spring Controller) instead of the scenario's ``[controller]``."""
-    from ..scenario.command import command_signal
+def _noise_chunks(seed: int, rms: float, size: int, n_sensors: int) -> Iterator[np.ndarray]:
+    """The transducers' noise [V], ``size`` samples at a time (normal draws in pieces are the draws at once)."""
+    rng = np.random.default_rng(seed)
+    while True:
+        yield rng.normal(0.0, rms, size=(size, n_sensors)) if rms > 0 else np.zeros((size, n_sensors))
 
+
+def from_scenario(loaded, controller=None) -> tuple[NetworkRun, list[Command]]:
+    """The run of a loaded scenario on a network rig, and each post's commanded motion (a
+    :class:`~twin.scenario.command.Command`, checked: module docstring); ScenarioError on ``excitation`` for a command
+    beyond a post's stroke. ``controller``: a :class:`RigController` (or a single-spring Controller) instead of the
+    scenario's ``[controller]``."""
     s, described = loaded.scenario, loaded.rig_description
     spec = described.description
     config = s.controller
@@ -474,14 +588,11 @@ def from_scenario(loaded, controller=None) -> tuple[NetworkRun, np.ndarray, np.n
     except BindingError as err:
         raise loaded.error(err.key, err.message) from None
     n_steps = int(round(s.duration / run.dt))
-    t = np.arange(n_steps + 1) * run.dt
-    base, velocity = np.zeros((len(spec.posts), n_steps + 1)), np.zeros((len(spec.posts), n_steps + 1))
     tracks = sorted({float(post.position[1]) for post in spec.posts.values()}, reverse=True)  # the left one first (y left positive)
-    for p, (name, post) in enumerate(spec.posts.items()):
-        track = tracks.index(float(post.position[1]))
-        x, v = command_signal(loaded, np.maximum(t - post.delay, 0.0), (post.stroke, f"posts.{name}.stroke"), track, name)
-        base[p], velocity[p] = x, np.where(t >= post.delay, v, 0.0)
-    return run, base, velocity
+    commands = [Command(loaded, n_steps, post=name, track=tracks.index(float(post.position[1]))) for name, post in spec.posts.items()]
+    for command in commands:
+        command.check()
+    return run, commands
 
 
 def loads_of(loaded) -> list[tuple[float, float]]:

@@ -145,18 +145,37 @@ class Command:
     only (:meth:`block`), so a long run holds a few seconds of it, never the whole; the values are those of the
     whole run's grid, bit for bit (blocks start at multiples of :data:`twin.excitation.base.BLOCK`). A ride file's
     (:attr:`~twin.excitation.base.Excitation.whole`) is generated once and kept.
+
+    ``post``: the command of a network rig's post of that name, on wheel track ``track``: its ``[excitations.<post>]``
+    if the scenario gives one, else the scenario's excitation, played the post's ``delay`` later (held at its value
+    at t = 0, at rest, until then), within the post's own stroke (``posts.<post>.stroke``).
     """
 
-    def __init__(self, loaded: LoadedScenario, n_steps: int) -> None:
+    def __init__(self, loaded: LoadedScenario, n_steps: int, *, post: str | None = None, track: int = 0) -> None:
         s = loaded.scenario
         self.loaded, self.dt, self.size = loaded, s.dt, n_steps + 1
+        excitation = s.excitation if post is None else s.excitations.get(post, s.excitation)
+        self.delay, self.stroke, self.key = 0.0, None, "excitation"
+        if post is not None:
+            spec = loaded.rig_description.description.posts[post]
+            self.delay, self.stroke = float(spec.delay), (float(spec.stroke), f"posts.{post}.stroke")
+            self.key = f"excitations.{post}" if post in s.excitations else "excitation"
+        self.post = post
         with _generation_errors(loaded):
-            self._at = s.excitation.signal(s.seed, loaded.base_dir)
-        self.kept: tuple[np.ndarray, np.ndarray] | None = self._generate(0, self.size) if s.excitation.whole else None
+            self._at = excitation.signal(s.seed, loaded.base_dir, track)
+        self.kept: tuple[np.ndarray, np.ndarray] | None = self._generate(0, self.size) if excitation.whole else None
+
+    def _times(self, k0: int, k1: int) -> np.ndarray:
+        """The times the excitation is evaluated at for steps ``k0 .. k1 - 1`` [s]: a post's are its ``delay`` earlier, from 0."""
+        t = np.arange(k0, k1) * self.dt
+        return t if self.post is None else np.maximum(t - self.delay, 0.0)
 
     def _generate(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
         with _generation_errors(self.loaded):
-            return self._at(np.arange(k0, k1) * self.dt)
+            x, v = self._at(self._times(k0, k1))
+        if self.post is not None:
+            v = np.where(np.arange(k0, k1) * self.dt >= self.delay, v, 0.0)  # at rest until the delay
+        return x, v
 
     def block(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
         """Commanded displacement [m] and velocity [m/s] at steps ``k0 .. k1 - 1`` (``k0`` a multiple of
@@ -175,9 +194,9 @@ class Command:
     def check(self) -> None:
         """Refuse (ScenarioError on ``excitation``) a command that is not finite or leaves the shaker's stroke, as
         :func:`command_signal` on the whole grid would, holding one block at a time."""
-        scan = _Scan(self.loaded)
+        scan = _Scan(self.loaded, self.stroke, self.key)
         step = BLOCK * COMMAND_BLOCKS
         for k0 in range(0, self.size, step):
             k1 = min(self.size, k0 + step)
-            scan.add(np.arange(k0, k1) * self.dt, *self.block(k0, k1))
+            scan.add(self._times(k0, k1), *self.block(k0, k1))
         scan.verdict()
