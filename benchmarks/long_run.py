@@ -1,12 +1,13 @@
-"""Long runs: wall time, peak resident memory and file sizes of the default scenario at 60 s, 600 s (and 3600 s).
+"""Long runs: wall time, peak resident memory and file sizes of a scenario (the default one) at 60 s, 600 s (and 3600 s).
 
 Each run is a fresh process doing what ``twin run`` does (:func:`twin.run_scenario` writing a run folder,
 recordings on unless ``--no-record``); its peak resident memory is ``resource.getrusage(RUSAGE_SELF).ru_maxrss``
 at the end (imports included); ``load`` is the machine's 1-minute load average when the run ended (2 cores: above 2,
 other work shares them and the times grow). Targets (issue 16): peak RSS <= 450 MB at every duration, flat in the duration
-(600 s within 15 % of 60 s); a 3600 s run in <= 3 minutes.
+(600 s within 15 % of 60 s); a 3600 s run in <= 3 minutes. A network rig streams its folder the same way
+(``--scenario scenarios/rigs/four_post_body_road.toml``: four posts, four springs, 83 channels at 1 kHz).
 
-    python benchmarks/long_run.py [--durations 60 600] [--hour] [--no-record]
+    python benchmarks/long_run.py [--scenario FILE] [--durations 60 600] [--hour] [--no-record]
 """
 
 from __future__ import annotations
@@ -56,13 +57,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--durations", type=float, nargs="+", default=[60.0, 600.0], help="simulated durations [s]")
     ap.add_argument("--hour", action="store_true", help="add a 3600 s run (about 3 minutes)")
     ap.add_argument("--no-record", action="store_true", help="without the Rerun and MCAP recordings")
+    ap.add_argument("--scenario", type=Path, default=DEFAULT, help="the scenario file (default: scenarios/default.toml)")
     args = ap.parse_args(argv)
     durations = args.durations + ([3600.0] if args.hour and 3600.0 not in args.durations else [])
-    print(f"default scenario, recording {'off' if args.no_record else 'on'}")
+    print(f"{args.scenario.name}, recording {'off' if args.no_record else 'on'}")
     print(f"{'sim s':>7} {'wall s':>7} {'loop s':>7} {'peak MB':>8} {'load':>5}  files [MB]")
     first = None
     for seconds in durations:
-        m = measure(seconds, not args.no_record)
+        m = measure(seconds, not args.no_record, args.scenario.resolve())
         first = first or m["peak_rss_mb"]
         files = ", ".join(f"{name} {size / 1e6:.1f}" for name, size in m["sizes"].items() if size > 100_000)
         total = sum(m["sizes"].values()) / 1e6

@@ -129,8 +129,9 @@ SENDER = """
 import os, sys
 import twin.cli, twin.run.network
 run = twin.run.network.NetworkRun.run
-twin.run.network.NetworkRun.run = lambda self, base, velocity=None, progress=None, loads=(): run(
-    self, base, velocity, progress=lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= 0.5 else None, loads=loads)
+twin.run.network.NetworkRun.run = lambda self, base, velocity=None, progress=None, loads=(), sink=None, chunk_s=None: run(
+    self, base, velocity, progress=lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= 0.5 else None, loads=loads, sink=sink,
+    chunk_s=chunk_s)
 import signal
 sys.exit(twin.cli.main(sys.argv[1:]))
 """

@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from .control.rig_controller import RigController
     from .files.baseline.store import Baseline
     from .files.folder import FolderWriter
+    from .files.network_folder import NetworkFolderWriter
     from .files.report.plot_digest import PlotDigest
     from .files.report.run_plots import Picture
     from .run.metrics import MetricInputs
@@ -384,8 +385,9 @@ def is_network(loaded: LoadedScenario) -> bool:
 
 
 def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, controller, unsupported: dict) -> Run:
-    """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): in memory, held against ``baseline`` if given,
-    then its folder (:mod:`twin.files.network_folder`; with a baseline its ``baseline.json`` and pictures too).
+    """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): held against ``baseline`` if given; with ``out``
+    streamed into its folder as it runs (:class:`twin.files.network_folder.NetworkFolderWriter`: the run's memory does
+    not grow with its duration; with a baseline its ``baseline.json`` and pictures too), else held in memory.
     ``controller``: a :class:`~twin.control.rig_controller.RigController` (or a single-spring Controller, on a rig
     with one spring) to run instead of the scenario's."""
     from .files.folder import metrics_document
@@ -402,42 +404,66 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     if controller is not None:
         given_controller_problem(controller, loaded)
     network, commands = from_scenario(loaded, controller)
-    if held is not None:
-        from .files.baseline.judging import check_channels
-
-        check_channels(held, list(network.columns.names), loaded)
+    names = list(network.columns.names) + [f"ctrl_{name}" for name in (network.controller.signals if network.controller is not None else ())]
+    collector = _collector(held, loaded, names)
+    loads = loads_of(loaded)
     with lock_run_folder(out) if out is not None else nullcontext():
-        result = network.run(commands, progress=progress if callable(progress) else None, loads=loads_of(loaded))
-        metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time)
-        verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
-        run_result = RunResult(
-            channels=result.channels,
-            events=result.events,
-            status=result.status,
-            sim_time_s=result.sim_time_s,
-            wall_time_s=result.wall_time_s,
-            bumpstop_hits=int(metrics["bumpstop_hits"]),
-            max_abs_xr_m=float(metrics["max_abs_xr_m"]),
-            settle_time_s=loaded.scenario.settle_time,
-            warnings=result.warnings,
-        )
-        document = {"rig": loaded.rig_description.name, **metrics_document(loaded, run_result, metrics, verdicts)}
-        run = Run(loaded=loaded, result=run_result, metrics=metrics, document=document)
-        if held is not None:
-            _judge(run, held, result.channels)
+        writer = None
         if out is not None:
-            from .files.network_folder import write_network_folder
+            from .files.network_folder import NetworkFolderWriter
 
-            recordings = {"rerun": record and loaded.scenario.record.rerun, "mcap": record and loaded.scenario.record.mcap}
-            with files_before_interrupts():
-                write_network_folder(run, Path(out), network.rig.xml, plots=plots, **recordings)
-                if run.baseline is not None:
-                    from .files.baseline.judging import draw_verdict, write_verdict
-
-                    write_verdict(run.baseline, Path(out))
-                    if plots:
-                        run.notes += draw_verdict(run.baseline, Path(out))
+            writer = NetworkFolderWriter(
+                Path(out), loaded, names, network.rig.xml, rerun=record and loaded.scenario.record.rerun, mcap=record and loaded.scenario.record.mcap,
+                n_samples=(commands[0].size - 1) // network.ratio + 1,
+                rate=network.sample_rate, loads=[t for t, _ in loads],
+            )  # fmt: skip
+        try:
+            result = network.run(commands, progress=progress if callable(progress) else None, loads=loads, sink=_sink(writer, collector))
+        except BaseException:
+            if writer is not None:
+                writer.discard()
+            raise
+        with files_before_interrupts():
+            metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time, writer.inputs if writer is not None else None)
+            verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
+            run_result = RunResult(
+                channels=result.channels,
+                events=result.events,
+                status=result.status,
+                sim_time_s=result.sim_time_s,
+                wall_time_s=result.wall_time_s,
+                bumpstop_hits=int(metrics["bumpstop_hits"]),
+                max_abs_xr_m=float(metrics["max_abs_xr_m"]),
+                settle_time_s=loaded.scenario.settle_time,
+                warnings=result.warnings,
+            )
+            document = {"rig": loaded.rig_description.name, **metrics_document(loaded, run_result, metrics, verdicts)}
+            run = Run(loaded=loaded, result=run_result, metrics=metrics, document=document)
+            if held is not None:
+                _judge(run, held, collector.channels() if writer is not None and collector is not None else result.channels)
+            if writer is not None:
+                _close_network_folder(run, writer, plots=plots)
     return run
+
+
+def _close_network_folder(run: Run, writer, *, plots: bool) -> None:
+    """End the folder ``writer`` streamed the network ``run`` into (its verdict first when held against a baseline,
+    ``metrics.json`` last), then the pictures; ``run.channels`` are then read from the folder when asked for."""
+    from .files.folder import StoredChannels
+    from .files.network_folder import draw_network_summary
+
+    if run.baseline is not None:
+        from .files.baseline.judging import write_verdict
+
+        write_verdict(run.baseline, writer.folder)
+    writer.close(run.result, run.document)
+    run.result.channels = StoredChannels(writer.folder, writer.names)  # type: ignore[assignment]
+    run.notes = draw_network_summary(run, writer.folder, writer.digest) if plots else []
+    if plots and run.baseline is not None:
+        from .files.baseline.judging import draw_verdict
+
+        run.notes += draw_verdict(run.baseline, writer.folder)
+    run.folder = writer.folder
 
 
 def _held(loaded: LoadedScenario, baseline) -> Baseline | None:
@@ -460,7 +486,7 @@ def _collector(held: Baseline | None, loaded: LoadedScenario, names):
     return Collector(held, loaded.scenario.controller.rate)
 
 
-def _sink(writer: FolderWriter | None, collector):
+def _sink(writer: FolderWriter | NetworkFolderWriter | None, collector):
     """The run's :data:`twin.run.simulation.Sink`: the folder's writer and the baseline's collector, either, or None (samples kept in memory)."""
     if writer is None:
         return None  # the samples stay in memory: the verdict reads them there

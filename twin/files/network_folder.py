@@ -4,9 +4,14 @@
 ran under ``rig_description``), ``rig.xml`` (the generated MJCF, loadable in plain MuJoCo), ``timeseries.npz``
 (every channel of :mod:`twin.rig.description.channels`, SI, units in ``__units__``), with ``rerun`` the Rerun
 recording ``recording.rrd`` (:mod:`twin.files.record.network_rerun`), with ``mcap`` the MCAP log ``log.mcap``
-(:mod:`twin.files.record.network_mcap`), ``metrics.json`` (written
-after the others: its presence says they are complete) and, with pictures, ``summary.png``
-(:func:`twin.files.report.network_plots.draw_summary`).
+(:mod:`twin.files.record.network_mcap`), ``metrics.json`` (written after the others: its presence says they are
+complete) and, with pictures, ``summary.png`` (:func:`twin.files.report.network_plots.draw_summary`).
+
+Written as the run goes (:class:`NetworkFolderWriter`, the run's sink), as a single-circuit run's folder is: the
+scenario files first, the time series and the recordings chunk by chunk (``<name>.part``, synced each chunk), renamed
+into place at the end, ``metrics.json`` last. A run's memory does not grow with its duration: the metrics' inputs
+(:class:`twin.run.network_metrics.NetworkMetricInputs`) and the picture's samples
+(:class:`twin.files.report.network_plots.SummaryDigest`) are bounded.
 """
 
 from __future__ import annotations
@@ -14,45 +19,92 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from ..run.network_metrics import NetworkMetricInputs
+from ..run.simulation import Event
 from ..util.atomic import write_bytes, write_text
 from .folder import clear_run_files, resolved_document
+from .record import MCAP_NAME, RRD_NAME
+from .report.network_plots import SummaryDigest
 from .run_record import Run
 from .timeseries import TimeseriesWriter
 
 
-def write_network_folder(run: Run, folder: Path, xml: str, *, plots: bool, rerun: bool = False, mcap: bool = False) -> Path:
-    """Write ``run``'s folder (module docstring) and set ``run.folder``; a picture that cannot be drawn is a note in ``run.notes``."""
-    loaded = run.loaded
-    clear_run_files(folder)
-    write_bytes(folder / "scenario.toml", loaded.text.encode())
-    write_bytes(folder / "scenario.resolved.json", json.dumps(resolved_document(loaded), indent=2, default=str).encode())
-    write_text(folder / "rig.xml", xml)
-    series = TimeseriesWriter(folder, list(run.result.channels))
-    try:
-        series.add(dict(run.result.channels))
-        series.finish()
-    except BaseException:
-        series.discard()
-        raise
-    if rerun:
-        from .record.network_rerun import write_network_rrd
+class NetworkFolderWriter:
+    """A network run's folder written as the run goes: :meth:`add` is the run's :data:`twin.run.simulation.Sink`.
 
-        write_network_rrd(run, folder)
-    if mcap:
-        from .record.network_mcap import write_network_mcap
+    Opening clears what an earlier run wrote, writes ``scenario.toml``, ``scenario.resolved.json`` and ``rig.xml``
+    (``xml``) and opens the streamed files (the time series; with ``rerun`` / ``mcap`` the recordings). ``names``: the
+    run's channels; ``n_samples``: its planned control samples, ``rate`` their rate [Hz]; ``loads``: the times [s] of
+    its load changes. :meth:`close` ends the files, ``metrics.json`` last; :meth:`discard` removes the streamed ones.
+    A file that cannot be written raises :class:`twin.util.atomic.OutputError`."""
 
-        write_network_mcap(run, folder)
-    write_bytes(folder / "metrics.json", json.dumps(run.document, indent=2).encode())
-    run.notes = []
-    if plots:
-        from ..util.atomic import OutputError
-        from .report.network_plots import draw_summary
-
+    def __init__(
+        self, folder: Path, loaded, names: list[str], xml: str, *, rerun: bool, mcap: bool, n_samples: int, rate: float, loads: list[float]
+    ) -> None:
+        self.folder, self.names = Path(folder), list(names)
+        clear_run_files(self.folder)
+        write_bytes(self.folder / "scenario.toml", loaded.text.encode())
+        write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved_document(loaded), indent=2, default=str).encode())
+        write_text(self.folder / "rig.xml", xml)
+        self.inputs = NetworkMetricInputs(loaded.rig_description, self.names, loaded.scenario.settle_time, loads)
+        self.digest = SummaryDigest(n_samples)
+        self.samples = 0
+        self.series = TimeseriesWriter(self.folder, self.names)
+        self.streams: list = []
         try:
-            run.notes += draw_summary(run, folder / "summary.png")
-        except OutputError:
+            if rerun:
+                from .record.network_rerun import NetworkRerunLog
+                from .record.rerun_log import RrdStream
+
+                def content(rec):
+                    return NetworkRerunLog(rec, loaded, self.names, self.folder / "rig.xml", rate)
+
+                self.streams.append(RrdStream(self.folder / RRD_NAME, loaded, loaded.scenario.record, self.names, content=content))
+            if mcap:
+                from .record.network_mcap import NetworkMcapStream
+
+                self.streams.append(NetworkMcapStream(self.folder / MCAP_NAME, loaded, self.names))
+        except BaseException:
+            self.discard()
             raise
-        except Exception as err:  # noqa: BLE001 - a figure must not cost the run its folder
-            run.notes.append(f"plots not written: {type(err).__name__}: {' '.join(str(err).split())}")
-    run.folder = folder
-    return folder
+
+    def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        """One chunk of the run's samples and the events since the last (the run's sink)."""
+        self.series.add(channels)
+        self.inputs.add(channels)
+        self.digest.add(channels, self.samples)
+        for stream in self.streams:
+            stream.add(channels, events, self.samples)
+        self.samples += len(channels["t_s"])
+
+    def close(self, result, document: dict) -> None:
+        """End every file of the finished run ``result``; ``document``: the content of ``metrics.json``, written last."""
+        try:
+            self.series.finish()
+            for stream in self.streams:
+                stream.close(result)
+        except BaseException:
+            self.discard()
+            raise
+        write_bytes(self.folder / "metrics.json", json.dumps(document, indent=2).encode())
+
+    def discard(self) -> None:
+        self.series.discard()
+        for stream in self.streams:
+            stream.discard()
+
+
+def draw_network_summary(run: Run, folder: Path, digest: SummaryDigest) -> list[str]:
+    """``summary.png`` of ``run`` in ``folder`` from ``digest``; notes (why it was not drawn). A picture that cannot be
+    drawn (a bug, not a full disk) is a note, never a run folder without its metrics or recordings."""
+    from ..util.atomic import OutputError
+    from .report.network_plots import draw_summary
+
+    try:
+        return draw_summary(run, folder / "summary.png", digest)
+    except OutputError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a figure must not cost the run its folder
+        return [f"plots not written: {type(err).__name__}: {' '.join(str(err).split())}"]

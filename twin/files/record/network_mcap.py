@@ -12,8 +12,10 @@ units in each channel's metadata, ``units``, JSON), as :mod:`twin.rig.descriptio
 ``/rig/events``      ``twin.Event`` (jsonschema + json): bump-stop hits, load changes, interlocks, signals
 
 ``log_time`` = ``publish_time`` = simulation time in ns; the ``twin`` metadata record holds the scenario (as given and
-resolved, with the description), the rig, the status and the versions. Written whole after the run (the run is in
-memory) by :class:`twin.files.record.mcap_columnar.ColumnarMcapWriter` (atomically).
+resolved, with the description), the rig, the status and the versions. Written as the run goes
+(:class:`NetworkMcapStream`, through :class:`twin.files.record.mcap_columnar.ColumnarMcapWriter` block by block):
+each chunk's complete zstd chunks synced, so a run killed mid-way leaves a ``log.mcap.part`` that a streaming MCAP
+reader reads up to its last chunk; renamed into place at the end.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ...rig.channels import unit_of
+from ...util.atomic import PartFile
 from ...version import __version__
 from .mcap_columnar import ColumnarMcapWriter
 from .mcap_log import EVENT_SCHEMA, LIBRARY
@@ -50,44 +53,71 @@ def topic_of(name: str) -> str:
     return "other"
 
 
-def write_network_mcap(run, folder: Path) -> Path:
-    """``folder/log.mcap`` of ``run`` (module docstring); returns its path."""
+class NetworkMcapStream:
+    """``path`` (an .mcap) of a network run written as it goes: :meth:`add` each chunk of samples (every control
+    sample) with its events, :meth:`close` at the end (the ``twin`` metadata with the run's final status), or :meth:`discard`."""
+
+    def __init__(self, path: Path, loaded, names: list[str]) -> None:
+        self.path, self.loaded = Path(path), loaded
+        self.w = w = ColumnarMcapWriter(None, library=LIBRARY)
+        by_topic: dict[str, list[str]] = {}
+        for name in names:
+            if name != "t_s":
+                by_topic.setdefault(topic_of(name), []).append(name)
+        self.fields = list(by_topic.values())
+        for topic, fields in by_topic.items():
+            empty = {name: np.zeros(0) for name in fields}
+            w.add_columns(f"/rig/{topic}", f"twin.rig.network.{topic.title()}", empty, {"units": json.dumps({n: unit_of(n) for n in fields})})
+        sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())
+        self.events_channel = w.add_channel(sid, "/rig/events", "json", {})
+        self.file = PartFile(self.path)
+        try:
+            w.open(self.file)
+            self.file.sync()
+        except BaseException:
+            self.discard()
+            raise
+
+    def add(self, channels: dict[str, np.ndarray], events, before: int = 0) -> None:
+        """One chunk of samples (``{name: values}``) and the events since the last, into the file, synced."""
+        ns = np.round(np.asarray(channels["t_s"]) * 1e9).astype(np.uint64)
+        sparse = [(int(round(e.time_s * 1e9)), self.events_channel, json.dumps(e.as_dict()).encode()) for e in events]
+        self.w.write_block(ns, [[np.asarray(channels[name], dtype=float) for name in fields] for fields in self.fields], sparse)
+        self.file.sync()
+
+    def close(self, result) -> Path:
+        """End the log (the ``twin`` metadata of ``result``, the finished run) and rename it into place."""
+        try:
+            self.w.add_metadata("twin", _metadata(self.loaded, result))
+            self.w.finish()
+            return self.file.commit()
+        except BaseException:
+            self.discard()
+            raise
+
+    def discard(self) -> None:
+        """Stop the log and remove its ``.part``."""
+        self.w.abort()
+        self.file.discard()
+
+
+def _metadata(loaded, result) -> dict[str, str]:
     from ...scenario import dump_resolved
 
-    ch = run.result.channels
-    t = np.asarray(ch["t_s"])
-    w = ColumnarMcapWriter(np.round(t * 1e9).astype(np.uint64), library=LIBRARY)
-    by_topic: dict[str, list[str]] = {}
-    for name in ch:
-        if name != "t_s":
-            by_topic.setdefault(topic_of(name), []).append(name)
-    for topic, names in by_topic.items():
-        columns = {name: np.asarray(ch[name], dtype=float) for name in names}
-        w.add_columns(f"/rig/{topic}", f"twin.rig.network.{topic.title()}", columns, {"units": json.dumps({n: unit_of(n) for n in names})})
-    events = run.result.events
-    if events:
-        sid = w.add_schema("twin.Event", "jsonschema", json.dumps(EVENT_SCHEMA).encode())
-        cid = w.add_channel(sid, "/rig/events", "json", {})
-        for e in events:
-            w.add_message(int(round(e.time_s * 1e9)), cid, json.dumps(e.as_dict()).encode())
-    loaded, described = run.loaded, run.loaded.rig_description
+    described = loaded.rig_description
     import mujoco
 
-    w.add_metadata(
-        "twin",
-        {
-            "scenario_name": loaded.scenario.name,
-            "scenario_toml": loaded.text,
-            "scenario_resolved_json": json.dumps(
-                {**dump_resolved(loaded), "rig_description": described.description.model_dump(mode="json")}, default=str
-            ),
-            "rig": described.name,
-            "controller": loaded.scenario.controller.type,
-            "twin_version": __version__,
-            "mujoco_version": mujoco.__version__,
-            "status": run.status,
-            "sim_time_s": repr(float(run.result.sim_time_s)),
-            "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        },
-    )
-    return w.write(folder / "log.mcap")
+    return {
+        "scenario_name": loaded.scenario.name,
+        "scenario_toml": loaded.text,
+        "scenario_resolved_json": json.dumps(
+            {**dump_resolved(loaded), "rig_description": described.description.model_dump(mode="json")}, default=str
+        ),
+        "rig": described.name,
+        "controller": loaded.scenario.controller.type,
+        "twin_version": __version__,
+        "mujoco_version": mujoco.__version__,
+        "status": result.status,
+        "sim_time_s": repr(float(result.sim_time_s)),
+        "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }

@@ -342,15 +342,21 @@ class RrdStream:
     A write that fails (a full disk) is raised as :class:`twin.util.atomic.OutputError` at the next :meth:`add` or
     :meth:`close`, and the thread keeps draining the pipe, so the sink never blocks (Rerun's file sink writing a
     full disk itself hangs at its next flush, rerun-sdk 0.46). Without pipes (Windows) the sink writes the
-    ``.part`` itself. The content is :class:`RerunLog`'s.
+    ``.part`` itself. The content is :class:`RerunLog`'s, or what ``content(rec)`` makes (an object with ``layout``,
+    ``begin()``, ``add(channels, events, before)`` and ``end(status)`` that logs into ``rec``: a network rig's recording,
+    :class:`twin.files.record.network_rerun.NetworkRerunLog`).
     """
 
-    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str]) -> None:
+    def __init__(self, path: Path, loaded, config: RecordConfig, names: list[str], content=None) -> None:
         self.path = Path(path)
         self.file = PartFile(self.path)
         self.error: OutputError | None = None
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        self.log = RerunLog(self.rec, loaded, config, names, f"{loaded.scenario.name} ({self.path.parent.name})")
+        self.log = (
+            content(self.rec)
+            if content is not None
+            else RerunLog(self.rec, loaded, config, names, f"{loaded.scenario.name} ({self.path.parent.name})")
+        )
         self.connected = True
         self.drain: threading.Thread | None = None
         self.pipe_dir: str | None = None

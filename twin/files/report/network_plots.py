@@ -5,6 +5,9 @@ pitch and roll where it has them, on a second axis in mrad); one panel per sprin
 drawn, a levelling valve's dead band and the averaged height error it acts on, and the carrier above it); every gas
 chamber's gauge pressure; every valve's opening. Time in seconds, the settle time shaded (the metrics ignore it),
 load changes as dash-dotted lines, the verdict and the main metrics in the title.
+
+Drawn from a :class:`SummaryDigest`: every n-th sample of the channels it draws (at most :data:`MAX_POINTS` per line),
+gathered chunk by chunk as a streamed run goes, so the picture reads nothing back and holds a few thousand samples.
 """
 
 from __future__ import annotations
@@ -15,24 +18,55 @@ import numpy as np
 
 from ...util.atomic import save_figure
 from ...util.units import PSI
+from ..record.budget import decimated
 from ..run_record import Run
 
 MAX_POINTS = 4000
 """Samples drawn per line at most (every n-th: about four per pixel of the 1100-pixel-wide figure)."""
 
 
-def draw_summary(run: Run, path: Path) -> list[str]:
-    """Draw ``run``'s ``summary.png`` into ``path``; returns notes (why it was not drawn), [] when it was."""
+DRAWN = ("t_s", "xd_", "xs_", "xr_", "pitch_rad", "roll_rad", "levelling_error_", "p_", "valve_opening_")
+"""The channel name prefixes the picture draws (``xd_`` also ``xd_cmd_``)."""
+
+
+class SummaryDigest:
+    """Every n-th sample (n = ceil(``n_samples`` / :data:`MAX_POINTS``), from t = 0: a few points per pixel) of the channels
+    the picture draws, gathered :meth:`add` by chunk (``before``: the run's samples before it); ``samples``: how many came."""
+
+    def __init__(self, n_samples: int) -> None:
+        self.stride = max(1, -(-n_samples // MAX_POINTS))
+        self.parts: dict[str, list[np.ndarray]] = {}
+        self.samples = 0
+
+    @classmethod
+    def of(cls, channels) -> SummaryDigest:
+        """The digest of a run's whole ``channels``."""
+        digest = cls(len(channels["t_s"]))
+        digest.add(channels)
+        return digest
+
+    def add(self, channels, before: int | None = None) -> None:
+        drawn = {name: np.asarray(values) for name, values in channels.items() if name.startswith(DRAWN)}
+        for name, values in decimated(drawn, self.stride, self.samples if before is None else before).items():
+            self.parts.setdefault(name, []).append(values.copy())
+        self.samples += len(channels["t_s"])
+
+    def channels(self) -> dict[str, np.ndarray]:
+        return {name: np.concatenate(parts) for name, parts in self.parts.items()}
+
+
+def draw_summary(run: Run, path: Path, digest: SummaryDigest | None = None) -> list[str]:
+    """Draw ``run``'s ``summary.png`` into ``path`` from ``digest`` (default: that of its channels in memory); returns
+    notes (why it was not drawn), [] when it was."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    full = run.result.channels
-    if len(full["t_s"]) < 2:
-        return [f"no summary.png: {len(full['t_s'])} sample(s), too few to draw"]
-    stride = max(1, -(-len(full["t_s"]) // MAX_POINTS))
-    ch = {name: np.asarray(values)[::stride] for name, values in full.items()}  # a few points per pixel: the picture, not the data
+    digest = digest if digest is not None else SummaryDigest.of(run.result.channels)
+    if digest.samples < 2:
+        return [f"no summary.png: {digest.samples} sample(s), too few to draw"]
+    ch = digest.channels()
     t = ch["t_s"]
     described = run.loaded.rig_description
     d = described.description

@@ -1,0 +1,154 @@
+"""A network rig's run streamed as it goes (twin/run/network.py, twin/files/network_folder.py): the samples handed
+over in chunks are those of the run held in memory, bit for bit; its metrics from bounded inputs are the same (bit for
+bit while the kept samples last, to 1e-12 beyond); its folder holds what the in-memory run holds; a killed run leaves
+its samples up to the last chunk."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import twin
+import twin.run.network_metrics as network_metrics
+from tests.test_record import mcap_check, rrd_verify
+from twin.files.folder import load_timeseries
+from twin.files.record.readback import read_mcap_channels
+from twin.run.network import from_scenario, loads_of
+
+ROOT = Path(__file__).resolve().parent.parent
+FOUR_POST = ROOT / "scenarios" / "rigs" / "four_post_body_road.toml"
+LEVELLED = ROOT / "scenarios" / "rigs" / "levelled_spring_load_step.toml"
+BEAM = ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"
+CASES = {
+    "four_post_modal_skyhook": (FOUR_POST, {"duration": "6 s", "settle_time": "1 s", "controller": {"type": "modal_skyhook"}}),
+    "levelled_load_step": (LEVELLED, {}),
+}
+TIMING = ("wall_time_s", "realtime_factor")
+KEPT = network_metrics.KEEP_SAMPLES
+
+
+def _same(a, b) -> bool:
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+def _chunked(loaded, chunk_s: float, sink=None):
+    network, commands = from_scenario(loaded)
+    parts: list[dict] = []
+    events: list = []
+
+    def keep(channels, new_events):
+        parts.append({name: values.copy() for name, values in channels.items()})
+        events.extend(new_events)
+        if sink is not None:
+            sink(channels)
+
+    result = network.run(commands, loads=loads_of(loaded), sink=keep, chunk_s=chunk_s)
+    return result, {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, events, len(parts)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("chunk_s", [0.0137, 1.0])
+def test_the_chunks_handed_over_are_the_run_held_in_memory_bit_for_bit(case, chunk_s):
+    """Chunks of 14 samples (not a multiple of the loop's 100 per call) and of 1 s; a controller's signals, load changes."""
+    loaded = twin.load_scenario(CASES[case][0], overrides=CASES[case][1])
+    network, commands = from_scenario(loaded)
+    whole = network.run(commands, loads=loads_of(loaded))
+    result, chunked, events, n_chunks = _chunked(loaded, chunk_s)
+    assert n_chunks > 4 and set(chunked) == set(whole.channels)
+    assert all(np.array_equal(chunked[name], whole.channels[name]) for name in whole.channels)
+    assert [(e.time_s, e.name, e.detail) for e in events] == [(e.time_s, e.name, e.detail) for e in whole.events]
+    assert result.sim_time_s == whole.sim_time_s and result.status == whole.status == "completed"
+    assert result.hits == whole.hits and result.moved_kg == whole.moved_kg
+    assert all(values.size == 0 for values in result.channels.values())  # nothing held: the sink has the samples
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("keep", [KEPT, 1500])
+def test_metrics_from_bounded_inputs_are_those_of_the_whole_run(case, keep, monkeypatch):
+    """Bit for bit while the kept samples last; beyond (1500 kept here), from sums, extremes and the levelling state to 1e-12."""
+    loaded = twin.load_scenario(CASES[case][0], overrides=CASES[case][1])
+    described, settle = loaded.rig_description, loaded.scenario.settle_time
+    network, commands = from_scenario(loaded)
+    whole = network.run(commands, loads=loads_of(loaded))
+    expected = network_metrics.compute_network(described, whole, settle)
+    monkeypatch.setattr(network_metrics, "KEEP_SAMPLES", keep)
+    inputs = network_metrics.NetworkMetricInputs(described, list(whole.channels), settle, [t for t, _ in loads_of(loaded)])
+    result, *_ = _chunked(loaded, 0.5, inputs.add)
+    got = network_metrics.compute_network(described, result, settle, inputs)
+    assert (inputs.channels() is None) == (keep < len(whole.channels["t_s"]))
+    for name, value in expected.items():
+        if name in TIMING:
+            continue
+        if keep == KEPT or not isinstance(value, float) or math.isnan(value):
+            assert _same(got[name], value), name
+        else:
+            assert got[name] == pytest.approx(value, rel=1e-12, abs=1e-300), name
+    if case == "levelled_load_step":
+        relevel = [name for name in expected if name.startswith("relevel_time_")]
+        assert relevel and all(math.isfinite(expected[n]) and got[n] == expected[n] for n in relevel)
+
+
+def test_a_streamed_folder_holds_what_the_run_in_memory_holds(tmp_path):
+    """timeseries.npz, log.mcap and metrics.json of ``twin.run_scenario(out=...)`` against the same run without a folder."""
+    path, overrides = CASES["four_post_modal_skyhook"]
+    memory = twin.run_scenario(path, overrides=overrides, plots=False)
+    run = twin.run_scenario(path, overrides=overrides, out=tmp_path / "run")
+    folder = tmp_path / "run"
+    series = load_timeseries(folder)
+    assert set(series) == set(memory.result.channels)
+    assert all(np.array_equal(series[name], memory.result.channels[name]) for name in series)
+    logged = read_mcap_channels(folder / "log.mcap")
+    assert all(np.array_equal(logged[name], memory.result.channels[name]) for name in logged if name != "t_s")
+    mcap_check(folder / "log.mcap")
+    assert "1 file verified without error" in rrd_verify(folder / "recording.rrd")
+    document = json.loads((folder / "metrics.json").read_text())
+    assert all(_same(document[name], value) for name, value in memory.metrics.items() if name not in TIMING)
+    assert (folder / "summary.png").stat().st_size > 50_000 and not list(folder.glob("*.part"))
+    assert np.array_equal(run.channels["xs_m"], memory.result.channels["xs_m"])  # read from the folder when asked for
+
+
+KILLED = """
+import sys, twin.cli
+sys.exit(twin.cli.main(sys.argv[1:]))
+"""
+
+
+def test_a_killed_network_run_leaves_its_samples_up_to_the_last_chunk(tmp_path):
+    """SIGKILL mid-run: no metrics.json, the time series' .part readable up to its last complete chunk (5 s each)."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", KILLED, "run", str(BEAM), "--out", str(out), "--set", "duration='3600 s'", "--progress", "off"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        started = time.monotonic()
+        while time.monotonic() - started < 240:  # as long as a loaded machine takes to stream two chunks
+            time.sleep(0.5)
+            part = out / "timeseries.npz.part"
+            if part.is_file() and len(load_timeseries(out).get("t_s", ())) >= 10_000:
+                break
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert not (out / "metrics.json").exists()
+    series = load_timeseries(out)
+    n = len(series["t_s"])
+    assert n >= 10_000 and n % 5000 == 0 and all(len(v) == n for v in series.values())
+    assert np.array_equal(series["t_s"], np.arange(n) * 1e-3)
+    logged = read_mcap_channels(out / "log.mcap.part")
+    assert len(logged["xs_m"]) >= 10_000 and np.array_equal(logged["xs_m"], series["xs_m"][: len(logged["xs_m"])])
