@@ -152,3 +152,27 @@ def test_a_killed_network_run_leaves_its_samples_up_to_the_last_chunk(tmp_path):
     assert np.array_equal(series["t_s"], np.arange(n) * 1e-3)
     logged = read_mcap_channels(out / "log.mcap.part")
     assert len(logged["xs_m"]) >= 10_000 and np.array_equal(logged["xs_m"], series["xs_m"][: len(logged["xs_m"])])
+
+
+def test_a_full_disk_ends_a_streamed_network_run_with_one_line_and_no_hang(tmp_path):
+    """A 2 MB file system that the streamed files fill after a few chunks: one line naming the file, exit 1, no ``.part``
+    left and no ``metrics.json`` (the folder says it is incomplete); the scenario files before stay valid."""
+    from tests.test_faults import _mount_tmpfs, _unmount
+
+    disk = tmp_path / "disk"
+    _mount_tmpfs(disk, "size=2m")
+    try:
+        out = disk / "run"
+        proc = subprocess.run(
+            [sys.executable, "-m", "twin", "run", str(BEAM), "--out", str(out), "--set", "duration='120 s'", "--progress", "off"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+        (line,) = proc.stderr.splitlines()
+        assert line.startswith(f"twin: error: {out}/") and line.endswith(": no space left on device"), line
+        assert not list(out.glob("*.part")) and not (out / "metrics.json").exists()
+        assert json.loads((out / "scenario.resolved.json").read_text())["name"]
+    finally:
+        _unmount(disk)
