@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 
+import pytest
 from hypothesis import settings
 
 from twin.scenario import LoadedScenario, apply_overrides, validate
@@ -57,3 +59,20 @@ def make_scenario(raw: dict, overrides: list[str] | None = None) -> LoadedScenar
     raw = apply_overrides(raw, overrides or [])
     raw.setdefault("name", "test")
     return LoadedScenario(scenario=validate(raw, "<test>"), path=None, raw=raw, text="")
+
+
+@pytest.fixture
+def receiver():
+    """Start a process group with ``subprocess.Popen``'s arguments; every one started is ended when the test ends, on
+    every path (SIGKILL to its group: a receiver left behind would outlive the suite)."""
+    started: list[subprocess.Popen] = []
+
+    def start(*args, **kwargs) -> subprocess.Popen:
+        started.append(subprocess.Popen(*args, **kwargs, preexec_fn=default_stop_signals))
+        return started[-1]
+
+    yield start
+    for process in started:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=30)

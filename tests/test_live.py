@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import twin
-from tests.conftest import default_stop_signals
 from twin.cli import main
 from twin.files.folder import load_timeseries
 from twin.files.record import MCAP_NAME, RRD_NAME, read_mcap_channels
@@ -67,23 +66,6 @@ def test_live_to_an_address_where_nothing_listens_completes_with_the_same_files(
 
 STALL_S = 30.0
 """A stopping receiver is given as long as its file keeps growing, and this long once it stops growing, before SIGKILL."""
-
-
-@pytest.fixture
-def receiver():
-    """Start a process group with ``subprocess.Popen``'s arguments; every one started is ended when the test ends, on
-    every path (SIGKILL to its group: a receiver left behind would outlive the suite)."""
-    started: list[subprocess.Popen] = []
-
-    def start(*args, **kwargs) -> subprocess.Popen:
-        started.append(subprocess.Popen(*args, **kwargs, preexec_fn=default_stop_signals))
-        return started[-1]
-
-    yield start
-    for process in started:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=30)
 
 
 def stop_receiver(server: subprocess.Popen, saved: Path) -> None:

@@ -176,3 +176,60 @@ def test_a_full_disk_ends_a_streamed_network_run_with_one_line_and_no_hang(tmp_p
         assert json.loads((out / "scenario.resolved.json").read_text())["name"]
     finally:
         _unmount(disk)
+
+
+LIVE_SHORT = {"duration": "1.5 s", "settle_time": "0.5 s"}
+
+
+@pytest.fixture(scope="module")
+def beam_reference(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("beam") / "run"
+    twin.run_scenario(BEAM, overrides=LIVE_SHORT, out=folder, plots=False)
+    return folder
+
+
+def test_a_network_run_live_where_nothing_listens_completes_with_the_same_files(beam_reference, tmp_path):
+    from tests.test_live import assert_same_files, free_port
+
+    run = twin.run_scenario(BEAM, overrides=LIVE_SHORT, out=tmp_path / "run", plots=False, live=f"127.0.0.1:{free_port()}")
+    assert run.status == "completed" and run.metrics["live_dropped"] == 1501  # no viewer: every sample dropped
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["live_dropped"] == 1501
+    assert_same_files(tmp_path / "run", beam_reference)
+
+
+def test_a_network_run_live_to_a_receiving_viewer_delivers_the_saved_recording(beam_reference, tmp_path, receiver):
+    """A headless Rerun receiver saves what the run streams: the saved recording's entities and components, every
+    plotted sample, nothing counted dropped."""
+    from tests.test_live import free_port, stop_receiver
+    from twin.files.record import RRD_NAME
+    from twin.files.record.live import listening
+    from twin.files.record.readback import read_rrd_channels, read_rrd_entities
+    from twin.files.record.viewer import rerun_executable
+
+    executable = rerun_executable()
+    if executable is None:
+        pytest.skip("no rerun executable")
+    port = free_port()
+    received = tmp_path / "received.rrd"
+    server = receiver(
+        [executable, "--bind", "127.0.0.1", "--port", str(port), "--save", str(received)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    started = time.monotonic()
+    while not listening("127.0.0.1", port):  # as long as the receiver lives and starts (a loaded machine is slower)
+        assert server.poll() is None, f"the receiver exited ({server.returncode}) before it listened"
+        assert time.monotonic() - started < 600, "the receiver did not listen within 600 s"
+        time.sleep(0.1)
+    run = twin.run_scenario(BEAM, overrides=LIVE_SHORT, out=tmp_path / "run", plots=False, live=f"rerun+http://127.0.0.1:{port}/proxy")
+    stop_receiver(server, received)
+    assert run.status == "completed" and run.metrics["live_dropped"] == 0
+    optimized = tmp_path / "received-optimized.rrd"
+    with optimized.open("wb") as fh:
+        subprocess.run([executable, "rrd", "optimize", str(received)], stdout=fh, stderr=subprocess.DEVNULL, check=True, timeout=120)
+    saved, got = read_rrd_entities(tmp_path / "run" / RRD_NAME), read_rrd_entities(optimized)
+    assert {e: sorted(c) for e, c in got.items()} == {e: sorted(c) for e, c in saved.items()}
+    expected = read_rrd_channels(tmp_path / "run" / RRD_NAME)
+    for name, values in read_rrd_channels(optimized).items():
+        np.testing.assert_array_equal(values, expected[name], err_msg=name)

@@ -306,9 +306,17 @@ def run_scenario(
     with stop_signals.Handlers(stops.append):
         loaded = load_scenario(scenario, overrides, calibration=calibration)
         if is_network(loaded):
-            unsupported = {"realtime": realtime or None, "live": live or None, "carrier_load": carrier_load}
+            unsupported = {"realtime": realtime or None, "carrier_load": carrier_load}
             return _run_network(
-                loaded, out=out, plots=plots, record=record, progress=progress, baseline=baseline, controller=controller, unsupported=unsupported
+                loaded,
+                out=out,
+                plots=plots,
+                record=record,
+                progress=progress,
+                baseline=baseline,
+                controller=controller,
+                live=live,
+                unsupported=unsupported,
             )
         from .control.base import Controller as SpringController
 
@@ -384,12 +392,14 @@ def is_network(loaded: LoadedScenario) -> bool:
     return loaded.is_network
 
 
-def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, controller, unsupported: dict) -> Run:
+def _run_network(
+    loaded: LoadedScenario, *, out, plots: bool, record: bool, progress: ProgressSpec, baseline, controller, live, unsupported: dict
+) -> Run:
     """:func:`run_scenario` of a network rig (:mod:`twin.run.network`): held against ``baseline`` if given; with ``out``
     streamed into its folder as it runs (:class:`twin.files.network_folder.NetworkFolderWriter`: the run's memory does
     not grow with its duration; with a baseline its ``baseline.json`` and pictures too), else held in memory.
     ``controller``: a :class:`~twin.control.rig_controller.RigController` (or a single-spring Controller, on a rig
-    with one spring) to run instead of the scenario's."""
+    with one spring) to run instead of the scenario's; ``live``: as for :func:`run_scenario`, its recording streamed to a viewer."""
     from .files.folder import metrics_document
     from .run import metrics as metrics_mod
     from .run.network import from_scenario, loads_of
@@ -407,6 +417,7 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
     names = list(network.columns.names) + [f"ctrl_{name}" for name in (network.controller.signals if network.controller is not None else ())]
     collector = _collector(held, loaded, names)
     loads = loads_of(loaded)
+    target = _live_target(loaded, live, out=out, record=record)
     with lock_run_folder(out) if out is not None else nullcontext():
         writer = None
         if out is not None:
@@ -415,16 +426,25 @@ def _run_network(loaded: LoadedScenario, *, out, plots: bool, record: bool, prog
             writer = NetworkFolderWriter(
                 Path(out), loaded, names, network.rig.xml, rerun=record and loaded.scenario.record.rerun, mcap=record and loaded.scenario.record.mcap,
                 n_samples=(commands[0].size - 1) // network.ratio + 1,
-                rate=network.sample_rate, loads=[t for t, _ in loads],
+                rate=network.sample_rate, loads=[t for t, _ in loads], live=target,
             )  # fmt: skip
         try:
-            result = network.run(commands, progress=progress if callable(progress) else None, loads=loads, sink=_sink(writer, collector))
+            result = network.run(
+                commands,
+                progress=progress if callable(progress) else None,
+                loads=loads,
+                sink=_sink(writer, collector),
+                chunk_s=_live_chunk(target).get("chunk_s"),
+            )
         except BaseException:
             if writer is not None:
                 writer.discard()
             raise
         with files_before_interrupts():
+            dropped = writer.finish_live(result.status) if writer is not None else None
             metrics = compute_network(loaded.rig_description, result, loaded.scenario.settle_time, writer.inputs if writer is not None else None)
+            if dropped is not None:
+                metrics["live_dropped"] = dropped
             verdicts = metrics_mod.judge(metrics, loaded.scenario.expect)
             run_result = RunResult(
                 channels=result.channels,

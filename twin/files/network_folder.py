@@ -38,10 +38,24 @@ class NetworkFolderWriter:
     (``xml``) and opens the streamed files (the time series; with ``rerun`` / ``mcap`` the recordings). ``names``: the
     run's channels; ``n_samples``: its planned control samples, ``rate`` their rate [Hz]; ``loads``: the times [s] of
     its load changes. :meth:`close` ends the files, ``metrics.json`` last; :meth:`discard` removes the streamed ones.
-    A file that cannot be written raises :class:`twin.util.atomic.OutputError`."""
+    A file that cannot be written raises :class:`twin.util.atomic.OutputError`. ``live``: with ``rerun``, the
+    recording also streamed to a viewer (a :class:`twin.files.record.live.LiveTarget`): each (small) chunk to it at
+    once, to the files in batches (:class:`twin.files.record.live.Batch`), as a single-circuit run does;
+    :meth:`finish_live` ends it and gives ``live_dropped``."""
 
     def __init__(
-        self, folder: Path, loaded, names: list[str], xml: str, *, rerun: bool, mcap: bool, n_samples: int, rate: float, loads: list[float]
+        self,
+        folder: Path,
+        loaded,
+        names: list[str],
+        xml: str,
+        *,
+        rerun: bool,
+        mcap: bool,
+        n_samples: int,
+        rate: float,
+        loads: list[float],
+        live=None,
     ) -> None:
         self.folder, self.names = Path(folder), list(names)
         clear_run_files(self.folder)
@@ -53,6 +67,8 @@ class NetworkFolderWriter:
         self.samples = 0
         self.series = TimeseriesWriter(self.folder, self.names)
         self.streams: list = []
+        self.live = self.batch = None
+        self.live_samples = 0
         try:
             if rerun:
                 from .record.network_rerun import NetworkRerunLog
@@ -66,12 +82,38 @@ class NetworkFolderWriter:
                 from .record.network_mcap import NetworkMcapStream
 
                 self.streams.append(NetworkMcapStream(self.folder / MCAP_NAME, loaded, self.names))
+            if live is not None and rerun:
+                from .record import chunk_samples
+                from .record.live import Batch, LiveStream
+
+                title = f"{loaded.scenario.name} on {loaded.rig_description.name} ({self.folder.name})"
+                self.live = LiveStream(live, loaded, loaded.scenario.record, self.names, title, network=(str(self.folder / "rig.xml"), rate))
+                self.batch = Batch(chunk_samples(loaded))
         except BaseException:
             self.discard()
             raise
 
     def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         """One chunk of the run's samples and the events since the last (the run's sink)."""
+        if self.live is not None and self.batch is not None:
+            self.live.add(channels, events, self.live_samples)
+            self.live_samples += len(channels["t_s"])
+            batch = self.batch.add(channels, events)
+            if batch is None:
+                return
+            channels, events = batch
+        self._write(channels, events)
+
+    def finish_live(self, status: str | None) -> int | None:
+        """The last batch into the files, and the live stream ended (``status``: the run's); ``live_dropped``, None without one."""
+        if self.live is None or self.batch is None:
+            return None
+        rest = self.batch.take()
+        if rest is not None:
+            self._write(*rest)
+        return self.live.close(status)
+
+    def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         self.series.add(channels)
         self.inputs.add(channels)
         self.digest.add(channels, self.samples)
@@ -82,6 +124,7 @@ class NetworkFolderWriter:
     def close(self, result, document: dict) -> None:
         """End every file of the finished run ``result``; ``document``: the content of ``metrics.json``, written last."""
         try:
+            self.finish_live(result.status)
             self.series.finish()
             for stream in self.streams:
                 stream.close(result)
@@ -91,6 +134,8 @@ class NetworkFolderWriter:
         write_bytes(self.folder / "metrics.json", json.dumps(document, indent=2).encode())
 
     def discard(self) -> None:
+        if self.live is not None:
+            self.live.close(None)
         self.series.discard()
         for stream in self.streams:
             stream.discard()

@@ -47,6 +47,7 @@ import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 from urllib.parse import quote, urlsplit
 
 import numpy as np
@@ -131,10 +132,12 @@ class LiveStream:
 
     ``title``: the recording's name (the saved recording's). ``serve`` targets: the web viewer is started here,
     its URL printed on ``out`` (stderr) once. The sender is ``python -m twin.files.record.live``: the chunks go to its
-    stdin, pickled, from a thread of the run; it reports its state and the samples sent on its stdout.
+    stdin, pickled, from a thread of the run; it reports its state and the samples sent on its stdout. ``network``:
+    ``(rig.xml path, control rate [Hz])`` of a network rig's run, whose recording is
+    :class:`twin.files.record.network_rerun.NetworkRerunLog`'s (the saved one's) instead of :class:`RerunLog`'s.
     """
 
-    def __init__(self, target: LiveTarget, loaded, config, names: list[str], title: str, *, out=None) -> None:
+    def __init__(self, target: LiveTarget, loaded, config, names: list[str], title: str, *, out=None, network=None) -> None:
         self.target = target
         self.samples = 0
         self.carried: list = []  # events of chunks dropped here, sent with the next chunk queued
@@ -154,7 +157,7 @@ class LiveStream:
             env=env,
         )
         self.inbox: queue.Queue = queue.Queue(maxsize=QUEUE_CHUNKS)
-        self.inbox.put((target, loaded, config, list(names), title))
+        self.inbox.put((target, loaded, config, list(names), title, network))
         self.writer = threading.Thread(target=self._write, name="twin-live-write", daemon=True)
         self.reader = threading.Thread(target=self._read, name="twin-live-read", daemon=True)
         self.writer.start()
@@ -297,7 +300,7 @@ def _stop(server: subprocess.Popen) -> None:
 
 
 def _send(inbox, report) -> None:
-    """The sender: the chunks pickled on ``inbox`` (after one ``(target, loaded, config, names, title)``) into a Rerun
+    """The sender: the chunks pickled on ``inbox`` (after one ``(target, loaded, config, names, title, network)``) into a Rerun
     gRPC stream to the target while a viewer takes them. Reports on ``report``: ``state N`` (:data:`NO_VIEWER` while
     none listens, then :data:`CONNECTED`) and ``sent N``, the samples handed over and flushed."""
     import rerun as rr
@@ -308,8 +311,8 @@ def _send(inbox, report) -> None:
         report.write(f"{key} {value}\n")
         report.flush()
 
-    target, loaded, config, names, title = pickle.load(inbox)
-    log: RerunLog | None = None
+    target, loaded, config, names, title, network = pickle.load(inbox)
+    log: Any = None  # a RerunLog, or a network rig's NetworkRerunLog
     sent = unconfirmed = 0  # samples flushed to the viewer; logged since the last flush that went through
     behind = False
     retry = -math.inf  # when to try an absent or lagging viewer again
@@ -317,7 +320,7 @@ def _send(inbox, report) -> None:
 
     def flushed() -> bool:
         try:
-            log.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)  # type: ignore[union-attr]
+            log.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
             return True
         except RuntimeError:  # timed out, or no connection
             return False
@@ -351,7 +354,12 @@ def _send(inbox, report) -> None:
                 carried += events
                 continue
             rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-            log = RerunLog(rec, loaded, config, names, title)
+            if network is None:
+                log = RerunLog(rec, loaded, config, names, title)
+            else:
+                from .network_rerun import NetworkRerunLog
+
+                log = NetworkRerunLog(rec, loaded, names, Path(network[0]), network[1])
             rec.connect_grpc(target.url, default_blueprint=log.layout)
             say("state", CONNECTED)
             log.begin()

@@ -105,8 +105,17 @@ class NetworkRerunLog:
             radius = float(np.sqrt(spring.aeff0 / np.pi)) * 1.2
             rec.log(f"rig/springs/{s}", rr.Cylinders3D.from_fields(radii=[radius], fill_mode=rr.components.FillMode.Solid), static=True)
         for entity, lines in self.series.items():
-            if lines:
-                rec.log(entity, rr.SeriesLines(names=[label for _, label, _ in lines]), static=True)
+            if lines:  # the channel names, scales and offsets make the recording self-describing (twin.files.record.readback)
+                rec.log(
+                    entity,
+                    rr.SeriesLines(names=[label for _, label, _ in lines]),
+                    rr.AnyValues(
+                        twin_channels=[name for name, _, _ in lines],
+                        twin_scales=np.array([scale for _, _, scale in lines]),
+                        twin_offsets=np.array([self._offset(entity)] * len(lines)),
+                    ),
+                    static=True,
+                )
 
     def add(self, channels: dict[str, np.ndarray], events, before: int) -> None:
         """One chunk of samples and the events since the last."""
@@ -118,7 +127,7 @@ class NetworkRerunLog:
             self._rig(decimated(channels, self.stride, before))
             for entity, lines in self.series.items():
                 if lines:
-                    offset = self.pa if entity == "plots/pressures_kPa" else 0.0
+                    offset = self._offset(entity)
                     values = np.column_stack([(np.asarray(channels[name]) - offset) * scale for name, _, scale in lines])
                     rec.send_columns(entity, indexes=[time_column(t)], columns=rr.Scalars.columns(scalars=values))
         if events:
@@ -127,6 +136,10 @@ class NetworkRerunLog:
                 indexes=[time_column(np.array([e.time_s for e in events]))],
                 columns=rr.TextLog.columns(text=[f"{e.name}: {e.detail}" for e in events]),
             )
+
+    def _offset(self, entity: str) -> float:
+        """What a plot subtracts from its channels before scaling them (SI): the pressures are gauge."""
+        return self.pa if entity == "plots/pressures_kPa" else 0.0
 
     def _rig(self, ch: dict[str, np.ndarray]) -> None:
         """The tables, the carrier and the springs at the samples of ``ch`` (the 3D rig's)."""

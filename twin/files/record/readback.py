@@ -313,8 +313,8 @@ def read_rrd_entities(path: str | Path) -> dict[str, dict[str, Any]]:
 def read_rrd_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Every plotted channel of a twin recording with its own sample times: ``{name: (t_s, values)}``, in SI.
 
-    Each plot entity carries its channel names and display scales (static ``twin_channels`` / ``twin_scales``), so
-    any group selection reads back. Values are float64 (Rerun ``Scalars``), so they match the run exactly up to the
+    Each plot entity carries its channel names and display scales (static ``twin_channels`` / ``twin_scales``; a
+    network rig's also ``twin_offsets``, subtracted before scaling: its gauge pressures), so any group selection reads back. Values are float64 (Rerun ``Scalars``), so they match the run exactly up to the
     display scaling. The rows are as logged: each group at its rate and, in a long run's envelope spans (the
     ``run/recording`` entity's ``twin_budget``), a min and a max row per bin (:func:`twin.files.record.budget.envelope`).
     """
@@ -324,8 +324,9 @@ def read_rrd_series(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]
         if "twin_channels" not in meta or "Scalars:scalars" not in comps:
             continue
         values = comps["Scalars:scalars"]
-        for k, (name, scale) in enumerate(zip(meta["twin_channels"], meta["twin_scales"])):
-            out[name] = (comps["sim_time"], values[:, k] / scale)
+        offsets = meta.get("twin_offsets") or [0.0] * len(meta["twin_channels"])
+        for k, (name, scale, offset) in enumerate(zip(meta["twin_channels"], meta["twin_scales"], offsets)):
+            out[name] = (comps["sim_time"], values[:, k] / scale + offset)
     return out
 
 
