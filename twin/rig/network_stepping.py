@@ -42,7 +42,9 @@ I_MODEL, I_DATA, I_INPUT_STEP, I_ROW = range(4)
 E_WHICH, E_XR = range(2)
 
 
-def _build(stamp: int):
+def _build_steps(stamp: int):
+    """The physics steps to the next control sample and the sample, compiled, its cache keyed to ``stamp``."""
+
     @kernel(nogil=True)
     def advance_to(k, k_end, sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                    xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
@@ -175,6 +177,15 @@ def _build(stamp: int):
                 return k, WHY_NETWORK.non_positive_pressure
         return k, WHY_NETWORK.sampled
 
+    return advance_to
+
+
+def _build(stamp: int):
+    """The control samples of one call, compiled, its cache keyed to ``stamp``. It calls the module's
+    :data:`_advance_to` as a global: a compiled function in its closure would key Numba's cache to that
+    function's per-process identity (its pickle holds a fresh uuid), and every process would compile it again
+    (1.5-5 s a network run, measured 2026-12-25)."""
+
     @kernel(nogil=True)
     def advance_network(k, k_end, ratio, j, j_end, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c, valves, lev, chk, moved, tables,
                         xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
@@ -188,9 +199,11 @@ def _build(stamp: int):
         Python runs between them (the valves hold their voltages), so the call's cost (about 6 us to pass its ~50
         arrays) is spread over them all: four_post_body at 2 kHz / 1 kHz stepped 11.8 us a physics step with a call
         per sample, 6.25 us with a call per 0.1 s (bare mj_step 5-6 us; measured 2026-12-25)."""
+        if stamp < 0:  # never true: reading the stamp makes it part of the compiled cache's key
+            return k, j, WHY_NETWORK.reached
         while True:
             sample_at = j * ratio
-            k, why = advance_to(
+            k, why = _advance_to(
                 k, min(sample_at, k_end), sample_at, j, lp, li, ev, qpos, qvel, qacc, ctrl, actuator_force, ch, sp, paths, openings, gas_c,
                 valves, lev, chk, moved, tables, xr, force, at_stop, hits, max_abs, stroke_qpos, stroke_dof, stroke_coef, stroke_limit, spring_act, spring_post,
                 chamber_limit, post_qpos, post_act, carrier_qpos, carrier_dof, inputs, noise, rows, col_posts, col_carrier,
@@ -209,9 +222,8 @@ def _build(stamp: int):
     return advance_network
 
 
-advance_network = _build(
-    source_stamp(
-        __file__,
-        *(inspect.getfile(m) for m in (network_module, flow_module, physical_module, valve_module, sensors_module, layout_module)),
-    )
+_STAMP = source_stamp(
+    __file__, *(inspect.getfile(m) for m in (network_module, flow_module, physical_module, valve_module, sensors_module, layout_module))
 )
+_advance_to = _build_steps(_STAMP)
+advance_network = _build(_STAMP)
