@@ -21,6 +21,7 @@ import twin
 import twin.run.network_metrics as network_metrics
 from tests.test_record import mcap_check, rrd_verify
 from twin.files.folder import load_timeseries
+from twin.files.record import feed
 from twin.files.record.readback import read_mcap_channels
 from twin.run.network import from_scenario, loads_of
 
@@ -31,13 +32,23 @@ BEAM = ROOT / "scenarios" / "rigs" / "beam_two_springs_pitch.toml"
 CASES = {
     "four_post_modal_skyhook": (FOUR_POST, {"duration": "6 s", "settle_time": "1 s", "controller": {"type": "modal_skyhook"}}),
     "levelled_load_step": (LEVELLED, {}),
+    "levelled_off_the_grid": (  # load changes between physics steps
+        LEVELLED,
+        {"duration": "45 s", "events": [{"time": "5.0003 s", "add_mass": "50 kg"}, {"time": "30.0003 s", "add_mass": "-50 kg"}]},
+    ),
 }
+STOPPED_AT = {"levelled_off_the_grid": 20.0}  # s: SIGTERM then, before the second load change (the metrics case only)
 TIMING = ("wall_time_s", "realtime_factor")
 KEPT = network_metrics.KEEP_SAMPLES
 
 
 def _same(a, b) -> bool:
     return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+def _stop_at(seconds: float | None):
+    """A progress callback that sends this process SIGTERM once ``seconds`` are simulated (None: never)."""
+    return None if seconds is None else (lambda t, total: os.kill(os.getpid(), signal.SIGTERM) if t >= seconds else None)
 
 
 def _chunked(loaded, chunk_s: float, sink=None):
@@ -49,13 +60,13 @@ def _chunked(loaded, chunk_s: float, sink=None):
         parts.append({name: values.copy() for name, values in channels.items()})
         events.extend(new_events)
         if sink is not None:
-            sink(channels)
+            sink(channels, new_events)
 
     result = network.run(commands, loads=loads_of(loaded), sink=keep, chunk_s=chunk_s)
     return result, {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, events, len(parts)
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", ["four_post_modal_skyhook", "levelled_load_step"])
 @pytest.mark.parametrize("chunk_s", [0.0137, 1.0])
 def test_the_chunks_handed_over_are_the_run_held_in_memory_bit_for_bit(case, chunk_s):
     """Chunks of 14 samples (not a multiple of the loop's 100 per call) and of 1 s; a controller's signals, load changes."""
@@ -78,11 +89,16 @@ def test_metrics_from_bounded_inputs_are_those_of_the_whole_run(case, keep, monk
     loaded = twin.load_scenario(CASES[case][0], overrides=CASES[case][1])
     described, settle = loaded.rig_description, loaded.scenario.settle_time
     network, commands = from_scenario(loaded)
-    whole = network.run(commands, loads=loads_of(loaded))
+    whole = network.run(commands, loads=loads_of(loaded), progress=_stop_at(STOPPED_AT.get(case)))
+    assert whole.status == ("interrupted" if case in STOPPED_AT else "completed")
     expected = network_metrics.compute_network(described, whole, settle)
     monkeypatch.setattr(network_metrics, "KEEP_SAMPLES", keep)
-    inputs = network_metrics.NetworkMetricInputs(described, list(whole.channels), settle, [t for t, _ in loads_of(loaded)])
-    result, *_ = _chunked(loaded, 0.5, inputs.add)
+    inputs = network_metrics.NetworkMetricInputs(described, list(whole.channels), settle)
+    if case in STOPPED_AT:  # the same samples in chunks (a stop lands at the end of the loop's call, which chunks move)
+        feed(inputs.add, whole.channels, whole.events, 500)
+        result = whole
+    else:
+        result, *_ = _chunked(loaded, 0.5, inputs.add)
     got = network_metrics.compute_network(described, result, settle, inputs)
     assert (inputs.channels() is None) == (keep < len(whole.channels["t_s"]))
     for name, value in expected.items():
@@ -92,9 +108,28 @@ def test_metrics_from_bounded_inputs_are_those_of_the_whole_run(case, keep, monk
             assert _same(got[name], value), name
         else:
             assert got[name] == pytest.approx(value, rel=1e-12, abs=1e-300), name
-    if case == "levelled_load_step":
-        relevel = [name for name in expected if name.startswith("relevel_time_")]
-        assert relevel and all(math.isfinite(expected[n]) and got[n] == expected[n] for n in relevel)
+    if case.startswith("levelled"):
+        relevel = [name for name in expected if name.startswith(("relevel_time_", "peak_height_error_"))]
+        assert len(relevel) == 2 and all(math.isfinite(expected[n]) and got[n] == expected[n] for n in relevel)
+
+
+def test_a_nan_in_the_last_chunk_makes_the_extremes_nan_as_over_the_whole_channels(monkeypatch):
+    """What a ``non_finite_state`` interlock leaves (a last row of NaN): the pressure extremes NaN either way."""
+    loaded = twin.load_scenario(BEAM, overrides={"duration": "3 s", "settle_time": "1 s"})
+    network, commands = from_scenario(loaded)
+    whole = network.run(commands)
+    whole.channels = {name: values.copy() for name, values in whole.channels.items()}
+    for values in whole.channels.values():
+        values[-1] = math.nan
+    whole.channels["t_s"][-1] = whole.channels["t_s"][-2] + 1e-3
+    monkeypatch.setattr(network_metrics, "KEEP_SAMPLES", 100)
+    inputs = network_metrics.NetworkMetricInputs(loaded.rig_description, list(whole.channels), 1.0)
+    for lo in range(0, len(whole.channels["t_s"]), 700):
+        inputs.add({name: values[lo : lo + 700] for name, values in whole.channels.items()})
+    expected = network_metrics.compute_network(loaded.rig_description, whole, 1.0)
+    got = network_metrics.compute_network(loaded.rig_description, whole, 1.0, inputs)
+    extremes = [name for name in expected if name.startswith(("p_min_", "p_max_"))]
+    assert extremes and all(math.isnan(expected[n]) and math.isnan(got[n]) for n in extremes)
 
 
 def test_a_streamed_folder_holds_what_the_run_in_memory_holds(tmp_path):
@@ -233,3 +268,33 @@ def test_a_network_run_live_to_a_receiving_viewer_delivers_the_saved_recording(b
     expected = read_rrd_channels(tmp_path / "run" / RRD_NAME)
     for name, values in read_rrd_channels(optimized).items():
         np.testing.assert_array_equal(values, expected[name], err_msg=name)
+
+
+@pytest.mark.parametrize(("planned", "came", "chunk"), [(60_001, 60_001, 5000), (3_600_001, 544, 5000), (60_001, 20_000, 137)])
+def test_the_summary_digest_draws_a_complete_run_as_before_and_an_early_stop_at_its_own_samples(planned, came, chunk):
+    """Complete: every ceil(n / MAX_POINTS)-th sample, as the picture of the whole channels. Stopped early (an interlock at
+    0.54 s of a planned hour): its own samples, every 2^m-th, at most 2 x MAX_POINTS, not the planned run's stride."""
+    from twin.files.report.network_plots import MAX_POINTS, SummaryDigest
+
+    t = np.arange(came) * 1e-3
+    digest = SummaryDigest(planned)
+    for lo in range(0, came, chunk):
+        digest.add({"t_s": t[lo : lo + chunk], "xs_m": np.sin(t[lo : lo + chunk]), "sensor_xs_v": t[lo : lo + chunk]}, lo)
+    drawn = digest.channels()
+    assert "sensor_xs_v" not in drawn and digest.samples == came
+    if came == planned:
+        assert np.array_equal(drawn["t_s"], t[:: -(-planned // MAX_POINTS)])
+    else:
+        stride = 1 if came <= 2 * MAX_POINTS else int(round((drawn["t_s"][1] - drawn["t_s"][0]) / 1e-3))
+        assert stride & (stride - 1) == 0  # a power of two
+        assert np.array_equal(drawn["t_s"], t[::stride]) and np.array_equal(drawn["xs_m"], np.sin(t[::stride]))
+        assert len(drawn["t_s"]) == came or MAX_POINTS <= len(drawn["t_s"]) <= 2 * MAX_POINTS
+
+
+def test_a_plain_list_of_displacements_still_runs():
+    from twin.rig.description import load_description
+    from twin.run.network import NetworkRun
+
+    rig = load_description("beam_two_springs")
+    result = NetworkRun(rig).run([[0.0] * 201, [0.0] * 201])
+    assert result.status == "completed" and len(result.channels["t_s"]) == 101

@@ -426,7 +426,7 @@ def _run_network(
             writer = NetworkFolderWriter(
                 Path(out), loaded, names, network.rig.xml, rerun=record and loaded.scenario.record.rerun, mcap=record and loaded.scenario.record.mcap,
                 n_samples=(commands[0].size - 1) // network.ratio + 1,
-                rate=network.sample_rate, loads=[t for t, _ in loads], live=target,
+                rate=network.sample_rate, live=target,
             )  # fmt: skip
         try:
             result = network.run(

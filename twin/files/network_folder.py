@@ -36,8 +36,7 @@ class NetworkFolderWriter:
 
     Opening clears what an earlier run wrote, writes ``scenario.toml``, ``scenario.resolved.json`` and ``rig.xml``
     (``xml``) and opens the streamed files (the time series; with ``rerun`` / ``mcap`` the recordings). ``names``: the
-    run's channels; ``n_samples``: its planned control samples, ``rate`` their rate [Hz]; ``loads``: the times [s] of
-    its load changes. :meth:`close` ends the files, ``metrics.json`` last; :meth:`discard` removes the streamed ones.
+    run's channels; ``n_samples``: its planned control samples, ``rate`` their rate [Hz]. :meth:`close` ends the files, ``metrics.json`` last; :meth:`discard` removes the streamed ones.
     A file that cannot be written raises :class:`twin.util.atomic.OutputError`. ``live``: with ``rerun``, the
     recording also streamed to a viewer (a :class:`twin.files.record.live.LiveTarget`): each (small) chunk to it at
     once, to the files in batches (:class:`twin.files.record.live.Batch`), as a single-circuit run does;
@@ -54,7 +53,6 @@ class NetworkFolderWriter:
         mcap: bool,
         n_samples: int,
         rate: float,
-        loads: list[float],
         live=None,
     ) -> None:
         self.folder, self.names = Path(folder), list(names)
@@ -62,7 +60,7 @@ class NetworkFolderWriter:
         write_bytes(self.folder / "scenario.toml", loaded.text.encode())
         write_bytes(self.folder / "scenario.resolved.json", json.dumps(resolved_document(loaded), indent=2, default=str).encode())
         write_text(self.folder / "rig.xml", xml)
-        self.inputs = NetworkMetricInputs(loaded.rig_description, self.names, loaded.scenario.settle_time, loads)
+        self.inputs = NetworkMetricInputs(loaded.rig_description, self.names, loaded.scenario.settle_time)
         self.digest = SummaryDigest(n_samples)
         self.samples = 0
         self.series = TimeseriesWriter(self.folder, self.names)
@@ -115,7 +113,7 @@ class NetworkFolderWriter:
 
     def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
         self.series.add(channels)
-        self.inputs.add(channels)
+        self.inputs.add(channels, events)
         self.digest.add(channels, self.samples)
         for stream in self.streams:
             stream.add(channels, events, self.samples)

@@ -469,7 +469,7 @@ class _Motion:
     @classmethod
     def of(cls, base, velocity, dt: float, n_posts: int) -> _Motion:
         """The motion of :meth:`NetworkRun.run`'s ``base`` and ``velocity`` on a rig of ``n_posts`` posts (ValueError if it does not fit)."""
-        if isinstance(base, np.ndarray) or velocity is not None:
+        if velocity is not None or not (len(base) and all(isinstance(c, Command) for c in base)):  # arrays, or nested lists of numbers
             x = np.asarray(base, dtype=float)
             if x.ndim != 2 or x.shape[0] != n_posts or x.shape[1] < 2:
                 raise ValueError(f"base: expected ({n_posts}, steps + 1) commanded displacements [m], got shape {x.shape}")

@@ -72,28 +72,61 @@ def metric_channels(described: Described, names) -> list[str]:
 
 @dataclass
 class _Levelling:
-    """A levelling valve's state in :class:`NetworkMetricInputs`: whether a sample came after the last load, whether one
-    after it lay outside the dead band, the time of the sample after the latest such one (``until``; ``pending`` while
-    that sample has not come), the peak |Xr| since the first load [m]."""
+    """A levelling valve's state in :class:`NetworkMetricInputs`, over the samples since the most recent load change
+    (``start`` [s]; 0 before the first): whether one came (``after``), whether one lay outside the dead band
+    (``outside``), the time of the sample after the latest such one (``until``; ``pending`` while that sample has not
+    come); and the peak |Xr| [m] of the whole run (``peak_all``) and since the first load change (``peak_loaded``)."""
 
+    start: float = 0.0
+    loaded: bool = False
     after: bool = False
     outside: bool = False
     pending: bool = False
     until: float = math.nan
-    peak: float = math.nan
+    peak_all: float = -math.inf
+    peak_loaded: float = -math.inf
+
+    def load(self, time_s: float) -> None:
+        """A load change at ``time_s``: what follows is judged from it."""
+        self.start, self.loaded = time_s, True
+        self.after = self.outside = self.pending = False
+        self.until = math.nan
+
+    def samples(self, t: np.ndarray, xr: np.ndarray, half_band: float) -> None:
+        """Samples at times ``t`` [s], all at or after :attr:`start`, of the spring's stroke ``xr`` [m]."""
+        if not t.size:
+            return
+        if self.loaded:
+            self.peak_loaded = float(np.maximum(self.peak_loaded, np.max(np.abs(xr))))  # (NaN stays NaN, as in memory)
+        if self.pending:  # the latest sample outside the band was the last one seen: this is the one after it
+            self.pending, self.until = False, float(t[0])
+        self.after = True
+        outside = np.flatnonzero(np.abs(xr) > half_band)
+        if outside.size:
+            self.outside = True
+            if outside[-1] == len(t) - 1:
+                self.pending = True
+            else:
+                self.until = float(t[outside[-1] + 1])
+
+    def metrics(self) -> tuple[float, float]:
+        """The re-level time [s] (NaN: no sample after the last load, or still outside the band at the end) and the peak height error [m]."""
+        relevel = math.nan if not self.after or self.pending else (self.until - self.start if self.outside else 0.0)
+        peak = self.peak_loaded if self.loaded else self.peak_all
+        return relevel, peak if math.isfinite(peak) or math.isnan(peak) else math.nan
 
 
 class NetworkMetricInputs:
     """What :func:`compute_network` needs of a network run handed over in chunks, in bounded memory (module docstring).
 
-    ``loads``: the times [s] of the run's load changes (its ``[[events]]``), for the levelling metrics. Beyond the kept
-    samples: windowed sums of squares (:func:`math.fsum` of per-chunk sums), windowed peaks, whole-run pressure extremes,
-    the comfort metrics' :class:`~twin.run.comfort.WeightedSums`, and per levelling valve the last sample outside its
-    dead band after the last load and the peak height error since the first.
+    Beyond the kept samples: windowed sums of squares (:func:`math.fsum` of per-chunk sums), windowed peaks, whole-run
+    pressure extremes (NaN once a NaN came, as over the whole channels), the comfort metrics'
+    :class:`~twin.run.comfort.WeightedSums`, and per levelling valve the samples outside its dead band after the
+    latest ``load_change`` event handed over and its peak height error (:class:`_Levelling`).
     """
 
-    def __init__(self, described: Described, names, settle_time_s: float, loads: list[float]) -> None:
-        self.described, self.settle, self.loads = described, settle_time_s, sorted(loads)
+    def __init__(self, described: Described, names, settle_time_s: float) -> None:
+        self.described, self.settle = described, settle_time_s
         self.names = metric_channels(described, names)
         self.kept: dict[str, list[np.ndarray]] | None = {name: [] for name in self.names}
         self.samples = self.window = 0
@@ -102,56 +135,47 @@ class NetworkMetricInputs:
         self.lows: dict[str, float] = {}
         self.highs: dict[str, float] = {}
         self.comfort = WeightedSums(settle_time_s)
-        self.levelling: dict[str, _Levelling] = {}
+        self.levelling = {v: _Levelling() for v, spec in described.description.valves.items() if spec.kind == "levelling"}
 
-    def add(self, channels: dict[str, np.ndarray]) -> None:
-        """One chunk of the run's samples (copied where kept)."""
+    def add(self, channels: dict[str, np.ndarray], events=()) -> None:
+        """One chunk of the run's samples (copied where kept) and the events since the last (its load changes)."""
         t = channels["t_s"]
+        loads = sorted(e.time_s for e in events if e.name == "load_change")
+        d = self.described.description
+        for v, state in self.levelling.items():
+            xr, half_band, done = channels[f"xr_{d.valves[v].spring}_m"], 0.5 * d.valves[v].dead_band, 0
+            if t.size:
+                state.peak_all = float(np.maximum(state.peak_all, np.max(np.abs(xr))))
+            for load in loads:  # the samples before each load change judged from the one before it
+                cut = int(np.searchsorted(t, load, side="left"))
+                state.samples(t[done:cut], xr[done:cut], half_band)
+                state.load(load)
+                done = max(done, cut)
+            state.samples(t[done:], xr[done:], half_band)
         if not t.size:
             return
         self.samples += t.size
-        d, w = self.described.description, t >= self.settle
+        w = t >= self.settle
         self.window += int(w.sum())
         for name in self.names:
             x = channels[name]
             if name.startswith("p_"):
-                self.lows[name] = min(self.lows.get(name, math.inf), float(x.min()))
-                self.highs[name] = max(self.highs.get(name, -math.inf), float(x.max()))
+                self.lows[name] = float(np.minimum(self.lows.get(name, math.inf), x.min()))  # (NaN stays NaN)
+                self.highs[name] = float(np.maximum(self.highs.get(name, -math.inf), x.max()))
             elif name != "t_s" and name != "as_m_s2":
                 self.squares.setdefault(name, []).append(float(np.sum(np.square(x[w]))))
                 if w.any():
-                    self.peaks[name] = max(self.peaks.get(name, 0.0), float(np.max(np.abs(x[w]))))
+                    self.peaks[name] = float(np.maximum(self.peaks.get(name, 0.0), np.max(np.abs(x[w]))))
         for p in d.posts:
             error = channels[f"xd_{p}_m"][w] - channels[f"xd_cmd_{p}_m"][w]
             self.squares.setdefault(f"tracking_{p}", []).append(float(np.sum(np.square(error))))
         self.comfort.add(t, channels["as_m_s2"])
-        for v, spec in d.valves.items():
-            if spec.kind == "levelling":
-                self._levelling(v, t, channels[f"xr_{spec.spring}_m"], 0.5 * spec.dead_band)
         if self.kept is not None:
             if self.samples > KEEP_SAMPLES:
                 self.kept = None
             else:
                 for name in self.names:
                     self.kept[name].append(channels[name].copy())
-
-    def _levelling(self, valve: str, t: np.ndarray, xr: np.ndarray, half_band: float) -> None:
-        state = self.levelling.setdefault(valve, _Levelling())
-        last, first = (self.loads[-1], self.loads[0]) if self.loads else (0.0, 0.0)
-        if state.pending:  # the last chunk ended outside the band: this chunk's first sample is the one after it
-            state.pending, state.until = False, float(t[0])
-        after = t >= last
-        state.after = state.after or bool(after.any())
-        outside = np.flatnonzero(after & (np.abs(xr) > half_band))
-        if outside.size:
-            state.outside = True
-            if outside[-1] == len(t) - 1:
-                state.pending = True
-            else:
-                state.until = float(t[outside[-1] + 1])
-        since = t >= first
-        if since.any():
-            state.peak = max(state.peak, float(np.max(np.abs(xr[since])))) if math.isfinite(state.peak) else float(np.max(np.abs(xr[since])))
 
     def channels(self) -> dict[str, np.ndarray] | None:
         """The kept channels, whole (None past :data:`~twin.run.metrics.KEEP_SAMPLES`)."""
@@ -244,13 +268,8 @@ def _from_sums(described: Described, result: NetworkResult, inputs: NetworkMetri
             out[f"p_max_{c}_pa"] = inputs.highs.get(f"p_{c}_pa", math.nan)
     for v, spec in d.valves.items():
         if spec.kind == "levelling":
-            state = inputs.levelling.get(v, _Levelling())
-            last = inputs.loads[-1] if inputs.loads else 0.0
-            if not state.after or state.pending:  # no sample after the last load, or still outside the band at the end
-                relevel = math.nan
-            else:
-                relevel = state.until - last if state.outside else 0.0
-            out.update(_air(v, relevel, state.peak, result.moved_kg, d.gas.gas_constant))
+            relevel, peak = inputs.levelling[v].metrics()
+            out.update(_air(v, relevel, peak, result.moved_kg, d.gas.gas_constant))
     for v, volume in d.volumes.items():
         if volume.is_piston:
             out[f"rms_piston_position_{v}_m"] = inputs.rms(f"piston_position_{v}_m")

@@ -30,12 +30,18 @@ DRAWN = ("t_s", "xd_", "xs_", "xr_", "pitch_rad", "roll_rad", "levelling_error_"
 
 
 class SummaryDigest:
-    """Every n-th sample (n = ceil(``n_samples`` / :data:`MAX_POINTS``), from t = 0: a few points per pixel) of the channels
-    the picture draws, gathered :meth:`add` by chunk (``before``: the run's samples before it); ``samples``: how many came."""
+    """What the picture draws of a run handed over in chunks (:meth:`add`; ``before``: the run's samples before the
+    chunk), in bounded memory: every n-th sample from t = 0 of the channels it draws, n = ceil(``n_samples`` /
+    :data:`MAX_POINTS`) for the planned ``n_samples`` (a run that completes: the picture of its whole channels, bit for
+    bit), and every 2^m-th, m growing as the samples come so that at most 2 x :data:`MAX_POINTS` are kept (a run that
+    stops early: its samples at a few points per pixel, not the planned run's handful). ``samples``: how many came."""
 
     def __init__(self, n_samples: int) -> None:
+        self.planned = n_samples
         self.stride = max(1, -(-n_samples // MAX_POINTS))
         self.parts: dict[str, list[np.ndarray]] = {}
+        self.fine_stride = 1
+        self.fine: dict[str, np.ndarray] = {}
         self.samples = 0
 
     @classmethod
@@ -46,13 +52,21 @@ class SummaryDigest:
         return digest
 
     def add(self, channels, before: int | None = None) -> None:
+        start = self.samples if before is None else before
         drawn = {name: np.asarray(values) for name, values in channels.items() if name.startswith(DRAWN)}
-        for name, values in decimated(drawn, self.stride, self.samples if before is None else before).items():
+        for name, values in decimated(drawn, self.stride, start).items():
             self.parts.setdefault(name, []).append(values.copy())
-        self.samples += len(channels["t_s"])
+        for name, values in decimated(drawn, self.fine_stride, start).items():
+            self.fine[name] = np.concatenate([self.fine[name], values]) if name in self.fine else values.copy()
+        while len(self.fine.get("t_s", ())) > 2 * MAX_POINTS:  # every other one kept: every 2^(m+1)-th sample from t = 0
+            self.fine_stride *= 2
+            self.fine = {name: values[::2] for name, values in self.fine.items()}
+        self.samples = start + len(channels["t_s"])
 
     def channels(self) -> dict[str, np.ndarray]:
-        return {name: np.concatenate(parts) for name, parts in self.parts.items()}
+        if self.samples == self.planned:
+            return {name: np.concatenate(parts) for name, parts in self.parts.items()}
+        return dict(self.fine)
 
 
 def draw_summary(run: Run, path: Path, digest: SummaryDigest | None = None) -> list[str]:
