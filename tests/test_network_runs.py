@@ -196,3 +196,20 @@ def test_a_network_run_is_held_against_its_baseline(tmp_path):
         "--set", "rig.springs.rear.volume0='1.0 L'",
     )  # fmt: skip
     assert code == 1  # a rig change leaves the tubes
+
+
+def test_a_ride_file_plays_on_every_post_the_delayed_ones_later(tmp_path):
+    """A ride file (its velocity a gradient over the times given) on the four-post rig: the rear posts play it 0.18 s
+    (the wheelbase delay) after the front ones, held at its first value until then; it was refused as 'velocity is not
+    finite' (the delayed posts' clamped times repeated t = 0)."""
+    t = np.arange(0, 12.0, 0.001)
+    ride = tmp_path / "ride.csv"
+    np.savetxt(ride, np.column_stack([t, 0.005 * np.sin(2 * np.pi * 1.3 * t + 0.4)]), delimiter=",", header="time_s,displacement_m", comments="")
+    run = twin.run_scenario(ROAD, overrides={"duration": "10 s", "excitation": {"type": "ride_file", "path": str(ride)}}, plots=False)
+    assert run.status == "completed"
+    ch = run.result.channels
+    front, rear, s = ch["xd_cmd_front_left_m"], ch["xd_cmd_rear_left_m"], ch["t_s"]
+    np.testing.assert_allclose(front, 0.005 * np.sin(2 * np.pi * 1.3 * s + 0.4), rtol=0, atol=1e-12)
+    late = s >= 0.18
+    np.testing.assert_allclose(rear[late], np.interp(s[late] - 0.18, s, front), rtol=0, atol=1e-12)
+    assert np.all(rear[~late] == front[0]) and np.all(ch["xd_cmd_rear_right_m"] == rear)

@@ -160,7 +160,7 @@ class Command:
             spec = loaded.rig_description.description.posts[post]
             self.delay, self.stroke = float(spec.delay), (float(spec.stroke), f"posts.{post}.stroke")
             self.key = f"excitations.{post}" if post in s.excitations else "excitation"
-        self.post = post
+        self.post, self.whole = post, excitation.whole
         with _generation_errors(loaded):
             self._at = excitation.signal(s.seed, loaded.base_dir, track)
         self.kept: tuple[np.ndarray, np.ndarray] | None = self._generate(0, self.size) if excitation.whole else None
@@ -171,10 +171,28 @@ class Command:
         return t if self.post is None else np.maximum(t - self.delay, 0.0)
 
     def _generate(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        if self.post is not None and self.whole and self.delay > 0:
+            return self._delayed_whole(k0, k1)
         with _generation_errors(self.loaded):
             x, v = self._at(self._times(k0, k1))
         if self.post is not None:
             v = np.where(np.arange(k0, k1) * self.dt >= self.delay, v, 0.0)  # at rest until the delay
+        return x, v
+
+    def _delayed_whole(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        """A delayed post's command of a :attr:`~twin.excitation.base.Excitation.whole` excitation (a ride file, whose
+        velocity is ``np.gradient`` over the times given): evaluated at the delayed times from 0 on, each once (the
+        clamped grid of :meth:`_times` repeats t = 0, and a gradient over repeated times is not finite), and held at
+        its value at t = 0, at rest, until the delay."""
+        t = np.arange(k0, k1) * self.dt
+        moving = t >= self.delay
+        tail = t[moving] - self.delay
+        at_zero = bool(tail.size) and tail[0] == 0.0
+        with _generation_errors(self.loaded):
+            x_all, v_all = self._at(tail if at_zero else np.concatenate([[0.0], tail]))
+        first = 0 if at_zero else 1
+        x, v = np.full(t.shape, x_all[0]), np.zeros(t.shape)
+        x[moving], v[moving] = x_all[first:], v_all[first:]
         return x, v
 
     def block(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
