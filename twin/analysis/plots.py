@@ -138,8 +138,10 @@ def sysid_bode(results, path: Path, amplitudes: Sequence[float] | None = None) -
         for ax in (axes[0][j], axes[1][j]):
             ax.grid(alpha=0.3, which="both")
             _plain_log_ticks(ax)
+    models = sorted({r.model for r in results})
     fig.suptitle(
-        "solid: the twin's swept-sine response Xs/Xd (dotted: a run that hit the bump stops); dashed: its Eq. 4.5 second-order fit",
+        f"{', '.join(models)} model: solid, the twin's swept-sine response Xs/Xd (dotted: a run that hit the bump stops); "
+        "dashed, its Eq. 4.5 second-order fit",
         fontsize=9,
     )
     return _save(fig, path)
