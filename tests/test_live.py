@@ -68,6 +68,27 @@ STALL_S = 30.0
 """A stopping receiver is given as long as its file keeps growing, and this long once it stops growing, before SIGKILL."""
 
 
+def start_receiver(receiver, received: Path) -> tuple[str, subprocess.Popen, int, Path]:
+    """A headless Rerun receiver (``rerun --bind 127.0.0.1 --port P --save received``) started through the ``receiver``
+    fixture, once it listens: ``(rerun executable, process, port, received)``; skips without a rerun executable."""
+    executable = rerun_executable()
+    if executable is None:
+        pytest.skip("no rerun executable")
+    port = free_port()
+    server = receiver(
+        [executable, "--bind", "127.0.0.1", "--port", str(port), "--save", str(received)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # the rerun script and the viewer binary it starts, ended together
+    )
+    started = time.monotonic()
+    while not listening("127.0.0.1", port):  # as long as the receiver lives and starts (a loaded machine is slower)
+        assert server.poll() is None, f"the receiver exited ({server.returncode}) before it listened"
+        assert time.monotonic() - started < 600, "the receiver did not listen within 600 s"
+        time.sleep(0.1)
+    return executable, server, port, received
+
+
 def stop_receiver(server: subprocess.Popen, saved: Path) -> None:
     """Ctrl-C to the receiver's group, then wait while it is still writing ``saved`` (progress, not a fixed time): past
     :data:`STALL_S` without growth it is killed (the fixture's finalizer) and the test fails."""
@@ -84,36 +105,25 @@ def stop_receiver(server: subprocess.Popen, saved: Path) -> None:
 def test_live_to_a_receiving_viewer_delivers_the_saved_recording(reference, tmp_path, receiver):
     """A headless Rerun receiver (``rerun --bind 127.0.0.1 --port P --save FILE``) saves what the run streams: the same
     entities and components, every plotted channel sample for sample, and nothing counted dropped."""
-    executable = rerun_executable()
-    if executable is None:
-        pytest.skip("no rerun executable")
-    port = free_port()
-    received = tmp_path / "received.rrd"
-    server = receiver(
-        [executable, "--bind", "127.0.0.1", "--port", str(port), "--save", str(received)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,  # the rerun script and the viewer binary it starts, ended together
-    )
-    started = time.monotonic()
-    while not listening("127.0.0.1", port):  # as long as the receiver lives and starts (a loaded machine is slower)
-        assert server.poll() is None, f"the receiver exited ({server.returncode}) before it listened"
-        assert time.monotonic() - started < 600, "the receiver did not listen within 600 s"
-        time.sleep(0.1)
+    executable, server, port, received = start_receiver(receiver, tmp_path / "received.rrd")
     run = twin.run_scenario(DEFAULT, overrides=SHORT, out=tmp_path / "run", plots=False, live=f"rerun+http://127.0.0.1:{port}/proxy")
     stop_receiver(server, received)
     assert run.status == "completed" and run.metrics["live_dropped"] == 0
     assert_same_files(tmp_path / "run", reference)
-    # the receiver's file has no footer: compacted (and given one) by rerun rrd optimize before it is read
-    optimized = tmp_path / "received-optimized.rrd"
+    assert_received_is_saved(executable, received, tmp_path / "run" / RRD_NAME)
+
+
+def assert_received_is_saved(executable: str, received: Path, saved: Path) -> None:
+    """The receiver's recording holds the saved one's entities and components and every plotted sample. (The receiver's
+    file has no footer: compacted, and given one, by ``rerun rrd optimize`` before it is read.)"""
+    optimized = received.with_name(received.stem + "-optimized.rrd")
     with optimized.open("wb") as fh:
         subprocess.run([executable, "rrd", "optimize", str(received)], stdout=fh, stderr=subprocess.DEVNULL, check=True, timeout=120)
-    saved, got = read_rrd_entities(tmp_path / "run" / RRD_NAME), read_rrd_entities(optimized)
-    assert sorted(got) == sorted(saved)
-    assert {e: sorted(c) for e, c in got.items()} == {e: sorted(c) for e, c in saved.items()}
-    expected = read_rrd_channels(tmp_path / "run" / RRD_NAME)
+    expected, got = read_rrd_entities(saved), read_rrd_entities(optimized)
+    assert {e: sorted(c) for e, c in got.items()} == {e: sorted(c) for e, c in expected.items()}
+    channels = read_rrd_channels(saved)
     for name, values in read_rrd_channels(optimized).items():
-        np.testing.assert_array_equal(values, expected[name], err_msg=name)
+        np.testing.assert_array_equal(values, channels[name], err_msg=name)
 
 
 @pytest.mark.parametrize(

@@ -235,39 +235,14 @@ def test_a_network_run_live_where_nothing_listens_completes_with_the_same_files(
 def test_a_network_run_live_to_a_receiving_viewer_delivers_the_saved_recording(beam_reference, tmp_path, receiver):
     """A headless Rerun receiver saves what the run streams: the saved recording's entities and components, every
     plotted sample, nothing counted dropped."""
-    from tests.test_live import free_port, stop_receiver
+    from tests.test_live import assert_received_is_saved, start_receiver, stop_receiver
     from twin.files.record import RRD_NAME
-    from twin.files.record.live import listening
-    from twin.files.record.readback import read_rrd_channels, read_rrd_entities
-    from twin.files.record.viewer import rerun_executable
 
-    executable = rerun_executable()
-    if executable is None:
-        pytest.skip("no rerun executable")
-    port = free_port()
-    received = tmp_path / "received.rrd"
-    server = receiver(
-        [executable, "--bind", "127.0.0.1", "--port", str(port), "--save", str(received)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    started = time.monotonic()
-    while not listening("127.0.0.1", port):  # as long as the receiver lives and starts (a loaded machine is slower)
-        assert server.poll() is None, f"the receiver exited ({server.returncode}) before it listened"
-        assert time.monotonic() - started < 600, "the receiver did not listen within 600 s"
-        time.sleep(0.1)
+    executable, server, port, received = start_receiver(receiver, tmp_path / "received.rrd")
     run = twin.run_scenario(BEAM, overrides=LIVE_SHORT, out=tmp_path / "run", plots=False, live=f"rerun+http://127.0.0.1:{port}/proxy")
     stop_receiver(server, received)
     assert run.status == "completed" and run.metrics["live_dropped"] == 0
-    optimized = tmp_path / "received-optimized.rrd"
-    with optimized.open("wb") as fh:
-        subprocess.run([executable, "rrd", "optimize", str(received)], stdout=fh, stderr=subprocess.DEVNULL, check=True, timeout=120)
-    saved, got = read_rrd_entities(tmp_path / "run" / RRD_NAME), read_rrd_entities(optimized)
-    assert {e: sorted(c) for e, c in got.items()} == {e: sorted(c) for e, c in saved.items()}
-    expected = read_rrd_channels(tmp_path / "run" / RRD_NAME)
-    for name, values in read_rrd_channels(optimized).items():
-        np.testing.assert_array_equal(values, expected[name], err_msg=name)
+    assert_received_is_saved(executable, received, tmp_path / "run" / RRD_NAME)
 
 
 @pytest.mark.parametrize(("planned", "came", "chunk"), [(60_001, 60_001, 5000), (3_600_001, 544, 5000), (60_001, 20_000, 137)])

@@ -14,7 +14,7 @@ import hashlib
 import json
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from .record import MCAP_NAME, RRD_NAME, Recorder, chunk_samples, feed
 from .report.plot_digest import PlotDigest
 from .report.run_plots import PLOT_FILES
 from .timeseries import NPZ_NAME, TMP_NAME, TimeseriesWriter, read_partial
+
+if TYPE_CHECKING:
+    from .record.live import Batch
 
 RUN_FILES = ("scenario.toml", "scenario.resolved.json", NPZ_NAME, RRD_NAME, MCAP_NAME, "metrics.json", *PLOT_FILES)
 """What a run writes into its folder, in the order the files are complete (the pictures after ``metrics.json``: drawn from the finished files)."""
@@ -125,7 +128,44 @@ def metrics_document(loaded: LoadedScenario, result: RunResult, metrics: dict, v
     return doc
 
 
-class FolderWriter:
+class LiveBatches:
+    """The sink of a folder writer that may stream its run live: each chunk goes to the live view at once
+    (``_live_add``) and to the files (``_write``) in batches of ``batch`` (a :class:`twin.files.record.live.Batch`;
+    None without a live view: every chunk to the files as it comes). :meth:`finish_live` writes the last batch and
+    ends the live view (``_live_end``, which gives ``live_dropped``)."""
+
+    batch: Batch | None = None
+
+    def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        """One chunk of the run's samples and the events since the last (the run's :data:`twin.run.simulation.Sink`)."""
+        if self.batch is not None:
+            self._live_add(channels, events)
+            batch = self.batch.add(channels, events)
+            if batch is None:
+                return
+            channels, events = batch
+        self._write(channels, events)
+
+    def finish_live(self, status: str | None) -> int | None:
+        """The last batch into the files, and the live stream ended (``status``: the run's); ``live_dropped``, None without one."""
+        if self.batch is None:
+            return None
+        rest = self.batch.take()
+        if rest is not None:
+            self._write(*rest)
+        return self._live_end(status)
+
+    def _live_add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        raise NotImplementedError
+
+    def _live_end(self, status: str | None) -> int | None:
+        raise NotImplementedError
+
+    def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        raise NotImplementedError
+
+
+class FolderWriter(LiveBatches):
     """A run folder written as the run goes: ``add`` is the run's :data:`twin.run.simulation.Sink`.
 
     Opening clears what an earlier run wrote (:func:`clear_run_files`), writes ``scenario.toml`` and
@@ -163,23 +203,12 @@ class FolderWriter:
 
             self.batch = Batch(chunk_samples(loaded))
 
-    def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
-        """One chunk of the run's samples and the events since the last (the run's :data:`twin.run.simulation.Sink`)."""
-        if self.batch is not None and self.recorder is not None:
-            self.recorder.add_live(channels, events)
-            batch = self.batch.add(channels, events)
-            if batch is None:
-                return
-            channels, events = batch
-        self._write(channels, events)
+    def _live_add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        assert self.recorder is not None
+        self.recorder.add_live(channels, events)
 
-    def finish_live(self, status: str | None) -> int | None:
-        """The last batch into the files, and the live stream ended (``status``: the run's); ``live_dropped``, None without one."""
-        if self.batch is None or self.recorder is None:
-            return None
-        rest = self.batch.take()
-        if rest is not None:
-            self._write(*rest)
+    def _live_end(self, status: str | None) -> int | None:
+        assert self.recorder is not None
         return self.recorder.finish_live(status)
 
     def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:

@@ -24,14 +24,14 @@ import numpy as np
 from ..run.network_metrics import NetworkMetricInputs
 from ..run.simulation import Event
 from ..util.atomic import write_bytes, write_text
-from .folder import clear_run_files, resolved_document
+from .folder import LiveBatches, clear_run_files, resolved_document
 from .record import MCAP_NAME, RRD_NAME
 from .report.network_plots import SummaryDigest
 from .run_record import Run
 from .timeseries import TimeseriesWriter
 
 
-class NetworkFolderWriter:
+class NetworkFolderWriter(LiveBatches):
     """A network run's folder written as the run goes: :meth:`add` is the run's :data:`twin.run.simulation.Sink`.
 
     Opening clears what an earlier run wrote, writes ``scenario.toml``, ``scenario.resolved.json`` and ``rig.xml``
@@ -65,7 +65,7 @@ class NetworkFolderWriter:
         self.samples = 0
         self.series = TimeseriesWriter(self.folder, self.names)
         self.streams: list = []
-        self.live = self.batch = None
+        self.live = None
         self.live_samples = 0
         try:
             if rerun:
@@ -91,24 +91,13 @@ class NetworkFolderWriter:
             self.discard()
             raise
 
-    def add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
-        """One chunk of the run's samples and the events since the last (the run's sink)."""
-        if self.live is not None and self.batch is not None:
-            self.live.add(channels, events, self.live_samples)
-            self.live_samples += len(channels["t_s"])
-            batch = self.batch.add(channels, events)
-            if batch is None:
-                return
-            channels, events = batch
-        self._write(channels, events)
+    def _live_add(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
+        assert self.live is not None
+        self.live.add(channels, events, self.live_samples)
+        self.live_samples += len(channels["t_s"])
 
-    def finish_live(self, status: str | None) -> int | None:
-        """The last batch into the files, and the live stream ended (``status``: the run's); ``live_dropped``, None without one."""
-        if self.live is None or self.batch is None:
-            return None
-        rest = self.batch.take()
-        if rest is not None:
-            self._write(*rest)
+    def _live_end(self, status: str | None) -> int | None:
+        assert self.live is not None
         return self.live.close(status)
 
     def _write(self, channels: dict[str, np.ndarray], events: list[Event]) -> None:
